@@ -9,9 +9,9 @@ Quick start::
     print(res.f_hat, res.w_G, res.eta, res.w_bar)
 """
 
-from .analysis import GraspAnalysis
-from .basis_search import basis_search, evaluate
-from .errors import (
+from planner.analysis import GraspAnalysis
+from planner.search.basis import basis_search, evaluate
+from planner.errors import (
     InfeasibleFrictionError,
     InvalidInputError,
     JointLimitError,
@@ -21,9 +21,9 @@ from .errors import (
     SolverError,
     UnreachablePoseError,
 )
-from .full_search import full_search
-from .hand import Hand, bundled_models, load_hand
-from .result import SolveResult
+from planner.search.full import full_search
+from planner.model.hand import Hand, bundled_models, load_hand
+from planner.search.result import SolveResult
 
 
 def __getattr__(name: str):
@@ -31,7 +31,7 @@ def __getattr__(name: str):
     if name == "plots":
         import importlib
 
-        return importlib.import_module(".plots", __name__)
+        return importlib.import_module("planner.maps.plots")
     raise AttributeError(f"module 'planner' has no attribute {name!r}")
 
 __version__ = "0.1.0"

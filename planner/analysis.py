@@ -20,19 +20,19 @@ from functools import cached_property
 
 import numpy as np
 
-from .dynamics import GraspMatrices, grasp_matrices, parse_gravity
-from .errors import InvalidInputError
-from .friction import (
+from planner.dynamics.matrices import GraspMatrices, grasp_matrices, parse_gravity
+from planner.errors import InvalidInputError
+from planner.dynamics.friction import (
     ForceEllipsoids,
     exact_margins,
     force_ellipsoids,
     scan_margins,
     spatial_margins_gram,
 )
-from .grasp import GraspState, grasp_state
-from .hand import Hand
-from .measures import Measures, measures
-from .reduction import Reduction, reduce
+from planner.model.grasp import GraspState, grasp_state
+from planner.model.hand import Hand
+from planner.dynamics.measures import Measures, measures
+from planner.dynamics.reduction import Reduction, reduce
 
 
 @dataclass(frozen=True)

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import GraspAnalysis
-from .basis_search import basis_search
-from .errors import InfeasibleFrictionError
-from .hand import Hand
-from .spec import HandSpec
+from planner.analysis import GraspAnalysis
+from planner.search.basis import basis_search
+from planner.errors import InfeasibleFrictionError
+from planner.model.hand import Hand
+from planner.model.spec import HandSpec
 
 
 @dataclass(frozen=True)

@@ -14,13 +14,13 @@ import sys
 
 import numpy as np
 
-from . import __version__
-from .analysis import GraspAnalysis
-from .basis_search import basis_search, evaluate
-from .errors import InvalidInputError, PlannerError, SingularGraspError
-from .full_search import full_search
-from .hand import bundled_models, load_hand
-from .result import SolveResult
+from planner import __version__
+from planner.analysis import GraspAnalysis
+from planner.search.basis import basis_search, evaluate
+from planner.errors import InvalidInputError, PlannerError, SingularGraspError
+from planner.search.full import full_search
+from planner.model.hand import bundled_models, load_hand
+from planner.search.result import SolveResult
 
 
 class _Parser(argparse.ArgumentParser):
@@ -158,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_study(args) -> int:
-    from . import study
+    from planner.studies import study
 
     if args.study_command == "run":
         try:
@@ -323,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "models":
-            from .spec import load_spec
+            from planner.model.spec import load_spec
             for name, path in bundled_models().items():
                 spec = load_spec(path)
                 objs = ", ".join(["default"] + list(spec.objects))
@@ -336,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "study":
             return _cmd_study(args)
         if args.command == "reproduce":
-            from .reproduce import reproduce
+            from planner.reproduce import reproduce
             res = reproduce(args.out, args.resolution, args.quick, args.quiet)
             for c in res["claims"]:
                 print(f"{c['id']:4s} {c['reproduced']:7s} {c['claim']}: {c['ours']}")

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import GraspAnalysis
-from .basis_search import basis_search
-from .hand import load_hand
-from .workspace import WorkspaceMaps, choose_fan_apex, workspace_maps
+from planner.analysis import GraspAnalysis
+from planner.search.basis import basis_search
+from planner.model.hand import load_hand
+from planner.maps.workspace import WorkspaceMaps, choose_fan_apex, workspace_maps
 
 PAPER_POSITION = (-0.02, 0.07)
 FIG6_FHATS = (0.0, 0.2, 0.4, 0.6, 0.8, 0.95)
@@ -218,7 +218,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
               quick: bool = False, quiet: bool = False, hand_name: str = "paper-2f",
               extra_hand: str | None = "planar-3f") -> dict:
     """Run the whole reproduction; returns the claims and full-search rows as a dict."""
-    from . import plots
+    from planner.maps import plots
 
     t0 = time.perf_counter()
     out = Path(out_dir)

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from planner import GraspAnalysis, PlannerError, basis_search, load_hand
-from planner.dynamics import direct_solve
-from planner.full_search import full_search
-from planner.hand import bundled_models
+from planner.dynamics.matrices import direct_solve
+from planner.search.full import full_search
+from planner.model.hand import bundled_models
 
 
 def poses(hand, n, rng):

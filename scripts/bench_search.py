@@ -27,10 +27,10 @@ import casadi as ca
 import numpy as np
 
 from planner import load_hand
-from planner.batch import _eta, analyze_batch, batch_basis_search, batch_full_search, face_arrays
-from planner.full_search import full_search
-from planner.hand import bundled_models
-from planner.nlp import EPS_NORM, bounds, ipopt_solver
+from planner.search.batch import _eta, analyze_batch, batch_basis_search, batch_full_search, face_arrays
+from planner.search.full import full_search
+from planner.model.hand import bundled_models
+from planner.search.nlp import EPS_NORM, bounds, ipopt_solver
 
 GRAVITIES = ("none", "down", "up")
 

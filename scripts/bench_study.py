@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from planner import study
+from planner.studies import study
 
 TEMPLATE = """
 name = "bench-{method}"

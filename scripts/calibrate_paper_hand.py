@@ -12,8 +12,8 @@ import re
 
 from planner import GraspAnalysis, basis_search
 from planner.calibrate import calibrate_torque_limits, threshold_sensitivity
-from planner.hand import Hand, resolve_hand_path
-from planner.spec import load_spec
+from planner.model.hand import Hand, resolve_hand_path
+from planner.model.spec import load_spec
 
 POSITION = (-0.02, 0.07)
 

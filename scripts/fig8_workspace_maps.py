@@ -7,7 +7,7 @@ three gravity cases and writes one figure per search.
 import argparse
 
 from planner import load_hand, plots
-from planner.workspace import choose_fan_apex, workspace_maps
+from planner.maps.workspace import choose_fan_apex, workspace_maps
 
 ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 ap.add_argument("--hand", default="paper-2f")

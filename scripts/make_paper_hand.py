@@ -7,7 +7,7 @@ Run:  python scripts/make_paper_hand.py
 
 from pathlib import Path
 
-from planner.urdf import PlanarFingerGeometry, deg, planar_hand_urdf
+from planner.model.urdf import PlanarFingerGeometry, deg, planar_hand_urdf
 
 LENGTHS = (0.062, 0.074)  # link 1, link 2 (joint 2 → pad centre) [m]
 MASSES = (0.030, 0.070)  # [kg] (distal link includes the pad)

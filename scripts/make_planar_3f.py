@@ -7,7 +7,7 @@ internal-force space is 2n′ − 3 = 3 dimensional.  Run:  python scripts/make_
 
 from pathlib import Path
 
-from planner.urdf import PlanarFingerGeometry, deg, planar_hand_urdf
+from planner.model.urdf import PlanarFingerGeometry, deg, planar_hand_urdf
 from scripts.make_paper_hand import LENGTHS, MASSES
 from scripts.make_paper_hand import geometry as paper_geometry
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from planner import basis_search
-from planner.batch import analyze_batch, batch_basis_search, batch_full_search, map_positions
-from planner.full_search import full_search
-from planner.nlp import EPS_NORM
+from planner.search.batch import analyze_batch, batch_basis_search, batch_full_search, map_positions
+from planner.search.full import full_search
+from planner.search.nlp import EPS_NORM
 
 
 @pytest.fixture(scope="module")

@@ -9,10 +9,10 @@ import math
 import numpy as np
 
 from planner import GraspAnalysis, basis_search, load_hand
-from planner.batch import map_positions
+from planner.search.batch import map_positions
 from planner.cli import main
-from planner.full_search import full_search
-from planner.urdf import PlanarFingerGeometry, planar_hand_urdf
+from planner.search.full import full_search
+from planner.model.urdf import PlanarFingerGeometry, planar_hand_urdf
 
 SPEC = """
 name = "my-gripper"

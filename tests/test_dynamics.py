@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis
-from planner.dynamics import direct_solve
+from planner.dynamics.matrices import direct_solve
 
 from .conftest import random_gravity, random_positions
 

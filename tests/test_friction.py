@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis
-from planner.friction import (
+from planner.dynamics.friction import (
     ForceEllipsoids,
     cone_edge_normals,
     exact_margins,

@@ -10,8 +10,8 @@ import pytest
 
 from planner import GraspAnalysis, SingularGraspError, basis_search, load_hand
 from planner.cli import main
-from planner.full_search import full_search
-from planner.nlp import EPS_NORM, face_data
+from planner.search.full import full_search
+from planner.search.nlp import EPS_NORM, face_data
 
 from .conftest import PAPER_POSITION, random_positions
 
@@ -111,7 +111,7 @@ def test_singular_grasp_is_reported(paper_hand):
     J = ga.matrices.J_CF.copy()
     u, s, vt = np.linalg.svd(J[2:4, 2:4])
     J[2:4, 2:4] = s[0] * np.outer(u[:, 0], vt[0])
-    from planner.reduction import reduce
+    from planner.dynamics.reduction import reduce
     gm = dataclasses.replace(ga.matrices, J_CF=J)
     with pytest.raises(SingularGraspError):
         full_search(GraspAnalysis(paper_hand, ga.state, gm, reduce(gm)))

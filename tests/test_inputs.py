@@ -22,7 +22,7 @@ from planner import (
     load_hand,
 )
 from planner.cli import main
-from planner.hand import resolve_hand_path
+from planner.model.hand import resolve_hand_path
 
 SPEC = resolve_hand_path("paper-2f")
 
@@ -89,8 +89,8 @@ def test_singular_grasp_is_reported_not_inverted(paper_hand):
 
     import numpy as np
 
-    from planner.measures import measures
-    from planner.reduction import reduce
+    from planner.dynamics.measures import measures
+    from planner.dynamics.reduction import reduce
 
     ga = GraspAnalysis.at(paper_hand, (-0.02, 0.07))
     J = ga.matrices.J_CF.copy()

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis, basis_search, load_hand
-from planner.dynamics import direct_solve
+from planner.dynamics.matrices import direct_solve
 
 from .conftest import PAPER_POSITION, random_positions
 
@@ -84,7 +84,7 @@ def test_constrained_ellipsoids_inside_unconstrained(paper_hand):
 
 def _write_hand(tmp: Path, scale: float = 1.0, rotate: float = 0.0, weight_scale=None) -> Path:
     """The paper hand written in other units (lengths × scale) or rotated by `rotate` rad."""
-    from planner.urdf import PlanarFingerGeometry, planar_hand_urdf
+    from planner.model.urdf import PlanarFingerGeometry, planar_hand_urdf
     from scripts.make_paper_hand import LENGTHS, MASSES, geometry
 
     base = load_hand("paper-2f").spec

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis, basis_search, load_hand
-from planner.full_search import full_search
-from planner.nlp import face_data
+from planner.search.full import full_search
+from planner.search.nlp import face_data
 
 from .conftest import random_positions
 

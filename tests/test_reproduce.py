@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis, basis_search, load_hand
-from planner.batch import analyze_batch, batch_basis_search
+from planner.search.batch import analyze_batch, batch_basis_search
 from planner.cli import main
 
 

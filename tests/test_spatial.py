@@ -10,12 +10,12 @@ import pytest
 
 from planner import GraspAnalysis, PlannerError, UnreachablePoseError, basis_search, load_hand
 from planner.cli import main
-from planner.dynamics import direct_solve
-from planner.friction import spatial_margins_gram
-from planner.full_search import full_search
-from planner.grasp import rotation_from
-from planner.hand import resolve_hand_path
-from planner.nlp import EPS_NORM, face_data
+from planner.dynamics.matrices import direct_solve
+from planner.dynamics.friction import spatial_margins_gram
+from planner.search.full import full_search
+from planner.model.grasp import rotation_from
+from planner.model.hand import resolve_hand_path
+from planner.search.nlp import EPS_NORM, face_data
 
 CENTRES = {"trifinger": (np.array([0.0, 0.0, 0.06]), 0.03, 0.25),
            "allegro": (np.array([0.09, 0.0, 0.01]), 0.008, 0.1)}

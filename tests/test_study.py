@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner import ModelFileError, study
+from planner import ModelFileError
+from planner.studies import study
 from planner.cli import main
 
 SMALL = """
@@ -144,7 +145,7 @@ def test_spec_validation(edit, needle):
 
 
 def test_bundled_example_study_validates():
-    from planner.hand import models_root
+    from planner.model.hand import models_root
 
     spec = study.load_study(models_root() / "studies" / "paper_mu_gravity.toml")
     assert spec.grid["mu"] == [0.4, 0.6, 0.8, 1.0]

@@ -46,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InvalidInputError, ModelFileError, PlannerError
-from .progress import Progress
+from planner.errors import InvalidInputError, ModelFileError, PlannerError
+from planner.progress import Progress
 
 GRID_KEYS = {
     "hand": ["paper-2f"], "object": ["default"], "mu": [None], "object_mass": [None],
@@ -181,7 +181,7 @@ def load_study(path: str | Path) -> StudySpec:
 @cache
 def _variant_hand(hand: str, obj: str, mu, mass, torque_scale):
     """The hand of one variant (cached per process: each worker loads it once)."""
-    from .hand import Hand, load_hand
+    from planner.model.hand import Hand, load_hand
 
     spec = load_hand(hand, None if obj == "default" else obj).spec
     o = spec.object
@@ -200,7 +200,7 @@ def _variant_hand(hand: str, obj: str, mu, mass, torque_scale):
 
 def workspace_points(spec: StudySpec, hand_name: str) -> np.ndarray:
     """The workspace positions of one hand (fan apex "auto": chosen from its reachable set)."""
-    from .hand import load_hand
+    from planner.model.hand import load_hand
 
     ws = spec.workspace
     kind = ws.get("kind", "fan")
@@ -214,7 +214,7 @@ def workspace_points(spec: StudySpec, hand_name: str) -> np.ndarray:
         axes = [np.linspace(*ws[a][:2], ws[a][2]) for a in ("x", "y", "z") if a in ws]
         grids = np.meshgrid(*axes, indexing="ij")
         return np.stack([g.ravel() for g in grids], axis=1)
-    from .workspace import Fan, choose_fan_apex
+    from planner.maps.workspace import Fan, choose_fan_apex
 
     h = load_hand(hand_name)
     if not h.spec.planar:
@@ -276,7 +276,7 @@ COLUMNS = ("config_id", "chunk", "hand", "object", "mu", "object_mass", "torque_
 def run_chunk(chunk: Chunk) -> dict:
     """Compute every row of a chunk (columns as lists).  Never raises for a configuration:
     its error is recorded in the row."""
-    from .batch import analyze_batch, batch_basis_search, batch_full_search, verify_batch
+    from planner.search.batch import analyze_batch, batch_basis_search, batch_full_search, verify_batch
 
     t0 = time.perf_counter()
     hand_name, obj, mu, mass, tscale = chunk.variant
@@ -653,7 +653,7 @@ def report(out: str | Path) -> Path:
         series.setdefault((k[0], k[1], k[3], k[4], k[5]), []).append((k[2], wb, wf))
     (out / "summary.csv").write_text("\n".join(csv) + "\n")
     try:
-        from .plots import _plt
+        from planner.maps.plots import _plt
 
         plt = _plt()
         fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)

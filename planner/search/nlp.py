@@ -300,7 +300,7 @@ def kkt_residual_of(layout: Layout, objective: str, X: np.ndarray, LAM: np.ndarr
 
 
 def layout_of(ga) -> Layout:
-    from .friction import N_DIRS_SPATIAL
+    from planner.dynamics.friction import N_DIRS_SPATIAL
 
     gm = ga.matrices
     return Layout(m=gm.m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_q,
@@ -312,7 +312,7 @@ def nlp_parameters(ga, friction_safety: float = 0.0, extra_phi=None) -> np.ndarr
 
     ``extra_phi`` (n × N_DIRS_ADAPTIVE, spatial only): the exchanged cone directions.
     """
-    from .friction import face_directions
+    from planner.dynamics.friction import face_directions
 
     red, gm = ga.reduction, ga.matrices
     faces = face_directions(gm.normals, gm.mu * (1.0 - friction_safety), extra_phi)

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .analysis import GraspAnalysis
-from .errors import PlannerError
-from .workspace import WorkspaceMaps
+from planner.analysis import GraspAnalysis
+from planner.errors import PlannerError
+from planner.maps.workspace import WorkspaceMaps
 
 COLORS = ["#0072B2", "#009E73", "#D55E00", "#CC79A7", "#E69F00", "#56B4E9", "#000000"]
 MEASURE_LABEL = {"w_bar": r"$\bar w_G$ (penalized manipulability)",
@@ -113,7 +113,7 @@ def force_ellipsoids(ga: GraspAnalysis, f_hats=(0.4, 0.6, 0.8), axes=None,
     along its two edges.  With ``include_minimal`` the smallest feasible f̂_I of the basis
     search is added.
     """
-    from .basis_search import basis_search
+    from planner.search.basis import basis_search
 
     plt = _plt()
     n = ga.matrices.n_contacts

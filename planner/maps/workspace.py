@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .batch import analyze_batch, batch_basis_search, batch_full_search, measures_batch
-from .hand import Hand
-from .progress import Progress
+from planner.search.batch import analyze_batch, batch_basis_search, batch_full_search, measures_batch
+from planner.model.hand import Hand
+from planner.progress import Progress
 
 
 @dataclass(frozen=True)

@@ -38,10 +38,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .analysis import GraspAnalysis
-from .basis_search import MAX_EXCHANGE, DirectionExchange, LineMargins, basis_line, result_at
-from .errors import InvalidInputError
-from .nlp import (
+from planner.analysis import GraspAnalysis
+from planner.search.basis import MAX_EXCHANGE, DirectionExchange, LineMargins, basis_line, result_at
+from planner.errors import InvalidInputError
+from planner.search.nlp import (
     EPS_NORM,
     OBJECTIVES,
     FaceData,
@@ -53,7 +53,7 @@ from .nlp import (
     layout_of,
     sqp_solver,
 )
-from .result import SolveResult
+from planner.search.result import SolveResult
 
 VERIFY_TOL = 1e-9
 KKT_TOL = 1e-6  # ‖∇L‖∞ of a certified solver point

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidInputError, SingularGraspError
-from .grasp import GraspState
-from .hand import Hand
+from planner.errors import InvalidInputError, SingularGraspError
+from planner.model.grasp import GraspState
+from planner.model.hand import Hand
 
 G0 = 9.81  # standard gravity [m/s²] used by "down"/"up"
 

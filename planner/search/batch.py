@@ -23,21 +23,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .analysis import GraspAnalysis
-from .dynamics import GraspMatrices, grasp_matrices, parse_gravity
-from .errors import PlannerError
-from .friction import (
+from planner.analysis import GraspAnalysis
+from planner.dynamics.matrices import GraspMatrices, grasp_matrices, parse_gravity
+from planner.errors import PlannerError
+from planner.dynamics.friction import (
     FEAS_TOL,
     N_DIRS_SPATIAL,
     exact_margins_gram,
     face_directions,
     spatial_margins_gram,
 )
-from .full_search import KKT_TOL, VERIFY_TOL, full_search
-from .grasp import GraspState, grasp_state
-from .hand import Hand
-from .measures import measures_function
-from .nlp import (
+from planner.search.full import KKT_TOL, VERIFY_TOL, full_search
+from planner.model.grasp import GraspState, grasp_state
+from planner.model.hand import Hand
+from planner.dynamics.measures import measures_function
+from planner.search.nlp import (
     EPS_NORM,
     Layout,
     bounds,
@@ -46,8 +46,8 @@ from .nlp import (
     kkt_residual_of,
     sqp_solver,
 )
-from .reduction import INPUTS, OUTPUTS, RCOND_SINGULAR, Reduction, reduction_function
-from .result import SolveResult
+from planner.dynamics.reduction import INPUTS, OUTPUTS, RCOND_SINGULAR, Reduction, reduction_function
+from planner.search.result import SolveResult
 
 COMPL_TOL = 1e-8  # |λ| × slack
 
@@ -496,7 +496,7 @@ def map_positions(hand: Hand, positions, gravity="none", method: str = "full",
     ba = analyze_batch(hand, positions, gravity)
     if method == "full":
         return batch_full_search(ba, objective=objective, friction_safety=friction_safety)
-    from .basis_search import evaluate
+    from planner.search.basis import evaluate
     t0 = time.perf_counter()
     f_hat, _, _ = batch_basis_search(ba, friction_safety=friction_safety)
     results: list[SolveResult | None] = [None] * len(ba.positions)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ModelFileError
+from planner.errors import ModelFileError
 
 FACES_PLANAR = ("left", "right", "top", "bottom")
 FACES_SPATIAL = ("+x", "-x", "+y", "-y", "+z", "-z")

@@ -26,8 +26,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .dynamics import GraspMatrices
-from .errors import SingularGraspError
+from planner.dynamics.matrices import GraspMatrices
+from planner.errors import SingularGraspError
 
 INPUTS = ("D_B", "J_CF", "M_B", "M_F", "g_B", "g_F", "E", "w_tau", "Wv_inv")
 OUTPUTS = ("M_tilde", "H_B", "H_F", "G_BB", "G_BF", "Gamma_B", "Gamma_F",

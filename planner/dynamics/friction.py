@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .measures import Measures
-from .reduction import Reduction
+from planner.dynamics.measures import Measures
+from planner.dynamics.reduction import Reduction
 
 FEAS_TOL = 1e-12  # [N] a margin ≥ −FEAS_TOL counts as inside the cone (rounding only)
 

@@ -23,8 +23,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .errors import SingularGraspError
-from .reduction import RCOND_SINGULAR, Reduction, _rcond
+from planner.errors import SingularGraspError
+from planner.dynamics.reduction import RCOND_SINGULAR, Reduction, _rcond
 
 OUTPUTS = ("s", "norm2", "Gamma_G", "w_G", "w_G0", "b", "eta", "xi", "w_bar", "P", "N", "Q0")
 

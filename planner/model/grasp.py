@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidInputError, JointLimitError, UnreachablePoseError
-from .hand import Hand
+from planner.errors import InvalidInputError, JointLimitError, UnreachablePoseError
+from planner.model.hand import Hand
 
 # face → (centre in object frame as multiples of (w/2, h/2), inward normal in object frame)
 _FACES = {
@@ -177,7 +177,7 @@ _FACES_3D = {f: (np.eye(3)[i // 2] * (1 if f[0] == "+" else -1))
 
 def rotation_from(orientation) -> np.ndarray:
     """3 × 3 matrix, roll-pitch-yaw [rad] (3,) or unit quaternion (x, y, z, w) → R."""
-    from .urdf import _rpy_matrix
+    from planner.model.urdf import _rpy_matrix
 
     o = np.asarray(orientation, dtype=float)
     if not np.all(np.isfinite(o)):

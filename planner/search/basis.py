@@ -23,10 +23,10 @@ import time
 
 import numpy as np
 
-from .analysis import GraspAnalysis
-from .friction import FEAS_TOL, cone_edge_normals
-from .nlp import FaceData, face_data
-from .result import SolveResult
+from planner.analysis import GraspAnalysis
+from planner.dynamics.friction import FEAS_TOL, cone_edge_normals
+from planner.search.nlp import FaceData, face_data
+from planner.search.result import SolveResult
 
 BISECT_TOL = 1e-12
 
@@ -123,12 +123,12 @@ def basis_line(ga: GraspAnalysis, d: np.ndarray, fd: FaceData, check: str = "exa
     f_max = float(1.0 / np.sqrt(d @ fd.R @ d))
     kappa = None
     if check == "scan" and ga.matrices.c == 3:
-        from .errors import InvalidInputError
+        from planner.errors import InvalidInputError
         raise InvalidInputError("the paper's scan check is planar only; use check='exact'")
     if check == "scan":
         kappa = _scan_kappa(ga, fd, ga.matrices.mu * (1 - friction_safety), n_points)
     elif check != "exact":
-        from .errors import InvalidInputError
+        from planner.errors import InvalidInputError
         raise InvalidInputError(f"friction check must be 'exact' or 'scan', got {check!r}")
     return LineMargins(fd, -ga.reduction.f_Ig, f_max * d, kappa), f_max
 
@@ -147,7 +147,7 @@ class DirectionExchange:
     """
 
     def __init__(self, n_contacts: int):
-        from .friction import N_DIRS_ADAPTIVE, N_DIRS_UNIFORM
+        from planner.dynamics.friction import N_DIRS_ADAPTIVE, N_DIRS_UNIFORM
 
         base = np.linspace(0, 2 * np.pi, N_DIRS_UNIFORM, endpoint=False)
         step = 2 * np.pi / N_DIRS_UNIFORM

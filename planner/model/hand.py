@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelFileError
-from .spec import HandSpec, URDFPart, load_spec
-from .urdf import compose_urdf
+from planner.errors import ModelFileError
+from planner.model.spec import HandSpec, URDFPart, load_spec
+from planner.model.urdf import compose_urdf
 
 BUNDLED = ("paper-2f", "planar-3f", "trifinger", "allegro")
 
