@@ -1,6 +1,9 @@
-"""One configuration, analysed: grasp state → matrices → reduction → measures/friction.
+"""Configurations, analysed: object pose → grasp state → matrices → reduction → measures.
 
-:class:`GraspAnalysis` is the object most users work with::
+One implementation for one and for many configurations: :class:`GraspBatch` holds N
+configurations of one hand (every array with a leading axis N) and evaluates the measures
+(37)–(55) and the friction margins (44) for all of them at once; :class:`GraspAnalysis` is
+the single configuration most users start from, a batch of one::
 
     from planner import load_hand, GraspAnalysis
     hand = load_hand("paper-2f")
@@ -9,40 +12,173 @@
     ga.measures(ga.f_I_for(0.6))      # w_G, η, w̄_G, Γ_G, b, ...
     ga.friction_margins(ga.f_I_for(0.6))
 
+:func:`analyze` analyses many poses and keeps, for every pose that cannot be analysed
+(unreachable, joint limit, singular), the one-line reason instead of a number.
+
 Internal forces: ``f_I`` everywhere is the part the joint torques realize, the variable of
 (37)–(45).  Under gravity the total internal force on the object is f_I + f_Ig (51).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
-from planner.dynamics.matrices import GraspMatrices, grasp_matrices, parse_gravity
-from planner.errors import InvalidInputError
-from planner.dynamics.friction import (
-    ForceEllipsoids,
-    exact_margins,
-    force_ellipsoids,
-    scan_margins,
-    spatial_margins_gram,
-)
+from planner.dynamics import friction
+from planner.dynamics.matrices import GraspMatrices, grasp_matrices
+from planner.dynamics.measures import Measures, measures_batch
+from planner.dynamics.reduction import Reduction, evaluate, reduce, singularities
+from planner.errors import InvalidInputError, PlannerError
 from planner.model.grasp import GraspState, grasp_state
 from planner.model.hand import Hand
-from planner.dynamics.measures import Measures, measures
-from planner.dynamics.reduction import Reduction, reduce
+from planner.options import FrictionCheck, parse_choice, parse_gravity, parse_vector
+
+
+def gravity_vector(hand: Hand, gravity) -> np.ndarray:
+    """The gravity case of a hand → a_g [m/s²] (3,) (see :func:`planner.options.parse_gravity`)."""
+    return parse_gravity(gravity, planar=hand.spec.planar, up=hand.spec.up)
 
 
 @dataclass(frozen=True)
-class GraspAnalysis:
-    """Grasp state, numerical matrices and reduction at one configuration."""
+class GraspBatch:
+    """N configurations of one hand, analysed (see module docstring).
+
+    states: one :class:`GraspState` per configuration; matrices, reduction: batched
+    (leading axis N).
+    """
 
     hand: Hand
-    state: GraspState
+    states: tuple[GraspState, ...]
     matrices: GraspMatrices
     reduction: Reduction
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    @property
+    def k(self) -> int:
+        """Dimension of the internal-force space (planar 2n − 3, spatial 3n − 6)."""
+        return self.matrices.k
+
+    def take(self, idx) -> GraspBatch:
+        idx = np.asarray(idx, dtype=int).reshape(-1)
+        return GraspBatch(self.hand, tuple(self.states[i] for i in idx),
+                          self.matrices.take(idx), self.reduction.take(idx))
+
+    def one(self, j: int) -> GraspAnalysis:
+        """Configuration j as a :class:`GraspAnalysis` (no recomputation)."""
+        return GraspAnalysis(self.hand, self.states[j], self.matrices.at(j),
+                             self.reduction.at(j))
+
+    @staticmethod
+    def concat(batches: list[GraspBatch]) -> GraspBatch:
+        """One batch from batches of the same hand."""
+        from dataclasses import fields
+
+        red = Reduction(**{f.name: np.concatenate([getattr(b.reduction, f.name)
+                                                   for b in batches]) for f in fields(Reduction)})
+        gm = GraspMatrices(**{f.name: np.concatenate([np.asarray(getattr(b.matrices, f.name))
+                                                      for b in batches])
+                              for f in fields(GraspMatrices)})
+        return GraspBatch(batches[0].hand, sum((b.states for b in batches), ()), gm, red)
+
+    # ------------------------------------------------------------------ internal force
+    def default_direction(self) -> np.ndarray:
+        """Default basis direction d: equal tension on every edge of E, unit norm (k,)."""
+        return np.ones(self.k) / np.sqrt(self.k)
+
+    def direction(self, d) -> np.ndarray:
+        """A basis direction (k,) given by the user → unit vector (None: the default)."""
+        if d is None:
+            return self.default_direction()
+        v = parse_vector("internal-force direction", d, self.k)
+        norm = np.linalg.norm(v)
+        if norm == 0.0 or not np.isfinite(norm):
+            raise InvalidInputError(f"internal-force direction must not be zero, got "
+                                    f"{v.tolist()}; give {self.k} numbers, not all zero")
+        return v / norm
+
+    @cached_property
+    def projections(self) -> tuple[np.ndarray, np.ndarray]:
+        """(P, N): P = Γ_F⁺ (N, n_q, k) and N = I − Γ_F⁺Γ_F (N, n_q, n_q), from the SVD of
+        Γ_F — backward stable also where ‖Γ_F‖ is large (Allegro: ‖Γ_F‖ ≈ 4·10³), unlike
+        forming (Γ_F Γ_Fᵀ)⁻¹.  Used by the friction test and the searches."""
+        GF = self.reduction.Gamma_F
+        U, sv, Vt = np.linalg.svd(GF)
+        k = GF.shape[-2]
+        V1 = np.swapaxes(Vt[:, :k], -1, -2)
+        P = (V1 / sv[:, None, :]) @ np.swapaxes(U, -1, -2)
+        V2 = np.swapaxes(Vt[:, k:], -1, -2)
+        return P, V2 @ np.swapaxes(V2, -1, -2)
+
+    @property
+    def Gamma_F_pinv(self) -> np.ndarray:
+        """P = Γ_F⁺ (N, n_q, k) (full row rank at regular grasps)."""
+        return self.projections[0]
+
+    def f_I_max(self, d=None) -> np.ndarray:
+        """f_Imax [N] along unit directions d ((k,) or (N, k)): 1/‖Γ_F⁺ d‖ (45)–(46)."""
+        d = self.default_direction() if d is None else np.asarray(d, dtype=float)
+        d = np.broadcast_to(d, (len(self), self.k))
+        return 1.0 / np.linalg.norm(np.einsum("nqk,nk->nq", self.Gamma_F_pinv, d), axis=1)
+
+    # ------------------------------------------------------------------ measures, friction
+    def measures(self, f_I) -> Measures:
+        """(37)–(55) at the torque-realized internal forces f_I (N, k) [N]."""
+        return measures_batch(self.reduction, np.asarray(f_I, dtype=float).reshape(-1, self.k))
+
+    def norm2(self, f_I) -> np.ndarray:
+        """‖Γ_F⁺ f_I‖² (N,) of (45) through the SVD projector."""
+        f_I = np.asarray(f_I, dtype=float).reshape(-1, self.k)
+        Pf = np.einsum("nqk,nk->nq", self.projections[0], f_I)
+        return np.einsum("nq,nq->n", Pf, Pf)
+
+    def ellipsoids(self, f_I) -> friction.ForceEllipsoids:
+        """Fingertip-force ellipsoids (44) at f_I (N, k) [N] (s = 0 outside (45))."""
+        f_I = np.asarray(f_I, dtype=float).reshape(-1, self.k)
+        P, Nm = self.projections
+        s = np.sqrt(np.clip(1.0 - self.norm2(f_I), 0, None))
+        r = self.reduction
+        return friction.force_ellipsoids(r.f_Cg, r.HFW, P, Nm, s, f_I, self.matrices.c)
+
+    def friction_margins(self, f_I, mu=None, check: FrictionCheck = "exact",
+                         n_points: int = 360) -> np.ndarray:
+        """Signed friction margin per contact (N, n) [N]; all ≥ 0 ⇔ feasible.
+
+        ``mu``: the friction coefficient of the test (default the spec's; a search passes
+        its effective μ(1 − safety)), scalar or (N,).  ``check``: "exact" or "scan" (the
+        paper's boundary scan, planar only).  f_I outside the norm ellipsoid (45) is not
+        realizable: every margin is −∞.
+        """
+        check = parse_choice("friction check", check, FrictionCheck)  # type: ignore[assignment]
+        f_I = np.asarray(f_I, dtype=float).reshape(-1, self.k)
+        mu = self.matrices.mu if mu is None else mu
+        mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(self),))[:, None]
+        ell = self.ellipsoids(f_I)
+        normals = self.matrices.normals
+        if check == "scan":
+            if self.matrices.c != 2:
+                raise InvalidInputError("friction check 'scan' (the paper's) is planar only; "
+                                        "use check='exact'")
+            out = friction.scan_margins(ell.centres, ell.factors, normals, mu, n_points)
+        else:
+            out = friction.margins(ell, normals, mu)
+        return np.where((self.norm2(f_I) > 1.0)[:, None], -np.inf, out)
+
+
+class GraspAnalysis:
+    """One configuration: grasp state, matrices and reduction (a batch of one).
+
+    Build with :meth:`at` (from an object pose) or from given matrices (tests, custom
+    models) with ``GraspAnalysis(hand, state, matrices, reduction)``.
+    """
+
+    def __init__(self, hand: Hand, state: GraspState, matrices: GraspMatrices,
+                 reduction: Reduction):
+        self.hand, self.state, self.matrices, self.reduction = hand, state, matrices, reduction
+        self.batch = GraspBatch(hand, (state,), matrices.as_batch(), reduction.as_batch())
 
     @classmethod
     def at(cls, hand: Hand, position=None, angle=None, gravity="none") -> GraspAnalysis:
@@ -58,39 +194,37 @@ class GraspAnalysis:
             if position is None:
                 raise InvalidInputError(
                     f"hand {hand.name!r} has no default object position; pass one")
-        a_g = parse_gravity(gravity, hand)
+        a_g = gravity_vector(hand, gravity)
         state = grasp_state(hand, position, angle)
         gm = grasp_matrices(hand, state, a_g)
         return cls(hand, state, gm, reduce(gm))
 
-    # ------------------------------------------------------------------ internal force
+    @classmethod
+    def from_matrices(cls, hand: Hand, state: GraspState, matrices: GraspMatrices
+                      ) -> GraspAnalysis:
+        """An analysis of given matrices (raises :class:`SingularGraspError` if singular)."""
+        return cls(hand, state, matrices, reduce(matrices))
+
     @property
     def k(self) -> int:
-        """Dimension of the internal-force space (planar 2n − 3)."""
+        """Dimension of the internal-force space (planar 2n − 3, spatial 3n − 6)."""
         return self.matrices.k
 
     def default_direction(self) -> np.ndarray:
-        """Default basis direction d: equal tension on every edge of E, unit norm."""
-        return np.ones(self.k) / np.sqrt(self.k)
+        return self.batch.default_direction()
 
-    def _direction(self, d) -> np.ndarray:
-        if d is None:
-            return self.default_direction()
-        d = np.asarray(d, dtype=float).reshape(-1)
-        if d.size != self.k or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
-            raise InvalidInputError(
-                f"internal-force direction must be {self.k} finite numbers, not all zero")
-        return d / np.linalg.norm(d)
+    def direction(self, d) -> np.ndarray:
+        """A user's basis direction → unit vector (None: the default)."""
+        return self.batch.direction(d)
 
-    @cached_property
+    @property
     def Gamma_F_pinv(self) -> np.ndarray:
-        """P = Γ_F⁺ (n_q × k), from the measures graph (evaluated once per analysis)."""
-        return self.measures(np.zeros(self.k)).P
+        """P = Γ_F⁺ (n_q × k)."""
+        return self.batch.Gamma_F_pinv[0]
 
     def f_I_max(self, d=None) -> float:
         """f_Imax [N] along unit direction d: the largest f with ‖Γ_F⁺ f d‖ ≤ 1 (45)–(46)."""
-        d = self._direction(d)
-        return float(1.0 / np.linalg.norm(self.Gamma_F_pinv @ d))
+        return float(self.batch.f_I_max(self.direction(d))[0])
 
     def f_I_for(self, f_hat: float, d=None) -> np.ndarray:
         """Torque-realized internal force for the basis parameter f̂_I (46), (51).
@@ -98,49 +232,117 @@ class GraspAnalysis:
         The desired total internal force is f_Id = f̂_I f_Imax d; the torques realize
         f_I = f_Id − f_Ig.
         """
-        d = self._direction(d)
-        return f_hat * self.f_I_max(d) * d - self.reduction.f_Ig
+        d = self.direction(d)
+        return float(f_hat) * self.f_I_max(d) * d - self.reduction.f_Ig
 
-    # ------------------------------------------------------------------ measures
     def measures(self, f_I) -> Measures:
         """w_G, η, ξ, w̄_G, Γ_G, b, ... at the torque-realized internal force f_I [N]."""
-        return measures(self.reduction, f_I)
+        return self.batch.measures(np.asarray(f_I, dtype=float).reshape(1, self.k)).at(0)
 
-    def ellipsoids(self, f_I) -> ForceEllipsoids:
-        """Fingertip-force ellipsoids (44) at f_I [N]."""
-        return force_ellipsoids(self.reduction, self.measures(f_I), f_I, self.matrices.c)
+    def ellipsoids(self, f_I) -> friction.ForceEllipsoids:
+        """Fingertip-force ellipsoids (44) at f_I [N]: centres (n, c), grams (n, c, c)."""
+        ell = self.batch.ellipsoids(np.asarray(f_I, dtype=float).reshape(1, self.k))
+        return friction.ForceEllipsoids(ell.centres[0], ell.grams[0])
 
-    def worst_cone_directions(self, f_I, mu: float | None = None,
-                              meas: Measures | None = None):
-        """Spatial hands: exact margin per contact and the tangent angle φ [rad] (in the
-        basis of :func:`planner.friction.tangent_basis`) where each is attained.
-        ``meas``: the measures at f_I when the caller already has them."""
-        mu = self.matrices.mu if mu is None else mu
-        meas = self.measures(f_I) if meas is None else meas
-        ell = force_ellipsoids(self.reduction, meas, f_I, self.matrices.c)
-        grams = ell.factors @ np.swapaxes(ell.factors, -1, -2)
-        return spatial_margins_gram(ell.centres, grams, self.matrices.normals, mu)
+    def friction_margins(self, f_I, check: FrictionCheck = "exact", n_points: int = 360,
+                         mu: float | None = None) -> np.ndarray:
+        """Signed friction margin per contact [N] at f_I; all ≥ 0 ⇔ feasible (see
+        :meth:`GraspBatch.friction_margins`)."""
+        return self.batch.friction_margins(np.asarray(f_I, dtype=float).reshape(1, self.k),
+                                           mu=mu, check=check, n_points=n_points)[0]
 
-    def friction_margins(self, f_I, check: str = "exact", n_points: int = 360,
-                         mu: float | None = None, meas: Measures | None = None) -> np.ndarray:
-        """Signed friction margin per contact [N] at f_I; all ≥ 0 ⇔ feasible.
 
-        ``check`` is "exact" (closed form) or "scan" (the paper's boundary scan); ``mu``
-        overrides the spec's friction coefficient (e.g. shrunk by a safety factor).
-        f_I outside the norm ellipsoid (45) is not realizable: every margin is −∞.
-        ``meas``: the measures at f_I when the caller already has them.
-        """
-        mu = self.matrices.mu if mu is None else mu
-        meas = self.measures(f_I) if meas is None else meas
-        if meas.norm2 > 1.0:
-            return np.full(self.matrices.n_contacts, -np.inf)
-        if self.matrices.c == 3:
-            if check != "exact":
-                raise InvalidInputError("the scan check is planar only; use check='exact'")
-            return self.worst_cone_directions(f_I, mu, meas)[0]
-        ell = force_ellipsoids(self.reduction, meas, f_I, self.matrices.c)
-        if check == "exact":
-            return exact_margins(ell, self.matrices.normals, mu)
-        if check == "scan":
-            return scan_margins(ell, self.matrices.normals, mu, n_points)
-        raise InvalidInputError(f"friction check must be 'exact' or 'scan', got {check!r}")
+@dataclass
+class Analyzed:
+    """Many poses of one hand: the batch of the valid ones and, per input pose, its index
+    in the batch or the one-line reason it could not be analysed.
+
+    batch: a :class:`GraspBatch` of the valid poses (None when there is none);
+    errors: per input pose, None or "ErrorType: message"; index: input position of every
+    batch configuration.
+    """
+
+    hand: Hand
+    batch: GraspBatch | None
+    errors: list[str | None]
+    index: np.ndarray
+    time_s: float = 0.0
+    a_g: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __len__(self) -> int:
+        return len(self.errors)
+
+
+def analyze(hand: Hand, positions, orientations=None, gravity="none",
+            warm_ik: bool = False) -> Analyzed:
+    """Analyse many object poses of one hand (gravity: one case for all, or one per pose).
+
+    ``orientations``: None (contact rule / spec default) or one per pose (planar angle
+    [rad]; spatial roll-pitch-yaw [rad], quaternion or matrix).  ``warm_ik``: spatial
+    inverse kinematics tries the previous pose's joint angles first — faster along a sweep,
+    but a redundant finger (Allegro) or another elbow branch may then give a different
+    joint configuration than :meth:`GraspAnalysis.at`; off by default so that a pose gives
+    the same grasp in a batch as alone.  Errors of single poses are kept, never raised.
+    """
+    import time
+
+    t0 = time.perf_counter()
+    dim = 2 if hand.spec.planar else 3
+    pos = np.asarray(positions, dtype=float) if not isinstance(positions, np.ndarray) \
+        else positions
+    if pos.ndim != 2 or pos.shape[1] != dim:
+        raise InvalidInputError(
+            f"positions must be a list of {'X Y' if dim == 2 else 'X Y Z'} points for hand "
+            f"{hand.name!r} ({dim} numbers each), got an array of shape {pos.shape}")
+    n = len(pos)
+    if isinstance(gravity, (list, tuple, np.ndarray)) and np.ndim(gravity) == 2:
+        gravities = [gravity_vector(hand, g) for g in gravity]
+        if len(gravities) != n:
+            raise InvalidInputError(f"gravity: {len(gravities)} vectors for {n} poses")
+    else:
+        gravities = [gravity_vector(hand, gravity)] * n
+    if orientations is not None and len(orientations) != n:
+        raise InvalidInputError(f"orientations: {len(orientations)} for {n} positions")
+    errors: list[str | None] = [None] * n
+    states, mats, valid = [], [], []
+    seed = None
+    for i in range(n):
+        try:
+            st = grasp_state(hand, pos[i], None if orientations is None else orientations[i],
+                             seed=seed if warm_ik else None)
+            gm = grasp_matrices(hand, st, gravities[i])
+        except PlannerError as exc:
+            errors[i] = f"{type(exc).__name__}: {exc}"
+            continue
+        seed = st.q
+        states.append(st)
+        mats.append(gm)
+        valid.append(i)
+    batch = None
+    index = np.array(valid, dtype=int)
+    if valid:
+        gm = GraspMatrices.stack(mats)
+        errs = singularities(gm)
+        keep = [j for j, e in enumerate(errs) if e is None]
+        for j, e in enumerate(errs):
+            if e is not None:
+                errors[valid[j]] = f"SingularGraspError: {e}"
+        if keep:
+            gm = gm.take(keep)
+            red = evaluate(gm)
+            errs = singularities(gm, red)
+            keep2 = [j for j, e in enumerate(errs) if e is None]
+            for j, e in enumerate(errs):
+                if e is not None:
+                    errors[valid[keep[j]]] = f"SingularGraspError: {e}"
+            if keep2:
+                sel = [keep[j] for j in keep2]
+                batch = GraspBatch(hand, tuple(states[j] for j in sel), gm.take(keep2),
+                                   red.take(keep2))
+                index = np.array([valid[j] for j in sel], dtype=int)
+            else:
+                index = np.zeros(0, dtype=int)
+        else:
+            index = np.zeros(0, dtype=int)
+    return Analyzed(hand, batch, errors, index, time.perf_counter() - t0,
+                    gravities[0] if n else np.zeros(3))

@@ -16,16 +16,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.errors import InvalidInputError, SingularGraspError
+from planner.errors import SingularGraspError
 from planner.model.grasp import GraspState
 from planner.model.hand import Hand
 
-G0 = 9.81  # standard gravity [m/s²] used by "down"/"up"
+MATRIX_FIELDS = ("D_B", "J_CF", "M_B", "M_F", "g_B", "g_F", "E", "w_tau", "Wv_inv", "normals",
+                 "mu", "a_g")
 
 
 @dataclass(frozen=True)
 class GraspMatrices:
-    """Numbers of one configuration (planar: m = 3, c = 2).
+    """Numbers of one configuration, or of a batch (every field with a leading axis N).
+
+    Planar: m = 3, c = 2; spatial: m = 6, c = 3.
 
     Attributes
     ----------
@@ -38,7 +41,7 @@ class GraspMatrices:
     E: (c n × k) internal-force basis (30), unit columns [e; −e] along contact pairs.
     w_tau: (n_q,) diagonal of W_τ: joint torque limits after the gear [N·m].
     Wv_inv: (m × m) W_v̇⁻¹ (28).
-    normals: (n, c) inward contact normals; mu: friction coefficient.
+    normals: (n, c) inward contact normals; mu: the spec's friction coefficient [-].
     a_g: gravity acceleration vector [m/s²] (world, 3 components).
     """
 
@@ -52,61 +55,55 @@ class GraspMatrices:
     w_tau: np.ndarray
     Wv_inv: np.ndarray
     normals: np.ndarray
-    mu: float
+    mu: float | np.ndarray
     a_g: np.ndarray
 
     @property
+    def batched(self) -> bool:
+        return self.D_B.ndim == 3
+
+    def __len__(self) -> int:
+        return self.D_B.shape[0] if self.batched else 1
+
+    @property
     def m(self) -> int:
-        return self.D_B.shape[1]
+        return self.D_B.shape[-1]
 
     @property
     def c(self) -> int:
-        return self.normals.shape[1]
+        return self.normals.shape[-1]
 
     @property
     def n_contacts(self) -> int:
-        return self.normals.shape[0]
+        return self.normals.shape[-2]
 
     @property
     def k(self) -> int:
-        return self.E.shape[1]
+        return self.E.shape[-1]
 
     @property
     def n_q(self) -> int:
-        return self.J_CF.shape[1]
+        return self.J_CF.shape[-1]
 
+    @staticmethod
+    def stack(items: list[GraspMatrices]) -> GraspMatrices:
+        """One batch from single configurations (same hand structure)."""
+        return GraspMatrices(**{f: np.stack([np.asarray(getattr(g, f), dtype=float)
+                                             for g in items]) for f in MATRIX_FIELDS})
 
-def parse_gravity(gravity, hand: Hand) -> np.ndarray:
-    """'none' | 'down' | 'up' | (gx, gy[, gz]) → gravity acceleration vector [m/s²] (3,).
+    def at(self, j: int) -> GraspMatrices:
+        """Configuration j of a batch, as a single configuration."""
+        vals = {f: getattr(self, f)[j] for f in MATRIX_FIELDS}
+        vals["mu"] = float(vals["mu"])
+        return GraspMatrices(**vals)
 
-    "down" is −9.81 m/s² along the spec's ``up`` axis, "up" the inverted gravity.
-    """
-    up = np.asarray(hand.spec.up)
-    if isinstance(gravity, str):
-        g = gravity.strip().lower()
-        if g == "none":
-            return np.zeros(3)
-        if g == "down":
-            return -G0 * up + 0.0
-        if g == "up":
-            return G0 * up + 0.0
-        try:
-            gravity = [float(x) for x in g.split(",")]
-        except ValueError:
-            raise InvalidInputError(
-                f"gravity must be none, down, up or gx,gy[,gz] in m/s², got {gravity!r}"
-            ) from None
-    v = np.asarray(gravity, dtype=float).reshape(-1)
-    if v.size == 2 and hand.spec.planar:
-        v = np.append(v, 0.0)
-    if v.size != 3 or not np.all(np.isfinite(v)):
-        raise InvalidInputError(
-            f"gravity vector must have {'2 or 3' if hand.spec.planar else '3'} finite "
-            f"components in m/s², got {v.tolist()}"
-        )
-    if hand.spec.planar and abs(v[2]) > 0:
-        raise InvalidInputError("a planar hand takes gravity in its x-y plane; set gz = 0")
-    return v + 0.0  # no negative zeros in output
+    def take(self, idx) -> GraspMatrices:
+        """The sub-batch of configurations ``idx``."""
+        return GraspMatrices(**{f: getattr(self, f)[idx] for f in MATRIX_FIELDS})
+
+    def as_batch(self) -> GraspMatrices:
+        """These matrices with a leading batch axis (a batch of one if single)."""
+        return self if self.batched else GraspMatrices.stack([self])
 
 
 def internal_force_basis(contacts: np.ndarray) -> np.ndarray:

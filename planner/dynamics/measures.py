@@ -17,14 +17,14 @@ s is clamped to 0, so w_G = 0, η = ∞ and w̄_G = 0 — never NaN.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cache
 
 import casadi as ca
 import numpy as np
 
-from planner.errors import SingularGraspError
-from planner.dynamics.reduction import RCOND_SINGULAR, Reduction, _rcond
+from planner.dynamics.reduction import Reduction
+from planner.kernels import BatchFunction
 
 OUTPUTS = ("s", "norm2", "Gamma_G", "w_G", "w_G0", "b", "eta", "xi", "w_bar", "P", "N", "Q0")
 
@@ -52,63 +52,71 @@ def measures_function(m: int, nq: int, k: int) -> ca.Function:
     xi = ca.if_else(eta <= 1, 1 - eta, 0)  # (55)
     w_bar = xi * w_G  # (54)
     outs = [s, norm2, s * Gamma_B @ N, w_G, w_G0, b, eta, xi, w_bar, P, N, Q0]
-    return ca.Function("measures", [Gamma_B, Gamma_F, b_g, f_I], outs,
+    return ca.Function(f"measures_{m}_{nq}_{k}", [Gamma_B, Gamma_F, b_g, f_I], outs,
                        ["Gamma_B", "Gamma_F", "b_g", "f_I"], list(OUTPUTS))
+
+
+SCALARS = ("s", "norm2", "w_G", "w_G0", "eta", "xi", "w_bar")
+
+
+@cache
+def _measures_kernel(m: int, nq: int, k: int) -> BatchFunction:
+    return BatchFunction(measures_function(m, nq, k), vectors=("b",), scalars=SCALARS)
+
+
 
 
 @dataclass(frozen=True)
 class Measures:
-    """Measures at one internal force f_I (the part realized by the torques, [N]).
+    """Measures at the internal force f_I (the part realized by the torques, [N]); at one
+    configuration (floats and matrices) or a batch (leading axis N).
 
     Attributes: s [-], norm2 = ‖Γ_F⁺ f_I‖² [-], Gamma_G (m × n_q), w_G [-], w_G0 = w_G at
     f_I = 0, b (m,) centre, eta [-], xi [-], w_bar [-], P = Γ_F⁺, N = I − Γ_F⁺ Γ_F,
     Q0 = Γ_B N Γ_Bᵀ.
     """
 
-    s: float
-    norm2: float
+    s: float | np.ndarray
+    norm2: float | np.ndarray
     Gamma_G: np.ndarray
-    w_G: float
-    w_G0: float
+    w_G: float | np.ndarray
+    w_G0: float | np.ndarray
     b: np.ndarray
-    eta: float
-    xi: float
-    w_bar: float
+    eta: float | np.ndarray
+    xi: float | np.ndarray
+    w_bar: float | np.ndarray
     P: np.ndarray
     N: np.ndarray
     Q0: np.ndarray
 
     @property
-    def realizable(self) -> bool:
+    def realizable(self):
         """True when (45) holds strictly: the torques can realize f_I with slack."""
         return self.norm2 < 1.0
 
     @property
-    def omnidirectional(self) -> bool:
+    def omnidirectional(self):
         """η < 1 (53): the object can be accelerated in every direction."""
-        return bool(self.eta < 1.0)
+        return self.eta < 1.0
+
+    def at(self, j: int) -> Measures:
+        vals = {f.name: getattr(self, f.name)[j] for f in fields(self)}
+        for name in SCALARS:
+            vals[name] = float(vals[name])
+        return Measures(**vals)
+
+
+def measures_batch(red: Reduction, f_I: np.ndarray) -> Measures:
+    """(37)–(55) over a batch: ``red`` batched (N configurations), f_I (N, k) [N]."""
+    m, nq = red.Gamma_B.shape[-2:]
+    k = red.Gamma_F.shape[-2]
+    out = _measures_kernel(m, nq, k)(red.Gamma_B, red.Gamma_F, red.b_g,
+                                     np.asarray(f_I, dtype=float).reshape(-1, k))
+    return Measures(**dict(zip(OUTPUTS, out, strict=True)))
 
 
 def measures(red: Reduction, f_I) -> Measures:
-    """Evaluate (37)–(55) at internal force f_I [N] (torque-realized part, length k)."""
-    m, nq = red.Gamma_B.shape
-    k = red.Gamma_F.shape[0]
-    f_I = np.asarray(f_I, dtype=float).reshape(k)
-    out = measures_function(m, nq, k)(red.Gamma_B, red.Gamma_F, red.b_g, f_I)
-    vals = {}
-    for name, v in zip(OUTPUTS, out, strict=True):
-        a = np.array(v)
-        if a.size == 1 and name not in ("Gamma_G", "P", "N", "Q0"):
-            vals[name] = float(a.item())
-        elif name == "b":
-            vals[name] = a.reshape(-1)
-        else:
-            vals[name] = a
-    res = Measures(**vals)
-    rc = _rcond(res.Q0)
-    if rc < RCOND_SINGULAR:
-        raise SingularGraspError(
-            f"singular grasp: Γ_B N Γ_Bᵀ is rank deficient (rcond {rc:.2e}): the hand cannot "
-            "accelerate the object in every direction; choose another object pose",
-            "Gamma_B N Gamma_B^T", 1 / rc if rc > 0 else float("inf"))
-    return res
+    """Evaluate (37)–(55) at one configuration at internal force f_I [N] (length k)."""
+    k = red.Gamma_F.shape[-2]
+    f = np.asarray(f_I, dtype=float).reshape(1, k)
+    return measures_batch(red.as_batch(), f).at(0)

@@ -1,7 +1,6 @@
 """Dynamics reduction (20)–(36) as a symbolic CasADi graph, with the signs of METHOD.md.
 
-The graph takes the numerical matrices of :class:`~planner.dynamics.GraspMatrices` as
-inputs and returns
+The graph takes the numbers of :class:`~planner.dynamics.matrices.GraspMatrices` and returns
 
 * M̃ = (D_B M_B⁻¹ D_Bᵀ + J_CF M_F⁻¹ J_CFᵀ)⁻¹                       (21)
 * H_B = −M̃ D_B M_B⁻¹,  H_F = +M̃ J_CF M_F⁻¹       (22, signs corrected)
@@ -12,15 +11,18 @@ inputs and returns
 * b_g = W_v̇⁻¹ v̇_Bg (gravity part of the ellipsoid centre), and H_F W_τ.
 
 Pseudoinverses are written for the full-rank shapes the method guarantees at non-singular
-grasps: E⁺ = (EᵀE)⁻¹Eᵀ, (D_Bᵀ)⁺ = D_B (D_BᵀD_B)⁻¹.  Rank deficiency is detected numerically
-before the graph is evaluated (:func:`check_regular`), never inverted.
+grasps: E⁺ = (EᵀE)⁻¹Eᵀ, (D_Bᵀ)⁺ = D_B (D_BᵀD_B)⁻¹.  Rank deficiency is detected
+numerically, never inverted: :func:`singularities` runs every check of
+:data:`REGULARITY_CHECKS` on a batch (a single configuration is a batch of one) and names
+the matrix, its reciprocal condition number and what to change.
 
-One SX function per dimension tuple (c n, m, n_q, k) is built once and cached.
+One SX function per dimension tuple (c n, m, n_q, k) is built once, compiled once
+(:mod:`planner.kernels`) and evaluated over whole batches.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cache
 
 import casadi as ca
@@ -28,12 +30,24 @@ import numpy as np
 
 from planner.dynamics.matrices import GraspMatrices
 from planner.errors import SingularGraspError
+from planner.kernels import BatchFunction
 
 INPUTS = ("D_B", "J_CF", "M_B", "M_F", "g_B", "g_F", "E", "w_tau", "Wv_inv")
 OUTPUTS = ("M_tilde", "H_B", "H_F", "G_BB", "G_BF", "Gamma_B", "Gamma_F",
            "vdot_Bg", "f_Cg", "f_Ig", "b_g", "HFW", "Pi")
 
 RCOND_SINGULAR = 1e-10  # reciprocal condition number below which a grasp is singular
+
+# (name, hint) of every matrix the method inverts, in the order they are checked
+REGULARITY_CHECKS = (
+    ("M_F", "the finger inertia matrix is singular (massless links without armature?)"),
+    ("D_B^T D_B", "the contacts cannot resist every object wrench (point contacts need at "
+                  "least 2 planar / 3 spatial non-collinear contacts)"),
+    ("E^T E", "the internal-force basis is degenerate (coincident contacts)"),
+    ("M_tilde^-1", "the contact constraints are dependent"),
+    ("Gamma_F Gamma_F^T", "the torques cannot set every internal force"),
+    ("Gamma_B N Gamma_B^T", "the hand cannot accelerate the object in every direction"),
+)
 
 
 @cache
@@ -66,13 +80,20 @@ def reduction_function(cn: int, m: int, nq: int, k: int) -> ca.Function:
     f_Ig = E_pinv @ Pi @ f_Cg  # (36)
     b_g = Wv_inv @ vdot_Bg
     outs = [Mt, H_B, H_F, G_BB, G_BF, Gamma_B, Gamma_F, vdot_Bg, f_Cg, f_Ig, b_g, H_F @ W, Pi]
-    return ca.Function("reduction", [D_B, J, M_B, M_F, g_B, g_F, E, w_tau, Wv_inv], outs,
+    return ca.Function(f"reduction_{cn}_{m}_{nq}_{k}",
+                       [D_B, J, M_B, M_F, g_B, g_F, E, w_tau, Wv_inv], outs,
                        list(INPUTS), list(OUTPUTS))
+
+
+@cache
+def _reduction_kernel(cn: int, m: int, nq: int, k: int) -> BatchFunction:
+    return BatchFunction(reduction_function(cn, m, nq, k),
+                         vectors=("vdot_Bg", "f_Cg", "f_Ig", "b_g"))
 
 
 @dataclass(frozen=True)
 class Reduction:
-    """Numerical values of the reduction at one configuration (see module docstring).
+    """Values of the reduction at one configuration, or at a batch (leading axis N).
 
     Units: H_F [1/m] (N per N·m), Γ_B [√kg·m/s² per unit torque], Γ_F [N], f_Cg, f_Ig [N],
     b_g in normalized acceleration units (W_v̇⁻¹ v̇).
@@ -92,57 +113,100 @@ class Reduction:
     HFW: np.ndarray
     Pi: np.ndarray
 
+    @property
+    def batched(self) -> bool:
+        return self.Gamma_B.ndim == 3
 
-def _rcond(A: np.ndarray) -> float:
+    def at(self, j: int) -> Reduction:
+        return Reduction(**{f.name: getattr(self, f.name)[j] for f in fields(self)})
+
+    def take(self, idx) -> Reduction:
+        return Reduction(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
+
+    def as_batch(self) -> Reduction:
+        """This reduction with a leading batch axis (a batch of one if single)."""
+        if self.batched:
+            return self
+        return Reduction(**{f.name: np.asarray(getattr(self, f.name))[None]
+                            for f in fields(self)})
+
+
+def rcond(A: np.ndarray) -> np.ndarray:
+    """Reciprocal condition numbers σ_min/σ_max of a stack of matrices (0 for A = 0)."""
     s = np.linalg.svd(A, compute_uv=False)
-    return float(s[-1] / s[0]) if s[0] > 0 else 0.0
+    top = s[..., 0]
+    return np.where(top > 0, s[..., -1] / np.where(top > 0, top, 1.0), 0.0)
 
 
-def check_regular(gm: GraspMatrices) -> None:
-    """Raise :class:`SingularGraspError` if a matrix the reduction inverts is singular."""
-    checks = {
-        "M_F": gm.M_F,
-        "D_B^T D_B": gm.D_B.T @ gm.D_B,
-        "E^T E": gm.E.T @ gm.E,
-    }
-    hints = {"D_B^T D_B": "the contacts cannot resist every object wrench (point contacts "
-                          "need at least 2 planar / 3 spatial non-collinear contacts)",
-             "M_F": "the finger inertia matrix is singular (massless links without "
-                    "armature?)",
-             "E^T E": "the internal-force basis is degenerate (coincident contacts)"}
-    for name, A in checks.items():
-        rc = _rcond(A)
-        if rc < RCOND_SINGULAR:
-            raise SingularGraspError(
-                f"singular grasp: {name} is rank deficient (rcond {rc:.2e}): {hints[name]}; "
-                "choose another object pose or contact set", name,
-                1 / rc if rc > 0 else float("inf"))
-    Minv_F = np.linalg.inv(gm.M_F)
-    A = gm.D_B @ np.linalg.solve(gm.M_B, gm.D_B.T) + gm.J_CF @ Minv_F @ gm.J_CF.T
-    rc = _rcond(A)
-    if rc < RCOND_SINGULAR:
-        raise SingularGraspError(
-            f"singular grasp: M̃⁻¹ is rank deficient (rcond {rc:.2e})", "M_tilde^-1",
-            1 / rc if rc > 0 else float("inf"))
+def _error(name: str, hint: str, rc: float) -> SingularGraspError:
+    return SingularGraspError(
+        f"singular grasp: {name} is rank deficient (rcond {rc:.2e}): {hint}; choose another "
+        "object pose or contact set", name, 1 / rc if rc > 0 else float("inf"))
+
+
+def singularities(gm: GraspMatrices, red: Reduction | None = None
+                  ) -> list[SingularGraspError | None]:
+    """Every regularity check of :data:`REGULARITY_CHECKS` over a batch (or one
+    configuration): the first failing check per configuration, or None.  Without ``red``
+    only the checks before the reduction run (what must hold to evaluate it)."""
+    b = gm.as_batch()
+    n = len(b)
+    out: list[SingularGraspError | None] = [None] * n
+    hints = dict(REGULARITY_CHECKS)
+    T = lambda A: np.swapaxes(A, -1, -2)  # noqa: E731
+
+    def record(name: str, A: np.ndarray) -> None:
+        rc = rcond(A)
+        for j in np.flatnonzero(rc < RCOND_SINGULAR):
+            if out[j] is None:
+                out[j] = _error(name, hints[name], float(rc[j]))
+
+    record("M_F", b.M_F)
+    record("D_B^T D_B", T(b.D_B) @ b.D_B)
+    record("E^T E", T(b.E) @ b.E)
+    ok = np.array([e is None for e in out])
+    if ok.any():
+        Minv_F = np.full_like(b.M_F, np.nan)
+        Minv_F[ok] = np.linalg.inv(b.M_F[ok])
+        Mt_inv = b.D_B @ np.linalg.solve(np.where(ok[:, None, None], b.M_B, np.eye(gm.m)),
+                                         T(b.D_B)) + b.J_CF @ Minv_F @ T(b.J_CF)
+        rc = np.zeros(n)
+        rc[ok] = rcond(Mt_inv[ok])
+        for j in np.flatnonzero(ok & (rc < RCOND_SINGULAR)):
+            out[j] = _error("M_tilde^-1", hints["M_tilde^-1"], float(rc[j]))
+    if red is not None:
+        r = red.as_batch()
+        GF, GB = r.Gamma_F, r.Gamma_B
+        record("Gamma_F Gamma_F^T", GF @ T(GF))
+        ok = np.array([e is None for e in out])
+        if ok.any():
+            P = T(GF[ok]) @ np.linalg.inv(GF[ok] @ T(GF[ok]))
+            Nm = np.eye(GF.shape[-1]) - P @ GF[ok]
+            rc = np.zeros(n)
+            rc[ok] = rcond(GB[ok] @ Nm @ T(GB[ok]))
+            for j in np.flatnonzero(ok & (rc < RCOND_SINGULAR)):
+                out[j] = _error("Gamma_B N Gamma_B^T", hints["Gamma_B N Gamma_B^T"],
+                                float(rc[j]))
+    return out
+
+
+def evaluate(gm: GraspMatrices) -> Reduction:
+    """Evaluate the reduction graph (batched or single); no regularity checks."""
+    b = gm.as_batch()
+    kern = _reduction_kernel(b.D_B.shape[-2], b.m, b.n_q, b.k)
+    outs = kern(*[getattr(b, name) for name in INPUTS])
+    red = Reduction(**dict(zip(OUTPUTS, outs, strict=True)))
+    return red if gm.batched else red.at(0)
 
 
 def reduce(gm: GraspMatrices) -> Reduction:
-    """Evaluate the reduction graph at one configuration (after :func:`check_regular`)."""
-    check_regular(gm)
-    cn, m = gm.D_B.shape
-    f = reduction_function(cn, m, gm.n_q, gm.k)
-    res = f(gm.D_B, gm.J_CF, gm.M_B, gm.M_F, gm.g_B, gm.g_F, gm.E, gm.w_tau, gm.Wv_inv)
-    vals = {}
-    for name, v in zip(OUTPUTS, res, strict=True):
-        a = np.array(v)
-        vals[name] = a.reshape(-1) if a.shape[1] == 1 and name in (
-            "vdot_Bg", "f_Cg", "f_Ig", "b_g") else a
-    red = Reduction(**vals)
-    for name, A in (("Gamma_F Gamma_F^T", red.Gamma_F @ red.Gamma_F.T),):
-        rc = _rcond(A)
-        if rc < RCOND_SINGULAR:
-            raise SingularGraspError(
-                f"singular grasp: {name} is rank deficient (rcond {rc:.2e}): the torques "
-                "cannot set every internal force; choose another object pose", name,
-                1 / rc if rc > 0 else float("inf"))
+    """The reduction at one configuration; raises :class:`SingularGraspError` first if a
+    matrix it inverts (or one the measures invert) is rank deficient."""
+    err = singularities(gm)[0]
+    if err is not None:
+        raise err
+    red = evaluate(gm)
+    err = singularities(gm, red)[0]
+    if err is not None:
+        raise err
     return red

@@ -18,6 +18,7 @@ import numpy as np
 
 from planner.errors import InvalidInputError, JointLimitError, UnreachablePoseError
 from planner.model.hand import Hand
+from planner.model.rotations import rotation_from
 
 # face → (centre in object frame as multiples of (w/2, h/2), inward normal in object frame)
 _FACES = {
@@ -155,15 +156,17 @@ def planar_ik(hand: Hand, finger: int, target: np.ndarray) -> np.ndarray:
     return np.clip(q, lo, hi)
 
 
-def grasp_state(hand: Hand, position, angle=None) -> GraspState:
+def grasp_state(hand: Hand, position, angle=None, seed=None) -> GraspState:
     """Full grasp state for an object pose (contacts by the spec's rule, then IK).
 
     Planar hands: ``position`` (2,), ``angle`` [rad] or None (contact rule).  Spatial
     hands: ``position`` (3,), ``angle`` = orientation as a 3 × 3 matrix, roll-pitch-yaw
     (3,) [rad] or quaternion (x, y, z, w), None for the spec's default orientation.
+    ``seed``: spatial hands, joint angles (spec order) the inverse kinematics tries first,
+    e.g. a neighbouring pose's solution along a map.
     """
     if not hand.spec.planar:
-        return spatial_grasp_state(hand, position, angle)
+        return spatial_grasp_state(hand, position, angle, seed)
     contacts, normals, angle = object_contacts(hand, position, angle)
     pads = contacts - normals * np.array([[f.pad_radius] for f in hand.spec.fingers])
     q = np.concatenate([planar_ik(hand, i, pads[i]) for i in range(hand.n_fingers)])
@@ -173,34 +176,6 @@ def grasp_state(hand: Hand, position, angle=None) -> GraspState:
 # ---------------------------------------------------------------------- spatial hands
 _FACES_3D = {f: (np.eye(3)[i // 2] * (1 if f[0] == "+" else -1))
              for i, f in enumerate(("+x", "-x", "+y", "-y", "+z", "-z"))}
-
-
-def rotation_from(orientation) -> np.ndarray:
-    """3 × 3 matrix, roll-pitch-yaw [rad] (3,) or unit quaternion (x, y, z, w) → R."""
-    from planner.model.urdf import _rpy_matrix
-
-    o = np.asarray(orientation, dtype=float)
-    if not np.all(np.isfinite(o)):
-        raise InvalidInputError(f"object orientation must be finite, got {o.tolist()}")
-    if o.shape == (3, 3):
-        if not np.allclose(o.T @ o, np.eye(3), atol=1e-9) or np.linalg.det(o) < 0:
-            raise InvalidInputError("object orientation matrix is not a rotation")
-        return o
-    o = o.reshape(-1)
-    if o.size == 3:
-        return _rpy_matrix(o)
-    if o.size == 4:
-        n = np.linalg.norm(o)
-        if n < 1e-12:
-            raise InvalidInputError("object orientation quaternion is zero")
-        x, y, z, w = o / n
-        return np.array([
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    raise InvalidInputError(
-        f"object orientation must be roll-pitch-yaw (3 numbers) or a quaternion x y z w "
-        f"(4 numbers), got {o.size} numbers")
 
 
 def spatial_contacts(hand: Hand, position, orientation=None):
@@ -223,7 +198,7 @@ def spatial_contacts(hand: Hand, position, orientation=None):
 
 
 def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
-               tol: float = 1e-11, max_iter: int = 100) -> tuple[np.ndarray, float]:
+               tol: float = 1e-11, max_iter: int = 100, seed=None) -> tuple[np.ndarray, float]:
     """Joint angles of one finger placing its pad centre at ``target`` [m].
 
     Damped least squares (Levenberg–Marquardt) on the pad position with the joint
@@ -237,11 +212,13 @@ def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
     lo_f = np.where(np.isfinite(lo), lo, -np.pi)
     hi_f = np.where(np.isfinite(hi), hi, np.pi)
     seeds = []
+    if seed is not None:
+        seeds.append(np.clip(np.asarray(seed, dtype=float), lo_f, hi_f))
     if f.seed is not None:
         seeds.append(np.clip(np.asarray(f.seed), lo_f, hi_f))
     seeds.append(0.5 * (lo_f + hi_f))
     rng = np.random.default_rng(1000 + finger)
-    while len(seeds) < hand.spec.ik_seeds:
+    while len(seeds) < hand.spec.ik_seeds + (seed is not None):
         seeds.append(rng.uniform(lo_f, hi_f))
     q = q_other.copy()
     best = (np.inf, None)
@@ -269,13 +246,15 @@ def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
         f"error {best[0] * 1000:.3g} mm over {len(seeds)} seeds; move or turn the object")
 
 
-def spatial_grasp_state(hand: Hand, position, orientation=None) -> GraspState:
+def spatial_grasp_state(hand: Hand, position, orientation=None, seed=None) -> GraspState:
     contacts, normals, R = spatial_contacts(hand, position, orientation)
     pads = contacts - normals * np.array([[f.pad_radius] for f in hand.spec.fingers])
     q = np.zeros(hand.n_joints)
     worst = 0.0
     for i in range(hand.n_fingers):
-        qi, err = spatial_ik(hand, i, pads[i], q)
+        sl = hand.finger_slices[i]
+        qi, err = spatial_ik(hand, i, pads[i], q, seed=None if seed is None else
+                             np.asarray(seed, dtype=float)[sl])
         q[hand.finger_slices[i]] = qi
         worst = max(worst, err)
     # one final check with every finger placed (fingers are independent chains)

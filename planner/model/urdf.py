@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner.model.rotations import matrix_rpy, rpy_matrix
+
 
 @dataclass(frozen=True)
 class PlanarFingerGeometry:
@@ -77,29 +79,6 @@ def deg(x: float) -> float:
     return math.radians(x)
 
 
-def _rpy_matrix(rpy) -> np.ndarray:
-    """URDF roll-pitch-yaw [rad] → rotation matrix R = Rz(y) Ry(p) Rx(r)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
-                              math.cos(y), math.sin(y))
-    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
-
-
-def _matrix_rpy(R) -> tuple[float, float, float]:
-    """URDF roll-pitch-yaw of a rotation matrix (R = Rz(y) Ry(p) Rx(r))."""
-    p = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    if abs(math.cos(p)) > 1e-9:
-        r = math.atan2(R[2, 1], R[2, 2])
-        y = math.atan2(R[1, 0], R[0, 0])
-    else:  # gimbal lock: put everything in yaw
-        r = 0.0
-        y = math.atan2(-R[0, 1], R[1, 1])
-    return r, p, y
-
-
 def compose_urdf(parts, base_xyz=(0.0, 0.0, 0.0), base_rpy=(0.0, 0.0, 0.0),
                  name: str = "dmgrasp_hand") -> str:
     """One URDF text from several URDF files placed in a common base.
@@ -111,7 +90,7 @@ def compose_urdf(parts, base_xyz=(0.0, 0.0, 0.0), base_rpy=(0.0, 0.0, 0.0),
     """
     robot = ET.Element("robot", {"name": name})
     ET.SubElement(robot, "link", {"name": "hand_base"})
-    Rb = _rpy_matrix(base_rpy)
+    Rb = rpy_matrix(base_rpy)
     pb = np.asarray(base_xyz, dtype=float)
     for part in parts:
         tree = ET.parse(part.path)
@@ -135,9 +114,9 @@ def compose_urdf(parts, base_xyz=(0.0, 0.0, 0.0), base_rpy=(0.0, 0.0, 0.0),
                 mimic.set("joint", pre + mimic.get("joint"))
             robot.append(joint)
         # placement of the part root in the world: base ∘ part
-        R = Rb @ _rpy_matrix(part.rpy)
+        R = Rb @ rpy_matrix(part.rpy)
         p = pb + Rb @ np.asarray(part.xyz, dtype=float)
-        rpy = _matrix_rpy(R)
+        rpy = matrix_rpy(R)
         j = ET.SubElement(robot, "joint", {"name": f"{pre}hand_base_joint", "type": "fixed"})
         ET.SubElement(j, "parent", {"link": "hand_base"})
         ET.SubElement(j, "child", {"link": pre + roots[0]})

@@ -1,201 +1,483 @@
 """Full-space optimal internal force: maximize w̄_G over all of ℝᵏ (this project's method).
 
-Pipeline at one configuration (:func:`full_search`):
+One algorithm for a batch of configurations (:func:`full_results`); one configuration is a
+batch of one (:func:`full_search`).  Per configuration:
 
-1. **Data**: the NLP parameter vector p from the reduction (:mod:`planner.nlp`).
-2. **Feasible starts**: the basis-search solution; the midpoints of every feasible interval
-   on lines through the internal-force space (the basis direction, the coordinate axes,
-   and a few fixed pseudo-random directions); a warm start if given; and, if none is
-   feasible, a conservative point of a convex QP (OSQP through qpsolvers: with s ≤ 1 the
-   polyhedron α_j + β_jᵀ f ≥ κ_j + δ lies inside the exact feasible set) or the
-   maximizer of the smallest margin (phase-1 NLP).  No feasible point at all → ``infeasible``
-   with the best margin reached.
-3. **Local solves** from the best starts with IPOPT (reference) or CasADi's sqpmethod
-   (fast path, IPOPT when its result does not verify).
-4. **Verification** of every candidate, starts included, by the independent path: measures
-   graph + ellipsoid friction test + norm constraint (violations ≤ 1e-9).  The best
-   verified candidate is returned; a solver result that does not verify is never reported.
-5. If the best w̄_G is 0 (η ≥ 1 on every verified candidate) the problem is re-solved for
-   minimal η: status ``omnidirectional-unreachable``, w̄_G = 0.
-6. Spatial grasps: the NLP sees each circular cone through a polyhedral outer
-   approximation (:func:`planner.friction.face_directions`).  An exchange loop adds the
-   exact test's worst directions at the pass's solution and backs the faces off by the
-   remaining gap until the faces are exact there (or 12 passes); the best verified result
-   over the passes is returned.
+1. **Problem data**: the NLP parameters (:mod:`planner.search.problem`) with the effective
+   μ and the minimum margin folded in once.
+2. **Feasible starts**: the basis-search point (exact); the midpoints and left ends of every
+   feasible interval on lines through the internal-force space (the basis direction, the
+   coordinate axes, ``n_random_directions`` fixed pseudo-random directions), found in
+   closed form with the exact planar faces or, for spatial hands, the inner polyhedral
+   cones (feasible for them ⇒ exactly feasible); a warm start if given.  Where none
+   exists: a conservative point of a convex QP (OSQP through qpsolvers: with s ≤ 1 the
+   polyhedron α + βf ≥ κ lies inside the feasible set), else phase 1 (IPOPT, the largest
+   common margin) from the best sampled points; no feasible point → ``infeasible`` with
+   the margins of the best point reached.
+3. **Local solves** from the ``n_starts`` best distinct starts, all configurations in one
+   solver call per objective (:mod:`planner.search.solvers`).  For w̄_G, starts with η ≥ 1
+   first minimize η, then maximize w̄_G from the points that reached η < 1.
+4. **Certificates**: every solver point's KKT residual from its multipliers
+   (:func:`planner.search.nlp.kkt_residual`) and its exact friction margins and norm; a
+   configuration whose best value no certified solver point confirms is solved again by
+   IPOPT (the reference) from the same starts when another solver was used.
+5. **Choice**: the best verified candidate; if w̄_G = 0 on all of them (η ≥ 1 everywhere
+   reached), the smallest η: ``omnidirectional-unreachable``.  The result is rebuilt and
+   re-verified by :func:`planner.search.result.build_results`.
+6. Optionally (maps) a neighbour pass: each configuration also starts from the previous
+   configuration's choice when that is feasible and better here.
 
-Statuses: ``optimal`` (a solver converged to the returned, verified point),
-``fallback`` (solvers failed or did not improve; the best verified start is returned),
-``omnidirectional-unreachable``, ``infeasible``, ``singular`` (raised by the analysis as
-:class:`~planner.errors.SingularGraspError`), ``solver-failed`` (feasible starts exist but
-none verified — should not happen; reported rather than hidden).
+Statuses: see :mod:`planner.search.result`.
 """
 
 from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from planner.analysis import GraspAnalysis
-from planner.search.basis import MAX_EXCHANGE, DirectionExchange, LineMargins, basis_line, result_at
-from planner.errors import InvalidInputError
-from planner.search.nlp import (
-    EPS_NORM,
-    OBJECTIVES,
-    FaceData,
-    Layout,
-    bounds,
-    face_data,
-    ipopt_solver,
-    kkt_residual_of,
-    layout_of,
-    sqp_solver,
-)
-from planner.search.result import SolveResult
+from planner.options import SearchOptions, parse_vector
+from planner.search import solvers
+from planner.search.basis import basis_points
+from planner.search.lines import Lines, chunked
+from planner.search.nlp import kkt_residual, nlp
+from planner.search.problem import EPS_NORM, ProblemData
+from planner.search.result import VERIFY_TOL, SolveResult, build_results
+from planner.search.solvers.ipm import interior_starts
 
-VERIFY_TOL = 1e-9
 KKT_TOL = 1e-6  # ‖∇L‖∞ of a certified solver point
-SOLVER_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "SUCCESS")
+TIE = 1e-7  # relative: a certified point within this of the best value confirms it
+START_BISECT = 24  # bisection steps polishing the interval ends of the line starts
+MAX_PASSES = 3  # spatial: solves with refreshed tangency points when one was untracked
+N_PHASE1_STARTS = 3
 
 
 @dataclass
-class Candidate:
-    f: np.ndarray
-    origin: str  # "basis", "line", "warm", "qp", "phase1", "ipopt", "sqpmethod"
-    converged: bool = False
-    iterations: int = 0
-    lam_g: np.ndarray | None = None
-    value: float = -np.inf  # objective to maximize (w̄_G, w_G or −η)
-    verified: bool = False
-    stats: dict = field(default_factory=dict)
-    kkt: float = float("nan")
+class Pool:
+    """Candidate points of every configuration: F (N, C, k), their value to maximize under
+    the objective and η, verification flags, and the certified solver points."""
+
+    F: np.ndarray
+    value: np.ndarray
+    eta: np.ndarray
+    ok: np.ndarray
+    certified: np.ndarray  # solver point with KKT ≤ KKT_TOL (and which objective)
+    objective: np.ndarray  # "start" | "wbar" | "wG" | "eta"
+    kkt: np.ndarray
+    iterations: np.ndarray
 
 
-def _value(fd: FaceData, f: np.ndarray, objective: str) -> float:
-    w_bar, w_G, eta = fd.w_bar_w_G_eta(f)
-    if objective == "wbar":
-        return w_bar
-    if objective == "wG":
-        return w_G
-    return -eta
-
-
-def _verify(ga: GraspAnalysis, fd: FaceData, cand: Candidate, mu: float, min_margin: float,
-            objective: str) -> None:
-    """Independent check: ellipsoid friction test, norm constraint, measures graph."""
-    f = cand.f
-    if not np.all(np.isfinite(f)):
-        cand.verified = False
-        return
-    meas = ga.measures(f)
-    margins = ga.friction_margins(f, mu=mu, meas=meas)
-    ok = meas.norm2 <= 1 - EPS_NORM + VERIFY_TOL and np.all(margins >= min_margin - VERIFY_TOL)
-    cand.verified = bool(ok)
-    if objective == "wbar":
-        cand.value = meas.w_bar
-    elif objective == "wG":
-        cand.value = meas.w_G
-    else:
-        cand.value = -meas.eta
-
-
-def _directions(k: int, d0: np.ndarray, n_random: int) -> list[np.ndarray]:
-    dirs = [d0] + [np.eye(k)[i] for i in range(k)]
+def _directions(k: int, n_random: int) -> np.ndarray:
+    dirs = [np.eye(k)[i] for i in range(k)]
     rng = np.random.default_rng(12345)  # fixed: results are repeatable
     for _ in range(n_random if k > 1 else 0):
         v = rng.normal(size=k)
         dirs.append(v / np.linalg.norm(v))
-    return dirs
+    return np.array(dirs).reshape(-1, k)
 
 
-def _line_starts(fd: FaceData, dirs: list[np.ndarray]) -> list[Candidate]:
-    out = []
-    for v in dirs:
-        t_max = float(np.sqrt((1 - EPS_NORM) / (v @ fd.R @ v)))
-        line = LineMargins(fd, np.zeros(fd.layout.k), v)
-        for a, b in line.feasible_intervals(-t_max, t_max):
-            out.append(Candidate(line.point(0.5 * (a + b)), "line"))
-            out.append(Candidate(line.point(a), "line"))
-    return out
+def _line_starts(data: ProblemData, d0: np.ndarray, n_random: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoints and left ends of the feasible intervals on lines through 0 (N, C, k),
+    NaN where a slot holds no point, and their smallest face margins (N, C) [N].  They are
+    feasible by construction (exact planar faces; inner cones for spatial hands)."""
+    N, k = len(data), data.structure.k
+    dirs = np.concatenate([d0[:, None, :], np.broadcast_to(_directions(k, n_random),
+                                                           (N, k + (n_random if k > 1 else 0), k))],
+                          axis=1)
+    L = dirs.shape[1]
+    alpha, beta, kappa = data.polyhedral_faces(inner=True)
+    R = data.values["R"]
+    out, marg = [], []
+    for sl in chunked(N, L, alpha.shape[1]):
+        Rs = R[sl]
+        v = dirs[sl]
+        t_max = np.sqrt((1 - EPS_NORM) / np.einsum("nli,nij,nlj->nl", v, Rs, v))
+        ln = Lines(alpha[sl], beta[sl], kappa[sl], Rs, np.zeros_like(v), v)
+        left, right, valid = ln.intervals(-t_max, t_max, bisect_steps=START_BISECT)
+        mid = 0.5 * (left + right)
+        t = np.concatenate([np.where(valid, mid, np.nan), np.where(valid, left, np.nan)], 2)
+        m = np.where(np.isfinite(t), ln.margin(np.nan_to_num(t)), -np.inf)
+        out.append(ln.points(t).reshape(sl.stop - sl.start, -1, k))
+        marg.append(m.reshape(sl.stop - sl.start, -1))
+    return np.concatenate(out, axis=0), np.concatenate(marg, axis=0)
 
 
-def _margin_samples(fd: FaceData, dirs: list[np.ndarray], n_best: int,
-                    n: int = 201) -> list[np.ndarray]:
-    """Points of largest smallest-margin on sampled lines (starts of the phase-1 solves)."""
-    pts, vals = [], []
-    for v in dirs:
-        t_max = float(np.sqrt((1 - EPS_NORM) / (v @ fd.R @ v)))
-        for t in np.linspace(-t_max, t_max, n):
-            f = t * v
-            pts.append(f)
-            vals.append(float(np.min(fd.face_margins(f))))
-    order = np.argsort(vals)[::-1][:max(1, n_best)]
-    return [pts[i] for i in order]
+def _feasible(data: ProblemData, F: np.ndarray, with_margin: bool = False):
+    """Exact feasibility (N, T) of candidate points F (N, T, k) (NaN rows: False), and
+    with ``with_margin`` the smallest exact margin (−∞ where not a point)."""
+    fin = np.all(np.isfinite(F), axis=-1)
+    Fz = np.where(fin[..., None], F, 0.0)
+    m = data.exact_margins(Fz).min(axis=-1)
+    n2 = data.norm2(Fz)
+    ok = fin & (m >= data.options.min_margin - VERIFY_TOL) & (n2 <= 1 - EPS_NORM + VERIFY_TOL)
+    if with_margin:
+        return ok, np.where(fin, m, -np.inf)
+    return ok
 
 
-def _qp_start(fd: FaceData, min_margin: float) -> Candidate | None:
-    """Conservative feasible point: min fᵀRf s.t. α + βf ≥ κ + δ (valid since s ≤ 1)."""
+def _qp_start(data: ProblemData, j: int) -> np.ndarray | None:
+    """Conservative feasible point of configuration j: min fᵀRf s.t. α + βf ≥ κ (s ≤ 1)."""
     try:
         from qpsolvers import solve_qp
-    except ImportError:  # qpsolvers is a core dependency; guard anyway
+    except ImportError:  # pragma: no cover - qpsolvers is a core dependency
         return None
-    G = -fd.beta
-    h = fd.alpha - fd.kappa - min_margin - 1e-9
+    alpha, beta, kappa = (x[j] for x in data.polyhedral_faces(inner=True))
+    R = data.values["R"][j]
     try:
         with warnings.catch_warnings():  # an infeasible QP is an expected outcome here
             warnings.simplefilter("ignore")
-            f = solve_qp(2 * fd.R, np.zeros(fd.layout.k), G, h, solver="osqp",
+            f = solve_qp(2 * R, np.zeros(len(R)), -beta, alpha - kappa - 1e-9, solver="osqp",
                          eps_abs=1e-10, eps_rel=1e-10, max_iter=20000)
-    except Exception:  # OSQP failure modes are reported by the verification instead
+    except Exception:  # noqa: BLE001 - OSQP failures are caught by the verification
         return None
     if f is None or not np.all(np.isfinite(f)):
         return None
-    return Candidate(np.asarray(f, dtype=float), "qp")
+    return np.asarray(f, dtype=float)
 
 
-def _solve(layout: Layout, objective: str, p: np.ndarray, x0: np.ndarray, min_margin: float,
-           solver: str) -> Candidate:
-    lbg, ubg = bounds(layout, objective, min_margin)
-    S = ipopt_solver(layout, objective) if solver == "ipopt" else sqp_solver(layout, objective)
-    sol = S(x0=x0, p=p, lbg=lbg, ubg=ubg)
-    st = S.stats()
-    status = st.get("return_status", "")
-    f = np.array(sol["x"]).reshape(-1)
-    return Candidate(f, solver, converged=status in SOLVER_OK,
-                     iterations=int(st.get("iter_count", 0)),
-                     lam_g=np.array(sol["lam_g"]).reshape(-1),
-                     stats={"return_status": status, "objective": objective})
+def _phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int,
+            solver: str) -> np.ndarray:
+    """Phase 1 for configurations ``rows``: the point of the largest common margin (the
+    margin t is a variable, so every start is strictly inside), from the
+    N_PHASE1_STARTS best sampled points of the start lines, by the search's solver (IPOPT
+    for the starts it leaves unconverged).  Returns the best point reached (N_rows, k)."""
+    st = data.structure
+    prob = nlp(st, "wG", phase1=True)
+    base = data.take(rows)
+    k = st.k
+    dirs = np.concatenate([d0[rows][:, None, :],
+                           np.broadcast_to(_directions(k, n_random),
+                                           (len(rows), k + (n_random if k > 1 else 0), k))], 1)
+    alpha, beta, kappa = base.polyhedral_faces(inner=False)
+    R = base.values["R"]
+    t_max = np.sqrt((1 - EPS_NORM) / np.einsum("nli,nij,nlj->nl", dirs, R, dirs))
+    ln = Lines(alpha, beta, kappa, R, np.zeros_like(dirs), dirs)
+    grid = np.linspace(-0.995, 0.995, 201)[None, None, :] * t_max[..., None]
+    m = ln.margin(grid).reshape(len(rows), -1)
+    pts = ln.points(grid).reshape(len(rows), -1, k)
+    order = np.argsort(-m, axis=1)[:, :N_PHASE1_STARTS]
+    M = order.shape[1]
+    cfg = np.repeat(np.arange(len(rows)), M)
+    F0 = pts[cfg, order.reshape(-1)]
+    # the convex centre problem's solution, and the same scaled toward the shell
+    fc = _centre_point(base, solver, d0[rows])
+    fc_shell = fc * np.sqrt((1 - 1e-4) / np.maximum(base.norm2(fc[:, None])[:, 0], 1e-300)
+                            )[:, None]
+    cfg = np.concatenate([cfg, np.arange(len(rows)), np.arange(len(rows))])
+    F0 = np.concatenate([F0, fc, fc_shell])
+    sub = base.take(cfg).with_angles(F0)
+    X0 = np.concatenate([F0, np.zeros((len(cfg), 1))], axis=1)
+    _, g0 = prob.fg(X0, sub.P)
+    X0[:, -1] = np.min(g0[:, :prob.n_friction], axis=1) - 1e-3
+    lbx, ubx = prob.bounds_x(sub)
+    sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
+    X = sol.x
+    if solver != "ipopt" and not sol.converged.all():
+        redo = ~sol.converged
+        alt = solvers.solve("ipopt", prob, X0[redo], sub.P[redo], lbx[redo], ubx[redo])
+        X = X.copy()
+        X[redo] = alt.x
+    cfg = np.concatenate([cfg, cfg])  # the starts stay candidates
+    F = np.concatenate([X[:, :k], F0])
+    sub = base.take(cfg)
+    n2 = sub.norm2(F[:, None])[:, 0]
+    shrink = n2 > 1 - EPS_NORM  # the shell attracts phase 1 (the ellipsoids vanish)
+    F[shrink] *= np.sqrt((1 - EPS_NORM - 1e-9) / n2[shrink])[:, None]
+    mm = np.where(np.all(np.isfinite(F), 1),
+                  sub.exact_margins(np.nan_to_num(F)[:, None])[:, 0].min(axis=-1), -np.inf)
+    best = np.full((len(rows), k), np.nan)
+    best_m = np.full(len(rows), -np.inf)
+    for i in range(len(cfg)):
+        if mm[i] > best_m[cfg[i]]:
+            best_m[cfg[i]], best[cfg[i]] = mm[i], F[i]
+    return best
 
 
-def _phase1(layout: Layout, p: np.ndarray, x0: np.ndarray) -> Candidate:
-    lbg, ubg = bounds(layout, "wG", 0.0, phase1=True)
-    S = ipopt_solver(layout, "wG", phase1=True)
-    fd = FaceData.from_p(layout, p)
-    t0 = float(np.min(fd.face_margins(x0))) if fd.norm2(x0) < 1 else -1.0
-    sol = S(x0=np.append(x0, t0 - 1e-3), p=p, lbg=lbg, ubg=ubg)
-    st = S.stats()
-    f = np.array(sol["x"]).reshape(-1)[:layout.k]
-    n2 = fd.norm2(f)
-    if n2 > 1 - EPS_NORM:  # the shell attracts phase 1 (the ellipsoids vanish there)
-        f = f * np.sqrt((1 - EPS_NORM - 1e-9) / n2)
-    return Candidate(f, "phase1", converged=st.get("return_status") in SOLVER_OK,
-                     iterations=int(st.get("iter_count", 0)))
+def _centre_point(data: ProblemData, solver: str, d0: np.ndarray) -> np.ndarray:
+    """The internal force (N, k) maximizing the smallest cone margin of the fingertip
+    ellipsoids' centres within (45) — a convex problem (the ``centre`` NLP), started half
+    way to the shell along the basis directions d0 (N, k)."""
+    st = data.structure
+    prob = nlp(st, "centre", phase1=True)
+    N, k = len(data), st.k
+    X0 = np.zeros((N, k + 1))
+    X0[:, :k] = 0.5 * d0 / np.sqrt(np.einsum("ni,nij,nj->n", d0, data.values["R"], d0))[:, None]
+    _, g0 = prob.fg(X0, data.P)
+    X0[:, -1] = np.min(g0[:, :-1], axis=1) - 1.0
+    lbx, ubx = prob.bounds_x(data)
+    sol = solvers.solve(solver, prob, X0, data.P, lbx, ubx)
+    return sol.x[:, :k]
 
 
-def kkt_residual(layout: Layout, objective: str, p: np.ndarray, cand: Candidate,
-                 min_margin: float = 0.0) -> float:
-    """KKT certificate of a solver result with its multipliers (∞: sign/complementarity
-    violated, NaN: not a solver point)."""
-    if cand.lam_g is None:
-        return float("nan")
-    return float(kkt_residual_of(layout, objective, cand.f[None], cand.lam_g[None],
-                                 p[:, None], min_margin)[0])
+def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
+                 solver: str, anchors: np.ndarray):
+    """Local solves of ``objective`` from F0 (M, k) for configurations cfg (M,):
+    (F (M, k), KKT residual (M,), iterations (M,)).  The interior-point solver starts
+    strictly inside: boundary starts move toward ``anchors`` (M, k)."""
+    k = data.structure.k
+    if len(cfg) == 0:
+        return np.zeros((0, k)), np.zeros(0), np.zeros(0, int)
+    prob = nlp(data.structure, objective)
+    base = data.take(cfg)
+    F = np.array(F0, dtype=float)
+    kkt = np.full(len(cfg), np.inf)
+    its = np.zeros(len(cfg), int)
+    todo = np.arange(len(cfg))
+    angles_at = F0
+    for _pass in range(MAX_PASSES):
+        sub = base.take(todo).with_angles(angles_at[todo])
+        X0 = sub.start_vector(F0[todo])
+        lbx, ubx = prob.bounds_x(sub)
+        if solver == "ipm":
+            X0, _ = interior_starts(prob, X0, sub.P, lbx, ubx, sub.start_vector(anchors[todo]))
+        sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
+        F[todo] = sol.x[:, :k]
+        kkt[todo] = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, sub.P, lbx, ubx)
+        its[todo] += sol.iterations
+        if not data.structure.spatial:
+            break
+        # an untracked tangency point may be violated: track the lowest ones found at the
+        # solver point and solve again from the same start
+        ok = _feasible(sub, F[todo][:, None])[:, 0]
+        bad = ~ok & np.all(np.isfinite(F[todo]), axis=1)
+        if not bad.any():
+            break
+        angles_at = F.copy()
+        todo = todo[bad]
+    return F, kkt, its
 
 
-def full_search(ga: GraspAnalysis, objective: str = "wbar", friction_safety: float = 0.0,
-                min_margin: float = 0.0, solver: str = "ipopt", n_starts: int = 3,
+def _local(data: ProblemData, cfg: np.ndarray, F0: np.ndarray, solver: str, objective: str,
+           anchors: np.ndarray):
+    """The staged local solves of one objective: [(cfg, F, KKT, iterations, objective)]."""
+    out = []
+    A = anchors[cfg]
+    if objective == "wbar":
+        eta0 = data.take(cfg).measures(F0[:, None])["eta"][:, 0]
+        omni = eta0 < 1.0
+        F1, k1, i1 = _solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
+        Fe, ke, ie = _solve_group(data, "eta", cfg[~omni], F0[~omni], solver, A[~omni])
+        reach = np.zeros(len(Fe), bool)
+        if len(Fe):
+            ce = cfg[~omni]
+            ok = _feasible(data.take(ce), Fe[:, None])[:, 0]
+            reach = ok & (data.take(ce).measures(Fe[:, None])["eta"][:, 0] < 1.0)
+        F2, k2, i2 = _solve_group(data, "wbar", cfg[~omni][reach], Fe[reach], solver,
+                                  Fe[reach])
+        out += [(cfg[omni], F1, k1, i1, "wbar"), (cfg[~omni], Fe, ke, ie, "eta"),
+                (cfg[~omni][reach], F2, k2, i2, "wbar")]
+    else:
+        F1, k1, i1 = _solve_group(data, objective, cfg, F0, solver, A)
+        out.append((cfg, F1, k1, i1, objective))
+    return out
+
+
+def _choose_starts(data, cands: np.ndarray, ok: np.ndarray, margin: np.ndarray,
+                   n_starts: int, objective: str):
+    """Up to n_starts distinct best feasible candidates per configuration (closed-form
+    values; ties: smaller η first) → (cfg, F0), and per configuration the anchor of the
+    interior-point solver: the candidate of largest smallest margin."""
+    N, C, k = cands.shape
+    Fz = np.nan_to_num(cands)
+    mz = data.measures(Fz)
+    val = np.where(ok, {"wbar": mz["w_bar"], "wG": mz["w_G"]}[objective], -np.inf)
+    eta = np.where(ok, mz["eta"], np.inf)
+    ja = np.argmax(np.where(ok, margin, -np.inf), axis=1)
+    anchors = cands[np.arange(N), ja]
+    order = np.lexsort((eta, -val), axis=1)
+    cfgs, starts = [], []
+    for j in range(N):
+        chosen: list[np.ndarray] = []
+        for c in order[j]:
+            if not ok[j, c]:
+                break
+            f = cands[j, c]
+            if all(np.abs(f - o).max() > 1e-9 for o in chosen):
+                chosen.append(f)
+            if len(chosen) == n_starts:
+                break
+        cfgs += [j] * len(chosen)
+        starts += chosen
+    return np.array(cfgs, dtype=int), np.array(starts).reshape(-1, k), anchors
+
+
+def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool = False):
+    """The full search over a batch: (F (N, k), statuses, extras, messages)."""
+    opts = data.options
+    N, k = len(data), data.structure.k
+    objective = opts.objective
+    f_basis_hat, f_basis, d0, _ = basis_points(data, directions)
+    head = [np.where(np.isnan(f_basis_hat)[:, None], np.nan, f_basis)[:, None],
+            _centre_point(data, opts.solver, d0)[:, None]]
+    if warm is not None:
+        head.append(np.asarray(warm, dtype=float).reshape(N, 1, k))
+    head = np.concatenate(head, axis=1)
+    head_ok, head_m = _feasible(data, head, with_margin=True)
+    lines, lines_m = _line_starts(data, d0, opts.n_random_directions)
+    cands = np.concatenate([head, lines], axis=1)
+    ok = np.concatenate([head_ok, np.isfinite(lines_m) & (lines_m >= 0)], axis=1)
+    margin = np.concatenate([head_m, lines_m], axis=1)
+    cfg, F0, anchors = _choose_starts(data, cands, ok, margin, opts.n_starts, objective)
+    # configurations without any feasible start: QP, then phase 1
+    none = np.flatnonzero(~ok.any(axis=1))
+    extra_F = np.full((N, k), np.nan)
+    for j in none:
+        f = _qp_start(data, int(j))
+        if f is not None and _feasible(data.take([j]), f[None, None])[0, 0]:
+            extra_F[j] = f
+    p1 = np.array([j for j in none if not np.isfinite(extra_F[j]).all()], dtype=int)
+    diag = np.full((N, k), np.nan)
+    if len(p1):
+        ph = _phase1(data, p1, d0, opts.n_random_directions, opts.solver)
+        feas = _feasible(data.take(p1), ph[:, None])[:, 0]
+        extra_F[p1[feas]] = ph[feas]
+        diag[p1] = ph
+    got = np.flatnonzero(np.all(np.isfinite(extra_F), axis=1))
+    if len(got):
+        cfg = np.concatenate([cfg, got])
+        F0 = np.concatenate([F0, extra_F[got]])
+        anchors[got] = extra_F[got]
+    has_start = np.zeros(N, bool)
+    has_start[cfg] = True
+    starts = {"cfg": cfg, "F": F0, "kkt": np.full(len(cfg), np.inf),
+              "it": np.zeros(len(cfg), int), "objective": "start", "solver": ""}
+    groups = [starts] + _run_local(data, cfg, F0, opts.solver, objective, anchors)
+    best = _collect(data, groups, objective, has_start)
+    if opts.solver != "ipopt":
+        redo = np.flatnonzero(has_start & ~best["confirmed"])
+        if len(redo):
+            sel = np.isin(cfg, redo)
+            groups += _run_local(data, cfg[sel], F0[sel], "ipopt", objective, anchors)
+            best = _collect(data, groups, objective, has_start)
+    if neighbours and N > 1:
+        prev = np.roll(best["F"], 1, axis=0)
+        prev[0] = np.nan
+        okp = _feasible(data, prev[:, None])[:, 0]
+        vp = np.where(okp, data.value(np.nan_to_num(prev)[:, None], objective)[:, 0], -np.inf)
+        better = okp & (vp > best["value"] + TIE * np.maximum(1.0, np.abs(best["value"])))
+        rows = np.flatnonzero(better)
+        if len(rows):
+            groups.append({"cfg": rows, "F": prev[rows], "kkt": np.full(len(rows), np.inf),
+                           "it": np.zeros(len(rows), int), "objective": "start",
+                           "solver": ""})
+            groups += _run_local(data, rows, prev[rows], opts.solver, objective, anchors)
+            has_start[rows] = True
+            best = _collect(data, groups, objective, has_start)
+    return _statuses(data, best, diag)
+
+
+def _run_local(data, cfg, F0, solver, objective, anchors):
+    return [{"cfg": c, "F": F, "kkt": K, "it": It, "objective": o, "solver": solver}
+            for c, F, K, It, o in _local(data, cfg, F0, solver, objective, anchors)]
+
+
+def _collect(data: ProblemData, groups: list[dict], objective: str,
+             has_start: np.ndarray) -> dict:
+    """Best verified candidate per configuration under the objective (η fallback when
+    w̄_G = 0 on all of them), and whether a certified solver point confirms it."""
+    N, k = len(data), data.structure.k
+    cfg = np.concatenate([g["cfg"] for g in groups]).astype(int)
+    F = np.concatenate([g["F"].reshape(-1, k) for g in groups])
+    kkt = np.concatenate([g["kkt"] for g in groups])
+    tag = np.concatenate([np.full(len(g["cfg"]), g["objective"], object) for g in groups])
+    solver = np.concatenate([np.full(len(g["cfg"]), g["solver"], object) for g in groups])
+    its = np.zeros(N, int)
+    for g in groups:
+        np.add.at(its, g["cfg"].astype(int), g["it"])
+    n_solves = np.bincount(cfg[tag != "start"], minlength=N)
+    M = len(cfg)
+    okF = np.zeros(M, bool)
+    meas = {"w_bar": np.zeros(M), "w_G": np.zeros(M), "eta": np.full(M, np.inf)}
+    if M:
+        sub = data.take(cfg)
+        okF = _feasible(sub, F[:, None])[:, 0]
+        mz = sub.measures(np.nan_to_num(F)[:, None])
+        meas = {key: mz[key][:, 0] for key in meas}
+    val = np.where(okF, {"wbar": meas["w_bar"], "wG": meas["w_G"]}[objective], -np.inf)
+    eta = np.where(okF, meas["eta"], np.inf)
+    best_val = np.full(N, -np.inf)
+    np.maximum.at(best_val, cfg, val)
+    use_eta = (objective == "wbar") & ~(best_val > 0.0)
+    score = np.where(use_eta[cfg], -eta, val)
+    best_score = np.full(N, -np.inf)
+    np.maximum.at(best_score, cfg, score)
+    chosen_obj = np.where(use_eta, "eta", objective)
+    pick = np.full(N, -1)
+    for i in np.argsort(-score, kind="stable"):  # best first; the first of each wins
+        if pick[cfg[i]] < 0 and okF[i]:
+            pick[cfg[i]] = i
+    certified = (tag != "start") & (kkt <= KKT_TOL) & okF & (tag == chosen_obj[cfg])
+    tie = TIE * np.maximum(1.0, np.abs(best_score[cfg]))
+    confirm = certified & (score >= best_score[cfg] - tie)
+    confirmed = np.zeros(N, bool)
+    confirmed[cfg[confirm]] = True
+    kk = np.full(N, np.inf)
+    np.minimum.at(kk, cfg[confirm], kkt[confirm])
+    by = np.full(N, "", object)
+    for i in np.flatnonzero(confirm):
+        if kkt[i] == kk[cfg[i]]:
+            by[cfg[i]] = solver[i]
+    feasible = pick >= 0
+    Fb = np.full((N, k), np.nan)
+    Fb[feasible] = F[pick[feasible]]
+    return {"F": Fb, "value": best_score, "eta": np.where(feasible, eta[pick], np.inf),
+            "feasible": feasible, "confirmed": confirmed,
+            "kkt": np.where(confirmed, kk, np.nan), "use_eta": use_eta,
+            "has_start": has_start, "iterations": its, "solver": by, "n_solver": n_solves}
+
+
+def _statuses(data: ProblemData, best: dict, diag: np.ndarray):
+    N = len(data)
+    statuses, extras, messages = [], [], []
+    F = best["F"].copy()
+    for j in range(N):
+        ex = {"iterations": int(best["iterations"][j]), "n_starts": int(best["n_solver"][j]),
+              "solver": best["solver"][j] or data.options.solver}
+        if not best["feasible"][j]:
+            if best["has_start"][j]:
+                statuses.append("solver-failed")
+                messages.append("feasible starts existed but no candidate passed the "
+                                "verification")
+            else:
+                statuses.append("infeasible")
+                margin = np.nan
+                if np.all(np.isfinite(diag[j])):
+                    F[j] = diag[j]
+                    margin = float(data.take([j]).exact_margins(diag[j][None, None]).min())
+                else:
+                    F[j] = 0.0
+                messages.append(f"no internal force satisfies friction: best smallest margin "
+                                f"{margin:.3g} N (needed ≥ {data.options.min_margin:g} N)")
+            extras.append(ex)
+            continue
+        if best["use_eta"][j] and best["eta"][j] >= 1.0:
+            status = "omnidirectional-unreachable" if best["confirmed"][j] else "fallback"
+        else:
+            status = "optimal" if best["confirmed"][j] else "fallback"
+        statuses.append(status)
+        messages.append("" if status != "fallback" else
+                        "no certified solver point confirms this value; the best verified "
+                        "candidate is returned")
+        ex["kkt_residual"] = best["kkt"][j] if best["confirmed"][j] else None
+        extras.append(ex)
+    return F, statuses, extras, messages
+
+
+def full_results(data: ProblemData, directions=None, warm=None,
+                 neighbours: bool = False) -> list[SolveResult]:
+    """:class:`SolveResult` of the full search at every configuration of ``data``."""
+    t0 = time.perf_counter()
+    F, statuses, extras, messages = full_points(data, directions, warm, neighbours)
+    elapsed = (time.perf_counter() - t0) / max(1, len(data))
+    return build_results(data, F, statuses, "full", messages=messages, extras=extras,
+                         norm_eps=EPS_NORM, time_s=elapsed)
+
+
+def full_search(ga, objective: str = "wbar", friction_safety: float = 0.0,
+                min_margin: float = 0.0, solver: str = "ipm", n_starts: int = 3,
                 n_random_directions: int = 4, warm_start=None,
                 direction=None) -> SolveResult:
     """Internal force maximizing w̄_G (or w_G) over the whole internal-force space.
@@ -205,218 +487,19 @@ def full_search(ga: GraspAnalysis, objective: str = "wbar", friction_safety: flo
     objective: "wbar" (default) or "wG" (the paper's unpenalized volume).
     friction_safety: shrink μ by this fraction (0.1 → 10 %) in the constraints.
     min_margin: minimum signed friction margin δ [N] of every contact.
-    solver: "ipopt" (reference) or "sqpmethod" (fast; IPOPT when it does not verify).
+    solver: "ipm" (batched interior point, default), "ipopt" (reference) or "sqpmethod";
+        whatever solves, IPOPT re-solves a configuration no certified point confirms.
     n_starts: local solves from this many of the best feasible starts.
     warm_start: a torque-realized f_I (e.g. a neighbour's solution) tried as a start.
     direction: basis direction of the baseline start (default equal tension).
     """
-    if objective not in ("wbar", "wG"):
-        raise InvalidInputError(f"objective must be 'wbar' or 'wG', got {objective!r}")
-    if solver not in ("ipopt", "sqpmethod"):
-        raise InvalidInputError(f"solver must be 'ipopt' or 'sqpmethod', got {solver!r}")
-    if not 0.0 <= friction_safety < 1.0:
-        raise InvalidInputError(f"friction safety must lie in [0, 1), got {friction_safety}")
-    if not np.isfinite(min_margin) or min_margin < 0:
-        raise InvalidInputError(f"minimum friction margin must be ≥ 0 N, got {min_margin}")
-    t0 = time.perf_counter()
-    spatial = ga.matrices.c == 3
-    exchange = DirectionExchange(ga.matrices.n_contacts) if spatial else None
-    mu = ga.matrices.mu * (1 - friction_safety)
-    backoff = 0.0  # extra face margin covering the gap faces ↔ exact cones [N]
-    best: SolveResult | None = None
-    warm = warm_start
-    for _ in range(MAX_EXCHANGE if spatial else 1):
-        fd = face_data(ga, friction_safety, exchange.phi if spatial else None)
-        res, gap_point = _search_pass(ga, fd, objective, friction_safety, min_margin, solver,
-                                      n_starts, n_random_directions, warm, direction,
-                                      backoff)
-        if best is None or (res.verified and (not best.verified or _rank(res, objective) >
-                                              _rank(best, objective))):
-            best = res
-        if best.verified:  # the next pass starts from the best verified point so far
-            warm = best.f_I
-        if not spatial:
-            break
-        # exchange method for the semi-infinite friction constraint: at the point the pass
-        # ended on (or a face-feasible point the exact test rejects), add each contact's
-        # worst cone direction and back the faces off by the remaining gap
-        probe = gap_point if gap_point is not None else res.solver_point
-        if probe is None:
-            probe = res.f_I
-        exact, phi = ga.worst_cone_directions(probe, mu)
-        gap_c = fd.contact_margins(probe) - exact
-        for i in np.flatnonzero(gap_c > 1e-12):
-            exchange.add(int(i), float(phi[i]))
-        gap = float(max(gap_c.max(), 0.0))
-        if gap_point is None and gap <= VERIFY_TOL and backoff <= VERIFY_TOL:
-            break
-        backoff = 1.5 * gap if gap > VERIFY_TOL else 0.0
-    res = best
-    res.time_s = time.perf_counter() - t0
-    return res
+    opts = SearchOptions.parse(objective, friction_safety, min_margin, solver, n_starts,
+                               n_random_directions)
+    d = ga.direction(direction)
+    data = ProblemData(ga.batch, opts)
+    warm = None if warm_start is None else \
+        parse_vector("warm_start", warm_start, ga.k)[None]
+    return full_results(data, d[None], warm)[0]
 
 
-def _rank(res: SolveResult, objective: str) -> tuple[float, float]:
-    if objective == "wbar":
-        return (res.w_bar, -res.eta)
-    return (res.w_G, 0.0)
-
-
-def _search_pass(ga: GraspAnalysis, fd: FaceData, objective: str, friction_safety: float,
-                 min_margin: float, solver: str, n_starts: int, n_random_directions: int,
-                 warm_start, direction, backoff: float = 0.0
-                 ) -> tuple[SolveResult, np.ndarray | None]:
-    """One search with fixed cone faces.  Returns the result and, for spatial grasps, a
-    point where the faces and the exact cones disagree, or None.  ``backoff`` [N] is added
-    to the faces' required margin (solver constraints only; verification stays exact)."""
-    t0 = time.perf_counter()
-    nlp_margin = min_margin + backoff
-    layout = layout_of(ga)
-    p = fd.p
-    mu = ga.matrices.mu * (1 - friction_safety)
-    d = ga._direction(direction)
-    spatial = ga.matrices.c == 3
-
-    # ---- feasible starts
-    cands: list[Candidate] = []
-    line, _ = basis_line(ga, d, fd)
-    f_hat = line.smallest_feasible(0.0, 1.0)
-    if f_hat is not None:
-        cands.append(Candidate(line.point(f_hat), "basis"))
-    if warm_start is not None:
-        cands.append(Candidate(np.asarray(warm_start, dtype=float).reshape(layout.k), "warm"))
-    dirs = _directions(layout.k, d, n_random_directions)
-    cands += _line_starts(fd, dirs)
-    starts = []
-    for c in cands:
-        _verify(ga, fd, c, mu, min_margin, objective)
-        if c.verified:
-            starts.append(c)
-    if not starts:
-        qp = _qp_start(fd, min_margin)
-        if qp is not None:
-            _verify(ga, fd, qp, mu, min_margin, objective)
-            if qp.verified:
-                starts.append(qp)
-    if not starts:
-        ph = max((_phase1(layout, p, x0) for x0 in _margin_samples(fd, dirs, n_starts)),
-                 key=lambda c: float(np.min(fd.face_margins(c.f))))
-        # the faces are exact (planar) or an outer approximation (spatial): no point
-        # feasible for the faces means no feasible internal force at all
-        if np.min(fd.face_margins(ph.f)) < min_margin - VERIFY_TOL:
-            margins = ga.friction_margins(ph.f, mu=mu)
-            res = result_at(ga, ph.f, status="infeasible", method="full",
-                            friction_safety=friction_safety)
-            res.message = (f"no internal force satisfies friction: best smallest margin "
-                           f"{np.min(margins):.3g} N (needed ≥ {min_margin:g} N)")
-            return _finish(res, t0, solver, 0, 0, False), None
-        _verify(ga, fd, ph, mu, min_margin, objective)
-        if not ph.verified:
-            if spatial:
-                res = result_at(ga, ph.f, status="infeasible", method="full",
-                                friction_safety=friction_safety)
-                return _finish(res, t0, solver, 0, 0, False), ph.f
-        starts.append(ph)
-
-    # ---- local solves from the best starts (distinct points)
-    # best first; among non-omnidirectional starts (w̄_G = 0) the smaller η first
-    starts.sort(key=lambda c: (-c.value, fd.w_bar_w_G_eta(c.f)[2]))
-    chosen: list[Candidate] = []
-    for c in starts:
-        if all(np.linalg.norm(c.f - o.f) > 1e-9 for o in chosen):
-            chosen.append(c)
-        if len(chosen) == n_starts:
-            break
-    results = list(starts)
-    counters = {"iterations": 0, "solver": solver}
-
-    def local(obj: str, x0: np.ndarray) -> Candidate:
-        """One certified local solve; sqpmethod falls back to IPOPT when uncertified."""
-        cand = _solve(layout, obj, p, x0, nlp_margin, solver)
-        counters["iterations"] += cand.iterations
-        _verify(ga, fd, cand, mu, min_margin, obj)
-        cand.kkt = kkt_residual(layout, obj, p, cand, nlp_margin)
-        if solver == "sqpmethod" and not (cand.verified and cand.kkt <= KKT_TOL):
-            cand = _solve(layout, obj, p, x0, nlp_margin, "ipopt")
-            counters["iterations"] += cand.iterations
-            counters["solver"] = "sqpmethod+ipopt"
-            _verify(ga, fd, cand, mu, min_margin, obj)
-            cand.kkt = kkt_residual(layout, obj, p, cand, nlp_margin)
-        return cand
-
-    eta_cands: list[Candidate] = []
-    for c in chosen:
-        if objective == "wbar" and fd.w_bar_w_G_eta(c.f)[2] >= 1.0:
-            # not omnidirectional: approach η < 1 first, then maximize w̄_G from there
-            e = local("eta", c.f)
-            eta_cands.append(e)
-            if e.verified and fd.w_bar_w_G_eta(e.f)[2] < 1.0:
-                results.append(local("wbar", e.f))
-        else:
-            results.append(local(objective, c.f))
-
-    verified = [c for c in results if c.verified]
-    gap = _face_gap(ga, fd, results + eta_cands, verified, objective, min_margin) \
-        if spatial else None
-    if not verified:
-        res = result_at(ga, chosen[0].f, status="solver-failed", method="full",
-                        friction_safety=friction_safety)
-        return _finish(res, t0, counters["solver"], counters["iterations"], len(chosen),
-                       False), gap
-    best = max(verified, key=lambda c: c.value)
-    obj_best = objective
-    if objective == "wbar" and best.value <= 0.0:
-        # w̄_G ≡ 0 on every candidate: return the smallest η (closest to omnidirectional)
-        pool = [c for c in eta_cands + verified if c.verified]
-        for c in pool:
-            c.value = -fd.w_bar_w_G_eta(c.f)[2]
-        best = max(pool, key=lambda c: c.value)
-        obj_best = "eta"
-    # "optimal": a certified solver point (converged, verified, KKT) is as good as the
-    # returned one (which may be a start the solver confirmed, e.g. the basis point on an
-    # active friction constraint, reproduced by the solver up to its margin guard)
-    pool = verified + [c for c in eta_cands if c.verified]
-    certified = [c for c in pool if c.origin in ("ipopt", "sqpmethod") and c.converged
-                 and c.stats.get("objective") == obj_best and c.kkt <= KKT_TOL]
-    tie = 1e-7 * max(1.0, abs(best.value))
-    confirmed = [c for c in certified if c.value >= best.value - tie]
-    status = "optimal" if confirmed else "fallback"
-    if obj_best == "eta" and fd.w_bar_w_G_eta(best.f)[2] >= 1.0:
-        status = "omnidirectional-unreachable" if confirmed else "fallback"
-    res = result_at(ga, best.f, status=status, method="full", friction_safety=friction_safety)
-    res.message = f"best from {best.origin}"
-    solver_pts = [c for c in pool if c.origin in ("ipopt", "sqpmethod") and c.verified]
-    res.solver_point = max(solver_pts, key=lambda c: c.value).f if solver_pts else None
-    out = _finish(res, t0, counters["solver"], counters["iterations"], len(chosen), True)
-    out.kkt_residual = min((c.kkt for c in confirmed), default=float("nan"))
-    return out, gap
-
-
-def _face_gap(ga, fd: FaceData, cands: list[Candidate], verified: list[Candidate],
-              objective: str, min_margin: float) -> np.ndarray | None:
-    """The best solver point that satisfies the faces but fails the exact test (the faces
-    need refining there), else None."""
-    gaps = []
-    for c in cands:
-        if c.verified or c.origin not in ("ipopt", "sqpmethod"):
-            continue
-        if np.min(fd.face_margins(c.f)) < min_margin - VERIFY_TOL:
-            continue  # infeasible for the faces already: not an approximation gap
-        v = _value(fd, c.f, c.stats.get("objective", objective))
-        gaps.append((v, c.f))
-    if not gaps:
-        return None
-    return max(gaps, key=lambda t: t[0])[1]
-
-
-def _finish(res: SolveResult, t0: float, solver: str, iterations: int, n_starts: int,
-            verified: bool) -> SolveResult:
-    res.solver = solver
-    res.iterations = iterations
-    res.n_starts = n_starts
-    res.verified = verified
-    res.time_s = time.perf_counter() - t0
-    return res
-
-
-__all__ = ["full_search", "kkt_residual", "OBJECTIVES"]
+__all__ = ["full_search", "full_results", "full_points", "KKT_TOL"]

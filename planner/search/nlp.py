@@ -1,382 +1,261 @@
-"""The full-search nonlinear program as CasADi graphs (built once per problem structure).
+"""The full-search nonlinear programs as CasADi graphs, built once per problem structure.
 
-Decision variable: the torque-realized internal force f_I ∈ ℝᵏ.  Everything that depends
-on the configuration enters as the parameter vector ``p``, computed from the reduction
-outputs by the symbolic graph :func:`data_function`:
-
-* R = (Γ_F Γ_Fᵀ)⁻¹, so ‖Γ_F⁺ f_I‖² = f_Iᵀ R f_I and s² = 1 − f_Iᵀ R f_I      (38), (45)
-* B = Γ_B Γ_F⁺, b_g, Q₀⁻¹ with Q₀ = Γ_B N Γ_Bᵀ: b = b_g + B f_I, η = bᵀQ₀⁻¹b / s²  (50)–(53)
-* per friction-cone face j (planar: two per contact, unit inward normal a_j of the face
-  of the cone with μ_eff = (1 − safety) μ): the exact margin (44)
-  g_j(f_I) = α_j + β_jᵀ f_I − κ_j s(f_I),  α_j + β_jᵀ f_I = a_jᵀ c_i(f_I),
-  κ_j = ‖L_iᵀ a_j‖ = (a_jᵀ H_F,i W_τ N W_τ H_F,iᵀ a_j)^(1/2).
+Variables x = [f_I (k); phase 1: the margin], parameters p from
+:func:`planner.search.problem.param_table`.  With n2 = f_Iᵀ R f_I, s² = 1 − n2 (guarded:
+s = sqrt(max(s², ε/10)), exact on the feasible set, finite elsewhere) and q = bᵀ Q0inv b:
 
 Objectives (minimized):
 
-* ``wbar``: −s^(m−2) (s² − q), q = bᵀQ₀⁻¹b.  Where η ≤ 1 this is −w̄_G / w_G(0); it is the
-  smooth continuation of −w̄_G beyond η = 1, so its optimum is w̄_G's whenever w̄_G > 0.
-* ``wG``: f_Iᵀ R f_I (maximizing w_G = s^m w_G(0) is minimizing ‖Γ_F⁺ f_I‖²).
-* ``eta``: q / s² (closest to omnidirectional), used when w̄_G ≡ 0 on the feasible set.
+* ``wbar``: −s^(m−2) (s² − q).  Where η ≤ 1 this is −w̄_G / w_G(0) (54); with the
+  constraint q − s² ≤ 0 (η ≤ 1) the objective cannot drift to the shell s → 0, where its
+  continuation beyond η = 1 would reward vanishing ellipsoids.
+* ``wG``: n2 (maximizing w_G = s^m w_G(0) is minimizing ‖Γ_F⁺ f_I‖²) (43).
+* ``eta``: q / s² (closest to omnidirectional) (53), when w̄_G ≡ 0 on the feasible set.
+* phase 1: −t, every friction row shifted by t (the largest common margin); with
+  objective ``centre`` the rows are the margins of the ellipsoid centres alone (s = 0),
+  concave in f_I: a convex problem whose solution, scaled toward the shell where the
+  ellipsoids vanish, starts phase 1 where tight grasps are feasible.
 
-Constraints: g_j(f_I) ≥ δ (δ: minimum signed margin) and f_Iᵀ R f_I ≤ 1 − ε.  The square
-root is guarded: s = sqrt(max(1 − f_IᵀRf_I, ε/10)), exact on the feasible set and finite
-(no NaN) at iterates outside it.
+Constraints g, in this order:
+
+* friction — planar: the exact face margins α + βf − κs ≥ guard (two per contact);
+  spatial: for each contact the margins at its N_BRANCHES tracked tangency points,
+  h_i(φ_ia(f); f) ≥ guard (local reduction of the semi-infinite form: φ_ia(f) follows a
+  local minimum of h_i from its start angle, :func:`tangent_angle`).  Two tangency points
+  that tie — common at optimal internal forces — are two smooth constraints, not a kink.
+  The searches verify every solver point with the exact test, which considers every
+  local minimum, and re-solve with fresh start angles where an untracked one is violated;
+* the norm constraint (45): n2 ≤ 1 − ε;
+* ``wbar`` only: q − s² ≤ 0.
+
+``guard`` (2·10⁻⁹) keeps solver points inside the exact set by more than the solvers'
+tolerance, so every returned point passes the independent check of the analysis.
+:func:`kkt_residual` certifies a solver point from its multipliers, whatever solver
+produced it (stationarity, signs, complementarity).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 
 import casadi as ca
 import numpy as np
 
-EPS_NORM = 1e-6  # ε of the norm constraint ‖Γ_F⁺ f_I‖² ≤ 1 − ε
-OBJECTIVES = ("wbar", "wG", "eta")
+from planner.kernels import BatchFunction
+from planner.search.problem import EPS_NORM, N_BRANCHES, ProblemData, Structure, param_table
+
+GUARD = 2e-9
+N_NEWTON = 8  # unrolled Newton steps tracking a tangent angle
+OBJECTIVES = ("wbar", "wG", "eta", "centre")
 
 
-@dataclass(frozen=True)
-class Layout:
-    """Dimensions of one problem structure: m object coordinates, k internal-force
-    components, n contacts, c force components per contact, n_q joints."""
+@dataclass(frozen=True, eq=False)  # hashed by identity (one object per structure)
+class NLP:
+    """One nonlinear program of a structure: symbols, bounds, compiled kernels.
 
-    m: int
-    k: int
-    n: int
-    c: int
-    nq: int
-    n_dirs: int = 2  # cone faces per contact: 2 planar (exact), spatial see friction.py
+    ``lbg``/``ubg`` (ng,) are the same for every configuration; the variable bounds come
+    from the problem data (:meth:`bounds_x`).
+    """
+
+    structure: Structure
+    objective: str
+    phase1: bool
+    x: ca.SX
+    p: ca.SX
+    J: ca.SX
+    g: ca.SX
+    lbg: np.ndarray
+    ubg: np.ndarray
+    # spatial: the tracked tangent angles as symbols, their values φ*(x), g with φ free
+    phi: ca.SX | None = None
+    phi_star: ca.SX | None = None
+    g_phi: ca.SX | None = None
 
     @property
-    def n_faces(self) -> int:
-        return self.n_dirs * self.n
+    def nx(self) -> int:
+        return self.x.shape[0]
 
     @property
-    def n_p(self) -> int:
-        m, k, nf = self.m, self.k, self.n_faces
-        return k * k + m * k + m + m * m + nf + nf * k + nf + 1
+    def ng(self) -> int:
+        return self.g.shape[0]
+
+    @property
+    def name(self) -> str:
+        return f"nlp_{self.objective}{'_p1' if self.phase1 else ''}_{self.structure.tag}"
+
+    @cached_property
+    def fg(self) -> BatchFunction:
+        """(x, p) → (J, g), compiled."""
+        return BatchFunction(ca.Function(self.name + "_fg", [self.x, self.p], [self.J, self.g],
+                                         ["x", "p"], ["J", "g"]), vectors=("g",), scalars=("J",))
+
+    @cached_property
+    def derivatives(self) -> BatchFunction:
+        """(x, p, λ) → (J, g, ∇J, ∂g/∂x, ∇²(J + λᵀg)), compiled.
+
+        Spatial hands: a tracked margin h(φ*(x); x) is differentiated by the envelope
+        theorem, ∂h*/∂x = ∂h/∂x at φ* (∂h/∂φ = 0 there), and its Hessian by the implicit
+        function theorem, ∇²h* = h_xx − h_xφ h_φx / h_φφ — not through the Newton steps.
+        """
+        lam = ca.SX.sym("lam", self.ng)
+        x = self.x
+        if self.phi is None:
+            H = ca.hessian(self.J + ca.dot(lam, self.g), x)[0]
+            outs = [self.J, self.g, ca.gradient(self.J, x), ca.jacobian(self.g, x), H]
+        else:
+            gp, phi = self.g_phi, self.phi
+            H = ca.hessian(self.J + ca.dot(lam, gp), x)[0]
+            for r in range(phi.shape[0]):  # the tracked rows come first in g
+                dphi = ca.jacobian(gp[r], phi[r])
+                d2 = ca.jacobian(dphi, phi[r])
+                dxphi = ca.jacobian(dphi, x)
+                H = H + lam[r] * ca.if_else(d2 > 0, -(dxphi.T @ dxphi) / d2, 0)
+            outs = [self.J, gp, ca.gradient(self.J, x), ca.jacobian(gp, x), H]
+            outs = ca.substitute(outs, [phi], [self.phi_star])
+        return BatchFunction(ca.Function(
+            self.name + "_der", [x, self.p, lam], outs,
+            ["x", "p", "lam"], ["J", "g", "dJ", "Jg", "H"]),
+            vectors=("g", "dJ"), scalars=("J",))
+
+    def bounds_x(self, data: ProblemData) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds (N, nx): every variable is free."""
+        N = len(data)
+        return np.full((N, self.nx), -np.inf), np.full((N, self.nx), np.inf)
+
+    @property
+    def n_friction(self) -> int:
+        """Friction rows at the head of g: planar the two cone edges per contact, spatial
+        the N_BRANCHES tracked tangency points per contact."""
+        st = self.structure
+        return st.n * (N_BRANCHES if st.spatial else 2)
 
 
-def _unpack(layout: Layout, p):
-    m, k, nf = layout.m, layout.k, layout.n_faces
-    i = 0
-
-    def take(rows, cols):
-        nonlocal i
-        block = ca.reshape(p[i:i + rows * cols], rows, cols)
-        i += rows * cols
-        return block
-
-    R = take(k, k)
-    B = take(m, k)
-    b_g = take(m, 1)
-    Q0inv = take(m, m)
-    alpha = take(nf, 1)
-    beta = take(nf, k)
-    kappa = take(nf, 1)
-    w_G0 = take(1, 1)
-    return R, B, b_g, Q0inv, alpha, beta, kappa, w_G0
+def tangency_margin(v: dict, i: int, f, s, phi):
+    """h_i(φ; f) (:mod:`planner.search.problem`): the margin [σ_i] of contact i's ellipsoid
+    at the cone's boundary line of tangent angle φ."""
+    a = v["mu"][i] * v["nrm"][i, :].T - ca.cos(phi) * v["t1"][i, :].T - \
+        ca.sin(phi) * v["t2"][i, :].T
+    c = v["c0"][i, :].T + v["Cf"][i] @ f
+    quad = ca.dot(a, v["G0"][i] @ a)
+    return (ca.dot(a, c) - s * ca.sqrt(ca.fmax(quad, 1e-300))) / ca.sqrt(1 + v["mu"][i] ** 2)
 
 
-@cache
-def data_function(layout: Layout) -> ca.Function:
-    """Symbolic graph (Γ_B, Γ_F, b_g, f_Cg, H_F W_τ, faces) → parameter vector p.
-
-    ``faces`` (c × n_faces): unit inward normals a_j of the cone faces, ``n_dirs``
-    consecutive columns per contact (planar: the exact edges a±; spatial: a polyhedral
-    outer approximation refined by exchange, see :func:`planner.friction.face_directions`).
-    """
-    m, k, n, c, nq = layout.m, layout.k, layout.n, layout.c, layout.nq
-    nd = layout.n_dirs
-    Gamma_B = ca.SX.sym("Gamma_B", m, nq)
-    Gamma_F = ca.SX.sym("Gamma_F", k, nq)
-    b_g = ca.SX.sym("b_g", m)
-    f_Cg = ca.SX.sym("f_Cg", c * n)
-    HFW = ca.SX.sym("HFW", c * n, nq)
-    faces = ca.SX.sym("faces", c, nd * n)
-    R = ca.solve(Gamma_F @ Gamma_F.T, ca.SX.eye(k))
-    P = Gamma_F.T @ R
-    N = ca.SX.eye(nq) - P @ Gamma_F
-    Q0 = Gamma_B @ N @ Gamma_B.T
-    Q0inv = ca.solve(Q0, ca.SX.eye(m))
-    B = Gamma_B @ P
-    alpha, beta, kappa = [], [], []
-    for i in range(n):
-        rows = slice(c * i, c * i + c)
-        Hi = HFW[rows, :]
-        S = Hi @ N @ Hi.T
-        for j in range(nd):
-            a = faces[:, nd * i + j]
-            alpha.append(ca.dot(a, f_Cg[rows]))
-            beta.append(a.T @ Hi @ P)
-            kappa.append(ca.sqrt(ca.fmax(a.T @ S @ a, 0)))
-    w_G0 = ca.sqrt(ca.fmax(ca.det(Q0), 0))
-    p = ca.vertcat(ca.vec(R), ca.vec(B), b_g, ca.vec(Q0inv), ca.vertcat(*alpha),
-                   ca.vec(ca.vertcat(*beta)), ca.vertcat(*kappa), w_G0)
-    return ca.Function("nlp_data", [Gamma_B, Gamma_F, b_g, f_Cg, HFW, faces], [p],
-                       ["Gamma_B", "Gamma_F", "b_g", "f_Cg", "HFW", "faces"], ["p"])
+def tangent_angle(v: dict, i: int, branch: int, f, s):
+    """φ_ia(f): the local minimizer of h_i(·; f) tracked from the start angle phi0[i, a] by
+    :data:`N_NEWTON` unrolled Newton steps on ∂h/∂φ = 0 (each step clipped to ±0.5 rad,
+    a descent step where h is not convex).  Value only: derivatives of the tracked margin
+    come from the envelope theorem (:meth:`NLP.derivatives`)."""
+    phi_sym = ca.SX.sym("phi")
+    h = tangency_margin(v, i, f, s, phi_sym)
+    dh = ca.jacobian(h, phi_sym)
+    d2h = ca.jacobian(dh, phi_sym)
+    step = ca.fmin(0.5, ca.fmax(-0.5, ca.if_else(d2h > 0, dh / d2h, ca.sign(dh) * 0.5)))
+    phi = v["phi0"][i, branch]
+    for _ in range(N_NEWTON):
+        phi = phi - ca.substitute(step, phi_sym, phi)
+    return phi
 
 
-def _expressions(layout: Layout, objective: str, x, p, phase1: bool = False):
-    """Objective J and constraint vector g of one problem (see :func:`bounds`).
-
-    g = [margins − t; ‖Γ_F⁺ f_I‖²; (wbar only) q − s²], t = x[k] in phase 1 else 0.
-    The last row keeps the w̄_G problem inside the omnidirectional region η ≤ 1, where
-    −s^(m−2)(s² − q) equals −w̄_G/w_G(0): outside it that continuation would reward
-    s → 0, the false stop at ‖Γ_F⁺ f_I‖ → 1.
-    """
-    R, B, b_g, Q0inv, alpha, beta, kappa, _ = _unpack(layout, p)
-    f = x[:layout.k]
-    n2 = ca.dot(f, R @ f)
+def _expressions(st: Structure, objective: str, phase1: bool):
+    k, n, m = st.k, st.n, st.m
+    nx = k + (1 if phase1 else 0)
+    x = ca.SX.sym("x", nx)
+    p = ca.SX.sym("p", param_table(st).size)
+    v = param_table(st).symbols(p)
+    f = x[:k]
+    n2 = ca.dot(f, v["R"] @ f)
     s2 = ca.fmax(1 - n2, EPS_NORM / 10)
     s = ca.sqrt(s2)
-    b = b_g + B @ f
-    q = ca.dot(b, Q0inv @ b)
-    margins = alpha + beta @ f - kappa * s
-    rows = [margins, n2]
-    if phase1:
-        J = -x[layout.k]
-        rows[0] = margins - x[layout.k]
-    elif objective == "wbar":
-        J = -(s ** (layout.m - 2)) * (s2 - q)
-        rows.append(q - s2)
-    elif objective == "wG":
-        J = n2
-    elif objective == "eta":
-        J = q / s2
+    b = v["b_g"] + v["B"] @ f
+    q = ca.dot(b, v["Q0inv"] @ b)
+    phi = phi_star = None
+    if objective == "centre":  # the centres' margins (s = 0): concave in f
+        if not st.spatial:
+            rows = v["alpha"] + v["beta"] @ f
+        else:
+            marg = []
+            for i in range(n):
+                c = v["c0"][i, :].T + v["Cf"][i] @ f
+                nrm = v["nrm"][i, :].T
+                cn = ca.dot(nrm, c)
+                ct = c - cn * nrm
+                # smoothed by 10⁻⁶ σ_i at c_t = 0 (conservative by at most that)
+                marg.append((v["mu"][i] * cn - ca.sqrt(ca.dot(ct, ct) + 1e-12))
+                            / ca.sqrt(1 + v["mu"][i] ** 2))
+            rows = ca.vertcat(*marg)
+    elif not st.spatial:
+        rows = v["alpha"] + v["beta"] @ f - v["kappa"] * s
     else:
-        raise ValueError(objective)
-    return J, ca.vertcat(*rows)
-
-
-def bounds(layout: Layout, objective: str, min_margin: float, phase1: bool = False):
-    """lbg, ubg of the constraint vector of :func:`_expressions`."""
-    nf = layout.n_faces
-    guard = 2e-9  # solver tolerance: verified margins end ≥ min_margin
-    lbg = [np.full(nf, 0.0 if phase1 else min_margin + guard), [-np.inf]]
-    ubg = [np.full(nf, np.inf), [1 - EPS_NORM]]
-    if objective == "wbar" and not phase1:
-        lbg.append([-np.inf])
-        ubg.append([0.0])
-    return np.concatenate(lbg), np.concatenate(ubg)
-
-
-@dataclass(frozen=True)
-class Problem:
-    """CasADi functions of one problem structure and objective.
-
-    ``evaluate(x, p) -> (J, g)``; ``kkt(x, p, λ) -> ∇_x (J + λᵀg)``.
-    """
-
-    layout: Layout
-    objective: str
-    evaluate: ca.Function
-    kkt: ca.Function
-    derivatives: ca.Function
-
-
-@cache
-def problem(layout: Layout, objective: str) -> Problem:
-    x = ca.SX.sym("x", layout.k)
-    p = ca.SX.sym("p", layout.n_p)
-    J, g = _expressions(layout, objective, x, p)
-    lam = ca.SX.sym("lam", g.shape[0])
-    grad = ca.gradient(J + ca.dot(lam, g), x)
-    return Problem(layout, objective, ca.Function("evaluate", [x, p], [J, g]),
-                   ca.Function("kkt", [x, p, lam], [grad]),
-                   ca.Function("derivatives", [x, p], [ca.gradient(J, x), ca.jacobian(g, x), g]))
-
-
-def certify_points(layout: Layout, objective: str, X: np.ndarray, P: np.ndarray,
-                   min_margin: float, active_tol: float = 1e-9) -> np.ndarray:
-    """KKT certificate of given feasible points *without* solving (vectorized).
-
-    Constraints within ``active_tol`` of a bound are taken as active; least-squares
-    multipliers λ of the active set solve ∇J + A_actᵀ λ ≈ 0.  Returns ‖∇J + A_actᵀλ‖∞, or
-    ∞ where a point is infeasible or a multiplier has the wrong sign.  A start that passes
-    (e.g. the basis point on an active friction face) needs no solver call.
-    """
-    n = X.shape[0]
-    pr = problem(layout, objective)
-    dJ, A, g = pr.derivatives.map(n)(X.T, P)
-    dJ = np.array(dJ).T.reshape(n, layout.k)
-    g = np.array(g).T.reshape(n, -1)
-    ng = g.shape[1]
-    A = np.array(A).reshape(ng, n, layout.k).transpose(1, 0, 2)
-    lbg, ubg = bounds(layout, objective, min_margin)
-    lbg = np.where(np.arange(ng) < layout.n_faces, min_margin, lbg)  # no solver guard here
-    feas = np.all((g >= lbg - active_tol) & (g <= ubg + active_tol), axis=1)
-    at_lo = np.abs(g - lbg) <= active_tol
-    at_up = np.abs(ubg - g) <= active_tol
-    mask = (at_lo | at_up).astype(float)
-    Am = A * mask[..., None]
-    G = Am @ np.swapaxes(Am, 1, 2) + np.eye(ng)[None] * (1 - mask)[:, None, :] + 1e-14 * np.eye(ng)
-    lam = np.linalg.solve(G, -(Am @ dJ[..., None]))[..., 0]
-    res = np.abs(dJ + np.einsum("nj,njk->nk", lam, Am)).max(axis=1)
-    sign_ok = np.all((lam <= 1e-12) | ~at_lo | at_up, axis=1) & \
-        np.all((lam >= -1e-12) | ~at_up | at_lo, axis=1)
-    return np.where(feas & sign_ok, res, np.inf)
-
-
-IPOPT_OPTIONS = {
-    "ipopt.print_level": 0,
-    "ipopt.sb": "yes",
-    "print_time": False,
-    "ipopt.tol": 1e-10,
-    "ipopt.constr_viol_tol": 1e-10,
-    "ipopt.compl_inf_tol": 1e-10,
-    "ipopt.acceptable_tol": 1e-8,
-    "ipopt.max_iter": 200,
-    "ipopt.bound_relax_factor": 1e-12,
-    "ipopt.mu_strategy": "adaptive",
-}
-# local solves start from verified feasible points (warm-start settings: small barrier
-# parameter, slacks initialized at the constraint values): ~30 % fewer µs than the defaults
-IPOPT_WARM = {
-    "ipopt.mu_strategy": "monotone",
-    "ipopt.mu_init": 1e-5,
-    "ipopt.bound_push": 1e-9,
-    "ipopt.bound_frac": 1e-9,
-}
+        phi = ca.SX.sym("phi", n * N_BRANCHES)
+        rows = ca.vertcat(*[tangency_margin(v, i, f, s, phi[N_BRANCHES * i + a])
+                            for i in range(n) for a in range(N_BRANCHES)])
+        phi_star = ca.vertcat(*[tangent_angle(v, i, a, f, s)
+                                for i in range(n) for a in range(N_BRANCHES)])
+    n_fr = rows.shape[0]
+    lbg = [np.full(n_fr, 0.0 if phase1 else GUARD), [-np.inf]]
+    ubg = [np.full(n_fr, np.inf), [1 - EPS_NORM]]
+    if phase1:
+        tp = x[nx - 1]
+        g = ca.vertcat(rows - tp, n2)
+        J = -tp
+    else:
+        g = [rows, n2]
+        if objective == "wbar":
+            J = -(s ** (m - 2)) * (s2 - q)
+            g.append(q - s2)
+            lbg.append([-np.inf])
+            ubg.append([0.0])
+        elif objective == "wG":
+            J = n2
+        elif objective == "eta":
+            J = q / s2
+        else:
+            raise ValueError(objective)
+        g = ca.vertcat(*g)
+    return x, p, J, g, np.concatenate(lbg), np.concatenate(ubg), phi, phi_star
 
 
 @cache
-def ipopt_solver(layout: Layout, objective: str, phase1: bool = False) -> ca.Function:
-    """IPOPT solver of the problem; with ``phase1`` the variable is [f_I; t], maximize t."""
-    x = ca.SX.sym("x", layout.k + (1 if phase1 else 0))
-    p = ca.SX.sym("p", layout.n_p)
-    J, g = _expressions(layout, objective, x, p, phase1)
-    opts = dict(IPOPT_OPTIONS) if phase1 else {**IPOPT_OPTIONS, **IPOPT_WARM}
-    return ca.nlpsol(f"full_{objective}{'_phase1' if phase1 else ''}", "ipopt",
-                     {"x": x, "p": p, "f": J, "g": g}, opts)
+def nlp(st: Structure, objective: str, phase1: bool = False) -> NLP:
+    """The NLP of a structure and objective (phase 1: the largest common margin)."""
+    x, p, J, g_phi, lbg, ubg, phi, phi_star = _expressions(st, objective, phase1)
+    if phi is None:
+        return NLP(st, objective, phase1, x, p, J, g_phi, lbg, ubg)
+    g = ca.substitute(g_phi, phi, phi_star)
+    return NLP(st, objective, phase1, x, p, J, g, lbg, ubg, phi, phi_star, g_phi)
 
 
-@cache
-def sqp_solver(layout: Layout, objective: str) -> ca.Function:
-    """CasADi sqpmethod with its active-set QP solver (qrqp): the fast path for sweeps."""
-    x = ca.SX.sym("x", layout.k)
-    p = ca.SX.sym("p", layout.n_p)
-    J, g = _expressions(layout, objective, x, p)
-    opts = {
-        "qpsol": "qrqp",
-        "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
-        "print_header": False,
-        "print_iteration": False,
-        "print_status": False,
-        "print_time": False,
-        "max_iter": 20,
-        "tol_pr": 1e-10,
-        "tol_du": 1e-9,
-        "hessian_approximation": "exact",
-        # the Lagrangian Hessian is indefinite (the feasible set is not convex): reflect
-        # its negative eigenvalues so qrqp solves convex QPs (without this ~3 % of the
-        # solves from the basis point wander off and stop at max_iter)
-        "convexify_strategy": "eigen-reflect",
-        "error_on_fail": False,
-    }
-    return ca.nlpsol(f"sqp_{objective}", "sqpmethod", {"x": x, "p": p, "f": J, "g": g}, opts)
+def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarray,
+                 P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+                 compl_tol: float = 1e-8, feas_tol: float = 1e-9) -> np.ndarray:
+    """First-order KKT certificate of solver points (N,): ‖∇J + (∂g/∂x)ᵀλ_g + λ_x‖∞, or ∞
+    where a point violates a bound by more than ``feas_tol``, a multiplier has the wrong
+    sign, or complementarity |λ|·slack exceeds ``compl_tol``.  CasADi's sign convention:
+    λ < 0 at an active lower bound, λ > 0 at an active upper bound."""
+    N = X.shape[0]
+    if N == 0:
+        return np.zeros(0)
+    _, g, dJ, Jg, _ = problem.derivatives(X, P, LAM_G)
+    Jg = Jg.reshape(N, problem.ng, problem.nx)
+    grad = dJ.reshape(N, problem.nx) + np.einsum("ngx,ng->nx", Jg, LAM_G) + LAM_X
+    g = g.reshape(N, problem.ng)
 
+    def check(val, lam, lo, hi):
+        lo = np.broadcast_to(lo, val.shape)
+        hi = np.broadcast_to(hi, val.shape)
+        neg, pos = np.minimum(lam, 0.0), np.maximum(lam, 0.0)
+        sign_ok = np.all((neg >= -1e-12) | np.isfinite(lo), axis=1) & \
+            np.all((pos <= 1e-12) | np.isfinite(hi), axis=1)
+        with np.errstate(invalid="ignore", over="ignore"):
+            feas = np.all((val - lo >= -feas_tol) | ~np.isfinite(lo), axis=1) & \
+                np.all((hi - val >= -feas_tol) | ~np.isfinite(hi), axis=1)
+            compl = np.maximum(np.where(neg < 0, -neg * (val - lo), 0.0),
+                               np.where(pos > 0, pos * (hi - val), 0.0))
+        compl = np.nan_to_num(compl, nan=np.inf)
+        return sign_ok & feas & np.all(np.isfinite(val), axis=1) & \
+            (compl.max(axis=1) <= compl_tol)
 
-def kkt_residual_of(layout: Layout, objective: str, X: np.ndarray, LAM: np.ndarray,
-                    P: np.ndarray, min_margin: float, compl_tol: float = 1e-8) -> np.ndarray:
-    """First-order KKT certificate of solver points (rows of X, multipliers LAM, params
-    columns of P): ‖∇L‖∞, or ∞ where a multiplier has the wrong sign or complementarity
-    |λ|·slack exceeds ``compl_tol``.  CasADi's sign convention: λ < 0 at an active lower
-    bound, λ > 0 at an active upper bound."""
-    n = X.shape[0]
-    pr = problem(layout, objective)
-    grad = np.array(pr.kkt.map(n)(X.T, P, LAM.T)).T.reshape(n, -1)
-    _, g = pr.evaluate.map(n)(X.T, P)
-    g = np.array(g).T
-    lbg, ubg = bounds(layout, objective, min_margin)
-    neg, pos = np.minimum(LAM, 0), np.maximum(LAM, 0)
-    sign_ok = np.all((neg >= -1e-12) | np.isfinite(lbg), axis=1) & \
-        np.all((pos <= 1e-12) | np.isfinite(ubg), axis=1)
-    with np.errstate(invalid="ignore"):
-        compl = np.maximum(np.nan_to_num(-neg * (g - lbg)), np.nan_to_num(pos * (ubg - g)))
-    ok = sign_ok & (compl.max(axis=1) <= compl_tol)
-    return np.where(ok, np.abs(grad).max(axis=1), np.inf)
-
-
-
-def layout_of(ga) -> Layout:
-    from planner.dynamics.friction import N_DIRS_SPATIAL
-
-    gm = ga.matrices
-    return Layout(m=gm.m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_q,
-                  n_dirs=2 if gm.c == 2 else N_DIRS_SPATIAL)
-
-
-def nlp_parameters(ga, friction_safety: float = 0.0, extra_phi=None) -> np.ndarray:
-    """Parameter vector p of the NLP at a configuration (see module docstring).
-
-    ``extra_phi`` (n × N_DIRS_ADAPTIVE, spatial only): the exchanged cone directions.
-    """
-    from planner.dynamics.friction import face_directions
-
-    red, gm = ga.reduction, ga.matrices
-    faces = face_directions(gm.normals, gm.mu * (1.0 - friction_safety), extra_phi)
-    p = data_function(layout_of(ga))(red.Gamma_B, red.Gamma_F, red.b_g, red.f_Cg, red.HFW,
-                                      faces.T)
-    return np.array(p).reshape(-1)
-
-
-@dataclass(frozen=True)
-class FaceData:
-    """The parameter vector p unpacked (numpy): everything f_I-dependent is a closed form.
-
-    R (k×k), B (m×k), b_g (m), Q0inv (m×m), alpha (n_f), beta (n_f×k), kappa (n_f), w_G0,
-    contact (n_f) — the contact each cone face belongs to.
-    """
-
-    layout: Layout
-    p: np.ndarray
-    R: np.ndarray
-    B: np.ndarray
-    b_g: np.ndarray
-    Q0inv: np.ndarray
-    alpha: np.ndarray
-    beta: np.ndarray
-    kappa: np.ndarray
-    w_G0: float
-
-    @classmethod
-    def from_p(cls, layout: Layout, p: np.ndarray) -> FaceData:
-        parts = [np.array(v) for v in _unpack(layout, ca.DM(p))]
-        R, B, b_g, Q0inv, alpha, beta, kappa, w_G0 = parts
-        return cls(layout, np.asarray(p), R, B, b_g.ravel(), Q0inv, alpha.ravel(), beta,
-                   kappa.ravel(), float(w_G0.item()))
-
-    @property
-    def contact(self) -> np.ndarray:
-        return np.repeat(np.arange(self.layout.n), self.layout.n_dirs)
-
-    def norm2(self, f) -> float:
-        f = np.asarray(f, dtype=float)
-        return float(f @ self.R @ f)
-
-    def face_margins(self, f) -> np.ndarray:
-        """g_j(f_I) [N]; −∞ outside the norm ellipsoid (45)."""
-        s2 = 1.0 - self.norm2(f)
-        if s2 < 0:
-            return np.full(self.alpha.shape, -np.inf)
-        return self.alpha + self.beta @ np.asarray(f, dtype=float) - self.kappa * np.sqrt(s2)
-
-    def contact_margins(self, f) -> np.ndarray:
-        g = self.face_margins(f)
-        return g.reshape(self.layout.n, -1).min(axis=1)
-
-    def w_bar_w_G_eta(self, f) -> tuple[float, float, float]:
-        """(w̄_G, w_G, η) at f_I from the closed forms (43), (53)–(54)."""
-        s2 = 1.0 - self.norm2(f)
-        if s2 <= 0:
-            return 0.0, 0.0, float("inf")
-        b = self.b_g + self.B @ f
-        eta = float(b @ self.Q0inv @ b) / s2
-        w_G = self.w_G0 * s2 ** (self.layout.m / 2)
-        return (1 - eta) * w_G if eta <= 1 else 0.0, w_G, eta
-
-
-def face_data(ga, friction_safety: float = 0.0, extra_phi=None) -> FaceData:
-    """FaceData of a configuration (evaluates :func:`data_function`)."""
-    return FaceData.from_p(layout_of(ga), nlp_parameters(ga, friction_safety, extra_phi))
+    ok = check(g, LAM_G, problem.lbg, problem.ubg) & check(X, LAM_X, lbx, ubx)
+    res = np.abs(grad).max(axis=1)
+    return np.where(ok & np.isfinite(res), res, np.inf)

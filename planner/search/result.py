@@ -1,81 +1,225 @@
-"""Typed result of a search or an evaluation at one configuration."""
+"""Typed results of the searches, built in one place and carrying their certificates.
+
+Every :class:`SolveResult` is built by :func:`build_results` from the points a search
+chose: the measures (37)–(55) are recomputed by the measures graph and the friction
+margins by the exact test of :mod:`planner.dynamics.friction` — independently of the
+search's closed forms and of the NLP — and the :class:`Certificate` records that check
+and, for full searches, the KKT residual of the solver point that confirms the value.
+
+Rules every result obeys (tested): every field agrees with ``status``; a result that is
+not feasible carries no measure that looks like a value (``w_G``, ``eta``, ``w_bar``,
+``omnidirectional``, ``f_I``, ``f_hat`` are None and ``message`` says why —
+``friction_margin`` then holds the best margins reached, negative, as the diagnosis);
+:meth:`SolveResult.to_dict` gives numbers or null, never NaN or ∞.
+
+Statuses: basis search "feasible" | "infeasible"; fixed f̂_I "evaluated" | "infeasible";
+full search "optimal" (a certified solver point confirms the value), "fallback" (no
+solver point confirmed it; the best verified candidate), "omnidirectional-unreachable"
+(η ≥ 1 on the feasible set: η minimized, w̄_G = 0), "infeasible", "solver-failed"
+(feasible starts existed, none verified).
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.model.rotations import matrix_rpy
+from planner.search.problem import EPS_NORM, ProblemData
 
-def _clean(x):
+VERIFY_TOL = 1e-9  # [N] violation of the independent check tolerated in a verified point
+FEASIBLE_STATUSES = ("feasible", "evaluated", "optimal", "fallback",
+                     "omnidirectional-unreachable")
+STATUSES = FEASIBLE_STATUSES + ("infeasible", "solver-failed")
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """What was checked about a result's point.
+
+    verified: the independent check passed — exact friction margins at the effective μ
+        ≥ min_margin − 1e-9 N and the norm constraint (45) (for full searches with its
+        margin ε);
+    max_violation: the largest violation found by that check [N] (0 when none);
+    kkt_residual: ‖∇L‖∞ of the certified solver point that confirms the value (full
+        search; None otherwise or when no solver point confirmed it).
+    """
+
+    verified: bool
+    max_violation: float
+    kkt_residual: float | None = None
+
+
+def _json(x):
     if isinstance(x, np.ndarray):
-        return [_clean(v) for v in x.tolist()]
+        return [_json(v) for v in x.tolist()]
     if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        x = float(x)
-        return x if math.isfinite(x) else (None if math.isnan(x) else ("inf" if x > 0 else "-inf"))
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
+        return [_json(v) for v in x]
     if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
+        return {k: _json(v) for k, v in x.items()}
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        x = float(x)
+        return x if math.isfinite(x) else None
     return x
 
 
-@dataclass
+@dataclass(frozen=True)
 class SolveResult:
     """Internal force and measures chosen by a method at one configuration.
 
     Attributes
     ----------
-    status: "feasible" (basis search found its smallest feasible f̂_I), "infeasible" (no
-        feasible internal force on the searched set), "evaluated" (a given f̂_I was
-        evaluated), "singular" (singular grasp).
-    method: "basis" or "fixed" (given f̂_I).
-    f_I: torque-realized internal force [N] (length k), the variable of (37)–(45).
+    status, method: see the module docstring; method is "basis", "full" or "fixed".
+    feasible: the status is a feasible one and the certificate verified it.
+    f_I: torque-realized internal force [N] (k), the variable of (37)–(45).
     f_I_total: total internal force on the object f_Id = f_I + f_Ig (51) [N].
-    f_hat: f̂_I (46) [-]; f_I_max: f_Imax along the basis direction [N].
+    f_hat: f̂_I (46) [-] of f_I_total along ``direction``; f_I_max: f_Imax along it [N].
     w_G, eta, w_bar: (43), (53), (54); omnidirectional: η < 1.
-    friction_margin: signed margin per contact [N]; feasible: all ≥ 0 and (45) holds.
-    joint_angles: θ [rad], spec order; time_s: wall time of the search [s].
-    solver, iterations, n_starts, verified, kkt_residual: full-search diagnostics (solver
-        that produced the point, total iterations, local solves, independent verification
-        passed, ‖∇L‖∞ of the returned solver point with its multipliers).
+    friction_margin: signed margin per contact [N] at the effective μ (≥ 0 feasible).
+    joint_angles: θ [rad], spec order; time_s: wall time of the search per configuration.
+    object_position [m], object_angle (planar, rad) or object_rpy (spatial, rad), gravity
+    [m/s²], direction: the configuration and the basis direction.
+    certificate: :class:`Certificate`; solver, iterations, n_starts: full-search diagnostics.
     """
 
     status: str
     method: str
-    f_I: np.ndarray
-    f_I_total: np.ndarray
-    f_hat: float
-    f_I_max: float
-    w_G: float
-    eta: float
-    w_bar: float
-    omnidirectional: bool
-    friction_margin: np.ndarray
     feasible: bool
+    f_I: np.ndarray | None
+    f_I_total: np.ndarray | None
+    f_hat: float | None
+    f_I_max: float | None
+    w_G: float | None
+    eta: float | None
+    w_bar: float | None
+    omnidirectional: bool | None
+    friction_margin: np.ndarray
     joint_angles: np.ndarray
-    time_s: float
+    certificate: Certificate
+    time_s: float = 0.0
     hand: str = ""
     object_position: list[float] = field(default_factory=list)
-    object_angle: float = 0.0
+    object_angle: float | None = None
+    object_rpy: list[float] | None = None
     gravity: list[float] = field(default_factory=list)
     direction: list[float] = field(default_factory=list)
     friction_check: str = "exact"
+    friction_safety: float = 0.0
+    min_margin: float = 0.0
+    objective: str | None = None
     message: str = ""
     solver: str = ""
     iterations: int = 0
     n_starts: int = 0
-    verified: bool = True
-    kkt_residual: float = float("nan")
-    solver_point: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def verified(self) -> bool:
+        return self.certificate.verified
+
+    @property
+    def kkt_residual(self) -> float | None:
+        return self.certificate.kkt_residual
 
     def to_dict(self) -> dict:
-        """JSON-ready dict (arrays → lists, ±∞ → "inf"/"-inf")."""
-        d = asdict(self)
-        d.pop("solver_point", None)
-        return _clean(d)
+        """JSON-ready dict: arrays → lists, numbers or null (never NaN/∞)."""
+        d = {name: getattr(self, name) for name in self.__dataclass_fields__
+             if name != "certificate"}
+        d["verified"] = self.certificate.verified
+        d["kkt_residual"] = self.certificate.kkt_residual
+        d["max_violation"] = self.certificate.max_violation
+        if self.object_angle is None:
+            d.pop("object_angle")
+        if self.object_rpy is None:
+            d.pop("object_rpy")
+        return _json(d)
+
+
+def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method: str, *,
+                  directions: np.ndarray | None = None, messages: list[str] | None = None,
+                  extras: list[dict] | None = None, friction_check: str = "exact",
+                  n_points: int = 360, norm_eps: float = 0.0, time_s: float = 0.0
+                  ) -> list[SolveResult]:
+    """Results of N configurations at the chosen points F (N, k) (module docstring).
+
+    ``statuses``: what the search concluded; a feasible status whose point fails the
+    independent check becomes "solver-failed" (full search) or "infeasible" — a result is
+    never reported feasible unverified.  ``directions`` (N, k): the basis direction of f̂_I
+    (default: the direction of each total internal force).  ``norm_eps``: the margin ε of
+    the norm constraint the point must keep (full search: EPS_NORM).  ``extras``: per
+    configuration solver fields (solver, iterations, n_starts, kkt_residual).
+    """
+    batch, opts = data.batch, data.options
+    N, k = len(data), data.structure.k
+    F = np.asarray(F, dtype=float).reshape(N, k)
+    finite = np.all(np.isfinite(F), axis=1)
+    Fs = np.where(finite[:, None], F, 0.0)
+    meas = batch.measures(Fs)
+    margins = batch.friction_margins(Fs, mu=data.mu_eff, check=friction_check,
+                                     n_points=n_points)
+    norm2 = batch.norm2(Fs)
+    viol = np.maximum(0.0, np.max(opts.min_margin - margins, axis=1))
+    viol = np.maximum(viol, np.maximum(0.0, norm2 - (1 - norm_eps)))
+    verified = finite & (viol <= VERIFY_TOL)
+    f_Ig = batch.reduction.f_Ig
+    total = Fs + f_Ig
+    if directions is None:
+        nt = np.linalg.norm(total, axis=1, keepdims=True)
+        dirs = np.where(nt > 0, total / np.where(nt > 0, nt, 1.0), batch.default_direction())
+    else:
+        dirs = np.asarray(directions, dtype=float).reshape(N, k)
+    f_max = batch.f_I_max(dirs)
+    f_hat = np.einsum("nk,nk->n", total, dirs) / f_max
+    out = []
+    for j in range(N):
+        st = batch.states[j]
+        status = statuses[j]
+        msg = messages[j] if messages else ""
+        ex = extras[j] if extras else {}
+        if status in FEASIBLE_STATUSES and not verified[j]:
+            msg = (f"the chosen point failed the independent check (violation "
+                   f"{viol[j]:.2e} N); not reported as feasible. " + msg).strip()
+            status = "solver-failed" if method == "full" else "infeasible"
+        feas = status in FEASIBLE_STATUSES
+        if not feas and not msg:
+            msg = "no internal force found that keeps every contact in its friction cone"
+        spatial = batch.matrices.c == 3
+        kkt = ex.get("kkt_residual")
+        cert = Certificate(bool(verified[j]) if feas else False, float(viol[j]) if finite[j]
+                           else float("inf"), float(kkt) if kkt is not None and feas and
+                           np.isfinite(kkt) else None)
+        out.append(SolveResult(
+            status=status, method=method, feasible=feas,
+            f_I=F[j].copy() if feas else None,
+            f_I_total=total[j].copy() if feas else None,
+            f_hat=float(f_hat[j]) if feas else None,
+            f_I_max=float(f_max[j]),
+            w_G=float(meas.w_G[j]) if feas else None,
+            eta=float(meas.eta[j]) if feas else None,
+            w_bar=float(meas.w_bar[j]) if feas else None,
+            omnidirectional=bool(meas.eta[j] < 1.0) if feas else None,
+            friction_margin=margins[j].copy() if finite[j] else
+            np.full(data.structure.n, -np.inf),
+            joint_angles=st.q.copy(), certificate=cert, time_s=time_s, hand=batch.hand.name,
+            object_position=st.position.tolist(),
+            object_angle=None if spatial else float(st.angle),
+            object_rpy=list(_rpy(st.rotation)) if spatial else None,
+            gravity=batch.matrices.a_g[j].tolist(), direction=dirs[j].tolist(),
+            friction_check=friction_check, friction_safety=opts.friction_safety,
+            min_margin=opts.min_margin, objective=opts.objective if method == "full" else None,
+            message=msg, solver=ex.get("solver", ""), iterations=int(ex.get("iterations", 0)),
+            n_starts=int(ex.get("n_starts", 0))))
+    return out
+
+
+def _rpy(R) -> tuple[float, float, float]:
+    return matrix_rpy(np.asarray(R))
+
+
+__all__ = ["Certificate", "SolveResult", "build_results", "EPS_NORM", "VERIFY_TOL",
+           "STATUSES", "FEASIBLE_STATUSES"]

@@ -1,0 +1,212 @@
+"""Batch evaluation of CasADi functions: one call evaluates a function at N configurations.
+
+Every symbolic graph of dmgrasp (the reduction (20)–(36), the measures (37)–(55), the NLP
+of the full search and its derivatives) is a CasADi ``SX`` function of one configuration.
+:class:`BatchFunction` evaluates it over a batch given as numpy arrays with a leading
+configuration axis: inputs ``(N, r, c)``, ``(N, r)`` or ``(N,)``; outputs likewise.
+
+Two backends, the same numbers (bit-identical in the tests):
+
+``compiled`` (default when a C compiler is found)
+    CasADi's code generator writes the function as C, a small driver loops over the batch,
+    ``gcc -O2`` builds a shared library, and ``ctypes`` calls it on the numpy buffers —
+    no per-element conversion.  About 0.1 µs per configuration for the planar graphs.
+    Libraries are cached in ``$DMGRASP_CACHE`` (default ``~/.cache/dmgrasp/kernels``),
+    keyed by a hash of the generated code, so each graph compiles once per machine.
+``casadi``
+    CasADi's own ``map`` (its virtual machine) with numpy ↔ DM conversion: no compiler
+    needed, ~3–10 µs per configuration.  Chosen when no compiler is found, when compiling
+    fails, or when ``DMGRASP_KERNELS=casadi`` is set.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+from functools import cache
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+_DRIVER = r"""
+int {name}_batch(long long n, const double** in, const long long* in_sz, double** out,
+                 const long long* out_sz, double* w, long long* iw) {{
+  const double* arg[{n_in}]; double* res[{n_out}];
+  for (long long j = 0; j < n; ++j) {{
+    for (int i = 0; i < {n_in}; ++i) arg[i] = in[i] + j * in_sz[i];
+    for (int i = 0; i < {n_out}; ++i) res[i] = out[i] + j * out_sz[i];
+    if ({name}(arg, res, iw, w, 0)) return 1;
+  }}
+  return 0;
+}}
+"""
+
+_LOCK = threading.Lock()
+_PTR = ctypes.POINTER(ctypes.c_double)
+_IPTR = ctypes.POINTER(ctypes.c_longlong)
+
+
+def cache_dir() -> Path:
+    """Folder of the compiled kernels (``$DMGRASP_CACHE`` or the user cache)."""
+    env = os.environ.get("DMGRASP_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "dmgrasp" / "kernels"
+
+
+@cache
+def compiler() -> str | None:
+    """The C compiler used for kernels (``$CC``, gcc or cc), None when there is none or
+    ``DMGRASP_KERNELS=casadi`` asks for CasADi's virtual machine."""
+    if os.environ.get("DMGRASP_KERNELS", "").lower() == "casadi":
+        return None
+    for cand in (os.environ.get("CC"), "gcc", "cc"):
+        if cand and shutil.which(cand):
+            return cand
+    return None
+
+
+def _build(code: str, name: str) -> Path | None:
+    """Compile ``code`` into a cached shared library; None if compiling is impossible."""
+    cc = compiler()
+    if cc is None:
+        return None
+    digest = hashlib.sha256(code.encode()).hexdigest()[:24]
+    folder = cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        folder = Path(tempfile.gettempdir()) / f"dmgrasp-kernels-{os.getuid()}"
+        folder.mkdir(parents=True, exist_ok=True)
+    so = folder / f"{name}-{digest}.so"
+    if so.exists():
+        return so
+    with tempfile.TemporaryDirectory() as td:
+        src = Path(td) / f"{name}.c"
+        src.write_text(code)
+        out = Path(td) / f"{name}.so"
+        try:
+            subprocess.run([cc, "-O2", "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
+                           check=True, capture_output=True, timeout=600)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        tmp = folder / f".{so.name}.{os.getpid()}.tmp"
+        shutil.copyfile(out, tmp)
+        os.replace(tmp, so)  # atomic: concurrent builders write the same bytes
+    return so
+
+
+class BatchFunction:
+    """A CasADi function evaluated over a batch of configurations (see module docstring).
+
+    Outputs have shape (N, rows, columns); outputs named in ``vectors`` are (N, rows) and
+    those in ``scalars`` (N,) (CasADi cannot tell a 1-column matrix from a vector).
+
+    Parameters
+    ----------
+    f:
+        An SX (or MX without free variables) function of one configuration.  Outputs are
+        densified; input and output shapes are CasADi's (rows, columns).
+    """
+
+    def __init__(self, f: ca.Function, vectors=(), scalars=()):
+        if any(not f.sparsity_out(i).is_dense() for i in range(f.n_out())):
+            sym = f.sx_in()
+            f = ca.Function(f.name(), sym, [ca.densify(o) for o in f.call(sym)], f.name_in(),
+                            f.name_out())
+        self.f = f
+        self.name = f.name()
+        self.n_in, self.n_out = f.n_in(), f.n_out()
+        self.in_shape = [tuple(f.size_in(i)) for i in range(self.n_in)]
+        self.out_shape = [tuple(f.size_out(i)) for i in range(self.n_out)]
+        names = f.name_out()
+        self._kind = ["scalar" if nm in scalars else "vector" if nm in vectors else "matrix"
+                      for nm in names]
+        self._in_sz = np.array([r * c for r, c in self.in_shape], dtype=np.int64)
+        self._out_sz = np.array([r * c for r, c in self.out_shape], dtype=np.int64)
+        self._lib = None
+        self._maps: dict[int, ca.Function] = {}
+        with _LOCK:
+            self._load()
+
+    @property
+    def backend(self) -> str:
+        return "compiled" if self._lib is not None else "casadi"
+
+    def _load(self) -> None:
+        if compiler() is None:
+            return
+        cg = ca.CodeGenerator(f"{self.name}.c", {"with_header": False,
+                                                 "casadi_int": "long long"})
+        cg.add(self.f)
+        code = cg.dump() + _DRIVER.format(name=self.name, n_in=self.n_in, n_out=self.n_out)
+        so = _build(code, self.name)
+        if so is None:
+            return
+        lib = ctypes.CDLL(str(so))
+        fn = getattr(lib, self.name + "_batch")
+        fn.restype = ctypes.c_int
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        getattr(lib, self.name + "_work")(*[ctypes.byref(s) for s in sizes])
+        self._w = np.zeros(max(1, sizes[3].value))
+        self._iw = np.zeros(max(1, sizes[2].value), dtype=np.int64)
+        self._fn, self._lib = fn, lib
+
+    # ------------------------------------------------------------------ evaluation
+    def _flat_inputs(self, args, n: int) -> list[np.ndarray]:
+        ins = []
+        for a, (r, c) in zip(args, self.in_shape, strict=True):
+            a = np.asarray(a, dtype=float)
+            if a.shape[0] != n:
+                raise ValueError(f"{self.name}: batch sizes differ ({a.shape[0]} vs {n})")
+            if a.ndim == 3:
+                a = a.transpose(0, 2, 1)  # CasADi stores column-major
+            ins.append(np.ascontiguousarray(a).reshape(n, r * c))
+        return ins
+
+    def _shape_outputs(self, outs: list[np.ndarray], n: int) -> list[np.ndarray]:
+        res = []
+        for o, (r, c), kind in zip(outs, self.out_shape, self._kind, strict=True):
+            if kind == "scalar":
+                res.append(o.reshape(n))
+            elif kind == "vector":
+                res.append(o.reshape(n, r * c))
+            else:
+                res.append(o.reshape(n, c, r).transpose(0, 2, 1))
+        return res
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        """Evaluate at N configurations: ``args[i]`` has shape (N, *shape_i)."""
+        n = int(np.asarray(args[0]).shape[0])
+        if n == 0:
+            return self._shape_outputs([np.zeros((0, r * c)) for r, c in self.out_shape], 0)
+        ins = self._flat_inputs(args, n)
+        if self._lib is not None:
+            outs = [np.empty((n, r * c)) for r, c in self.out_shape]
+            in_ptrs = (_PTR * self.n_in)(*[a.ctypes.data_as(_PTR) for a in ins])
+            out_ptrs = (_PTR * self.n_out)(*[o.ctypes.data_as(_PTR) for o in outs])
+            rc = self._fn(ctypes.c_longlong(n), in_ptrs, self._in_sz.ctypes.data_as(_IPTR),
+                          out_ptrs, self._out_sz.ctypes.data_as(_IPTR),
+                          self._w.ctypes.data_as(_PTR), self._iw.ctypes.data_as(_IPTR))
+            if rc != 0:  # pragma: no cover - generated code does not fail on numbers
+                raise RuntimeError(f"kernel {self.name} failed")
+            return self._shape_outputs(outs, n)
+        if n not in self._maps:
+            self._maps[n] = self.f.map(n)
+        # CasADi's map takes the configurations side by side: (r, c·n)
+        wide = [a.reshape(n, c, r).transpose(2, 0, 1).reshape(r, n * c)
+                for a, (r, c) in zip(ins, self.in_shape, strict=True)]
+        res = self._maps[n](*wide)
+        res = res if isinstance(res, (list, tuple)) else [res]
+        outs = [np.asarray(ca.DM(o).full()).reshape(r, n, c).transpose(1, 2, 0).reshape(n, -1)
+                for o, (r, c) in zip(res, self.out_shape, strict=True)]
+        return self._shape_outputs(outs, n)
+
+

@@ -1,0 +1,164 @@
+"""Option types and the one set of parsers shared by the API, the CLI and the study files.
+
+Every value that enters dmgrasp from outside — a gravity case, a friction safety factor,
+an objective, a solver name, a number with a physical range — is parsed here, once, at the
+boundary.  A value that cannot mean what it says raises
+:class:`~planner.errors.InvalidInputError` with one line naming the field, the value and
+the fix; inside the package the parsed values are trusted.
+
+Physical ranges (SI): |gravity| ≤ 10³ m/s²; friction coefficient μ ∈ (0, 100]; masses,
+lengths and inertias within 10⁻⁹ … 10⁶ of their SI unit (spec files, :mod:`planner.model`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal, get_args
+
+import numpy as np
+
+from planner.errors import InvalidInputError
+
+Objective = Literal["wbar", "wG"]
+SolverName = Literal["ipm", "ipopt", "sqpmethod"]
+Method = Literal["basis", "full"]
+FrictionCheck = Literal["exact", "scan"]
+GravityName = Literal["none", "down", "up"]
+
+G0 = 9.81  # standard gravity [m/s²] of "down" / "up"
+G_MAX = 1e3  # largest accepted gravity magnitude [m/s²]
+MU_MAX = 100.0
+SI_MIN, SI_MAX = 1e-9, 1e6  # accepted magnitudes of masses, lengths, inertias (SI units)
+
+
+def choices(literal) -> tuple[str, ...]:
+    """The values of a ``Literal`` option type."""
+    return tuple(get_args(literal))
+
+
+def parse_choice(field: str, value, literal) -> str:
+    """``value`` as one of the strings of ``literal`` (exact spelling)."""
+    allowed = choices(literal)
+    if not isinstance(value, str) or value not in allowed:
+        raise InvalidInputError(f"{field} must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
+def parse_number(field: str, value, *, lo: float | None = None, hi: float | None = None,
+                 lo_open: bool = False, hi_open: bool = False, integer: bool = False,
+                 unit: str = "") -> float:
+    """A finite number (an int if ``integer``) within [lo, hi] (open ends as flagged)."""
+    u = f" {unit}" if unit else ""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        if isinstance(value, str):
+            try:
+                value = float(value) if not integer else int(value)
+            except ValueError:
+                raise InvalidInputError(f"{field} must be a number{u}, got {value!r}") from None
+        else:
+            raise InvalidInputError(f"{field} must be a number{u}, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InvalidInputError(f"{field} must be a finite number{u}, got {value!r}")
+    if integer and v != int(v):
+        raise InvalidInputError(f"{field} must be an integer, got {value!r}")
+    rng = _range_text(lo, hi, lo_open, hi_open)
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise InvalidInputError(f"{field} must lie in {rng}{u}, got {value!r}")
+    if hi is not None and (v > hi or (hi_open and v == hi)):
+        raise InvalidInputError(f"{field} must lie in {rng}{u}, got {value!r}")
+    return int(v) if integer else v
+
+
+def _range_text(lo, hi, lo_open, hi_open) -> str:
+    left = "(" if lo_open or lo is None else "["
+    right = ")" if hi_open or hi is None else "]"
+    return f"{left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{right}"
+
+
+def parse_fraction(field: str, value) -> float:
+    """A fraction in [0, 1) (e.g. a friction safety factor)."""
+    return parse_number(field, value, lo=0.0, hi=1.0, hi_open=True)
+
+
+def parse_vector(field: str, value, size: int | Sequence[int], unit: str = "") -> np.ndarray:
+    """A vector of finite numbers with one of the allowed sizes."""
+    sizes = (size,) if isinstance(size, int) else tuple(size)
+    want = " or ".join(str(s) for s in sizes)
+    if isinstance(value, str):
+        value = [x for x in value.replace(",", " ").split()]
+    if isinstance(value, (dict, set)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise InvalidInputError(f"{field} must be {want} numbers, got {value!r}")
+    out = [parse_number(f"{field}[{i}]", x, unit=unit) for i, x in enumerate(value)]
+    if len(out) not in sizes:
+        raise InvalidInputError(f"{field} must have {want} components, got {len(out)}")
+    return np.array(out, dtype=float)
+
+
+def parse_gravity(value, *, planar: bool, up, field: str = "gravity") -> np.ndarray:
+    """A gravity case → the gravity acceleration vector a_g [m/s²] (3,), world frame.
+
+    ``value``: "none", "down" (−9.81 m/s² along the spec's ``up``), "up" (inverted), or a
+    vector [m/s²] — 2 (planar) or 3 components, as a sequence or a "gx,gy[,gz]" string.
+    A planar hand takes gravity in its x–y plane only; |a_g| ≤ 10³ m/s².
+    """
+    up = np.asarray(up, dtype=float)
+    if isinstance(value, str) and value.strip().lower() in choices(GravityName):
+        g = value.strip().lower()
+        return {"none": np.zeros(3), "down": -G0 * up + 0.0, "up": G0 * up + 0.0}[g]
+    if isinstance(value, str) and not any(ch.isdigit() for ch in value):
+        raise InvalidInputError(f"{field} must be none, down, up or a vector gx,gy"
+                                f"{'' if planar else ',gz'} in m/s²; got {value!r}")
+    v = parse_vector(field, value, (2, 3) if planar else 3, "m/s²")
+    if v.size == 2:
+        v = np.append(v, 0.0)
+    if planar and v[2] != 0.0:
+        raise InvalidInputError(f"{field}: a planar hand takes gravity in its x-y plane; "
+                                f"set gz = 0 (got {v.tolist()})")
+    if np.linalg.norm(v) > G_MAX:
+        raise InvalidInputError(f"{field} has magnitude {np.linalg.norm(v):.3g} m/s², above "
+                                f"{G_MAX:g} m/s²; give it in m/s²")
+    return v + 0.0  # no negative zeros
+
+
+def gravity_label(value) -> str:
+    """A short label of a gravity case for tables ("none", "down", "up" or "gx,gy,gz")."""
+    if isinstance(value, str):
+        return value.strip().lower()
+    return ",".join(f"{float(x):g}" for x in np.asarray(value, dtype=float).reshape(-1))
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """Validated options of the searches (build with :meth:`parse`).
+
+    objective: "wbar" (maximize w̄_G) or "wG" (the unpenalized w_G).
+    friction_safety: μ is shrunk to μ (1 − safety) in every friction test [-], [0, 1).
+    min_margin: minimum signed friction margin δ of every contact [N], ≥ 0.
+    solver: "ipm" (batched interior point over compiled kernels, the default), "ipopt"
+        (the reference) or "sqpmethod" (CasADi's SQP); every solver point is certified.
+    n_starts: local solves per configuration from the best feasible starts.
+    n_random_directions: pseudo-random lines through the internal-force space for starts.
+    """
+
+    objective: Objective = "wbar"
+    friction_safety: float = 0.0
+    min_margin: float = 0.0
+    solver: SolverName = "ipm"
+    n_starts: int = 3
+    n_random_directions: int = 4
+
+    @classmethod
+    def parse(cls, objective="wbar", friction_safety=0.0, min_margin=0.0, solver="ipm",
+              n_starts=3, n_random_directions=4) -> SearchOptions:
+        return cls(
+            objective=parse_choice("objective", objective, Objective),  # type: ignore[arg-type]
+            friction_safety=parse_fraction("friction_safety", friction_safety),
+            min_margin=parse_number("min_margin", min_margin, lo=0.0, hi=1e6, unit="N"),
+            solver=parse_choice("solver", solver, SolverName),  # type: ignore[arg-type]
+            n_starts=int(parse_number("n_starts", n_starts, lo=1, hi=50, integer=True)),
+            n_random_directions=int(parse_number("n_random_directions", n_random_directions,
+                                                 lo=0, hi=100, integer=True)),
+        )

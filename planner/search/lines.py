@@ -1,0 +1,149 @@
+"""Face margins along lines through the internal-force space, in closed form (batched).
+
+Along a line f_I = o + t v every face margin is
+g_j(t) = α_j + β_jᵀ(o + t v) − κ_j s(t),  s(t)² = 1 − (o + t v)ᵀ R (o + t v).
+Its zeros, and those of s², solve quadratics: with a₀ = α_j + β_jᵀo, a₁ = β_jᵀv,
+(a₀ + a₁ t)² = κ_j² s(t)² is (a₁² + κ_j² r₁₁) t² + 2 (a₀a₁ + κ_j² r₀₁) t + a₀² − κ_j²(1 − r₀₀) = 0.
+Between consecutive zeros the sign pattern is constant, so testing the midpoints finds
+every feasible interval exactly; interval ends are polished by bisection on the margin
+itself (2⁻⁶⁰ of the segment), so a returned end is feasible.
+
+Everything is vectorized over configurations × lines: α (N, F), β (N, F, k), κ (N, F),
+R (N, k, k), origins and steps (N, L, k), ranges [lo, hi] (N, L).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+BISECT_STEPS = 60
+MAX_ELEMENTS = 4_000_000  # configurations × lines × faces per vectorized chunk
+
+
+class Lines:
+    """Closed-form face margins along N × L lines (module docstring)."""
+
+    def __init__(self, alpha, beta, kappa, R, origin, step):
+        o, v = np.asarray(origin, float), np.asarray(step, float)
+        self.a0 = alpha[:, None, :] + np.einsum("nfk,nlk->nlf", beta, o)
+        self.a1 = np.einsum("nfk,nlk->nlf", beta, v)
+        self.kappa = np.broadcast_to(kappa[:, None, :], self.a0.shape)
+        self.r11 = np.einsum("nli,nij,nlj->nl", v, R, v)
+        self.r01 = np.einsum("nli,nij,nlj->nl", o, R, v)
+        self.r00 = np.einsum("nli,nij,nlj->nl", o, R, o)
+        self.origin, self.step = o, v
+
+    def s2(self, t: np.ndarray) -> np.ndarray:
+        """s² at parameters t (N, L, T)."""
+        return 1.0 - (self.r00[..., None] + 2 * t * self.r01[..., None]
+                      + t * t * self.r11[..., None])
+
+    def margin(self, t: np.ndarray) -> np.ndarray:
+        """Smallest face margin at parameters t (N, L, T); −∞ outside the norm ellipsoid."""
+        s2 = self.s2(t)
+        s = np.sqrt(np.clip(s2, 0, None))
+        g = self.a0[:, :, None, :] + self.a1[:, :, None, :] * t[..., None] - \
+            self.kappa[:, :, None, :] * s[..., None]
+        return np.where(s2 >= 0, g.min(axis=-1), -np.inf)
+
+    def points(self, t: np.ndarray) -> np.ndarray:
+        """f_I at parameters t (N, L, T) → (N, L, T, k)."""
+        return self.origin[:, :, None, :] + t[..., None] * self.step[:, :, None, :]
+
+    def breakpoints(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Sorted candidates (N, L, B): lo, hi and every real zero in [lo, hi] (else NaN)."""
+        k2 = self.kappa**2
+        qa = np.concatenate([self.r11[..., None], self.a1**2 + k2 * self.r11[..., None]], -1)
+        qb = np.concatenate([2 * self.r01[..., None],
+                             2 * self.a0 * self.a1 + 2 * k2 * self.r01[..., None]], -1)
+        qc = np.concatenate([self.r00[..., None] - 1,
+                             self.a0**2 - k2 * (1 - self.r00[..., None])], -1)
+        disc = qb**2 - 4 * qa * qc
+        sq = np.sqrt(np.clip(disc, 0, None))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lin = np.abs(qa) <= 1e-300
+            r1 = np.where(lin, -qc / qb, (-qb - sq) / (2 * qa))
+            r2 = np.where(lin, np.nan, (-qb + sq) / (2 * qa))
+        roots = np.concatenate([r1, r2], axis=-1)
+        bad = np.concatenate([disc < 0, disc < 0], axis=-1)
+        roots = np.where(bad | ~np.isfinite(roots), np.nan, roots)
+        roots = np.where((roots < lo[..., None]) | (roots > hi[..., None]), np.nan, roots)
+        return np.sort(np.concatenate([lo[..., None], roots, hi[..., None]], -1), -1)
+
+    def bisect(self, bad: np.ndarray, good: np.ndarray, steps: int = BISECT_STEPS
+               ) -> np.ndarray:
+        """Feasible end nearest ``bad`` between a bad and a feasible parameter (N, L, T)."""
+        for _ in range(steps):
+            mid = 0.5 * (bad + good)
+            ok = self.margin(mid) >= 0
+            good = np.where(ok, mid, good)
+            bad = np.where(ok, bad, mid)
+        return good
+
+    def margin_at(self, n: np.ndarray, l: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Smallest face margin of lines (n[i], l[i]) at parameters t[i] (compact, (M,))."""
+        r00, r01, r11 = self.r00[n, l], self.r01[n, l], self.r11[n, l]
+        s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11)
+        g = self.a0[n, l] + self.a1[n, l] * t[:, None] - \
+            self.kappa[n, l] * np.sqrt(np.clip(s2, 0, None))[:, None]
+        return np.where(s2 >= 0, g.min(axis=-1), -np.inf)
+
+    def intervals(self, lo: np.ndarray, hi: np.ndarray, bisect_steps: int = BISECT_STEPS):
+        """Feasible segments: (left ends, right ends, valid) each (N, L, B − 1); ends are
+        polished (``bisect_steps`` halvings, only on the feasible segments) and always
+        feasible.  Adjacent feasible segments are kept separate."""
+        cands = self.breakpoints(lo, hi)
+        a, b = cands[..., :-1], cands[..., 1:]
+        valid = np.isfinite(a) & np.isfinite(b)
+        a0, b0 = np.where(valid, a, 0.0), np.where(valid, b, 0.0)
+        mid = 0.5 * (a0 + b0)
+        valid &= self.margin(mid) >= 0
+        left = np.full(valid.shape, np.nan)
+        right = np.full(valid.shape, np.nan)
+        n, l, j = np.nonzero(valid)
+        if len(n):
+            m = mid[n, l, j]
+            for ends, out in ((a0[n, l, j], left), (b0[n, l, j], right)):
+                good = self.margin_at(n, l, ends) >= 0
+                bad_t, good_t = ends.copy(), m.copy()
+                todo = ~good
+                for _ in range(bisect_steps):
+                    if not todo.any():
+                        break
+                    mm = 0.5 * (bad_t + good_t)
+                    ok = self.margin_at(n, l, mm) >= 0
+                    good_t = np.where(ok, mm, good_t)
+                    bad_t = np.where(ok, bad_t, mm)
+                out[n, l, j] = np.where(good, ends, good_t)
+        return left, right, valid
+
+    def smallest_feasible(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Smallest feasible parameter in [lo, hi] per line (N, L); NaN where none."""
+        cands = self.breakpoints(lo, hi)
+        n_l = cands.shape[:2]
+        c0 = np.where(np.isfinite(cands), cands, hi[..., None])
+        mids = 0.5 * (c0[..., :-1] + c0[..., 1:])
+        fc = (self.margin(c0) >= 0) & np.isfinite(cands)
+        fm = (self.margin(mids) >= 0) & np.isfinite(cands[..., :-1]) & \
+            np.isfinite(cands[..., 1:])
+        ev = np.zeros(n_l + (cands.shape[-1] * 2 - 1,), dtype=bool)
+        ev[..., 0::2], ev[..., 1::2] = fc, fm
+        has = ev.any(axis=-1)
+        first = np.argmax(ev, axis=-1)
+        out = np.full(n_l, np.nan)
+        is_cand = has & (first % 2 == 0)
+        out[is_cand] = np.take_along_axis(c0, (first // 2)[..., None], -1)[..., 0][is_cand]
+        seg = has & (first % 2 == 1)
+        if seg.any():
+            j = (first // 2)[..., None]
+            bad = np.take_along_axis(c0, j, -1)[..., 0]
+            good = np.take_along_axis(mids, j, -1)[..., 0]
+            polished = self.bisect(bad[..., None], good[..., None])[..., 0]
+            out[seg] = polished[seg]
+        return out
+
+
+def chunked(n_configs: int, n_lines: int, n_faces: int) -> list[slice]:
+    """Configuration slices keeping configurations × lines × faces per chunk bounded."""
+    per = max(1, MAX_ELEMENTS // max(1, n_lines * (2 * n_faces + 2)))
+    return [slice(i, min(n_configs, i + per)) for i in range(0, n_configs, per)]

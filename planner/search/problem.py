@@ -1,0 +1,332 @@
+"""Problem data of the searches: one parameter table, the effective μ, closed forms.
+
+A search problem is fixed by the *structure* of a hand (m object coordinates, k
+internal-force components, n contacts of c force components, n_q joints) and by the
+options (objective, friction safety, minimum margin).  Everything that depends on the
+configuration enters the NLP of the full search (:mod:`planner.search.nlp`) as a parameter
+vector p.  :func:`param_table` is the one name → shape table of p: it packs the numeric
+values (:meth:`ParamTable.pack`) and unpacks both the numeric (:meth:`ParamTable.unpack`)
+and the symbolic vector (:meth:`ParamTable.symbols`), so the two sides cannot disagree.
+
+Entries (per configuration; P = Γ_F⁺, N = I − Γ_F⁺Γ_F, S_i = (H_F W_τ N W_τ H_Fᵀ)_ii):
+
+* R = (Γ_F Γ_Fᵀ)⁻¹: ‖Γ_F⁺ f_I‖² = f_Iᵀ R f_I, s² = 1 − f_Iᵀ R f_I              (38), (45)
+* B = Γ_B P, b_g, Q0inv = (Γ_B N Γ_Bᵀ)⁻¹, w_G0: b = b_g + B f_I, η = bᵀQ0inv b / s²,
+  w_G = s^m w_G0                                                           (43), (50)–(53)
+* planar friction, two exact faces per contact (unit inward a_j of the cone edges for
+  the effective μ): the margin (44) g_j = α_j + β_jᵀ f_I − κ_j s with α_j = a_jᵀ f_Cg,i − δ,
+  β_j = P ᵀ(H_F W_τ)_iᵀ a_j, κ_j = (a_jᵀ S_i a_j)^½ (δ: the minimum margin).
+* spatial friction, exact (METHOD.md's semi-infinite form): with the ellipsoid centre
+  c_i(f) = c0_i + Cf_i f (f_Cg,i shifted by −δ' n_i, δ' = δ √(1+μ²)/μ, so that the margin is
+  ≥ δ), its Gram matrix s² G0_i, the normal n_i, a tangent basis (t1, t2) and μ_eff, all
+  scaled by σ_i = √tr S_i + ‖c0_i‖ (forces in units of σ_i): E_i ⊂ K_i iff
+  h_i(φ; f) = [a(φ)ᵀc_i(f) − s (a(φ)ᵀG0_i a(φ))^½]/√(1+μ²) ≥ 0 for every tangent angle φ,
+  a(φ) = μ n − cos φ t1 − sin φ t2.  ``phi0`` holds start angles of the N_BRANCHES lowest
+  local minima of h_i (the tangency points); the NLP tracks each (local reduction,
+  :mod:`planner.search.nlp`).
+
+The effective friction coefficient μ_eff = μ (1 − safety) is applied here, once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache, cached_property
+
+import casadi as ca
+import numpy as np
+
+from planner.dynamics import friction
+from planner.options import SearchOptions
+
+EPS_NORM = 1e-6  # ε of the norm constraint ‖Γ_F⁺ f_I‖² ≤ 1 − ε
+N_BRANCHES = 2  # tracked local minima (tangency points) per spatial contact
+
+
+@dataclass(frozen=True)
+class Structure:
+    """Dimensions of a problem: m object coordinates, k internal-force components,
+    n contacts, c force components per contact (2 planar, 3 spatial), n_q joints."""
+
+    m: int
+    k: int
+    n: int
+    c: int
+    nq: int
+
+    @property
+    def spatial(self) -> bool:
+        return self.c == 3
+
+    @property
+    def tag(self) -> str:
+        return f"m{self.m}k{self.k}n{self.n}c{self.c}q{self.nq}"
+
+    @classmethod
+    def of(cls, batch) -> Structure:
+        gm = batch.matrices
+        return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_q)
+
+
+class ParamTable:
+    """Ordered name → shape table of the parameter vector (module docstring).
+
+    Shapes are () scalars, (r,) vectors, (r, c) matrices or (b, r, c) stacks of b
+    matrices; matrices are stored column-major (CasADi's order).
+    """
+
+    def __init__(self, entries: tuple[tuple[str, tuple[int, ...]], ...]):
+        self.entries = entries
+        self.offsets: dict[str, tuple[int, int]] = {}
+        i = 0
+        for name, shape in entries:
+            size = int(np.prod(shape)) if shape else 1
+            self.offsets[name] = (i, i + size)
+            i += size
+        self.size = i
+
+    def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        """Numeric values (each (N, *shape)) → P (N, size)."""
+        cols = []
+        for name, shape in self.entries:
+            a = np.asarray(values[name], dtype=float)
+            n = a.shape[0]
+            if len(shape) >= 2:
+                a = np.swapaxes(a, -1, -2)  # column-major per matrix
+            cols.append(a.reshape(n, -1))
+        return np.concatenate(cols, axis=1)
+
+    def unpack(self, P: np.ndarray) -> dict[str, np.ndarray]:
+        """P (N, size) → numeric values (each (N, *shape))."""
+        out = {}
+        n = P.shape[0]
+        for name, shape in self.entries:
+            lo, hi = self.offsets[name]
+            a = P[:, lo:hi]
+            if len(shape) >= 2:
+                a = np.swapaxes(a.reshape((n,) + shape[:-2] + (shape[-1], shape[-2])), -1, -2)
+            else:
+                a = a.reshape((n,) + shape)
+            out[name] = a
+        return out
+
+    def symbols(self, p: ca.SX) -> dict:
+        """Symbolic p → SX blocks (scalars, columns, matrices; lists of matrices for stacks)."""
+        out: dict = {}
+        for name, shape in self.entries:
+            lo, hi = self.offsets[name]
+            block = p[lo:hi]
+            if not shape:
+                out[name] = block
+            elif len(shape) == 1:
+                out[name] = block
+            elif len(shape) == 2:
+                out[name] = ca.reshape(block, shape[0], shape[1])
+            else:
+                b, r, c = shape
+                out[name] = [ca.reshape(block[j * r * c:(j + 1) * r * c], r, c) for j in range(b)]
+        return out
+
+
+@cache
+def param_table(st: Structure) -> ParamTable:
+    """The parameter table of a structure (module docstring)."""
+    m, k, n = st.m, st.k, st.n
+    common = (("R", (k, k)), ("B", (m, k)), ("b_g", (m,)), ("Q0inv", (m, m)), ("w_G0", ()))
+    if not st.spatial:
+        return ParamTable(common + (("alpha", (2 * n,)), ("beta", (2 * n, k)),
+                                    ("kappa", (2 * n,))))
+    return ParamTable(common + (
+        ("c0", (n, 3)), ("Cf", (n, 3, k)), ("G0", (n, 3, 3)), ("nrm", (n, 3)), ("t1", (n, 3)),
+        ("t2", (n, 3)), ("mu", (n,)), ("phi0", (n, N_BRANCHES))))
+
+
+def contact_blocks(S: np.ndarray, n: int, c: int) -> np.ndarray:
+    """Diagonal c × c blocks of (N, c n, c n) matrices → (N, n, c, c)."""
+    N = S.shape[0]
+    B = S.reshape(N, n, c, n, c)
+    idx = np.arange(n)
+    return np.moveaxis(B[:, idx, :, idx, :], 0, 1)
+
+
+def face_coefficients(f_Cg, HFW, P, Nm, faces) -> tuple[np.ndarray, ...]:
+    """Closed-form margins of polyhedral cone faces: α, β, κ with
+    margin_j(f) = α_j + β_jᵀ f − κ_j s (shapes (N, n·d), (N, n·d, k), (N, n·d)).
+
+    f_Cg (N, c n), HFW (N, c n, n_q), P (N, n_q, k), Nm (N, n_q, n_q), faces (N, n, d, c)
+    unit inward face normals.
+    """
+    N, n, d, c = faces.shape
+    Cf = (HFW @ P).reshape(N, n, c, -1)  # (N, n, c, k)
+    c0 = f_Cg.reshape(N, n, c)
+    S = contact_blocks(HFW @ Nm @ np.swapaxes(HFW, -1, -2), n, c)
+    alpha = np.einsum("nidc,nic->nid", faces, c0)
+    beta = np.einsum("nidc,nick->nidk", faces, Cf)
+    kappa = np.sqrt(np.clip(np.einsum("nidc,nice,nide->nid", faces, S, faces), 0, None))
+    k = Cf.shape[-1]
+    return alpha.reshape(N, n * d), beta.reshape(N, n * d, k), kappa.reshape(N, n * d)
+
+
+class ProblemData:
+    """Numeric problem data of a batch of configurations for given search options.
+
+    Owns the parameter vectors ``P`` (N, n_p) of the NLP, the effective friction
+    coefficient ``mu_eff`` (N,) and the closed forms the searches use between solver calls.
+    """
+
+    def __init__(self, batch, options: SearchOptions):
+        self.batch = batch
+        self.options = options
+        self.structure = st = Structure.of(batch)
+        self.table = param_table(st)
+        gm, red = batch.matrices, batch.reduction
+        self.mu_eff = np.asarray(gm.mu, dtype=float) * (1.0 - options.friction_safety)
+        GB = red.Gamma_B
+        T = lambda A: np.swapaxes(A, -1, -2)  # noqa: E731
+        P, Nm = batch.projections
+        R = T(P) @ P  # (Γ_F Γ_Fᵀ)⁻¹ = Γ_F⁺ᵀ Γ_F⁺
+        R = 0.5 * (R + T(R))
+        Q0 = GB @ Nm @ T(GB)
+        Q0inv = np.linalg.inv(Q0)
+        self.P_pinv, self.N_proj = P, Nm
+        vals = {"R": R, "B": GB @ P, "b_g": red.b_g, "Q0inv": 0.5 * (Q0inv + T(Q0inv)),
+                "w_G0": np.sqrt(np.clip(np.linalg.det(Q0), 0, None))}
+        delta = options.min_margin
+        if not st.spatial:
+            faces = friction.cone_edge_normals(gm.normals, self.mu_eff[:, None])
+            alpha, beta, kappa = face_coefficients(red.f_Cg, red.HFW, P, Nm, faces)
+            vals.update(alpha=alpha - delta, beta=beta, kappa=kappa)
+        else:
+            vals.update(self._cone_data(red.f_Cg, red.HFW, P, Nm, gm.normals, delta))
+        self.values = vals
+        self.P = self.table.pack(vals)
+
+    def _cone_data(self, f_Cg, HFW, P, Nm, normals, delta) -> dict[str, np.ndarray]:
+        N, n = normals.shape[:2]
+        mu = self.mu_eff[:, None]
+        S = contact_blocks(HFW @ Nm @ np.swapaxes(HFW, -1, -2), n, 3)
+        Cf = (HFW @ P).reshape(N, n, 3, -1)
+        shift = delta * np.sqrt(1 + mu**2) / mu  # δ' (N, 1)
+        c0 = f_Cg.reshape(N, n, 3) - shift[..., None] * normals
+        sigma = np.sqrt(np.clip(np.trace(S, axis1=-2, axis2=-1), 0, None)) + \
+            np.linalg.norm(c0, axis=-1) + 1e-300
+        self.sigma = sigma
+        t1, t2 = friction.tangent_basis(normals)
+        return {"c0": c0 / sigma[..., None], "Cf": Cf / sigma[..., None, None],
+                "G0": S / sigma[..., None, None] ** 2, "nrm": normals, "t1": t1, "t2": t2,
+                "mu": np.broadcast_to(mu, (N, n)).copy(),
+                "phi0": np.zeros((N, n, N_BRANCHES))}
+
+    def with_angles(self, F: np.ndarray) -> ProblemData:
+        """Spatial: these data with the tracked tangent angles φ0 set to the N_BRANCHES
+        lowest local minima of the exact margin function at internal forces F (N, k)
+        (:func:`planner.dynamics.friction.tangent_angles`).  Planar: unchanged."""
+        if not self.structure.spatial:
+            return self
+        v = self.values
+        st = self.structure
+        s2 = np.clip(1.0 - self.norm2(F[:, None])[:, 0], 0, None)
+        centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], F)
+        grams = s2[:, None, None, None] * v["G0"]
+        phi = friction.tangent_angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
+        out = object.__new__(ProblemData)
+        out.__dict__.update({k: val for k, val in self.__dict__.items()
+                             if k not in ("contact_grams", "contact_centre_maps")})
+        out.values = dict(v, phi0=phi.reshape(len(F), st.n, N_BRANCHES))
+        out.P = self.table.pack(out.values)
+        return out
+
+    def __len__(self) -> int:
+        return self.P.shape[0]
+
+    def take(self, idx) -> ProblemData:
+        """The data of the configurations ``idx`` (no recomputation)."""
+        out = object.__new__(ProblemData)
+        idx = np.asarray(idx, dtype=int).reshape(-1)
+        out.batch = self.batch.take(idx)
+        out.options, out.structure, out.table = self.options, self.structure, self.table
+        out.mu_eff = self.mu_eff[idx]
+        out.P_pinv, out.N_proj = self.P_pinv[idx], self.N_proj[idx]
+        out.values = {k: v[idx] for k, v in self.values.items()}
+        out.P = self.P[idx]
+        if hasattr(self, "sigma"):
+            out.sigma = self.sigma[idx]
+        return out
+
+    # ------------------------------------------------------------------ closed forms
+    def norm2(self, F: np.ndarray) -> np.ndarray:
+        """‖Γ_F⁺ f‖² at F (N, ..., k)."""
+        R = self.values["R"]
+        return np.einsum("n...i,nij,n...j->n...", F, R, F)
+
+    def measures(self, F: np.ndarray) -> dict[str, np.ndarray]:
+        """(w̄_G, w_G, η) at F (N, ..., k) from the closed forms (∞ / 0 outside (45))."""
+        v = self.values
+        s2 = 1.0 - self.norm2(F)
+        b = v["b_g"].reshape((len(self),) + (1,) * (F.ndim - 2) + (self.structure.m,)) + \
+            np.einsum("nij,n...j->n...i", v["B"], F)
+        q = np.einsum("n...i,nij,n...j->n...", b, v["Q0inv"], b)
+        ok = s2 > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eta = np.where(ok, q / np.where(ok, s2, 1.0), np.inf)
+        w0 = v["w_G0"].reshape((len(self),) + (1,) * (F.ndim - 2))
+        w_G = np.where(ok, w0 * np.clip(s2, 0, None) ** (self.structure.m / 2), 0.0)
+        w_bar = np.where(eta <= 1, (1 - np.minimum(eta, 1)) * w_G, 0.0)
+        return {"w_bar": w_bar, "w_G": w_G, "eta": eta, "s2": s2}
+
+    def value(self, F: np.ndarray, objective: str) -> np.ndarray:
+        """The value to maximize: w̄_G, w_G or −η at F (N, ..., k)."""
+        m = self.measures(F)
+        return {"wbar": m["w_bar"], "wG": m["w_G"], "eta": -m["eta"]}[objective]
+
+    @cached_property
+    def planar_faces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(α, β, κ) of the exact planar faces (δ included)."""
+        v = self.values
+        return v["alpha"], v["beta"], v["kappa"]
+
+    def polyhedral_faces(self, inner: bool, n_dirs: int = friction.N_FACE_DIRS
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(α, β, κ) of polyhedral cones around the effective cones (planar: the exact
+        faces): ``inner`` ⊂ exact cone ⊂ outer (:func:`planner.dynamics.friction.
+        polyhedral_faces`).  The minimum margin δ shifts the centres like the NLP's."""
+        if not self.structure.spatial:
+            return self.planar_faces
+        gm, red = self.batch.matrices, self.batch.reduction
+        faces = friction.polyhedral_faces(gm.normals, self.mu_eff[:, None], inner, n_dirs)
+        delta = self.options.min_margin
+        mu = self.mu_eff[:, None]
+        shift = (delta * np.sqrt(1 + mu**2) / mu)[..., None] * gm.normals  # (N, n, 3)
+        f_Cg = red.f_Cg - shift.reshape(len(self), -1)
+        return face_coefficients(f_Cg, red.HFW, self.P_pinv, self.N_proj, faces)
+
+    @cached_property
+    def contact_grams(self) -> np.ndarray:
+        """S_i = (H_F W_τ N W_τ H_Fᵀ)_ii (N, n, c, c): the Gram matrices of (44) at s = 1."""
+        HFW = self.batch.reduction.HFW
+        return contact_blocks(HFW @ self.N_proj @ np.swapaxes(HFW, -1, -2),
+                              self.structure.n, self.structure.c)
+
+    @cached_property
+    def contact_centre_maps(self) -> np.ndarray:
+        """(H_F W_τ Γ_F⁺)_i (N, n, c, k): the centre of E_i is f_Cg,i + this · f_I."""
+        st = self.structure
+        return (self.batch.reduction.HFW @ self.P_pinv).reshape(len(self), st.n, st.c, st.k)
+
+    def exact_margins(self, F: np.ndarray) -> np.ndarray:
+        """Exact friction margins (N, T, n) [N] at the effective μ at internal forces
+        F (N, T, k), from the closed forms of (44); −∞ outside the norm ellipsoid (45)."""
+        N, T, _ = F.shape
+        st = self.structure
+        s2 = 1.0 - self.norm2(F)
+        f_Cg = self.batch.reduction.f_Cg.reshape(N, 1, st.n, st.c)
+        centres = f_Cg + np.einsum("nick,ntk->ntic", self.contact_centre_maps, F)
+        grams = np.clip(s2, 0, None)[..., None, None, None] * self.contact_grams[:, None]
+        mu = np.broadcast_to(self.mu_eff[:, None, None], (N, T, st.n))
+        normals = np.broadcast_to(self.batch.matrices.normals[:, None], (N, T, st.n, st.c))
+        m = friction.margins(friction.ForceEllipsoids(centres, grams), normals, mu)
+        return np.where((s2 < 0)[..., None], -np.inf, m)
+
+    def start_vector(self, F: np.ndarray) -> np.ndarray:
+        """NLP variables at internal forces F (N, k)."""
+        return np.asarray(F, dtype=float)

@@ -1,0 +1,70 @@
+"""IPOPT (the reference) and CasADi's sqpmethod through ``casadi.nlpsol``, one start at a time."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from planner.search.solvers import LocalSolution
+
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+    "ipopt.tol": 1e-10,
+    "ipopt.constr_viol_tol": 1e-10,
+    "ipopt.compl_inf_tol": 1e-10,
+    "ipopt.acceptable_tol": 1e-8,
+    "ipopt.max_iter": 300,
+    "ipopt.bound_relax_factor": 0.0,
+    "ipopt.mu_strategy": "adaptive",
+}
+SQP_OPTIONS = {
+    "qpsol": "qrqp",
+    "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+    "print_header": False,
+    "print_iteration": False,
+    "print_status": False,
+    "print_time": False,
+    "max_iter": 30,
+    "tol_pr": 1e-10,
+    "tol_du": 1e-9,
+    "hessian_approximation": "exact",
+    # the Lagrangian Hessian is indefinite (the feasible set is not convex): reflect its
+    # negative eigenvalues so that qrqp solves convex QPs
+    "convexify_strategy": "eigen-reflect",
+    "error_on_fail": False,
+}
+SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "SUCCESS")
+
+
+@cache
+def _nlpsol(problem, plugin: str) -> ca.Function:
+    opts = IPOPT_OPTIONS if plugin == "ipopt" else SQP_OPTIONS
+    return ca.nlpsol(f"{problem.name}_{plugin}", plugin,
+                     {"x": problem.x, "p": problem.p, "f": problem.J, "g": problem.g}, opts)
+
+
+def solver_for(plugin: str):
+    def solve(problem, X0, P, lbx, ubx) -> LocalSolution:
+        S = _nlpsol(problem, plugin)
+        N = len(X0)
+        X = np.empty_like(X0)
+        LG = np.empty((N, problem.ng))
+        LX = np.empty((N, problem.nx))
+        conv = np.zeros(N, bool)
+        iters = np.zeros(N, int)
+        for j in range(N):
+            lo = np.where(np.isfinite(lbx[j]), lbx[j], -np.inf)
+            sol = S(x0=X0[j], p=P[j], lbx=lo, ubx=ubx[j], lbg=problem.lbg, ubg=problem.ubg)
+            st = S.stats()
+            X[j] = np.array(sol["x"]).reshape(-1)
+            LG[j] = np.array(sol["lam_g"]).reshape(-1)
+            LX[j] = np.array(sol["lam_x"]).reshape(-1)
+            conv[j] = st.get("return_status", "") in SUCCESS or bool(st.get("success", False))
+            iters[j] = int(st.get("iter_count", 0))
+        return LocalSolution(X, LG, LX, conv, iters, plugin)
+
+    return solve

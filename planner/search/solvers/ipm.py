@@ -1,0 +1,205 @@
+"""A batched feasible primal-dual interior-point method: one call solves N small NLPs.
+
+The problems of a batch share one structure (the same compiled kernels, different
+parameters).  Every iteration evaluates the derivatives of all unfinished problems in one
+compiled call and does the linear algebra with batched numpy; finished problems drop out.
+
+Problem: min J(x) s.t. lbg ≤ g(x) ≤ ubg, lbx ≤ x ≤ ubx (finite sides only), written as
+c(x) ≥ 0.  The iterates stay strictly inside (c(x) > 0; the searches start from verified
+feasible points, moved inside when they lie on the boundary, :func:`interior_starts`).
+For the barrier parameter μ, with duals z > 0 and A = ∂c/∂x, the Newton step of
+∇J − Aᵀz = 0, c∘z = μ is
+
+    (H + Aᵀ diag(z/c) A) dx = −(∇J − Aᵀ μ/c),   dz = μ/c − z − (z/c)∘(A dx),
+
+H the Hessian of the Lagrangian J − zᵀc, shifted by its smallest eigenvalue when the
+condensed matrix is not positive definite (inertia correction).  Then dx is a descent
+direction of the barrier function φ_μ = J − μ Σ log c, and x backtracks on it (Armijo,
+keeping c > 0); z takes the fraction-to-the-boundary step (τ = max(0.99, 1 − μ)) and is
+kept within [μ/(10¹⁰ c), 10¹⁰ μ/c].  μ decreases superlinearly, μ ← max(tol/10,
+min(0.2 μ, μ^1.5)), whenever the barrier problem is solved to 10 μ (Fiacco–McCormick,
+IPOPT's monotone mode).  A problem stops when its scaled KKT error is below ``tol``.
+
+References: J. Nocedal, S. J. Wright, *Numerical Optimization*, 2nd ed., §19.1–19.3;
+A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barrier update).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.search.solvers import LocalSolution
+
+MU0 = 1e-3
+TOL = 1e-10
+MAX_ITER = 100
+MAX_BACKTRACK = 30
+
+
+class _Rows:
+    """The finite sides of the bounds as rows of c(x) ≥ 0."""
+
+    def __init__(self, problem, lbx, ubx):
+        self.ng, self.nx = problem.ng, problem.nx
+        self.lbg, self.ubg = problem.lbg, problem.ubg
+        self.ilo = np.flatnonzero(np.isfinite(problem.lbg))
+        self.iup = np.flatnonzero(np.isfinite(problem.ubg))
+        self.jlo = np.flatnonzero(np.isfinite(lbx).any(axis=0))
+        self.jup = np.flatnonzero(np.isfinite(ubx).any(axis=0))
+        self.lbx, self.ubx = lbx, ubx
+        nxl, nxu = len(self.jlo), len(self.jup)
+        self.E = np.zeros((nxl + nxu, self.nx))
+        self.E[np.arange(nxl), self.jlo] = 1.0
+        self.E[nxl + np.arange(nxu), self.jup] = -1.0
+        self.n_lo, self.n_up = len(self.ilo), len(self.iup)
+
+    def c(self, X, g, rows):
+        return np.concatenate([g[:, self.ilo] - self.lbg[self.ilo],
+                               self.ubg[self.iup] - g[:, self.iup],
+                               X[:, self.jlo] - self.lbx[rows][:, self.jlo],
+                               self.ubx[rows][:, self.jup] - X[:, self.jup]], 1)
+
+    def A(self, Jg):
+        n = Jg.shape[0]
+        return np.concatenate([Jg[:, self.ilo], -Jg[:, self.iup],
+                               np.broadcast_to(self.E, (n,) + self.E.shape)], 1)
+
+    def lam_g(self, Z):
+        lam = np.zeros((Z.shape[0], self.ng))
+        lam[:, self.ilo] -= Z[:, :self.n_lo]
+        lam[:, self.iup] += Z[:, self.n_lo:self.n_lo + self.n_up]
+        return lam
+
+    def lam_x(self, Z):
+        lam = np.zeros((Z.shape[0], self.nx))
+        k = self.n_lo + self.n_up
+        lam[:, self.jlo] -= Z[:, k:k + len(self.jlo)]
+        lam[:, self.jup] += Z[:, k + len(self.jlo):]
+        return lam
+
+
+def slack(problem, X: np.ndarray, P: np.ndarray, lbx, ubx) -> np.ndarray:
+    """Smallest c(x) of every row of X (> 0: strictly inside)."""
+    rows = _Rows(problem, lbx, ubx)
+    _, g = problem.fg(X, P)
+    c = rows.c(X, g.reshape(len(X), problem.ng), np.arange(len(X)))
+    return c.min(axis=1) if c.shape[1] else np.full(len(X), np.inf)
+
+
+def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+          mu0: float = MU0, tol: float = TOL, max_iter: int = MAX_ITER) -> LocalSolution:
+    """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
+    strictly inside are returned unchanged and not converged."""
+    N, nx, ng = X0.shape[0], problem.nx, problem.ng
+    rows = _Rows(problem, lbx, ubx)
+    X = np.array(X0, dtype=float)
+    _, g0 = problem.fg(X, P)
+    c0 = rows.c(X, g0.reshape(N, ng), np.arange(N))
+    nc = c0.shape[1]
+    inside = np.all(c0 > 0, axis=1) & np.all(np.isfinite(c0), axis=1)
+    mu = np.full(N, float(mu0))
+    Z = np.where(inside[:, None], mu[:, None] / np.where(c0 > 0, c0, 1.0), 0.0)
+    conv = np.zeros(N, bool)
+    iters = np.zeros(N, int)
+    active = np.flatnonzero(inside)
+    eye = np.eye(nx)
+    for it in range(max_iter + 1):
+        if len(active) == 0:
+            break
+        a = active
+        Xa, Za, mua, Pa = X[a], Z[a], mu[a], P[a]
+        n_a = len(a)
+        J, g, dJ, Jg, H = problem.derivatives(Xa, Pa, rows.lam_g(Za))
+        J, g, dJ = J.reshape(n_a), g.reshape(n_a, ng), dJ.reshape(n_a, nx)
+        Jg, H = Jg.reshape(n_a, ng, nx), H.reshape(n_a, nx, nx)
+        c = rows.c(Xa, g, a)
+        A = rows.A(Jg)
+        rd = dJ - np.einsum("nci,nc->ni", A, Za)
+        sd = np.maximum(100.0, np.abs(Za).sum(1) / max(nc, 1)) / 100.0
+        err_d = np.abs(rd).max(1) / sd
+        cz = c * Za
+        err0 = np.maximum(err_d, np.abs(cz).max(1) / sd)
+        ok = np.isfinite(err0)
+        done = ok & (err0 <= tol)
+        conv[a] = done
+        iters[a] = it
+        for _ in range(8):  # barrier updates while the barrier problem is solved
+            err_mu = np.maximum(err_d, np.abs(cz - mua[:, None]).max(1) / sd)
+            dec = (err_mu <= 10.0 * mua) & (mua > tol / 10)
+            if not dec.any():
+                break
+            mua = np.where(dec, np.maximum(tol / 10, np.minimum(0.2 * mua, mua ** 1.5)), mua)
+        keep = ok & ~done
+        if it == max_iter or not keep.any():
+            break
+        a, Xa, Za, mua, Pa = a[keep], Xa[keep], Za[keep], mua[keep], Pa[keep]
+        J, dJ, H, A, c = J[keep], dJ[keep], H[keep], A[keep], c[keep]
+        mu[a] = mua
+        Sig = Za / c
+        K = H + np.einsum("nci,nc,ncj->nij", A, Sig, A)
+        K = 0.5 * (K + np.swapaxes(K, 1, 2))
+        ev = np.linalg.eigvalsh(K)
+        # shift only what makes K positive definite: the condensed matrix of an interior
+        # point method spans many decades (z/c grows near active constraints), so a shift
+        # relative to its largest eigenvalue would swamp the small-curvature directions
+        scale = np.maximum(1.0, np.abs(ev).max(axis=1))
+        shift = np.where(ev[:, 0] < 1e-13 * scale, -ev[:, 0] + 1e-12 * scale, 0.0)
+        K = K + shift[:, None, None] * eye
+        grad_phi = dJ - np.einsum("nci,nc->ni", A, mua[:, None] / c)
+        dx = np.linalg.solve(K, -grad_phi[..., None])[..., 0]
+        dz = mua[:, None] / c - Za - Sig * np.einsum("nci,ni->nc", A, dx)
+        tau = np.maximum(0.99, 1.0 - mua)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ad = np.minimum(1.0, np.where(dz < 0, -tau * Za / dz, np.inf).min(1))
+            # a first step that keeps the linearized c inside (fraction to the boundary)
+            dc = np.einsum("nci,ni->nc", A, dx)
+            ap = np.minimum(1.0, np.where(dc < 0, -tau * c / dc, np.inf).min(1))
+        phi0 = J - mua * np.log(c).sum(1)
+        slope = np.einsum("ni,ni->n", grad_phi, dx)  # < 0: descent
+        alpha = ap.copy()
+        accepted = np.zeros(len(a), bool)
+        for _ls in range(MAX_BACKTRACK):
+            todo = np.flatnonzero(~accepted)
+            if len(todo) == 0:
+                break
+            Xt = Xa[todo] + alpha[todo, None] * dx[todo]
+            Jt, gt = problem.fg(Xt, Pa[todo])
+            ct = rows.c(Xt, gt.reshape(len(todo), ng), a[todo])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                phit = Jt.reshape(-1) - mua[todo] * np.log(ct).sum(1)
+            good = np.all(ct > 0, axis=1) & np.isfinite(phit) & \
+                (phit <= phi0[todo] + 1e-4 * alpha[todo] * np.minimum(slope[todo], 0.0)
+                 + 1e-14 * np.maximum(1.0, np.abs(phi0[todo])))
+            accepted[todo[good]] = True
+            alpha[todo[~good]] *= 0.5
+        alpha = np.where(accepted, alpha, 0.0)
+        Xn = Xa + alpha[:, None] * dx
+        X[a] = Xn
+        _, gn = problem.fg(Xn, Pa)
+        cn = rows.c(Xn, gn.reshape(len(a), ng), a)
+        Zn = Za + ad[:, None] * dz
+        Z[a] = np.clip(Zn, mua[:, None] / (1e10 * cn), 1e10 * mua[:, None] / cn)
+        stuck = ~accepted
+        if stuck.any():  # no acceptable step: stop these (not converged)
+            mu[a[stuck]] = np.nan
+        active = a[~stuck]
+    return LocalSolution(X, rows.lam_g(Z), rows.lam_x(Z), conv, iters, "ipm")
+
+
+def interior_starts(problem, X0: np.ndarray, P: np.ndarray, lbx, ubx,
+                    anchors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Move starts that are not strictly inside toward anchor points of the same
+    configuration (points well inside the friction cones) by the smallest θ of
+    10⁻⁸ … 1 that makes them strictly inside.  Returns (X, ok)."""
+    X = np.array(X0, dtype=float)
+    ok = slack(problem, X, P, lbx, ubx) > 0
+    idx = np.flatnonzero(~ok)
+    for theta in (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 0.1, 0.3, 1.0):
+        if not len(idx):
+            break
+        Xt = X[idx] + theta * (anchors[idx] - X[idx])
+        good = slack(problem, Xt, P[idx], lbx[idx], ubx[idx]) > 0
+        X[idx[good]] = Xt[good]
+        ok[idx[good]] = True
+        idx = idx[~good]
+    return X, ok
