@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.analysis import GraspAnalysis
-from planner.search.basis import basis_search
 from planner.errors import InfeasibleFrictionError
 from planner.model.hand import Hand
 from planner.model.spec import HandSpec
+from planner.search.basis import basis_search
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,10 @@
-"""Command line: ``dmgrasp solve``, ``dmgrasp models``.
+"""Command line: ``dmgrasp solve | compare | map | reproduce | study | models``.
 
-Errors the user can fix (bad spec, bad number, unreachable pose, singular grasp) end with a
-one-line message on stderr and exit status 2 (with ``--json`` a JSON object with ``status``
-and ``message`` is printed on stdout too); argparse usage errors also exit 2.
+Every error the user can fix (bad spec, bad number, unreachable pose, singular grasp,
+unwritable folder) ends with one line on stderr naming the field, the value and the fix,
+and exit status 2; with ``--json`` a JSON object with ``status``, ``error`` and
+``message`` is printed on stdout as well — argparse's own errors included.  Values are
+parsed by :mod:`planner.options`, the parsers the API and the study files use.
 """
 
 from __future__ import annotations
@@ -15,47 +17,89 @@ import sys
 import numpy as np
 
 from planner import __version__
-from planner.analysis import GraspAnalysis
-from planner.search.basis import basis_search, evaluate
 from planner.errors import InvalidInputError, PlannerError, SingularGraspError
-from planner.search.full import full_search
-from planner.model.hand import bundled_models, load_hand
-from planner.search.result import SolveResult
+from planner.options import (
+    FrictionCheck,
+    Objective,
+    SearchOptions,
+    SolverName,
+    choices,
+    parse_fraction,
+    parse_number,
+)
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, no usage block
+    def error(self, message: str):  # one line, no usage block; JSON too when asked
+        if "--json" in (_ARGV if _ARGV is not None else sys.argv[1:]):
+            print(json.dumps({"status": "error", "error": "UsageError", "message": message}))
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+_ARGV: list[str] | None = None
+
+
+def _arg(parse):
+    """An argparse type from a planner.options parser (its message, one line)."""
+    def conv(text: str):
+        try:
+            return parse(text)
+        except InvalidInputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return conv
+
+
+_finite = _arg(lambda t: parse_number("value", t))
+_fraction = _arg(lambda t: parse_fraction("value", t))
+_nonneg = _arg(lambda t: parse_number("value", t, lo=0.0, hi=1e6))
+_fhat = _arg(lambda t: parse_number("f̂_I", t, lo=0.0, hi=1.0))
+
+
+def _int_in(lo: int, hi: int):
+    return _arg(lambda t: int(parse_number("value", t, lo=lo, hi=hi, integer=True)))
+
+
+_resolution = _int_in(3, 1001)
+_positive_int = _int_in(1, 4096)
+
+
+# ---------------------------------------------------------------------- output
 def _fmt_vec(v, unit: str = "", digits: int = 4) -> str:
+    if v is None:
+        return "n/a"
     body = ", ".join(f"{x:.{digits}g}" for x in np.atleast_1d(v))
     return f"[{body}]" + (f" {unit}" if unit else "")
 
 
-def summary(res: SolveResult) -> str:
-    """Human-readable multi-line summary of a result."""
+def _fmt(x, spec: str = ".6g") -> str:
+    return "n/a" if x is None else format(x, spec)
+
+
+def summary(res) -> str:
+    """Human-readable multi-line summary of a :class:`SolveResult`."""
     deg = ", ".join(f"{math.degrees(q):.1f}" for q in res.joint_angles)
     g = "none" if not any(res.gravity) else _fmt_vec(res.gravity, "m/s²")
+    pose = (f"angle {math.degrees(res.object_angle):.2f}°   " if res.object_angle is not None
+            else f"rpy {_fmt_vec(np.degrees(res.object_rpy), 'deg')}   ")
     lines = [
-        f"hand {res.hand}   object at {_fmt_vec(res.object_position, 'm')}   "
-        + (f"angle {math.degrees(res.object_angle):.2f}°   " if len(res.object_position) == 2
-           else "") + f"gravity {g}",
+        f"hand {res.hand}   object at {_fmt_vec(res.object_position, 'm')}   {pose}gravity {g}",
         f"joint angles       [{deg}] deg",
         f"method {res.method:<10s} status {res.status}   friction check {res.friction_check}",
-        f"f_I_max            {res.f_I_max:.6g} N   along d = {_fmt_vec(res.direction)}",
-        f"f̂_I                {res.f_hat:.6f}",
-        f"f_I (torques)      {_fmt_vec(res.f_I, 'N', 6)}   total {_fmt_vec(res.f_I_total, 'N', 6)}",
-        f"w_G                {res.w_G:.6g}",
-        f"eta                {res.eta:.6g}   "
-        f"({'omnidirectional' if res.omnidirectional else 'not omnidirectional'})",
-        f"w̄_G                {res.w_bar:.6g}",
+        f"f_I_max            {_fmt(res.f_I_max)} N   along d = {_fmt_vec(res.direction)}",
+        f"f̂_I                {_fmt(res.f_hat, '.6f')}",
+        f"f_I (torques)      {_fmt_vec(res.f_I, 'N', 6)}   total "
+        f"{_fmt_vec(res.f_I_total, 'N', 6)}",
+        f"w_G                {_fmt(res.w_G)}",
+        f"eta                {_fmt(res.eta)}"
+        + ("" if res.omnidirectional is None else
+           f"   ({'omnidirectional' if res.omnidirectional else 'not omnidirectional'})"),
+        f"w̄_G                {_fmt(res.w_bar)}",
         f"friction margin    {_fmt_vec(res.friction_margin, 'N', 4)}   "
         f"({'feasible' if res.feasible else 'INFEASIBLE'})",
         f"time               {res.time_s * 1e3:.3f} ms",
     ]
     if res.method == "full":
-        kkt = "n/a" if not math.isfinite(res.kkt_residual) else f"{res.kkt_residual:.1e}"
+        kkt = "n/a" if res.kkt_residual is None else f"{res.kkt_residual:.1e}"
         lines.append(f"solver             {res.solver}, {res.iterations} iterations, "
                      f"{res.n_starts} local solves, verified {res.verified}, KKT residual {kkt}")
     if res.message:
@@ -63,49 +107,37 @@ def summary(res: SolveResult) -> str:
     return "\n".join(lines)
 
 
-def _gravity_arg(text: str) -> str:
-    t = text.strip().lower()
-    if t in ("none", "down", "up"):
-        return t
-    try:
-        vals = [float(x) for x in t.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not none, down, up or gx,gy[,gz] (m/s²)") from None
-    if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"{text!r}: give 2 or 3 finite components, e.g. 0,-9.81")
-    return t
+# ---------------------------------------------------------------------- parsers
+def _pose(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--hand", default="paper-2f",
+                   help="bundled model name (see `dmgrasp models`) or path to a hand spec .toml")
+    s.add_argument("--object-position", nargs="+", type=_finite, metavar="X",
+                   help="object centre [m] (X Y, or X Y Z for spatial hands); default: the "
+                        "model's default pose")
+    s.add_argument("--object-angle", type=_finite, default=None, metavar="DEG",
+                   help="planar hands: object orientation [deg]; default: the contact rule")
+    s.add_argument("--object-orientation", nargs="+", type=_finite, default=None,
+                   metavar="A", help="spatial hands: roll pitch yaw [deg] (3 numbers) or a "
+                                     "quaternion x y z w (4 numbers); default: the spec's")
+    s.add_argument("--object", default=None, metavar="NAME",
+                   help="one of the spec's alternative objects (see `dmgrasp models`)")
+    s.add_argument("--gravity", default="none",
+                   help="none | down | up | gx,gy[,gz] in m/s² (default none)")
 
 
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return v
-
-
-def _fraction(text: str) -> float:
-    v = _finite(text)
-    if not 0.0 <= v < 1.0:
-        raise argparse.ArgumentTypeError(f"a fraction in [0, 1) is needed, got {v}")
-    return v
-
-
-def _nonneg(text: str) -> float:
-    v = _finite(text)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"a value ≥ 0 is needed, got {v}")
-    return v
-
-
-def _fhat(text: str) -> float:
-    v = _finite(text)
-    if not 0.0 <= v <= 1.0:
-        raise argparse.ArgumentTypeError(f"f̂_I must lie in [0, 1], got {v}")
-    return v
+def _common(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--direction", nargs="+", type=_finite, metavar="D",
+                   help="internal-force basis direction d (k numbers); default equal tension")
+    s.add_argument("--objective", choices=choices(Objective), default="wbar",
+                   help="full search: maximize w̄_G (default) or the unpenalized w_G")
+    s.add_argument("--solver", choices=choices(SolverName), default="ipm",
+                   help="full search: batched interior point (default), IPOPT (reference) or "
+                        "CasADi sqpmethod; every point is certified, IPOPT re-solves the rest")
+    s.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC",
+                   help="shrink μ by this fraction in the friction test (e.g. 0.1)")
+    s.add_argument("--min-margin", type=_nonneg, default=0.0, metavar="N",
+                   help="full search: minimum signed friction margin per contact [N]")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -121,12 +153,32 @@ def build_parser() -> argparse.ArgumentParser:
                    help="basis: the paper's smallest feasible f̂_I along one direction; "
                         "full: optimal f_I over the whole internal-force space")
     _common(s)
-    s.add_argument("--friction-check", choices=["exact", "scan"], default="exact",
+    s.add_argument("--friction-check", choices=choices(FrictionCheck), default="exact",
                    help="basis search: exact ellipse-in-cone test, or the paper's boundary scan")
 
     c = sub.add_parser("compare", help="basis search and full search side by side")
     _pose(c)
     _common(c)
+
+    m = sub.add_parser("map", help="w̄_G and w_G over a grid of object poses (any hand)")
+    m.add_argument("--hand", default="paper-2f")
+    m.add_argument("--object", default=None, metavar="NAME")
+    for ax in ("x", "y", "z"):
+        m.add_argument(f"--{ax}", nargs=3, type=_finite, metavar=("LOW", "HIGH", "COUNT"),
+                       help=f"object {ax} [m]: LOW HIGH COUNT (COUNT 1: a plane slice)"
+                            + (" — spatial hands" if ax == "z" else ""))
+    m.add_argument("--rpy", nargs=3, type=_finite, metavar=("R", "P", "Y"), default=None,
+                   help="spatial: object roll pitch yaw [deg] (default the spec's)")
+    m.add_argument("--sweep", nargs=4, metavar=("ANGLE", "LOW", "HIGH", "COUNT"), default=None,
+                   help="spatial: sweep roll|pitch|yaw [deg] as a further axis")
+    m.add_argument("--gravity", default="none")
+    m.add_argument("--method", choices=["basis", "full", "both"], default="full")
+    m.add_argument("--objective", choices=choices(Objective), default="wbar")
+    m.add_argument("--solver", choices=choices(SolverName), default="ipm")
+    m.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC")
+    m.add_argument("--out", required=True, help="output folder (map.csv/.parquet, figures)")
+    m.add_argument("--quiet", action="store_true", help="no progress bar")
+    m.add_argument("--json", action="store_true", help="print the summary as JSON")
 
     r = sub.add_parser("reproduce", help="the paper's Section IV: figures, numbers, claims")
     r.add_argument("--out", default="results/reproduction", help="output folder")
@@ -157,6 +209,146 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# ---------------------------------------------------------------------- commands
+def _analysis(args):
+    from planner.analysis import GraspAnalysis
+    from planner.model.hand import load_hand
+
+    hand = load_hand(args.hand, args.object)
+    planar = hand.spec.planar
+    dim = 2 if planar else 3
+    if args.object_position is not None and len(args.object_position) != dim:
+        raise InvalidInputError(
+            f"--object-position takes {'X Y' if planar else 'X Y Z'} for the "
+            f"{'planar' if planar else 'spatial'} hand {hand.name!r}, "
+            f"got {len(args.object_position)} numbers")
+    if planar:
+        if args.object_orientation is not None:
+            raise InvalidInputError("--object-orientation is for spatial hands; a planar hand "
+                                    "takes --object-angle DEG")
+        angle = None if args.object_angle is None else math.radians(args.object_angle)
+    else:
+        if args.object_angle is not None:
+            raise InvalidInputError("--object-angle is for planar hands; use "
+                                    "--object-orientation R P Y (deg) or a quaternion")
+        o = args.object_orientation
+        if o is None:
+            angle = None
+        elif len(o) == 3:
+            if max(abs(v) for v in o) > 3600:
+                raise InvalidInputError(f"--object-orientation {o}: roll pitch yaw must be "
+                                        "angles within ±3600 deg")
+            angle = np.radians(o)
+        elif len(o) == 4:
+            angle = np.asarray(o)
+        else:
+            raise InvalidInputError("--object-orientation takes 3 (roll pitch yaw, deg) or 4 "
+                                    f"(quaternion x y z w) numbers, got {len(o)}")
+    return GraspAnalysis.at(hand, args.object_position, angle, args.gravity)
+
+
+def _options(args) -> SearchOptions:
+    return SearchOptions.parse(objective=args.objective, friction_safety=args.friction_safety,
+                               min_margin=args.min_margin, solver=args.solver)
+
+
+def _full(ga, args):
+    from planner.search.full import full_search
+
+    o = _options(args)
+    return full_search(ga, objective=o.objective, solver=o.solver,
+                       friction_safety=o.friction_safety, min_margin=o.min_margin,
+                       direction=args.direction)
+
+
+def _cmd_solve(args) -> int:
+    from planner.search.basis import basis_search, evaluate
+
+    ga = _analysis(args)
+    if args.fhat is not None:
+        res = evaluate(ga, args.fhat, args.direction, check=args.friction_check,
+                       friction_safety=args.friction_safety)
+    elif args.method == "full":
+        res = _full(ga, args)
+    else:
+        res = basis_search(ga, args.direction, check=args.friction_check,
+                           friction_safety=args.friction_safety)
+    print(json.dumps(res.to_dict()) if args.json else summary(res))
+    return 0
+
+
+def _gain(full, basis) -> float | None:
+    """Relative gain of the full over the basis search; None where the basis value is 0
+    or missing (infeasible)."""
+    if full is None or basis is None or basis <= 0:
+        return None
+    return full / basis - 1.0
+
+
+def _cmd_compare(args) -> int:
+    from planner.search.basis import basis_search
+
+    ga = _analysis(args)
+    basis = basis_search(ga, args.direction, friction_safety=args.friction_safety)
+    full = _full(ga, args)
+    gain = {"w_bar": _gain(full.w_bar, basis.w_bar), "w_G": _gain(full.w_G, basis.w_G)}
+    if args.json:
+        print(json.dumps({"basis": basis.to_dict(), "full": full.to_dict(), "gain": gain}))
+        return 0
+    rows = [("status", basis.status, full.status),
+            ("f̂_I", _fmt(basis.f_hat, ".6f"), _fmt(full.f_hat, ".6f")),
+            ("f_I [N]", _fmt_vec(basis.f_I, digits=6), _fmt_vec(full.f_I, digits=6)),
+            ("w_G", _fmt(basis.w_G), _fmt(full.w_G)),
+            ("eta", _fmt(basis.eta), _fmt(full.eta)),
+            ("w̄_G", _fmt(basis.w_bar), _fmt(full.w_bar)),
+            ("friction margin [N]", _fmt_vec(basis.friction_margin),
+             _fmt_vec(full.friction_margin)),
+            ("feasible", str(basis.feasible), str(full.feasible)),
+            ("time [ms]", f"{basis.time_s * 1e3:.3f}", f"{full.time_s * 1e3:.3f}")]
+    print(f"hand {basis.hand}   object at {_fmt_vec(basis.object_position, 'm')}   "
+          f"objective {args.objective}   solver {full.solver}")
+    print(f"{'':22s}{'basis (paper)':>24s}{'full (dmgrasp)':>24s}")
+    for name, a, b in rows:
+        print(f"{name:22s}{a:>24s}{b:>24s}")
+    for key, label in (("w_bar", "w̄_G"), ("w_G", "w_G")):
+        g = gain[key]
+        print(f"gain in {label:5s}          " + ("n/a (basis value 0 or infeasible)"
+                                                 if g is None else f"{100 * g:+.3f} %"))
+    return 0
+
+
+def _cmd_map(args) -> int:
+    from planner.analysis import gravity_vector
+    from planner.maps.grid import PoseGrid, run_map
+    from planner.model.hand import load_hand
+
+    hand = load_hand(args.hand, args.object)
+    if args.x is None or args.y is None:
+        raise InvalidInputError("map needs --x LOW HIGH COUNT and --y LOW HIGH COUNT (and --z "
+                                "for spatial hands)")
+    sweep = None
+    if args.sweep is not None:
+        sweep = (args.sweep[0], *args.sweep[1:])
+    grid = PoseGrid.build(hand, args.x, args.y, args.z, args.rpy, sweep)
+    methods = ("basis", "full") if args.method == "both" else (args.method,)
+    gravity_vector(hand, args.gravity)  # a bad gravity fails before any work
+    opts = SearchOptions.parse(objective=args.objective, friction_safety=args.friction_safety,
+                               solver=args.solver)
+    res = run_map(hand, grid, args.gravity, methods, opts, args.out, quiet=args.quiet)
+    if args.json:
+        print(json.dumps(res.summary))
+    else:
+        for mth in methods:
+            s = res.summary[mth]
+            share = s["omnidirectional_share"]
+            print(f"{hand.name} {mth}: {s['reachable']}/{len(grid.positions)} poses reachable, "
+                  f"{s['feasible']} feasible, {s['omnidirectional']} omnidirectional"
+                  + ("" if share is None else f" ({100 * share:.1f} %)")
+                  + f", max w̄_G {_fmt(s['w_bar_max'])}, max w_G {_fmt(s['w_G_max'])}")
+        print(f"→ {res.out} ({res.time_s:.1f} s)")
+    return 0
+
+
 def _cmd_study(args) -> int:
     from planner.studies import study
 
@@ -184,169 +376,45 @@ def _cmd_study(args) -> int:
     return 0
 
 
-def _int_in(lo: int, hi: int | None = None):
-    """argparse type: an integer in [lo, hi]."""
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if v < lo or (hi is not None and v > hi):
-            raise argparse.ArgumentTypeError(
-                f"must lie in [{lo}, {hi}], got {v}" if hi else f"must be ≥ {lo}, got {v}")
-        return v
-    return parse
+def _cmd_models(args) -> int:
+    from planner.model.hand import bundled_models
+    from planner.model.spec import load_spec
 
-
-_resolution = _int_in(3, 1001)
-_positive_int = _int_in(1)
-
-
-def _pose(s: argparse.ArgumentParser) -> None:
-    s.add_argument("--hand", default="paper-2f",
-                   help="bundled model name (see `dmgrasp models`) or path to a hand spec .toml")
-    s.add_argument("--object-position", nargs="+", type=_finite, metavar="X",
-                   help="object centre [m] (X Y); default: the model's default pose")
-    s.add_argument("--object-angle", type=_finite, default=None, metavar="DEG",
-                   help="planar hands: object orientation [deg]; default: the contact rule")
-    s.add_argument("--object-orientation", nargs="+", type=_finite, default=None,
-                   metavar="A", help="spatial hands: roll pitch yaw [deg] (3 numbers) or a "
-                                     "quaternion x y z w (4 numbers); default: the spec's")
-    s.add_argument("--object", default=None, metavar="NAME",
-                   help="one of the spec's alternative objects (see `dmgrasp models`)")
-    s.add_argument("--gravity", type=_gravity_arg, default="none",
-                   help="none | down | up | gx,gy[,gz] in m/s² (default none)")
-
-
-def _common(s: argparse.ArgumentParser) -> None:
-    s.add_argument("--direction", nargs="+", type=_finite, metavar="D",
-                   help="internal-force basis direction d (k numbers); default equal tension")
-    s.add_argument("--objective", choices=["wbar", "wG"], default="wbar",
-                   help="full search: maximize w̄_G (default) or the unpenalized w_G")
-    s.add_argument("--solver", choices=["ipopt", "sqpmethod"], default="ipopt",
-                   help="full search: IPOPT (reference) or sqpmethod (fast, IPOPT fallback)")
-    s.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC",
-                   help="shrink μ by this fraction in the friction test (e.g. 0.1)")
-    s.add_argument("--min-margin", type=_nonneg, default=0.0, metavar="N",
-                   help="full search: minimum signed friction margin per contact [N]")
-    s.add_argument("--json", action="store_true", help="print one JSON object")
-
-
-def _analysis(args) -> GraspAnalysis:
-    hand = load_hand(args.hand, args.object)
-    planar = hand.spec.planar
-    dim = 2 if planar else 3
-    if args.object_position is not None and len(args.object_position) != dim:
-        raise InvalidInputError(
-            f"--object-position takes {'X Y' if planar else 'X Y Z'} for the "
-            f"{'planar' if planar else 'spatial'} hand {hand.name!r}, "
-            f"got {len(args.object_position)} numbers")
-    if planar:
-        if args.object_orientation is not None:
-            raise InvalidInputError("--object-orientation is for spatial hands; a planar hand "
-                                    "takes --object-angle DEG")
-        angle = None if args.object_angle is None else math.radians(args.object_angle)
-    else:
-        if args.object_angle is not None:
-            raise InvalidInputError("--object-angle is for planar hands; use "
-                                    "--object-orientation R P Y (deg) or a quaternion")
-        o = args.object_orientation
-        if o is None:
-            angle = None
-        elif len(o) == 3:
-            angle = np.radians(o)
-        elif len(o) == 4:
-            angle = np.asarray(o)
-        else:
-            raise InvalidInputError("--object-orientation takes 3 (roll pitch yaw, deg) or 4 "
-                                    f"(quaternion x y z w) numbers, got {len(o)}")
-    return GraspAnalysis.at(hand, args.object_position, angle, args.gravity)
-
-
-def _full(ga: GraspAnalysis, args) -> SolveResult:
-    return full_search(ga, objective=args.objective, solver=args.solver,
-                       friction_safety=args.friction_safety, min_margin=args.min_margin,
-                       direction=args.direction)
-
-
-def _cmd_solve(args) -> int:
-    ga = _analysis(args)
-    if args.fhat is not None:
-        res = evaluate(ga, args.fhat, args.direction, check=args.friction_check,
-                       friction_safety=args.friction_safety)
-    elif args.method == "full":
-        res = _full(ga, args)
-    else:
-        res = basis_search(ga, args.direction, check=args.friction_check,
-                           friction_safety=args.friction_safety)
-    print(json.dumps(res.to_dict()) if args.json else summary(res))
+    for name, path in bundled_models().items():
+        spec = load_spec(path)
+        objs = ", ".join(["default"] + list(spec.objects))
+        print(f"{name:11s} {'planar ' if spec.planar else 'spatial'} "
+              f"{len(spec.fingers)} fingers, {spec.n_joints:2d} joints; objects: {objs}"
+              f"\n{'':11s} {spec.description}")
     return 0
 
 
-def _gain(full: float, basis: float) -> float | None:
-    return None if basis <= 0 else full / basis - 1.0
+def _cmd_reproduce(args) -> int:
+    from planner.reproduce import reproduce
 
-
-def _cmd_compare(args) -> int:
-    ga = _analysis(args)
-    basis = basis_search(ga, args.direction, friction_safety=args.friction_safety)
-    full = _full(ga, args)
-    gain = {"w_bar": _gain(full.w_bar, basis.w_bar if basis.feasible else 0.0),
-            "w_G": _gain(full.w_G, basis.w_G if basis.feasible else 0.0)}
-    if args.json:
-        print(json.dumps({"basis": basis.to_dict(), "full": full.to_dict(), "gain": gain}))
-        return 0
-    rows = [("status", basis.status, full.status),
-            ("f̂_I", f"{basis.f_hat:.6f}", f"{full.f_hat:.6f}"),
-            ("f_I [N]", _fmt_vec(basis.f_I, digits=6), _fmt_vec(full.f_I, digits=6)),
-            ("w_G", f"{basis.w_G:.6g}", f"{full.w_G:.6g}"),
-            ("eta", f"{basis.eta:.6g}", f"{full.eta:.6g}"),
-            ("w̄_G", f"{basis.w_bar:.6g}", f"{full.w_bar:.6g}"),
-            ("friction margin [N]", _fmt_vec(basis.friction_margin),
-             _fmt_vec(full.friction_margin)),
-            ("feasible", str(basis.feasible), str(full.feasible)),
-            ("time [ms]", f"{basis.time_s * 1e3:.3f}", f"{full.time_s * 1e3:.3f}")]
-    print(f"hand {basis.hand}   object at {_fmt_vec(basis.object_position, 'm')}   "
-          f"objective {args.objective}   solver {full.solver}")
-    print(f"{'':22s}{'basis (paper)':>24s}{'full (dmgrasp)':>24s}")
-    for name, a, b in rows:
-        print(f"{name:22s}{a:>24s}{b:>24s}")
-    for key, label in (("w_bar", "w̄_G"), ("w_G", "w_G")):
-        g = gain[key]
-        print(f"gain in {label:5s}          " + ("n/a (basis value 0)" if g is None
-                                                 else f"{100 * g:+.3f} %"))
+    res = reproduce(args.out, args.resolution, args.quick, args.quiet)
+    for c in res["claims"]:
+        print(f"{c['id']:4s} {c['reproduced']:7s} {c['claim']}: {c['ours']}")
+    print(f"report: {args.out}/report.md ({res['time_s']:.1f} s)")
     return 0
+
+
+COMMANDS = {"solve": _cmd_solve, "compare": _cmd_compare, "map": _cmd_map,
+            "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce}
 
 
 def main(argv: list[str] | None = None) -> int:
+    global _ARGV
+    _ARGV = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        if args.command == "models":
-            from planner.model.spec import load_spec
-            for name, path in bundled_models().items():
-                spec = load_spec(path)
-                objs = ", ".join(["default"] + list(spec.objects))
-                print(f"{name:11s} {'planar ' if spec.planar else 'spatial'} "
-                      f"{len(spec.fingers)} fingers, {spec.n_joints:2d} joints; objects: {objs}"
-                      f"\n{'':11s} {spec.description}")
-            return 0
-        if args.command == "compare":
-            return _cmd_compare(args)
-        if args.command == "study":
-            return _cmd_study(args)
-        if args.command == "reproduce":
-            from planner.reproduce import reproduce
-            res = reproduce(args.out, args.resolution, args.quick, args.quiet)
-            for c in res["claims"]:
-                print(f"{c['id']:4s} {c['reproduced']:7s} {c['claim']}: {c['ours']}")
-            print(f"report: {args.out}/report.md ({res['time_s']:.1f} s)")
-            return 0
-        return _cmd_solve(args)
+        return COMMANDS[args.command](args)
     except PlannerError as exc:
         status = "singular" if isinstance(exc, SingularGraspError) else "error"
         if getattr(args, "json", False):
-            print(json.dumps({"status": status, "error": type(exc).__name__, "message": str(exc)}))
+            print(json.dumps({"status": status, "error": type(exc).__name__,
+                              "message": str(exc)}))
         print(f"dmgrasp: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
 

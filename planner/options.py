@@ -75,7 +75,9 @@ def parse_number(field: str, value, *, lo: float | None = None, hi: float | None
 def _range_text(lo, hi, lo_open, hi_open) -> str:
     left = "(" if lo_open or lo is None else "["
     right = ")" if hi_open or hi is None else "]"
-    return f"{left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{right}"
+    a = "-inf" if lo is None else f"{lo:g}"
+    b = "inf" if hi is None else f"{hi:g}"
+    return f"{left}{a}, {b}{right}"
 
 
 def parse_fraction(field: str, value) -> float:

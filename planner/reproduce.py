@@ -17,9 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from planner.analysis import GraspAnalysis
-from planner.search.basis import basis_search
-from planner.model.hand import load_hand
 from planner.maps.workspace import WorkspaceMaps, choose_fan_apex, workspace_maps
+from planner.model.files import writable_folder
+from planner.model.hand import load_hand
+from planner.search.basis import basis_search
 
 PAPER_POSITION = (-0.02, 0.07)
 FIG6_FHATS = (0.0, 0.2, 0.4, 0.6, 0.8, 0.95)
@@ -221,8 +222,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     from planner.maps import plots
 
     t0 = time.perf_counter()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = writable_folder(out_dir, "--out")  # before any computation: no work is lost
     n = 15 if quick else int(resolution)
     hand = load_hand(hand_name)
     ga = GraspAnalysis.at(hand, PAPER_POSITION)

@@ -18,8 +18,8 @@ import numpy as np
 
 from planner import GraspAnalysis, PlannerError, basis_search, load_hand
 from planner.dynamics.matrices import direct_solve
-from planner.search.full import full_search
 from planner.model.hand import bundled_models
+from planner.search.full import full_search
 
 
 def poses(hand, n, rng):

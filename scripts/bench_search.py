@@ -25,11 +25,17 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from planner.search.batch import (
+    _eta,
+    analyze_batch,
+    batch_basis_search,
+    batch_full_search,
+    face_arrays,
+)
 
 from planner import load_hand
-from planner.search.batch import _eta, analyze_batch, batch_basis_search, batch_full_search, face_arrays
-from planner.search.full import full_search
 from planner.model.hand import bundled_models
+from planner.search.full import full_search
 from planner.search.nlp import EPS_NORM, bounds, ipopt_solver
 
 GRAVITIES = ("none", "down", "up")

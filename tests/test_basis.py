@@ -7,7 +7,7 @@ import pytest
 
 from planner import GraspAnalysis, basis_search, evaluate
 
-from .conftest import PAPER_POSITION, random_positions
+from .helpers import PAPER_POSITION, random_positions
 
 
 def test_calibrated_paper_numbers(paper_hand):
@@ -61,9 +61,10 @@ def test_gravity_enters_through_f_Id_minus_f_Ig(paper_hand):
 def test_measures_follow_the_paper_trends_along_the_basis(paper_hand):
     """Fig. 6: the ellipsoid shrinks as f̂_I grows (w_G = s^m w_G(0), no gravity)."""
     ga = GraspAnalysis.at(paper_hand, PAPER_POSITION)
-    w = [evaluate(ga, f).w_G for f in (0, 0.2, 0.4, 0.6, 0.8, 0.95)]
+    w = [ga.measures(ga.f_I_for(f)).w_G for f in (0, 0.2, 0.4, 0.6, 0.8, 0.95)]
     assert all(a > b for a, b in zip(w, w[1:], strict=False))
-    r = evaluate(ga, 0.6)
+    r = evaluate(ga, 0.6)  # feasible (above 0.509): the result carries its measures
+    assert r.feasible
     s = np.sqrt(1 - 0.6**2)
     assert r.w_G == pytest.approx(s**3 * w[0], rel=1e-10)
 

@@ -9,10 +9,10 @@ import math
 import numpy as np
 
 from planner import GraspAnalysis, basis_search, load_hand
-from planner.search.batch import map_positions
 from planner.cli import main
-from planner.search.full import full_search
+from planner.maps.poses import solve_poses
 from planner.model.urdf import PlanarFingerGeometry, planar_hand_urdf
+from planner.search.full import full_search
 
 SPEC = """
 name = "my-gripper"
@@ -76,8 +76,9 @@ def test_own_planar_hand_end_to_end(tmp_path, capsys):
         if b.feasible:
             assert np.all(b.friction_margin >= -1e-12)
             assert r.w_bar >= b.w_bar - 1e-7 * max(1, b.w_bar)
-    out = map_positions(hand, [[0.0, 0.12], [0.01, 0.13], [2.0, 2.0]], "down")
-    assert out.results[0] is not None and out.results[2] is None
+    out = solve_poses(hand, [[0.0, 0.12], [0.01, 0.13], [2.0, 2.0]], gravity="down")
+    assert out.results["full"][0] is not None and out.results["full"][2] is None
+    assert "UnreachablePoseError" in out.errors[2]
     assert main(["solve", "--hand", str(tmp_path / "hand.toml"), "--method", "full",
                  "--json"]) == 0
     res = json.loads(capsys.readouterr().out)

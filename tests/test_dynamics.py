@@ -10,7 +10,7 @@ import pytest
 from planner import GraspAnalysis
 from planner.dynamics.matrices import direct_solve
 
-from .conftest import random_gravity, random_positions
+from .helpers import random_gravity, random_positions
 
 N_CONFIGS = 60
 

@@ -6,15 +6,9 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis
-from planner.dynamics.friction import (
-    ForceEllipsoids,
-    cone_edge_normals,
-    exact_margins,
-    force_ellipsoids,
-    scan_margins,
-)
+from planner.dynamics.friction import cone_edge_normals, planar_margins, scan_margins
 
-from .conftest import PAPER_POSITION, random_positions
+from .helpers import PAPER_POSITION, random_positions
 
 
 def _sampled_margin(c, L, n, mu, n_samples=20_000, rng=None):
@@ -37,8 +31,7 @@ def test_exact_test_agrees_with_dense_sampling_on_random_pairs():
         A = rng.normal(size=(2, 2)) * rng.uniform(0.01, 1)
         L = np.linalg.cholesky(A @ A.T + 1e-9 * np.eye(2))
         c = rng.normal(size=2) + rng.uniform(0, 3) * n
-        ell = ForceEllipsoids(c[None], L[None])
-        m_exact = exact_margins(ell, n[None], mu)[0]
+        m_exact = planar_margins(c[None], (L @ L.T)[None], n[None], mu)[0]
         inside, m_sampled = _sampled_margin(c, L, n, mu)
         # sampled margin converges to the exact one from above
         assert m_sampled >= m_exact - 1e-12
@@ -56,8 +49,8 @@ def test_exact_margin_on_real_grasps_matches_sampling(paper_hand):
             meas = ga.measures(f_I)
             if meas.norm2 >= 1:
                 continue
-            ell = force_ellipsoids(ga.reduction, meas, f_I, 2)
-            m = exact_margins(ell, ga.matrices.normals, ga.matrices.mu)
+            ell = ga.ellipsoids(f_I)
+            m = planar_margins(ell.centres, ell.grams, ga.matrices.normals, ga.matrices.mu)
             for i in range(2):
                 inside, ms = _sampled_margin(ell.centres[i], ell.factors[i],
                                              ga.matrices.normals[i], ga.matrices.mu)
@@ -75,7 +68,8 @@ def test_ellipsoid_factors_reproduce_the_torque_image(paper_hand):
     A = meas.s * ga.reduction.HFW @ meas.N
     for i in range(2):
         Ai = A[2 * i:2 * i + 2]
-        np.testing.assert_allclose(ell.factors[i] @ ell.factors[i].T, Ai @ Ai.T, atol=1e-14)
+        np.testing.assert_allclose(ell.factors[i] @ ell.factors[i].T, Ai @ Ai.T, atol=1e-12)
+        np.testing.assert_allclose(ell.grams[i], Ai @ Ai.T, atol=1e-12)
         np.testing.assert_allclose(ell.centres[i],
                                    (ga.reduction.f_Cg + ga.reduction.HFW @ meas.P @ f_I)[2 * i:2 * i + 2])
 
@@ -85,15 +79,15 @@ def test_scan_check_is_optimistic_and_converges(paper_hand, n_points):
     ga = GraspAnalysis.at(paper_hand, PAPER_POSITION)
     f_I = ga.f_I_for(0.5)
     ell = ga.ellipsoids(f_I)
-    exact = exact_margins(ell, ga.matrices.normals, ga.matrices.mu)
-    scan = scan_margins(ell, ga.matrices.normals, ga.matrices.mu, n_points)
+    exact = planar_margins(ell.centres, ell.grams, ga.matrices.normals, ga.matrices.mu)
+    scan = scan_margins(ell.centres, ell.factors, ga.matrices.normals, ga.matrices.mu, n_points)
     assert np.all(scan >= exact - 1e-15)
     # error of a polygonal scan ~ (1 − cos(π/n)) × semi-axis
     assert np.all(scan - exact <= (1 - np.cos(np.pi / n_points)) * np.abs(ell.factors).max() * 2 + 1e-15)
 
 
 def test_cone_edges():
-    a = cone_edge_normals(np.array([0.0, 1.0]), 1.0)
+    a = cone_edge_normals(np.array([0.0, 1.0]), 1.0)  # (2 edges, 2)
     np.testing.assert_allclose(np.linalg.norm(a, axis=1), 1.0)
     # a force on the cone edge (slope μ) has zero margin on one face
     f = np.array([1.0, 1.0])

@@ -11,9 +11,9 @@ import pytest
 from planner import GraspAnalysis, SingularGraspError, basis_search, load_hand
 from planner.cli import main
 from planner.search.full import full_search
-from planner.search.nlp import EPS_NORM, face_data
+from planner.search.problem import EPS_NORM
 
-from .conftest import PAPER_POSITION, random_positions
+from .helpers import PAPER_POSITION, face_data, random_positions
 
 TOL = 1e-7
 
@@ -22,7 +22,7 @@ def _check_verified(res, ga, min_margin=0.0):
     assert res.verified
     assert np.all(res.friction_margin >= min_margin - 1e-9)
     assert ga.measures(res.f_I).norm2 <= 1 - EPS_NORM + 1e-9
-    if np.isfinite(res.kkt_residual):
+    if res.kkt_residual is not None:
         assert res.kkt_residual < 1e-6
 
 

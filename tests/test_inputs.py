@@ -113,8 +113,8 @@ def _cli(*args):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["solve", "--object-position", "nan", "0.07"], "not a finite number"),
-    (["solve", "--gravity", "sideways"], "not none, down, up"),
+    (["solve", "--object-position", "nan", "0.07"], "must be a finite number"),
+    (["solve", "--gravity", "sideways"], "must be none, down, up"),
     (["solve", "--fhat", "1.5"], "must lie in [0, 1]"),
     (["solve", "--object-position", "0.3", "0.07"], "UnreachablePoseError"),
     (["solve", "--object-position", "0.01"], "takes X Y"),
@@ -151,7 +151,8 @@ def test_cli_json_fields(capsys):
 def test_cli_fhat_and_summary(capsys):
     assert main(["solve", "--fhat", "0.4"]) == 0
     text = capsys.readouterr().out
-    assert "evaluated" in text and "INFEASIBLE" in text  # 0.4 < 0.509
+    assert "infeasible" in text and "INFEASIBLE" in text  # 0.4 < 0.509: no measures
+    assert "w_G                n/a" in text
     assert main(["solve", "--fhat", "0.6", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["feasible"] and out["f_hat"] == 0.6

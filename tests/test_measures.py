@@ -11,7 +11,7 @@ import pytest
 from planner import GraspAnalysis, basis_search, load_hand
 from planner.dynamics.matrices import direct_solve
 
-from .conftest import PAPER_POSITION, random_positions
+from .helpers import PAPER_POSITION, random_positions
 
 N_SAMPLES = 10_000
 
@@ -137,8 +137,9 @@ def test_rotation_of_the_whole_scene_leaves_measures_unchanged(paper_hand, tmp_p
 
 
 def test_change_of_length_unit_with_weights_leaves_measures_unchanged(paper_hand, tmp_path):
-    """Hand described in millimetres (kg, mm, s) with W_v̇ scaled by 1000."""
-    lam = 1000.0
+    """Hand described in centimetres (kg, cm, s) with W_v̇ scaled by 100 (gravity then
+    reads 981 cm/s², inside the accepted 10³)."""
+    lam = 100.0
     hand_mm = load_hand(_write_hand(tmp_path, scale=lam, weight_scale=lam))
     for ga in random_positions(paper_hand, 8, seed=23, gravity="down"):
         ga_mm = GraspAnalysis.at(hand_mm, lam * ga.state.position, gravity=f"0,{-9.81 * lam}")

@@ -7,9 +7,8 @@ import pytest
 
 from planner import GraspAnalysis, basis_search, load_hand
 from planner.search.full import full_search
-from planner.search.nlp import face_data
 
-from .conftest import random_positions
+from .helpers import face_data, random_positions
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis, basis_search, load_hand
-from planner.search.batch import analyze_batch, batch_basis_search
+from planner.analysis import analyze
 from planner.cli import main
+from planner.options import SearchOptions
+from planner.search.basis import basis_points
+from planner.search.problem import ProblemData
 
 
 @pytest.fixture(scope="module")
@@ -44,9 +47,9 @@ def test_claims_are_computed_from_data(quick_run):
     data = np.load(out / "maps.npz")
     pts = data["points"].reshape(-1, 2)
     reach = data["reachable"].ravel()
-    ba = analyze_batch(hand, pts[reach], "up")
-    f_hat, f_I, _ = batch_basis_search(ba)
-    etas = [ba.analysis(j).measures(f_I[j]).eta for j in range(len(ba.valid))
+    an = analyze(hand, pts[reach], gravity="up")
+    f_hat, f_I, _, _ = basis_points(ProblemData(an.batch, SearchOptions()))
+    etas = [an.batch.one(j).measures(f_I[j]).eta for j in range(len(an.index))
             if not np.isnan(f_hat[j])]
     share = float(np.mean(np.array(etas) < 1))
     assert claims["C11"]["value"] == pytest.approx(share, abs=1e-12)

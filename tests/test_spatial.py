@@ -10,12 +10,14 @@ import pytest
 
 from planner import GraspAnalysis, PlannerError, UnreachablePoseError, basis_search, load_hand
 from planner.cli import main
+from planner.dynamics.friction import spatial_margins
 from planner.dynamics.matrices import direct_solve
-from planner.dynamics.friction import spatial_margins_gram
-from planner.search.full import full_search
-from planner.model.grasp import rotation_from
 from planner.model.hand import resolve_hand_path
-from planner.search.nlp import EPS_NORM, face_data
+from planner.model.rotations import rotation_from
+from planner.search.full import full_search
+from planner.search.problem import EPS_NORM
+
+from .helpers import face_data
 
 CENTRES = {"trifinger": (np.array([0.0, 0.0, 0.06]), 0.03, 0.25),
            "allegro": (np.array([0.09, 0.0, 0.01]), 0.008, 0.1)}
@@ -114,7 +116,7 @@ def test_exact_cone_test_against_sampling_on_1000_pairs():
         A = rng.normal(size=(3, 3)) * rng.uniform(0.01, 1)
         G = A @ A.T
         c = rng.normal(size=3) + rng.uniform(0, 3) * n
-        m, _ = spatial_margins_gram(c[None], G[None], n[None], mu)
+        m = spatial_margins(c[None], G[None], n[None], mu)
         u = rng.normal(size=(20000, 3))
         u /= np.linalg.norm(u, axis=1, keepdims=True)
         pts = c + u @ np.linalg.cholesky(G + 1e-12 * np.eye(3)).T

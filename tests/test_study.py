@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from planner import ModelFileError
-from planner.studies import study
 from planner.cli import main
+from planner.studies import study
 
 SMALL = """
 name = "small"

@@ -277,3 +277,76 @@ def reachable_set(info: dict, fan, ax=None):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7.5, loc="lower center")
     return ax
+
+
+def close(fig) -> None:
+    """Release a figure made by this module."""
+    _plt().close(fig)
+
+
+AXIS_LABEL = {"x": "object x [m]", "y": "object y [m]", "z": "object z [m]",
+              "roll_deg": "roll [deg]", "pitch_deg": "pitch [deg]", "yaw_deg": "yaw [deg]"}
+
+
+def grid_map(res, key: str = "w_bar", method: str = "full", max_panels: int = 6):
+    """A map of ``key`` over the first two varying axes of a :class:`planner.maps.grid.
+    MapResult`, one panel per value of a third varying axis (at most ``max_panels``, evenly
+    picked); grey where the pose is unreachable, hatched where no internal force is
+    feasible.  Shared colour scale."""
+    plt = _plt()
+    grid = res.grid
+    rows = [r for r in res.rows if r["method"] == method]
+    vals = np.array([r[key] if r["feasible"] and r[key] is not None else np.nan for r in rows],
+                    dtype=float).reshape(grid.shape)
+    reach = np.array([r["status"] != "error" for r in rows]).reshape(grid.shape)
+    names = list(grid.axes)
+    var = grid.varying
+    a1, a2 = var[0], var[1]
+    third = var[2] if len(var) > 2 else None
+    # move the axes to (a1, a2, third?, rest...) and take index 0 of the others
+    order = [names.index(a1), names.index(a2)] + ([names.index(third)] if third else [])
+    order += [i for i in range(len(names)) if i not in order]
+    V = np.transpose(vals, order)
+    Rm = np.transpose(reach, order)
+    while V.ndim > (3 if third else 2):
+        V, Rm = V[..., 0], Rm[..., 0]
+    if third is None:
+        V, Rm = V[..., None], Rm[..., None]
+        picks, tv = [0], [None]
+    else:
+        nt = V.shape[2]
+        picks = sorted(set(np.linspace(0, nt - 1, min(nt, max_panels)).round().astype(int)))
+        tv = [grid.axes[third][p] for p in picks]
+    ncol = min(3, len(picks))
+    nrow = int(np.ceil(len(picks) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.4 * ncol, 3.8 * nrow), squeeze=False,
+                             constrained_layout=True)
+    finite = V[np.isfinite(V)]
+    vmax = float(finite.max()) if finite.size else 1.0
+    x, y = grid.axes[a1], grid.axes[a2]
+    im = None
+    for ax, p, t in zip(axes.ravel(), picks, tv, strict=False):
+        Z = V[:, :, p].T
+        ax.pcolormesh(x, y, np.where(Rm[:, :, p].T, np.nan, 1.0), cmap="Greys", vmin=0,
+                      vmax=3, shading="nearest")
+        im = ax.pcolormesh(x, y, Z, cmap="viridis", vmin=0, vmax=vmax, shading="nearest")
+        infeas = Rm[:, :, p].T & ~np.isfinite(Z)
+        if infeas.any():
+            ax.contourf(x, y, infeas.astype(float), levels=[0.5, 1.5], colors="none",
+                        hatches=["////"])
+        ax.set_xlabel(AXIS_LABEL.get(a1, a1))
+        ax.set_ylabel(AXIS_LABEL.get(a2, a2))
+        if t is not None:
+            ax.set_title(f"{AXIS_LABEL.get(third, third)} = {t:.4g}", fontsize=9)
+        ax.set_aspect("equal" if a1 in ("x", "y", "z") and a2 in ("x", "y", "z") else "auto")
+    for ax in axes.ravel()[len(picks):]:
+        ax.axis("off")
+    if im is not None:
+        fig.colorbar(im, ax=axes, shrink=0.85, label=MEASURE_LABEL.get(key, key))
+    summ = res.summary.get(method, {})
+    share = summ.get("omnidirectional_share")
+    fig.suptitle(f"{res.summary.get('hand', '')}: {MEASURE_LABEL.get(key, key)}, {method} "
+                 f"search, gravity {res.summary.get('gravity', '')}"
+                 + ("" if share is None else f" — {100 * share:.1f} % of poses "
+                                              "omnidirectional"), fontsize=10)
+    return fig

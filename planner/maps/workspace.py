@@ -13,9 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.search.batch import analyze_batch, batch_basis_search, batch_full_search, measures_batch
+from planner.analysis import analyze
+from planner.maps.poses import solve_poses
+from planner.maps.progress import progress
 from planner.model.hand import Hand
-from planner.progress import Progress
 
 
 @dataclass(frozen=True)
@@ -43,10 +44,8 @@ class Fan:
 
 def reachable_mask(hand: Hand, pts: np.ndarray) -> np.ndarray:
     """True where the object pose is reachable within the joint limits and regular."""
-    ba = analyze_batch(hand, pts, "none")
-    mask = np.zeros(len(pts), dtype=bool)
-    mask[ba.valid] = True
-    return mask
+    an = analyze(hand, pts, gravity="none")
+    return np.array([e is None for e in an.errors], dtype=bool)
 
 
 def choose_fan_apex(hand: Hand, radius: float = 0.065, angle_deg: float = 120.0,
@@ -90,40 +89,37 @@ class WorkspaceMaps:
     hand: str = ""
 
 
+KEYS = ("w_bar", "w_G", "eta", "f_hat")
+
+
 def workspace_maps(hand: Hand, fan: Fan, n: int, gravities=("none", "down", "up"),
                    full: bool = True, chunks: int = 10, quiet: bool = False) -> WorkspaceMaps:
-    """Basis-search (and full-search) measures on the fan's n × n polar grid."""
+    """Basis-search (and full-search) measures on the fan's n × n polar grid.
+
+    A point is NaN where the pose is unreachable or no feasible internal force exists.
+    The full search also starts every point from its neighbour's choice along the grid.
+    """
     R, T, pts = fan.polar_grid(n)
     shape = R.shape
-    total = len(pts) * len(gravities)
     basis: dict = {}
     fulls: dict = {}
     reach = np.zeros(len(pts), dtype=bool)
-    with Progress(total, "workspace", quiet=quiet) as bar:
+    methods = ("basis", "full") if full else ("basis",)
+    with progress(len(pts) * len(gravities), "workspace", quiet=quiet) as bar:
         for g in gravities:
-            b = {k: np.full(len(pts), np.nan) for k in ("w_bar", "w_G", "eta", "f_hat")}
-            f = {k: np.full(len(pts), np.nan) for k in ("w_bar", "w_G", "eta", "f_hat")}
+            maps = {m: {k: np.full(len(pts), np.nan) for k in KEYS} for m in methods}
             for idx in np.array_split(np.arange(len(pts)), chunks):
-                ba = analyze_batch(hand, pts[idx], g)
-                valid = idx[ba.valid]
-                reach[valid] = True
-                if len(valid):
-                    f_hat, f_I, _ = batch_basis_search(ba)
-                    ok = ~np.isnan(f_hat)
-                    meas = measures_batch(ba, np.nan_to_num(f_I))
-                    for key in ("w_bar", "w_G", "eta"):
-                        b[key][valid[ok]] = meas[key][ok]
-                    b["f_hat"][valid[ok]] = f_hat[ok]
-                    if full:
-                        res = batch_full_search(ba)
-                        for j, i in enumerate(ba.valid):
-                            r = res.results[int(i)]
-                            if r is not None and r.feasible:
-                                gi = valid[j]
-                                f["w_bar"][gi], f["w_G"][gi] = r.w_bar, r.w_G
-                                f["eta"][gi], f["f_hat"][gi] = r.eta, r.f_hat
+                out = solve_poses(hand, pts[idx], gravity=g, methods=methods, neighbours=True)
+                for j, i in enumerate(idx):
+                    reach[i] |= out.errors[j] is None
+                    for m in methods:
+                        r = out.results[m][j]
+                        if r is not None and r.feasible:
+                            for k in KEYS:
+                                maps[m][k][i] = getattr(r, k)
                 bar.update(len(idx))
-            basis[g] = {k: v.reshape(shape) for k, v in b.items()}
-            fulls[g] = {k: v.reshape(shape) for k, v in f.items()}
+            basis[g] = {k: v.reshape(shape) for k, v in maps["basis"].items()}
+            fulls[g] = {k: v.reshape(shape) for k, v in maps.get("full", maps["basis"]).items()
+                        } if full else {k: np.full(shape, np.nan) for k in KEYS}
     return WorkspaceMaps(fan, R, T, pts.reshape(shape + (2,)), reach.reshape(shape), basis,
                          fulls, hand.name)

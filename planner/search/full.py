@@ -423,7 +423,9 @@ def _collect(data: ProblemData, groups: list[dict], objective: str,
     feasible = pick >= 0
     Fb = np.full((N, k), np.nan)
     Fb[feasible] = F[pick[feasible]]
-    return {"F": Fb, "value": best_score, "eta": np.where(feasible, eta[pick], np.inf),
+    eta_b = np.full(N, np.inf)
+    eta_b[feasible] = eta[pick[feasible]]
+    return {"F": Fb, "value": best_score, "eta": eta_b,
             "feasible": feasible, "confirmed": confirmed,
             "kkt": np.where(confirmed, kk, np.nan), "use_eta": use_eta,
             "has_start": has_start, "iterations": its, "solver": by, "n_solver": n_solves}

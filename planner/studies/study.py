@@ -47,7 +47,8 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import InvalidInputError, ModelFileError, PlannerError
-from planner.progress import Progress
+from planner.maps.progress import progress
+from planner.options import SearchOptions
 
 GRID_KEYS = {
     "hand": ["paper-2f"], "object": ["default"], "mu": [None], "object_mass": [None],
@@ -276,51 +277,36 @@ COLUMNS = ("config_id", "chunk", "hand", "object", "mu", "object_mass", "torque_
 def run_chunk(chunk: Chunk) -> dict:
     """Compute every row of a chunk (columns as lists).  Never raises for a configuration:
     its error is recorded in the row."""
-    from planner.search.batch import analyze_batch, batch_basis_search, batch_full_search, verify_batch
+    from planner.maps.poses import solve_poses
 
     t0 = time.perf_counter()
     hand_name, obj, mu, mass, tscale = chunk.variant
     pts = np.asarray(chunk.points, dtype=float)
     gravity = list(chunk.gravity) if isinstance(chunk.gravity, tuple) else chunk.gravity
     results: dict[tuple, list] = {}
+    errors: list = [None] * len(pts)
     try:
         hand = _variant_hand(hand_name, obj, mu, mass, tscale)
-        ba = analyze_batch(hand, pts, gravity)
-        errors = list(ba.errors)
         for safety in chunk.safeties:
-            if "basis" in chunk.methods and len(ba.valid):
-                f_hat, f_I, _ = batch_basis_search(ba, friction_safety=safety)
-                chk = verify_batch(ba, np.nan_to_num(f_I), np.arange(len(ba.valid)),
-                                   1 - safety)
-                res = [None] * len(pts)
-                for j, i in enumerate(ba.valid):
-                    ok = not np.isnan(f_hat[j])
-                    res[int(i)] = {
-                        "status": "feasible" if ok else "infeasible",
-                        "f_hat": float(f_hat[j]) if ok else float("nan"),
-                        "f_I_max": float("nan"), "w_G": float(chk["w_G"][j]),
-                        "eta": float(chk["eta"][j]), "w_bar": float(chk["w_bar"][j]),
-                        "feasible": bool(ok), "f_I": f_I[j].tolist(),
-                        "margins": chk["margins"][j].tolist(), "iterations": 0,
-                        "solver": "closed-form"}
-                results[(safety, "basis")] = res
+            if "basis" in chunk.methods:
+                out = solve_poses(hand, pts, gravity=gravity, methods=("basis",),
+                                  options=SearchOptions.parse(friction_safety=safety))
+                errors = out.errors
+                results[(safety, "basis")] = out.results["basis"]
             if "full" in chunk.methods:
                 for objective in chunk.objectives:
-                    out = batch_full_search(ba, objective=objective, friction_safety=safety)
-                    res = [None] * len(pts)
-                    for i, r in enumerate(out.results):
-                        if r is not None:
-                            res[i] = {"status": r.status, "f_hat": r.f_hat,
-                                      "f_I_max": r.f_I_max, "w_G": r.w_G, "eta": r.eta,
-                                      "w_bar": r.w_bar, "feasible": r.feasible,
-                                      "f_I": np.asarray(r.f_I).tolist(),
-                                      "margins": np.asarray(r.friction_margin).tolist(),
-                                      "iterations": r.iterations, "solver": r.solver}
-                    results[(safety, "full", objective)] = res
+                    out = solve_poses(hand, pts, gravity=gravity, methods=("full",),
+                                      options=SearchOptions.parse(objective=objective,
+                                                                  friction_safety=safety),
+                                      neighbours=True)
+                    errors = out.errors
+                    results[(safety, "full", objective)] = out.results["full"]
     except PlannerError as exc:  # the whole variant is invalid (e.g. bad object name)
         errors = [f"{type(exc).__name__}: {exc}"] * len(pts)
+        results = {}
     except Exception as exc:  # noqa: BLE001 - recorded, never dropped
         errors = [f"internal error: {type(exc).__name__}: {exc}"] * len(pts)
+        results = {}
     return _rows(chunk, results, errors, time.perf_counter() - t0)
 
 
@@ -358,26 +344,31 @@ def _rows(chunk: Chunk, results: dict, errors: list, elapsed: float) -> dict:
                         rows["status"].append("error")
                         rows["error"].append(err or "no result")
                         for c in ("f_hat", "f_I_max", "w_G", "eta", "w_bar", "margin_min"):
-                            rows[c].append(float("nan"))
-                        rows["omnidirectional"].append(False)
+                            rows[c].append(None)
+                        rows["omnidirectional"].append(None)
                         rows["feasible"].append(False)
-                        rows["f_I"].append([])
-                        rows["margins"].append([])
+                        rows["f_I"].append(None)
+                        rows["margins"].append(None)
                         rows["iterations"].append(0)
                         rows["solver"].append("")
                     else:
-                        rows["status"].append(r["status"])
-                        rows["error"].append("")
+                        # a result that is not feasible has no measures: nulls, not numbers
+                        rows["status"].append(r.status)
+                        rows["error"].append("" if r.feasible else r.message)
                         for c in ("f_hat", "f_I_max", "w_G", "eta", "w_bar"):
-                            rows[c].append(float(r[c]))
-                        rows["omnidirectional"].append(bool(r["eta"] < 1))
-                        rows["feasible"].append(bool(r["feasible"]))
-                        rows["margin_min"].append(float(min(r["margins"])) if r["margins"]
-                                                  else float("nan"))
-                        rows["f_I"].append([float(v) for v in r["f_I"]])
-                        rows["margins"].append([float(v) for v in r["margins"]])
-                        rows["iterations"].append(int(r["iterations"]))
-                        rows["solver"].append(str(r["solver"]))
+                            v = getattr(r, c)
+                            rows[c].append(None if v is None else float(v))
+                        rows["omnidirectional"].append(r.omnidirectional)
+                        rows["feasible"].append(bool(r.feasible))
+                        m = np.asarray(r.friction_margin, dtype=float)
+                        rows["margin_min"].append(float(m.min()) if m.size and
+                                                  np.isfinite(m.min()) else None)
+                        rows["f_I"].append(None if r.f_I is None else
+                                           [float(v) for v in r.f_I])
+                        rows["margins"].append([float(v) if np.isfinite(v) else None
+                                                for v in m])
+                        rows["iterations"].append(int(r.iterations))
+                        rows["solver"].append(str(r.solver))
                     rows["time_s"].append(elapsed / max(1, len(pts)))
     return rows
 
@@ -471,7 +462,7 @@ def run(spec: str | Path | StudySpec, out: str | Path, workers: int | None = Non
     t0 = time.perf_counter()
     n_cfg = sum(len(c.points) for c in missing)
     label = f"study {spec.name}"
-    with Progress(n_cfg, label, quiet=quiet, unit="positions") as bar:
+    with progress(n_cfg, label, quiet=quiet, unit="position") as bar:
         if scheduler or dask_local:
             _run_dask(missing, out, bar, scheduler, dask_local)
         else:
@@ -486,7 +477,7 @@ def run(spec: str | Path | StudySpec, out: str | Path, workers: int | None = Non
             "time_s": time.perf_counter() - t0, "out": str(out)}
 
 
-def _run_pool(missing: list[Chunk], out: Path, bar: Progress, n: int) -> None:
+def _run_pool(missing: list[Chunk], out: Path, bar, n: int) -> None:
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
@@ -525,7 +516,7 @@ def run_chunk_crashed(c: Chunk) -> dict:
     return _rows(c, {}, [msg] * len(c.points), 0.0)
 
 
-def _run_dask(missing: list[Chunk], out: Path, bar: Progress, scheduler: str | None,
+def _run_dask(missing: list[Chunk], out: Path, bar, scheduler: str | None,
               n_local: int | None) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed
@@ -603,7 +594,7 @@ def report(out: str | Path) -> Path:
          ("hand", "object", "mu", "gravity", "method", "objective", "friction_safety",
           "status", "w_bar", "w_G", "eta", "feasible", "x", "y", "z")}
     for c in ("mu", "w_bar", "w_G", "eta", "friction_safety", "x", "y", "z"):
-        d[c] = d[c].astype(float)
+        d[c] = np.array([np.nan if v is None else v for v in d[c]], dtype=float)
     keys = ["hand", "object", "mu", "gravity", "objective", "friction_safety"]
     groups: dict[tuple, dict] = {}
     for i in range(t.num_rows):

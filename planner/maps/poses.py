@@ -1,0 +1,79 @@
+"""Many object poses, analysed and searched in batches: the one entry point of maps,
+studies and the command line for more than one configuration.
+
+:func:`solve_poses` analyses every pose (inverse kinematics, pinocchio, reduction — the
+poses that cannot be analysed keep their one-line reason), builds the problem data once
+and runs the basis search and/or the full search over the whole batch
+(:mod:`planner.search`).  The results are the same as those of
+:func:`planner.basis_search` / :func:`planner.full_search` pose by pose.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner.analysis import analyze
+from planner.model.hand import Hand
+from planner.options import Method, SearchOptions, parse_choice
+from planner.search.basis import basis_results
+from planner.search.full import full_results
+from planner.search.problem import ProblemData
+from planner.search.result import SolveResult
+
+
+@dataclass
+class PoseResults:
+    """Results of many poses of one hand.
+
+    results[method][i]: the :class:`SolveResult` of pose i, or None where the pose could not
+    be analysed — then errors[i] says why ("ErrorType: message").
+    """
+
+    hand: Hand
+    positions: np.ndarray
+    errors: list[str | None]
+    results: dict[str, list[SolveResult | None]] = field(default_factory=dict)
+    time_analysis_s: float = 0.0
+    time_search_s: dict[str, float] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.errors)
+
+
+def solve_poses(hand: Hand, positions, orientations=None, gravity="none",
+                methods=("basis", "full"), options: SearchOptions | None = None,
+                directions=None, neighbours: bool = False) -> PoseResults:
+    """Analyse every pose and search it with every method of ``methods``.
+
+    positions (N, 2 or 3) [m]; orientations: None or one per pose (see
+    :func:`planner.analysis.analyze`); gravity: one case for all poses or one vector per
+    pose; options: the full search's (its friction safety also applies to the basis
+    search); directions: the basis direction (k,) or one per pose; neighbours: the full
+    search also starts each pose from the previous pose's choice (maps along a sweep).
+    """
+    methods = tuple(parse_choice("method", m, Method) for m in methods)
+    options = SearchOptions() if options is None else options
+    an = analyze(hand, positions, orientations, gravity)
+    n = len(an.errors)
+    out = PoseResults(hand, np.asarray(positions, dtype=float), list(an.errors),
+                      time_analysis_s=an.time_s)
+    for m in methods:
+        out.results[m] = [None] * n
+    if an.batch is None:
+        return out
+    data = ProblemData(an.batch, options)
+    d = None
+    if directions is not None:
+        d = np.asarray(directions, dtype=float)
+        d = d[an.index] if d.ndim == 2 else np.broadcast_to(d, (len(an.index), d.size))
+    for m in methods:
+        t0 = time.perf_counter()
+        res = basis_results(data, d) if m == "basis" else \
+            full_results(data, d, neighbours=neighbours)
+        out.time_search_s[m] = time.perf_counter() - t0
+        for j, i in enumerate(an.index):
+            out.results[m][int(i)] = res[j]
+    return out
