@@ -130,9 +130,10 @@ def _common(s: argparse.ArgumentParser) -> None:
                    help="internal-force basis direction d (k numbers); default equal tension")
     s.add_argument("--objective", choices=choices(Objective), default="wbar",
                    help="full search: maximize w̄_G (default) or the unpenalized w_G")
-    s.add_argument("--solver", choices=choices(SolverName), default="ipm",
-                   help="full search: batched interior point (default), IPOPT (reference) or "
-                        "CasADi sqpmethod; every point is certified, IPOPT re-solves the rest")
+    s.add_argument("--solver", choices=choices(SolverName), default="auto",
+                   help="full search: auto (batched interior point for many local solves, "
+                        "sqpmethod for few; default), ipm, ipopt (the reference) or "
+                        "sqpmethod; every point is certified, IPOPT re-solves the rest")
     s.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC",
                    help="shrink μ by this fraction in the friction test (e.g. 0.1)")
     s.add_argument("--min-margin", type=_nonneg, default=0.0, metavar="N",
@@ -174,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--gravity", default="none")
     m.add_argument("--method", choices=["basis", "full", "both"], default="full")
     m.add_argument("--objective", choices=choices(Objective), default="wbar")
-    m.add_argument("--solver", choices=choices(SolverName), default="ipm")
+    m.add_argument("--solver", choices=choices(SolverName), default="auto")
     m.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC")
     m.add_argument("--out", required=True, help="output folder (map.csv/.parquet, figures)")
     m.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -48,8 +48,11 @@ int {name}_batch(long long n, const double** in, const long long* in_sz, double*
 """
 
 _LOCK = threading.Lock()
-_PTR = ctypes.POINTER(ctypes.c_double)
-_IPTR = ctypes.POINTER(ctypes.c_longlong)
+
+
+def _address(a: np.ndarray) -> int:
+    """The data address of a C-contiguous numpy array (cheaper than ``ctypes.data_as``)."""
+    return a.__array_interface__["data"][0]
 
 
 def cache_dir() -> Path:
@@ -153,11 +156,15 @@ class BatchFunction:
         lib = ctypes.CDLL(str(so))
         fn = getattr(lib, self.name + "_batch")
         fn.restype = ctypes.c_int
+        fn.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                       ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         sizes = [ctypes.c_longlong() for _ in range(4)]
         getattr(lib, self.name + "_work")(*[ctypes.byref(s) for s in sizes])
         self._w = np.zeros(max(1, sizes[3].value))
         self._iw = np.zeros(max(1, sizes[2].value), dtype=np.int64)
         self._fn, self._lib = fn, lib
+        self._fixed = (_address(self._in_sz), _address(self._out_sz), _address(self._w),
+                       _address(self._iw))
 
     # ------------------------------------------------------------------ evaluation
     def _flat_inputs(self, args, n: int) -> list[np.ndarray]:
@@ -190,11 +197,10 @@ class BatchFunction:
         ins = self._flat_inputs(args, n)
         if self._lib is not None:
             outs = [np.empty((n, r * c)) for r, c in self.out_shape]
-            in_ptrs = (_PTR * self.n_in)(*[a.ctypes.data_as(_PTR) for a in ins])
-            out_ptrs = (_PTR * self.n_out)(*[o.ctypes.data_as(_PTR) for o in outs])
-            rc = self._fn(ctypes.c_longlong(n), in_ptrs, self._in_sz.ctypes.data_as(_IPTR),
-                          out_ptrs, self._out_sz.ctypes.data_as(_IPTR),
-                          self._w.ctypes.data_as(_PTR), self._iw.ctypes.data_as(_IPTR))
+            in_ptrs = np.array([_address(a) for a in ins], dtype=np.uintp)
+            out_ptrs = np.array([_address(o) for o in outs], dtype=np.uintp)
+            isz, osz, w, iw = self._fixed
+            rc = self._fn(n, _address(in_ptrs), isz, _address(out_ptrs), osz, w, iw)
             if rc != 0:  # pragma: no cover - generated code does not fail on numbers
                 raise RuntimeError(f"kernel {self.name} failed")
             return self._shape_outputs(outs, n)

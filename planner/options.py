@@ -22,7 +22,7 @@ import numpy as np
 from planner.errors import InvalidInputError
 
 Objective = Literal["wbar", "wG"]
-SolverName = Literal["ipm", "ipopt", "sqpmethod"]
+SolverName = Literal["auto", "ipm", "ipopt", "sqpmethod"]
 Method = Literal["basis", "full"]
 FrictionCheck = Literal["exact", "scan"]
 GravityName = Literal["none", "down", "up"]
@@ -139,8 +139,9 @@ class SearchOptions:
     objective: "wbar" (maximize w̄_G) or "wG" (the unpenalized w_G).
     friction_safety: μ is shrunk to μ (1 − safety) in every friction test [-], [0, 1).
     min_margin: minimum signed friction margin δ of every contact [N], ≥ 0.
-    solver: "ipm" (batched interior point over compiled kernels, the default), "ipopt"
-        (the reference) or "sqpmethod" (CasADi's SQP); every solver point is certified.
+    solver: "auto" (the default: the batched interior point over compiled kernels for
+        batches of at least 16 local solves, CasADi's sqpmethod for smaller ones), "ipm",
+        "ipopt" (the reference) or "sqpmethod"; every solver point is certified.
     n_starts: local solves per configuration from the best feasible starts.
     n_random_directions: pseudo-random lines through the internal-force space for starts.
     """
@@ -148,12 +149,12 @@ class SearchOptions:
     objective: Objective = "wbar"
     friction_safety: float = 0.0
     min_margin: float = 0.0
-    solver: SolverName = "ipm"
+    solver: SolverName = "auto"
     n_starts: int = 3
     n_random_directions: int = 4
 
     @classmethod
-    def parse(cls, objective="wbar", friction_safety=0.0, min_margin=0.0, solver="ipm",
+    def parse(cls, objective="wbar", friction_safety=0.0, min_margin=0.0, solver="auto",
               n_starts=3, n_random_directions=4) -> SearchOptions:
         return cls(
             objective=parse_choice("objective", objective, Objective),  # type: ignore[arg-type]

@@ -51,6 +51,7 @@ KKT_TOL = 1e-6  # ‖∇L‖∞ of a certified solver point
 TIE = 1e-7  # relative: a certified point within this of the best value confirms it
 START_BISECT = 24  # bisection steps polishing the interval ends of the line starts
 MAX_PASSES = 3  # spatial: solves with refreshed tangency points when one was untracked
+AUTO_BATCH = 16  # local solves from which "auto" uses the batched interior point
 N_PHASE1_STARTS = 3
 
 
@@ -141,9 +142,9 @@ def _qp_start(data: ProblemData, j: int) -> np.ndarray | None:
 def _phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int,
             solver: str) -> np.ndarray:
     """Phase 1 for configurations ``rows``: the point of the largest common margin (the
-    margin t is a variable, so every start is strictly inside), from the
-    N_PHASE1_STARTS best sampled points of the start lines, by the search's solver (IPOPT
-    for the starts it leaves unconverged).  Returns the best point reached (N_rows, k)."""
+    margin t is a variable, so every start is strictly inside) by the interior-point
+    method, from the N_PHASE1_STARTS best sampled points of the start lines and the centre
+    point.  Returns the best point reached (N_rows, k), starts included."""
     st = data.structure
     prob = nlp(st, "wG", phase1=True)
     base = data.take(rows)
@@ -173,15 +174,16 @@ def _phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int,
     _, g0 = prob.fg(X0, sub.P)
     X0[:, -1] = np.min(g0[:, :prob.n_friction], axis=1) - 1e-3
     lbx, ubx = prob.bounds_x(sub)
-    sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
-    X = sol.x
-    if solver != "ipopt" and not sol.converged.all():
-        redo = ~sol.converged
-        alt = solvers.solve("ipopt", prob, X0[redo], sub.P[redo], lbx[redo], ubx[redo])
-        X = X.copy()
-        X[redo] = alt.x
-    cfg = np.concatenate([cfg, cfg])  # the starts stay candidates
-    F = np.concatenate([X[:, :k], F0])
+    # the feasible interior-point method (see _centre_point): every start is inside
+    X = solvers.solve("ipm", prob, X0, sub.P, lbx, ubx).x
+    # the starts stay candidates, and each result scaled onto the shell of (45): the
+    # largest common margin often lies there (the ellipsoids vanish), where an interior
+    # method only approaches it
+    Fx = X[:, :k]
+    on_shell = Fx * np.sqrt((1 - EPS_NORM - 1e-12) /
+                            np.maximum(sub.norm2(Fx[:, None])[:, 0], 1e-300))[:, None]
+    cfg = np.concatenate([cfg, cfg, cfg])
+    F = np.concatenate([Fx, on_shell, F0])
     sub = base.take(cfg)
     n2 = sub.norm2(F[:, None])[:, 0]
     shrink = n2 > 1 - EPS_NORM  # the shell attracts phase 1 (the ellipsoids vanish)
@@ -196,6 +198,16 @@ def _phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int,
     return best
 
 
+def resolve_solver(solver: str, n_problems: int, spatial: bool) -> str:
+    """The backend of "auto": the batched interior point for spatial hands (the feasible
+    method is the robust one on their tracked-tangency constraints) and for AUTO_BATCH
+    planar local solves or more; CasADi's sqpmethod (a C++ loop, cheaper per solve for a
+    handful) for fewer planar ones."""
+    if solver != "auto":
+        return solver
+    return "ipm" if spatial or n_problems >= AUTO_BATCH else "sqpmethod"
+
+
 def _centre_point(data: ProblemData, solver: str, d0: np.ndarray) -> np.ndarray:
     """The internal force (N, k) maximizing the smallest cone margin of the fingertip
     ellipsoids' centres within (45) — a convex problem (the ``centre`` NLP), started half
@@ -208,7 +220,10 @@ def _centre_point(data: ProblemData, solver: str, d0: np.ndarray) -> np.ndarray:
     _, g0 = prob.fg(X0, data.P)
     X0[:, -1] = np.min(g0[:, :-1], axis=1) - 1.0
     lbx, ubx = prob.bounds_x(data)
-    sol = solvers.solve(solver, prob, X0, data.P, lbx, ubx)
+    # the feasible interior-point method: the problem is LP-like (a linear objective and
+    # almost no curvature), where infeasible-start Newton methods (IPOPT, SQP) take huge
+    # steps out of the norm ellipsoid
+    sol = solvers.solve("ipm", prob, X0, data.P, lbx, ubx)
     return sol.x[:, :k]
 
 
@@ -221,6 +236,7 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
     if len(cfg) == 0:
         return np.zeros((0, k)), np.zeros(0), np.zeros(0, int)
     prob = nlp(data.structure, objective)
+    solver = resolve_solver(solver, len(cfg), data.structure.spatial)
     base = data.take(cfg)
     F = np.array(F0, dtype=float)
     kkt = np.full(len(cfg), np.inf)
@@ -310,16 +326,22 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
     N, k = len(data), data.structure.k
     objective = opts.objective
     f_basis_hat, f_basis, d0, _ = basis_points(data, directions)
-    head = [np.where(np.isnan(f_basis_hat)[:, None], np.nan, f_basis)[:, None],
-            _centre_point(data, opts.solver, d0)[:, None]]
+    head = [np.where(np.isnan(f_basis_hat)[:, None], np.nan, f_basis)[:, None]]
     if warm is not None:
         head.append(np.asarray(warm, dtype=float).reshape(N, 1, k))
     head = np.concatenate(head, axis=1)
     head_ok, head_m = _feasible(data, head, with_margin=True)
     lines, lines_m = _line_starts(data, d0, opts.n_random_directions)
-    cands = np.concatenate([head, lines], axis=1)
-    ok = np.concatenate([head_ok, np.isfinite(lines_m) & (lines_m >= 0)], axis=1)
-    margin = np.concatenate([head_m, lines_m], axis=1)
+    lines_ok = np.isfinite(lines_m) & (lines_m >= 0)
+    # without a basis or line start: the convex centre problem's point (tight grasps)
+    centre = np.full((N, 1, k), np.nan)
+    need = np.flatnonzero(~(head_ok.any(axis=1) | lines_ok.any(axis=1)))
+    if len(need):
+        centre[need, 0] = _centre_point(data.take(need), opts.solver, d0[need])
+    centre_ok, centre_m = _feasible(data, centre, with_margin=True)
+    cands = np.concatenate([head, centre, lines], axis=1)
+    ok = np.concatenate([head_ok, centre_ok, lines_ok], axis=1)
+    margin = np.concatenate([head_m, centre_m, lines_m], axis=1)
     cfg, F0, anchors = _choose_starts(data, cands, ok, margin, opts.n_starts, objective)
     # configurations without any feasible start: QP, then phase 1
     none = np.flatnonzero(~ok.any(axis=1))
@@ -479,7 +501,7 @@ def full_results(data: ProblemData, directions=None, warm=None,
 
 
 def full_search(ga, objective: str = "wbar", friction_safety: float = 0.0,
-                min_margin: float = 0.0, solver: str = "ipm", n_starts: int = 3,
+                min_margin: float = 0.0, solver: str = "auto", n_starts: int = 3,
                 n_random_directions: int = 4, warm_start=None,
                 direction=None) -> SolveResult:
     """Internal force maximizing w̄_G (or w_G) over the whole internal-force space.
@@ -489,7 +511,8 @@ def full_search(ga, objective: str = "wbar", friction_safety: float = 0.0,
     objective: "wbar" (default) or "wG" (the paper's unpenalized volume).
     friction_safety: shrink μ by this fraction (0.1 → 10 %) in the constraints.
     min_margin: minimum signed friction margin δ [N] of every contact.
-    solver: "ipm" (batched interior point, default), "ipopt" (reference) or "sqpmethod";
+    solver: "auto" (default: batched interior point for many local solves, sqpmethod for
+        few planar ones), "ipm", "ipopt" (reference) or "sqpmethod";
         whatever solves, IPOPT re-solves a configuration no certified point confirms.
     n_starts: local solves from this many of the best feasible starts.
     warm_start: a torque-realized f_I (e.g. a neighbour's solution) tried as a start.

@@ -5,8 +5,9 @@ g_j(t) = α_j + β_jᵀ(o + t v) − κ_j s(t),  s(t)² = 1 − (o + t v)ᵀ R (
 Its zeros, and those of s², solve quadratics: with a₀ = α_j + β_jᵀo, a₁ = β_jᵀv,
 (a₀ + a₁ t)² = κ_j² s(t)² is (a₁² + κ_j² r₁₁) t² + 2 (a₀a₁ + κ_j² r₀₁) t + a₀² − κ_j²(1 − r₀₀) = 0.
 Between consecutive zeros the sign pattern is constant, so testing the midpoints finds
-every feasible interval exactly; interval ends are polished by bisection on the margin
-itself (2⁻⁶⁰ of the segment), so a returned end is feasible.
+every feasible interval exactly; interval ends are polished on the margin itself by regula
+falsi (Illinois) inside the bracket [infeasible, feasible] down to a relative width of
+10⁻¹³, so a returned end is feasible.
 
 Everything is vectorized over configurations × lines: α (N, F), β (N, F, k), κ (N, F),
 R (N, k, k), origins and steps (N, L, k), ranges [lo, hi] (N, L).
@@ -18,6 +19,7 @@ import numpy as np
 
 BISECT_STEPS = 60
 MAX_ELEMENTS = 4_000_000  # configurations × lines × faces per vectorized chunk
+T_TOL = 1e-13  # relative width of a polished bracket
 
 
 class Lines:
@@ -70,16 +72,6 @@ class Lines:
         roots = np.where((roots < lo[..., None]) | (roots > hi[..., None]), np.nan, roots)
         return np.sort(np.concatenate([lo[..., None], roots, hi[..., None]], -1), -1)
 
-    def bisect(self, bad: np.ndarray, good: np.ndarray, steps: int = BISECT_STEPS
-               ) -> np.ndarray:
-        """Feasible end nearest ``bad`` between a bad and a feasible parameter (N, L, T)."""
-        for _ in range(steps):
-            mid = 0.5 * (bad + good)
-            ok = self.margin(mid) >= 0
-            good = np.where(ok, mid, good)
-            bad = np.where(ok, bad, mid)
-        return good
-
     def margin_at(self, n: np.ndarray, l: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Smallest face margin of lines (n[i], l[i]) at parameters t[i] (compact, (M,))."""
         r00, r01, r11 = self.r00[n, l], self.r01[n, l], self.r11[n, l]
@@ -87,6 +79,34 @@ class Lines:
         g = self.a0[n, l] + self.a1[n, l] * t[:, None] - \
             self.kappa[n, l] * np.sqrt(np.clip(s2, 0, None))[:, None]
         return np.where(s2 >= 0, g.min(axis=-1), -np.inf)
+
+    def polish(self, n, l, bad, good, steps: int = BISECT_STEPS) -> np.ndarray:
+        """The feasible end of brackets [bad, good] of lines (n[i], l[i]) (compact (M,)):
+        regula falsi with the Illinois modification on the smallest face margin, which
+        keeps a bracket (m(bad) < 0 ≤ m(good)); at most ``steps`` evaluations."""
+        bad, good = np.array(bad, dtype=float), np.array(good, dtype=float)
+        fb = self.margin_at(n, l, bad)
+        fg = self.margin_at(n, l, good)
+        fb = np.where(np.isfinite(fb), fb, -1.0)
+        side = np.zeros(len(bad))
+        for _ in range(steps):
+            open_ = np.abs(good - bad) > T_TOL * np.maximum(1.0, np.abs(good))
+            if not open_.any():
+                break
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x = good - fg * (good - bad) / (fg - fb)
+            inside = np.isfinite(x) & ((x - bad) * (x - good) < 0)
+            x = np.where(inside, x, 0.5 * (bad + good))
+            fx = self.margin_at(n, l, x)
+            fx = np.where(np.isfinite(fx), fx, -1.0)
+            ok = (fx >= 0) & open_
+            nb = ~ok & open_
+            good, fg = np.where(ok, x, good), np.where(ok, fx, fg)
+            bad, fb = np.where(nb, x, bad), np.where(nb, fx, fb)
+            fb = np.where(ok & (side == 1), fb / 2, fb)  # Illinois: halve the stale end
+            fg = np.where(nb & (side == -1), fg / 2, fg)
+            side = np.where(ok, 1, np.where(nb, -1, side))
+        return good
 
     def intervals(self, lo: np.ndarray, hi: np.ndarray, bisect_steps: int = BISECT_STEPS):
         """Feasible segments: (left ends, right ends, valid) each (N, L, B − 1); ends are
@@ -105,16 +125,11 @@ class Lines:
             m = mid[n, l, j]
             for ends, out in ((a0[n, l, j], left), (b0[n, l, j], right)):
                 good = self.margin_at(n, l, ends) >= 0
-                bad_t, good_t = ends.copy(), m.copy()
-                todo = ~good
-                for _ in range(bisect_steps):
-                    if not todo.any():
-                        break
-                    mm = 0.5 * (bad_t + good_t)
-                    ok = self.margin_at(n, l, mm) >= 0
-                    good_t = np.where(ok, mm, good_t)
-                    bad_t = np.where(ok, bad_t, mm)
-                out[n, l, j] = np.where(good, ends, good_t)
+                res = ends.copy()
+                bad = np.flatnonzero(~good)
+                if len(bad):
+                    res[bad] = self.polish(n[bad], l[bad], ends[bad], m[bad], bisect_steps)
+                out[n, l, j] = res
         return left, right, valid
 
     def smallest_feasible(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -138,8 +153,8 @@ class Lines:
             j = (first // 2)[..., None]
             bad = np.take_along_axis(c0, j, -1)[..., 0]
             good = np.take_along_axis(mids, j, -1)[..., 0]
-            polished = self.bisect(bad[..., None], good[..., None])[..., 0]
-            out[seg] = polished[seg]
+            n, l = np.nonzero(seg)
+            out[n, l] = self.polish(n, l, bad[n, l], good[n, l])
         return out
 
 

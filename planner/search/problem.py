@@ -175,7 +175,7 @@ class ProblemData:
     """
 
     def __init__(self, batch, options: SearchOptions):
-        self.batch = batch
+        self._batch, self._idx = batch, None
         self.options = options
         self.structure = st = Structure.of(batch)
         self.table = param_table(st)
@@ -189,6 +189,12 @@ class ProblemData:
         Q0 = GB @ Nm @ T(GB)
         Q0inv = np.linalg.inv(Q0)
         self.P_pinv, self.N_proj = P, Nm
+        n, c = st.n, st.c
+        self.arrays = {  # per-configuration closed-form inputs, sliced by take()
+            "f_Cg": red.f_Cg.reshape(len(batch), n, c),
+            "grams": contact_blocks(red.HFW @ Nm @ T(red.HFW), n, c),
+            "centre_maps": (red.HFW @ P).reshape(len(batch), n, c, st.k),
+            "normals": gm.normals, "HFW": red.HFW, "P": P, "N": Nm, "mu_eff": self.mu_eff}
         vals = {"R": R, "B": GB @ P, "b_g": red.b_g, "Q0inv": 0.5 * (Q0inv + T(Q0inv)),
                 "w_G0": np.sqrt(np.clip(np.linalg.det(Q0), 0, None))}
         delta = options.min_margin
@@ -230,8 +236,7 @@ class ProblemData:
         grams = s2[:, None, None, None] * v["G0"]
         phi = friction.tangent_angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
         out = object.__new__(ProblemData)
-        out.__dict__.update({k: val for k, val in self.__dict__.items()
-                             if k not in ("contact_grams", "contact_centre_maps")})
+        out.__dict__.update(self.__dict__)
         out.values = dict(v, phi0=phi.reshape(len(F), st.n, N_BRANCHES))
         out.P = self.table.pack(out.values)
         return out
@@ -239,14 +244,26 @@ class ProblemData:
     def __len__(self) -> int:
         return self.P.shape[0]
 
+    @property
+    def batch(self):
+        """The :class:`~planner.analysis.GraspBatch` of these data (taken lazily)."""
+        if self._idx is not None:
+            self._batch, self._idx = self._batch.take(self._idx), None
+        return self._batch
+
     def take(self, idx) -> ProblemData:
-        """The data of the configurations ``idx`` (no recomputation)."""
+        """The data of the configurations ``idx`` (no recomputation, no copy of the
+        grasp batch until it is asked for)."""
         out = object.__new__(ProblemData)
         idx = np.asarray(idx, dtype=int).reshape(-1)
-        out.batch = self.batch.take(idx)
+        if self._idx is None:
+            out._batch, out._idx = self._batch, idx
+        else:
+            out._batch, out._idx = self._batch, self._idx[idx]
         out.options, out.structure, out.table = self.options, self.structure, self.table
-        out.mu_eff = self.mu_eff[idx]
-        out.P_pinv, out.N_proj = self.P_pinv[idx], self.N_proj[idx]
+        out.arrays = {k: v[idx] for k, v in self.arrays.items()}
+        out.mu_eff = out.arrays["mu_eff"]
+        out.P_pinv, out.N_proj = out.arrays["P"], out.arrays["N"]
         out.values = {k: v[idx] for k, v in self.values.items()}
         out.P = self.P[idx]
         if hasattr(self, "sigma"):
@@ -292,26 +309,23 @@ class ProblemData:
         polyhedral_faces`).  The minimum margin δ shifts the centres like the NLP's."""
         if not self.structure.spatial:
             return self.planar_faces
-        gm, red = self.batch.matrices, self.batch.reduction
-        faces = friction.polyhedral_faces(gm.normals, self.mu_eff[:, None], inner, n_dirs)
+        a = self.arrays
+        faces = friction.polyhedral_faces(a["normals"], self.mu_eff[:, None], inner, n_dirs)
         delta = self.options.min_margin
         mu = self.mu_eff[:, None]
-        shift = (delta * np.sqrt(1 + mu**2) / mu)[..., None] * gm.normals  # (N, n, 3)
-        f_Cg = red.f_Cg - shift.reshape(len(self), -1)
-        return face_coefficients(f_Cg, red.HFW, self.P_pinv, self.N_proj, faces)
+        shift = (delta * np.sqrt(1 + mu**2) / mu)[..., None] * a["normals"]  # (N, n, 3)
+        f_Cg = a["f_Cg"].reshape(len(self), -1) - shift.reshape(len(self), -1)
+        return face_coefficients(f_Cg, a["HFW"], self.P_pinv, self.N_proj, faces)
 
-    @cached_property
+    @property
     def contact_grams(self) -> np.ndarray:
         """S_i = (H_F W_τ N W_τ H_Fᵀ)_ii (N, n, c, c): the Gram matrices of (44) at s = 1."""
-        HFW = self.batch.reduction.HFW
-        return contact_blocks(HFW @ self.N_proj @ np.swapaxes(HFW, -1, -2),
-                              self.structure.n, self.structure.c)
+        return self.arrays["grams"]
 
-    @cached_property
+    @property
     def contact_centre_maps(self) -> np.ndarray:
         """(H_F W_τ Γ_F⁺)_i (N, n, c, k): the centre of E_i is f_Cg,i + this · f_I."""
-        st = self.structure
-        return (self.batch.reduction.HFW @ self.P_pinv).reshape(len(self), st.n, st.c, st.k)
+        return self.arrays["centre_maps"]
 
     def exact_margins(self, F: np.ndarray) -> np.ndarray:
         """Exact friction margins (N, T, n) [N] at the effective μ at internal forces
@@ -319,11 +333,11 @@ class ProblemData:
         N, T, _ = F.shape
         st = self.structure
         s2 = 1.0 - self.norm2(F)
-        f_Cg = self.batch.reduction.f_Cg.reshape(N, 1, st.n, st.c)
+        f_Cg = self.arrays["f_Cg"][:, None]
         centres = f_Cg + np.einsum("nick,ntk->ntic", self.contact_centre_maps, F)
         grams = np.clip(s2, 0, None)[..., None, None, None] * self.contact_grams[:, None]
         mu = np.broadcast_to(self.mu_eff[:, None, None], (N, T, st.n))
-        normals = np.broadcast_to(self.batch.matrices.normals[:, None], (N, T, st.n, st.c))
+        normals = np.broadcast_to(self.arrays["normals"][:, None], (N, T, st.n, st.c))
         m = friction.margins(friction.ForceEllipsoids(centres, grams), normals, mu)
         return np.where((s2 < 0)[..., None], -np.inf, m)
 
