@@ -24,7 +24,7 @@ import numpy as np
 from planner import PlannerError, load_hand
 from planner.analysis import analyze, gravity_vector
 from planner.options import SearchOptions
-from planner.search.basis import basis_results
+from planner.search.basis import basis_results, evaluate
 from planner.search.full import full_results
 from planner.search.problem import ProblemData
 
@@ -49,11 +49,19 @@ def _num(x):
     return float(x) if isinstance(x, (int, float)) else float("nan")
 
 
-def compare(hand_name: str, rows: list[dict], solver: str = "ipm") -> dict:
+# the measures of Allegro's basis results at f̂ ≥ 0.99: f_Imax now comes from the SVD of
+# Γ_F (‖Γ_F‖ ≈ 4·10³, condition ≈ 600) where the old code solved the normal equations; the
+# two differ by ~5e-12 relative and w_G ∝ s⁶ amplifies that by 6 f̂/(1 − f̂²) ~ 10⁴
+MEASURE_TOL = {"allegro": 5e-8}
+
+
+def compare(hand_name: str, rows: list[dict], solver: str = "auto") -> dict:
     """Run every golden row of one hand; return counts and the list of violations."""
+    measure_tol = MEASURE_TOL.get(hand_name, REL_BASIS)
     hand = load_hand(hand_name)
     out = {"hand": hand_name, "rows": len(rows), "violations": [], "statuses": Counter(),
-           "golden_infeasible": [],
+           "golden_infeasible": [], "basis_measure_rel_max": 0.0,
+           "basis_measure_rel_max_new_fhat": 0.0,
            "basis_rel_max": 0.0, "full_gain_min": np.inf, "full_gain_median": None}
     ang = (lambda r: r["angle"]) if hand.spec.planar else (lambda r: np.array(r["angle"]))
     valid = []
@@ -99,14 +107,28 @@ def compare(hand_name: str, rows: list[dict], solver: str = "ipm") -> dict:
             if b.status != gb["status"]:
                 out["violations"].append((r["i"], "basis status", gb["status"], b.status))
             elif b.feasible:
-                for name, gv in (("f_hat", gb["f_hat"]), ("w_bar", gb["w_bar"]),
-                                 ("w_G", gb["w_G"]), ("eta", gb["eta"])):
-                    gv = _num(gv)
-                    v = getattr(b, name)
-                    rel = abs(v - gv) / max(1.0, abs(gv))
-                    out["basis_rel_max"] = max(out["basis_rel_max"], rel)
-                    if rel > REL_BASIS:
-                        out["violations"].append((r["i"], f"basis {name}", gv, v))
+                gf_hat = _num(gb["f_hat"])
+                rel = abs(b.f_hat - gf_hat) / max(1.0, abs(gf_hat))
+                out["basis_rel_max"] = max(out["basis_rel_max"], rel)
+                if rel > REL_BASIS:
+                    out["violations"].append((r["i"], "basis f_hat", gf_hat, b.f_hat))
+                # the measures: w_G ∝ s^m is ill-conditioned in f̂ near the shell (Allegro:
+                # d ln w_G / d f̂ ≈ −6 f̂/(1 − f̂²) ~ 10⁴), so they are compared at the golden
+                # f̂ itself — and the difference at the new f̂ is reported beside
+                at = evaluate(an.batch.one(j), gf_hat, dirs[j],
+                              friction_safety=safety)
+                for name in ("w_bar", "w_G", "eta"):
+                    gv = _num(gb[name])
+                    for tag, v in (("at golden f_hat", getattr(at, name)),
+                                   ("at new f_hat", getattr(b, name))):
+                        if v is None:
+                            continue
+                        d = abs(v - gv) / max(1.0, abs(gv))
+                        key_ = "basis_measure_rel_max" if tag.startswith("at golden") \
+                            else "basis_measure_rel_max_new_fhat"
+                        out[key_] = max(out[key_], d)
+                        if tag.startswith("at golden") and d > measure_tol:
+                            out["violations"].append((r["i"], f"basis {name}", gv, v))
             g_feas = gf.get("feasible", False)
             if not g_feas:
                 if f.feasible:
@@ -143,7 +165,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hands", nargs="+", default=list(HANDS))
     ap.add_argument("--limit", type=int, default=None)
-    ap.add_argument("--solver", default="ipm")
+    ap.add_argument("--solver", default="auto")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
     failed = False
@@ -154,8 +176,11 @@ def main(argv=None) -> int:
         v = res["violations"]
         failed |= bool(v)
         gi = res["golden_infeasible"]
-        print(f"{h:10s} rows {res['rows']:4d}  violations {len(v):3d}  basis max rel "
-              f"{res['basis_rel_max']:.1e}  full gain min {res['full_gain_min']:.2e} "
+        print(f"{h:10s} rows {res['rows']:4d}  violations {len(v):3d}  basis f̂ max rel "
+              f"{res['basis_rel_max']:.1e}, measures at golden f̂ "
+              f"{res['basis_measure_rel_max']:.1e} (at new f̂ "
+              f"{res['basis_measure_rel_max_new_fhat']:.1e})  full gain min "
+              f"{res['full_gain_min']:.2e} "
               f"median {res['full_gain_median']}  golden points failing the exact test "
               f"{len(gi)} (worst {min((m for _, m in gi), default=0):.2e} N)  "
               f"({res['time_s']:.1f} s)")

@@ -11,13 +11,14 @@ batch of one (:func:`basis_search`).
   2⁻⁶⁰).  With ``check="scan"`` the paper's boundary scan replaces κ_j by its sampled value
   (never larger): the paper's own result.
 * Spatial hands: the circular cones lie between an inner and an outer polyhedral cone of
-  64 faces (:func:`planner.dynamics.friction.polyhedral_faces`, μ cos(π/64) inside).  The
+  16 faces (:func:`planner.dynamics.friction.polyhedral_faces`, μ cos(π/16) inside).  The
   outer cones give a lower bound f̂_lo (nothing below it is feasible), the inner ones an
   upper bound f̂_in (feasible for sure).  The exact test (:func:`planner.dynamics.friction.
-  spatial_margins`) at 5 points of [f̂_lo, f̂_in] (33 when the inner cones are never
+  spatial_margins`) at 9 points of [f̂_lo, f̂_in] (33 when the inner cones are never
   feasible, up to 1) finds the first feasible sample, and regula falsi (Illinois) on the
   exact margin locates the crossing before it to 10⁻¹² — a returned f̂_I passes the exact
-  test.
+  test.  (A feasible stretch shorter than 1/8 of the bracket before the first feasible
+  sample would be missed; the golden table and the dense tests found none.)
 """
 
 from __future__ import annotations
@@ -40,8 +41,10 @@ from planner.search.lines import Lines, chunked
 from planner.search.problem import ProblemData
 from planner.search.result import SolveResult, build_results
 
-N_FACES_BASIS = 64
+N_FACES_BASIS = 16
 N_DIAGNOSTIC = 1001
+N_REFINE_TIGHT = 9  # exact samples between the outer and the inner bound
+N_REFINE_OPEN = 33  # exact samples up to f̂ = 1 when the inner cones are never feasible
 
 
 def _scan_kappa(data: ProblemData, n_points: int) -> np.ndarray:
@@ -93,7 +96,7 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
             continue
         lo = t_lo[rows]
         hi = t_in[rows] if tight else np.ones(len(rows))
-        frac = np.linspace(0, 1, 5 if tight else 33)
+        frac = np.linspace(0, 1, N_REFINE_TIGHT if tight else N_REFINE_OPEN)
         ts = lo[:, None] + (hi - lo)[:, None] * frac
         if tight:
             ts[:, -1] = hi  # feasible by the inner cones

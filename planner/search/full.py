@@ -297,10 +297,13 @@ def _choose_starts(data, cands: np.ndarray, ok: np.ndarray, margin: np.ndarray,
     values; ties: smaller η first) → (cfg, F0), and per configuration the anchor of the
     interior-point solver: the candidate of largest smallest margin."""
     N, C, k = cands.shape
-    Fz = np.nan_to_num(cands)
-    mz = data.measures(Fz)
-    val = np.where(ok, {"wbar": mz["w_bar"], "wG": mz["w_G"]}[objective], -np.inf)
-    eta = np.where(ok, mz["eta"], np.inf)
+    val = np.full((N, C), -np.inf)
+    eta = np.full((N, C), np.inf)
+    rows, cols = np.nonzero(ok)
+    if len(rows):  # the closed forms at the feasible candidates only
+        mz = data.take(rows).measures(cands[rows, cols][:, None])
+        val[rows, cols] = {"wbar": mz["w_bar"], "wG": mz["w_G"]}[objective][:, 0]
+        eta[rows, cols] = mz["eta"][:, 0]
     ja = np.argmax(np.where(ok, margin, -np.inf), axis=1)
     anchors = cands[np.arange(N), ja]
     order = np.lexsort((eta, -val), axis=1)

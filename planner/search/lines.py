@@ -41,12 +41,21 @@ class Lines:
                       + t * t * self.r11[..., None])
 
     def margin(self, t: np.ndarray) -> np.ndarray:
-        """Smallest face margin at parameters t (N, L, T); −∞ outside the norm ellipsoid."""
+        """Smallest face margin at parameters t (N, L, T); −∞ outside the norm ellipsoid.
+
+        Accumulated face by face (no (N, L, T, F) temporary: memory, not arithmetic, bounds
+        this on large batches)."""
+        t = np.asarray(t, dtype=float)
         s2 = self.s2(t)
         s = np.sqrt(np.clip(s2, 0, None))
-        g = self.a0[:, :, None, :] + self.a1[:, :, None, :] * t[..., None] - \
-            self.kappa[:, :, None, :] * s[..., None]
-        return np.where(s2 >= 0, g.min(axis=-1), -np.inf)
+        out = np.full(t.shape, np.inf)
+        tmp = np.empty(t.shape)
+        for j in range(self.a0.shape[-1]):
+            np.multiply(self.a1[:, :, j, None], t, out=tmp)
+            tmp += self.a0[:, :, j, None]
+            tmp -= self.kappa[:, :, j, None] * s
+            np.minimum(out, tmp, out=out)
+        return np.where(s2 >= 0, out, -np.inf)
 
     def points(self, t: np.ndarray) -> np.ndarray:
         """f_I at parameters t (N, L, T) → (N, L, T, k)."""
