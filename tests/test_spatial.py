@@ -124,6 +124,7 @@ def test_exact_cone_test_against_sampling_on_1000_pairs():
         ft = np.linalg.norm(pts - np.outer(fn, n), axis=1)
         sampled = np.min((mu * fn - ft) / np.sqrt(1 + mu**2))
         assert sampled >= m[0] - 1e-10  # sampling can only overestimate the margin
+        # 20,000 points on the surface resolve the minimum to ~1e-3 of the ellipsoid size
         assert sampled - m[0] <= 2e-3 * (1 + np.sqrt(np.trace(G)))
         if abs(m[0]) > 2e-3 * (1 + np.sqrt(np.trace(G))):
             agree += (sampled > 0) == (m[0] > 0)

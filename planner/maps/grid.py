@@ -54,6 +54,7 @@ class PoseGrid:
     positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     orientations: np.ndarray | None = None
     rpy_deg: tuple = (0.0, 0.0, 0.0)
+    pose_rpy_deg: np.ndarray | None = None  # (N, 3) as given, for the table
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -91,13 +92,13 @@ class PoseGrid:
         flat = {k: m.ravel() for k, m in zip(axes, mesh, strict=True)}
         dim = 2 if planar else 3
         pos = np.stack([flat[a] for a in AXES[:dim]], axis=1)
-        ori = None
+        ori = rpy = None
         if not planar:
             rpy = np.tile(base, (len(pos), 1))
             if sweep is not None:
                 rpy[:, ANGLES.index(sweep[0])] = flat[sweep[0] + "_deg"]
             ori = np.radians(rpy)
-        return cls(axes, pos, ori, tuple(float(v) for v in base))
+        return cls(axes, pos, ori, tuple(float(v) for v in base), None if planar else rpy)
 
 
 @dataclass
@@ -117,8 +118,8 @@ def _row(grid: PoseGrid, i: int, g_label: str, method: str, r, err) -> dict:
     row = {c: None for c in COLUMNS}
     row.update(x=float(pos[0]), y=float(pos[1]), z=float(pos[2]) if len(pos) > 2 else None,
                gravity=g_label, method=method)
-    if grid.orientations is not None:
-        rpy = np.degrees(grid.orientations[i])
+    if grid.pose_rpy_deg is not None:
+        rpy = grid.pose_rpy_deg[i]
         row.update(roll_deg=float(rpy[0]), pitch_deg=float(rpy[1]), yaw_deg=float(rpy[2]))
     if r is None:
         row.update(status="error", feasible=False, error=err)

@@ -1,0 +1,71 @@
+"""The exact spatial ellipsoid-in-cone test (METHOD.md): against dense sampling of the
+semi-infinite form, against the S-lemma form, and its tangency points."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.dynamics.friction import s_lemma, spatial_margins, tangent_angles, tangent_basis
+
+
+def _pairs(rng, K):
+    n = rng.normal(size=(K, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    mu = rng.uniform(0.2, 1.5, K)
+    A = rng.normal(size=(K, 3, 3)) * rng.uniform(0.01, 1, (K, 1, 1))
+    A[rng.random(K) < 0.2, :, 0] = 0.0  # flat ellipsoids
+    G = A @ np.swapaxes(A, 1, 2)
+    c = rng.normal(size=(K, 3)) + rng.uniform(0, 3, (K, 1)) * n
+    return c, G, n, mu
+
+
+def _dense(c, G, n, mu, S=200_000):
+    t1, t2 = tangent_basis(n)
+    phi = np.linspace(0, 2 * np.pi, S, endpoint=False)
+    a = mu * n[None] - np.cos(phi)[:, None] * t1 - np.sin(phi)[:, None] * t2
+    h = a @ c - np.sqrt(np.clip(np.einsum("si,ij,sj->s", a, G, a), 0, None))
+    return h / np.sqrt(1 + mu**2), phi, h
+
+
+def test_exact_margin_against_200000_samples_on_300_pairs():
+    rng = np.random.default_rng(0)
+    c, G, n, mu = _pairs(rng, 300)
+    m = spatial_margins(c, G, n, mu)
+    worst_over = worst_gap = 0.0
+    for i in range(300):
+        hs, _, _ = _dense(c[i], G[i], n[i], mu[i])
+        d = hs.min() - m[i]
+        worst_over = min(worst_over, d)
+        worst_gap = max(worst_gap, d)
+    scale = 1 + np.sqrt(np.trace(G, axis1=1, axis2=2)).max() + np.abs(c).max()
+    assert worst_over >= -1e-12 * scale  # never above the true minimum
+    assert worst_gap <= 1e-8 * scale  # the sampling's own resolution
+
+
+def test_s_lemma_and_semi_infinite_forms_agree():
+    rng = np.random.default_rng(1)
+    c, G, n, mu = _pairs(rng, 2000)
+    m = spatial_margins(c, G, n, mu)
+    psi, lam, nappe = s_lemma(c, G, n, mu)
+    clear = np.abs(m) > 1e-7  # away from the boundary both must decide the same
+    assert clear.sum() > 1800
+    np.testing.assert_array_equal((m >= 0)[clear], ((psi >= 0) & (nappe >= 0))[clear])
+    assert np.all(lam >= 0)
+
+
+def test_tangent_angles_are_the_local_minima():
+    rng = np.random.default_rng(2)
+    c, G, n, mu = _pairs(rng, 200)
+    ang = tangent_angles(c, G, n, mu, 2)
+    m = spatial_margins(c, G, n, mu)
+    two = 0
+    for i in range(200):
+        hs, phi, h = _dense(c[i], G[i], n[i], mu[i], 20000)
+        j = int(np.argmin(np.abs(np.angle(np.exp(1j * (phi - ang[i, 0]))))))
+        assert abs(hs[j] - m[i]) <= 1e-6 * (1 + abs(m[i]))  # the first is the global minimum
+        loc = np.flatnonzero((h < np.roll(h, 1)) & (h < np.roll(h, -1)))
+        if len(loc) >= 2:
+            two += 1
+            d = np.abs(np.angle(np.exp(1j * (phi[loc][:, None] - ang[i][None]))))
+            assert d.min(axis=0).max() < 1e-3  # both found angles are local minima
+    assert two > 20

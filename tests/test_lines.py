@@ -1,0 +1,56 @@
+"""Closed-form breakpoints of face margins along lines against dense sampling."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.search.lines import Lines
+
+
+def _random_lines(rng, N=40, F=6, k=3):
+    A = rng.normal(size=(N, k, k))
+    R = A @ np.swapaxes(A, 1, 2) + 0.5 * np.eye(k)
+    alpha = rng.uniform(-0.2, 0.6, size=(N, F))
+    beta = rng.normal(size=(N, F, k)) * 0.5
+    kappa = rng.uniform(0.0, 0.5, size=(N, F))
+    v = rng.normal(size=(N, 1, k))
+    o = rng.normal(size=(N, 1, k)) * 0.1
+    return Lines(alpha, beta, kappa, R, o, v)
+
+
+def test_smallest_feasible_against_dense_sampling():
+    rng = np.random.default_rng(3)
+    ln = _random_lines(rng)
+    lo, hi = np.full((40, 1), -1.0), np.full((40, 1), 1.0)
+    t = ln.smallest_feasible(lo, hi)[:, 0]
+    grid = np.linspace(-1, 1, 200001)
+    m = ln.margin(np.broadcast_to(grid, (40, 1, grid.size)))[:, 0]
+    found = 0
+    for j in range(40):
+        feas = np.flatnonzero(m[j] >= 0)
+        if not len(feas):
+            assert np.isnan(t[j])  # (a tangency thinner than the grid is allowed to exist)
+            continue
+        found += 1
+        first = grid[feas[0]]
+        assert np.isfinite(t[j]) and t[j] <= first + 1e-12
+        assert t[j] >= first - 2 * (grid[1] - grid[0])
+        assert ln.margin(np.full((40, 1, 1), t[j]))[j, 0, 0] >= 0  # a returned end is feasible
+    assert found >= 5
+
+
+def test_intervals_cover_the_sampled_feasible_set():
+    rng = np.random.default_rng(4)
+    ln = _random_lines(rng)
+    lo, hi = np.full((40, 1), -1.0), np.full((40, 1), 1.0)
+    left, right, valid = ln.intervals(lo, hi)
+    grid = np.linspace(-1, 1, 20001)
+    m = ln.margin(np.broadcast_to(grid, (40, 1, grid.size)))[:, 0]
+    for j in range(40):
+        a, b = left[j, 0][valid[j, 0]], right[j, 0][valid[j, 0]]
+        inside = np.zeros(grid.size, bool)
+        for x, y in zip(a, b, strict=True):
+            inside |= (grid >= x - 1e-9) & (grid <= y + 1e-9)
+            ends = np.array([[[x, y]]])
+            assert np.all(ln.margin(np.broadcast_to(ends, (40, 1, 2)))[j, 0] >= 0)
+        np.testing.assert_array_equal(inside, m[j] >= 0)
