@@ -215,6 +215,40 @@ def _save(fig, out: Path, name: str) -> list[str]:
     return files
 
 
+SPATIAL_HAND = "trifinger"
+
+
+def spatial_section(out: Path, quick: bool, quiet: bool) -> dict:
+    """Beyond the paper's planar hand: w̄_G and w_G of TriFinger over a horizontal plane of
+    object positions (z = 0.06 m, the default orientation), basis and full search, three
+    gravity cases (:func:`planner.maps.grid.run_map`).  Figures and tables in ``out``."""
+    from planner.maps.grid import PoseGrid, run_map
+
+    hand = load_hand(SPATIAL_HAND)
+    n = 7 if quick else 21
+    grid = PoseGrid.build(hand, (-0.02, 0.02, n), (-0.02, 0.02, n), (0.06, 0.06, 1))
+    rows = []
+    figures = {}
+    for g in ("none", "down", "up"):
+        res = run_map(hand, grid, g, ("basis", "full"), out=out / f"{SPATIAL_HAND}_{g}",
+                      quiet=quiet)
+        by = {m: [r for r in res.rows if r["method"] == m] for m in ("basis", "full")}
+        pairs = [(b, f) for b, f in zip(by["basis"], by["full"], strict=True)
+                 if b["status"] != "error"]
+        gains = [f["w_bar"] / b["w_bar"] - 1 for b, f in pairs
+                 if b["feasible"] and f["feasible"] and b["w_bar"] and b["w_bar"] > 0]
+        rows.append({
+            "gravity": g, "poses": len(grid.positions), "reachable": len(pairs),
+            "feasible_basis": sum(b["feasible"] for b, _ in pairs),
+            "feasible_full": sum(f["feasible"] for _, f in pairs),
+            "omni_basis": sum(bool(b["omnidirectional"]) for b, _ in pairs),
+            "omni_full": sum(bool(f["omnidirectional"]) for _, f in pairs),
+            "median_gain": float(np.median(gains)) if gains else None,
+            "time_s": res.time_s})
+        figures[g] = [f"{SPATIAL_HAND}_{g}/{name}" for name in res.figures]
+    return {"hand": SPATIAL_HAND, "grid": n, "rows": rows, "figures": figures}
+
+
 def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81,
               quick: bool = False, quiet: bool = False, hand_name: str = "paper-2f",
               extra_hand: str | None = "planar-3f") -> dict:
@@ -249,6 +283,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     figures["fig8c_wG_three_gravities"] = _save(fig, out, "fig8c_wG_three_gravities")
     _full_search_panels(plots, maps, hand_name, out, figures, "full_search_wbar",
                         "full_search_gain", with_basis=False)
+    spatial = spatial_section(out, quick, quiet)
     extra = None
     if extra_hand:
         hand3 = load_hand(extra_hand)
@@ -288,6 +323,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
                       "fan_reachable_fraction": info["fan_reachable_fraction"],
                       "reachable_covered_fraction": info["reachable_covered_fraction"]},
               "claims": [asdict(c) for c in table], "full_search": gains, "extra": extra,
+              "spatial": spatial,
               "figures": figures, "time_s": time.perf_counter() - t0}
     (out / "claims.json").write_text(json.dumps(result, indent=2, default=float))
     (out / "report.md").write_text(report_markdown(result))
@@ -350,6 +386,33 @@ def report_markdown(result: dict) -> str:
                          f"{100 * r['share_gain_gt_1pct']:.1f} % | {100 * r['median_gain']:.2f} % "
                          f"| {100 * r['max_gain']:.2f} % | {r['omni_only_with_full']} | "
                          f"{r['mean_w_bar_basis']:.3f} → {r['mean_w_bar_full']:.3f} |")
+    sp = result.get("spatial")
+    if sp:
+        lines += [
+            "",
+            f"## A spatial hand: `{sp['hand']}` over a plane of object positions",
+            "",
+            f"{sp['grid']} × {sp['grid']} object positions in the plane z = 0.06 m "
+            "(x, y ∈ [−0.02, 0.02] m, default orientation), basis and full search "
+            "(`dmgrasp map --hand trifinger --x -0.02 0.02 N --y -0.02 0.02 N --z 0.06 0.06 "
+            "1 --method both`).",
+            "",
+            "| gravity | reachable | feasible basis / full | omnidirectional basis / full | "
+            "median w̄_G gain (full / basis − 1) |",
+            "|---|---|---|---|---|",
+        ]
+        for r in sp["rows"]:
+            med = "n/a" if r["median_gain"] is None else f"{100 * r['median_gain']:.1f} %"
+            lines.append(f"| {r['gravity']} | {r['reachable']} / {r['poses']} | "
+                         f"{r['feasible_basis']} / {r['feasible_full']} | {r['omni_basis']} / "
+                         f"{r['omni_full']} | {med} |")
+        lines.append("")
+        for g, files in sp["figures"].items():
+            for f in files:
+                if "full_w_bar" in f:
+                    lines += [f"![{sp['hand']} w̄_G, gravity {g}]({f})", "",
+                              f"{sp['hand']}: w̄_G with the full search, gravity {g} (grey: "
+                              "unreachable; hatched: no feasible internal force).", ""]
     lines += ["", "## Figures", ""]
     captions = {
         "fig6_ellipsoids": "Fig. 6 — manipulability ellipsoids (x–y projection) for f̂_I = 0 … "

@@ -319,8 +319,8 @@ def grid_map(res, key: str = "w_bar", method: str = "full", max_panels: int = 6)
         tv = [grid.axes[third][p] for p in picks]
     ncol = min(3, len(picks))
     nrow = int(np.ceil(len(picks) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.4 * ncol, 3.8 * nrow), squeeze=False,
-                             constrained_layout=True)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.4 * ncol + 1.4, 3.8 * nrow + 0.6),
+                             squeeze=False, constrained_layout=True)
     finite = V[np.isfinite(V)]
     vmax = float(finite.max()) if finite.size else 1.0
     x, y = grid.axes[a1], grid.axes[a2]
@@ -345,8 +345,8 @@ def grid_map(res, key: str = "w_bar", method: str = "full", max_panels: int = 6)
         fig.colorbar(im, ax=axes, shrink=0.85, label=MEASURE_LABEL.get(key, key))
     summ = res.summary.get(method, {})
     share = summ.get("omnidirectional_share")
-    fig.suptitle(f"{res.summary.get('hand', '')}: {MEASURE_LABEL.get(key, key)}, {method} "
+    fig.suptitle(f"{res.summary.get('hand', '')}: {MEASURE_LABEL.get(key, key)}\n{method} "
                  f"search, gravity {res.summary.get('gravity', '')}"
-                 + ("" if share is None else f" — {100 * share:.1f} % of poses "
-                                              "omnidirectional"), fontsize=10)
+                 + ("" if share is None else f"; {100 * share:.1f} % of poses "
+                                              "omnidirectional"), fontsize=9.5)
     return fig
