@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from planner.dynamics import friction
+from planner.kernels import BatchFunction
 from planner.options import SearchOptions
 
 EPS_NORM = 1e-6  # ε of the norm constraint ‖Γ_F⁺ f_I‖² ≤ 1 − ε
@@ -167,6 +168,93 @@ def face_coefficients(f_Cg, HFW, P, Nm, faces) -> tuple[np.ndarray, ...]:
     return alpha.reshape(N, n * d), beta.reshape(N, n * d, k), kappa.reshape(N, n * d)
 
 
+DATA_INPUTS = ("Gamma_B", "P", "N", "b_g", "f_Cg", "HFW", "normals", "mu", "delta", "axis")
+
+
+@cache
+def data_function(st: Structure) -> ca.Function:
+    """The parameter entries as a CasADi graph of the reduction (module docstring).
+
+    Inputs (one configuration): Γ_B (m × n_q), the projectors P = Γ_F⁺ (n_q × k) and
+    N = I − Γ_F⁺Γ_F (given, so that the numbers come from the SVD of Γ_F — backward stable —
+    while the sensitivities compose this graph with P(Γ_F) = Γ_Fᵀ(Γ_FΓ_Fᵀ)⁻¹), b_g (m), f_Cg
+    (c n), H_F W_τ (c n × n_q), the normals (n × c), μ_eff (n), the minimum margin δ, and for
+    spatial hands the axis (n × 3) whose cross product with n_i gives the tangent t₁ (a
+    piecewise constant choice, so t₁ is smooth in n_i).  Outputs: the table's entries (the
+    stacks (n, r, c) as (n r × c) matrices; ``phi0`` is not an output) and, spatial, σ (n).
+    Evaluated compiled for the numbers (:class:`ProblemData`) and differentiated by CasADi
+    for the sensitivities (:mod:`planner.search.sensitivity`): one implementation of both.
+    """
+    m, k, n, c, nq = st.m, st.k, st.n, st.c, st.nq
+    GB = ca.SX.sym("Gamma_B", m, nq)
+    P = ca.SX.sym("P", nq, k)
+    Nm = ca.SX.sym("N", nq, nq)
+    b_g = ca.SX.sym("b_g", m)
+    f_Cg = ca.SX.sym("f_Cg", c * n)
+    HFW = ca.SX.sym("HFW", c * n, nq)
+    nrm = ca.SX.sym("normals", n, c)
+    mu = ca.SX.sym("mu", n)
+    delta = ca.SX.sym("delta")
+    axis = ca.SX.sym("axis", n, 3)
+    R = P.T @ P  # (Γ_F Γ_Fᵀ)⁻¹ = Γ_F⁺ᵀ Γ_F⁺
+    Q0 = GB @ Nm @ GB.T
+    Q0inv = ca.solve(Q0, ca.SX.eye(m))
+    outs = {"R": R, "B": GB @ P, "b_g": b_g, "Q0inv": 0.5 * (Q0inv + Q0inv.T),
+            "w_G0": ca.sqrt(ca.fmax(ca.det(Q0), 0))}
+    names_extra = []
+    if not st.spatial:
+        alpha, beta, kappa = [], [], []
+        for i in range(n):
+            Hi = HFW[c * i:c * i + c, :]
+            Si = Hi @ Nm @ Hi.T
+            ni = nrm[i, :].T
+            ti = ca.vertcat(-ni[1], ni[0])
+            for sgn in (-1, 1):  # the order of planner.dynamics.friction.cone_edge_normals
+                a = (mu[i] * ni + sgn * ti) / ca.sqrt(1 + mu[i] ** 2)
+                alpha.append(ca.dot(a, f_Cg[c * i:c * i + c]) - delta)
+                beta.append(a.T @ Hi @ P)
+                kappa.append(ca.sqrt(ca.fmax(ca.dot(a, Si @ a), 0)))
+        outs.update(alpha=ca.vertcat(*alpha), beta=ca.vertcat(*beta),
+                    kappa=ca.vertcat(*kappa))
+    else:
+        c0s, Cfs, G0s, t1s, t2s, sig = [], [], [], [], [], []
+        for i in range(n):
+            Hi = HFW[3 * i:3 * i + 3, :]
+            Si = Hi @ Nm @ Hi.T
+            ni = nrm[i, :].T
+            shift = delta * ca.sqrt(1 + mu[i] ** 2) / mu[i]
+            c0 = f_Cg[3 * i:3 * i + 3] - shift * ni
+            sigma = ca.sqrt(ca.fmax(ca.trace(Si), 0)) + ca.norm_2(c0) + 1e-300
+            t1 = ca.cross(ni, axis[i, :].T)
+            t1 = t1 / ca.norm_2(t1)
+            c0s.append((c0 / sigma).T)
+            Cfs.append(Hi @ P / sigma)
+            G0s.append(Si / sigma**2)
+            t1s.append(t1.T)
+            t2s.append(ca.cross(ni, t1).T)
+            sig.append(sigma)
+        outs.update(c0=ca.vertcat(*c0s), Cf=ca.vertcat(*Cfs), G0=ca.vertcat(*G0s), nrm=nrm,
+                    t1=ca.vertcat(*t1s), t2=ca.vertcat(*t2s), mu=mu)
+        outs["sigma"] = ca.vertcat(*sig)
+        names_extra = ["sigma"]
+    names = [name for name, _ in param_table(st).entries if name in outs] + names_extra
+    return ca.Function(f"problem_data_{st.tag}",
+                       [GB, P, Nm, b_g, f_Cg, HFW, nrm, mu, delta, axis],
+                       [outs[nm] for nm in names], [f"in_{nm}" for nm in DATA_INPUTS], names)
+
+
+@cache
+def _data_kernel(st: Structure) -> BatchFunction:
+    f = data_function(st)
+    vec = [nm for nm in f.name_out() if nm in ("b_g", "alpha", "kappa", "mu", "sigma")]
+    return BatchFunction(f, vectors=tuple(vec), scalars=("w_G0",))
+
+
+def tangent_axes(normals: np.ndarray) -> np.ndarray:
+    """The axis of :func:`planner.dynamics.friction.tangent_basis` per normal (..., 3)."""
+    return np.eye(3)[np.argmin(np.abs(np.asarray(normals, dtype=float)), axis=-1)]
+
+
 class ProblemData:
     """Numeric problem data of a batch of configurations for given search options.
 
@@ -181,13 +269,8 @@ class ProblemData:
         self.table = param_table(st)
         gm, red = batch.matrices, batch.reduction
         self.mu_eff = np.asarray(gm.mu, dtype=float) * (1.0 - options.friction_safety)
-        GB = red.Gamma_B
         T = lambda A: np.swapaxes(A, -1, -2)  # noqa: E731
-        P, Nm = batch.projections
-        R = T(P) @ P  # (Γ_F Γ_Fᵀ)⁻¹ = Γ_F⁺ᵀ Γ_F⁺
-        R = 0.5 * (R + T(R))
-        Q0 = GB @ Nm @ T(GB)
-        Q0inv = np.linalg.inv(Q0)
+        P, Nm = batch.projections  # the SVD projectors of the closed forms below
         self.P_pinv, self.N_proj = P, Nm
         n, c = st.n, st.c
         self.arrays = {  # per-configuration closed-form inputs, sliced by take()
@@ -195,33 +278,19 @@ class ProblemData:
             "grams": contact_blocks(red.HFW @ Nm @ T(red.HFW), n, c),
             "centre_maps": (red.HFW @ P).reshape(len(batch), n, c, st.k),
             "normals": gm.normals, "HFW": red.HFW, "P": P, "N": Nm, "mu_eff": self.mu_eff}
-        vals = {"R": R, "B": GB @ P, "b_g": red.b_g, "Q0inv": 0.5 * (Q0inv + T(Q0inv)),
-                "w_G0": np.sqrt(np.clip(np.linalg.det(Q0), 0, None))}
-        delta = options.min_margin
-        if not st.spatial:
-            faces = friction.cone_edge_normals(gm.normals, self.mu_eff[:, None])
-            alpha, beta, kappa = face_coefficients(red.f_Cg, red.HFW, P, Nm, faces)
-            vals.update(alpha=alpha - delta, beta=beta, kappa=kappa)
-        else:
-            vals.update(self._cone_data(red.f_Cg, red.HFW, P, Nm, gm.normals, delta))
+        N = len(batch)
+        axis = tangent_axes(gm.normals) if st.spatial else np.zeros((N, n, 3))
+        outs = _data_kernel(st)(red.Gamma_B, P, Nm, red.b_g, red.f_Cg, red.HFW,
+                                gm.normals, np.broadcast_to(self.mu_eff[:, None], (N, n)),
+                                np.full(N, options.min_margin), axis)
+        vals = dict(zip(data_function(st).name_out(), outs, strict=True))
+        if st.spatial:
+            self.sigma = vals.pop("sigma")
+            for name, shape in (("Cf", (n, 3, st.k)), ("G0", (n, 3, 3))):
+                vals[name] = vals[name].reshape((N,) + shape)
+            vals["phi0"] = np.zeros((N, n, N_BRANCHES))
         self.values = vals
         self.P = self.table.pack(vals)
-
-    def _cone_data(self, f_Cg, HFW, P, Nm, normals, delta) -> dict[str, np.ndarray]:
-        N, n = normals.shape[:2]
-        mu = self.mu_eff[:, None]
-        S = contact_blocks(HFW @ Nm @ np.swapaxes(HFW, -1, -2), n, 3)
-        Cf = (HFW @ P).reshape(N, n, 3, -1)
-        shift = delta * np.sqrt(1 + mu**2) / mu  # δ' (N, 1)
-        c0 = f_Cg.reshape(N, n, 3) - shift[..., None] * normals
-        sigma = np.sqrt(np.clip(np.trace(S, axis1=-2, axis2=-1), 0, None)) + \
-            np.linalg.norm(c0, axis=-1) + 1e-300
-        self.sigma = sigma
-        t1, t2 = friction.tangent_basis(normals)
-        return {"c0": c0 / sigma[..., None], "Cf": Cf / sigma[..., None, None],
-                "G0": S / sigma[..., None, None] ** 2, "nrm": normals, "t1": t1, "t2": t2,
-                "mu": np.broadcast_to(mu, (N, n)).copy(),
-                "phi0": np.zeros((N, n, N_BRANCHES))}
 
     def with_angles(self, F: np.ndarray) -> ProblemData:
         """Spatial: these data with the tracked tangent angles φ0 set to the N_BRANCHES

@@ -15,10 +15,12 @@ For the barrier parameter μ, with duals z > 0 and A = ∂c/∂x, the Newton ste
 H the Hessian of the Lagrangian J − zᵀc, shifted by its smallest eigenvalue when the
 condensed matrix is not positive definite (inertia correction).  Then dx is a descent
 direction of the barrier function φ_μ = J − μ Σ log c, and x backtracks on it (Armijo,
-keeping c > 0); z takes the fraction-to-the-boundary step (τ = max(0.99, 1 − μ)) and is
-kept within [μ/(10¹⁰ c), 10¹⁰ μ/c].  μ decreases superlinearly, μ ← max(tol/10,
-min(0.2 μ, μ^1.5)), whenever the barrier problem is solved to 10 μ (Fiacco–McCormick,
-IPOPT's monotone mode).  A problem stops when its scaled KKT error is below ``tol``.
+keeping c > 0); z takes the fraction-to-the-boundary step (τ = max(0.99, 1 − μ)), is kept
+within [μ/(10⁶ c), 10⁶ μ/c] and restarts at μ/c after a step backtracked below 1 % of the
+boundary step (the dual direction was made for the full primal step).  μ decreases
+superlinearly, μ ← max(tol/10, min(0.2 μ, μ^1.5)), whenever the barrier problem is solved
+to 10 μ (Fiacco–McCormick, IPOPT's monotone mode).  A problem stops when its scaled KKT
+error is below ``tol``.
 
 References: J. Nocedal, S. J. Wright, *Numerical Optimization*, 2nd ed., §19.1–19.3;
 A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barrier update).
@@ -32,8 +34,10 @@ from planner.search.solvers import LocalSolution
 
 MU0 = 1e-3
 TOL = 1e-10
-MAX_ITER = 100
+MAX_ITER = 300
 MAX_BACKTRACK = 30
+KAPPA_SIGMA = 1e6  # duals stay within this factor of the central path μ/c
+RESET_BELOW = 0.01  # a step backtracked below this share of the boundary step restarts z
 
 
 class _Rows:
@@ -177,9 +181,13 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         X[a] = Xn
         _, gn = problem.fg(Xn, Pa)
         cn = rows.c(Xn, gn.reshape(len(a), ng), a)
+        lost = ~np.all(cn > 0, axis=1)  # a guard: the accepted trial had c > 0
+        cn = np.where(cn > 0, cn, 1.0)
         Zn = Za + ad[:, None] * dz
-        Z[a] = np.clip(Zn, mua[:, None] / (1e10 * cn), 1e10 * mua[:, None] / cn)
-        stuck = ~accepted
+        # a strongly backtracked step leaves the dual direction stale: restart z = μ/c
+        Zn = np.where((alpha < RESET_BELOW * ap)[:, None], mua[:, None] / cn, Zn)
+        Z[a] = np.clip(Zn, mua[:, None] / (KAPPA_SIGMA * cn), KAPPA_SIGMA * mua[:, None] / cn)
+        stuck = ~accepted | lost
         if stuck.any():  # no acceptable step: stop these (not converged)
             mu[a[stuck]] = np.nan
         active = a[~stuck]
