@@ -1,4 +1,4 @@
-"""Command line: ``dmgrasp solve | compare | map | reproduce | study | models``.
+"""Command line: ``dmgrasp solve | compare | map | reproduce | study | view | models``.
 
 Every error the user can fix (bad spec, bad number, unreachable pose, singular grasp,
 unwritable folder) ends with one line on stderr naming the field, the value and the fix,
@@ -205,6 +205,17 @@ def build_parser() -> argparse.ArgumentParser:
         x = ss.add_parser(name, help=text)
         x.add_argument("dir")
 
+    v = sub.add_parser("view", help="an offline 3-D view (HTML) of the grasp at one pose")
+    _pose(v)
+    v.add_argument("--method", choices=["basis", "full"], default="full",
+                   help="internal force of the basis search or of the full search (default)")
+    v.add_argument("--objective", choices=choices(Objective), default="wbar")
+    v.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC",
+                   help="shrink μ by this fraction; the view draws both cones")
+    v.add_argument("--out", required=True, help="HTML file to write, e.g. grasp.html")
+    v.add_argument("--json", action="store_true", help="print the summary as JSON")
+    v.set_defaults(direction=None, min_margin=0.0, solver="ipm")
+
     sub.add_parser("models", help="list the bundled hand models")
     return p
 
@@ -399,8 +410,22 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
+def _cmd_view(args) -> int:
+    from planner.search.basis import basis_search
+    from planner.viz import output_file, view
+
+    output_file(args.out, "--out")  # before any work
+    ga = _analysis(args)
+    res = _full(ga, args) if args.method == "full" else \
+        basis_search(ga, friction_safety=args.friction_safety)
+    out = view(ga, res, args.out)
+    print(json.dumps(out.to_dict()) if args.json else out.summary())
+    return 0
+
+
 COMMANDS = {"solve": _cmd_solve, "compare": _cmd_compare, "map": _cmd_map,
-            "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce}
+            "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce,
+            "view": _cmd_view}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,171 @@
+"""The hand's visual geometry for the 3-D view: its URDF meshes, or capsules.
+
+Spatial hands (TriFinger, Allegro) carry visual meshes in their URDFs (the files of the
+installed ``example-robot-data``); pinocchio reads them into a ``GeometryModel``
+(``buildGeomFromUrdf[String]`` with the package folder of that installation, found the way
+:func:`planner.model.spec.resolve_urdf_reference` finds the URDFs).  STL meshes are kept
+as pinocchio loaded them — indexed triangles, vertices shared — so that the viewer gets
+about 18 bytes per triangle instead of the 50 of a binary STL file.
+
+Planar hands have no visuals: every link becomes a capsule from its joint to the next
+joint (or to the pad centre), and every pad a sphere of the pad radius, attached to the
+finger's joints so that pinocchio places them at any joint angles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from planner.errors import ModelFileError
+from planner.model.hand import Hand
+from planner.model.spec import URDFPart, resolve_urdf_reference
+from planner.model.urdf import compose_urdf
+
+LINK_RGBA = (0.55, 0.57, 0.60, 1.0)  # capsule links of planar hands
+PAD_RGBA = (0.35, 0.37, 0.40, 1.0)
+MESH_SUFFIXES_INDEXED = (".stl", ".obj")  # re-sent as indexed triangles (smaller page)
+
+
+@dataclass(frozen=True)
+class HandGeometry:
+    """Visual geometry of a hand.
+
+    model: pinocchio ``GeometryModel`` attached to ``hand.model``'s joints;
+    source: "urdf-meshes" (the URDF's visual elements) or "capsules" (planar hands, and
+        hands whose URDF has no visual element);
+    n_triangles: triangles of the meshes (0 for capsules);
+    note: why the hand is drawn as capsules when its URDF names meshes that could not be
+        read ("" otherwise).
+    """
+
+    model: pin.GeometryModel
+    source: str
+    n_triangles: int
+    note: str = ""
+
+    def placements(self, hand: Hand, q: np.ndarray) -> list[pin.SE3]:
+        """World placements of every geometry object at spec-ordered joint angles q [rad]."""
+        data = self.model.createData()
+        pin.forwardKinematics(hand.model, hand.data, hand.q_model(q))
+        pin.updateGeometryPlacements(hand.model, hand.data, self.model, data)
+        return [data.oMg[i].copy() for i in range(self.model.ngeoms)]
+
+    def points(self, hand: Hand, q: np.ndarray, per_object: int = 400,
+               seed: int = 0) -> list[np.ndarray]:
+        """Points on every geometry object at joint angles q, world frame [m].
+
+        Meshes: up to ``per_object`` of their vertices (a fixed pseudo-random subset);
+        capsules: points on their axis; spheres: their centre.  One (p, 3) array per
+        object — the camera fit and the browser test project them.
+        """
+        rng = np.random.default_rng(seed)
+        out = []
+        for go, M in zip(self.model.geometryObjects, self.placements(hand, q), strict=True):
+            g = go.geometry
+            if isinstance(g, coal.BVHModelBase):
+                v = np.asarray(g.vertices(), dtype=float) * np.asarray(go.meshScale)
+                if len(v) > per_object:
+                    v = v[rng.choice(len(v), per_object, replace=False)]
+            elif isinstance(g, coal.Capsule):
+                t = np.linspace(-g.halfLength, g.halfLength, 9)
+                v = np.column_stack([np.zeros_like(t), np.zeros_like(t), t])
+            else:
+                v = np.zeros((1, 3))
+            out.append(v @ M.rotation.T + M.translation)
+        return out
+
+
+def hand_urdf_text(hand: Hand) -> str | None:
+    """The URDF text the hand's model was built from, or None when it is a single file
+    (the spec's ``urdf``) — the same composition as :class:`planner.model.hand.Hand`."""
+    spec = hand.spec
+    if spec.parts or any(spec.base_xyz) or any(spec.base_rpy):
+        parts = spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),)
+        return compose_urdf(parts, spec.base_xyz, spec.base_rpy, spec.name)
+    return None
+
+
+def package_dirs(hand: Hand) -> list[str]:
+    """Folders that resolve ``package://`` mesh names: the installed example-robot-data
+    share folder (when installed) and the spec's folder."""
+    dirs = [str(hand.spec.path.parent)]
+    try:
+        dirs.insert(0, str(resolve_urdf_reference("erd:", Path()).parent))
+    except ModelFileError:
+        pass
+    return dirs
+
+
+def _urdf_visuals(hand: Hand) -> pin.GeometryModel:
+    xml = hand_urdf_text(hand)
+    dirs = package_dirs(hand)
+    if xml is None:
+        return pin.buildGeomFromUrdf(hand.model, str(hand.spec.urdf), pin.GeometryType.VISUAL,
+                                     package_dirs=dirs)
+    return pin.buildGeomFromUrdfString(hand.model, xml, pin.GeometryType.VISUAL,
+                                       package_dirs=dirs)
+
+
+def _rotation_z_to(v: np.ndarray) -> np.ndarray:
+    """A rotation taking +z onto the unit vector v."""
+    return pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), v).toRotationMatrix()
+
+
+def capsule_geometry(hand: Hand) -> pin.GeometryModel:
+    """Capsules along every link (joint → next joint, last joint → pad centre) and a
+    sphere of the pad radius at every pad centre, attached to the finger joints.
+
+    Capsule radius: 0.5 × the finger's pad radius [m].
+    """
+    model = hand.model
+    gm = pin.GeometryModel()
+    for fi, f in enumerate(hand.spec.fingers):
+        jids = [model.getJointId(j) for j in f.joints]
+        pad = model.frames[hand.pad_frames[fi]]
+        for k, jid in enumerate(jids):
+            if k + 1 < len(jids) and model.parents[jids[k + 1]] == jid:
+                v = np.array(model.jointPlacements[jids[k + 1]].translation)
+            elif k + 1 == len(jids):
+                v = np.array(pad.placement.translation)
+            else:
+                continue
+            length = float(np.linalg.norm(v))
+            if length < 1e-9:
+                continue
+            go = pin.GeometryObject(f"{f.name}_link{k + 1}", jid,
+                                    pin.SE3(_rotation_z_to(v / length), v / 2),
+                                    coal.Capsule(0.5 * f.pad_radius, length))
+            go.meshColor = np.array(LINK_RGBA)
+            gm.addGeometryObject(go)
+        go = pin.GeometryObject(f"{f.name}_pad", pad.parentJoint, pad.placement,
+                                coal.Sphere(f.pad_radius))
+        go.meshColor = np.array(PAD_RGBA)
+        gm.addGeometryObject(go)
+    return gm
+
+
+def hand_geometry(hand: Hand) -> HandGeometry:
+    """The visual geometry of a hand (see the module docstring).
+
+    A URDF with visual elements gives its meshes; one without (the planar hands), or
+    whose meshes cannot be read, gives capsules — the latter with a ``note`` saying why.
+    """
+    note = ""
+    try:
+        gm = _urdf_visuals(hand)
+    except Exception as exc:  # pinocchio raises ValueError/RuntimeError on unreadable meshes
+        gm, note = None, f"URDF meshes not readable ({str(exc).splitlines()[0]}); capsules"
+    if gm is None or gm.ngeoms == 0:
+        return HandGeometry(capsule_geometry(hand), "capsules", 0, note)
+    n_tri = 0
+    for go in gm.geometryObjects:
+        if isinstance(go.geometry, coal.BVHModelBase):
+            n_tri += go.geometry.num_tris
+            if Path(go.meshPath).suffix.lower() in MESH_SUFFIXES_INDEXED:
+                go.meshPath = ""  # pinocchio's viewer then sends the loaded, indexed mesh
+    return HandGeometry(gm, "urdf-meshes", n_tri)

@@ -1,0 +1,307 @@
+"""Pictures of a view: the page rendered by headless Chromium, or matplotlib 3-D.
+
+:class:`Browser` drives Debian's ``chromium`` through the DevTools protocol over a pipe
+(``--remote-debugging-pipe``: no port, no websocket client): it opens a page, waits until
+the page marks itself ready (``data-ready="1"``, set by :mod:`planner.viz.html` after the
+scene is drawn), reads the page's collected errors, records every request that is not a
+``file:``/``data:`` URL (the page must need no network; a proxy that refuses everything
+makes sure nothing leaves the machine) and takes a PNG screenshot of the viewport.
+
+Without Chromium, :func:`matplotlib_picture` draws the same scene (object, contacts, cones,
+ellipsoids, the hand as points of its geometry) with matplotlib's 3-D axes.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import select
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from planner.errors import PlannerError
+from planner.viz.scene import GraspScene
+
+CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "chrome")
+CHROMIUM_FLAGS = (
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    # software WebGL (SwiftShader) without a GPU; newer Chromium wants the opt-in flag
+    "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    # offline: any http(s) request goes to a closed local port and fails
+    "--proxy-server=127.0.0.1:9", "--proxy-bypass-list=<-loopback>",
+    "--hide-scrollbars", "--mute-audio", "--disable-extensions",
+)
+
+
+class BrowserError(PlannerError):
+    """Chromium is missing, did not start, or the page did not get ready in time."""
+
+
+def find_chromium() -> str | None:
+    """Path of a Chromium executable on PATH, or None."""
+    for name in CHROMIUM_NAMES:
+        p = shutil.which(name)
+        if p:
+            return p
+    return None
+
+
+@dataclass(frozen=True)
+class PageCapture:
+    """One page in the browser: the screenshot (H, W, 3) uint8 RGB and what the page said.
+
+    ready: the page set ``data-ready="1"`` before the timeout; errors: the page's collected
+    JavaScript errors ("" when none); network: URLs requested that are not file:/data:;
+    commands: meshcat commands the page replayed; time_s: load + wait + capture.
+    """
+
+    png: bytes
+    ready: bool
+    errors: str
+    network: tuple[str, ...]
+    commands: int
+    time_s: float
+    width: int
+    height: int
+
+    @property
+    def rgb(self) -> np.ndarray:
+        """The screenshot as an (H, W, 3) uint8 array (needs matplotlib's PNG reader)."""
+        import io
+
+        import matplotlib.image as mpimg
+
+        img = mpimg.imread(io.BytesIO(self.png), format="png")
+        if img.dtype != np.uint8:
+            img = np.round(img * 255).astype(np.uint8)
+        return img[..., :3]
+
+
+@dataclass
+class Browser:
+    """Headless Chromium over the DevTools pipe; use as a context manager.
+
+    width, height: the viewport [px]; timeout_s: limit of every wait.
+    """
+
+    width: int = 1200
+    height: int = 800
+    timeout_s: float = 60.0
+    executable: str | None = None
+    _proc: subprocess.Popen | None = field(default=None, init=False, repr=False)
+    _next_id: int = field(default=0, init=False, repr=False)
+    _buffer: bytes = field(default=b"", init=False, repr=False)
+    _events: list = field(default_factory=list, init=False, repr=False)
+
+    def __enter__(self) -> Browser:
+        exe = self.executable or find_chromium()
+        if exe is None:
+            raise BrowserError("chromium not found; install it (Debian: apt-get install -y "
+                               "chromium) or use the matplotlib picture")
+        self._profile = tempfile.mkdtemp(prefix="dmgrasp-chromium-")
+        to_r, self._to_w = os.pipe()
+        self._from_r, from_w = os.pipe()
+
+        def child_fds():  # the DevTools pipe: the browser reads fd 3, writes fd 4
+            os.dup2(to_r, 3)
+            os.dup2(from_w, 4)
+
+        args = [exe, *CHROMIUM_FLAGS, "--remote-debugging-pipe",
+                f"--user-data-dir={self._profile}",
+                f"--window-size={self.width},{self.height}", "about:blank"]
+        self._proc = subprocess.Popen(args, preexec_fn=child_fds, stdin=subprocess.DEVNULL,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                      close_fds=False)
+        os.close(to_r)
+        os.close(from_w)
+        try:
+            target = self._call("Target.createTarget", {"url": "about:blank"})["targetId"]
+            self._session = self._call("Target.attachToTarget",
+                                       {"targetId": target, "flatten": True})["sessionId"]
+            for method in ("Page.enable", "Runtime.enable", "Network.enable"):
+                self._call(method, session=True)
+            self._call("Emulation.setDeviceMetricsOverride",
+                       {"width": self.width, "height": self.height, "deviceScaleFactor": 1,
+                        "mobile": False}, session=True)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        proc = self._proc
+        if proc is not None:
+            try:
+                self._send("Browser.close", {})
+            except OSError:
+                pass
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            self._proc = None
+        for fd in (getattr(self, "_to_w", None), getattr(self, "_from_r", None)):
+            if fd is not None:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        shutil.rmtree(getattr(self, "_profile", ""), ignore_errors=True)
+
+    # ------------------------------------------------------------------ protocol
+    def _send(self, method: str, params: dict | None = None, session: bool = False) -> int:
+        self._next_id += 1
+        msg = {"id": self._next_id, "method": method, "params": params or {}}
+        if session:
+            msg["sessionId"] = self._session
+        os.write(self._to_w, json.dumps(msg).encode() + b"\0")
+        return self._next_id
+
+    def _read(self, deadline: float) -> dict:
+        while b"\0" not in self._buffer:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise BrowserError(f"chromium did not answer within {self.timeout_s:g} s")
+            ready, _, _ = select.select([self._from_r], [], [], left)
+            if ready:
+                chunk = os.read(self._from_r, 1 << 20)
+                if not chunk:
+                    raise BrowserError("chromium closed the DevTools pipe (did it start? "
+                                       "run it by hand with --headless to see why)")
+                self._buffer += chunk
+        msg, self._buffer = self._buffer.split(b"\0", 1)
+        return json.loads(msg)
+
+    def _call(self, method: str, params: dict | None = None, session: bool = False) -> dict:
+        mid = self._send(method, params, session)
+        deadline = time.monotonic() + self.timeout_s
+        while True:
+            msg = self._read(deadline)
+            if msg.get("id") == mid:
+                if "error" in msg:
+                    raise BrowserError(f"chromium: {method} failed: {msg['error']}")
+                return msg.get("result", {})
+            self._events.append(msg)
+
+    def _evaluate(self, expression: str):
+        res = self._call("Runtime.evaluate", {"expression": expression, "returnByValue": True},
+                         session=True)
+        return res.get("result", {}).get("value")
+
+    # ------------------------------------------------------------------ pages
+    def capture(self, path: str | Path) -> PageCapture:
+        """Open a local page, wait for ``data-ready="1"``, and take a screenshot."""
+        t0 = time.monotonic()
+        self._events.clear()
+        url = Path(path).resolve().as_uri()
+        self._call("Page.navigate", {"url": url}, session=True)
+        deadline = time.monotonic() + self.timeout_s
+        ready = False
+        while time.monotonic() < deadline:
+            if self._evaluate("!!(document.body && document.body.dataset.ready === '1')"):
+                ready = True
+                break
+            time.sleep(0.05)
+        errors = self._evaluate("document.body ? (document.body.dataset.errors || '') : ''")
+        commands = self._evaluate("document.body ? Number(document.body.dataset.commands || 0)"
+                                  " : 0")
+        shot = self._call("Page.captureScreenshot", {"format": "png"}, session=True)
+        network = tuple(
+            ev["params"]["request"]["url"] for ev in self._events
+            if ev.get("method") == "Network.requestWillBeSent"
+            and not ev["params"]["request"]["url"].startswith(("file:", "data:")))
+        return PageCapture(base64.b64decode(shot["data"]), ready, errors or "", network,
+                           int(commands or 0), time.monotonic() - t0, self.width, self.height)
+
+
+def screenshot(html_path: str | Path, png_path: str | Path, width: int = 1200,
+               height: int = 800) -> PageCapture:
+    """Render a page in headless Chromium and write its screenshot to ``png_path``.
+
+    Raises :class:`BrowserError` when Chromium is missing or the page did not get ready.
+    """
+    with Browser(width, height) as browser:
+        cap = browser.capture(html_path)
+    if not cap.ready:
+        raise BrowserError(f"{html_path}: the page did not draw its scene within the "
+                           f"timeout (errors: {cap.errors or 'none'})")
+    Path(png_path).write_bytes(cap.png)
+    return cap
+
+
+# ---------------------------------------------------------------------- matplotlib
+def _ellipsoid_lines(ax, centre, axes, color, n: int = 24) -> None:
+    t = np.linspace(0, 2 * np.pi, n)
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        pts = centre + np.outer(np.cos(t), axes[:, a]) + np.outer(np.sin(t), axes[:, b])
+        ax.plot(*pts.T, color=color, lw=1.0)
+
+
+def matplotlib_picture(scene: GraspScene, png_path: str | Path, width: int = 1200,
+                       height: int = 800) -> Path:
+    """The scene as a matplotlib 3-D picture (the fallback without a browser)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
+    ax = fig.add_subplot(projection="3d")
+    for pts in scene.hand_points:
+        ax.scatter(*pts.T, s=1, color="0.45")
+    obj = scene.object
+    if obj.shape == "sphere":
+        u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
+        r = obj.size[0]
+        ax.plot_wireframe(obj.position[0] + r * np.cos(u) * np.sin(v),
+                          obj.position[1] + r * np.sin(u) * np.sin(v),
+                          obj.position[2] + r * np.cos(v), color="#3b7dd8", lw=0.4)
+    else:
+        c = obj.extremes()
+        for i in range(8):
+            for j in range(i + 1, 8):
+                if bin(i ^ j).count("1") == 1:
+                    ax.plot(*np.vstack([c[i], c[j]]).T, color="#3b7dd8", lw=1.0)
+    ax.scatter(*scene.contacts.T, s=20, color="k")
+    for cones, color in ((scene.cones, "0.5"), (scene.safety_cones, "#16a3a3")):
+        for cone in cones:
+            rim = cone.rim(24)
+            ax.plot(*np.vstack([rim, rim[:1]]).T, color=color, lw=0.8)
+            for p in rim[::6]:
+                ax.plot(*np.vstack([cone.apex, p]).T, color=color, lw=0.8)
+    for fv in scene.forces:
+        _ellipsoid_lines(ax, fv.ellipsoid.centre, fv.ellipsoid.axes, fv.rgb)
+    acc = scene.acceleration
+    if acc is not None:
+        _ellipsoid_lines(ax, acc.ellipsoid.centre, acc.ellipsoid.axes, "#7a3fb8")
+        ax.scatter(*acc.origin, s=25, color="k")
+        ax.scatter(*acc.b_point, s=25, color="#e8590c")
+    f, _, _ = scene.camera.axes
+    up = scene.camera.up / np.linalg.norm(scene.camera.up)
+    d = -f
+    elev = np.degrees(np.arcsin(np.clip(d @ up, -1, 1)))
+    azim = np.degrees(np.arctan2(d[1], d[0]))
+    ax.view_init(elev=elev, azim=azim, vertical_axis="z" if abs(up[2]) > 0.5 else "y")
+    pts = np.vstack([*scene.hand_points, obj.extremes()])
+    mid, half = 0.5 * (pts.min(0) + pts.max(0)), 0.5 * np.max(pts.max(0) - pts.min(0))
+    for setter, m in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, strict=True):
+        setter(m - half, m + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    c = scene.caption
+    fig.text(0.01, 0.01, f"{c.hand}: {c.pose}; gravity {c.gravity}\n{c.method}, {c.status}: "
+             f"w_G {c.w_G}, η {c.eta}, w̄_G {c.w_bar}; {c.mu}\n{c.scales}", fontsize=9)
+    fig.savefig(png_path)
+    plt.close(fig)
+    return Path(png_path)

@@ -1,0 +1,565 @@
+"""What the 3-D view shows, computed once and independent of the renderer.
+
+A :class:`GraspScene` holds, in the hand's base frame [m]:
+
+* the object (box or sphere of the spec) at its pose, the contact points and inward
+  normals;
+* the friction cones K_i = {f : ‖f_t‖ ≤ μ f_n} (44), apex at the contact and opening
+  along the inward normal, for the spec's μ and — when a safety factor is set — for the
+  effective μ(1 − safety) the search used (:class:`planner.search.problem.ProblemData`);
+* the fingertip-force ellipsoids E_i = {c_i + L_i u : ‖u‖ ≤ 1} (44) of the result's internal
+  force, drawn in force space attached to the contact: a force f [N] is the point
+  p_Ci + κ f with the stated scale κ [m/N] (so E_i ⊂ K_i is what the picture shows), each
+  coloured by its friction margin;
+* the translational part of the object's acceleration set {b + Γ_G u : ‖u‖ ≤ 1} (41), (49)
+  in normalized coordinates v̂ = W_v̇⁻¹ v̇_B, drawn beside the hand with the scale σ
+  [m per normalized unit], its centre b and the origin (zero acceleration) marked;
+* the hand's geometry points (for the camera fit and the browser test) and a fixed
+  :class:`Camera` that the HTML page uses and :meth:`Camera.project` reproduces.
+
+A result that is not feasible has no internal force: its scene has no force ellipsoids and
+no acceleration set, and the caption says "n/a" for w_G, η, w̄_G.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner.analysis import GraspAnalysis
+from planner.errors import InvalidInputError
+from planner.model.hand import Hand
+from planner.options import SearchOptions
+from planner.search.problem import ProblemData
+from planner.search.result import SolveResult
+from planner.viz.geometry import HandGeometry, hand_geometry
+
+FOV_DEG = 75.0  # vertical field of view of meshcat's default PerspectiveCamera
+WIDTH, HEIGHT = 1200, 800  # the frame the camera is fitted to (pictures, the test)
+# Part of the frame (normalized device coordinates x, y ∈ [−1, 1]) the scene is fitted
+# into: the caption strip takes the bottom of the page.
+FIT_WINDOW = (-0.92, 0.92, -0.62, 0.90)
+PLANAR_DEPTH = 0.25  # drawn depth of a planar object / its smaller side
+PLANAR_THICKNESS = 0.02  # planar cones and ellipses: out-of-plane size / in-plane size
+FOCUS = 5.0  # the camera frames the hand within FOCUS × the object's half size
+INSET = 0.45  # radius of the acceleration inset / radius of the framed grasp
+PREFERRED_VIEW = (-50.0, 25.0)  # spatial (azimuth, elevation) [deg] when views tie
+VIEW_AZIMUTHS = tuple(range(-180, 180, 15))  # candidate spatial views [deg]
+VIEW_ELEVATIONS = (20.0, 35.0, 50.0)
+NEAR_CAMERA = 0.6  # framed hand points closer than this × the object's depth count as in the way
+MARGIN_GREEN = 0.25  # relative friction margin (margin / ‖c_i‖) drawn fully green
+
+
+@dataclass(frozen=True, eq=False)
+class Camera:
+    """A perspective camera looking from ``eye`` at ``target`` (hand frame [m]) with
+    ``up`` [unit] pointing up on screen; ``fov_deg`` is the vertical field of view.
+
+    The page sets meshcat's camera to it (see :mod:`planner.viz.html`); :meth:`project`
+    gives the pixel where the browser draws a point.
+    """
+
+    eye: np.ndarray
+    target: np.ndarray
+    up: np.ndarray
+    fov_deg: float = FOV_DEG
+    width: int = WIDTH
+    height: int = HEIGHT
+
+    @property
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(forward, right, screen-up) unit vectors, hand frame."""
+        f = self.target - self.eye
+        f = f / np.linalg.norm(f)
+        r = np.cross(f, self.up)
+        r = r / np.linalg.norm(r)
+        return f, r, np.cross(r, f)
+
+    @property
+    def viewer_rotation(self) -> np.ndarray:
+        """Rotation hand frame → viewer world: screen right → x, ``up`` → z (meshcat's
+        camera keeps world z up on screen)."""
+        _, r, _ = self.axes
+        up = self.up / np.linalg.norm(self.up)
+        return np.vstack([r, np.cross(up, r), up])
+
+    def project(self, points, width: int | None = None, height: int | None = None
+                ) -> np.ndarray:
+        """Pixel coordinates (n, 2) — x to the right, y down, origin at the top-left
+        corner — of hand-frame points (n, 3) [m] in a frame of width × height pixels
+        (default the fitted frame).  Points behind the camera give NaN."""
+        w = self.width if width is None else width
+        h = self.height if height is None else height
+        f, r, u = self.axes
+        v = np.atleast_2d(np.asarray(points, dtype=float)) - self.eye
+        z = v @ f
+        t = math.tan(math.radians(self.fov_deg) / 2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = (v @ r) / (z * t * (w / h))
+            y = (v @ u) / (z * t)
+        px = np.column_stack([(x + 1) * w / 2, (1 - y) * h / 2])
+        px[z <= 0] = np.nan
+        return px
+
+
+@dataclass(frozen=True, eq=False)
+class Ellipsoid:
+    """{centre + axes u : ‖u‖ ≤ 1}, hand frame [m]; columns of ``axes`` are the semi-axes
+    (a rotation times the radii)."""
+
+    centre: np.ndarray
+    axes: np.ndarray
+
+    @property
+    def radii(self) -> np.ndarray:
+        return np.linalg.norm(self.axes, axis=0)
+
+    def extremes(self) -> np.ndarray:
+        """The 6 end points of the semi-axes (6, 3) [m]."""
+        return np.vstack([self.centre + self.axes.T, self.centre - self.axes.T])
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectView:
+    """The grasped object: shape "box" or "sphere", size: box edge lengths (3,) / sphere
+    radius (1,) [m] (a planar box gets a depth of PLANAR_DEPTH × its smaller side),
+    position (3,)
+    [m], rotation (3, 3) object → hand frame."""
+
+    shape: str
+    size: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+
+    @property
+    def half_size(self) -> float:
+        """Distance from the centre to the nearest face (box) or the radius [m]."""
+        return float(self.size[0] if self.shape == "sphere" else np.min(self.size) / 2)
+
+    def extremes(self) -> np.ndarray:
+        if self.shape == "sphere":
+            return self.position + self.size[0] * np.vstack([np.eye(3), -np.eye(3)])
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
+                            for sz in (-1, 1)]) * self.size / 2
+        return self.position + corners @ self.rotation.T
+
+
+@dataclass(frozen=True, eq=False)
+class Cone:
+    """A friction cone: apex (3,) [m], unit axis (the inward normal), unit tangent (in the
+    plane for planar hands), height [m] and friction coefficient μ (half-angle atan μ)."""
+
+    apex: np.ndarray
+    axis: np.ndarray
+    tangent: np.ndarray
+    height: float
+    mu: float
+
+    @property
+    def radius(self) -> float:
+        return self.mu * self.height
+
+    def rim(self, n: int = 12) -> np.ndarray:
+        """Points on the base circle (n, 3) [m]."""
+        b = np.cross(self.axis, self.tangent)
+        a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        return (self.apex + self.height * self.axis
+                + self.radius * (np.outer(np.cos(a), self.tangent) + np.outer(np.sin(a), b)))
+
+
+@dataclass(frozen=True, eq=False)
+class ForceView:
+    """Contact i's fingertip-force ellipsoid in the scene, its margin [N] (at the μ the
+    search used; ≥ 0 inside the cone), relative margin (margin / ‖c_i‖) and colour."""
+
+    finger: str
+    ellipsoid: Ellipsoid
+    margin: float
+    relative_margin: float
+    rgb: tuple[float, float, float]
+
+
+@dataclass(frozen=True, eq=False)
+class AccelerationView:
+    """The translational part of {b + Γ_G u} drawn beside the hand.
+
+    origin: scene point of zero acceleration [m]; scale σ [m per normalized unit];
+    ellipsoid: the set in the scene; b: its centre, normalized (d,) with d = 2 (planar) or
+    3; b_point: where b is drawn [m]; gram: Γ_t Γ_tᵀ (d, d), Γ_t the translational rows.
+    """
+
+    origin: np.ndarray
+    scale: float
+    ellipsoid: Ellipsoid
+    b: np.ndarray
+    b_point: np.ndarray
+    gram: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Caption:
+    """The legend's text fields (already formatted; "n/a" where a result has no value)."""
+
+    hand: str
+    pose: str
+    gravity: str
+    method: str
+    status: str
+    w_G: str
+    eta: str
+    w_bar: str
+    mu: str
+    scales: str
+    message: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class GraspScene:
+    """Everything the view draws (module docstring); hand frame, metres."""
+
+    hand: Hand
+    planar: bool
+    q: np.ndarray
+    geometry: HandGeometry
+    hand_points: tuple[np.ndarray, ...]
+    object: ObjectView
+    contacts: np.ndarray
+    normals: np.ndarray
+    mu: float
+    mu_effective: float | None
+    cones: tuple[Cone, ...]
+    safety_cones: tuple[Cone, ...]
+    force_scale: float | None
+    forces: tuple[ForceView, ...]
+    acceleration: AccelerationView | None
+    camera: Camera
+    caption: Caption
+    drawn: tuple[str, ...] = field(default=())
+
+    @property
+    def hand_name(self) -> str:
+        return self.hand.name
+
+
+# ---------------------------------------------------------------------- helpers
+def nice_floor(x: float) -> float:
+    """The largest 1, 2 or 5 × 10^e not above x (x > 0): a scale that reads well."""
+    e = math.floor(math.log10(x))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10.0**e <= x * (1 + 1e-12):
+            return m * 10.0**e
+    return 10.0 ** (e - 1) * 5.0
+
+
+def _embed(v: np.ndarray) -> np.ndarray:
+    """Planar (…, 2) → (…, 3) with z = 0; spatial unchanged."""
+    v = np.asarray(v, dtype=float)
+    if v.shape[-1] == 3:
+        return v
+    return np.concatenate([v, np.zeros(v.shape[:-1] + (1,))], axis=-1)
+
+
+def ellipsoid_from_gram(centre: np.ndarray, gram: np.ndarray, scale: float) -> Ellipsoid:
+    """The scene ellipsoid {centre + scale L u}, L L^T = gram (2×2 planar, 3×3 spatial).
+
+    A planar ellipse gets a thin out-of-plane semi-axis (PLANAR_THICKNESS × its largest);
+    degenerate directions keep 10⁻³ of the largest radius so the shape stays drawable.
+    """
+    g = 0.5 * (gram + gram.T)
+    w, V = np.linalg.eigh(g)
+    radii = scale * np.sqrt(np.clip(w, 0, None))
+    top = max(float(radii.max()), 1e-12)
+    radii = np.maximum(radii, 1e-3 * top)
+    if len(w) == 2:
+        V = np.block([[V, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]])
+        radii = np.append(radii, PLANAR_THICKNESS * top)
+    if np.linalg.det(V) < 0:
+        V[:, 0] = -V[:, 0]
+    return Ellipsoid(np.asarray(centre, dtype=float), V * radii)
+
+
+def margin_rgb(relative: float) -> tuple[float, float, float]:
+    """Colour of a friction margin: red outside the cone (< 0), amber on its boundary,
+    green from a margin of MARGIN_GREEN × ‖c_i‖ on."""
+    if not np.isfinite(relative) or relative < -1e-9:
+        return (0.85, 0.12, 0.10)
+    t = min(max(relative, 0.0) / MARGIN_GREEN, 1.0)
+    amber, green = np.array([0.96, 0.62, 0.05]), np.array([0.10, 0.62, 0.25])
+    return tuple(float(c) for c in (1 - t) * amber + t * green)
+
+
+def fmt(x, spec: str = ".4g") -> str:
+    """A number for the caption; None → "n/a"."""
+    return "n/a" if x is None else format(x, spec)
+
+
+def _vec(v, spec: str = ".4g") -> str:
+    return "[" + ", ".join(format(float(x) + 0.0, spec) for x in v) + "]"
+
+
+# ---------------------------------------------------------------------- camera fit
+def view_direction(up: np.ndarray, planar: bool, azimuth_deg: float, elevation_deg: float
+                   ) -> np.ndarray:
+    """Unit vector from the target to the eye.  Planar hands: the plane normal +z (the
+    plane seen face on, ``up`` up); spatial: azimuth about ``up`` from the hand's x axis
+    and elevation above the plane normal to ``up``."""
+    if planar:
+        return np.array([0.0, 0.0, 1.0])
+    up = up / np.linalg.norm(up)
+    h1 = np.array([1.0, 0.0, 0.0]) - up[0] * up
+    if np.linalg.norm(h1) < 1e-6:
+        h1 = np.array([0.0, 1.0, 0.0]) - up[1] * up
+    h1 /= np.linalg.norm(h1)
+    h2 = np.cross(up, h1)
+    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+    return math.cos(el) * (math.cos(az) * h1 + math.sin(az) * h2) + math.sin(el) * up
+
+
+def fit_camera(points: np.ndarray, direction: np.ndarray, up: np.ndarray,
+               width: int = WIDTH, height: int = HEIGHT,
+               window: tuple[float, float, float, float] = FIT_WINDOW) -> Camera:
+    """The camera looking along −direction whose frame holds every point inside
+    ``window`` (normalized device coordinates xl, xh, yl, yh), content centred in it."""
+    up = up / np.linalg.norm(up)
+    f = -direction / np.linalg.norm(direction)
+    r = np.cross(f, up)
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    tv = math.tan(math.radians(FOV_DEG) / 2)
+    th = tv * width / height
+    xl, xh, yl, yh = window
+    target = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    d = 1.0
+    for _ in range(4):
+        rel = points - target
+        x, y, z = rel @ r, rel @ u, rel @ f
+        need = np.maximum.reduce([x / (xh * th), x / (xl * th), y / (yh * tv), y / (yl * tv)])
+        d = max(float(np.max(need - z)), 1e-3)
+        depth = d + z
+        nx, ny = x / (depth * th), y / (depth * tv)
+        shift_x = 0.5 * (nx.min() + nx.max()) - 0.5 * (xl + xh)
+        shift_y = 0.5 * (ny.min() + ny.max()) - 0.5 * (yl + yh)
+        target = target + d * (shift_x * th * r + shift_y * tv * u)
+    rel = points - target
+    x, y, z = rel @ r, rel @ u, rel @ f
+    need = np.maximum.reduce([x / (xh * th), x / (xl * th), y / (yh * tv), y / (yl * tv)])
+    d = max(float(np.max(need - z)), 1e-3)
+    return Camera(target - d * f, target, up, FOV_DEG, width, height)
+
+
+# ---------------------------------------------------------------------- the scene
+
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    camera: Camera
+    origin: np.ndarray | None  # where the acceleration set's origin goes [m]
+    score: int  # hand points in the way (see _layout)
+
+
+def _occluders(points: np.ndarray, eye: np.ndarray, centre: np.ndarray, radius: float) -> int:
+    """Points between ``eye`` and a ball (centre, radius), within that ball's radius of the
+    line of sight."""
+    d = centre - eye
+    dist = float(np.linalg.norm(d))
+    d = d / dist
+    rel = points - eye
+    along = rel @ d
+    off = np.linalg.norm(rel - np.outer(along, d), axis=1)
+    return int(np.count_nonzero((along > 0) & (along < dist - radius) & (off < radius)))
+
+
+def _layout(main, near, far, obj: ObjectView, inset, up, planar: bool, az: float, el: float,
+            width: int, height: int) -> _Layout:
+    """The camera along (az, el), the acceleration inset to the right of the grasp, and a
+    score: hand points that would hide the object or the inset, far hand points (outside
+    the framed part) drawn in front of the object, and framed ones much closer to the
+    camera than the object (they would fill the picture)."""
+    direction = view_direction(up, planar, az, el)
+    pts, origin = main, None
+    if inset is not None:
+        b, gram, scale, radius = inset
+        f = -direction
+        r = np.cross(f, up)
+        r /= np.linalg.norm(r)
+        c0 = 0.5 * (main.min(axis=0) + main.max(axis=0))
+        origin = c0 + (float(np.max((main - c0) @ r)) + 1.3 * radius) * r
+        e = ellipsoid_from_gram(origin + scale * _embed(b), gram, scale)
+        pts = np.vstack([main, e.extremes(), origin[None]])
+    cam = fit_camera(pts, direction, up, width, height)
+    score = _occluders(near, cam.eye, obj.position, 1.2 * obj.half_size)
+    if inset is not None:
+        score += _occluders(np.vstack([near, far]), cam.eye, origin, inset[3])
+    fwd, _, _ = cam.axes
+    depth_obj = float((obj.position - cam.eye) @ fwd)
+    for group, limit in ((far, 1.0), (near, NEAR_CAMERA)):
+        if not len(group):
+            continue
+        px = cam.project(group)
+        inside = ((px[:, 0] >= 0) & (px[:, 0] <= width) & (px[:, 1] >= 0)
+                  & (px[:, 1] <= height))
+        closer = (group - cam.eye) @ fwd < limit * depth_obj
+        score += int(np.count_nonzero(inside & closer))
+    return _Layout(cam, origin, score)
+
+def _check_pair(ga: GraspAnalysis, result: SolveResult) -> None:
+    if result.hand and result.hand != ga.hand.name:
+        raise InvalidInputError(f"result is for hand {result.hand!r}, the analysis for "
+                                f"{ga.hand.name!r}; pass the analysis the result was solved on")
+    q = np.asarray(result.joint_angles, dtype=float)
+    if q.shape != ga.state.q.shape or not np.allclose(q, ga.state.q, atol=1e-9):
+        raise InvalidInputError("result.joint_angles differ from the analysis' joint angles; "
+                                "pass the analysis the result was solved on")
+
+
+def _object_view(ga: GraspAnalysis) -> ObjectView:
+    spec, st = ga.hand.spec.object, ga.state
+    if ga.hand.spec.planar:
+        w, h = spec.size
+        c, s = math.cos(st.angle), math.sin(st.angle)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        return ObjectView("box", np.array([w, h, PLANAR_DEPTH * min(w, h)]),
+                          _embed(st.position), R)
+    R = np.asarray(st.rotation, dtype=float)
+    return ObjectView(spec.shape, np.asarray(spec.size, dtype=float),
+                      np.asarray(st.position, dtype=float), R)
+
+
+def _cones(contacts, normals, planar: bool, height: float, mu: float) -> tuple[Cone, ...]:
+    out = []
+    for p, n in zip(contacts, normals, strict=True):
+        if planar:
+            t = np.array([-n[1], n[0], 0.0])
+        else:
+            a = np.eye(3)[int(np.argmin(np.abs(n)))]
+            t = np.cross(n, a)
+            t /= np.linalg.norm(t)
+        out.append(Cone(p, n, t, height, mu))
+    return tuple(out)
+
+
+def _caption(ga: GraspAnalysis, result: SolveResult, mu: float, mu_eff: float | None,
+             force_scale: float | None, acc_scale: float | None) -> Caption:
+    if result.object_angle is not None:
+        pose = (f"object at {_vec(result.object_position)} m, angle "
+                f"{math.degrees(result.object_angle):.2f}°")
+    else:
+        rpy = np.degrees(result.object_rpy) + 0.0 if result.object_rpy is not None \
+            else np.zeros(3)
+        pose = f"object at {_vec(result.object_position)} m, rpy {_vec(rpy, '.1f')}°"
+    g = np.asarray(result.gravity, dtype=float)
+    gravity = "none" if not np.any(g) else f"{_vec(g)} m/s²"
+    method = result.method + (f" (objective {result.objective})" if result.objective else "")
+    mu_text = f"μ = {mu:g}" + ("" if mu_eff is None else
+                              f", with safety {result.friction_safety:g}: μ = {mu_eff:.4g}")
+    scales = []
+    if force_scale is not None:
+        scales.append(f"forces: 1 N = {1e3 * force_scale:.3g} mm")
+    if acc_scale is not None:
+        scales.append(f"acceleration: 1 normalized unit = {1e3 * acc_scale:.3g} mm")
+    return Caption(hand=ga.hand.name, pose=pose, gravity=gravity, method=method,
+                   status=result.status, w_G=fmt(result.w_G), eta=fmt(result.eta),
+                   w_bar=fmt(result.w_bar), mu=mu_text, scales="; ".join(scales),
+                   message=result.message)
+
+
+def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry | None = None,
+                azimuth_deg: float | None = None, elevation_deg: float | None = None,
+                width: int = WIDTH, height: int = HEIGHT) -> GraspScene:
+    """The scene of ``result`` solved on ``ga`` (module docstring).
+
+    ``geometry``: the hand's visual geometry (default :func:`hand_geometry`); azimuth,
+    elevation [deg]: the spatial view direction (planar hands are seen face on); None:
+    the candidate view (VIEW_AZIMUTHS × VIEW_ELEVATIONS) with the fewest hand points in
+    the way of the object and the acceleration inset;
+    width, height: the frame [px] the camera is fitted to.
+    """
+    _check_pair(ga, result)
+    hand, planar = ga.hand, ga.hand.spec.planar
+    geometry = hand_geometry(hand) if geometry is None else geometry
+    q = np.asarray(result.joint_angles, dtype=float)
+    hand_points = tuple(geometry.points(hand, q))
+    obj = _object_view(ga)
+    contacts, normals = _embed(ga.state.contacts), _embed(ga.matrices.normals)
+    mu = float(ga.matrices.mu)
+    mu_eff = None
+    if result.friction_safety > 0:
+        data = ProblemData(ga.batch, SearchOptions.parse(friction_safety=result.friction_safety))
+        mu_eff = float(data.mu_eff[0])
+    L = obj.half_size
+    names = [f.name for f in hand.spec.fingers]
+    drawn = ["hand", "object", "contacts", "friction cones"]
+    forces: tuple[ForceView, ...] = ()
+    acc = None
+    force_scale = acc_scale = None
+    cone_h = 0.6 * L
+    pts = np.vstack(hand_points)
+    near = pts[np.linalg.norm(pts - obj.position, axis=1) <= FOCUS * L]
+    anchor_pts = [near if len(near) else pts, obj.extremes()]
+    if result.f_I is not None:
+        ell = ga.ellipsoids(result.f_I)
+        C, S = ell.centres, ell.grams
+        lam = np.sqrt(np.clip(np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, -1, -2))), 0, None))
+        extent = float(np.max(np.linalg.norm(C, axis=1) + lam.max(axis=1)))
+        force_scale = nice_floor(0.9 * L / extent) if extent > 0 else 1.0
+        reach = np.einsum("ic,ic->i", ga.matrices.normals, C) + lam.max(axis=1)
+        cone_h = max(cone_h, 1.1 * force_scale * float(reach.max()))
+        margins = np.asarray(result.friction_margin, dtype=float)
+        views = []
+        for i in range(len(C)):
+            e = ellipsoid_from_gram(contacts[i] + force_scale * _embed(C[i]), S[i], force_scale)
+            rel = float(margins[i] / max(np.linalg.norm(C[i]), 1e-12))
+            views.append(ForceView(names[i], e, float(margins[i]), rel, margin_rgb(rel)))
+        forces = tuple(views)
+        drawn.append("force ellipsoids")
+    cones = _cones(contacts, normals, planar, cone_h, mu)
+    safety = _cones(contacts, normals, planar, cone_h, mu_eff) if mu_eff is not None else ()
+    if safety:
+        drawn.append("safety cones")
+    for c in cones:
+        anchor_pts.append(c.rim())
+    for fv in forces:
+        anchor_pts.append(fv.ellipsoid.extremes())
+    main = np.vstack(anchor_pts)
+    up = np.asarray(hand.spec.up, dtype=float)
+    inset = None
+    if result.f_I is not None:
+        m = ga.measures(result.f_I)
+        d = 2 if planar else 3
+        Gt, b = np.asarray(m.Gamma_G)[:d], np.asarray(m.b)[:d]
+        gram = Gt @ Gt.T
+        ax = np.sqrt(np.clip(np.linalg.eigvalsh(gram), 0, None))
+        content = max(float(np.linalg.norm(b) + ax.max()), 1e-12)
+        c0 = 0.5 * (main.min(axis=0) + main.max(axis=0))
+        radius = INSET * float(np.max(np.linalg.norm(main - c0, axis=1)))
+        acc_scale = nice_floor(radius / content)
+        inset = (b, gram, acc_scale, radius)
+        drawn += ["acceleration ellipsoid", "acceleration centre b", "acceleration origin"]
+    if planar:
+        candidates = [(0.0, 90.0)]
+    elif azimuth_deg is not None and elevation_deg is not None:
+        candidates = [(float(azimuth_deg), float(elevation_deg))]
+    else:
+        candidates = [(float(az) if azimuth_deg is None else float(azimuth_deg),
+                       el if elevation_deg is None else float(elevation_deg))
+                      for el in VIEW_ELEVATIONS for az in VIEW_AZIMUTHS]
+    far = pts[np.linalg.norm(pts - obj.position, axis=1) > FOCUS * L]
+    best = None
+    for az, el in candidates:
+        lay = _layout(main, anchor_pts[0], far, obj, inset, up, planar, az, el, width, height)
+        key = (lay.score, abs((az - PREFERRED_VIEW[0] + 180) % 360 - 180)
+               + abs(el - PREFERRED_VIEW[1]))
+        if best is None or key < best[0]:
+            best = (key, lay)
+    layout = best[1]
+    camera = layout.camera
+    if inset is not None:
+        b, gram, acc_scale, _ = inset
+        origin = layout.origin
+        e = ellipsoid_from_gram(origin + acc_scale * _embed(b), gram, acc_scale)
+        acc = AccelerationView(origin, acc_scale, e, b, origin + acc_scale * _embed(b), gram)
+    caption = _caption(ga, result, mu, mu_eff, force_scale, acc_scale)
+    return GraspScene(hand, planar, q, geometry, hand_points, obj, contacts, normals, mu,
+                      mu_eff, cones, safety, force_scale, forces, acc, camera, caption,
+                      tuple(drawn + ["caption"]))
