@@ -332,3 +332,25 @@ def test_browser_hand_pixels_come_from_the_hand(solved, browser, tmp_path):
     obj_px = np.linalg.norm(px[ok] - pxo, axis=1) < 1.5 * np.ptp(
         out.camera.project(out.scene.object.extremes())[:, 0])
     assert _hits(mask, px[ok][~obj_px]).mean() < 0.05
+
+
+def test_report_spatial_section(tmp_path, browser):
+    from planner.viz.report import spatial_section
+
+    sec = spatial_section(tmp_path, hands=("trifinger",))
+    assert sec.markdown.startswith("## Spatial hands")
+    assert "| trifinger | full | optimal |" in sec.markdown
+    png, html = sec.figures["trifinger"]
+    assert f"![trifinger grasp]({png})" in sec.markdown
+    assert (tmp_path / png).stat().st_size > 20_000 and (tmp_path / html).is_file()
+    assert [r["search"] for r in sec.rows] == ["basis", "full"]
+
+
+def test_picture_with_matplotlib(solved, tmp_path):
+    from planner.viz import picture
+
+    p = picture(*solved["allegro"], tmp_path / "a.png", width=500, height=400,
+                renderer="matplotlib")
+    assert p.renderer == "matplotlib" and p.path.stat().st_size > 10_000
+    with pytest.raises(InvalidInputError, match="renderer"):
+        picture(*solved["allegro"], tmp_path / "b.png", renderer="povray")

@@ -146,7 +146,7 @@ def draw(scene: GraspScene, layers: tuple[str, ...] | None = None) -> SceneRecor
             _cone(root[f"cones/safety/{i}"], c, SAFETY_CONE_RGB, scene.planar)
     if "force ellipsoids" in show:
         for i, fv in enumerate(scene.forces):
-            _ellipsoid(root[f"forces/{i}"], fv.ellipsoid, _rgb_int(fv.rgb), 0.75)
+            _ellipsoid(root[f"forces/{i}"], fv.ellipsoid, _rgb_int(fv.rgb), 1.0)
     acc = scene.acceleration
     if acc is not None:
         if "acceleration ellipsoid" in show:
