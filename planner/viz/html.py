@@ -36,6 +36,7 @@ ACC_RGB, ACC_OPACITY = 0x7A3FB8, 0.45
 B_RGB, ORIGIN_RGB = 0xE8590C, 0x000000
 BACKGROUND = (0.87, 0.90, 0.93)
 ROOT = "dmgrasp"
+PLANAR_FLAT = 0.02  # a planar cone is a wedge: its out-of-plane depth is 2 % of its radius
 
 
 class SceneRecorder:
@@ -90,8 +91,6 @@ def _cone(vis, c: Cone, color: int, planar: bool) -> None:
     T[:3, 3] = c.apex + 0.5 * c.height * c.axis
     vis.set_transform(T)
 
-
-PLANAR_FLAT = 0.02  # a planar cone is a wedge: its out-of-plane depth is 2 % of its radius
 
 
 def _sphere(vis, centre, radius: float, color: int) -> None:

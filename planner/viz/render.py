@@ -14,6 +14,7 @@ ellipsoids, the hand as points of its geometry) with matplotlib's 3-D axes.
 from __future__ import annotations
 
 import base64
+import fcntl
 import json
 import os
 import select
@@ -111,15 +112,16 @@ class Browser:
         self._from_r, from_w = os.pipe()
 
         def child_fds():  # the DevTools pipe: the browser reads fd 3, writes fd 4
-            os.dup2(to_r, 3)
-            os.dup2(from_w, 4)
+            r, w = fcntl.fcntl(to_r, fcntl.F_DUPFD, 10), fcntl.fcntl(from_w, fcntl.F_DUPFD, 10)
+            os.dup2(r, 3)
+            os.dup2(w, 4)
 
         args = [exe, *CHROMIUM_FLAGS, "--remote-debugging-pipe",
                 f"--user-data-dir={self._profile}",
                 f"--window-size={self.width},{self.height}", "about:blank"]
         self._proc = subprocess.Popen(args, preexec_fn=child_fds, stdin=subprocess.DEVNULL,
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                      close_fds=False)
+                                      close_fds=True, pass_fds=(3, 4))
         os.close(to_r)
         os.close(from_w)
         try:
