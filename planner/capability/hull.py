@@ -1,0 +1,319 @@
+"""Polytopes of capability sets: representations, and the engines that build them.
+
+* :class:`Polytope` — V- and H-representation (A y ≤ b, unit rows, coplanar facets
+  merged) and volume of the convex hull of points (scipy.spatial.ConvexHull, i.e. Qhull).
+* :func:`double_description` — the exact projection of a polytope of torques: pycddlib's
+  double description enumerates the vertices of {τ̂ : box, G τ̂ ≤ h, E τ̂ = e} (equalities
+  eliminated by a null-space basis, rows normalized), which are mapped and hulled.  Fast
+  where the torque space is small (planar hands); floating-point cddlib may lose vertices
+  on larger problems, so every result is checked (:func:`certify`) and the caller falls
+  back to the support engine.
+* :func:`sandwich` — inner and outer polytopes by support functions (the iterative
+  convex-hull method of Skuric et al., the algorithm of pycapacity's
+  ``iterative_convex_hull_method``, here on a warm-started HiGHS or Clarabel oracle):
+  inner = conv(support points), outer = ∩ {dᵀy ≤ h(d)} over every queried d; each
+  facet of the inner hull is queried along its normal until it is final (h(a) − β ≤ tol)
+  or the volume ratio inner/outer reaches the target.  With the LP oracle and tol ≈ 0
+  the two coincide: the exact polytope, certified facet by facet.
+* :func:`pycapacity_polytope` — pycapacity's own implementation (GLPK through cvxopt),
+  the reference the tests and the benchmark compare with.
+* :func:`inscribed_ball` — the largest ball about the origin inside a set without building
+  the whole set: refine only the inner hull's facet nearest the origin until its support
+  value confirms it (then inner radius = outer bound = the radius, for polytopes exactly).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import gamma, pi
+
+import numpy as np
+
+from planner.capability.oracles import EmptySetError, Support, nearest_point
+from planner.capability.problem import CapabilityProblem
+
+
+def ball_volume(p: int) -> float:
+    """Volume of the unit ball in R^p."""
+    return pi ** (p / 2) / gamma(p / 2 + 1)
+
+
+@dataclass(frozen=True)
+class Polytope:
+    """A polytope {y : A y ≤ b} = conv(vertices) in R^p.
+
+    vertices (V, p); A (F, p) unit outward normals; b (F,); volume: p-dimensional
+    (area for p = 2, length for p = 1).
+    """
+
+    vertices: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    volume: float
+
+    @property
+    def dim(self) -> int:
+        return self.A.shape[1]
+
+    @staticmethod
+    def from_points(points: np.ndarray) -> Polytope:
+        """The convex hull of points (n, p); raises :class:`DegenerateSetError` when they
+        span less than p dimensions."""
+        from scipy.spatial import ConvexHull, QhullError
+
+        P = np.asarray(points, dtype=float)
+        p = P.shape[1]
+        if p == 1:
+            lo, hi = float(P.min()), float(P.max())
+            if hi - lo <= 1e-12 * max(1.0, abs(lo), abs(hi)):
+                raise DegenerateSetError("the set is a single point")
+            return Polytope(np.array([[lo], [hi]]), np.array([[1.0], [-1.0]]),
+                            np.array([hi, -lo]), hi - lo)
+        scale = max(1.0, float(np.abs(P).max()))
+        c = P.mean(axis=0)
+        if np.linalg.matrix_rank(P - c, tol=1e-9 * scale) < p:
+            raise DegenerateSetError(f"the set has no interior in {p} dimensions")
+        try:
+            hull = ConvexHull(P)
+        except QhullError as exc:
+            raise DegenerateSetError(f"Qhull failed on the set: {exc}".splitlines()[0]) from None
+        eq = hull.equations
+        A, b = unique_facets(eq[:, :-1], -eq[:, -1], scale)
+        return Polytope(P[hull.vertices], A, b, float(hull.volume))
+
+    def support(self, d) -> np.ndarray:
+        """h(d) = max over vertices of dᵀv, for directions d (..., p)."""
+        return (np.asarray(d) @ self.vertices.T).max(axis=-1)
+
+    def contains(self, y, tol: float = 1e-9) -> np.ndarray:
+        """Whether points y (..., p) satisfy A y ≤ b + tol·max(1, |b|∞)."""
+        scale = max(1.0, float(np.abs(self.b).max()))
+        return np.all(np.asarray(y) @ self.A.T <= self.b + tol * scale, axis=-1)
+
+    def mapped(self, S: np.ndarray) -> Polytope:
+        """The image {S y} under an invertible linear map S (p × p): vertices S v, rows of
+        A S⁻¹ renormalized, volume |det S| · volume."""
+        S = np.asarray(S, dtype=float)
+        A = self.A @ np.linalg.inv(S)
+        s = np.linalg.norm(A, axis=1)
+        return Polytope(self.vertices @ S.T, A / s[:, None], self.b / s,
+                        float(abs(np.linalg.det(S)) * self.volume))
+
+
+class DegenerateSetError(Exception):
+    """The set spans less than its dimension (no interior): no H-representation/volume."""
+
+
+def unique_facets(A: np.ndarray, b: np.ndarray, scale: float = 1.0
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Merge coplanar facets (Qhull triangulates them): unique (normal, offset) rows."""
+    key = np.round(np.hstack([A, (b / scale)[:, None]]), 8)
+    _, idx = np.unique(key, axis=0, return_index=True)
+    idx = np.sort(idx)
+    return A[idx], b[idx]
+
+
+# ---------------------------------------------------------------------- double description
+def double_description(prob: CapabilityProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices of the torque polytope (τ̂ (V, n_q)) and their images y (V, p), by
+    pycddlib (module docstring).  Raises :class:`EmptySetError` if the polytope is empty
+    and RuntimeError when cddlib's floating-point arithmetic fails."""
+    try:
+        import cdd
+    except ImportError:  # pragma: no cover
+        from planner.errors import PlannerError
+
+        raise PlannerError("the double-description engine needs pycddlib: pip install "
+                           "\"dmgrasp[capability]\"") from None
+    from scipy.linalg import null_space
+
+    nq = prob.n_q
+    G = np.vstack([np.eye(nq), -np.eye(nq), prob.G])
+    h = np.concatenate([np.ones(2 * nq), prob.h])
+    if len(prob.e):
+        t0, *_ = np.linalg.lstsq(prob.E, prob.e, rcond=None)
+        if np.abs(prob.E @ t0 - prob.e).max() > 1e-9 * max(1.0, np.abs(prob.e).max()):
+            raise EmptySetError("the fixed parts cannot be realized by any torque")
+        Z = null_space(prob.E)
+    else:
+        t0, Z = np.zeros(nq), np.eye(nq)
+    Gz, hz = G @ Z, h - G @ t0
+    s = np.linalg.norm(Gz, axis=1)
+    keep = s > 1e-12
+    if np.any(hz[~keep] < -1e-12):
+        raise EmptySetError("the constraints cannot all hold")
+    Gz, hz = Gz[keep] / s[keep, None], hz[keep] / s[keep]
+    mat = cdd.matrix_from_array(np.hstack([hz[:, None], -Gz]), rep_type=cdd.RepType.INEQUALITY)
+    gen = np.array(cdd.copy_generators(cdd.polyhedron_from_matrix(mat)).array, dtype=float)
+    if gen.size == 0:
+        raise EmptySetError("no joint torque within the limits keeps every contact force in "
+                            "its friction cone")
+    if np.any(gen[:, 0] != 1.0):
+        raise RuntimeError("cddlib returned rays of a bounded polytope")
+    tau = t0 + gen[:, 1:] @ Z.T
+    return tau, tau @ prob.T.T + prob.y0
+
+
+# ---------------------------------------------------------------------- support engines
+def initial_directions(p: int) -> np.ndarray:
+    """±e_i and the 2^p diagonal directions (p ≤ 4), or 4p fixed pseudo-random ones."""
+    D = [np.eye(p), -np.eye(p)]
+    if p <= 4:
+        signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * p)).reshape(p, -1).T
+        D.append(signs / np.sqrt(p))
+    else:
+        R = np.random.default_rng(12345).normal(size=(4 * p, p))
+        D.append(R / np.linalg.norm(R, axis=1, keepdims=True))
+    return np.vstack(D)
+
+
+@dataclass
+class Sandwich:
+    """Result of :func:`sandwich`: inner ⊂ A ⊂ outer; supports (every evaluation),
+    max_gap: largest h(a) − β over the inner facets at the end (normalized units),
+    n_supports: LP/SOCP solves."""
+
+    inner: Polytope
+    outer: Polytope
+    supports: list[Support]
+    max_gap: float
+    n_supports: int
+    converged: bool
+
+    @property
+    def volume_ratio(self) -> float:
+        return self.inner.volume / self.outer.volume if self.outer.volume > 0 else 0.0
+
+
+def _outer(supports: list[Support], interior: np.ndarray, p: int) -> Polytope:
+    from scipy.spatial import HalfspaceIntersection
+
+    D = np.array([s.direction for s in supports])
+    v = np.array([s.value for s in supports])
+    n = np.linalg.norm(D, axis=1)
+    D, v = D / n[:, None], v / n
+    if p == 1:
+        hi = float(v[D[:, 0] > 0].min())
+        lo = float(-v[D[:, 0] < 0].min())
+        return Polytope(np.array([[lo], [hi]]), np.array([[1.0], [-1.0]]), np.array([hi, -lo]),
+                        hi - lo)
+    hs = HalfspaceIntersection(np.hstack([D, -v[:, None]]), interior)
+    return Polytope.from_points(hs.intersections)
+
+
+def sandwich(oracle, p: int, rel_tol: float = 1e-9, volume_ratio: float | None = None,
+             max_supports: int = 20000) -> Sandwich:
+    """Inner and outer polytopes of a set given by its support ``oracle`` (module
+    docstring).  ``rel_tol``: a facet is final when h(a) − β ≤ rel_tol × the set's extent;
+    ``volume_ratio``: stop once inner/outer volume reaches it (conic oracles; None: only
+    the facet test — the exact polytope with the LP oracle)."""
+    supports = [oracle.support(d) for d in initial_directions(p)]
+    pts = [s.point for s in supports]
+    scale = max(1.0, max(float(np.abs(s.point).max()) for s in supports))
+    tol = rel_tol * scale
+    gaps: dict[bytes, float] = {}  # facet key → h(a) − β when it was queried
+    converged = False
+    outer = None
+    while True:
+        inner = Polytope.from_points(np.array(pts))
+        if p == 1:
+            converged = True
+            break
+        new = []
+        for a, beta in zip(inner.A, inner.b, strict=True):
+            key = np.round(np.append(a, beta / scale), 9).tobytes()
+            if key in gaps and gaps[key] <= tol:
+                continue
+            s = oracle.support(a)
+            supports.append(s)
+            gaps[key] = s.value - beta
+            if s.lower - beta > tol:
+                new.append(s.point)
+        if volume_ratio is not None:
+            outer = _outer(supports, inner.vertices.mean(axis=0), p)
+            if inner.volume >= volume_ratio * outer.volume:
+                converged = True
+                break
+        if not new or len(supports) >= max_supports:
+            converged = not new
+            break
+        pts.extend(new)
+    keys = [np.round(np.append(a, beta / scale), 9).tobytes()
+            for a, beta in zip(inner.A, inner.b, strict=True)]
+    max_gap = max([max(0.0, gaps.get(k, np.inf)) for k in keys] or [0.0])
+    if outer is None:
+        # the LP oracle: every facet is confirmed within max_gap, so A lies inside the
+        # inner polytope pushed out by max_gap; report the computed outer set for conic
+        outer = inner if oracle_is_exact(oracle) else _outer(supports,
+                                                             inner.vertices.mean(axis=0), p)
+    return Sandwich(inner, outer, supports, float(max_gap), len(supports), converged)
+
+
+def oracle_is_exact(oracle) -> bool:
+    """True for the LP oracle (support values exact to rounding)."""
+    from planner.capability.oracles import LinearOracle
+
+    return isinstance(oracle, LinearOracle)
+
+
+def pycapacity_polytope(prob: CapabilityProblem, tol: float = 1e-9) -> Polytope:
+    """The polytope by pycapacity's ``iterative_convex_hull_method`` (GLPK): the set
+    {y = T τ̂ + y0 : −1 ≤ τ̂ ≤ 1, G τ̂ ≤ h, E τ̂ = e} in its unified form A x = B y with
+    A = I, B = T, G_in = G, G_eq = E (tol absolute, in the output units)."""
+    from pycapacity.algorithms import iterative_convex_hull_method
+
+    p, nq = prob.dim, prob.n_q
+    out = iterative_convex_hull_method(
+        np.eye(p), prob.T, -np.ones(nq), np.ones(nq), tol,
+        G_in=prob.G if len(prob.h) else None, h_in=prob.h if len(prob.h) else None,
+        G_eq=prob.E if len(prob.e) else None, h_eq=prob.e if len(prob.e) else None,
+        max_iter=100000)
+    return Polytope.from_points(np.asarray(out[0]).T + prob.y0)
+
+
+@dataclass
+class Inscribed:
+    """The largest ball about the origin inside a set: radius ∈ [lower, upper] (equal for
+    polytopes at convergence), direction: unit normal of the limiting facet (the direction
+    of weakness), origin_distance: distance of the origin from the set (0 inside),
+    n_supports: LP/SOCP solves."""
+
+    lower: float
+    upper: float
+    direction: np.ndarray
+    origin_distance: float
+    n_supports: int
+    converged: bool
+
+
+def inscribed_ball(prob: CapabilityProblem, oracle, rel_tol: float = 1e-9,
+                   max_supports: int = 2000) -> Inscribed:
+    """Largest ball about the origin inside the set (module docstring), in the problem's
+    own coordinates.  The origin outside: radius 0, direction = the direction in which the
+    set falls short of the origin, origin_distance > 0."""
+    p = prob.dim
+    dist, z, _ = nearest_point(prob, np.zeros(p))
+    supports = [oracle.support(d) for d in initial_directions(p)]
+    scale = max(1.0, max(float(np.abs(s.point).max()) for s in supports))
+    tol = rel_tol * scale
+    if dist > max(tol, 1e-7 * scale):
+        return Inscribed(0.0, 0.0, -z / np.linalg.norm(z), dist, len(supports) + 1, True)
+    upper = min(s.value / np.linalg.norm(s.direction) for s in supports)
+    pts = [s.point for s in supports]
+    n = len(supports) + 1
+    while True:
+        inner = Polytope.from_points(np.array(pts))
+        j = int(np.argmin(inner.b))
+        a, beta = inner.A[j], float(inner.b[j])
+        s = oracle.support(a)
+        n += 1
+        upper = min(upper, s.value)
+        if s.value - beta <= tol or n >= max_supports or s.lower - beta <= tol:
+            return Inscribed(max(0.0, beta), max(0.0, upper), a, 0.0, n,
+                             s.value - beta <= tol)
+        pts.append(s.point)
+
+
+__all__ = ["Polytope", "DegenerateSetError", "EmptySetError", "double_description",
+           "sandwich", "pycapacity_polytope", "inscribed_ball", "Inscribed", "Sandwich",
+           "ball_volume", "initial_directions"]
