@@ -1,4 +1,4 @@
-"""Command line: ``dmgrasp solve | compare | map | reproduce | study | models``.
+"""Command line: ``dmgrasp solve | compare | map | reproduce | study | models | capability``.
 
 Every error the user can fix (bad spec, bad number, unreachable pose, singular grasp,
 unwritable folder) ends with one line on stderr naming the field, the value and the fix,
@@ -206,6 +206,12 @@ def build_parser() -> argparse.ArgumentParser:
         x.add_argument("dir")
 
     sub.add_parser("models", help="list the bundled hand models")
+
+    cap = sub.add_parser("capability", help="the exact acceleration capability set at one pose")
+    _pose(cap)
+    from planner.capability.cli import add_arguments
+
+    add_arguments(cap, _finite)
     return p
 
 
@@ -399,8 +405,15 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
+def _cmd_capability(args) -> int:
+    from planner.capability.cli import run
+
+    return run(_analysis(args), args)
+
+
 COMMANDS = {"solve": _cmd_solve, "compare": _cmd_compare, "map": _cmd_map,
-            "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce}
+            "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce,
+            "capability": _cmd_capability}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
 STATUSES = ("feasible", "degenerate", "infeasible")
 
 
