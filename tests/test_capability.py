@@ -327,3 +327,37 @@ def test_cli_capability_json(capsys):
     assert main(["capability", "--hand", "paper-2f", "--cones", "linear:x", "--json"]) == 2
     err = json.loads(capsys.readouterr().out)
     assert err["status"] == "error" and "cones" in err["message"]
+
+
+def test_study_columns_and_slice_ellipsoid():
+    from planner.capability.columns import CAPABILITY_COLUMNS, capability_columns
+    from planner.capability.measures import slice_ellipsoid
+
+    hand = load_hand("paper-2f")
+    cols = capability_columns(hand, [[-0.02, 0.07], [5.0, 5.0]], gravity="down")
+    assert set(cols) == set(CAPABILITY_COLUMNS)
+    g = guaranteed_acceleration(analysis("paper-down"))
+    assert cols["guaranteed_linear"][0] == pytest.approx(g.linear, rel=1e-12)
+    assert cols["guaranteed_linear"][1] is None  # unreachable pose: no number
+    # an ellipsoid slice: points of the cut satisfy the full quadratic form
+    rng = np.random.default_rng(0)
+    B = rng.normal(size=(3, 3))
+    Q, c = B @ B.T + np.eye(3), rng.normal(size=3)
+    ck, Qk = slice_ellipsoid(c, Q, np.array([0, 1]), np.array([2]), np.array([c[2] + 0.3]))
+    u = rng.normal(size=(200, 2))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    pts = ck + u @ np.linalg.cholesky(Qk).T
+    full = np.hstack([pts, np.full((200, 1), c[2] + 0.3)]) - c
+    assert np.allclose(np.einsum("ij,jk,ik->i", full, np.linalg.inv(Q), full), 1.0)
+
+
+def test_figures(tmp_path):
+    pytest.importorskip("matplotlib")
+    from planner.capability import plots
+
+    ax = plots.fig6_capability(analysis("paper-none"), (0.6, 0.8))
+    ax.figure.savefig(tmp_path / "fig6.png")
+    res = capability_set(analysis(TRIFINGER), "linear:8", compare="none")
+    axes = plots.spatial_panels(res)
+    axes[0].figure.savefig(tmp_path / "spatial.png")
+    assert (tmp_path / "fig6.png").stat().st_size > 1000

@@ -49,6 +49,37 @@ class Support:
     tau: np.ndarray
 
 
+class InvalidProblem(PlannerError):
+    """An engine was given a set it does not handle (internal)."""
+
+
+def _new_highs(highspy):
+    """A silent HiGHS instance: its constructor prints a banner on the C-level stdout,
+    which would corrupt ``--json`` output, so file descriptor 1 is pointed at /dev/null
+    while it runs."""
+    import os
+    import sys
+
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stdout (captured): nothing to hide
+        fd = None
+    saved = os.dup(1) if fd is not None else None
+    try:
+        if saved is not None:
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, 1)
+            os.close(null)
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+    finally:
+        if saved is not None:
+            os.dup2(saved, 1)
+            os.close(saved)
+    return h
+
+
 class LinearOracle:
     """h(d) of a polytope capability set by HiGHS (see module docstring)."""
 
@@ -63,8 +94,7 @@ class LinearOracle:
         inf = highspy.kHighsInf
         lo = np.concatenate([np.full(len(prob.h), -inf), prob.e])
         up = np.concatenate([prob.h, prob.e])
-        h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
+        h = _new_highs(highspy)
         h.setOptionValue("presolve", "off")
         h.setOptionValue("primal_feasibility_tolerance", 1e-10)
         h.setOptionValue("dual_feasibility_tolerance", 1e-10)
@@ -99,10 +129,6 @@ class LinearOracle:
         y = p.T @ tau + p.y0
         v = float(d @ y)
         return Support(d, v, v, y, tau)
-
-
-class InvalidProblem(PlannerError):
-    """An engine was given a set it does not handle (internal)."""
 
 
 def _clarabel_data(prob: CapabilityProblem, extra_cols: int = 0):
