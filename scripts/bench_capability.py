@@ -61,13 +61,19 @@ def timed(fn, items, repeat: int = 1) -> tuple[float, list]:
 
 def panda_anchor(n: int = 30) -> float:
     """pycapacity's acceleration polytope of the Panda arm (7 joints) [ms, median]."""
-    import example_robot_data as erd
+    import sys
+    from pathlib import Path
+
     import pinocchio as pin
     from pycapacity.robot import acceleration_polytope
 
-    robot = erd.load("panda")
-    model, data = robot.model, robot.data
+    urdf = next(Path(sys.prefix).glob("lib/python*/site-packages/cmeel.prefix/share/"
+                                      "example-robot-data/robots/panda_description/urdf/"
+                                      "panda.urdf"))
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
     rng = np.random.default_rng(0)
+    np.random.seed(0)
     frame = model.getFrameId("panda_hand")
     t_max = model.effortLimit[:7].copy()
     items = []

@@ -248,8 +248,10 @@ def test_ball_relaxation_is_the_papers_ellipsoid(key):
     for d in np.random.default_rng(2).normal(size=(20, ga.matrices.m)):
         ref = d @ ms.b + np.linalg.norm(ms.Gamma_G.T @ d)
         s = o.support(d)
-        assert s.lower == pytest.approx(ref, rel=1e-9, abs=1e-9)
-        assert s.value == pytest.approx(ref, rel=1e-9, abs=1e-9)
+        # the attained value (a verified point of the set) to 1e-9; the dual bound of the
+        # interior-point solver brackets it from above within its own gap
+        assert s.lower == pytest.approx(ref, rel=1e-9, abs=0)
+        assert ref - 1e-12 <= s.value <= ref + 3e-9 * abs(ref)
 
 
 def test_fixed_internal_force_variant_holds_the_ellipsoid():
