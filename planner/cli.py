@@ -1,4 +1,5 @@
-"""Command line: ``dmgrasp solve | compare | map | reproduce | study | view | models``.
+"""Command line: ``dmgrasp solve | compare | map | capability | view | reproduce | study |
+models``.
 
 Every error the user can fix (bad spec, bad number, unreachable pose, singular grasp,
 unwritable folder) ends with one line on stderr naming the field, the value and the fix,
@@ -218,6 +219,12 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(direction=None, min_margin=0.0, solver="ipm")
 
     sub.add_parser("models", help="list the bundled hand models")
+
+    cap = sub.add_parser("capability", help="the exact acceleration capability set at one pose")
+    _pose(cap)
+    from planner.capability.cli import add_arguments
+
+    add_arguments(cap, _finite)
     return p
 
 
@@ -424,9 +431,15 @@ def _cmd_view(args) -> int:
     return 0
 
 
+def _cmd_capability(args) -> int:
+    from planner.capability.cli import run
+
+    return run(_analysis(args), args)
+
+
 COMMANDS = {"solve": _cmd_solve, "compare": _cmd_compare, "map": _cmd_map,
             "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce,
-            "view": _cmd_view}
+            "view": _cmd_view, "capability": _cmd_capability}
 
 
 def main(argv: list[str] | None = None) -> int:
