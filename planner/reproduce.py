@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.analysis import GraspAnalysis
+from planner.errors import PlannerError
 from planner.maps.workspace import WorkspaceMaps, choose_fan_apex, workspace_maps
 from planner.model.files import writable_folder
 from planner.model.hand import load_hand
@@ -326,7 +327,21 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
               "spatial": spatial,
               "figures": figures, "time_s": time.perf_counter() - t0}
     (out / "claims.json").write_text(json.dumps(result, indent=2, default=float))
-    (out / "report.md").write_text(report_markdown(result))
+    # beyond the paper: the exact capability set and how w̄_G ranks grasps (issue 11), and
+    # the spatial hands' grasps in 3-D (issue 14)
+    from planner.capability.maps import capability_section
+    from planner.viz.report import spatial_section as view_section
+
+    sections = [capability_section(out, quick=quick, maps={hand_name: maps,
+                                                           **({extra_hand: maps3}
+                                                              if extra_hand else {})})]
+    try:
+        sections.append(view_section(out).markdown)
+    except PlannerError as exc:  # no browser and no matplotlib 3-D: say so, keep the rest
+        sections.append(f"## Spatial hands: the grasp in 3-D\n\n(not drawn: {exc})\n")
+    result["time_s"] = time.perf_counter() - t0
+    (out / "claims.json").write_text(json.dumps(result, indent=2, default=float))
+    (out / "report.md").write_text(report_markdown(result) + "\n" + "\n".join(sections))
     return result
 
 
