@@ -200,7 +200,11 @@ def build_parser() -> argparse.ArgumentParser:
     backend.add_argument("--dask-local", type=_positive_int, default=None, metavar="N",
                          help="start a Dask LocalCluster with N worker processes")
     sr.add_argument("--quiet", action="store_true")
-    for name, text in (("status", "progress of a study folder"),
+    sr.add_argument("--wait", type=_nonneg, nargs="?", const=math.inf, default=None,
+                    metavar="SECONDS", help="when another run holds the folder: wait until "
+                    "it is free (at most SECONDS) instead of refusing")
+    for name, text in (("status", "progress and health of a study folder (exit status 0 "
+                                  "when complete, 1 when incomplete or damaged)"),
                        ("report", "summary table and plots of a study folder")):
         x = ss.add_parser(name, help=text)
         x.add_argument("dir")
@@ -353,24 +357,44 @@ def _cmd_study(args) -> int:
     from planner.studies import study
 
     if args.study_command == "run":
+        wait = False if args.wait is None else (True if math.isinf(args.wait) else args.wait)
         try:
             res = study.run(args.spec, args.out, workers=args.workers,
                             scheduler=args.scheduler, dask_local=args.dask_local,
-                            quiet=args.quiet)
+                            quiet=args.quiet, wait=wait)
         except KeyboardInterrupt:
-            info = study.status(args.out)
-            print(f"interrupted: {info['chunks_done']} of {info['chunks']} chunks are saved; "
-                  "run the same command again to resume", file=sys.stderr)
+            try:
+                info = study.status(args.out)
+                saved = f"{info['chunks_done']} of {info['chunks']} chunks are saved"
+            except PlannerError:
+                saved = "no chunk is saved yet"
+            print(f"interrupted: {saved}; run the same command again to resume",
+                  file=sys.stderr)
             return 130
         print(f"{res['computed']} chunks computed, {res['skipped']} already done "
               f"({res['chunks']} in all) in {res['time_s']:.1f} s → {res['out']}")
+        if res["quarantined"]:
+            print(f"{len(res['quarantined'])} damaged or foreign chunk file(s) moved to "
+                  f"chunks/quarantine/ and recomputed: " + "; ".join(res["quarantined"]))
+        if res["stray"]:
+            print("not chunks, left alone: " + ", ".join(res["stray"]))
         return 0
     if args.study_command == "status":
         info = study.status(args.dir)
         print(f"{info['name']}: {info['chunks_done']}/{info['chunks']} chunks, "
               f"{info['rows']}/{info['rows_expected']} rows, {info['errors']} error rows; "
               + ", ".join(f"{k} {v}" for k, v in sorted(info["statuses"].items())))
-        return 0
+        if info["running"]:
+            r = info["running"]
+            print(f"running: pid {r.get('pid')} on {r.get('host')} since {r.get('started')}")
+        for d in info["damaged"]:
+            print(f"damaged or foreign: {d} (`study run` quarantines and recomputes it)")
+        if info["stray"]:
+            print("not chunks (ignored): " + ", ".join(info["stray"]))
+        if not info["complete"]:
+            print(f"incomplete: {len(info['missing'])} chunk(s) to compute; run the study "
+                  "again to finish it")
+        return 0 if info["complete"] else 1
     path = study.report(args.dir)
     print(path.read_text())
     return 0

@@ -7,7 +7,9 @@ boundary.  A value that cannot mean what it says raises
 the fix; inside the package the parsed values are trusted.
 
 Physical ranges (SI): |gravity| ≤ 10³ m/s²; friction coefficient μ ∈ (0, 100]; masses,
-lengths and inertias within 10⁻⁹ … 10⁶ of their SI unit (spec files, :mod:`planner.model`).
+lengths, torques within 10⁻⁹ … 10⁶ of their SI unit and moments of inertia within
+10⁻²⁷ … 10¹⁸ kg·m² (a mass times a length squared, both in range; a motor's rotor inertia
+is ~10⁻¹⁰ kg·m²) — spec files and URDFs, :mod:`planner.model`.
 """
 
 from __future__ import annotations
@@ -30,7 +32,15 @@ GravityName = Literal["none", "down", "up"]
 G0 = 9.81  # standard gravity [m/s²] of "down" / "up"
 G_MAX = 1e3  # largest accepted gravity magnitude [m/s²]
 MU_MAX = 100.0
-SI_MIN, SI_MAX = 1e-9, 1e6  # accepted magnitudes of masses, lengths, inertias (SI units)
+SI_MIN, SI_MAX = 1e-9, 1e6  # accepted magnitudes of masses, lengths, torques (SI units)
+# moments of inertia [kg·m²]: a mass times a length squared, both within [SI_MIN, SI_MAX]
+INERTIA_MIN, INERTIA_MAX = SI_MIN**3, SI_MAX**3
+
+
+def show(value, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters (error messages stay one short line)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def choices(literal) -> tuple[str, ...]:
@@ -42,7 +52,7 @@ def parse_choice(field: str, value, literal) -> str:
     """``value`` as one of the strings of ``literal`` (exact spelling)."""
     allowed = choices(literal)
     if not isinstance(value, str) or value not in allowed:
-        raise InvalidInputError(f"{field} must be one of {', '.join(allowed)}; got {value!r}")
+        raise InvalidInputError(f"{field} must be one of {', '.join(allowed)}; got {show(value)}")
     return value
 
 
@@ -54,21 +64,24 @@ def parse_number(field: str, value, *, lo: float | None = None, hi: float | None
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         if isinstance(value, str):
             try:
-                value = float(value) if not integer else int(value)
+                float(value)
             except ValueError:
-                raise InvalidInputError(f"{field} must be a number{u}, got {value!r}") from None
+                raise InvalidInputError(f"{field} must be a number{u}, got {show(value)}") from None
         else:
-            raise InvalidInputError(f"{field} must be a number{u}, got {value!r}")
-    v = float(value)
+            raise InvalidInputError(f"{field} must be a number{u}, got {show(value)}")
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond the float range
+        v = math.inf
     if not math.isfinite(v):
-        raise InvalidInputError(f"{field} must be a finite number{u}, got {value!r}")
+        raise InvalidInputError(f"{field} must be a finite number{u}, got {show(value)}")
     if integer and v != int(v):
-        raise InvalidInputError(f"{field} must be an integer, got {value!r}")
+        raise InvalidInputError(f"{field} must be an integer, got {show(value)}")
     rng = _range_text(lo, hi, lo_open, hi_open)
     if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise InvalidInputError(f"{field} must lie in {rng}{u}, got {value!r}")
+        raise InvalidInputError(f"{field} must lie in {rng}{u}, got {show(value)}")
     if hi is not None and (v > hi or (hi_open and v == hi)):
-        raise InvalidInputError(f"{field} must lie in {rng}{u}, got {value!r}")
+        raise InvalidInputError(f"{field} must lie in {rng}{u}, got {show(value)}")
     return int(v) if integer else v
 
 
@@ -85,6 +98,52 @@ def parse_fraction(field: str, value) -> float:
     return parse_number(field, value, lo=0.0, hi=1.0, hi_open=True)
 
 
+def parse_count(field: str, value, *, lo: int = 1, hi: int = 10**9) -> int:
+    """An integer in [lo, hi] (a count: seeds, grid points, chunk size, ...); 2.0 is 2,
+    0.5 is refused."""
+    return int(parse_number(field, value, lo=lo, hi=hi, integer=True))
+
+
+def parse_mu(field: str, value) -> float:
+    """A Coulomb friction coefficient μ ∈ (0, 100] [-]."""
+    return parse_number(field, value, lo=0.0, lo_open=True, hi=MU_MAX)
+
+
+def parse_si(field: str, value, unit: str = "", *, zero: bool = False,
+             lo: float = SI_MIN, hi: float = SI_MAX) -> float:
+    """A physical magnitude (mass, length, torque, ratio, ...) within [lo, hi] of its SI
+    ``unit`` (default [SI_MIN, SI_MAX]); ``zero`` also admits exactly 0 (a massless link, a
+    point pad)."""
+    v = parse_number(field, value, unit=unit)
+    if zero and v == 0.0:
+        return 0.0
+    if not lo <= v <= hi:
+        rng = f"{'0 or ' if zero else ''}[{lo:g}, {hi:g}]"
+        fix = f"; give it in SI units ({unit})" if unit else ""
+        raise InvalidInputError(f"{field} must lie in {rng}{' ' + unit if unit else ''}, got "
+                                f"{show(value)}{fix}")
+    return v
+
+
+def parse_inertia(field: str, value, *, zero: bool = False) -> float:
+    """A moment of inertia [kg·m²] within [INERTIA_MIN, INERTIA_MAX] (mass × length² with
+    both in their SI range; ``zero``: or exactly 0)."""
+    return parse_si(field, value, "kg·m²", zero=zero, lo=INERTIA_MIN, hi=INERTIA_MAX)
+
+
+def parse_coordinate(field: str, value, unit: str = "m") -> float:
+    """A finite coordinate (position component, bound) with |x| ≤ SI_MAX."""
+    return parse_number(field, value, lo=-SI_MAX, hi=SI_MAX, unit=unit)
+
+
+def parse_text(field: str, value, *, empty: bool = True) -> str:
+    """A string (``empty``: "" is allowed)."""
+    if not isinstance(value, str) or (not empty and not value):
+        raise InvalidInputError(f"{field} must be a {'' if empty else 'non-empty '}string, got "
+                                f"{show(value)}")
+    return value
+
+
 def parse_vector(field: str, value, size: int | Sequence[int], unit: str = "") -> np.ndarray:
     """A vector of finite numbers with one of the allowed sizes."""
     sizes = (size,) if isinstance(size, int) else tuple(size)
@@ -92,7 +151,7 @@ def parse_vector(field: str, value, size: int | Sequence[int], unit: str = "") -
     if isinstance(value, str):
         value = [x for x in value.replace(",", " ").split()]
     if isinstance(value, (dict, set)) or not isinstance(value, (Sequence, np.ndarray)):
-        raise InvalidInputError(f"{field} must be {want} numbers, got {value!r}")
+        raise InvalidInputError(f"{field} must be {want} numbers, got {show(value)}")
     out = [parse_number(f"{field}[{i}]", x, unit=unit) for i, x in enumerate(value)]
     if len(out) not in sizes:
         raise InvalidInputError(f"{field} must have {want} components, got {len(out)}")
@@ -112,15 +171,17 @@ def parse_gravity(value, *, planar: bool, up, field: str = "gravity") -> np.ndar
         return {"none": np.zeros(3), "down": -G0 * up + 0.0, "up": G0 * up + 0.0}[g]
     if isinstance(value, str) and not any(ch.isdigit() for ch in value):
         raise InvalidInputError(f"{field} must be none, down, up or a vector gx,gy"
-                                f"{'' if planar else ',gz'} in m/s²; got {value!r}")
+                                f"{'' if planar else ',gz'} in m/s²; got {show(value)}")
     v = parse_vector(field, value, (2, 3) if planar else 3, "m/s²")
     if v.size == 2:
         v = np.append(v, 0.0)
     if planar and v[2] != 0.0:
         raise InvalidInputError(f"{field}: a planar hand takes gravity in its x-y plane; "
                                 f"set gz = 0 (got {v.tolist()})")
-    if np.linalg.norm(v) > G_MAX:
-        raise InvalidInputError(f"{field} has magnitude {np.linalg.norm(v):.3g} m/s², above "
+    big = float(np.abs(v).max())  # scaled norm: no overflow for components up to 1e308
+    norm = big * float(np.linalg.norm(v / big)) if big > 0 else 0.0
+    if norm > G_MAX:
+        raise InvalidInputError(f"{field} has magnitude {norm:.3g} m/s², above "
                                 f"{G_MAX:g} m/s²; give it in m/s²")
     return v + 0.0  # no negative zeros
 

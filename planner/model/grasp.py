@@ -19,6 +19,7 @@ import numpy as np
 from planner.errors import InvalidInputError, JointLimitError, UnreachablePoseError
 from planner.model.hand import Hand
 from planner.model.rotations import rotation_from
+from planner.options import parse_number
 
 # face → (centre in object frame as multiples of (w/2, h/2), inward normal in object frame)
 _FACES = {
@@ -89,8 +90,10 @@ def object_contacts(hand: Hand, position, angle: float | None = None):
                 "'sides-facing-origin' defines no orientation; move the object or give an angle"
             )
         angle = math.atan2(radial[1], radial[0]) - math.pi / 2
-    elif not math.isfinite(angle):
-        raise InvalidInputError(f"object angle must be finite, got {angle}")
+    else:  # a number [rad]; a string (degrees?) would be ambiguous
+        if isinstance(angle, str):
+            raise InvalidInputError(f"object angle must be a number [rad], got {angle!r}")
+        angle = parse_number("object angle", angle, unit="rad")
     R = rot2(angle)
     half = np.asarray(spec.object.size) / 2
     contacts, normals = [], []

@@ -23,9 +23,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from planner.errors import ModelFileError
+from planner.errors import InvalidInputError, ModelFileError
 from planner.model.spec import HandSpec, URDFPart, load_spec
 from planner.model.urdf import compose_urdf
+from planner.options import INERTIA_MAX, parse_number, parse_si
 
 BUNDLED = ("paper-2f", "planar-3f", "trifinger", "allegro")
 
@@ -69,6 +70,68 @@ def resolve_hand_path(hand: str | Path) -> Path:
     )
 
 
+RCOND_MODEL = 1e-12  # smallest accepted eigenvalue ratio of a finger's M_F at q = 0
+
+
+def _urdf_number(file: str, where: str, text, check) -> float:
+    try:
+        return check(where, float(text) if isinstance(text, str) else text)
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, InvalidInputError):
+            raise ModelFileError(f"{file}: {exc} (in the URDF)") from None
+        raise ModelFileError(f"{file}: {where} must be a number, got {text!r}; fix the "
+                             "URDF") from None
+
+
+def check_urdf_inertials(path: Path) -> None:
+    """Validate every ``<inertial>`` of a URDF before pinocchio reads it.
+
+    A link mass must be 0 (a massless link) or within [SI_MIN, SI_MAX] kg; the inertia
+    entries must be finite with magnitudes ≤ INERTIA_MAX kg·m² and form a positive
+    semidefinite matrix.  (The triangle inequality of the principal moments is not
+    required: published URDFs, e.g. the Allegro hand's, violate it slightly.)
+
+    Raises
+    ------
+    ModelFileError
+        Naming the file, the link, the value and the fix.
+    """
+    import xml.etree.ElementTree as ET
+
+    file = path.name
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ModelFileError(f"{file}: could not read the URDF ({exc}); fix the XML") from None
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        name = link.get("name", "?")
+        mass = inertial.find("mass")
+        if mass is None or mass.get("value") is None:
+            raise ModelFileError(f"{file}: link {name!r} has an <inertial> without "
+                                 "<mass value=...>; add the link mass [kg]")
+        _urdf_number(file, f"link {name!r} mass", mass.get("value"),
+                     lambda f, v: parse_si(f, v, "kg", zero=True))
+        el = inertial.find("inertia")
+        if el is None:
+            continue
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        v = {k: _urdf_number(file, f"link {name!r} inertia {k}", el.get(k, "0"),
+                             lambda f, x: parse_number(f, x, lo=-INERTIA_MAX, hi=INERTIA_MAX,
+                                                       unit="kg·m²"))
+             for k in keys}
+        inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
+                            [v["ixz"], v["iyz"], v["izz"]]])
+        ev = np.linalg.eigvalsh(inertia)
+        if ev[0] < -1e-9 * max(abs(ev[-1]), 1e-30):
+            raise ModelFileError(
+                f"{file}: link {name!r} has an inertia that is not positive semidefinite "
+                f"(principal moments {', '.join(f'{e:.3g}' for e in ev)} kg·m²); fix its "
+                "<inertia> (moments ≥ 0)")
+
+
 @dataclass(frozen=True)
 class PlanarChain:
     """Geometry of a planar two-link finger extracted from the URDF at q = 0.
@@ -87,6 +150,8 @@ class Hand:
 
     def __init__(self, spec: HandSpec):
         self.spec = spec
+        for part in spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),):
+            check_urdf_inertials(part.path)
         try:
             if spec.parts or any(spec.base_xyz) or any(spec.base_rpy):
                 parts = spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0),
@@ -157,6 +222,7 @@ class Hand:
             k += len(f.joints)
         if spec.planar:
             self._check_planar()
+        self._check_mass_matrix()
 
     # ------------------------------------------------------------------ structure
     @property
@@ -176,6 +242,21 @@ class Hand:
         qm = pin.neutral(self.model)
         qm[self.q_idx] = q
         return qm
+
+    def _check_mass_matrix(self) -> None:
+        """M_F (with armature) must be positive definite: every joint moves some inertia.
+        Checked at q = 0 when the hand is loaded, so that a massless chain is reported as a
+        model error rather than as a singular grasp at every pose."""
+        M = self.mass_matrix(np.zeros(self.n_joints))
+        for fi, f in enumerate(self.spec.fingers):
+            sl = self.finger_slices[fi]
+            ev = np.linalg.eigvalsh(M[sl, sl])
+            if not np.all(np.isfinite(ev)) or ev[0] <= RCOND_MODEL * max(ev[-1], 0.0):
+                raise ModelFileError(
+                    f"{self.spec.path.name}: finger {f.name!r}: its joint-space inertia M_F is "
+                    f"singular at q = 0 (eigenvalues {', '.join(f'{e:.3g}' for e in ev)} "
+                    "kg·m²): a joint moves no inertia; give its links a mass and inertia in "
+                    f"{self.spec.urdf.name} or the joint a rotor_inertia")
 
     def _check_planar(self) -> None:
         q0 = np.zeros(self.n_joints)

@@ -12,18 +12,30 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from planner.errors import ModelFileError
+from planner.errors import InvalidInputError, ModelFileError
+from planner.options import (
+    parse_coordinate,
+    parse_count,
+    parse_inertia,
+    parse_mu,
+    parse_number,
+    parse_si,
+    show,
+)
 
 FACES_PLANAR = ("left", "right", "top", "bottom")
 FACES_SPATIAL = ("+x", "-x", "+y", "-y", "+z", "-z")
 CONTACT_RULES = ("sides-facing-origin", "fixed")
 ELBOWS = ("up", "down")
+ANGLE_MAX_DEG = 3600.0  # largest accepted angle in a spec (as on the command line) [deg]
+IK_SEEDS_MAX = 1000
 
 
 @dataclass(frozen=True)
@@ -175,7 +187,12 @@ class HandSpec:
 
 
 class _Reader:
-    """Typed access to a TOML table that reports the file and the dotted field name."""
+    """Typed access to a TOML table that reports the file and the dotted field name.
+
+    Numbers go through the parsers of :mod:`planner.options` (one set of parsers for the
+    CLI, the study files and the spec files); a file gives numbers as TOML numbers, never
+    as strings.
+    """
 
     def __init__(self, table: dict, where: str, file: str):
         self.table, self.where, self.file = table, where, file
@@ -195,42 +212,42 @@ class _Reader:
             return default
         return self.table[key]
 
-    def string(self, key: str, default: Any = ..., choices: tuple[str, ...] | None = None) -> str:
+    def string(self, key: str, default: Any = ..., choices: tuple[str, ...] | None = None,
+               empty: bool = False) -> str:
         v = self.get(key, default)
-        if not isinstance(v, str) or not v:
-            raise self.fail(key, f"must be a non-empty string, got {v!r}")
+        if not isinstance(v, str) or (not v and not empty):
+            raise self.fail(key, f"must be a {'' if empty else 'non-empty '}string, got "
+                            f"{show(v)}")
         if choices and v not in choices:
             raise self.fail(key, f"must be one of {', '.join(choices)}; got {v!r}")
         return v
 
-    def number(self, key: str, default: Any = ..., positive: bool = False,
-               nonneg: bool = False) -> float:
-        v = self.get(key, default)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise self.fail(key, f"must be a finite number, got {v!r}")
-        if positive and v <= 0:
-            raise self.fail(key, f"must be > 0, got {v!r}")
-        if nonneg and v < 0:
-            raise self.fail(key, f"must be >= 0, got {v!r}")
-        return float(v)
+    def parse(self, field: str, value, check: Callable[[str, Any], float]) -> float:
+        """``check(field, value)`` (a planner.options parser); its error names the file."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ModelFileError(f"{self.file}: {field} must be a number, got {show(value)}")
+        try:
+            return float(check(field, value))
+        except InvalidInputError as exc:
+            raise ModelFileError(f"{self.file}: {exc}") from None
+
+    def number(self, key: str, default: Any = ...,
+               check: Callable[[str, Any], float] | None = None) -> float:
+        """A number (default check: finite, |x| ≤ 10⁶)."""
+        return self.parse(self._name(key), self.get(key, default), check or parse_coordinate)
 
     def vector(self, key: str, length: int | None = None, default: Any = ...,
-               positive: bool = False, nonneg: bool = False, what: str = "") -> tuple[float, ...]:
+               check: Callable[[str, Any], float] | None = None,
+               what: str = "") -> tuple[float, ...]:
+        """A list of numbers, each through ``check`` (default: finite, |x| ≤ 10⁶)."""
         v = self.get(key, default)
         if not isinstance(v, (list, tuple)):
-            raise self.fail(key, f"must be a list of numbers, got {v!r}")
-        out = []
-        for i, x in enumerate(v):
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-                raise self.fail(key, f"[{i}] must be a finite number, got {x!r}")
-            if positive and x <= 0:
-                raise self.fail(key, f"[{i}] must be > 0, got {x!r}")
-            if nonneg and x < 0:
-                raise self.fail(key, f"[{i}] must be >= 0, got {x!r}")
-            out.append(float(x))
+            raise self.fail(key, f"must be a list of numbers, got {show(v)}")
+        out = tuple(self.parse(f"{self._name(key)}[{i}]", x, check or parse_coordinate)
+                    for i, x in enumerate(v))
         if length is not None and len(out) != length:
             raise self.fail(key, f"must have {length} entries{what}, got {len(out)}")
-        return tuple(out)
+        return out
 
     def check_unknown(self) -> None:
         unknown = sorted(set(self.table) - self.used)
@@ -239,6 +256,33 @@ class _Reader:
                 f"{self.file}: unknown field(s) {', '.join(self._name(k) for k in unknown)}; "
                 "check the spelling against the README's hand file format"
             )
+
+
+def _si(unit: str, zero: bool = False) -> Callable[[str, Any], float]:
+    """A check of a physical magnitude in [10⁻⁹, 10⁶] of its SI unit (``zero``: or 0)."""
+    return lambda field, v: parse_si(field, v, unit, zero=zero)
+
+
+def _inertia(zero: bool = False) -> Callable[[str, Any], float]:
+    """A check of a moment of inertia [kg·m²] (planner.options.parse_inertia)."""
+    return lambda field, v: parse_inertia(field, v, zero=zero)
+
+
+def _angle_deg(field: str, v) -> float:
+    return parse_number(field, v, lo=-ANGLE_MAX_DEG, hi=ANGLE_MAX_DEG, unit="deg")
+
+
+def _rad(field: str, v) -> float:
+    return parse_number(field, v, lo=-math.radians(ANGLE_MAX_DEG),
+                        hi=math.radians(ANGLE_MAX_DEG), unit="rad")
+
+
+def _direction(r: _Reader, key: str) -> tuple[float, float, float]:
+    """A non-zero 3-vector (a direction; its length does not matter)."""
+    v = r.vector(key, 3)
+    if np.linalg.norm(v) < 1e-9:
+        raise r.fail(key, f"must be a non-zero vector, got {list(v)}")
+    return v  # type: ignore[return-value]
 
 
 def _finger(table: Any, i: int, file: str, planar: bool) -> FingerSpec:
@@ -254,29 +298,28 @@ def _finger(table: Any, i: int, file: str, planar: bool) -> FingerSpec:
         raise r.fail("joints", f"lists a joint twice: {joints}")
     nj = len(joints)
     per = " (one per joint)"
+    if planar and nj != 2:
+        raise r.fail("joints", f"must name 2 joints for a planar finger, got {nj}")
+    if not planar and nj < 3:
+        raise r.fail("joints", f"a spatial finger needs at least 3 joints (c = 3), got {nj}")
     finger = FingerSpec(
         name=name,
         joints=tuple(joints),
         distal_link=r.string("distal_link"),
         pad_center=r.vector("pad_center", 3),  # type: ignore[arg-type]
-        pad_radius=r.number("pad_radius", nonneg=True),
-        torque_limits=r.vector("torque_limits", nj, positive=True, what=per),
-        gear_ratios=r.vector("gear_ratios", nj, default=[1.0] * nj, positive=True, what=per),
-        rotor_inertia=r.vector("rotor_inertia", nj, default=[0.0] * nj, nonneg=True, what=per),
+        pad_radius=r.number("pad_radius", check=_si("m", zero=True)),
+        torque_limits=r.vector("torque_limits", nj, check=_si("N·m"), what=per),
+        gear_ratios=r.vector("gear_ratios", nj, default=[1.0] * nj, check=_si(""), what=per),
+        rotor_inertia=r.vector("rotor_inertia", nj, default=[0.0] * nj,
+                               check=_inertia(zero=True), what=per),
         elbow=r.string("elbow", "up", choices=ELBOWS),
         contact_face=(r.string("contact_face", choices=FACES_PLANAR) if planar else
                       (r.string("contact_face", choices=FACES_SPATIAL)
                        if "contact_face" in table else None)),
-        contact_direction=(r.vector("contact_direction", 3)
+        contact_direction=(_direction(r, "contact_direction")
                            if not planar and "contact_direction" in table else None),
-        seed=r.vector("seed", nj, what=per) if "seed" in table else None,
+        seed=r.vector("seed", nj, check=_rad, what=per) if "seed" in table else None,
     )
-    if planar and nj != 2:
-        raise r.fail("joints", f"must name 2 joints for a planar finger, got {nj}")
-    if not planar and nj < 3:
-        raise r.fail("joints", f"a spatial finger needs at least 3 joints (c = 3), got {nj}")
-    if finger.contact_direction is not None and np.linalg.norm(finger.contact_direction) < 1e-9:
-        raise r.fail("contact_direction", "must be a non-zero vector")
     r.check_unknown()
     return finger
 
@@ -286,7 +329,7 @@ def _object(table: Any, file: str, planar: bool) -> ObjectSpec:
         raise ModelFileError(f"{file}: [object] table is required")
     r = _Reader(table, "object", file)
     shape = r.string("shape", choices=("box",) if planar else ("box", "sphere"))
-    size = r.vector("size", 2 if planar else (3 if shape == "box" else 1), positive=True,
+    size = r.vector("size", 2 if planar else (3 if shape == "box" else 1), check=_si("m"),
                     what=" (sphere: [radius])" if shape == "sphere" else "")
     w = r.get("acceleration_weight", "inertia")
     if isinstance(w, str):
@@ -294,14 +337,21 @@ def _object(table: Any, file: str, planar: bool) -> ObjectSpec:
             raise r.fail("acceleration_weight", f"must be 'inertia' or a list, got {w!r}")
         weight: str | tuple[float, ...] = w
     else:
-        weight = r.vector("acceleration_weight", 3 if planar else 6, positive=True)
+        weight = r.vector("acceleration_weight", 3 if planar else 6, check=_si(""))
+    inertia = (r.number("inertia", check=_inertia()) if planar else
+               r.vector("inertia", 3, check=_inertia(),
+                        what=" (principal moments Ixx Iyy Izz)"))
+    if isinstance(inertia, tuple):
+        a, b, c = sorted(inertia)
+        if a + b < c * (1 - 1e-9):
+            raise r.fail("inertia", f"{list(inertia)} is not the inertia of a body: every "
+                         "principal moment must be at most the sum of the other two")
     obj = ObjectSpec(
         shape=shape,
         size=size,
-        mass=r.number("mass", positive=True),
-        inertia=(r.number("inertia", positive=True) if planar else
-                 r.vector("inertia", 3, positive=True, what=" (principal moments Ixx Iyy Izz)")),
-        mu=r.number("mu", positive=True),
+        mass=r.number("mass", check=_si("kg")),
+        inertia=inertia,
+        mu=r.number("mu", check=parse_mu),
         contact_rule=r.string("contact_rule", "sides-facing-origin" if planar else "fixed",
                               choices=CONTACT_RULES),
         acceleration_weight=weight,
@@ -334,18 +384,28 @@ def load_spec(path: str | Path) -> HandSpec:
     parts_raw = r.get("parts", None)
     parts: list[URDFPart] = []
     if parts_raw is not None:
-        if not isinstance(parts_raw, list) or not parts_raw:
-            raise r.fail("parts", "must be a non-empty list of [[parts]] tables")
+        if "urdf" in data:
+            raise r.fail("urdf", "and [[parts]] exclude each other: give the URDF of each "
+                         "part in its [[parts]] table")
+        if not isinstance(parts_raw, list) or not parts_raw or \
+                not all(isinstance(t, dict) for t in parts_raw):
+            raise r.fail("parts", f"must be a non-empty list of [[parts]] tables, got "
+                         f"{show(parts_raw)}")
         for i, t in enumerate(parts_raw):
             pr = _Reader(t, f"parts[{i}]", file)
             ppath = resolve_urdf_reference(pr.string("urdf"), path.parent)
             if not ppath.is_file():
                 raise pr.fail("urdf", f"points to {ppath}, which does not exist")
-            parts.append(URDFPart(ppath, pr.string("prefix", ""),
+            parts.append(URDFPart(ppath, pr.string("prefix", "", empty=True),
                                   pr.vector("xyz", 3, default=[0.0, 0.0, 0.0]),  # type: ignore
                                   tuple(np.radians(pr.vector("rpy_deg", 3,  # type: ignore
-                                                             default=[0.0, 0.0, 0.0])))))
+                                                             default=[0.0, 0.0, 0.0],
+                                                             check=_angle_deg)))))
             pr.check_unknown()
+        prefixes = [p.prefix for p in parts]
+        if len(set(prefixes)) != len(prefixes):
+            raise r.fail("parts", f"prefixes must differ (they keep the link and joint names "
+                         f"of the parts apart), got {prefixes}")
         urdf = parts[0].path
     else:
         urdf = resolve_urdf_reference(r.string("urdf"), path.parent)
@@ -366,9 +426,16 @@ def load_spec(path: str | Path) -> HandSpec:
         raise r.fail("fingers", "share a joint; every joint belongs to exactly one finger")
     obj = _object(r.get("object"), file, planar)
     objects: dict[str, tuple[ObjectSpec, tuple]] = {}
-    for oname, table in (r.get("objects", {}) or {}).items():
+    objects_raw = r.get("objects", {})
+    if not isinstance(objects_raw, dict):
+        raise r.fail("objects", f"must be a table of [objects.NAME] tables, got "
+                     f"{show(objects_raw)}")
+    for oname, table in objects_raw.items():
         if not isinstance(table, dict):
             raise r.fail(f"objects.{oname}", "must be a table")
+        if oname == "default":
+            raise r.fail("objects.default", "is the name of the [object] table; choose "
+                         "another name")
         table = dict(table)
         contacts = table.pop("contacts", None)
         if not isinstance(contacts, list) or len(contacts) != len(fingers):
@@ -382,11 +449,11 @@ def load_spec(path: str | Path) -> HandSpec:
                     raise r.fail(f"objects.{oname}.contacts[{j}]", f"is not a face name: {c!r}")
                 cl.append(c)
             else:
-                v = np.asarray(c, dtype=float).reshape(-1)
-                if v.size != 3 or np.linalg.norm(v) < 1e-9:
-                    raise r.fail(f"objects.{oname}.contacts[{j}]",
-                                 "must be a non-zero 3-vector (sphere contact direction)")
-                cl.append(tuple(float(x) for x in v))
+                cr = _Reader({"contact": c}, f"objects.{oname}.contacts[{j}]", file)
+                if not isinstance(c, list) or len(c) != 3:
+                    raise r.fail(f"objects.{oname}.contacts[{j}]", f"must be a non-zero "
+                                 f"3-vector (sphere contact direction), got {show(c)}")
+                cl.append(tuple(_direction(cr, "contact")))
         objects[oname] = (o, tuple(cl))
     faces = [f.contact_face for f in fingers]
     if planar or obj.shape == "box":
@@ -397,18 +464,24 @@ def load_spec(path: str | Path) -> HandSpec:
     else:
         if any(f.contact_direction is None for f in fingers):
             raise r.fail("fingers", "every finger needs a contact_direction on a sphere")
-    up = r.vector("up", 3, default=[0.0, 1.0, 0.0] if planar else [0.0, 0.0, 1.0])
-    if np.linalg.norm(up) < 1e-12:
-        raise r.fail("up", "must be a non-zero vector")
+    r.get("up", None)
+    up = _direction(r, "up") if "up" in data else \
+        ((0.0, 1.0, 0.0) if planar else (0.0, 0.0, 1.0))
+    if planar and abs(up[2]) > 1e-9 * np.linalg.norm(up):
+        raise r.fail("up", f"must lie in the x-y plane of a planar hand (gravity acts in that "
+                     f"plane), got {list(up)}; e.g. up = [0, 1, 0]")
     dim = 2 if planar else 3
     origin = r.vector("reference_origin", dim, default=[0.0] * dim)
     default_pos = r.get("default_object_position", None)
     if default_pos is not None:
         default_pos = r.vector("default_object_position", dim)
     base_xyz = r.vector("base_xyz", 3, default=[0.0, 0.0, 0.0])
-    base_rpy = tuple(np.radians(r.vector("base_rpy_deg", 3, default=[0.0, 0.0, 0.0])))
-    obj_rpy = tuple(np.radians(r.vector("default_object_rpy_deg", 3, default=[0.0, 0.0, 0.0])))
-    ik_seeds = int(r.number("ik_seeds", 12, positive=True))
+    base_rpy = tuple(np.radians(r.vector("base_rpy_deg", 3, default=[0.0, 0.0, 0.0],
+                                         check=_angle_deg)))
+    obj_rpy = tuple(np.radians(r.vector("default_object_rpy_deg", 3, default=[0.0, 0.0, 0.0],
+                                        check=_angle_deg)))
+    ik_seeds = int(r.number("ik_seeds", 12, check=lambda f, v: parse_count(
+        f, v, lo=1, hi=IK_SEEDS_MAX)))
     spec = HandSpec(
         name=r.string("name", path.stem),
         path=path,
@@ -419,7 +492,7 @@ def load_spec(path: str | Path) -> HandSpec:
         up=tuple(np.asarray(up) / np.linalg.norm(up)),  # type: ignore[arg-type]
         reference_origin=origin,
         default_object_position=default_pos,
-        description=r.string("description", " ").strip(),
+        description=r.string("description", "", empty=True).strip(),
         parts=tuple(parts),
         base_xyz=base_xyz,  # type: ignore[arg-type]
         base_rpy=base_rpy,  # type: ignore[arg-type]

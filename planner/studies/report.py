@@ -1,0 +1,128 @@
+"""Summary of a study table: report.md, summary.csv and the w̄_G-vs-μ figure.
+
+One row per (hand, object, μ, gravity, objective, friction safety): the share of feasible
+and of omnidirectional points with each method, the mean w̄_G (infeasible and unreachable
+points count as 0 — their measures are null in the table, never numbers) and the gain of
+the full search over the basis search point by point.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from planner.errors import PlannerError
+
+KEYS = ("hand", "object", "mu", "gravity", "objective", "friction_safety")
+
+
+def _floats(values) -> np.ndarray:
+    return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
+
+
+def summarize(table) -> list[dict]:
+    """One summary per group of :data:`KEYS` (sorted), from a study table."""
+    col = {c: table.column(c).to_pylist() for c in
+           (*KEYS, "method", "feasible", "w_bar", "eta")}
+    feasible = np.array([bool(v) for v in col["feasible"]])
+    w_bar, eta = _floats(col["w_bar"]), _floats(col["eta"])
+    groups: dict[tuple, dict[str, list[int]]] = {}
+    for i in range(table.num_rows):
+        k = tuple(col[c][i] for c in KEYS)
+        groups.setdefault(k, {"basis": [], "full": []})[col["method"][i]].append(i)
+
+    def stats(idx: np.ndarray):
+        if len(idx) == 0:
+            return 0, float("nan"), float("nan"), float("nan"), np.zeros(0)
+        feas = feasible[idx]
+        omni = feas & np.where(np.isnan(eta[idx]), False, eta[idx] < 1)
+        wb = np.where(feas & ~np.isnan(w_bar[idx]), w_bar[idx], 0.0)
+        return len(idx), float(feas.mean()), float(omni.mean()), float(wb.mean()), wb
+
+    out = []
+    for k, g in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        nb, fb, ob, mb, vb = stats(np.array(g["basis"], int))
+        nf, ff, of, mf, vf = stats(np.array(g["full"], int))
+        share = med = mx = float("nan")
+        if nb and nf and nb == nf and (vb > 0).any():
+            gain = vf[vb > 0] / vb[vb > 0] - 1
+            share, med, mx = float(np.mean(gain > 0.01)), float(np.median(gain)), \
+                float(np.max(gain))
+        out.append(dict(zip(KEYS, k, strict=True)) | {
+            "points": max(nb, nf), "feasible_basis": fb, "feasible_full": ff,
+            "omni_basis": ob, "omni_full": of, "mean_wbar_basis": mb, "mean_wbar_full": mf,
+            "share_gain_gt_1pct": share, "median_gain": med, "max_gain": mx})
+    return out
+
+
+def _pct(x: float, digits: int = 0) -> str:
+    return "n/a" if np.isnan(x) else f"{100 * x:.{digits}f} %"
+
+
+def _num(x: float) -> str:
+    return "n/a" if np.isnan(x) else f"{x:.3f}"
+
+
+def write_report(out: Path, table, info: dict) -> Path:
+    """report.md, summary.csv and wbar_vs_mu.png in ``out``; returns report.md's path."""
+    rows = summarize(table)
+    name = info["name"]
+    lines = [f"# Study report: {name}", "",
+             f"{table.num_rows} rows; statuses: " +
+             ", ".join(f"{k} {v}" for k, v in sorted(info["statuses"].items()))]
+    if not info["complete"]:
+        lines.append(f"PARTIAL: {info['chunks_done']} of {info['chunks']} chunks "
+                     f"({info['rows']} of {info['rows_expected']} rows)"
+                     + (f"; {len(info['damaged'])} damaged or foreign chunk files are left out"
+                        if info["damaged"] else "") + " — run the study again to finish it.")
+    lines += ["", "Shares are of all workspace points (unreachable points count as infeasible); "
+              "mean w̄_G counts infeasible points as 0; gains compare the two methods point by "
+              "point where the basis search has w̄_G > 0.", "",
+              "| hand | object | μ | gravity | objective | safety | points | feasible "
+              "basis/full | omnidirectional basis/full | mean w̄_G basis → full | gain > 1 % "
+              "| median gain | largest gain |", "|" + "---|" * 13]
+    csv = ["hand,object,mu,gravity,objective,friction_safety,points,feasible_basis,"
+           "feasible_full,omni_basis,omni_full,mean_wbar_basis,mean_wbar_full,"
+           "share_gain_gt_1pct,median_gain,max_gain"]
+    series: dict[tuple, list] = {}
+    for r in rows:
+        lines.append(
+            f"| {r['hand']} | {r['object']} | {r['mu']:g} | {r['gravity']} | {r['objective']} "
+            f"| {r['friction_safety']:g} | {r['points']} | {_pct(r['feasible_basis'])} / "
+            f"{_pct(r['feasible_full'])} | {_pct(r['omni_basis'])} / {_pct(r['omni_full'])} | "
+            f"{_num(r['mean_wbar_basis'])} → {_num(r['mean_wbar_full'])} | "
+            f"{_pct(r['share_gain_gt_1pct'])} | {_pct(r['median_gain'], 1)} | "
+            f"{_pct(r['max_gain'], 1)} |")
+        csv.append(",".join("" if isinstance(v, float) and np.isnan(v) else str(v)
+                            for v in r.values()))
+        series.setdefault((r["hand"], r["object"], r["gravity"], r["objective"],
+                           r["friction_safety"]), []).append(
+            (r["mu"], r["mean_wbar_basis"], r["mean_wbar_full"]))
+    (out / "summary.csv").write_text("\n".join(csv) + "\n")
+    try:
+        from planner.maps.plots import _plt
+
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
+        for j, (key, pts) in enumerate(sorted(series.items(), key=lambda kv: str(kv[0]))):
+            pts = sorted(pts)
+            mu = [p[0] for p in pts]
+            color = f"C{j % 10}"
+            ax.plot(mu, [p[1] for p in pts], "--o", color=color, ms=4,
+                    label=f"{key[0]}, {key[2]}: basis")
+            ax.plot(mu, [p[2] for p in pts], "-s", color=color, ms=4,
+                    label=f"{key[0]}, {key[2]}: full")
+        ax.set_xlabel(r"friction coefficient $\mu$ [-]")
+        ax.set_ylabel(r"mean $\bar w_G$ over the workspace (0 where infeasible)")
+        ax.set_title(f"{name}: basis vs full search", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.savefig(out / "wbar_vs_mu.png", dpi=200)
+        plt.close(fig)
+        lines += ["", "![mean w̄_G vs μ](wbar_vs_mu.png)"]
+    except PlannerError:
+        lines += ["", "(install matplotlib for the plot)"]
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
