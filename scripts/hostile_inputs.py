@@ -770,7 +770,7 @@ def _(tmp):
     if not killed:
         return WRONG, "no worker to kill"
     if rc != 0:
-        p = cli(tmp, "study", "run", spec, "--out", out, "--workers", "1", "--quiet")
+        cli(tmp, "study", "run", spec, "--out", out, "--workers", "1", "--quiet")
     ok = same(table(out), reference(spec, tmp, "full8"))
     return (CORRECT, "identical") if ok else (WRONG, "table differs from an uninterrupted run")
 

@@ -449,11 +449,12 @@ def load_spec(path: str | Path) -> HandSpec:
                     raise r.fail(f"objects.{oname}.contacts[{j}]", f"is not a face name: {c!r}")
                 cl.append(c)
             else:
-                cr = _Reader({"contact": c}, f"objects.{oname}.contacts[{j}]", file)
+                key = f"contacts[{j}]"
+                cr = _Reader({key: c}, f"objects.{oname}", file)
                 if not isinstance(c, list) or len(c) != 3:
-                    raise r.fail(f"objects.{oname}.contacts[{j}]", f"must be a non-zero "
-                                 f"3-vector (sphere contact direction), got {show(c)}")
-                cl.append(tuple(_direction(cr, "contact")))
+                    raise cr.fail(key, f"must be a non-zero 3-vector (sphere contact "
+                                  f"direction), got {show(c)}")
+                cl.append(tuple(_direction(cr, key)))
         objects[oname] = (o, tuple(cl))
     faces = [f.contact_face for f in fingers]
     if planar or obj.shape == "box":

@@ -120,13 +120,13 @@ def _check_variant(spec: StudySpec, base, variant: tuple) -> tuple[float, float]
             try:
                 parse_inertia(f"the object inertia[{i}] scaled with the mass", inertia * scale)
             except InvalidInputError as exc:
-                raise _fail(spec, "grid.object_mass", exc) from None
+                raise _fail(spec, "grid.object_mass", str(exc)) from None
     for f in base.spec.fingers:
         for t in f.torque_limits:
             try:
                 parse_si(f"finger {f.name!r} torque limit × torque_scale", t * tscale, "N·m")
             except InvalidInputError as exc:
-                raise _fail(spec, "grid.torque_scale", exc) from None
+                raise _fail(spec, "grid.torque_scale", str(exc)) from None
     return (o.mu if mu is None else float(mu)), (o.mass if mass is None else float(mass))
 
 

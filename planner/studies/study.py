@@ -189,4 +189,6 @@ def report(out: str | Path) -> Path:
     wbar_vs_mu.png in ``out``; a partial study says so in its first lines."""
     out = Path(out)
     m, found = _tables(out)
-    return write_report(out, _concat(out, found), _info(out, m, found))
+    table = _concat(out, found)
+    writable_folder(out, "study report folder")  # before the figures are drawn
+    return write_report(out, table, _info(out, m, found))
