@@ -200,9 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
     backend.add_argument("--dask-local", type=_positive_int, default=None, metavar="N",
                          help="start a Dask LocalCluster with N worker processes")
     sr.add_argument("--quiet", action="store_true")
-    sr.add_argument("--wait", type=_nonneg, nargs="?", const=math.inf, default=None,
-                    metavar="SECONDS", help="when another run holds the folder: wait until "
-                    "it is free (at most SECONDS) instead of refusing")
+    sr.add_argument("--wait", action="store_true",
+                    help="when another run holds the folder, wait until it is free instead "
+                         "of refusing")
     for name, text in (("status", "progress and health of a study folder (exit status 0 "
                                   "when complete, 1 when incomplete or damaged)"),
                        ("report", "summary table and plots of a study folder")):
@@ -357,11 +357,10 @@ def _cmd_study(args) -> int:
     from planner.studies import study
 
     if args.study_command == "run":
-        wait = False if args.wait is None else (True if math.isinf(args.wait) else args.wait)
         try:
             res = study.run(args.spec, args.out, workers=args.workers,
                             scheduler=args.scheduler, dask_local=args.dask_local,
-                            quiet=args.quiet, wait=wait)
+                            quiet=args.quiet, wait=args.wait)
         except KeyboardInterrupt:
             try:
                 info = study.status(args.out)

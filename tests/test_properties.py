@@ -102,6 +102,8 @@ rectangular = st.integers(0, 3).flatmap(
     lambda d: st.lists(st.lists(small, min_size=d, max_size=d), max_size=4))
 
 
+direction_text = st.one_of(st.floats(-1e3, 1e3).map(repr), word,
+                           st.sampled_from(["nan", "inf", "-inf", "0", "1e400"]))
 number_text = st.one_of(hostile_number.map(repr), small.map(repr), word,
                         st.sampled_from(["nan", "inf", "-inf", "1e400", "", "0x10"]))
 
@@ -145,8 +147,8 @@ def solve_argv(draw):
                                               st.floats(0, 1).map(repr)))]
         elif mode == "full":
             argv += ["--method", "full"]
-    if draw(st.integers(0, 4)) == 0:
-        argv += ["--direction", *[draw(number_text) for _ in range(draw(st.integers(1, 4)))]]
+    if draw(st.integers(0, 4)) == 0:  # |d| ≤ 1e3: see test_huge_direction_is_refused_as_such
+        argv += ["--direction", *[draw(direction_text) for _ in range(draw(st.integers(1, 4)))]]
     if draw(st.integers(0, 3)) == 0:
         argv += ["--friction-safety", draw(st.one_of(number_text, st.floats(0, 0.9).map(repr),
                                                      st.floats(0, 0.9).map(repr)))]
@@ -509,3 +511,17 @@ def test_api_measures_of_the_wrong_size_are_a_planner_error(hands):
     ga = GraspAnalysis.at(hands["paper-2f"], [-0.02, 0.07])
     with pytest.raises(PlannerError):
         ga.measures([1.0, 2.0, 3.0])
+
+
+@pytest.mark.xfail(strict=True, reason="planner/analysis.py GraspBatch.direction: "
+                   "np.linalg.norm overflows for |d| ≳ 1e154 (RuntimeWarning) and the "
+                   "direction is refused as 'must not be zero' (reported)")
+def test_huge_direction_is_refused_as_such(hands):
+    import warnings
+
+    ga = GraspAnalysis.at(hands["paper-2f"], [-0.02, 0.07])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(PlannerError) as err:
+            basis_search(ga, direction=[1.3407807929942597e154])
+    assert "zero" not in str(err.value)

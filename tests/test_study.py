@@ -195,6 +195,23 @@ def test_process_pool_and_dask_give_identical_tables(spec_file, serial, tmp_path
     assert_equal_tables(table(tmp_path / "dask"), table(serial))
 
 
+def test_a_running_dask_scheduler_gives_the_same_table(tmp_path):
+    """--scheduler: connect to a scheduler (here a LocalCluster's) and compute there."""
+    import logging
+
+    from distributed import LocalCluster
+
+    spec = tmp_path / "low.toml"
+    spec.write_text(LOW_MU)
+    study.run(spec, tmp_path / "ref", workers=1, quiet=True)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                      dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
+        res = study.run(spec, tmp_path / "out", scheduler=cluster.scheduler_address,
+                        quiet=True)
+    assert res["computed"] == 3
+    assert_equal_tables(table(tmp_path / "out"), table(tmp_path / "ref"))
+
+
 def test_cli_status_and_report(serial, capsys):
     assert main(["study", "status", str(serial)]) == 0  # complete
     text = capsys.readouterr().out

@@ -124,41 +124,83 @@ def _wait_for_holder(out: Path, proc, timeout=60.0) -> dict:
     raise AssertionError("the first run never held the folder")
 
 
-def test_a_second_run_is_refused_naming_the_holder_or_waits(slow, tmp_path):
+HOLD = """
+import sys, time
+from pathlib import Path
+from planner.studies.folder import FolderLock
+with FolderLock(Path(sys.argv[1])):
+    print("held", flush=True)
+    time.sleep(float(sys.argv[2]))
+"""
+
+
+def hold(out: Path, seconds: float):
+    """A process that holds the folder's lock for ``seconds`` (as a run would)."""
+    out.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.Popen([sys.executable, "-c", HOLD, str(out), str(seconds)], cwd=ROOT,
+                            stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "held"
+    return proc
+
+
+def test_a_second_run_is_refused_naming_the_holder(tiny, tmp_path, capsys):
+    spec, ref = tiny
+    out = tmp_path / "out"
+    holder = hold(out, 60)
+    try:
+        with pytest.raises(StudyFolderError, match=f"in use by another study run \\(pid "
+                           f"{holder.pid} on host {fs.this_host()}, since .*; wait for it to "
+                           "finish \\(or pass --wait\\)"):
+            study.run(spec, out, workers=1, quiet=True)
+        assert main(["study", "run", str(spec), "--out", str(out), "--quiet"]) == 2
+        assert "in use by another study run" in capsys.readouterr().err
+        assert fs.holder(out)["pid"] == holder.pid
+    finally:
+        holder.kill()
+        holder.wait()
+    assert fs.holder(out) is None  # killed: the record is stale, the kernel freed the lock
+    study.run(spec, out, workers=1, quiet=True)
+    assert table(out) == ref
+
+
+def test_wait_until_the_folder_is_free(tiny, tmp_path):
+    spec, ref = tiny
+    out = tmp_path / "out"
+    holder = hold(out, 1.5)
+    t0 = time.time()
+    study.run(spec, out, workers=1, quiet=True, wait=True)
+    assert time.time() - t0 > 0.8 and holder.wait(timeout=30) == 0
+    assert table(out) == ref
+
+
+def test_wait_with_a_limit_refuses_after_it(tiny, tmp_path):
+    out = tmp_path / "out"
+    holder = hold(out, 60)
+    try:
+        t0 = time.time()
+        with pytest.raises(StudyFolderError, match="after waiting 0.3 s"):
+            study.run(tiny[0], out, workers=1, quiet=True, wait=0.3)
+        assert 0.25 < time.time() - t0 < 10
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+def test_a_run_of_the_same_study_waits_for_a_live_run(slow, tmp_path):
+    """A real run holds the folder; a second one with --wait finishes after it with
+    nothing left to do, and the table is the uninterrupted one."""
     spec, ref = slow
     out = tmp_path / "out"
     proc = spawn("study", "run", spec, "--out", out, "--workers", "1", "--quiet",
                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        who = _wait_for_holder(out, proc)
-        assert who["pid"] == proc.pid
-        with pytest.raises(StudyFolderError, match=f"in use by another study run \\(pid "
-                           f"{proc.pid} on host"):
-            study.run(spec, out, workers=1, quiet=True)
-        assert study.status(out)["running"]["pid"] == proc.pid
-        # waiting: returns once the first run is done, with nothing left to compute
+        _wait_for_holder(out, proc)
         res = study.run(spec, out, workers=1, quiet=True, wait=True)
     finally:
         proc.wait(timeout=120)
     assert proc.returncode == 0, proc.stderr.read()
     assert res["computed"] == 0 and res["skipped"] == 12
-    assert table(out) == ref
-    assert study.status(out)["running"] is None
-
-
-def test_wait_with_a_limit_refuses_after_it(slow, tmp_path):
-    spec, _ = slow
-    out = tmp_path / "out"
-    proc = spawn("study", "run", spec, "--out", out, "--workers", "1", "--quiet",
-                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        _wait_for_holder(out, proc)
-        t0 = time.time()
-        with pytest.raises(StudyFolderError, match="after waiting 0.3 s"):
-            study.run(spec, out, workers=1, quiet=True, wait=0.3)
-        assert 0.25 < time.time() - t0 < 10
-    finally:
-        proc.wait(timeout=120)
+    assert table(out) == ref and study.status(out)["running"] is None
 
 
 def test_two_runs_of_different_studies_into_one_new_folder(tiny, tmp_path):

@@ -111,7 +111,11 @@ class FolderLock:
         import fcntl
 
         path = self.out / LOCK
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise StudyFolderError(f"{path}: cannot open the lock file ({exc.strerror or exc});"
+                                   " choose a writable --out") from None
         limit = (float("inf") if self.wait is True else
                  0.0 if self.wait is False or self.wait is None else float(self.wait))
         t0 = time.monotonic()
@@ -119,7 +123,13 @@ class FolderLock:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 break
-            except BlockingIOError:
+            except OSError as exc:
+                if not isinstance(exc, BlockingIOError):
+                    os.close(fd)
+                    raise StudyFolderError(
+                        f"{path}: the folder cannot be locked ({exc.strerror or exc}); a "
+                        "study needs a file system with file locks (flock): choose another "
+                        "--out") from None
                 if time.monotonic() - t0 >= limit:
                     who = holder(self.out) or {}
                     os.close(fd)
