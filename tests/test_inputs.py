@@ -325,3 +325,25 @@ def test_planar_gravity_follows_up_in_the_plane(tmp_path):
                                                              "up = [1.0, 0.0, 0.0]")))
     ga = GraspAnalysis.at(hand, (-0.02, 0.07), gravity="down")
     assert ga.matrices.a_g.tolist() == [-9.81, 0.0, 0.0]
+
+
+def test_reproduce_into_a_read_only_folder_is_refused_before_computing(tmp_path):
+    import os
+    import time
+
+    prefix: tuple[str, ...] = ()
+    if os.geteuid() == 0:  # root ignores permission bits: drop CAP_DAC_OVERRIDE
+        if not shutil.which("setpriv"):
+            pytest.skip("root and no setpriv")
+        prefix = ("setpriv", "--bounding-set=-dac_override,-dac_read_search", "--")
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    t0 = time.time()
+    proc = subprocess.run([*prefix, sys.executable, "-m", "planner.cli", "reproduce", "--quick",
+                           "--quiet", "--out", str(ro / "r")], capture_output=True, text=True,
+                          timeout=300)
+    ro.chmod(0o755)
+    assert proc.returncode == 2 and "cannot write there" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert time.time() - t0 < 30  # refused before the computation, not after it
