@@ -33,7 +33,7 @@ from planner.dynamics.reduction import Reduction, evaluate, reduce, singularitie
 from planner.errors import InvalidInputError, PlannerError
 from planner.model.grasp import GraspState, grasp_state
 from planner.model.hand import Hand
-from planner.options import FrictionCheck, parse_choice, parse_gravity, parse_vector
+from planner.options import FrictionCheck, parse_choice, parse_gravity, parse_vector, show
 
 
 def gravity_vector(hand: Hand, gravity) -> np.ndarray:
@@ -94,11 +94,12 @@ class GraspBatch:
         if d is None:
             return self.default_direction()
         v = parse_vector("internal-force direction", d, self.k)
-        norm = np.linalg.norm(v)
-        if norm == 0.0 or not np.isfinite(norm):
+        top = float(np.abs(v).max())
+        if top == 0.0:
             raise InvalidInputError(f"internal-force direction must not be zero, got "
                                     f"{v.tolist()}; give {self.k} numbers, not all zero")
-        return v / norm
+        v = v / top  # scaled first: |d| up to the float range has a norm
+        return v / np.linalg.norm(v)
 
     @cached_property
     def projections(self) -> tuple[np.ndarray, np.ndarray]:
@@ -125,19 +126,33 @@ class GraspBatch:
         return 1.0 / np.linalg.norm(np.einsum("nqk,nk->nq", self.Gamma_F_pinv, d), axis=1)
 
     # ------------------------------------------------------------------ measures, friction
+    def forces(self, f_I) -> np.ndarray:
+        """Internal forces given by a user → (N, k) [N]: one k-vector for every
+        configuration, or one per configuration; anything else is an InvalidInputError."""
+        if isinstance(f_I, np.ndarray) and f_I.dtype.kind == "f" and \
+                f_I.shape in ((len(self), self.k), (self.k,)) and np.all(np.isfinite(f_I)):
+            return np.broadcast_to(f_I, (len(self), self.k))  # the searches' own arrays
+        a = np.asarray(f_I, dtype=object) if not isinstance(f_I, np.ndarray) else f_I
+        if a.ndim == 2 and a.shape[0] == len(self) and len(self) > 1:
+            return np.stack([parse_vector(f"f_I[{j}]", row, self.k, "N")
+                             for j, row in enumerate(a)])
+        v = parse_vector("f_I", list(a.reshape(-1)) if a.ndim == 2 and a.shape[0] == 1 else f_I,
+                         self.k, "N")
+        return np.broadcast_to(v, (len(self), self.k))
+
     def measures(self, f_I) -> Measures:
         """(37)–(55) at the torque-realized internal forces f_I (N, k) [N]."""
-        return measures_batch(self.reduction, np.asarray(f_I, dtype=float).reshape(-1, self.k))
+        return measures_batch(self.reduction, self.forces(f_I))
 
     def norm2(self, f_I) -> np.ndarray:
         """‖Γ_F⁺ f_I‖² (N,) of (45) through the SVD projector."""
-        f_I = np.asarray(f_I, dtype=float).reshape(-1, self.k)
+        f_I = self.forces(f_I)
         Pf = np.einsum("nqk,nk->nq", self.projections[0], f_I)
         return np.einsum("nq,nq->n", Pf, Pf)
 
     def ellipsoids(self, f_I) -> friction.ForceEllipsoids:
         """Fingertip-force ellipsoids (44) at f_I (N, k) [N] (s = 0 outside (45))."""
-        f_I = np.asarray(f_I, dtype=float).reshape(-1, self.k)
+        f_I = self.forces(f_I)
         P, Nm = self.projections
         s = np.sqrt(np.clip(1.0 - self.norm2(f_I), 0, None))
         r = self.reduction
@@ -153,7 +168,7 @@ class GraspBatch:
         realizable: every margin is −∞.
         """
         check = parse_choice("friction check", check, FrictionCheck)  # type: ignore[assignment]
-        f_I = np.asarray(f_I, dtype=float).reshape(-1, self.k)
+        f_I = self.forces(f_I)
         mu = self.matrices.mu if mu is None else mu
         mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(self),))[:, None]
         ell = self.ellipsoids(f_I)
@@ -237,18 +252,18 @@ class GraspAnalysis:
 
     def measures(self, f_I) -> Measures:
         """w_G, η, ξ, w̄_G, Γ_G, b, ... at the torque-realized internal force f_I [N]."""
-        return self.batch.measures(np.asarray(f_I, dtype=float).reshape(1, self.k)).at(0)
+        return self.batch.measures(f_I).at(0)
 
     def ellipsoids(self, f_I) -> friction.ForceEllipsoids:
         """Fingertip-force ellipsoids (44) at f_I [N]: centres (n, c), grams (n, c, c)."""
-        ell = self.batch.ellipsoids(np.asarray(f_I, dtype=float).reshape(1, self.k))
+        ell = self.batch.ellipsoids(f_I)
         return friction.ForceEllipsoids(ell.centres[0], ell.grams[0])
 
     def friction_margins(self, f_I, check: FrictionCheck = "exact", n_points: int = 360,
                          mu: float | None = None) -> np.ndarray:
         """Signed friction margin per contact [N] at f_I; all ≥ 0 ⇔ feasible (see
         :meth:`GraspBatch.friction_margins`)."""
-        return self.batch.friction_margins(np.asarray(f_I, dtype=float).reshape(1, self.k),
+        return self.batch.friction_margins(f_I,
                                            mu=mu, check=check, n_points=n_points)[0]
 
 
@@ -288,8 +303,17 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
 
     t0 = time.perf_counter()
     dim = 2 if hand.spec.planar else 3
-    pos = np.asarray(positions, dtype=float) if not isinstance(positions, np.ndarray) \
-        else positions
+    what = f"{'X Y' if dim == 2 else 'X Y Z'} points for hand {hand.name!r}"
+    if isinstance(positions, np.ndarray) and positions.dtype.kind in "fi":
+        pos = positions.astype(float, copy=False)
+    elif isinstance(positions, (list, tuple)) and all(
+            isinstance(p, (list, tuple, np.ndarray)) for p in positions):
+        pos = np.array([parse_vector(f"positions[{i}]", p, dim, "m")
+                        for i, p in enumerate(positions)]).reshape(-1, dim)
+    else:
+        raise InvalidInputError(f"positions must be a list of {what}, got {show(positions)}")
+    if not np.all(np.isfinite(pos)):
+        raise InvalidInputError(f"positions must be finite numbers [m], got {show(positions)}")
     if pos.ndim != 2 or pos.shape[1] != dim:
         raise InvalidInputError(
             f"positions must be a list of {'X Y' if dim == 2 else 'X Y Z'} points for hand "

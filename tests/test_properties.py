@@ -492,10 +492,6 @@ def test_the_checks_can_fail():
         check_result_dict(d | {"feasible": True})
 
 
-@pytest.mark.xfail(strict=True, raises=(ValueError, TypeError),
-                   reason="planner/analysis.py analyze(): np.asarray(positions, dtype=float) "
-                   "raises before the shape check for ragged lists, dicts and strings "
-                   "(outside this file's owner; reported)")
 @pytest.mark.parametrize("positions", [[[-0.02, 0.07], [0.0]], {}, "", "abc"])
 def test_api_odd_positions_are_a_planner_error(hands, positions):
     from planner.maps.poses import solve_poses
@@ -504,24 +500,18 @@ def test_api_odd_positions_are_a_planner_error(hands, positions):
         solve_poses(hands["paper-2f"], positions)
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason="planner/analysis.py "
-                   "GraspAnalysis.measures / GraspBatch.measures: reshape of an f_I of the "
-                   "wrong size raises ValueError (reported)")
 def test_api_measures_of_the_wrong_size_are_a_planner_error(hands):
     ga = GraspAnalysis.at(hands["paper-2f"], [-0.02, 0.07])
     with pytest.raises(PlannerError):
         ga.measures([1.0, 2.0, 3.0])
 
 
-@pytest.mark.xfail(strict=True, reason="planner/analysis.py GraspBatch.direction: "
-                   "np.linalg.norm overflows for |d| ≳ 1e154 (RuntimeWarning) and the "
-                   "direction is refused as 'must not be zero' (reported)")
-def test_huge_direction_is_refused_as_such(hands):
+def test_huge_direction_is_the_same_direction(hands):
+    """A direction's scale does not matter, up to the float range (no overflow)."""
     import warnings
 
     ga = GraspAnalysis.at(hands["paper-2f"], [-0.02, 0.07])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(PlannerError) as err:
-            basis_search(ga, direction=[1.3407807929942597e154])
-    assert "zero" not in str(err.value)
+        big = basis_search(ga, direction=[1.3407807929942597e154])
+    assert big.f_hat == basis_search(ga, direction=[1.0]).f_hat

@@ -166,8 +166,10 @@ def run_map(hand: Hand, grid: PoseGrid, gravity="none", methods=("full",),
             "reachable": sum(r["status"] != "error" for r in rs),
             "feasible": len(feas),
             "omnidirectional": sum(bool(r["omnidirectional"]) for r in feas),
-            "omnidirectional_share": (sum(bool(r["omnidirectional"]) for r in feas) / len(rs)
-                                      if rs else None),
+            # share of the reachable poses (null when none is reachable)
+            "omnidirectional_share": (
+                sum(bool(r["omnidirectional"]) for r in feas) / n_reach
+                if (n_reach := sum(r["status"] != "error" for r in rs)) else None),
             "w_bar_max": max((r["w_bar"] for r in feas), default=None),
             "w_G_max": max((r["w_G"] for r in feas), default=None),
             "statuses": {s: sum(r["status"] == s for r in rs)

@@ -159,7 +159,8 @@ def basis_points(data: ProblemData, directions=None, check: FrictionCheck = "exa
     F = origin + np.nan_to_num(f_hat)[:, None] * step
     bad = np.flatnonzero(np.isnan(f_hat))
     if len(bad):  # the diagnostic point: the largest smallest margin on the line
-        grid = np.linspace(0.0, 1.0, N_DIAGNOSTIC)
+        # t = 1 is the shell of (45), outside the realizable set by its ε: stop short
+        grid = np.linspace(0.0, 1.0 - 1e-9, N_DIAGNOSTIC)
         sub = [x[bad] for x in diag_faces]
         ln = Lines(*sub, data.values["R"][bad], origin[bad, None], step[bad, None])
         m = ln.margin(np.broadcast_to(grid, (len(bad), 1, N_DIAGNOSTIC)))[:, 0]
