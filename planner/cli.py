@@ -1,4 +1,4 @@
-"""Command line: ``dmgrasp solve | compare | map | reproduce | study | models``.
+"""Command line: ``dmgrasp solve | compare | map | reproduce | study | trajectory | models``.
 
 Every error the user can fix (bad spec, bad number, unreachable pose, singular grasp,
 unwritable folder) ends with one line on stderr naming the field, the value and the fix,
@@ -206,6 +206,37 @@ def build_parser() -> argparse.ArgumentParser:
         x = ss.add_parser(name, help=text)
         x.add_argument("dir")
 
+    tr = sub.add_parser("trajectory", help="torques, torque rates and friction along an "
+                                           "object trajectory; time scaling; global index")
+    tr.add_argument("--hand", default="paper-2f")
+    tr.add_argument("--object", default=None, metavar="NAME")
+    tr.add_argument("--waypoints", required=True, metavar="FILE",
+                    help="CSV: t,x,y[,angle_deg] (planar) or t,x,y,z[,roll_deg,pitch_deg,"
+                         "yaw_deg] (spatial); s, m, deg")
+    tr.add_argument("--duration", type=_arg(lambda t: parse_number(
+        "--duration", t, lo=0.0, lo_open=True, unit="s")), default=None, metavar="T",
+        help="rescale the waypoint times onto [0, T] [s]")
+    tr.add_argument("--gravity", default="none")
+    tr.add_argument("--instants", type=_int_in(3, 100000), default=200, metavar="N",
+                    help="sampled instants (default 200)")
+    tr.add_argument("--degree", type=int, choices=[5, 7], default=5,
+                    help="time law: quintic (5, default) or septic (7) spline")
+    tr.add_argument("--torque-rate-limit", nargs="+", type=_arg(lambda t: parse_number(
+        "--torque-rate-limit", t, lo=0.0, lo_open=True, unit="N·m/s")), default=None,
+        metavar="R", help="torque-rate limits [N·m/s]: one for all joints or one per joint")
+    tr.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC")
+    tr.add_argument("--toppra-grid", type=_int_in(3, 2000), default=40, metavar="M",
+                    help="grid points of the time-optimal parameterization (default 40)")
+    tr.add_argument("--no-toppra", action="store_true", help="skip the toppra profile")
+    tr.add_argument("--no-global-index", action="store_true",
+                    help="skip the visit-weighted global index (full searches)")
+    tr.add_argument("--cell", type=_arg(lambda t: parse_number(
+        "--cell", t, lo=0.0, lo_open=True, unit="m")), default=0.005, metavar="M",
+        help="cell edge of the global index [m] (default 0.005)")
+    tr.add_argument("--out", required=True, help="output folder")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.add_argument("--json", action="store_true", help="print the summary as JSON")
+
     sub.add_parser("models", help="list the bundled hand models")
     return p
 
@@ -400,8 +431,36 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
+def _cmd_trajectory(args) -> int:
+    from planner.model.hand import load_hand
+    from planner.trajectory.run import run_trajectory
+
+    hand = load_hand(args.hand, args.object)
+    rl = args.torque_rate_limit
+    s = run_trajectory(hand, args.waypoints, args.out, duration=args.duration,
+                       gravity=args.gravity, n_instants=args.instants, degree=args.degree,
+                       torque_rate_limits=None if rl is None else (rl[0] if len(rl) == 1
+                                                                    else rl),
+                       friction_safety=args.friction_safety, toppra=not args.no_toppra,
+                       toppra_grid=args.toppra_grid, global_index=not args.no_global_index,
+                       cell=args.cell, quiet=args.quiet or args.json)
+    if args.json:
+        print(json.dumps(s))
+        return 0
+    b = s["binding"]
+    print(f"{hand.name}: {s['instants']} instants over {s['duration']:.4g} s — "
+          f"{'feasible' if s['feasible'] else 'NOT feasible'}; binding {b['kind']} at "
+          f"{b['where']} (t = {b['time']:.4g} s, margin {b['margin']:.3g})")
+    print(f"fastest uniform duration {_fmt(s['min_uniform_duration'], '.5g')} s, "
+          f"toppra {_fmt(s['toppra_duration'], '.5g')} s, global index "
+          f"{_fmt(s['global_index'], '.5g')}")
+    print(f"→ {s['out']}")
+    return 0
+
+
 COMMANDS = {"solve": _cmd_solve, "compare": _cmd_compare, "map": _cmd_map,
-            "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce}
+            "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce,
+            "trajectory": _cmd_trajectory}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,28 @@
+"""Move the grasped object: torques, torque rates and friction along a trajectory.
+
+Modules, in the order of the computation: :mod:`~planner.trajectory.waypoints` (the CSV
+format), :mod:`~planner.trajectory.path` (the object's C⁴/C⁶ time law and exact pose
+derivatives), :mod:`~planner.trajectory.kinematics` (q(t), q̇, q̈, q⃛ from the grasp
+kinematics), :mod:`~planner.trajectory.newton_euler` (torques and torque rates, the
+recursion of Guarino Lo Bianco 2009), :mod:`~planner.trajectory.qp` and
+:mod:`~planner.trajectory.forces` (the internal force per instant and its rate),
+:mod:`~planner.trajectory.plan` (a trajectory, evaluated), :mod:`~planner.trajectory.
+scaling` (uniform bisection, toppra), :mod:`~planner.trajectory.global_index` (the
+visit-weighted index), :mod:`~planner.trajectory.run` (the command), plots.
+"""
+
+from planner.trajectory.global_index import GlobalIndex, visit_weighted_index
+from planner.trajectory.plan import Binding, Evaluation, Trajectory, plan
+from planner.trajectory.run import run_trajectory
+from planner.trajectory.scaling import (
+    ToppraScaling,
+    UniformScaling,
+    toppra_scaling,
+    uniform_scaling,
+)
+from planner.trajectory.waypoints import WaypointError, Waypoints, from_arrays, read_waypoints
+
+__all__ = ["Binding", "Evaluation", "GlobalIndex", "ToppraScaling", "Trajectory",
+           "UniformScaling", "WaypointError", "Waypoints", "from_arrays", "plan",
+           "read_waypoints", "run_trajectory", "toppra_scaling", "uniform_scaling",
+           "visit_weighted_index"]
