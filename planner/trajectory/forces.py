@@ -363,7 +363,8 @@ def forces_along(hand: Hand, cm: ContactModel, data: InstantData, qp: ForceQP | 
         if f_I is None:
             # derivatives of the QP data
             QEd = data.Omega @ QE
-            Gd = (np.einsum("nqc,nck->nqk", JTd, QE) + np.einsum("nqc,nck->nqk", JT, QEd)) / W[:, None]
+            Gd = (np.einsum("nqc,nck->nqk", JTd, QE)
+                  + np.einsum("nqc,nck->nqk", JT, QEd)) / W[:, None]
             Qfpd = np.einsum("nij,nj->ni", data.Omega, Qfp) + np.einsum(
                 "nij,nj->ni", data.Q, data.f_p_dot)
             tpd = (data.tau_F_dot + np.einsum("nqc,nc->nq", JTd, Qfp)

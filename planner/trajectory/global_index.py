@@ -88,7 +88,7 @@ def visit_weighted_index(trajectories, gravity="none", cell: float = 0.005,
     npos = 2 if hand.spec.planar else 3
     scale = np.concatenate([np.full(npos, cell), np.full(P.shape[1] - npos,
                                                          np.radians(angle_cell))])
-    keys = np.floor(P / scale).astype(np.int64)
+    keys = np.floor((P - P.min(axis=0)) / scale).astype(np.int64)  # cells from the low corner
     uniq, inv = np.unique(keys, axis=0, return_inverse=True)
     inv = inv.reshape(-1)
     B = len(uniq)
