@@ -416,9 +416,11 @@ def test_global_index_is_a_time_weighted_average_of_the_local_index(hands):
     assert fine.w_bar.min() - 1e-12 <= fine.value <= fine.w_bar.max() + 1e-12
     assert abs(fine.share.sum() - 1) < 1e-12
     # two trajectories: the pooled index weights each by its time
-    tr2 = _traj(h, ([0.0, 2.0], [[-0.03, 0.1], [-0.035, 0.105]], None), n=41,
+    tr2 = _traj(h, ([0.0, 2.0], [[-0.03, 0.09], [-0.035, 0.095]], None), n=41,
                 gravity="none")
-    both = visit_weighted_index([tr, tr2], "none", cell=0.002)
-    g2 = visit_weighted_index(tr2, "none", cell=0.002)
-    expect = (1.0 * fine.value + 2.0 * g2.value) / 3.0
+    o = np.zeros(3)
+    both = visit_weighted_index([tr, tr2], "none", cell=0.002, origin=o)
+    g1 = visit_weighted_index(tr, "none", cell=0.002, origin=o)
+    g2 = visit_weighted_index(tr2, "none", cell=0.002, origin=o)
+    expect = (1.0 * g1.value + 2.0 * g2.value) / 3.0
     assert abs(both.value - expect) < 1e-9

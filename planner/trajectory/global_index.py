@@ -73,9 +73,13 @@ def _time_weights(t: np.ndarray) -> np.ndarray:
 
 
 def visit_weighted_index(trajectories, gravity="none", cell: float = 0.005,
-                         angle_cell: float = 5.0, options: SearchOptions | None = None
-                         ) -> GlobalIndex:
-    """G over one trajectory or a list of trajectories of the same hand."""
+                         angle_cell: float = 5.0, options: SearchOptions | None = None,
+                         origin=None) -> GlobalIndex:
+    """G over one trajectory or a list of trajectories of the same hand.
+
+    ``origin``: a pose vector at a cell corner (default: the componentwise minimum of the
+    visited poses); indices computed with the same origin and cells add up: the index of
+    a set is the time-weighted mean of its members' indices."""
     from planner.maps.poses import solve_poses
 
     t0 = time.perf_counter()
@@ -88,7 +92,8 @@ def visit_weighted_index(trajectories, gravity="none", cell: float = 0.005,
     npos = 2 if hand.spec.planar else 3
     scale = np.concatenate([np.full(npos, cell), np.full(P.shape[1] - npos,
                                                          np.radians(angle_cell))])
-    keys = np.floor((P - P.min(axis=0)) / scale).astype(np.int64)  # cells from the low corner
+    o = P.min(axis=0) if origin is None else np.asarray(origin, dtype=float)
+    keys = np.floor((P - o) / scale).astype(np.int64)
     uniq, inv = np.unique(keys, axis=0, return_inverse=True)
     inv = inv.reshape(-1)
     B = len(uniq)
