@@ -424,3 +424,14 @@ def test_global_index_is_a_time_weighted_average_of_the_local_index(hands):
     g2 = visit_weighted_index(tr2, "none", cell=0.002, origin=o)
     expect = (1.0 * g1.value + 2.0 * g2.value) / 3.0
     assert abs(both.value - expect) < 1e-9
+
+
+def test_rest_without_gravity_needs_no_force_and_is_certified(hands):
+    """Degenerate start: at rest without gravity every torque row is tight at f_I = 0; the
+    QP still certifies the (tiny) squeeze that keeps the δ friction margin."""
+    h = hands["paper-2f"]
+    tr = plan(h, from_arrays(h, [0.0], [[-0.02, 0.07]]), gravity="none", duration=1.0,
+              n_instants=5)
+    ev = tr.evaluate()
+    assert ev.feasible and ev.forces.certified.all()
+    assert ev.forces.peak.max() < 1e-8 and ev.forces.friction_margin.min() >= 0

@@ -310,9 +310,10 @@ class ForceQP:
             H, g, C, d = self.problem(G[t], tp[t], off[t])
             x0 = self.feasible_point(G[t], tp[t], off[t], f_prev)
             r = qp.solve(H, g, C, d, x0, W_prev)
-            if not r.optimal:
-                r2 = qp.solve(H, g, C, d, x0, ())
-                r = r2 if r2.kkt < r.kkt else r
+            if not r.optimal:  # restart from an interior point (no degenerate vertex)
+                xi = x0 + np.concatenate([np.zeros(self.cm.k), [1.0, 1.0]])
+                r2 = qp.solve(H, g, C, d, xi, ())
+                r = r2 if r2.kkt < r.kkt or r2.optimal else r
             X[t], cert[t], kkt[t], its[t] = r.x, r.optimal, r.kkt, r.iterations
             lams.append(r.lam)
             work.append(r.working)
