@@ -103,6 +103,13 @@ def summary(res) -> str:
         kkt = "n/a" if res.kkt_residual is None else f"{res.kkt_residual:.1e}"
         lines.append(f"solver             {res.solver}, {res.iterations} iterations, "
                      f"{res.n_starts} local solves, verified {res.verified}, KKT residual {kkt}")
+    grad = getattr(res, "gradient", None)
+    if grad is not None:
+        parts = ", ".join(f"∂/∂{n} {v:+.6g} per {u}" for n, v, u in
+                          zip(grad.names, grad.values, grad.units, strict=True))
+        lines.append(f"gradient of {grad.of:<6s} {parts}")
+        lines.append(f"                   active: {', '.join(grad.active) or 'none'}"
+                     + (f"; {grad.caveat}" if grad.caveat else ""))
     if res.message:
         lines.append(res.message)
     return "\n".join(lines)
@@ -157,6 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     _common(s)
     s.add_argument("--friction-check", choices=choices(FrictionCheck), default="exact",
                    help="basis search: exact ellipse-in-cone test, or the paper's boundary scan")
+    s.add_argument("--gradient", action="store_true",
+                   help="full search: also the gradient of the optimal w̄_G (w_G, or η where "
+                        "no internal force is omnidirectional) with respect to the object pose")
 
     c = sub.add_parser("compare", help="basis search and full search side by side")
     _pose(c)
@@ -312,12 +322,15 @@ def _full(ga, args):
     o = _options(args)
     return full_search(ga, objective=o.objective, solver=o.solver,
                        friction_safety=o.friction_safety, min_margin=o.min_margin,
-                       direction=args.direction)
+                       direction=args.direction, gradient=getattr(args, "gradient", False))
 
 
 def _cmd_solve(args) -> int:
     from planner.search.basis import basis_search, evaluate
 
+    if args.gradient and (args.fhat is not None or args.method != "full"):
+        raise InvalidInputError("--gradient needs --method full (the gradient is that of the "
+                                "full search's optimum); add --method full")
     ga = _analysis(args)
     if args.fhat is not None:
         res = evaluate(ga, args.fhat, args.direction, check=args.friction_check,
@@ -327,7 +340,17 @@ def _cmd_solve(args) -> int:
     else:
         res = basis_search(ga, args.direction, check=args.friction_check,
                            friction_safety=args.friction_safety)
-    print(json.dumps(res.to_dict()) if args.json else summary(res))
+    why = None
+    if args.gradient and res.gradient is None:
+        why = (f"no gradient: the search ended {res.status!r}; the gradient is that of a "
+               "certified optimum (status optimal or omnidirectional-unreachable)")
+    if args.json:
+        d = res.to_dict()
+        if args.gradient and why:
+            d.update(gradient=None, gradient_message=why)
+        print(json.dumps(d))
+    else:
+        print(summary(res) + (f"\n{why}" if why else ""))
     return 0
 
 

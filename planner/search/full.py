@@ -494,19 +494,38 @@ def _statuses(data: ProblemData, best: dict, diag: np.ndarray):
 
 
 def full_results(data: ProblemData, directions=None, warm=None,
-                 neighbours: bool = False) -> list[SolveResult]:
-    """:class:`SolveResult` of the full search at every configuration of ``data``."""
+                 neighbours: bool = False, gradient: bool = False) -> list[SolveResult]:
+    """:class:`SolveResult` of the full search at every configuration of ``data``;
+    ``gradient``: each optimum also carries the gradient of its measure with respect to
+    the object pose (:mod:`planner.search.sensitivity`)."""
     t0 = time.perf_counter()
     F, statuses, extras, messages = full_points(data, directions, warm, neighbours)
     elapsed = (time.perf_counter() - t0) / max(1, len(data))
-    return build_results(data, F, statuses, "full", messages=messages, extras=extras,
-                         norm_eps=EPS_NORM, time_s=elapsed)
+    out = build_results(data, F, statuses, "full", messages=messages, extras=extras,
+                        norm_eps=EPS_NORM, time_s=elapsed)
+    return with_gradients(data, out) if gradient else out
+
+
+def with_gradients(data: ProblemData, results: list[SolveResult]) -> list[SolveResult]:
+    """The results with the gradient of their optimal measure (optimal and
+    omnidirectional-unreachable statuses; others keep None)."""
+    from dataclasses import replace
+
+    from planner.search.sensitivity import value_gradient
+
+    out = []
+    for j, r in enumerate(results):
+        if r.status in ("optimal", "omnidirectional-unreachable"):
+            obj = "eta" if r.status == "omnidirectional-unreachable" else data.options.objective
+            r = replace(r, gradient=value_gradient(data, j, r.f_I, obj))
+        out.append(r)
+    return out
 
 
 def full_search(ga, objective: str = "wbar", friction_safety: float = 0.0,
                 min_margin: float = 0.0, solver: str = "auto", n_starts: int = 3,
                 n_random_directions: int = 4, warm_start=None,
-                direction=None) -> SolveResult:
+                direction=None, gradient: bool = False) -> SolveResult:
     """Internal force maximizing w̄_G (or w_G) over the whole internal-force space.
 
     Parameters
@@ -520,6 +539,9 @@ def full_search(ga, objective: str = "wbar", friction_safety: float = 0.0,
     n_starts: local solves from this many of the best feasible starts.
     warm_start: a torque-realized f_I (e.g. a neighbour's solution) tried as a start.
     direction: basis direction of the baseline start (default equal tension).
+    gradient: also the gradient of the optimal measure with respect to the object pose
+        (planar x, y, angle; spatial x, y, z and rotations rx, ry, rz about the world axes)
+        by the envelope theorem (:mod:`planner.search.sensitivity`): ``result.gradient``.
     """
     opts = SearchOptions.parse(objective, friction_safety, min_margin, solver, n_starts,
                                n_random_directions)
@@ -527,7 +549,7 @@ def full_search(ga, objective: str = "wbar", friction_safety: float = 0.0,
     data = ProblemData(ga.batch, opts)
     warm = None if warm_start is None else \
         parse_vector("warm_start", warm_start, ga.k)[None]
-    return full_results(data, d[None], warm)[0]
+    return full_results(data, d[None], warm, gradient=gradient)[0]
 
 
-__all__ = ["full_search", "full_results", "full_points", "KKT_TOL"]
+__all__ = ["full_search", "full_results", "full_points", "with_gradients", "KKT_TOL"]

@@ -209,7 +209,7 @@ def _expressions(st: Structure, objective: str, phase1: bool):
         elif objective == "wG":
             J = n2
         elif objective == "eta":
-            J = q / s2
+            J = ca.log(ca.fmax(q, 1e-300)) - ca.log(s2)  # log η: η spans decades
         else:
             raise ValueError(objective)
         g = ca.vertcat(*g)

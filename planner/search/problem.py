@@ -224,7 +224,8 @@ def data_function(st: Structure) -> ca.Function:
             ni = nrm[i, :].T
             shift = delta * ca.sqrt(1 + mu[i] ** 2) / mu[i]
             c0 = f_Cg[3 * i:3 * i + 3] - shift * ni
-            sigma = ca.sqrt(ca.fmax(ca.trace(Si), 0)) + ca.norm_2(c0) + 1e-300
+            # smooth at c0 = 0 (no gravity, δ = 0): ‖c0‖ as √(c0ᵀc0 + 10⁻³⁰⁰)
+            sigma = ca.sqrt(ca.fmax(ca.trace(Si), 0)) + ca.sqrt(ca.dot(c0, c0) + 1e-300)
             t1 = ca.cross(ni, axis[i, :].T)
             t1 = t1 / ca.norm_2(t1)
             c0s.append((c0 / sigma).T)

@@ -86,6 +86,9 @@ class SolveResult:
     object_position [m], object_angle (planar, rad) or object_rpy (spatial, rad), gravity
     [m/s²], direction: the configuration and the basis direction.
     certificate: :class:`Certificate`; solver, iterations, n_starts: full-search diagnostics.
+    gradient: full search with ``gradient=True`` and an optimum (status "optimal" or
+        "omnidirectional-unreachable"): the :class:`~planner.search.sensitivity.Gradient`
+        of the optimal measure with respect to the pose; None otherwise.
     """
 
     status: str
@@ -117,6 +120,7 @@ class SolveResult:
     solver: str = ""
     iterations: int = 0
     n_starts: int = 0
+    gradient: object | None = None  # planner.search.sensitivity.Gradient (full search)
 
     @property
     def verified(self) -> bool:
@@ -129,7 +133,7 @@ class SolveResult:
     def to_dict(self) -> dict:
         """JSON-ready dict: arrays → lists, numbers or null (never NaN/∞)."""
         d = {name: getattr(self, name) for name in self.__dataclass_fields__
-             if name != "certificate"}
+             if name not in ("certificate", "gradient")}
         d["verified"] = self.certificate.verified
         d["kkt_residual"] = self.certificate.kkt_residual
         d["max_violation"] = self.certificate.max_violation
@@ -137,6 +141,8 @@ class SolveResult:
             d.pop("object_angle")
         if self.object_rpy is None:
             d.pop("object_rpy")
+        if self.gradient is not None:
+            d["gradient"] = self.gradient.to_dict()
         return _json(d)
 
 
