@@ -304,13 +304,15 @@ def follow_pose(hand: Hand, state: GraspState, position, orientation=None,
     for _ in range(max_iter):
         placed, jacs = hand.pad_kinematics(q)
         err = pads - placed[:, :dim]
-        if np.abs(err).max() < tol:
-            break
+        q_prev = q.copy()
         for i, sl in enumerate(hand.finger_slices):
             Ji = jacs[i][:dim, sl]
             # nearest point: q_i = q_ref,i + J_iᵀ y with J_i (q_i − q_ref,i) + e_i fixed
             rhs = err[i] + Ji @ (q[sl] - q_ref[sl])
             q[sl] = q_ref[sl] + np.linalg.pinv(Ji) @ rhs
+        # converged: the pads placed and the row-space condition settled (Newton step ~0)
+        if np.abs(err).max() < tol and np.abs(q - q_prev).max() < 1e-12:
+            break
     else:
         raise UnreachablePoseError(
             f"the fingers cannot follow the object to {np.round(position, 6).tolist()}: "

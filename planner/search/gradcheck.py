@@ -198,6 +198,7 @@ def _value_differences(data, j, f_I, objective, prob, base, dirs, h):
     hand, state, gm = batch.hand, batch.states[j], batch.matrices.at(j)
     fd = np.zeros(len(dirs))
     m = data.structure.m
+    phi0 = data.take([j]).with_angles(np.asarray(f_I, dtype=float)[None]).values.get("phi0")
     for d in range(len(dirs)):
         vals = []
         for s, _w in STENCIL:
@@ -206,8 +207,11 @@ def _value_differences(data, j, f_I, objective, prob, base, dirs, h):
             st = der.moved(hand, state, dirs, step)
             g2, r2 = _analysed(hand, st, gm.a_g)
             d2 = ProblemData(GraspBatch(hand, (st,), g2.as_batch(), r2.as_batch()),
-                             data.options).with_angles(np.asarray(f_I)[None])
-            pol = polish(prob, base.x, d2.P[0], active=base.active)
+                             data.options)
+            if data.structure.spatial:  # track the base optimum's tangency points
+                d2.values["phi0"] = phi0
+                d2.P = d2.table.pack(d2.values)
+            pol = polish(prob, base.x, d2.P[0], active=base.active, max_move=0.1)
             if not pol.accepted:
                 return fd, False
             w0 = float(d2.values["w_G0"][0])
@@ -215,6 +219,67 @@ def _value_differences(data, j, f_I, objective, prob, base, dirs, h):
                          "eta": np.exp(pol.J)}[objective])
         fd[d] = sum(w * v for (_s, w), v in zip(STENCIL, vals, strict=True)) / h
     return fd, True
+
+
+def reduction_tangents_numpy(gm: GraspMatrices, dgm: GraspMatrices) -> dict[str, np.ndarray]:
+    """Tangents of Γ_B, Γ_F, f_Cg, b_g, H_F W_τ (33)–(36) by matrix calculus in numpy
+    (dA⁻¹ = −A⁻¹ dA A⁻¹ and the product rule, one direction at a time) — a second
+    implementation beside the CasADi AD, free of the finite differences' rounding noise."""
+    inv = np.linalg.inv
+    MB, MF, D, J, E = gm.M_B, gm.M_F, gm.D_B, gm.J_CF, gm.E
+    W = np.diag(gm.w_tau)
+    iB, iF = inv(MB), inv(MF)
+    A = D @ iB @ D.T + J @ iF @ J.T
+    Mt = inv(A)
+    K = inv(D.T @ D)
+    L = inv(E.T @ E)
+    out: dict[str, list] = {k: [] for k in CHECKED_REDUCTION}
+    for d in range(len(dgm.D_B)):
+        dMB, dMF, dD, dJ, dE = (dgm.M_B[d], dgm.M_F[d], dgm.D_B[d], dgm.J_CF[d], dgm.E[d])
+        dWv, dgF = dgm.Wv_inv[d], dgm.g_F[d]
+        diB, diF = -iB @ dMB @ iB, -iF @ dMF @ iF
+        dA = (dD @ iB @ D.T + D @ diB @ D.T + D @ iB @ dD.T
+              + dJ @ iF @ J.T + J @ diF @ J.T + J @ iF @ dJ.T)
+        dMt = -Mt @ dA @ Mt
+        HF = Mt @ J @ iF
+        dHF = dMt @ J @ iF + Mt @ dJ @ iF + Mt @ J @ diF
+        HB = -Mt @ D @ iB
+        dHB = -(dMt @ D @ iB + Mt @ dD @ iB + Mt @ D @ diB)
+        GBF, dGBF = D.T @ HF, dD.T @ HF + D.T @ dHF
+        GBB = np.eye(gm.m) - D.T @ Mt @ D @ iB
+        dGBB = -(dD.T @ Mt @ D @ iB + D.T @ dMt @ D @ iB + D.T @ Mt @ dD @ iB
+                 + D.T @ Mt @ D @ diB)
+        dK = -K @ (dD.T @ D + D.T @ dD) @ K
+        Pi = np.eye(len(D)) - D @ K @ D.T
+        dPi = -(dD @ K @ D.T + D @ dK @ D.T + D @ K @ dD.T)
+        Ep = L @ E.T
+        dEp = -L @ (dE.T @ E + E.T @ dE) @ L @ E.T + L @ dE.T
+        out["Gamma_F"].append((dEp @ Pi @ HF + Ep @ dPi @ HF + Ep @ Pi @ dHF) @ W)
+        out["Gamma_B"].append((dWv @ iB @ GBF + gm.Wv_inv @ diB @ GBF + gm.Wv_inv @ iB @ dGBF)
+                              @ W)
+        out["f_Cg"].append(-dHB @ gm.g_B - dHF @ gm.g_F - HF @ dgF)
+        vdot = iB @ (GBB @ -gm.g_B + GBF @ -gm.g_F)
+        dvdot = diB @ (GBB @ -gm.g_B + GBF @ -gm.g_F) + \
+            iB @ (dGBB @ -gm.g_B + dGBF @ -gm.g_F - GBF @ dgF)
+        out["b_g"].append(dWv @ vdot + gm.Wv_inv @ dvdot)
+        out["HFW"].append(dHF @ W)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def check_reduction_ad(data: ProblemData, j: int) -> dict[str, float]:
+    """The CasADi forward-mode AD of the reduction vs :func:`reduction_tangents_numpy`
+    along every pose direction (relative errors as in the module docstring)."""
+    batch = data.batch
+    hand, state, gm = batch.hand, batch.states[j], batch.matrices.at(j)
+    T = der.grasp_tangents(hand, state, gm)
+    f_red = reduction_function(gm.D_B.shape[0], gm.m, gm.n_q, gm.k)
+    ad = dict(zip(OUTPUTS, forward_ad(f_red, [getattr(gm, n) for n in INPUTS],
+                                      [getattr(T.matrices, n) for n in INPUTS]), strict=True))
+    ref = reduction_tangents_numpy(gm, T.matrices)
+    red = batch.reduction.at(j)
+    return {f"reduction {k}": relative_error(ad[k], ref[k].reshape(np.shape(ad[k])),
+                                             getattr(red, k), T.directions.units)
+            for k in CHECKED_REDUCTION}
 
 
 def random_grasps(hand: Hand, n: int, seed: int = 0, gravity: bool = True):
@@ -261,4 +326,5 @@ def random_grasps(hand: Hand, n: int, seed: int = 0, gravity: bool = True):
 
 
 __all__ = ["check_dynamics", "check_tangents", "check_value_gradient", "relative_error",
+           "check_reduction_ad", "reduction_tangents_numpy",
            "random_grasps", "STEPS"]

@@ -218,15 +218,28 @@ def _ls_multipliers(Jg_A: np.ndarray, dJ: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(Jg_A.T, -dJ, rcond=None)[0]
 
 
+def _distinct(active: list[int], g: np.ndarray, Jg: np.ndarray) -> list[int]:
+    """The active rows without duplicates: two tracked tangency points of one contact
+    that converged to the same angle are the same constraint (same value and gradient)."""
+    keep: list[int] = []
+    for a in active:
+        if not any(abs(g[a] - g[b]) <= 1e-12 * (1 + abs(g[b])) and
+                   np.abs(Jg[a] - Jg[b]).max() <= 1e-9 * (1 + np.abs(Jg[b]).max())
+                   for b in keep):
+            keep.append(a)
+    return keep
+
+
 def polish(prob: NLP, x0: np.ndarray, p: np.ndarray, max_iter: int = 12,
-           active=None) -> Polished:
+           active=None, max_move: float = 1e-4) -> Polished:
     """Newton's method on the KKT conditions of the active set at x0 (module docstring).
 
     Rows with slack ≤ ACTIVE_TOL start active (or the given ``active`` rows, e.g. those of
     a nearby problem's optimum); least-squares multipliers of the wrong sign drop their row
     (one at a time).  The polished point is accepted when it keeps every
     row within its bounds (1e-12), every active multiplier has its sign and the
-    stationarity residual is ≤ 1e-9; otherwise x0 with its least-squares multipliers is
+    stationarity residual is ≤ 1e-9 and it lies within ``max_move`` (relative) of x0 (no
+    jump to another KKT point); otherwise x0 with its least-squares multipliers is
     returned (``accepted`` False).
     """
     der = prob.derivatives
@@ -246,6 +259,7 @@ def polish(prob: NLP, x0: np.ndarray, p: np.ndarray, max_iter: int = 12,
     slack = np.where(lower, lo, up)
     active = list(np.flatnonzero(slack <= ACTIVE_TOL)) if active is None else \
         [int(a) for a in active]
+    active = _distinct(active, g, Jg)
     sign = np.where(lower, -1.0, 1.0)  # CasADi: λ ≤ 0 at a lower bound, ≥ 0 at an upper
     while True:
         lam_A = _ls_multipliers(Jg[active], dJ)
@@ -281,7 +295,7 @@ def polish(prob: NLP, x0: np.ndarray, p: np.ndarray, max_iter: int = 12,
     res = float(np.abs(dJ + Jg.T @ lam).max())
     ok = np.all(g >= prob.lbg - 1e-12) and np.all(g <= prob.ubg + 1e-12) and \
         all(sign[a] * lam[a] >= -WEAK for a in active) and res <= 1e-9 and \
-        np.abs(x - x0).max() <= 1e-4 * (1 + np.abs(x0).max())
+        np.abs(x - x0).max() <= max_move * (1 + np.abs(x0).max())
     if not ok:
         return fallback
     return Polished(x, lam, np.array(active, int), res, True, J)

@@ -1,0 +1,199 @@
+"""Exact pose derivatives vs central finite differences (issue 12, part 1).
+
+At 50 random grasps of every bundled hand (half of them under gravity in a random
+direction): the finger dynamics derivatives (∂M_F/∂q from RNEA derivatives vs differences
+of crba, ∂g_F/∂q, the pad Jacobians), the grasp tangents (joint angles through the
+implicit-function theorem, contacts, every matrix, the reduction, the NLP parameters) and
+the gradient of the optimal measure of the full search (envelope theorem).  Errors are
+relative to the largest derivative per unit (:mod:`planner.search.gradcheck`).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from planner import GraspAnalysis, load_hand
+from planner.analysis import GraspBatch
+from planner.dynamics import derivatives as der
+from planner.dynamics.matrices import GraspMatrices, grasp_matrices
+from planner.dynamics.reduction import evaluate
+from planner.options import SearchOptions
+from planner.search import gradcheck
+from planner.search.full import full_results, full_search
+from planner.search.problem import ProblemData
+
+HANDS = ("paper-2f", "planar-3f", "trifinger", "allegro")
+N = 50
+TOL = 1e-6
+# Allegro's Γ_F is evaluated with ~1e-9 relative rounding noise (‖Γ_F‖ ≈ 4·10³ from
+# near-cancelling terms): finite differences of it and of what is built on it reach only
+# ~3e-5, falling as 1/h; those tangents are checked against a second exact
+# implementation (matrix calculus) instead, and the end-to-end value gradient against FD.
+NOISY = {"allegro": ("reduction Gamma_F", "data R", "data B", "data Cf")}
+
+
+@pytest.fixture(scope="module", params=HANDS)
+def grasps(request):
+    hand = load_hand(request.param)
+    states, gravities = gradcheck.random_grasps(hand, N, seed=7)
+    gms = [grasp_matrices(hand, s, g) for s, g in zip(states, gravities, strict=True)]
+    gm = GraspMatrices.stack(gms)
+    batch = GraspBatch(hand, tuple(states), gm, evaluate(gm))
+    data = ProblemData(batch, SearchOptions.parse())
+    return request.param, hand, states, gravities, data
+
+
+def test_random_grasps_cover_both_gravity_cases(grasps):
+    name, _, states, gravities, _ = grasps
+    assert len(states) == N
+    g = np.array(gravities)
+    assert (np.linalg.norm(g, axis=1) == 0).sum() == N // 2
+    assert np.allclose(np.linalg.norm(g[1::2], axis=1), 9.81)
+
+
+def test_finger_dynamics_derivatives_match_differences(grasps):
+    """∂M_F/∂q (RNEA derivatives) vs crba, ∂g_F/∂q, pad Jacobian derivatives."""
+    name, hand, states, gravities, _ = grasps
+    worst: dict[str, float] = {}
+    for st, g in zip(states, gravities, strict=True):
+        for k, v in gradcheck.check_dynamics(hand, st.q, g).items():
+            worst[k] = max(worst.get(k, 0.0), v)
+    print(name, worst)
+    assert set(worst) == {"dM_F/dq", "dg_F/dq", "dJ_pad/dq"}
+    assert max(worst.values()) <= TOL, worst
+
+
+def test_grasp_tangents_match_differences(grasps):
+    """Joint angles, contacts, pads, every matrix, reduction and NLP parameters."""
+    name, hand, states, _, data = grasps
+    worst: dict[str, float] = {}
+    for j in range(N):
+        for k, v in gradcheck.check_tangents(data, j).items():
+            worst[k] = max(worst.get(k, 0.0), v)
+    print(name, {k: f"{v:.1e}" for k, v in worst.items()})
+    assert {"q", "matrix M_F", "matrix J_CF", "reduction Gamma_F", "data R"} <= set(worst)
+    noisy = NOISY.get(name, ())
+    smooth = {k: v for k, v in worst.items() if k not in noisy}
+    assert max(smooth.values()) <= TOL, smooth
+    for k in noisy:  # finite differences limited by rounding (see NOISY)
+        assert worst[k] <= 1e-4, (k, worst[k])
+
+
+def test_reduction_ad_matches_matrix_calculus(grasps):
+    """The CasADi AD of (20)–(36) vs a numpy matrix-calculus implementation."""
+    name, _, _, _, data = grasps
+    worst = max(max(gradcheck.check_reduction_ad(data, j).values()) for j in range(N))
+    print(name, f"{worst:.1e}")
+    assert worst <= 1e-7
+
+
+def test_optimal_value_gradient_matches_differences(grasps):
+    """The envelope-theorem gradient of w̄_G* (η* where omnidirectional-unreachable) vs
+    differences of the perturbed optima, at every optimum whose active set is constant."""
+    name, _, _, _, data = grasps
+    results = full_results(data)
+    errs, optima = [], 0
+    for j, r in enumerate(results):
+        if r.status not in ("optimal", "omnidirectional-unreachable"):
+            continue
+        optima += 1
+        obj = "eta" if r.status == "omnidirectional-unreachable" else "wbar"
+        c = gradcheck.check_value_gradient(data, j, r.f_I, obj)
+        if c["checked"]:
+            errs.append(c["error"])
+            assert c["value"] == pytest.approx(r.eta if obj == "eta" else r.w_bar, rel=1e-6)
+    print(name, f"{len(errs)}/{optima} checked, worst {max(errs):.1e}")
+    assert optima >= 0.9 * N
+    assert len(errs) >= 0.9 * optima
+    assert max(errs) <= TOL
+
+
+@pytest.mark.parametrize("name, gravity", [("paper-2f", "none"), ("trifinger", "down")])
+def test_full_search_gradient_end_to_end(name, gravity):
+    """full_search(gradient=True) vs central differences of full searches (warm started)
+    at the perturbed poses: the whole pipeline, not only the envelope formula."""
+    hand = load_hand(name)
+    ga = GraspAnalysis.at(hand, hand.spec.default_object_position, gravity=gravity)
+    r = full_search(ga, gradient=True)
+    G = r.gradient
+    assert r.status == "optimal" and G.of == "w_bar" and G.polished
+    assert G.value == pytest.approx(r.w_bar, rel=1e-7)
+    dirs = der.pose_directions(hand)
+    h = 1e-6
+    fd = []
+    for d in range(len(dirs)):
+        vals = []
+        for s in (h, -h):
+            step = np.zeros(len(dirs))
+            step[d] = s
+            st = der.moved(hand, ga.state, dirs, step)
+            gm = grasp_matrices(hand, st, ga.matrices.a_g)
+            g2 = GraspAnalysis.from_matrices(hand, st, gm)
+            vals.append(full_search(g2, gradient=True, warm_start=r.f_I).gradient.value)
+        fd.append((vals[0] - vals[1]) / (2 * h))
+    err = gradcheck.relative_error(G.values, np.array(fd), np.array([G.value]), dirs.units)
+    assert err <= 1e-5, (G.values, fd)
+
+
+def test_gradient_names_units_and_json():
+    hand = load_hand("trifinger")
+    ga = GraspAnalysis.at(hand, hand.spec.default_object_position, gravity="down")
+    r = full_search(ga, gradient=True)
+    assert r.gradient.names == ("x", "y", "z", "rx", "ry", "rz")
+    d = r.to_dict()
+    json.dumps(d)
+    assert set(d["gradient"]["gradient"]) == {"x", "y", "z", "rx", "ry", "rz"}
+    assert d["gradient"]["units"]["x"] == "per m" and d["gradient"]["units"]["rz"] == "per rad"
+    assert all(m > 0 for m in d["gradient"]["multipliers"])
+    assert full_search(ga).gradient is None  # only when asked
+
+
+def test_no_gradient_without_an_optimum():
+    ga = GraspAnalysis.at(load_hand("paper-2f"), [0.0, 0.09])
+    r = full_search(ga, gradient=True, friction_safety=0.8)  # μ 0.16: no feasible force
+    assert r.status == "infeasible" and r.gradient is None
+    assert "gradient" not in r.to_dict()
+
+
+def test_cli_gradient_json_and_errors():
+    run = [sys.executable, "-m", "planner.cli"]
+    out = subprocess.run(run + ["solve", "--method", "full", "--gradient", "--json"],
+                         capture_output=True, text=True, check=True)
+    d = json.loads(out.stdout)
+    assert set(d["gradient"]["gradient"]) == {"x", "y", "angle"}
+    bad = subprocess.run(run + ["solve", "--gradient"], capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--method full" in bad.stderr
+    inf = subprocess.run(run + ["solve", "--method", "full", "--gradient", "--json",
+                                "--object-position", "0", "0.09", "--friction-safety", "0.8"],
+                         capture_output=True, text=True, check=True)
+    d = json.loads(inf.stdout)
+    assert d["gradient"] is None and "infeasible" in d["gradient_message"]
+
+
+def test_follow_pose_is_the_minimum_norm_branch():
+    """Allegro (4 joints, 3 contact conditions per finger): q − q_ref lies in the row space
+    of the pad Jacobian at q (nearest configuration), and the branch is the
+    inverse-kinematics solution for non-redundant hands."""
+    hand = load_hand("allegro")
+    st = GraspAnalysis.at(hand, hand.spec.default_object_position).state
+    dirs = der.pose_directions(hand)
+    moved = der.moved(hand, st, dirs, [2e-3, -1e-3, 1e-3, 0.02, 0.0, -0.03])
+    _, jacs = hand.pad_kinematics(moved.q)
+    for i, sl in enumerate(hand.finger_slices):
+        J = jacs[i][:3, sl]
+        dq = moved.q[sl] - st.q[sl]
+        null = np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
+        assert np.abs(null @ dq).max() <= 1e-10 * max(1.0, np.abs(dq).max())
+    assert moved.ik_residual <= 1e-12
+    tri = load_hand("trifinger")
+    s0 = GraspAnalysis.at(tri, tri.spec.default_object_position).state
+    p = s0.position + np.array([1e-3, 0.0, -1e-3])
+    from planner.model.grasp import grasp_state
+
+    ref = grasp_state(tri, p, s0.rotation, seed=s0.q)
+    assert np.allclose(der.follow_pose(tri, s0, p, s0.rotation).q, ref.q, atol=1e-9)
