@@ -11,10 +11,19 @@ Quick start::
 Layers: :mod:`planner.model` (spec, URDF, hand, grasp), :mod:`planner.dynamics`
 (matrices, reduction, measures, friction), :mod:`planner.analysis` (configurations,
 batched), :mod:`planner.search` (problem data, NLP, solvers, basis and full search,
-results), :mod:`planner.maps`, :mod:`planner.studies`.
+results), :mod:`planner.capability` (the exact acceleration capability set: box torques,
+friction cones; ``capability_set(ga)``), :mod:`planner.maps`, :mod:`planner.studies`.
 """
 
 from planner.analysis import GraspAnalysis, GraspBatch, analyze
+from planner.capability import (
+    CapabilityCertificate,
+    CapabilityResult,
+    Guaranteed,
+    capability_set,
+    guaranteed_acceleration,
+    inscribed_radius_6d,
+)
 from planner.errors import (
     InfeasibleFrictionError,
     InvalidInputError,
@@ -38,5 +47,6 @@ __all__ = [
     "SearchOptions", "basis_search", "bundled_models", "evaluate", "full_search", "load_hand",
     "PlannerError", "ModelFileError", "InvalidInputError", "UnreachablePoseError",
     "JointLimitError", "SingularGraspError", "InfeasibleFrictionError", "SolverError",
-    "__version__",
+    "CapabilityResult", "CapabilityCertificate", "Guaranteed", "capability_set",
+    "guaranteed_acceleration", "inscribed_radius_6d", "__version__",
 ]

@@ -12,7 +12,9 @@ output.  A configuration that could not be analysed is a row with status "error"
 reason; a result that is not feasible carries null measures (``f_hat``, ``w_G``, ``eta``,
 ``w_bar``, ``omnidirectional``, ``f_I``), never numbers — :class:`planner.search.result.
 SolveResult` already holds None there, and the rows copy it.  ``z`` is null for planar
-hands.
+hands.  A study with the capability option (:mod:`planner.studies.capability`) has the
+columns :data:`CAPABILITY_COLUMNS` too (:func:`columns`, :func:`schema`), null unless the
+row is feasible.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.options import SearchOptions
+from planner.studies.capability import CAPABILITY_COLUMNS, CAPABILITY_TYPES, chunk_capability
 from planner.studies.studyfile import gravity_label
 
 COLUMNS = ("config_id", "chunk", "hand", "object", "mu", "object_mass", "torque_scale",
@@ -35,6 +38,11 @@ COLUMNS = ("config_id", "chunk", "hand", "object", "mu", "object_mass", "torque_
 MEASURES = ("f_hat", "w_G", "eta", "w_bar", "omnidirectional", "f_I")  # null unless feasible
 
 
+def columns(capability: str | None = None) -> tuple[str, ...]:
+    """The columns of a study table (with the capability columns when the option is on)."""
+    return COLUMNS + (CAPABILITY_COLUMNS if capability else ())
+
+
 @dataclass(frozen=True)
 class Chunk:
     """One unit of work: a hand variant × a gravity × a block of workspace points.
@@ -42,6 +50,7 @@ class Chunk:
     variant: the grid values (hand, object, mu, object_mass, torque_scale), None = the
     spec's own; mu_used [-], mass_used [kg]: the values the rows are computed with.
     first_config: config_id of its first row; the chunk has :attr:`n_rows` rows.
+    capability: cones of the capability columns, or None (the study has none).
     """
 
     index: int
@@ -54,6 +63,7 @@ class Chunk:
     safeties: tuple
     mu_used: float = float("nan")
     mass_used: float = float("nan")
+    capability: str | None = None
 
     @property
     def n_rows(self) -> int:
@@ -90,6 +100,7 @@ def run_chunk(chunk: Chunk) -> dict:
     gravity = list(chunk.gravity) if isinstance(chunk.gravity, tuple) else chunk.gravity
     results: dict[tuple, list] = {}
     errors: list = [None] * len(pts)
+    capability: dict = {}
     try:
         hand = variant_hand(*chunk.variant)
         for safety in chunk.safeties:
@@ -106,19 +117,26 @@ def run_chunk(chunk: Chunk) -> dict:
                                       neighbours=True)
                     errors = out.errors
                     results[(safety, "full", objective)] = out.results["full"]
+        if chunk.capability:
+            capability = chunk_capability(hand, pts, gravity, results, chunk.capability)
     except PlannerError as exc:  # the whole variant is invalid
         errors = [f"{type(exc).__name__}: {exc}"] * len(pts)
-        results = {}
+        results, capability = {}, {}
     except Exception as exc:  # noqa: BLE001 - recorded, never dropped
         errors = [f"internal error: {type(exc).__name__}: {exc}"] * len(pts)
-        results = {}
-    return rows(chunk, results, errors, time.perf_counter() - t0)
+        results, capability = {}, {}
+    return rows(chunk, results, errors, time.perf_counter() - t0, capability)
 
 
-def rows(chunk: Chunk, results: dict, errors: list, elapsed: float) -> dict:
-    """The table rows of a chunk from its per-method results (None → an error row)."""
+def rows(chunk: Chunk, results: dict, errors: list, elapsed: float,
+         capability: dict | None = None) -> dict:
+    """The table rows of a chunk from its per-method results (None → an error row) and,
+    with the capability option, the capability columns of its feasible rows (key →
+    {point index → CapabilityColumns}, :func:`planner.studies.capability.chunk_capability`).
+    """
     hand_name, obj, _mu, _mass, tscale = chunk.variant
-    out: dict[str, list] = {c: [] for c in COLUMNS}
+    out: dict[str, list] = {c: [] for c in columns(chunk.capability)}
+    capability = capability or {}
     pts = np.asarray(chunk.points, dtype=float)
     g_label = gravity_label(chunk.gravity)
     config = chunk.first_config
@@ -156,6 +174,7 @@ def rows(chunk: Chunk, results: dict, errors: list, elapsed: float) -> dict:
                         out["iterations"].append(0)
                         out["solver"].append("")
                         out["time_s"].append(elapsed / max(1, len(pts)))
+                        _capability_cells(out, chunk, None)
                         continue
                     # a result that is not feasible has no measures: nulls, not numbers
                     feasible = bool(r.feasible)
@@ -177,7 +196,20 @@ def rows(chunk: Chunk, results: dict, errors: list, elapsed: float) -> dict:
                     out["iterations"].append(int(r.iterations))
                     out["solver"].append(str(r.solver))
                     out["time_s"].append(elapsed / max(1, len(pts)))
+                    _capability_cells(out, chunk, capability.get(key, {}).get(i)
+                                      if feasible else None)
     return out
+
+
+def _capability_cells(out: dict, chunk: Chunk, cols) -> None:
+    """Append one row's capability columns (null without ``cols``); a reason goes to
+    ``error``."""
+    if not chunk.capability:
+        return
+    for c in CAPABILITY_COLUMNS:
+        out[c].append(None if cols is None else getattr(cols, c))
+    if cols is not None and cols.message:
+        out["error"][-1] = f"capability: {cols.message}"
 
 
 def crashed_rows(chunk: Chunk) -> dict:
@@ -195,8 +227,9 @@ def _pa():
     return pa, pq
 
 
-def schema():
-    """The Arrow schema of a study table (identical for every chunk)."""
+def schema(capability: str | None = None):
+    """The Arrow schema of a study table (identical for every chunk of a study; with the
+    capability columns when the option is on)."""
     pa, _ = _pa()
     f64, s, b, i64 = pa.float64(), pa.string(), pa.bool_(), pa.int64()
     types = {"config_id": i64, "chunk": i64, "hand": s, "object": s, "mu": f64,
@@ -205,24 +238,25 @@ def schema():
              "status": s, "error": s, "f_hat": f64, "f_I_max": f64, "w_G": f64, "eta": f64,
              "w_bar": f64, "omnidirectional": b, "feasible": b, "margin_min": f64,
              "f_I": pa.list_(f64), "margins": pa.list_(f64), "iterations": i64, "solver": s,
-             "time_s": f64}
-    return pa.schema([(c, types[c]) for c in COLUMNS])
+             "time_s": f64} | {c: pa.type_for_alias(t) for c, t in CAPABILITY_TYPES.items()}
+    return pa.schema([(c, types[c]) for c in columns(capability)])
 
 
 def run_chunk_arrow(chunk: Chunk) -> bytes:
     """:func:`run_chunk` serialized as an Arrow IPC stream: what workers send back (a few
     buffers instead of millions of Python objects — cheap to pickle across processes)."""
     pa, _ = _pa()
-    table = pa.table(run_chunk(chunk), schema=schema())
+    table = pa.table(run_chunk(chunk), schema=schema(chunk.capability))
     sink = pa.BufferOutputStream()
     with pa.ipc.new_stream(sink, table.schema) as writer:
         writer.write_table(table)
     return sink.getvalue().to_pybytes()
 
 
-def to_table(rows_or_bytes):
-    """A chunk's rows (dict of lists, or Arrow IPC bytes from a worker) → pyarrow.Table."""
+def to_table(rows_or_bytes, capability: str | None = None):
+    """A chunk's rows (dict of lists, or Arrow IPC bytes from a worker) → pyarrow.Table
+    (``capability``: the chunk's option, for the schema of a dict)."""
     pa, _ = _pa()
     if isinstance(rows_or_bytes, (bytes, bytearray)):
         return pa.ipc.open_stream(rows_or_bytes).read_all()
-    return pa.table(rows_or_bytes, schema=schema())
+    return pa.table(rows_or_bytes, schema=schema(capability))

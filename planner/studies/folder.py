@@ -2,7 +2,8 @@
 
 Layout of ``OUT``::
 
-    manifest.json        name, digest, hand-file digests, chunk ranges, format (atomic)
+    manifest.json        name, digest, hand-file digests, chunk ranges, format, capability
+                         option (atomic)
     study.toml           the study file, as given
     .lock                advisory lock (flock) of the run writing here + who holds it
     chunks/chunk-NNNNNN.parquet     one committed chunk (atomic rename of a unique temp)
@@ -35,7 +36,7 @@ import secrets
 import socket
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from planner.errors import PlannerError
@@ -265,9 +266,12 @@ def read_manifest(out: Path) -> dict | None:
 
 
 def manifest_of(plan) -> dict:
+    """The manifest of a new folder; ``capability`` (the cones of the capability columns,
+    null: none) sets the columns every chunk must have."""
     return {"format": FORMAT, "name": plan.spec.name, "digest": plan.digest,
             "hands": plan.hands, "chunks": len(plan.chunks), "rows": plan.rows,
-            "ranges": plan.ranges, "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
+            "ranges": plan.ranges, "capability": plan.spec.capability,
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
 
 
 # ---------------------------------------------------------------------- chunks
@@ -362,7 +366,7 @@ def read_chunk(path: Path, manifest: dict, full: bool = True):
         table = pq.read_table(path, page_checksum_verification=True)
     except Exception as exc:  # noqa: BLE001
         return None, BadChunk(path, "damaged", f"data unreadable ({_short(exc)})")
-    if not table.schema.remove_metadata().equals(schema()):
+    if not table.schema.remove_metadata().equals(schema(manifest.get("capability"))):
         return None, BadChunk(path, "damaged", "its columns are not those of a study table")
     ids = table.column("config_id").to_pylist()
     if ids != list(range(first, first + n)) or \
@@ -412,6 +416,27 @@ def quarantine(out: Path, bad: list[BadChunk], token: str) -> list[str]:
     return moved
 
 
+def capability_changed(out: Path, old_capability, old_digest: str, plan) -> str | None:
+    """The refusal when ``out`` holds this very study but with the capability option set
+    otherwise (the digests agree once the option is swapped), else None: the chunks of
+    one folder all have the same columns."""
+    new = plan.spec.capability
+    if old_capability == new or replace(plan.spec, capability=old_capability).digest \
+            != old_digest:
+        return None
+    fix = "run into a new --out, or"
+    if old_capability is None:
+        return (f"{out} holds this study without the capability columns, but the study file "
+                f"asks for them (capability, cones {new}): {fix} remove capability from the "
+                "study file to resume it")
+    if new is None:
+        return (f"{out} holds this study with the capability columns (cones "
+                f"{old_capability}), but the study file has no capability option: {fix} put "
+                f"capability (cones {old_capability}) back to resume it")
+    return (f"{out} holds this study with capability cones {old_capability}, but the study "
+            f"file asks for {new}: {fix} set cones = \"{old_capability}\" to resume it")
+
+
 def open_folder(out: Path, plan, token: str) -> dict:
     """Identify ``out`` for ``plan`` (holding its lock) and return its manifest.
 
@@ -424,6 +449,9 @@ def open_folder(out: Path, plan, token: str) -> dict:
     old = read_manifest(out)
     rerun = "resume it with its own study file, or choose another --out"
     if old is not None:
+        changed = capability_changed(out, old.get("capability"), old["digest"], plan)
+        if changed:
+            raise StudyFolderError(changed)
         if old["digest"] != plan.digest:
             raise StudyFolderError(f"{out} holds another study ({old['name']!r}, digest "
                                    f"{old['digest']}; this one is {plan.digest}): {rerun}")
@@ -441,13 +469,14 @@ def open_folder(out: Path, plan, token: str) -> dict:
     copy = out / STUDY_COPY
     if copy.is_file():
         try:
-            other = parse_study(copy.read_text(), STUDY_COPY).digest
+            other = parse_study(copy.read_text(), STUDY_COPY)
         except (PlannerError, OSError, UnicodeDecodeError):
             other = None
-        if other is not None and other != plan.digest:
-            raise StudyFolderError(f"{out} holds another study (its {STUDY_COPY} has digest "
-                                   f"{other}; this one is {plan.digest}) and no {MANIFEST}: "
-                                   f"{rerun}")
+        if other is not None and other.digest != plan.digest:
+            raise StudyFolderError(
+                capability_changed(out, other.capability, other.digest, plan) or
+                f"{out} holds another study (its {STUDY_COPY} has digest {other.digest}; this "
+                f"one is {plan.digest}) and no {MANIFEST}: {rerun}")
     foreign = sorted({d for f in (out / CHUNKS).glob("chunk-*.parquet")
                       if CHUNK_RE.match(f.name) and (d := file_digest(f)) is not None
                       and d != plan.digest})

@@ -3,7 +3,8 @@
 :func:`plan` is the last validation before any work: everything that needs the hands —
 the hand and object names exist, a planar hand takes gravity in its x–y plane, the
 workspace points have the hand's dimension, a fan needs a planar hand, the scaled masses
-and torques stay in their physical ranges — fails here with one line naming the study
+and torques stay in their physical ranges, the capability columns have their libraries —
+fails here with one line naming the study
 file's field.  The chunking is deterministic: the same study file gives the same chunks,
 configuration ids and therefore the same table.
 
@@ -22,6 +23,7 @@ import numpy as np
 
 from planner.errors import InvalidInputError, ModelFileError, PlannerError
 from planner.options import parse_gravity, parse_inertia, parse_si
+from planner.studies.capability import check_available
 from planner.studies.chunks import Chunk, variant_hand
 from planner.studies.studyfile import VARIANT_KEYS, StudySpec
 
@@ -142,6 +144,8 @@ def plan(spec: StudySpec) -> Plan:
     from planner.model.hand import load_hand
 
     g = spec.grid
+    if spec.capability:
+        check_available(spec.file)
     hands, points, digests = {}, {}, {}
     for i, name in enumerate(g["hand"]):
         try:
@@ -184,6 +188,7 @@ def plan(spec: StudySpec) -> Plan:
                 chunks.append(Chunk(len(chunks), variant, gravity,
                                     tuple(map(tuple, block.tolist())), config,
                                     tuple(g["method"]), tuple(g["objective"]),
-                                    tuple(g["friction_safety"]), mu_used, mass_used))
+                                    tuple(g["friction_safety"]), mu_used, mass_used,
+                                    spec.capability))
                 config += len(block) * per_point
     return Plan(spec, tuple(chunks), digests, config)

@@ -4,6 +4,15 @@ One row per (hand, object, μ, gravity, objective, friction safety): the share o
 and of omnidirectional points with each method, the mean w̄_G (infeasible and unreachable
 points count as 0 — their measures are null in the table, never numbers) and the gain of
 the full search over the basis search point by point.
+
+A study with the capability columns (:mod:`planner.studies.capability`) gets one more
+table and ``capability_summary.csv``: per group and method, the rows whose capability set
+was computed (the feasible ones), the mean guaranteed linear [m/s²] and angular [rad/s²]
+accelerations and inscribed radius over them (infeasible rows have no internal force, so
+no set: they are left out, not counted as 0), the feasible rows without a value (the
+reason is in their ``error``), and Spearman's rank correlation between w̄_G and the
+guaranteed linear acceleration (scipy; does the paper's measure rank the grasps like the
+capability set at the same internal force does?).
 """
 
 from __future__ import annotations
@@ -13,8 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import PlannerError
+from planner.studies.capability import CAPABILITY_COLUMNS
 
 KEYS = ("hand", "object", "mu", "gravity", "objective", "friction_safety")
+CAPABILITY_SUMMARY = ("rows", "with_capability", "feasible_without", "mean_guaranteed_linear",
+                      "mean_guaranteed_angular", "mean_capability_radius", "rho_wbar_linear")
 
 
 def _floats(values) -> np.ndarray:
@@ -56,6 +68,69 @@ def summarize(table) -> list[dict]:
     return out
 
 
+def _spearman(x: np.ndarray, y: np.ndarray) -> float:
+    """Spearman's ρ of paired samples (NaN with fewer than 3 pairs, a constant sample or
+    without scipy)."""
+    if len(x) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return float("nan")
+    try:
+        from scipy.stats import spearmanr
+    except ImportError:  # pragma: no cover - scipy comes with dmgrasp[capability]
+        return float("nan")
+    return float(spearmanr(x, y).statistic)
+
+
+def summarize_capability(table) -> list[dict]:
+    """One capability summary per group of :data:`KEYS` and method (module docstring);
+    [] when the table has no capability columns."""
+    if CAPABILITY_COLUMNS[0] not in table.column_names:
+        return []
+    col = {c: table.column(c).to_pylist() for c in (*KEYS, "method", "feasible")}
+    val = {c: _floats(table.column(c).to_pylist()) for c in (*CAPABILITY_COLUMNS, "w_bar")}
+    feasible = np.array([bool(v) for v in col["feasible"]])
+    groups: dict[tuple, list[int]] = {}
+    for i in range(table.num_rows):
+        groups.setdefault(tuple(col[c][i] for c in (*KEYS, "method")), []).append(i)
+    out = []
+    for k, idx in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        idx = np.array(idx, int)
+        has = ~np.isnan(val["guaranteed_linear"][idx])
+        sel = idx[has]
+        means = [float(np.mean(val[c][sel])) if len(sel) else float("nan")
+                 for c in CAPABILITY_COLUMNS]
+        both = sel[~np.isnan(val["w_bar"][sel])]
+        rho = _spearman(val["w_bar"][both], val["guaranteed_linear"][both])
+        out.append(dict(zip((*KEYS, "method"), k, strict=True)) | dict(zip(
+            CAPABILITY_SUMMARY, (len(idx), int(has.sum()),
+                                 int(np.sum(feasible[idx] & ~has)), *means, rho),
+            strict=True)))
+    return out
+
+
+def _capability_lines(out: Path, rows: list[dict]) -> list[str]:
+    """The report's capability table; writes capability_summary.csv."""
+    head = (*KEYS, "method", *CAPABILITY_SUMMARY)
+    csv = [",".join(head)] + [",".join("" if isinstance(r[h], float) and np.isnan(r[h])
+                                       else str(r[h]) for h in head) for r in rows]
+    (out / "capability_summary.csv").write_text("\n".join(csv) + "\n")
+    lines = ["", "## Capability set at each row's internal force", "",
+             "Box torques, the true friction cones, f_I held at the row's search result; "
+             "means over the rows with a capability value (feasible rows; infeasible ones "
+             "have no internal force). ρ: Spearman's rank correlation of w̄_G and the "
+             "guaranteed linear acceleration over those rows.", "",
+             "| hand | object | μ | gravity | objective | safety | method | rows with a value "
+             "| feasible without | mean guaranteed linear [m/s²] | mean guaranteed angular "
+             "[rad/s²] | mean inscribed radius | ρ(w̄_G, linear) |", "|" + "---|" * 13]
+    for r in rows:
+        lines.append(
+            f"| {r['hand']} | {r['object']} | {r['mu']:g} | {r['gravity']} | {r['objective']} "
+            f"| {r['friction_safety']:g} | {r['method']} | {r['with_capability']} of "
+            f"{r['rows']} | {r['feasible_without']} | {_num(r['mean_guaranteed_linear'])} | "
+            f"{_num(r['mean_guaranteed_angular'])} | {_num(r['mean_capability_radius'])} | "
+            f"{_num(r['rho_wbar_linear'])} |")
+    return lines + ["", "Data: `capability_summary.csv`."]
+
+
 def _pct(x: float, digits: int = 0) -> str:
     return "n/a" if np.isnan(x) else f"{100 * x:.{digits}f} %"
 
@@ -65,7 +140,8 @@ def _num(x: float) -> str:
 
 
 def write_report(out: Path, table, info: dict) -> Path:
-    """report.md, summary.csv and wbar_vs_mu.png in ``out``; returns report.md's path."""
+    """report.md, summary.csv and wbar_vs_mu.png (and capability_summary.csv) in ``out``;
+    returns report.md's path."""
     rows = summarize(table)
     name = info["name"]
     lines = [f"# Study report: {name}", "",
@@ -123,6 +199,9 @@ def write_report(out: Path, table, info: dict) -> Path:
         lines += ["", "![mean w̄_G vs μ](wbar_vs_mu.png)"]
     except PlannerError:
         lines += ["", "(install matplotlib for the plot)"]
+    cap = summarize_capability(table)
+    if cap:
+        lines += _capability_lines(out, cap)
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -19,7 +19,8 @@ Python::
     study.report("results/study-paper")    # report.md, summary.csv, wbar_vs_mu.png
 
 Grid keys: hand, object, mu, object_mass, torque_scale, gravity, method, objective,
-friction_safety.
+friction_safety.  ``capability = true`` adds the capability columns
+(:mod:`planner.studies.capability`).
 """
 
 from __future__ import annotations
@@ -99,7 +100,7 @@ def run(spec: str | Path | StudySpec, out: str | Path, workers: int | None = Non
         missing = [c for c in p.chunks if c.index not in found.ok]
 
         def write(c: Chunk, rows) -> None:
-            fs.write_chunk(out, c.index, to_table(rows), manifest, token)
+            fs.write_chunk(out, c.index, to_table(rows, c.capability), manifest, token)
 
         t0 = time.perf_counter()
         with progress(sum(len(c.points) for c in missing), f"study {spec.name}",
@@ -186,7 +187,8 @@ def status(out: str | Path) -> dict:
 
 def report(out: str | Path) -> Path:
     """Summary table and plots of a (finished or partial) study: report.md, summary.csv,
-    wbar_vs_mu.png in ``out``; a partial study says so in its first lines."""
+    wbar_vs_mu.png (and capability_summary.csv) in ``out``; a partial study says so in
+    its first lines."""
     out = Path(out)
     m, found = _tables(out)
     table = _concat(out, found)

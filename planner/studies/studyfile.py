@@ -16,6 +16,9 @@ the grids and the workspace points::
     [run]
     chunk_size = 200
 
+An optional top-level ``capability = true`` (or a ``[capability]`` table with ``cones``)
+adds the capability columns to every row (:mod:`planner.studies.capability`).
+
 Every value goes through the parsers of :mod:`planner.options` (the ones the CLI and the
 API use) with the field's dotted name, e.g. ``s.toml: grid.gravity[1][0] must be a finite
 number m/s², got nan``; numbers are TOML numbers, never strings.  What needs the hand — a
@@ -23,7 +26,8 @@ planar hand takes gravity in its plane, list points of its dimension, a fan need
 hand — is checked by :func:`planner.studies.plan.plan` before anything is computed.
 
 The study's *digest* identifies it in its results folder: a hash of the normalized grid,
-workspace and chunking (comments, key order and the name do not change it).
+workspace, chunking and, when on, the capability option (comments, key order and the name
+do not change it).
 """
 
 from __future__ import annotations
@@ -51,6 +55,7 @@ from planner.options import (
     parse_si,
     show,
 )
+from planner.studies import capability as cap
 
 FORMAT = 2  # results-folder format (chunks carry the digest and their configuration range)
 
@@ -82,13 +87,17 @@ class StudySpec:
     text: str
     description: str = ""
     file: str = "study"
+    capability: str | None = None  # cones of the capability columns, None: no columns
 
     @property
     def digest(self) -> str:
         """16 hex digits identifying the study's table (see the module docstring)."""
-        canon = json.dumps({"format": FORMAT, "grid": self.grid, "workspace": self.workspace,
-                            "chunk_size": self.chunk_size}, sort_keys=True, default=list)
-        return hashlib.sha256(canon.encode()).hexdigest()[:16]
+        canon = {"format": FORMAT, "grid": self.grid, "workspace": self.workspace,
+                 "chunk_size": self.chunk_size}
+        if self.capability is not None:  # studies without the columns keep their digest
+            canon[cap.KEY] = self.capability
+        text = json.dumps(canon, sort_keys=True, default=list)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _fail(file: str, field: str, msg: str) -> ModelFileError:
@@ -243,10 +252,11 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
-    unknown = sorted(set(data) - {"name", "description", "grid", "workspace", "run"})
+    unknown = sorted(set(data) - {"name", "description", "grid", "workspace", "run", cap.KEY})
     if unknown:
         raise _fail(file, ", ".join(unknown), "unknown top-level key(s); expected name, "
-                    "description, grid, workspace, run")
+                    "description, grid, workspace, run, capability")
+    capability = cap.parse_option(file, data)
     grid_raw = data.get("grid", {})
     if not isinstance(grid_raw, dict):
         raise _fail(file, "grid", "must be a table")
@@ -280,7 +290,8 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise _fail(file, "description", f"must be a string, got {show(description)}")
-    return StudySpec(name.strip(), grid, workspace, chunk, text, description, file)
+    return StudySpec(name.strip(), grid, workspace, chunk, text, description, file,
+                     capability)
 
 
 def load_study(path: str | Path) -> StudySpec:

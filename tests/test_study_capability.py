@@ -1,0 +1,271 @@
+"""The capability columns of a study (planner.studies.capability): every feasible row
+equals the capability set computed directly through the API at that pose and the row's
+internal force; rows without an internal force are null; resume is exact; the option is
+part of the study's identity; the file option is validated; the report summarizes it."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from planner import GraspAnalysis, Hand, ModelFileError, load_hand
+from planner.capability import capability_set, inscribed_radius_6d
+from planner.capability.columns import CAPABILITY_COLUMNS, configuration_columns
+from planner.cli import main
+from planner.studies import capability as study_capability
+from planner.studies import study
+
+pytest.importorskip("pyarrow")
+pytest.importorskip("highspy")
+pytest.importorskip("cdd")
+
+# μ 0.2 makes part of the box infeasible (basis and full), μ 0.5 all of it feasible; the
+# corners (±0.04, 0.05) are out of the joint limits: error rows
+PLANAR = """
+name = "cap-planar"
+capability = true
+[grid]
+hand = ["paper-2f"]
+mu = [0.2, 0.5]
+gravity = ["none", "down"]
+method = ["basis", "full"]
+[workspace]
+kind = "box"
+x = [-0.04, 0.04, 3]
+y = [0.05, 0.09, 3]
+[run]
+chunk_size = 5
+"""
+TOL = 1e-9
+
+
+def table(out):
+    t = study.load(out)
+    return {c: t.column(c).to_pylist() for c in t.column_names if c != "time_s"}
+
+
+def close(a, b) -> bool:
+    return abs(a - b) <= TOL * max(1.0, abs(b))
+
+
+def hand_with_mu(name: str, mu: float) -> Hand:
+    spec = load_hand(name).spec
+    return Hand(dataclasses.replace(spec, object=dataclasses.replace(spec.object, mu=mu)))
+
+
+@pytest.fixture(scope="module")
+def planar(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cap")
+    spec = d / "planar.toml"
+    spec.write_text(PLANAR)
+    out = d / "out"
+    study.run(spec, out, workers=1, quiet=True)
+    return spec, out
+
+
+def test_feasible_rows_equal_the_api_at_their_internal_force(planar):
+    _, out = planar
+    t = table(out)
+    hands = {mu: hand_with_mu("paper-2f", mu) for mu in (0.2, 0.5)}
+    checked = 0
+    for i, feasible in enumerate(t["feasible"]):
+        if not feasible:
+            continue
+        ga = GraspAnalysis.at(hands[t["mu"][i]], [t["x"][i], t["y"][i]],
+                              gravity=t["gravity"][i])
+        res = capability_set(ga, fixed_internal_force=t["f_I"][i], compare="none")
+        assert res.status == "feasible", (i, res.message)
+        assert res.certificate.max_facet_gap <= 1e-9  # the oracle's polytope is certified
+        ref = {"guaranteed_linear": res.guaranteed_acceleration["linear"],
+               "guaranteed_angular": res.guaranteed_acceleration["angular"],
+               "capability_radius": res.inscribed_radius}
+        for c in CAPABILITY_COLUMNS:
+            assert close(t[c][i], ref[c]), (i, c, t[c][i], ref[c])
+        assert t["error"][i] == ""
+        checked += 1
+    assert checked >= 30
+    # both gravity cases, with positive and zero guarantees (origin outside the set)
+    lin = [v for v in t["guaranteed_linear"] if v is not None]
+    assert max(lin) > 1.0 and min(lin) == 0.0
+    assert {g for g, v in zip(t["gravity"], t["guaranteed_linear"], strict=True)
+            if v is not None} == {"none", "down"}
+
+
+def test_rows_without_an_internal_force_are_null(planar):
+    _, out = planar
+    t = table(out)
+    statuses = set()
+    for i, feasible in enumerate(t["feasible"]):
+        if feasible:
+            assert all(t[c][i] is not None for c in CAPABILITY_COLUMNS), i
+        else:
+            statuses.add(t["status"][i])
+            assert all(t[c][i] is None for c in CAPABILITY_COLUMNS), i
+            assert t["error"][i] and not t["error"][i].startswith("capability")
+    assert statuses == {"infeasible", "error"}
+
+
+def test_schema_types_the_columns(planar):
+    import pyarrow as pa
+
+    _, out = planar
+    t = study.load(out)
+    assert t.column_names[-3:] == list(CAPABILITY_COLUMNS)
+    assert all(t.schema.field(c).type == pa.float64() for c in CAPABILITY_COLUMNS)
+
+
+def test_resume_after_a_deleted_chunk_gives_the_same_table(planar, tmp_path):
+    spec, out = planar
+    ref = table(out)
+    victim = out / "chunks" / "chunk-000003.parquet"
+    victim.unlink()
+    res = study.run(spec, out, workers=1, quiet=True)
+    assert res["computed"] == 1 and victim.exists()
+    assert table(out) == ref
+    # and into a fresh folder through a process pool: the same table
+    other = tmp_path / "pool"
+    study.run(spec, other, workers=2, quiet=True)
+    assert table(other) == ref
+
+
+def test_mixing_the_option_in_one_folder_is_refused(planar, tmp_path, capsys):
+    spec, out = planar
+    plain = tmp_path / "plain.toml"
+    plain.write_text(PLANAR.replace("capability = true\n", ""))
+    # a folder with the columns, a study file without them
+    assert main(["study", "run", str(plain), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "holds this study with the capability columns (cones linear:8)" in err[0]
+    assert "run into a new --out" in err[0]
+    # a folder without them, a study file with them (also without its manifest)
+    folder = tmp_path / "plain-out"
+    small = PLANAR.replace("mu = [0.2, 0.5]", "mu = [0.5]").replace(
+        'gravity = ["none", "down"]', 'gravity = ["none"]')
+    plain.write_text(small.replace("capability = true\n", ""))
+    with_cap = tmp_path / "with.toml"
+    with_cap.write_text(small)
+    study.run(plain, folder, workers=1, quiet=True)
+    n_chunks = len(list((folder / "chunks").glob("chunk-*.parquet")))
+    for _ in range(2):
+        with pytest.raises(study.StudyFolderError,
+                           match="without the capability columns, but the study file asks"):
+            study.run(with_cap, folder, workers=1, quiet=True)
+        (folder / "manifest.json").unlink(missing_ok=True)
+    # nothing was written into the folder
+    assert len(list((folder / "chunks").glob("chunk-*.parquet"))) == n_chunks
+    assert not (folder / "chunks" / "quarantine").exists()
+
+
+def test_the_option_is_part_of_the_digest():
+    base = PLANAR.replace("capability = true\n", "")
+    off = study.parse_study(base)
+    assert study.parse_study("capability = false\n" + base).digest == off.digest
+    on = study.parse_study(PLANAR)
+    assert on.capability == "linear:8" and off.capability is None
+    same = study.parse_study(base + '[capability]\ncones = "linear:8"\n')
+    exact = study.parse_study(base + '[capability]\ncones = "exact"\n')
+    assert same.digest == on.digest != off.digest
+    assert len({on.digest, off.digest, exact.digest}) == 3
+
+
+@pytest.mark.parametrize("text,needle", [
+    ('capability = "yes"\n', "s.toml: capability must be true, false or a table, got 'yes'"),
+    ("capability = 1\n", "s.toml: capability must be true, false or a table, got 1"),
+    ('[capability]\ncones = "round"\n', "s.toml: capability.cones must be 'linear', 'linear:N'"),
+    ('[capability]\ncones = "linear:2"\n', "s.toml: capability.cones facets (linear:N) must"),
+    ("[capability]\nfacets = 8\n", "s.toml: capability.facets is not a key of [capability]"),
+    ("[run]\ncapability = true\n", "s.toml: run.capability is not a key of [run]; write "
+                                   "capability = true before the first [table]"),
+])
+def test_option_validation(text, needle):
+    base = PLANAR.replace("capability = true\n", "").replace("[run]\nchunk_size = 5\n", "")
+    text = base + text if text.startswith("[") else text + base  # a table, or a top key
+    with pytest.raises(ModelFileError) as exc:
+        study.parse_study(text, "s.toml")
+    assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_missing_libraries_are_refused_before_any_work(planar, monkeypatch, tmp_path):
+    spec, _ = planar
+    monkeypatch.setattr(study_capability, "missing_dependency", lambda: "highspy")
+    with pytest.raises(ModelFileError, match=r"planar.toml: capability: the capability columns "
+                       r"need the module 'highspy': pip install \"dmgrasp\[capability\]\""):
+        study.run(spec, tmp_path / "x", workers=1, quiet=True)
+    assert not (tmp_path / "x" / "chunks").exists()
+
+
+def test_a_failed_capability_is_null_with_its_reason(monkeypatch, tmp_path):
+    """A feasible row whose set cannot be computed: null columns, the reason in error."""
+    def failing(ga, cones, f_I):
+        return study_capability.CapabilityColumns(None, None, None, "SolverError: stub")
+
+    monkeypatch.setattr(study_capability, "configuration_columns", failing)
+    spec = tmp_path / "one.toml"
+    spec.write_text('capability = true\n[grid]\nmethod = ["basis"]\n'
+                    "[workspace]\nkind = \"list\"\npoints = [[-0.02, 0.07]]\n")
+    study.run(spec, tmp_path / "out", workers=1, quiet=True)
+    t = table(tmp_path / "out")
+    assert t["feasible"] == [True] and t["w_bar"][0] is not None
+    assert all(t[c] == [None] for c in CAPABILITY_COLUMNS)
+    assert t["error"] == ["capability: SolverError: stub"]
+
+
+def test_configuration_columns_conventions():
+    """An empty set guarantees nothing (0, with a message); a bad f_I is None + reason."""
+    ga = GraspAnalysis.at(load_hand("paper-2f"), [-0.02, 0.07])
+    empty = configuration_columns(ga, fixed_internal_force=[50.0])
+    assert capability_set(ga, fixed_internal_force=[50.0]).status == "infeasible"
+    assert empty.values() == dict.fromkeys(CAPABILITY_COLUMNS, 0.0)
+    assert "empty" in empty.message
+    bad = configuration_columns(ga, fixed_internal_force=[0.1, 0.2])
+    assert bad.values() == dict.fromkeys(CAPABILITY_COLUMNS) and "InvalidInputError" in \
+        bad.message
+
+
+def test_report_summarizes_the_columns(planar):
+    _, out = planar
+    text = study.report(out).read_text()
+    assert "## Capability set at each row's internal force" in text
+    lines = (out / "capability_summary.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    recs = [dict(zip(head, ln.split(","), strict=True)) for ln in lines[1:]]
+    assert len(recs) == 2 * 2 * 2  # μ × gravity × method
+    t = table(out)
+    rec = next(r for r in recs if r["mu"] == "0.5" and r["gravity"] == "none"
+               and r["method"] == "full")
+    sel = [i for i in range(len(t["mu"])) if t["mu"][i] == 0.5 and t["gravity"][i] == "none"
+           and t["method"][i] == "full" and t["guaranteed_linear"][i] is not None]
+    assert int(rec["with_capability"]) == len(sel) and int(rec["rows"]) == 9
+    assert int(rec["feasible_without"]) == 0
+    for c in CAPABILITY_COLUMNS:
+        assert float(rec[f"mean_{c}"]) == pytest.approx(np.mean([t[c][i] for i in sel]),
+                                                        rel=1e-12)
+    from scipy.stats import spearmanr
+
+    rho = spearmanr([t["w_bar"][i] for i in sel], [t["guaranteed_linear"][i] for i in sel])
+    assert float(rec["rho_wbar_linear"]) == pytest.approx(rho.statistic, rel=1e-12)
+
+
+def test_spatial_row_equals_the_api(tmp_path):
+    """TriFinger, one position, gravity down: the 6-D columns of both searches."""
+    pytest.importorskip("clarabel")
+    spec = tmp_path / "tri.toml"
+    spec.write_text('capability = true\n[grid]\nhand = ["trifinger"]\ngravity = ["down"]\n'
+                    'method = ["basis", "full"]\n'
+                    '[workspace]\nkind = "list"\npoints = [[0.0, 0.0, 0.06]]\n')
+    study.run(spec, tmp_path / "out", workers=1, quiet=True)
+    t = table(tmp_path / "out")
+    assert t["feasible"] == [True, True]
+    hand = load_hand("trifinger")
+    for i in range(2):
+        ga = GraspAnalysis.at(hand, [t["x"][i], t["y"][i], t["z"][i]], gravity="down")
+        res = capability_set(ga, fixed_internal_force=t["f_I"][i], compare="none")
+        radius = inscribed_radius_6d(ga, fixed_internal_force=t["f_I"][i])
+        assert close(t["guaranteed_linear"][i], res.guaranteed_acceleration["linear"])
+        assert close(t["guaranteed_angular"][i], res.guaranteed_acceleration["angular"])
+        assert close(t["capability_radius"][i], radius.lower)
+        assert radius.upper - radius.lower <= 1e-9 * max(1.0, radius.upper)
+        assert t["guaranteed_linear"][i] > 0
