@@ -76,10 +76,11 @@ def main() -> None:
     args = ap.parse_args()
     out = [check_hand(h, args.n) for h in args.hands]
     for o in out:
+        worst = o["value_gradient_worst"]
         print(f"{o['hand']}: {o['configurations']} grasps {o['statuses']}; worst "
               f"dynamics {max(o['dynamics'].values()):.1e}, tangents "
               f"{o['tangents_worst']:.1e}, optimal value "
-              f"{o['value_gradient_worst'] if o['value_gradient_worst'] is None else format(o['value_gradient_worst'], '.1e')} "
+              f"{'n/a' if worst is None else format(worst, '.1e')} "
               f"({o['value_gradient_checked']} checked, {o['value_gradient_skipped']} at "
               f"active-set changes); {o['time_s']:.1f} s")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -243,7 +243,6 @@ def reduction_tangents_numpy(gm: GraspMatrices, dgm: GraspMatrices) -> dict[str,
         dMt = -Mt @ dA @ Mt
         HF = Mt @ J @ iF
         dHF = dMt @ J @ iF + Mt @ dJ @ iF + Mt @ J @ diF
-        HB = -Mt @ D @ iB
         dHB = -(dMt @ D @ iB + Mt @ dD @ iB + Mt @ D @ diB)
         GBF, dGBF = D.T @ HF, dD.T @ HF + D.T @ dHF
         GBB = np.eye(gm.m) - D.T @ Mt @ D @ iB
