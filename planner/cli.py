@@ -1,5 +1,5 @@
-"""Command line: ``dmgrasp solve | compare | map | capability | view | reproduce | study |
-trajectory | models``.
+"""Command line: ``dmgrasp solve | compare | map | capability | view | place | reproduce |
+study | trajectory | models``.
 
 Every error the user can fix (bad spec, bad number, unreachable pose, singular grasp,
 unwritable folder) ends with one line on stderr naming the field, the value and the fix,
@@ -262,6 +262,40 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", required=True, help="output folder")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+    pl = sub.add_parser("place", help="the object pose maximizing the optimal w̄_G (grasp "
+                                      "placement by SQP with exact pose gradients)")
+    pl.add_argument("--hand", default="paper-2f")
+    pl.add_argument("--object", default=None, metavar="NAME")
+    pl.add_argument("--gravity", default="none")
+    pl.add_argument("--objective", choices=choices(Objective), default="wbar")
+    for ax in ("x", "y", "z"):
+        pl.add_argument(f"--{ax}", nargs=2, type=_finite, metavar=("LOW", "HIGH"),
+                        help=f"object {ax} range [m] (default: the default pose ± "
+                             "--half-width)" + (" — spatial hands" if ax == "z" else ""))
+    pl.add_argument("--half-width", type=_arg(lambda t: parse_number(
+        "--half-width", t, lo=0.0, lo_open=True, hi=1.0, unit="m")), default=None,
+        metavar="M", help="half width of the default ranges [m] (planar 0.02, spatial 0.01)")
+    pl.add_argument("--angle", nargs=2, type=_finite, metavar=("LOW", "HIGH"), default=None,
+                    help="planar: search the object angle in [LOW, HIGH] deg (default: the "
+                         "contact rule sets it)")
+    pl.add_argument("--rotation", type=_arg(lambda t: parse_number(
+        "--rotation", t, lo=0.0, hi=180.0, unit="deg")), default=None, metavar="DEG",
+        help="spatial: bound of each rotation-vector component about the default "
+             "orientation [deg] (default 14.3; 0 keeps the orientation)")
+    pl.add_argument("--coarse", type=_int_in(2, 101), default=None, metavar="N",
+                    help="coarse-map values per axis (default planar 11, spatial 3)")
+    pl.add_argument("--starts", type=_int_in(1, 20), default=3, metavar="K",
+                    help="local solves from the K best distinct coarse poses (default 3)")
+    pl.add_argument("--joint-margin", type=_arg(lambda t: parse_number(
+        "--joint-margin", t, lo=0.0, hi=90.0, unit="deg")), default=1.0, metavar="DEG",
+        help="keep every joint this far inside its limits [deg] (default 1)")
+    pl.add_argument("--min-spacing", type=_arg(lambda t: parse_number(
+        "--min-spacing", t, lo=0.0, hi=1.0, unit="m")), default=0.005, metavar="M",
+        help="minimum distance between contacts [m] (default 0.005)")
+    pl.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC")
+    pl.add_argument("--out", default=None, help="folder for summary.json, path.csv, place.png")
+    pl.add_argument("--json", action="store_true", help="print the summary as JSON")
 
     sub.add_parser("models", help="list the bundled hand models")
 
@@ -541,10 +575,61 @@ def _cmd_capability(args) -> int:
     return run(_analysis(args), args)
 
 
+def _cmd_place(args) -> int:
+    from planner.model.hand import load_hand
+    from planner.place import Region, place
+    from planner.place.report import write
+
+    hand = load_hand(args.hand, args.object)
+    planar = hand.spec.planar
+    if planar and (args.z is not None or args.rotation is not None):
+        raise InvalidInputError(f"hand {hand.name!r} is planar: --z and --rotation are for "
+                                "spatial hands; use --angle LOW HIGH for the planar angle")
+    if not planar and args.angle is not None:
+        raise InvalidInputError(f"hand {hand.name!r} is spatial: --angle is for planar hands; "
+                                "use --rotation DEG")
+    region = Region.build(hand, args.x, args.y, args.z,
+                          None if args.angle is None else np.radians(args.angle),
+                          None if args.rotation is None else math.radians(args.rotation),
+                          args.half_width)
+    if args.out is not None:
+        from planner.model.files import writable_folder
+
+        writable_folder(args.out, "--out")  # before any work
+    opts = SearchOptions.parse(objective=args.objective, friction_safety=args.friction_safety)
+    res = place(hand, args.gravity, region, args.objective, opts, args.coarse, args.starts,
+                math.radians(args.joint_margin), args.min_spacing)
+    if args.out is not None:
+        write(res, args.out)
+    if args.json:
+        print(json.dumps(res.to_dict()))
+        return 0
+    r = res.result
+    pose = "" if r is None else (f"object at {_fmt_vec(r.object_position, 'm', 6)}" + (
+        f", angle {math.degrees(r.object_angle):.3f}°" if r.object_angle is not None else
+        f", rpy {_fmt_vec(np.degrees(r.object_rpy), 'deg', 4)}"))
+    what = "w̄_G" if args.objective == "wbar" else "w_G"
+    print(f"{hand.name}: place {res.status} — {pose}")
+    if res.value is not None:
+        print(f"{what}* = {res.value:.6g} (default pose {_fmt(res.default_value)}"
+              + ("" if res.gain is None else f", gain {100 * res.gain:+.2f} %") + ")"
+              + f", η* = {res.eta:.4g}")
+    c = res.certificate
+    if c is not None:
+        kkt = "n/a" if c.kkt is None else f"{c.kkt:.1e}"
+        print(f"verified {c.verified}, first-order residual {kkt}, active: "
+              f"{', '.join(c.active) or 'none'}")
+    print(f"{res.evaluations} full searches in {res.time_s:.2f} s"
+          + ("" if args.out is None else f" → {args.out}"))
+    if res.message:
+        print(res.message)
+    return 0
+
+
 COMMANDS = {"solve": _cmd_solve, "compare": _cmd_compare, "map": _cmd_map,
             "study": _cmd_study, "models": _cmd_models, "reproduce": _cmd_reproduce,
             "view": _cmd_view, "capability": _cmd_capability,
-            "trajectory": _cmd_trajectory}
+            "trajectory": _cmd_trajectory, "place": _cmd_place}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -218,12 +218,18 @@ def _ls_multipliers(Jg_A: np.ndarray, dJ: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(Jg_A.T, -dJ, rcond=None)[0]
 
 
-def _distinct(active: list[int], g: np.ndarray, Jg: np.ndarray) -> list[int]:
-    """The active rows without duplicates: two tracked tangency points of one contact
-    that converged to the same angle are the same constraint (same value and gradient)."""
+def _distinct(prob: NLP, active: list[int], g: np.ndarray, Jg: np.ndarray) -> list[int]:
+    """The active rows without duplicates: two tracked tangency points of one spatial
+    contact that converged to the same angle are the same constraint (same value and
+    gradient, in x and in p).  Rows of different contacts that merely tie (a symmetric
+    grasp) stay: they are different functions of the pose."""
+    if not prob.structure.spatial:
+        return active
+    n_track = prob.n_friction
     keep: list[int] = []
     for a in active:
-        if not any(abs(g[a] - g[b]) <= 1e-12 * (1 + abs(g[b])) and
+        if not any(a < n_track and b < n_track and a // N_BRANCHES == b // N_BRANCHES and
+                   abs(g[a] - g[b]) <= 1e-12 * (1 + abs(g[b])) and
                    np.abs(Jg[a] - Jg[b]).max() <= 1e-9 * (1 + np.abs(Jg[b]).max())
                    for b in keep):
             keep.append(a)
@@ -259,7 +265,7 @@ def polish(prob: NLP, x0: np.ndarray, p: np.ndarray, max_iter: int = 12,
     slack = np.where(lower, lo, up)
     active = list(np.flatnonzero(slack <= ACTIVE_TOL)) if active is None else \
         [int(a) for a in active]
-    active = _distinct(active, g, Jg)
+    active = _distinct(prob, active, g, Jg)
     sign = np.where(lower, -1.0, 1.0)  # CasADi: λ ≤ 0 at a lower bound, ≥ 0 at an upper
     while True:
         lam_A = _ls_multipliers(Jg[active], dJ)
@@ -318,17 +324,20 @@ def _caveat(prob: NLP, pol: Polished, Jg: np.ndarray) -> str:
 
 
 def value_gradient(data: ProblemData, j: int, f_I: np.ndarray, objective: str,
-                   directions: Directions | None = None) -> Gradient:
+                   directions: Directions | None = None,
+                   tangents: GraspTangents | None = None) -> Gradient:
     """The gradient of the optimal measure of configuration j at its optimum f_I [N]
     (module docstring); ``objective`` is the NLP the optimum solves ("wbar", "wG" or
-    "eta" — the latter for ``omnidirectional-unreachable``)."""
+    "eta" — the latter for ``omnidirectional-unreachable``).  ``tangents``: the grasp's
+    tangents if already computed (along their directions)."""
     batch = data.batch
     hand = batch.hand
     one = data.take([j]).with_angles(np.asarray(f_I, dtype=float)[None])
     prob = nlp(data.structure, objective)
     p = one.P[0]
     pol = polish(prob, np.asarray(f_I, dtype=float), p)
-    tangents = grasp_tangents(hand, batch.states[j], batch.matrices.at(j), directions)
+    if tangents is None:
+        tangents = grasp_tangents(hand, batch.states[j], batch.matrices.at(j), directions)
     dvals = data_tangents(data, j, tangents)
     dp = data.table.pack(dvals)  # (n_d, n_p)
     phi = _phi_star(prob)(pol.x, p) if prob.phi is not None else ca.DM(0, 1)
