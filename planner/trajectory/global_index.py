@@ -9,7 +9,8 @@ a set of them) supplies those weights:
 where the visited poses are binned in cells (position cells of edge ``cell`` [m]; angles in
 cells of ``angle_cell`` [deg]), T_b is the time spent in cell b (trapezoidal weights of the
 sampled instants), T the total time, and w̄_G*(p_b) the full search's optimal penalized
-manipulability (:func:`planner.maps.poses.solve_poses`, method "full") at the cell's
+manipulability (:func:`planner.maps.global_index.global_index` with the shares as
+weights: the same index as over a region, with visit weights) at the cell's
 representative pose — the visited pose closest to the cell's time-weighted mean, so it is
 a pose the trajectory actually passes.  A pose whose full search finds no friction-feasible
 internal force counts as w̄_G* = 0 (it is counted in ``n_infeasible``).  As the cells
@@ -24,8 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner.maps.global_index import global_index
 from planner.model.hand import Hand
 from planner.options import SearchOptions
+from planner.search.result import FEASIBLE_STATUSES
 from planner.trajectory.plan import Trajectory
 
 
@@ -80,8 +83,6 @@ def visit_weighted_index(trajectories, gravity="none", cell: float = 0.005,
     ``origin``: a pose vector at a cell corner (default: the componentwise minimum of the
     visited poses); indices computed with the same origin and cells add up: the index of
     a set is the time-weighted mean of its members' indices."""
-    from planner.maps.poses import solve_poses
-
     t0 = time.perf_counter()
     trajs = [trajectories] if isinstance(trajectories, Trajectory) else list(trajectories)
     hand: Hand = trajs[0].hand
@@ -108,22 +109,16 @@ def visit_weighted_index(trajectories, gravity="none", cell: float = 0.005,
                                                       axis=1)))]
     share /= share.sum()
     R = P[rep]
-    if hand.spec.planar:
-        res = solve_poses(hand, R[:, :2], list(R[:, 2]), gravity, methods=("full",),
-                          options=options)
-    else:
-        res = solve_poses(hand, R[:, :3], list(R[:, 3:]), gravity, methods=("full",),
-                          options=options)
-    wbar = np.zeros(B)
-    feas = np.zeros(B, dtype=bool)
-    for b, r in enumerate(res.results["full"]):
-        if r is not None and r.feasible and r.w_bar is not None:
-            wbar[b] = r.w_bar
-            feas[b] = True
-    value = float(share @ wbar)
+    orient = list(R[:, 2]) if hand.spec.planar else list(R[:, 3:])
+    gi = global_index(hand, R[:, :npos], orient, gravity, weights=share,
+                      objective="wbar" if options is None else options.objective,
+                      options=options)
+    wbar = gi.values
+    feas = np.array([s in FEASIBLE_STATUSES for s in gi.statuses])
+    value = gi.mean
     along, start = [], 0
     for pz in poses:
         along.append(wbar[inv[start:start + len(pz)]])
         start += len(pz)
     return GlobalIndex(value, share, wbar, feas, R, tuple(along), int((~feas).sum()),
-                       tuple(res.errors), time.perf_counter() - t0)
+                       gi.errors, time.perf_counter() - t0)
