@@ -13,9 +13,9 @@ import pytest
 
 from planner import load_hand
 from planner.maps.poses import solve_poses
+from planner.options import SearchOptions
 from planner.place import Region, place
 from planner.place.placement import _Problem
-from planner.options import SearchOptions
 
 
 def _grid_best(hand, region: Region, gravity, n: int, centre=None, half=None):

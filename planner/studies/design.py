@@ -42,9 +42,9 @@ GRID = (16, 10)
 
 
 def _links(root: ET.Element, finger: int):
-    j2 = root.find(f"joint[@name='f{finger}_joint2']")
-    return (root.find(f"link[@name='f{finger}_link1']"), root.find(f"link[@name='f{finger}_link2']"),
-            j2)
+    return (root.find(f"link[@name='f{finger}_link1']"),
+            root.find(f"link[@name='f{finger}_link2']"),
+            root.find(f"joint[@name='f{finger}_joint2']"))
 
 
 def _set_rod(link: ET.Element, length: float, scale_mass: float) -> None:
