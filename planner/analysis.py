@@ -288,6 +288,18 @@ class Analyzed:
         return len(self.errors)
 
 
+def _point(field: str, p, dim: int) -> np.ndarray:
+    """One position: dim numbers (a NaN stays, and is that pose's own error later)."""
+    if isinstance(p, np.ndarray) and p.dtype.kind in "fi" and p.shape == (dim,):
+        return p.astype(float)
+    if len(p) != dim:
+        raise InvalidInputError(f"{field} must have {dim} components [m], got {show(p)}")
+    try:
+        return np.array([float(v) for v in p])
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{field} must be {dim} numbers [m], got {show(p)}") from None
+
+
 def analyze(hand: Hand, positions, orientations=None, gravity="none",
             warm_ik: bool = False) -> Analyzed:
     """Analyse many object poses of one hand (gravity: one case for all, or one per pose).
@@ -308,12 +320,10 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
         pos = positions.astype(float, copy=False)
     elif isinstance(positions, (list, tuple)) and all(
             isinstance(p, (list, tuple, np.ndarray)) for p in positions):
-        pos = np.array([parse_vector(f"positions[{i}]", p, dim, "m")
-                        for i, p in enumerate(positions)]).reshape(-1, dim)
+        pos = np.array([_point(f"positions[{i}]", p, dim) for i, p in enumerate(positions)]
+                       ).reshape(-1, dim)
     else:
         raise InvalidInputError(f"positions must be a list of {what}, got {show(positions)}")
-    if not np.all(np.isfinite(pos)):
-        raise InvalidInputError(f"positions must be finite numbers [m], got {show(positions)}")
     if pos.ndim != 2 or pos.shape[1] != dim:
         raise InvalidInputError(
             f"positions must be a list of {'X Y' if dim == 2 else 'X Y Z'} points for hand "
