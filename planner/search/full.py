@@ -53,6 +53,7 @@ START_BISECT = 24  # bisection steps polishing the interval ends of the line sta
 MAX_PASSES = 3  # spatial: solves with refreshed tangency points when one was untracked
 AUTO_BATCH = 16  # local solves from which "auto" uses the batched interior point
 N_PHASE1_STARTS = 3
+THIN = 2e-8  # [N] a start with a smaller margin is not strictly inside for the solvers
 
 
 @dataclass
@@ -297,30 +298,32 @@ def _choose_starts(data, cands: np.ndarray, ok: np.ndarray, margin: np.ndarray,
     values; ties: smaller η first) → (cfg, F0), and per configuration the anchor of the
     interior-point solver: the candidate of largest smallest margin."""
     N, C, k = cands.shape
-    val = np.full((N, C), -np.inf)
-    eta = np.full((N, C), np.inf)
-    rows, cols = np.nonzero(ok)
-    if len(rows):  # the closed forms at the feasible candidates only
-        mz = data.take(rows).measures(cands[rows, cols][:, None])
-        val[rows, cols] = {"wbar": mz["w_bar"], "wG": mz["w_G"]}[objective][:, 0]
-        eta[rows, cols] = mz["eta"][:, 0]
+    mz = data.measures(np.where(ok[..., None], cands, 0.0))  # closed forms, (N, C)
+    val = np.where(ok, {"wbar": mz["w_bar"], "wG": mz["w_G"]}[objective], -np.inf)
+    eta = np.where(ok, mz["eta"], np.inf)
     ja = np.argmax(np.where(ok, margin, -np.inf), axis=1)
     anchors = cands[np.arange(N), ja]
     order = np.lexsort((eta, -val), axis=1)
-    cfgs, starts = [], []
-    for j in range(N):
-        chosen: list[np.ndarray] = []
-        for c in order[j]:
-            if not ok[j, c]:
-                break
-            f = cands[j, c]
-            if all(np.abs(f - o).max() > 1e-9 for o in chosen):
-                chosen.append(f)
-            if len(chosen) == n_starts:
-                break
-        cfgs += [j] * len(chosen)
-        starts += chosen
-    return np.array(cfgs, dtype=int), np.array(starts).reshape(-1, k), anchors
+    # the first n_starts distinct feasible candidates in that order (duplicates: within
+    # 1e-9 in every component of an earlier chosen one), vectorized over configurations
+    K = max(1, int(ok.sum(axis=1).max(initial=0)))  # past the feasible ones: nothing
+    top = order[:, :K]
+    rows_n = np.arange(N)[:, None]
+    Ft = cands[rows_n, top]  # (N, K, k)
+    okt = ok[rows_n, top]
+    okt &= np.cumprod(okt, axis=1).astype(bool)  # the order stops at the first infeasible
+    same = np.abs(Ft[:, :, None, :] - Ft[:, None, :, :]).max(axis=-1) <= 1e-9
+    chosen = np.zeros((N, K), bool)
+    count = np.zeros(N, int)
+    for c in range(K):
+        dup = (same[:, c, :c] & chosen[:, :c]).any(axis=1) if c else np.zeros(N, bool)
+        take = okt[:, c] & ~dup & (count < n_starts)
+        chosen[:, c] = take
+        count += take
+    cfg_idx, slot = np.nonzero(chosen)
+    cfgs = cfg_idx.tolist()
+    starts = Ft[cfg_idx, slot]
+    return np.array(cfgs, dtype=int), np.asarray(starts).reshape(-1, k), anchors
 
 
 def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool = False):
@@ -336,11 +339,20 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
     head_ok, head_m = _feasible(data, head, with_margin=True)
     lines, lines_m = _line_starts(data, d0, opts.n_random_directions)
     lines_ok = np.isfinite(lines_m) & (lines_m >= 0)
-    # without a basis or line start: the convex centre problem's point (tight grasps)
-    centre = np.full((N, 1, k), np.nan)
-    need = np.flatnonzero(~(head_ok.any(axis=1) | lines_ok.any(axis=1)))
+    # without a start strictly inside (none at all, or only boundary points such as the
+    # basis point of a thin feasible set): the convex centre problem's point, then where
+    # that is not inside either, phase 1 (the largest common margin) — the interior-point
+    # solver needs an interior anchor
+    centre = np.full((N, 2, k), np.nan)
+    inner_m = np.max(np.concatenate([np.where(head_ok, head_m, -np.inf),
+                                     np.where(lines_ok, lines_m, -np.inf)], axis=1), axis=1)
+    need = np.flatnonzero(~(inner_m >= THIN))
     if len(need):
         centre[need, 0] = _centre_point(data.take(need), opts.solver, d0[need])
+        c_ok, c_m = _feasible(data.take(need), centre[need, :1], with_margin=True)
+        thin = need[~(c_ok[:, 0] & (c_m[:, 0] >= THIN)) & np.isfinite(inner_m[need])]
+        if len(thin):
+            centre[thin, 1] = _phase1(data, thin, d0, opts.n_random_directions, opts.solver)
     centre_ok, centre_m = _feasible(data, centre, with_margin=True)
     cands = np.concatenate([head, centre, lines], axis=1)
     ok = np.concatenate([head_ok, centre_ok, lines_ok], axis=1)

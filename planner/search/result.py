@@ -122,6 +122,18 @@ class SolveResult:
     n_starts: int = 0
     gradient: object | None = None  # planner.search.sensitivity.Gradient (full search)
 
+    @classmethod
+    def _build(cls, common: dict, fields: dict) -> SolveResult:
+        """A result from every field at once (the batch builder's fast path: one
+        dictionary update instead of the frozen dataclass's field-by-field __init__)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(common)
+        obj.__dict__.update(fields)
+        if len(obj.__dict__) != len(cls.__dataclass_fields__):  # pragma: no cover
+            missing = set(cls.__dataclass_fields__) - set(obj.__dict__)
+            raise TypeError(f"SolveResult._build: missing fields {sorted(missing)}")
+        return obj
+
     @property
     def verified(self) -> bool:
         return self.certificate.verified
@@ -181,45 +193,51 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
         dirs = np.asarray(directions, dtype=float).reshape(N, k)
     f_max = batch.f_I_max(dirs)
     f_hat = np.einsum("nk,nk->n", total, dirs) / f_max
+    # per-configuration values as Python objects, converted once for the whole batch
+    spatial = batch.matrices.c == 3
+    n = data.structure.n
+    f_hat_l, f_max_l = f_hat.tolist(), f_max.tolist()
+    wG_l, eta_l, wbar_l = (np.asarray(x).tolist() for x in (meas.w_G, meas.eta, meas.w_bar))
+    viol_l, fin_l, ver_l = viol.tolist(), finite.tolist(), verified.tolist()
+    grav_l, dirs_l = batch.matrices.a_g.tolist(), dirs.tolist()
+    common = {"time_s": time_s, "hand": batch.hand.name, "friction_check": friction_check,
+              "friction_safety": opts.friction_safety, "min_margin": opts.min_margin,
+              "objective": opts.objective if method == "full" else None, "method": method,
+              "gradient": None}
     out = []
     for j in range(N):
         st = batch.states[j]
         status = statuses[j]
         msg = messages[j] if messages else ""
         ex = extras[j] if extras else {}
-        if status in FEASIBLE_STATUSES and not verified[j]:
+        if status in FEASIBLE_STATUSES and not ver_l[j]:
             msg = (f"the chosen point failed the independent check (violation "
-                   f"{viol[j]:.2e} N); not reported as feasible. " + msg).strip()
+                   f"{viol_l[j]:.2e} N); not reported as feasible. " + msg).strip()
             status = "solver-failed" if method == "full" else "infeasible"
         feas = status in FEASIBLE_STATUSES
         if not feas and not msg:
             msg = "no internal force found that keeps every contact in its friction cone"
-        spatial = batch.matrices.c == 3
         kkt = ex.get("kkt_residual")
-        cert = Certificate(bool(verified[j]) if feas else False, float(viol[j]) if finite[j]
-                           else float("inf"), float(kkt) if kkt is not None and feas and
-                           np.isfinite(kkt) else None)
-        out.append(SolveResult(
-            status=status, method=method, feasible=feas,
-            f_I=F[j].copy() if feas else None,
-            f_I_total=total[j].copy() if feas else None,
-            f_hat=float(f_hat[j]) if feas else None,
-            f_I_max=float(f_max[j]),
-            w_G=float(meas.w_G[j]) if feas else None,
-            eta=float(meas.eta[j]) if feas else None,
-            w_bar=float(meas.w_bar[j]) if feas else None,
-            omnidirectional=bool(meas.eta[j] < 1.0) if feas else None,
-            friction_margin=margins[j].copy() if finite[j] else
-            np.full(data.structure.n, -np.inf),
-            joint_angles=st.q.copy(), certificate=cert, time_s=time_s, hand=batch.hand.name,
-            object_position=st.position.tolist(),
-            object_angle=None if spatial else float(st.angle),
-            object_rpy=list(_rpy(st.rotation)) if spatial else None,
-            gravity=batch.matrices.a_g[j].tolist(), direction=dirs[j].tolist(),
-            friction_check=friction_check, friction_safety=opts.friction_safety,
-            min_margin=opts.min_margin, objective=opts.objective if method == "full" else None,
-            message=msg, solver=ex.get("solver", ""), iterations=int(ex.get("iterations", 0)),
-            n_starts=int(ex.get("n_starts", 0))))
+        cert = Certificate(bool(ver_l[j]) if feas else False,
+                           viol_l[j] if fin_l[j] else float("inf"),
+                           float(kkt) if kkt is not None and feas and np.isfinite(kkt)
+                           else None)
+        out.append(SolveResult._build(common, {
+            "status": status, "feasible": feas,
+            "f_I": F[j].copy() if feas else None,
+            "f_I_total": total[j].copy() if feas else None,
+            "f_hat": f_hat_l[j] if feas else None, "f_I_max": f_max_l[j],
+            "w_G": wG_l[j] if feas else None, "eta": eta_l[j] if feas else None,
+            "w_bar": wbar_l[j] if feas else None,
+            "omnidirectional": (eta_l[j] < 1.0) if feas else None,
+            "friction_margin": margins[j].copy() if fin_l[j] else np.full(n, -np.inf),
+            "joint_angles": st.q.copy(), "certificate": cert,
+            "object_position": st.position.tolist(),
+            "object_angle": None if spatial else float(st.angle),
+            "object_rpy": list(_rpy(st.rotation)) if spatial else None,
+            "gravity": grav_l[j], "direction": dirs_l[j], "message": msg,
+            "solver": ex.get("solver", ""), "iterations": int(ex.get("iterations", 0)),
+            "n_starts": int(ex.get("n_starts", 0))}))
     return out
 
 
