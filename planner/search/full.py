@@ -17,6 +17,9 @@ batch of one (:func:`full_search`).  Per configuration:
 3. **Local solves** from the ``n_starts`` best distinct starts, all configurations in one
    solver call per objective (:mod:`planner.search.solvers`).  For w̄_G, starts with η ≥ 1
    first minimize η, then maximize w̄_G from the points that reached η < 1.
+   Spatial hands: a solver point that violates a tangency point the NLP did not track
+   is solved again by the interior-point method with the exact cone test on every trial
+   point and the tracked points following the lowest minima (:func:`_tangency_hooks`).
 4. **Certificates**: every solver point's KKT residual from its multipliers
    (:func:`planner.search.nlp.kkt_residual`) and its exact friction margins and norm; a
    configuration whose best value no certified solver point confirms is solved again by
@@ -35,22 +38,23 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
+from planner.dynamics import friction
 from planner.options import SearchOptions, parse_vector
 from planner.search import solvers
 from planner.search.basis import basis_points
 from planner.search.lines import Lines, chunked
-from planner.search.nlp import kkt_residual, nlp
-from planner.search.problem import EPS_NORM, ProblemData
+from planner.search.nlp import GUARD, kkt_residual, nlp
+from planner.search.problem import EPS_NORM, N_BRANCHES, ProblemData, param_table
 from planner.search.result import VERIFY_TOL, SolveResult, build_results
 from planner.search.solvers.ipm import interior_starts
 
 KKT_TOL = 1e-6  # ‖∇L‖∞ of a certified solver point
 TIE = 1e-7  # relative: a certified point within this of the best value confirms it
 START_BISECT = 24  # bisection steps polishing the interval ends of the line starts
-MAX_PASSES = 3  # spatial: solves with refreshed tangency points when one was untracked
 AUTO_BATCH = 16  # local solves from which "auto" uses the batched interior point
 N_PHASE1_STARTS = 3
 THIN = 2e-8  # [N] a start with a smaller margin is not strictly inside for the solvers
@@ -228,6 +232,35 @@ def _centre_point(data: ProblemData, solver: str, d0: np.ndarray) -> np.ndarray:
     return sol.x[:, :k]
 
 
+@cache
+def _tangency_hooks(st):
+    """The interior-point hooks of spatial problems (:func:`planner.search.solvers.ipm.
+    solve`): ``accept`` — every trial point passes the exact cone test (all local minima of
+    the margin function, not only the tracked ones) with the rows' guard; ``refresh`` —
+    after every step the tracked tangency points move to the lowest local minima at the new
+    point.  Both read the problem data from the parameter rows (σ-scaled units)."""
+    table = param_table(st)
+    k = st.k
+
+    def ellipsoids(X, P):
+        v = table.unpack(P)
+        f = X[:, :k]
+        s2 = np.clip(1.0 - np.einsum("ni,nij,nj->n", f, v["R"], f), 0.0, None)
+        centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], f)
+        return v, centres, s2[:, None, None, None] * v["G0"]
+
+    def accept(X, P):
+        v, c, G = ellipsoids(X, P)
+        return friction.spatial_margins(c, G, v["nrm"], v["mu"]).min(axis=-1) > GUARD
+
+    def refresh(X, P):
+        v, c, G = ellipsoids(X, P)
+        v["phi0"] = friction.tangent_angles(c, G, v["nrm"], v["mu"], N_BRANCHES)
+        return table.pack(v)
+
+    return accept, refresh
+
+
 def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
                  solver: str, anchors: np.ndarray):
     """Local solves of ``objective`` from F0 (M, k) for configurations cfg (M,):
@@ -243,26 +276,34 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
     kkt = np.full(len(cfg), np.inf)
     its = np.zeros(len(cfg), int)
     todo = np.arange(len(cfg))
-    angles_at = F0
-    for _pass in range(MAX_PASSES):
-        sub = base.take(todo).with_angles(angles_at[todo])
+    hooks = False
+    for _pass in range(2):
+        sub = base.take(todo).with_angles(F0[todo])
         X0 = sub.start_vector(F0[todo])
         lbx, ubx = prob.bounds_x(sub)
         if solver == "ipm":
             X0, _ = interior_starts(prob, X0, sub.P, lbx, ubx, sub.start_vector(anchors[todo]))
-        sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
+        if hooks:
+            from planner.search.solvers.ipm import solve as ipm_solve
+
+            accept, refresh = _tangency_hooks(data.structure)
+            sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh)
+        else:
+            sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
         F[todo] = sol.x[:, :k]
-        kkt[todo] = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, sub.P, lbx, ubx)
+        P_end = sub.P if sol.p is None else sol.p
+        kkt[todo] = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, P_end, lbx, ubx)
         its[todo] += sol.iterations
-        if not data.structure.spatial:
+        if not data.structure.spatial or solver != "ipm" or hooks:
             break
-        # an untracked tangency point may be violated: track the lowest ones found at the
-        # solver point and solve again from the same start
+        # a tangency point the rows did not track may be violated at the solver point:
+        # solve those again with the exact test on every trial point and the tracked points
+        # following the lowest minima (the interior-point hooks)
         ok = _feasible(sub, F[todo][:, None])[:, 0]
         bad = ~ok & np.all(np.isfinite(F[todo]), axis=1)
         if not bad.any():
             break
-        angles_at = F.copy()
+        hooks = True
         todo = todo[bad]
     return F, kkt, its
 

@@ -24,7 +24,9 @@ Constraints g, in this order:
   local minimum of h_i from its start angle, :func:`tangent_angle`).  Two tangency points
   that tie — common at optimal internal forces — are two smooth constraints, not a kink.
   The searches verify every solver point with the exact test, which considers every
-  local minimum, and re-solve with fresh start angles where an untracked one is violated;
+  local minimum; where an untracked one is violated they solve again with the
+  interior-point method's hooks (every trial point passes the exact test, the tracked
+  points follow the lowest minima: :func:`planner.search.full._tangency_hooks`);
 * the norm constraint (45): n2 ≤ 1 − ε;
 * ``wbar`` only: q − s² ≤ 0.
 

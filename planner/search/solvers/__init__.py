@@ -24,7 +24,9 @@ class LocalSolution:
     """Results of local solves, one row per start.
 
     x (N, nx); lam_g (N, ng), lam_x (N, nx): multipliers (λ < 0 at active lower bounds);
-    converged (N,): the backend's own success flag; iterations (N,); solver: its name.
+    converged (N,): the backend's own success flag; iterations (N,); solver: its name;
+    p (N, n_p): the parameters the points solve, where the solver refreshed them (the
+    tracked tangency points of spatial problems), else None (the given ones).
     """
 
     x: np.ndarray
@@ -33,6 +35,7 @@ class LocalSolution:
     converged: np.ndarray
     iterations: np.ndarray
     solver: str
+    p: np.ndarray | None = None  # the parameter rows at the end, where a solver updated them
 
 
 def solve(name: str, problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray,

@@ -17,7 +17,7 @@ IPOPT_OPTIONS = {
     "ipopt.constr_viol_tol": 1e-10,
     "ipopt.compl_inf_tol": 1e-10,
     "ipopt.acceptable_tol": 1e-8,
-    "ipopt.max_iter": 300,
+    "ipopt.max_iter": 150,  # where it converges it takes < 60 (spatial) or < 15 (planar)
     "ipopt.bound_relax_factor": 0.0,
     "ipopt.mu_strategy": "adaptive",
 }

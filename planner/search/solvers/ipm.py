@@ -91,10 +91,18 @@ def slack(problem, X: np.ndarray, P: np.ndarray, lbx, ubx) -> np.ndarray:
 
 
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
-          mu0: float = MU0, tol: float = TOL, max_iter: int = MAX_ITER) -> LocalSolution:
+          mu0: float = MU0, tol: float = TOL, max_iter: int = MAX_ITER,
+          accept=None, refresh=None) -> LocalSolution:
     """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
-    strictly inside are returned unchanged and not converged."""
+    strictly inside are returned unchanged and not converged.
+
+    ``accept(X, P) -> bool (n,)``: a further condition on every trial point (e.g. the
+    exact friction test where the NLP's rows are a local reduction of it): a trial it
+    rejects backtracks like one outside c > 0, so every iterate satisfies it.
+    ``refresh(X, P) -> P``: new parameter rows after every accepted step (e.g. the
+    tracked tangency points moved to the lowest minima at the new iterate)."""
     N, nx, ng = X0.shape[0], problem.nx, problem.ng
+    P = np.array(P, dtype=float)
     rows = _Rows(problem, lbx, ubx)
     X = np.array(X0, dtype=float)
     _, g0 = problem.fg(X, P)
@@ -174,11 +182,17 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
             good = np.all(ct > 0, axis=1) & np.isfinite(phit) & \
                 (phit <= phi0[todo] + 1e-4 * alpha[todo] * np.minimum(slope[todo], 0.0)
                  + 1e-14 * np.maximum(1.0, np.abs(phi0[todo])))
+            if accept is not None and good.any():
+                g_idx = np.flatnonzero(good)
+                good[g_idx[~accept(Xt[g_idx], Pa[todo[g_idx]])]] = False
             accepted[todo[good]] = True
             alpha[todo[~good]] *= 0.5
         alpha = np.where(accepted, alpha, 0.0)
         Xn = Xa + alpha[:, None] * dx
         X[a] = Xn
+        if refresh is not None and accepted.any():
+            acc = np.flatnonzero(accepted)
+            P[a[acc]] = Pa[acc] = refresh(Xn[acc], Pa[acc])
         _, gn = problem.fg(Xn, Pa)
         cn = rows.c(Xn, gn.reshape(len(a), ng), a)
         lost = ~np.all(cn > 0, axis=1)  # a guard: the accepted trial had c > 0
@@ -191,7 +205,8 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         if stuck.any():  # no acceptable step: stop these (not converged)
             mu[a[stuck]] = np.nan
         active = a[~stuck]
-    return LocalSolution(X, rows.lam_g(Z), rows.lam_x(Z), conv, iters, "ipm")
+    return LocalSolution(X, rows.lam_g(Z), rows.lam_x(Z), conv, iters, "ipm",
+                         P if refresh is not None else None)
 
 
 def interior_starts(problem, X0: np.ndarray, P: np.ndarray, lbx, ubx,
