@@ -12,7 +12,9 @@ Layers: :mod:`planner.model` (spec, URDF, hand, grasp), :mod:`planner.dynamics`
 (matrices, reduction, measures, friction), :mod:`planner.analysis` (configurations,
 batched), :mod:`planner.search` (problem data, NLP, solvers, basis and full search,
 results), :mod:`planner.capability` (the exact acceleration capability set: box torques,
-friction cones; ``capability_set(ga)``), :mod:`planner.maps`, :mod:`planner.studies`.
+friction cones; ``capability_set(ga)``), :mod:`planner.maps` (maps, the global index),
+:mod:`planner.place` (grasp placement: ``place(hand, gravity)``), :mod:`planner.viz`,
+:mod:`planner.trajectory`, :mod:`planner.studies`.
 """
 
 from planner.analysis import GraspAnalysis, GraspBatch, analyze
@@ -34,8 +36,10 @@ from planner.errors import (
     SolverError,
     UnreachablePoseError,
 )
+from planner.maps.global_index import GlobalIndex, global_index
 from planner.model.hand import Hand, bundled_models, load_hand
 from planner.options import SearchOptions
+from planner.place import Placement, Region, place
 from planner.search.basis import basis_search, evaluate
 from planner.search.full import full_search
 from planner.search.result import Certificate, SolveResult
@@ -48,5 +52,6 @@ __all__ = [
     "PlannerError", "ModelFileError", "InvalidInputError", "UnreachablePoseError",
     "JointLimitError", "SingularGraspError", "InfeasibleFrictionError", "SolverError",
     "CapabilityResult", "CapabilityCertificate", "Guaranteed", "capability_set",
-    "guaranteed_acceleration", "inscribed_radius_6d", "__version__",
+    "guaranteed_acceleration", "inscribed_radius_6d", "GlobalIndex", "global_index",
+    "Placement", "Region", "place", "__version__",
 ]
