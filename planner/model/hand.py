@@ -40,7 +40,7 @@ def models_root() -> Path:
             return root
     except ModuleNotFoundError:
         pass
-    src = Path(__file__).resolve().parents[1] / "models"
+    src = Path(__file__).resolve().parents[2] / "models"
     if (src / BUNDLED[0] / "hand.toml").is_file():
         return src
     raise ModelFileError("the bundled models are missing from this installation; reinstall "

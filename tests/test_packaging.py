@@ -1,0 +1,43 @@
+"""The installed package holds every subpackage and every bundled model file (a fresh
+clone installs with ``pip install .``, not in editable mode)."""
+
+from __future__ import annotations
+
+import fnmatch
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _setuptools() -> dict:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+
+
+def test_every_subpackage_is_listed():
+    listed = set(_setuptools()["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts)
+             for p in (ROOT / "planner").rglob("__init__.py")}
+    assert found <= listed, f"add to [tool.setuptools] packages: {sorted(found - listed)}"
+
+
+def _glob(path: str, pattern: str) -> bool:
+    """setuptools' package-data glob: ``*`` does not cross a ``/``."""
+    a, b = path.split("/"), pattern.split("/")
+    return len(a) == len(b) and all(fnmatch.fnmatch(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_every_model_file_is_package_data():
+    patterns = _setuptools()["package-data"]["planner._models"]
+    models = ROOT / "models"
+    missing = [str(f.relative_to(models)) for f in models.rglob("*")
+               if f.is_file() and f.suffix not in (".py", ".pyc")
+               and "__pycache__" not in f.parts
+               and not any(_glob(f.relative_to(models).as_posix(), p) for p in patterns)]
+    assert not missing, f"add to package-data: {missing}"
+
+
+def test_models_root_from_a_source_checkout():
+    from planner.model.hand import models_root
+
+    assert (models_root() / "paper-2f" / "hand.toml").is_file()
