@@ -1,12 +1,29 @@
-"""Grasp state: object pose → contacts and normals → joint angles (planar hands).
+"""Grasp state: object pose → contacts and normals → joint angles.
 
-Contact rule (the paper's, Section IV-A): the object's bottom face faces the reference
-origin — its local y axis points from the origin to the object centre — and each finger
-touches the midpoint of its face.  The pad touches the face from outside, so the pad centre
-is ``p_C − r_pad n`` with ``n`` the inward unit normal of the face.
+Contacts are fixed in the object frame by each finger's placement
+(:mod:`planner.model.objects`: box faces (midpoints, or offset along the face), disk and
+cylinder angles, polygon edges, polyhedron faces, sphere directions, or explicit points
+and inward normals) and move with the object pose.  The pad touches the surface from
+outside, so the pad centre is ``p_C − r_pad n`` with ``n`` the inward unit normal.
 
-Inverse kinematics of a planar two-link finger is analytic; the elbow branch comes from the
-spec ("up": distal joint angle ≤ 0, "down": ≥ 0) and every joint limit is checked.
+Contact rules (the object orientation when none is given):
+
+* planar "sides-facing-origin" (the paper's, Section IV-A): the object's local y axis
+  points from the reference origin to the object centre (a box's bottom face faces the
+  origin; a disk's angle 90° is the point farthest from it);
+* planar "fixed": the object frame is the world frame (angle 0);
+* spatial: the spec's ``default_object_rpy_deg``.
+
+Inverse kinematics: planar two-link fingers analytically (the elbow branch from the spec:
+"up" distal joint angle ≤ 0, "down" ≥ 0, every joint limit checked); spatial fingers by
+damped least squares from deterministic seeds — the caller's (a neighbouring pose), the
+spec's ``seed``, the mid-range posture, then ``ik_seeds`` pseudo-random postures within the
+limits — whatever the object shape.
+
+:func:`contact_surface` gives every finger's contact point and inward normal in the object
+frame as a smooth function of its contact parameters θ_i, with the derivatives
+(:func:`contact_parameters`: names, units, bounds — the table of
+:mod:`planner.model.objects`).
 """
 
 from __future__ import annotations
@@ -18,16 +35,9 @@ import numpy as np
 
 from planner.errors import InvalidInputError, JointLimitError, UnreachablePoseError
 from planner.model.hand import Hand
+from planner.model.objects import ContactParameter, SurfacePoint, shape_of
 from planner.model.rotations import rotation_from
 from planner.options import parse_number
-
-# face → (centre in object frame as multiples of (w/2, h/2), inward normal in object frame)
-_FACES = {
-    "left": ((-1.0, 0.0), (1.0, 0.0)),
-    "right": ((1.0, 0.0), (-1.0, 0.0)),
-    "top": ((0.0, 1.0), (0.0, -1.0)),
-    "bottom": ((0.0, -1.0), (0.0, 1.0)),
-}
 
 
 def rot2(angle: float) -> np.ndarray:
@@ -82,6 +92,8 @@ def object_contacts(hand: Hand, position, angle: float | None = None):
     """
     spec = hand.spec
     p = _finite_vector(position, 2, "object position")
+    if angle is None and spec.object.contact_rule == "fixed":
+        angle = 0.0
     if angle is None:
         radial = p - np.asarray(spec.reference_origin)
         if np.linalg.norm(radial) < 1e-9:
@@ -95,13 +107,67 @@ def object_contacts(hand: Hand, position, angle: float | None = None):
             raise InvalidInputError(f"object angle must be a number [rad], got {angle!r}")
         angle = parse_number("object angle", angle, unit="rad")
     R = rot2(angle)
-    half = np.asarray(spec.object.size) / 2
     contacts, normals = [], []
-    for f in spec.fingers:
-        c_loc, n_loc = _FACES[f.contact_face]
-        contacts.append(p + R @ (half * np.asarray(c_loc)))
-        normals.append(R @ np.asarray(n_loc))
+    for local, n_local in object_frame_contacts(hand):
+        contacts.append(p + R @ local)
+        normals.append(R @ n_local)
     return np.array(contacts), np.array(normals), float(angle)
+
+
+def object_frame_contacts(hand: Hand) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every finger's spec contact (point [m], inward unit normal) in the object frame."""
+    shape = shape_of(hand.spec.object, hand.spec.planar)
+    return [shape.place(f.placement) for f in hand.spec.fingers]
+
+
+def contact_parameters(hand: Hand) -> list[tuple[ContactParameter, ...]]:
+    """Per finger, the names, units and bounds of its contact parameters θ_i (the table of
+    :mod:`planner.model.objects`; explicit contacts have none)."""
+    shape = shape_of(hand.spec.object, hand.spec.planar)
+    return [shape.parameter_table(f.placement) for f in hand.spec.fingers]
+
+
+def contact_parameters0(hand: Hand) -> list[np.ndarray]:
+    """Per finger, θ_i of the spec's placement."""
+    shape = shape_of(hand.spec.object, hand.spec.planar)
+    return [shape.parameters0(f.placement) for f in hand.spec.fingers]
+
+
+def contact_limits(hand: Hand) -> list[tuple[np.ndarray, np.ndarray, tuple | None]]:
+    """Per finger, the face limits of θ_i: (lower, upper, (A, b) or None) with the extra
+    linear inequalities A θ_i ≤ b of polygonal faces (polyhedra, cylinder caps)."""
+    shape = shape_of(hand.spec.object, hand.spec.planar)
+    out = []
+    for f in hand.spec.fingers:
+        lo, hi = shape.bounds(f.placement)
+        out.append((lo, hi, shape.inequalities(f.placement)))
+    return out
+
+
+def contact_surface(hand: Hand, params=None) -> list[SurfacePoint]:
+    """Per finger, the contact point and inward unit normal in the object frame and their
+    derivatives with respect to that finger's contact parameters θ_i (``params``: one
+    vector per finger, None = the spec's placement): a smooth function of θ_i.
+
+    Returns :class:`~planner.model.objects.SurfacePoint` (point, normal (d,), dpoint,
+    dnormal (d, len θ_i)), d = 2 planar, 3 spatial.
+    """
+    shape = shape_of(hand.spec.object, hand.spec.planar)
+    fingers = hand.spec.fingers
+    if params is None:
+        params = [shape.parameters0(f.placement) for f in fingers]
+    if len(params) != len(fingers):
+        raise InvalidInputError(f"contact parameters: give one vector per finger "
+                                f"({len(fingers)}), got {len(params)}")
+    out = []
+    for f, th in zip(fingers, params, strict=True):
+        th = np.asarray(th, dtype=float).reshape(-1)
+        n = len(shape.parameter_table(f.placement))
+        if th.size != n or not np.all(np.isfinite(th)):
+            raise InvalidInputError(f"contact parameters of finger {f.name!r} must be {n} "
+                                    f"finite numbers, got {th.tolist()}")
+        out.append(shape.surface(f.placement, th))
+    return out
 
 
 def _wrap_into(q: float, lo: float, hi: float) -> float:
@@ -177,24 +243,13 @@ def grasp_state(hand: Hand, position, angle=None, seed=None) -> GraspState:
 
 
 # ---------------------------------------------------------------------- spatial hands
-_FACES_3D = {f: (np.eye(3)[i // 2] * (1 if f[0] == "+" else -1))
-             for i, f in enumerate(("+x", "-x", "+y", "-y", "+z", "-z"))}
-
-
 def spatial_contacts(hand: Hand, position, orientation=None):
-    """Contact points and inward normals on a box (face centres) or sphere (directions)."""
-    spec, obj = hand.spec, hand.spec.object
+    """Contact points and inward normals (world) of the spec's placements at a pose."""
+    spec = hand.spec
     p = _finite_vector(position, 3, "object position")
     R = rotation_from(spec.default_object_rpy if orientation is None else orientation)
     contacts, normals = [], []
-    for f in spec.fingers:
-        if obj.shape == "box":
-            axis = _FACES_3D[f.contact_face]
-            local = axis * np.asarray(obj.size) / 2
-            n_local = -axis
-        else:
-            d = np.asarray(f.contact_direction) / np.linalg.norm(f.contact_direction)
-            local, n_local = obj.size[0] * d, -d
+    for local, n_local in object_frame_contacts(hand):
         contacts.append(p + R @ local)
         normals.append(R @ n_local)
     return np.array(contacts), np.array(normals), R

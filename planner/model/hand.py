@@ -1,4 +1,4 @@
-"""The hand: a pinocchio model built from a URDF and a validated spec.
+"""The hand: a pinocchio model built from a URDF (or an MJCF file) and a validated spec.
 
 Responsibilities: map the spec's joints to pinocchio's joint/velocity indices, set the
 armature (reflected rotor inertia, rotor inertia × gear ratio²), place a frame at every pad
@@ -10,10 +10,16 @@ centre, and evaluate the finger dynamics the method needs at a configuration:
 
 All joint-space vectors returned here are ordered as in the spec (finger by finger,
 proximal to distal), which is the order of τ, W_τ and the columns of J_CF.
+
+MJCF hands (``mjcf = "hand.xml"``) are read by :mod:`planner.model.mjcf`; the gear, the
+armature and the torque limits the MJCF gives fill the spec fields left out.  Per finger
+the hand also carries its contact model (:attr:`Hand.contact_models`) and, when the spec
+gives them, its torque-rate limits (:attr:`Hand.tau_rate_limits`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -24,6 +30,8 @@ import numpy as np
 import pinocchio as pin
 
 from planner.errors import InvalidInputError, ModelFileError
+from planner.model import mjcf as mjcf_io
+from planner.model.contacts import ContactModel
 from planner.model.spec import HandSpec, URDFPart, load_spec
 from planner.model.urdf import compose_urdf
 from planner.options import INERTIA_MAX, parse_number, parse_si
@@ -150,19 +158,25 @@ class Hand:
 
     def __init__(self, spec: HandSpec):
         self.spec = spec
-        for part in spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),):
-            check_urdf_inertials(part.path)
-        try:
-            if spec.parts or any(spec.base_xyz) or any(spec.base_rpy):
-                parts = spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0),
-                                                (0.0, 0.0, 0.0)),)
-                xml = compose_urdf(parts, spec.base_xyz, spec.base_rpy, spec.name)
-                self.model = pin.buildModelFromXML(xml)
-            else:
-                self.model = pin.buildModelFromUrdf(str(spec.urdf))
-        except Exception as exc:  # pinocchio/ElementTree raise various errors on bad XML
-            raise ModelFileError(
-                f"{spec.urdf.name}: could not load the URDF ({exc})") from None
+        if spec.mjcf is not None:
+            self.model = mjcf_io.build_model(spec.mjcf)
+            if any(spec.base_xyz) or any(spec.base_rpy):
+                mjcf_io.place_base(self.model, spec.base_xyz, spec.base_rpy)
+        else:
+            for part in spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0),
+                                                (0.0, 0.0, 0.0)),):
+                check_urdf_inertials(part.path)
+            try:
+                if spec.parts or any(spec.base_xyz) or any(spec.base_rpy):
+                    parts = spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0),
+                                                    (0.0, 0.0, 0.0)),)
+                    xml = compose_urdf(parts, spec.base_xyz, spec.base_rpy, spec.name)
+                    self.model = pin.buildModelFromXML(xml)
+                else:
+                    self.model = pin.buildModelFromUrdf(str(spec.urdf))
+            except Exception as exc:  # pinocchio/ElementTree raise various errors on bad XML
+                raise ModelFileError(
+                    f"{spec.urdf.name}: could not load the URDF ({exc})") from None
         model = self.model
         names = list(model.names)
         self.joint_ids: list[int] = []
@@ -181,9 +195,10 @@ class Hand:
                 self.joint_ids.append(jid)
         if model.nv != len(self.joint_ids):
             extra = [n for i, n in enumerate(names) if i > 0 and i not in self.joint_ids]
+            kind = "MJCF" if spec.mjcf is not None else "URDF"
             raise ModelFileError(
-                f"{spec.path.name}: the URDF has joints no finger lists ({', '.join(extra)}); "
-                "add them to a finger or make them fixed in the URDF"
+                f"{spec.path.name}: the {kind} has joints no finger lists ({', '.join(extra)}); "
+                f"add them to a finger or make them fixed in the {kind}"
             )
         self.v_idx = np.array([model.joints[j].idx_v for j in self.joint_ids])
         self._identity_order = bool(np.array_equal(self.v_idx, np.arange(model.nv)))
@@ -191,7 +206,12 @@ class Hand:
         self.lower = model.lowerPositionLimit[self.q_idx].copy()
         self.upper = model.upperPositionLimit[self.q_idx].copy()
         arm = np.zeros(model.nv)
-        arm[self.v_idx] = np.concatenate([f.armature for f in spec.fingers])
+        if spec.mjcf is not None:
+            spec, arm_spec = _with_mjcf_actuation(spec, model, self.v_idx)
+            arm[self.v_idx] = arm_spec
+            self.spec = spec
+        else:
+            arm[self.v_idx] = np.concatenate([f.armature for f in spec.fingers])
         model.armature = arm
         self.pad_frames: list[int] = []
         for fi, f in enumerate(spec.fingers):
@@ -215,6 +235,10 @@ class Hand:
         self.data = model.createData()
         # tau limits in spec order: W_tau diagonal [N m]
         self.w_tau = np.concatenate([f.torque_limits for f in spec.fingers])
+        rates = [f.torque_rate_limits for f in spec.fingers]
+        # joint torque-rate limits after the gear [N·m/s], spec order, or None
+        self.tau_rate_limits: np.ndarray | None = (
+            np.concatenate(rates).astype(float) if all(r is not None for r in rates) else None)
         self.finger_slices: list[slice] = []
         k = 0
         for f in spec.fingers:
@@ -236,6 +260,16 @@ class Hand:
     @property
     def n_joints(self) -> int:
         return len(self.joint_ids)
+
+    @property
+    def contact_models(self) -> tuple[ContactModel, ...]:
+        """Every finger's contact model (point, soft-linear or soft-elliptic)."""
+        return tuple(f.contact for f in self.spec.fingers)
+
+    @property
+    def soft(self) -> bool:
+        """True when some finger has a soft-finger contact."""
+        return any(c.soft for c in self.contact_models)
 
     def q_model(self, q: np.ndarray) -> np.ndarray:
         """Spec-ordered joint angles → pinocchio configuration vector."""
@@ -338,7 +372,52 @@ class Hand:
         return g[self.v_idx].copy()
 
 
-def load_hand(hand: str | Path, object: str | None = None) -> Hand:  # noqa: A002
+def load_hand(hand: str | Path, object: str | None = None,  # noqa: A002
+              contact=None) -> Hand:
     """Load a hand from a bundled model name (e.g. ``"paper-2f"``) or a spec file path;
-    ``object`` selects one of the spec's alternative objects (``[objects.NAME]``)."""
-    return Hand(load_spec(resolve_hand_path(hand)).with_object(object))
+    ``object`` selects one of the spec's alternative objects (``[objects.NAME]``);
+    ``contact`` ("point", "soft-linear:GAMMA", "soft-elliptic:GAMMA" with GAMMA in m, or a
+    :class:`~planner.model.contacts.ContactModel`) replaces every finger's contact model."""
+    return Hand(load_spec(resolve_hand_path(hand), contact).with_object(object))
+
+
+def _with_mjcf_actuation(spec: HandSpec, model: pin.Model, v_idx: np.ndarray
+                         ) -> tuple[HandSpec, np.ndarray]:
+    """An MJCF hand's spec with the gear ratios, rotor inertias and torque limits it left
+    out taken from the MJCF (:mod:`planner.model.mjcf`), and the armature (spec order):
+    the MJCF's, or rotor_inertia × gear² where the spec gives rotor_inertia."""
+    acts = mjcf_io.actuators(spec.mjcf)
+    fingers, arm = [], []
+    k = 0
+    for fi, f in enumerate(spec.fingers):
+        nj = len(f.joints)
+        a_mjcf = np.asarray(model.armature[v_idx[k:k + nj]], dtype=float)
+        k += nj
+        gear = f.gear_ratios or tuple(acts[j].gear if j in acts else 1.0 for j in f.joints)
+        g = np.asarray(gear, dtype=float)
+        if f.torque_limits:
+            limits = f.torque_limits
+        else:
+            missing = [j for j in f.joints if j not in acts or acts[j].torque_limit is None]
+            if missing:
+                raise ModelFileError(
+                    f"{spec.path.name}: fingers[{fi}].torque_limits is required: the MJCF "
+                    f"gives no actuator force range for joint {missing[0]!r} (give "
+                    "forcerange or a motor ctrlrange, or torque_limits in the spec, N·m)")
+            limits = tuple(float(acts[j].torque_limit) for j in f.joints)
+            for j, t in zip(f.joints, limits, strict=True):
+                if not 1e-9 <= t <= 1e6:
+                    raise ModelFileError(
+                        f"{spec.path.name}: joint {j!r}: torque limit {t:g} N·m (from the "
+                        "MJCF actuator) must lie in [1e-09, 1e+06]; give "
+                        f"fingers[{fi}].torque_limits")
+        if f.rotor_inertia:
+            rotor = tuple(f.rotor_inertia)
+            arm.append(np.asarray(rotor) * g**2)
+        else:
+            rotor = tuple(float(x) for x in a_mjcf / g**2)
+            arm.append(a_mjcf)
+        fingers.append(dataclasses.replace(f, gear_ratios=tuple(float(x) for x in g),
+                                           torque_limits=tuple(float(x) for x in limits),
+                                           rotor_inertia=rotor))
+    return dataclasses.replace(spec, fingers=tuple(fingers)), np.concatenate(arm)
