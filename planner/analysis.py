@@ -59,7 +59,8 @@ class GraspBatch:
 
     @property
     def k(self) -> int:
-        """Dimension of the internal-force space (planar 2n − 3, spatial 3n − 6)."""
+        """Dimension of the internal-force space (planar 2n − 3, spatial 3n − 6; with
+        soft-finger contacts 3 n_point + 4 n_soft − 6)."""
         return self.matrices.k
 
     def take(self, idx) -> GraspBatch:
@@ -155,8 +156,9 @@ class GraspBatch:
         f_I = self.forces(f_I)
         P, Nm = self.projections
         s = np.sqrt(np.clip(1.0 - self.norm2(f_I), 0, None))
-        r = self.reduction
-        return friction.force_ellipsoids(r.f_Cg, r.HFW, P, Nm, s, f_I, self.matrices.c)
+        r, gm = self.reduction, self.matrices
+        return friction.force_ellipsoids(r.f_Cg, r.HFW, P, Nm, s, f_I, gm.c,
+                                         gm.row_index if gm.soft else None)
 
     def friction_margins(self, f_I, mu=None, check: FrictionCheck = "exact",
                          n_points: int = 360) -> np.ndarray:
@@ -179,7 +181,9 @@ class GraspBatch:
                                         "use check='exact'")
             out = friction.scan_margins(ell.centres, ell.factors, normals, mu, n_points)
         else:
-            out = friction.margins(ell, normals, mu)
+            gm = self.matrices
+            out = friction.margins(ell, normals, mu, gm.gammas, gm.codes) if gm.soft else \
+                friction.margins(ell, normals, mu)
         return np.where((self.norm2(f_I) > 1.0)[:, None], -np.inf, out)
 
 

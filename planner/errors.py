@@ -49,6 +49,23 @@ class SingularGraspError(PlannerError):
         self.condition = condition
 
 
+class OverconstrainedGraspError(SingularGraspError):
+    """The contacts constrain the hand–object system so much that the object cannot be
+    accelerated in every direction (e.g. three 3-joint fingers with soft-finger contacts).
+
+    Attributes
+    ----------
+    mobility: degrees of freedom the grasp leaves the object (< m).
+    status: "over-constrained" (what the CLI and the tables report).
+    """
+
+    status = "over-constrained"
+
+    def __init__(self, message: str, mobility: int = 0):
+        super().__init__(message, "D_B", float("inf"))
+        self.mobility = mobility
+
+
 class InfeasibleFrictionError(PlannerError):
     """No internal force makes every fingertip-force ellipsoid lie inside its friction cone."""
 

@@ -5,6 +5,15 @@ D_B (2), J_CF (5), M_B, g_B (13), M_F, g_F (11) from pinocchio, the internal-for
 (30), and the weights W_τ, W_v̇ (28).  Planar hands use m = 3 object coordinates
 (x, y, rotation about z) and c = 2 force components per contact.
 
+Soft-finger contacts (spatial, :mod:`planner.model.contacts`) add one row per contact i
+after its three force rows: D_B the row [0, n_iᵀ] (the object's angular velocity about the
+normal), J_CF the row n_iᵀ J_ω,i (the distal link's, from the angular part of the pad
+frame Jacobian); f_C then holds the moment m_i about n_i after the force f_i, and D_Bᵀ f_C
+is the object wrench (Σ f_i, Σ r_i × f_i + m_i n_i).  The internal-force space has
+dimension k = 3 n_point + 4 n_soft − 6 (:func:`internal_force_basis`).  A grasp whose
+contacts leave the object fewer than m degrees of freedom is over-constrained
+(:func:`check_mobility`).
+
 :func:`direct_solve` solves the block system (19) with a dense linear solve.  It shares no
 algebra with the closed forms of :mod:`planner.reduction` and serves as their oracle.
 """
@@ -16,12 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.errors import SingularGraspError
+from planner.errors import OverconstrainedGraspError, SingularGraspError
 from planner.model.grasp import GraspState
 from planner.model.hand import Hand
 
 MATRIX_FIELDS = ("D_B", "J_CF", "M_B", "M_F", "g_B", "g_F", "E", "w_tau", "Wv_inv", "normals",
-                 "mu", "a_g")
+                 "mu", "a_g", "contact_model", "gamma")
 
 
 @dataclass(frozen=True)
@@ -43,6 +52,10 @@ class GraspMatrices:
     Wv_inv: (m × m) W_v̇⁻¹ (28).
     normals: (n, c) inward contact normals; mu: the spec's friction coefficient [-].
     a_g: gravity acceleration vector [m/s²] (world, 3 components).
+    contact_model: (n,) contact model codes (0 point, 1 soft-linear, 2 soft-elliptic);
+    gamma: (n,) torsional friction coefficients γ [m] (0 for point contacts).  Soft
+    contacts have 4 rows in D_B, J_CF and f_C (module docstring); ``c`` stays the number of
+    force components.
     """
 
     D_B: np.ndarray
@@ -57,10 +70,38 @@ class GraspMatrices:
     normals: np.ndarray
     mu: float | np.ndarray
     a_g: np.ndarray
+    contact_model: np.ndarray | None = None
+    gamma: np.ndarray | None = None
 
     @property
     def batched(self) -> bool:
         return self.D_B.ndim == 3
+
+    @property
+    def codes(self) -> np.ndarray:
+        """Contact model codes (n,) (the structure's: the same in every configuration)."""
+        if self.contact_model is None:
+            return np.zeros(self.n_contacts, dtype=int)
+        cm = np.asarray(self.contact_model)
+        return (cm[0] if cm.ndim == 2 else cm).astype(int)
+
+    @property
+    def soft(self) -> bool:
+        """True when some contact is a soft-finger contact."""
+        return bool(np.any(self.codes > 0))
+
+    @property
+    def gammas(self) -> np.ndarray:
+        """γ per contact [m], (n,) or (N, n)."""
+        if self.gamma is None:
+            return np.zeros(self.normals.shape[:-1])
+        return np.asarray(self.gamma, dtype=float)
+
+    @property
+    def row_index(self) -> np.ndarray:
+        """(n, c') indices of every contact's rows in D_B, J_CF and f_C, −1 where a contact
+        has fewer rows than c' (c' = 4 with soft contacts, else c)."""
+        return contact_row_index(self.codes, self.c)
 
     def __len__(self) -> int:
         return self.D_B.shape[0] if self.batched else 1
@@ -88,26 +129,36 @@ class GraspMatrices:
     @staticmethod
     def stack(items: list[GraspMatrices]) -> GraspMatrices:
         """One batch from single configurations (same hand structure)."""
-        return GraspMatrices(**{f: np.stack([np.asarray(getattr(g, f), dtype=float)
-                                             for g in items]) for f in MATRIX_FIELDS})
+        out = {}
+        for f in MATRIX_FIELDS:
+            vals = [getattr(g, f) for g in items]
+            if any(v is None for v in vals):
+                out[f] = None
+            else:
+                out[f] = np.stack([np.asarray(v, dtype=int if f == "contact_model" else float)
+                                   for v in vals])
+        return GraspMatrices(**out)
 
     def at(self, j: int) -> GraspMatrices:
         """Configuration j of a batch, as a single configuration."""
-        vals = {f: getattr(self, f)[j] for f in MATRIX_FIELDS}
+        vals = {f: None if getattr(self, f) is None else getattr(self, f)[j]
+                for f in MATRIX_FIELDS}
         vals["mu"] = float(vals["mu"])
         return GraspMatrices(**vals)
 
     def take(self, idx) -> GraspMatrices:
         """The sub-batch of configurations ``idx``."""
-        return GraspMatrices(**{f: getattr(self, f)[idx] for f in MATRIX_FIELDS})
+        return GraspMatrices(**{f: None if getattr(self, f) is None else getattr(self, f)[idx]
+                                for f in MATRIX_FIELDS})
 
     def as_batch(self) -> GraspMatrices:
         """These matrices with a leading batch axis (a batch of one if single)."""
         return self if self.batched else GraspMatrices.stack([self])
 
 
-def internal_force_basis(contacts: np.ndarray) -> np.ndarray:
-    """E (30): unit vectors along contact pairs, one column [.. e ..; .. −e ..] per edge.
+def _point_basis(contacts: np.ndarray) -> np.ndarray:
+    """E (30) of point contacts: unit vectors along contact pairs, one column
+    [.. e ..; .. −e ..] per edge.
 
     Edges are taken in lexicographic order (0,1), (0,2), ..., keeping each one that raises
     the rank, until k = c n − m columns (planar 2n − 3, spatial 3n − 6).  For two contacts
@@ -143,6 +194,106 @@ def internal_force_basis(contacts: np.ndarray) -> np.ndarray:
     return E
 
 
+def internal_force_basis(contacts: np.ndarray, D_B: np.ndarray | None = None,
+                         codes: np.ndarray | None = None) -> np.ndarray:
+    """The internal-force basis E (30): k unit columns spanning the null space of D_Bᵀ
+    (the contact forces that exert no net wrench), k = c n − m for point contacts (planar
+    2n − 3, spatial 3n − 6) and 3 n_point + 4 n_soft − 6 with soft-finger contacts.
+
+    Point contacts: the Yoshikawa–Nagai edges, unit vectors [.. e ..; .. −e ..] along the
+    lines joining two contacts, taken in lexicographic order (0, 1), (0, 2), … and kept when
+    they raise the rank (two contacts: one column [e; −e], e from contact 1 to contact 2,
+    so f_I > 0 squeezes).
+
+    Soft contacts (``D_B`` and the model ``codes`` given): the same edges in the force rows,
+    then for each soft contact i in order the unit moment about its normal balanced at
+    least squares by the other rows, Π e_mi / ‖Π e_mi‖ with Π = I − D_B (D_BᵀD_B)⁻¹ D_Bᵀ (a
+    twist about n_i and the forces that cancel its wrench), kept when it raises the rank,
+    until k columns.  With three or more non-collinear contacts the edges give 3n − 6
+    columns and the n_soft moment columns complete the basis (the moment block of Π is
+    invertible: no object motion moves only the normal rotations).
+    """
+    if codes is None or not np.any(np.asarray(codes) > 0):
+        return _point_basis(contacts)
+    codes = np.asarray(codes, dtype=int)
+    n = len(contacts)
+    idx = contact_row_index(codes, 3)
+    R = int(np.sum(idx >= 0))
+    k = R - 6
+    cands = []
+    for i, j in itertools.combinations(range(n), 2):
+        e = contacts[j] - contacts[i]
+        length = np.linalg.norm(e)
+        if length < 1e-12:
+            raise SingularGraspError(f"contacts {i + 1} and {j + 1} coincide", "E")
+        col = np.zeros(R)
+        col[idx[i, :3]] = e / length
+        col[idx[j, :3]] = -e / length
+        cands.append(col)
+    Pi = np.eye(R) - D_B @ np.linalg.solve(D_B.T @ D_B, D_B.T)
+    for i in np.flatnonzero(codes > 0):
+        col = Pi[:, idx[i, 3]]
+        cands.append(col / np.linalg.norm(col))
+    cols: list[np.ndarray] = []
+    for col in cands:
+        trial = np.column_stack(cols + [col])
+        if np.linalg.matrix_rank(trial, tol=1e-9) == len(cols) + 1:
+            cols.append(col)
+        if len(cols) == k:
+            break
+    if len(cols) < k:
+        raise SingularGraspError(
+            f"the contacts span fewer than {k} internal-force directions "
+            "(collinear contacts)", "E")
+    return np.column_stack(cols)
+
+
+def contact_row_index(codes: np.ndarray, c: int) -> np.ndarray:
+    """(n, c') row indices of the contacts in D_B / f_C (soft contacts 4 rows, others c;
+    c' = 4 when some contact is soft), −1 where a contact has no such row."""
+    codes = np.asarray(codes, dtype=int)
+    soft = codes > 0
+    width = 4 if soft.any() else c
+    out = np.full((len(codes), width), -1, dtype=int)
+    r = 0
+    for i, s in enumerate(soft):
+        rows = c + 1 if s else c
+        out[i, :rows] = np.arange(r, r + rows)
+        r += rows
+    return out
+
+
+def check_mobility(hand: Hand) -> None:
+    """Raise :class:`OverconstrainedGraspError` when the contacts leave the object fewer
+    than m = 6 degrees of freedom.
+
+    Finger i with n_qi joints and R_i contact rows (3 point, 4 soft) can move its contact
+    freely only if n_qi ≥ R_i; otherwise its contact imposes R_i − n_qi constraints on the
+    object velocity.  Generically the object keeps 6 − Σ_i max(0, R_i − n_qi) degrees of
+    freedom; the whole closed chain keeps n_q + 6 − Σ_i R_i (the Grübler count, which for
+    TriFinger with three soft 3-joint fingers is 9 + 6 − 12 = 3).
+    """
+    if hand.spec.planar or not hand.soft:
+        return
+    rows = [c.rows for c in hand.contact_models]
+    joints = [len(f.joints) for f in hand.spec.fingers]
+    lost = sum(max(0, r - q) for r, q in zip(rows, joints, strict=True))
+    if lost == 0:
+        return
+    n_q, R = sum(joints), sum(rows)
+    mobility = 6 - lost
+    tight = [f.name for f, r, q in zip(hand.spec.fingers, rows, joints, strict=True) if r > q]
+    n_soft = sum(r == 4 for r in rows)
+    raise OverconstrainedGraspError(
+        f"over-constrained grasp: {n_soft} soft-finger contact(s) and {len(rows) - n_soft} "
+        f"point contact(s) impose {R} constraints on {n_q} joints and the object's 6 "
+        f"coordinates, so the grasp keeps {n_q} + 6 − {R} = {n_q + 6 - R} degrees of "
+        f"freedom and the object only {mobility} of its 6 (finger(s) "
+        f"{', '.join(repr(t) for t in tight)} have fewer joints than contact constraints): "
+        "the hand cannot accelerate it in every direction and the measures are not defined; "
+        "use point contacts (--contact point) or fingers with more joints", mobility)
+
+
 def skew(v) -> np.ndarray:
     """[v×], the cross-product matrix."""
     x, y, z = v
@@ -150,20 +301,31 @@ def skew(v) -> np.ndarray:
 
 
 def _spatial_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMatrices:
-    """Spatial grasp: m = 6 (v, ω of the object), c = 3 per contact."""
+    """Spatial grasp: m = 6 (v, ω of the object), 3 rows per point contact, 4 per soft."""
     spec, obj = hand.spec, hand.spec.object
     n = hand.n_fingers
     r = state.contacts - state.position
-    D_B = np.zeros((3 * n, 6))
-    J_CF = np.zeros((3 * n, hand.n_joints))
+    models = hand.contact_models
+    soft = any(c.soft for c in models)
+    R = sum(c.rows for c in models)
+    D_B = np.zeros((R, 6))
+    J_CF = np.zeros((R, hand.n_joints))
     jacs = hand.pad_jacobians(state.q)
+    row = 0
     for i in range(n):
-        D_B[3 * i:3 * i + 3, :3] = np.eye(3)
-        D_B[3 * i:3 * i + 3, 3:] = -skew(r[i])  # (2): [I, −[(p_C − p_B)×]]
+        sl = slice(row, row + 3)
+        D_B[sl, :3] = np.eye(3)
+        D_B[sl, 3:] = -skew(r[i])  # (2): [I, −[(p_C − p_B)×]]
         rho = state.contacts[i] - state.pad_centers[i]
-        J_CF[3 * i:3 * i + 3] = jacs[i][:3] - skew(rho) @ jacs[i][3:]  # v_C = v + ω × ρ
-    R = state.rotation
-    I_B = R @ np.diag(obj.inertia) @ R.T  # about the centre of mass, world frame
+        J_CF[sl] = jacs[i][:3] - skew(rho) @ jacs[i][3:]  # v_C = v + ω × ρ
+        row += 3
+        if models[i].soft:  # the rotation about the normal sticks
+            n_i = state.normals[i]
+            D_B[row, 3:] = n_i
+            J_CF[row] = n_i @ jacs[i][3:]
+            row += 1
+    R_B = state.rotation
+    I_B = R_B @ np.diag(obj.inertia) @ R_B.T  # about the centre of mass, world frame
     M_B = np.zeros((6, 6))
     M_B[:3, :3] = obj.mass * np.eye(3)
     M_B[3:, 3:] = I_B
@@ -173,16 +335,57 @@ def _spatial_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMa
         Wv_inv = (V * np.sqrt(w)) @ V.T  # M_B^(1/2)
     else:
         Wv_inv = np.diag(1.0 / np.asarray(obj.acceleration_weight))
+    codes = np.array([c.code for c in models], dtype=int)
+    if soft:
+        _check_soft_fingers(hand, J_CF)
+    E = (internal_force_basis(state.contacts, D_B, codes) if soft else
+         internal_force_basis(state.contacts))
     return GraspMatrices(
         D_B=D_B, J_CF=J_CF, M_B=M_B, M_F=hand.mass_matrix(state.q), g_B=g_B,
-        g_F=hand.gravity_torque(state.q, a_g), E=internal_force_basis(state.contacts),
+        g_F=hand.gravity_torque(state.q, a_g), E=E,
         w_tau=hand.w_tau.copy(), Wv_inv=Wv_inv, normals=state.normals.copy(),
-        mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float))
+        mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float), contact_model=codes,
+        gamma=np.array([c.gamma for c in models], dtype=float))
+
+
+RCOND_FINGER = 1e-10  # σ_min/σ_max of a soft finger's J_CF block below which it is locked
+
+
+def _check_soft_fingers(hand: Hand, J_CF: np.ndarray) -> None:
+    """At this pose every soft finger must realize all 4 contact velocities (its J_CF
+    block of full row rank); a finger that cannot turn its pad about the normal
+    independently (e.g. the normal in the plane of its flexion axes) over-constrains the
+    object at this pose."""
+    row, lost, names = 0, 0, []
+    for fi, (f, c) in enumerate(zip(hand.spec.fingers, hand.contact_models, strict=True)):
+        block = J_CF[row:row + c.rows, hand.finger_slices[fi]]
+        row += c.rows
+        if not c.soft:
+            continue
+        sv = np.linalg.svd(block, compute_uv=False)
+        if len(sv) >= c.rows and sv[-1] < RCOND_FINGER * sv[0]:  # fewer joints: mobility
+            lost += 1
+            names.append(f.name)
+    if lost:
+        raise OverconstrainedGraspError(
+            f"over-constrained grasp at this pose: finger(s) {', '.join(map(repr, names))} "
+            "cannot turn the pad about the contact normal independently of moving it (the "
+            "soft-finger contact's 4 constraints leave the finger's joints rank 3), so the "
+            f"object keeps only {6 - lost} of its 6 degrees of freedom; turn or move the "
+            "object, or use point contacts", 6 - lost)
 
 
 def grasp_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMatrices:
-    """Assemble every input of the reduction at a grasp state."""
+    """Assemble every input of the reduction at a grasp state.
+
+    Raises
+    ------
+    OverconstrainedGraspError
+        When the contacts leave the object fewer than m degrees of freedom
+        (:func:`check_mobility`).
+    """
     if not hand.spec.planar:
+        check_mobility(hand)
         return _spatial_matrices(hand, state, a_g)
     spec, obj = hand.spec, hand.spec.object
     n = hand.n_fingers
@@ -210,6 +413,7 @@ def grasp_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMatri
         g_B=g_B, g_F=hand.gravity_torque(state.q, a_g),
         E=internal_force_basis(state.contacts), w_tau=hand.w_tau.copy(), Wv_inv=Wv_inv,
         normals=state.normals.copy(), mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float),
+        contact_model=np.zeros(n, dtype=int), gamma=np.zeros(n),
     )
 
 

@@ -170,7 +170,7 @@ def _phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int,
     cfg = np.concatenate([cfg, np.arange(len(rows)), np.arange(len(rows))])
     F0 = np.concatenate([F0, fc, fc_shell])
     sub = base.take(cfg).with_angles(F0)
-    X0 = np.concatenate([F0, np.zeros((len(cfg), 1))], axis=1)
+    X0 = np.concatenate([sub.start_vector(F0), np.zeros((len(cfg), 1))], axis=1)
     _, g0 = prob.fg(X0, sub.P)
     X0[:, -1] = np.min(g0[:, :prob.n_friction], axis=1) - 1e-3
     lbx, ubx = prob.bounds_x(sub)
@@ -228,14 +228,16 @@ def _centre_point(data: ProblemData, solver: str, d0: np.ndarray) -> np.ndarray:
 
 
 def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
-                 solver: str, anchors: np.ndarray):
+                 solver: str, anchors: np.ndarray, form: str = "lifted"):
     """Local solves of ``objective`` from F0 (M, k) for configurations cfg (M,):
     (F (M, k), KKT residual (M,), iterations (M,)).  The interior-point solver starts
-    strictly inside: boundary starts move toward ``anchors`` (M, k)."""
+    strictly inside: boundary starts move toward ``anchors`` (M, k).  ``form``: the NLP
+    form of soft-elliptic contacts (:func:`planner.search.nlp.nlp`)."""
     k = data.structure.k
     if len(cfg) == 0:
         return np.zeros((0, k)), np.zeros(0), np.zeros(0, int)
-    prob = nlp(data.structure, objective)
+    prob = nlp(data.structure, objective, form=form)
+    lifted = prob.n_multipliers > 0
     solver = resolve_solver(solver, len(cfg), data.structure.spatial)
     base = data.take(cfg)
     F = np.array(F0, dtype=float)
@@ -245,10 +247,11 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
     angles_at = F0
     for _pass in range(MAX_PASSES):
         sub = base.take(todo).with_angles(angles_at[todo])
-        X0 = sub.start_vector(F0[todo])
+        X0 = sub.start_vector(F0[todo], lifted)
         lbx, ubx = prob.bounds_x(sub)
         if solver == "ipm":
-            X0, _ = interior_starts(prob, X0, sub.P, lbx, ubx, sub.start_vector(anchors[todo]))
+            X0, _ = interior_starts(prob, X0, sub.P, lbx, ubx,
+                                    sub.start_vector(anchors[todo], lifted))
         sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
         F[todo] = sol.x[:, :k]
         kkt[todo] = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, sub.P, lbx, ubx)
@@ -346,7 +349,8 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
     ok = np.concatenate([head_ok, centre_ok, lines_ok], axis=1)
     margin = np.concatenate([head_m, centre_m, lines_m], axis=1)
     cfg, F0, anchors = _choose_starts(data, cands, ok, margin, opts.n_starts, objective)
-    # configurations without any feasible start: QP, then phase 1
+    # configurations without any feasible start: QP, then phase 1 (soft-finger contacts,
+    # whose feasible sets are thin: phase 1 also where fewer than n_starts were found)
     none = np.flatnonzero(~ok.any(axis=1))
     extra_F = np.full((N, k), np.nan)
     for j in none:
@@ -354,6 +358,8 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         if f is not None and _feasible(data.take([j]), f[None, None])[0, 0]:
             extra_F[j] = f
     p1 = np.array([j for j in none if not np.isfinite(extra_F[j]).all()], dtype=int)
+    if data.structure.soft:
+        p1 = np.union1d(p1, np.flatnonzero(ok.sum(axis=1) < opts.n_starts)).astype(int)
     diag = np.full((N, k), np.nan)
     if len(p1):
         ph = _phase1(data, p1, d0, opts.n_random_directions, opts.solver)
@@ -364,13 +370,26 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
     if len(got):
         cfg = np.concatenate([cfg, got])
         F0 = np.concatenate([F0, extra_F[got]])
-        anchors[got] = extra_F[got]
+        fresh = got[~ok[got].any(axis=1)]
+        anchors[fresh] = extra_F[fresh]
     has_start = np.zeros(N, bool)
     has_start[cfg] = True
     starts = {"cfg": cfg, "F": F0, "kkt": np.full(len(cfg), np.inf),
               "it": np.zeros(len(cfg), int), "objective": "start", "solver": ""}
     groups = [starts] + _run_local(data, cfg, F0, opts.solver, objective, anchors)
     best = _collect(data, groups, objective, has_start)
+    if data.structure.n_elliptic:  # polish in the tangency form (ties: two smooth rows)
+        rows = np.flatnonzero(best["feasible"] & ~best["confirmed"])
+        for use_eta in (False, True):
+            sel = rows[best["use_eta"][rows] == use_eta]
+            obj = "eta" if use_eta else objective
+            if len(sel):
+                F1, k1, i1 = _solve_group(data, obj, sel, best["F"][sel], opts.solver,
+                                          anchors[sel], form="tangency")
+                groups.append({"cfg": sel, "F": F1, "kkt": k1, "it": i1, "objective": obj,
+                               "solver": opts.solver})
+        if len(rows):
+            best = _collect(data, groups, objective, has_start)
     if opts.solver != "ipopt":
         redo = np.flatnonzero(has_start & ~best["confirmed"])
         if len(redo):

@@ -1,6 +1,7 @@
 """The full-search nonlinear programs as CasADi graphs, built once per problem structure.
 
-Variables x = [f_I (k); phase 1: the margin], parameters p from
+Variables x = [f_I (k); soft-elliptic contacts: their S-lemma multipliers and slacks;
+phase 1: the margin], parameters p from
 :func:`planner.search.problem.param_table`.  With n2 = f_Iᵀ R f_I, s² = 1 − n2 (guarded:
 s = sqrt(max(s², ε/10)), exact on the feasible set, finite elsewhere) and q = bᵀ Q0inv b:
 
@@ -24,7 +25,13 @@ Constraints g, in this order:
   local minimum of h_i from its start angle, :func:`tangent_angle`).  Two tangency points
   that tie — common at optimal internal forces — are two smooth constraints, not a kink.
   The searches verify every solver point with the exact test, which considers every
-  local minimum, and re-solve with fresh start angles where an untracked one is violated;
+  local minimum, and re-solve with fresh start angles where an untracked one is violated.
+  Soft-finger contacts (:mod:`planner.search.problem`): point and soft-linear contacts
+  keep the tangency rows of their force part; then five S-lemma rows per soft-elliptic
+  contact (:func:`elliptic_rows`) whose multiplier λ̂_e ≥ 0 and slacks z_e ≥ 0 are
+  variables of the NLP (x = [f_I; λ̂; z; t]): the feasible set in f_I is exactly the
+  projection — E ⊂ K iff some (λ̃, z) certifies it — with no inner problem to track; then
+  the exact faces of the soft models (torsional planes, apex planes) α + βf − κs ≥ guard;
 * the norm constraint (45): n2 ≤ 1 − ε;
 * ``wbar`` only: q − s² ≤ 0.
 
@@ -71,6 +78,10 @@ class NLP:
     phi: ca.SX | None = None
     phi_star: ca.SX | None = None
     g_phi: ca.SX | None = None
+    # soft-elliptic contacts: "lifted" (S-lemma multipliers as variables) or "tangency"
+    # (tracked tangency points); per tracked row (the head of g) its inner variables
+    form: str = "lifted"
+    tracked: tuple[tuple[int, ...], ...] = ()
 
     @property
     def nx(self) -> int:
@@ -82,7 +93,8 @@ class NLP:
 
     @property
     def name(self) -> str:
-        return f"nlp_{self.objective}{'_p1' if self.phase1 else ''}_{self.structure.tag}"
+        tan = "_tan" if self.form == "tangency" else ""
+        return f"nlp_{self.objective}{'_p1' if self.phase1 else ''}{tan}_{self.structure.tag}"
 
     @cached_property
     def fg(self) -> BatchFunction:
@@ -96,7 +108,8 @@ class NLP:
 
         Spatial hands: a tracked margin h(φ*(x); x) is differentiated by the envelope
         theorem, ∂h*/∂x = ∂h/∂x at φ* (∂h/∂φ = 0 there), and its Hessian by the implicit
-        function theorem, ∇²h* = h_xx − h_xφ h_φx / h_φφ — not through the Newton steps.
+        function theorem, ∇²h* = h_xx − h_xφ h_φx / h_φφ — not through the Newton steps
+        (a 2-D tangency point of a soft-elliptic cone: h_xφ h_φφ⁻¹ h_φx, 2 × 2).
         """
         lam = ca.SX.sym("lam", self.ng)
         x = self.x
@@ -106,11 +119,24 @@ class NLP:
         else:
             gp, phi = self.g_phi, self.phi
             H = ca.hessian(self.J + ca.dot(lam, gp), x)[0]
-            for r in range(phi.shape[0]):  # the tracked rows come first in g
-                dphi = ca.jacobian(gp[r], phi[r])
-                d2 = ca.jacobian(dphi, phi[r])
-                dxphi = ca.jacobian(dphi, x)
-                H = H + lam[r] * ca.if_else(d2 > 0, -(dxphi.T @ dxphi) / d2, 0)
+            groups = self.tracked or tuple((r,) for r in range(phi.shape[0]))
+            for r, ids in enumerate(groups):  # the tracked rows come first in g
+                if len(ids) == 1:
+                    dphi = ca.jacobian(gp[r], phi[ids[0]])
+                    d2 = ca.jacobian(dphi, phi[ids[0]])
+                    dxphi = ca.jacobian(dphi, x)
+                    H = H + lam[r] * ca.if_else(d2 > 0, -(dxphi.T @ dxphi) / d2, 0)
+                    continue
+                ph = ca.vertcat(*[phi[j] for j in ids])
+                gph = ca.jacobian(gp[r], ph).T
+                A = ca.jacobian(gph, ph)
+                B = ca.jacobian(gph, x)  # (2, nx)
+                det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+                adj = ca.vertcat(ca.horzcat(A[1, 1], -A[0, 1]), ca.horzcat(-A[1, 0], A[0, 0]))
+                corr = -(B.T @ adj @ B) / det
+                pd = ca.logic_and(A[0, 0] > 0, det > 0)
+                H = H + lam[r] * ca.if_else(pd, 0.5 * (corr + corr.T),
+                                            ca.SX.zeros(x.shape[0], x.shape[0]))
             outs = [self.J, gp, ca.gradient(self.J, x), ca.jacobian(gp, x), H]
             outs = ca.substitute(outs, [phi], [self.phi_star])
         return BatchFunction(ca.Function(
@@ -119,15 +145,36 @@ class NLP:
             vectors=("g", "dJ"), scalars=("J",))
 
     def bounds_x(self, data: ProblemData) -> tuple[np.ndarray, np.ndarray]:
-        """Variable bounds (N, nx): every variable is free."""
+        """Variable bounds (N, nx): every variable is free but the S-lemma multipliers of
+        soft-elliptic contacts, λ̂ ≥ 0."""
         N = len(data)
-        return np.full((N, self.nx), -np.inf), np.full((N, self.nx), np.inf)
+        lo, hi = np.full((N, self.nx), -np.inf), np.full((N, self.nx), np.inf)
+        ne = self.n_multipliers
+        if ne:
+            k = self.structure.k
+            lo[:, k:k + ne] = 0.0
+        return lo, hi
+
+    @property
+    def n_multipliers(self) -> int:
+        """S-lemma multipliers λ̂ among the variables (after f_I): one per soft-elliptic
+        contact in the lifted form; none in ``centre`` or the tangency form."""
+        if self.objective == "centre" or self.form == "tangency":
+            return 0
+        return self.structure.n_elliptic
 
     @property
     def n_friction(self) -> int:
         """Friction rows at the head of g: planar the two cone edges per contact, spatial
-        the N_BRANCHES tracked tangency points per contact."""
+        the N_BRANCHES tracked tangency points per contact (soft contacts: module
+        docstring)."""
         st = self.structure
+        if st.soft:
+            if self.objective == "centre":
+                return st.n + st.n_faces
+            if self.form == "tangency":
+                return st.n * N_BRANCHES + st.n_faces
+            return (st.n - st.n_elliptic) * N_BRANCHES + st.n_elliptic + st.n_faces
         return st.n * (N_BRANCHES if st.spatial else 2)
 
 
@@ -157,9 +204,115 @@ def tangent_angle(v: dict, i: int, branch: int, f, s):
     return phi
 
 
-def _expressions(st: Structure, objective: str, phase1: bool):
+def elliptic_rows(v: dict, e: int, f, s, lam):
+    """The S-lemma row of the e-th soft-elliptic contact (:mod:`planner.search.problem`)
+    with its shifted multiplier λ̂ = λ̃ − e_lb ≥ 0:
+    ψ = ĉᵀJĉ − s² (e_lb + λ̂) − Σ_j w_j² / (ν̂_j + λ̂) ≥ 0 [σ²], ν̂ = ν0 + e_lb ≥ 0 (the pole
+    at λ̂ = 0).  Some λ̂ ≥ 0 with ψ ≥ 0 (and the apex row) ⇔ the ellipsoid lies in the
+    (shifted) elliptic cone."""
+    ch = v["e_c0"][e, :].T + v["e_Cf"][e] @ f
+    w = v["e_w0"][e, :].T + v["e_W1"][e] @ f
+    tail = 0
+    for j in range(4):
+        tail = tail + w[j] ** 2 / (v["e_nu"][e, j] + lam)
+    return [ch[0] ** 2 - ch[1] ** 2 - ch[2] ** 2 - ch[3] ** 2 - s**2 * (v["e_lb"][e] + lam)
+            - tail]
+
+
+def lorentz_chart_margin(v: dict, i: int, e: int, branch: int, f, s, ab):
+    """h(w; f) of soft-elliptic contact i (the e-th elliptic one) at the point ab = (α, β)
+    of its branch's exponential chart w = cos ρ w0 + (sin ρ/ρ)(α e1 + β e2), ρ = ‖ab‖
+    (:mod:`planner.search.problem`; the whole sphere for ρ < π), σ units: the margin of the
+    ellipsoid at the cone's supporting plane a(w)ᵀy ≥ 0, a(w) = (1, −w)."""
+    C = v["e_chart"][e * N_BRANCHES + branch]
+    r2 = ab[0] ** 2 + ab[1] ** 2
+    rho = ca.sqrt(ca.fmax(r2, 1e-8))
+    # Taylor series near ρ = 0 (both branches finite, so AD through them is too)
+    cos = ca.if_else(r2 < 1e-8, 1 - r2 / 2 + r2**2 / 24, ca.cos(rho))
+    sinc = ca.if_else(r2 < 1e-8, 1 - r2 / 6 + r2**2 / 120, ca.sin(rho) / rho)
+    w = cos * C[:, 0] + sinc * (ab[0] * C[:, 1] + ab[1] * C[:, 2])
+    a = ca.vertcat(1, -w)
+    ch = v["e_c0"][e, :].T + v["e_Cf"][e] @ f
+    quad = ca.dot(a, v["e_G0"][e] @ a)
+    mu = v["mu"][i]
+    return (ca.dot(a, ch) - s * ca.sqrt(ca.fmax(quad, 1e-300))) * mu / ca.sqrt(1 + mu**2)
+
+
+def lorentz_chart_point(v: dict, i: int, e: int, branch: int, f, s):
+    """(α, β)*(f): the local minimizer of h in the branch's chart tracked from (0, 0) by
+    :data:`N_NEWTON` unrolled Newton steps (2 × 2 Hessian shifted to positive definite
+    where h is not convex; every step clipped to length 0.5).  Value only: derivatives
+    come from the envelope theorem (:meth:`NLP.derivatives`)."""
+    ab_sym = ca.SX.sym("ab", 2)
+    h = lorentz_chart_margin(v, i, e, branch, f, s, ab_sym)
+    g = ca.gradient(h, ab_sym)
+    H = ca.jacobian(g, ab_sym)
+    tr = H[0, 0] + H[1, 1]
+    det = H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]
+    lam_min = 0.5 * (tr - ca.sqrt(ca.fmax(tr**2 - 4 * det, 0) + 1e-30))
+    tau = ca.fmax(0, 1e-3 * ca.fabs(tr) - 2 * lam_min)
+    a11, a22, a12 = H[0, 0] + tau, H[1, 1] + tau, 0.5 * (H[0, 1] + H[1, 0])
+    step = -ca.vertcat(a22 * g[0] - a12 * g[1], a11 * g[1] - a12 * g[0]) / \
+        (a11 * a22 - a12**2)
+    # lengths as sqrt(· + 10⁻³⁰): twice differentiable at 0 (IPOPT differentiates these)
+    step = step * ca.fmin(1, 0.5 / ca.sqrt(ca.dot(step, step) + 1e-30))
+    ab = ca.SX.zeros(2)
+    for _ in range(N_NEWTON):
+        ab = ab + ca.substitute(step, ab_sym, ab)
+    return ab
+
+
+def _soft_rows(st: Structure, v: dict, f, s, lam, centre: bool, form: str = "lifted"):
+    """Friction rows of a structure with soft-finger contacts: (rows, inner symbols, their
+    tracked values, the inner symbols of every tracked row) — module docstring; ``lam``
+    the S-lemma multipliers λ̂ of the soft-elliptic contacts (lifted form)."""
+    rows, phis, stars, psis, groups = [], [], [], [], []
+    e = 0
+    for i, code in enumerate(st.soft):
+        if centre:
+            if code == 2:
+                ch = v["e_c0"][e, :].T + v["e_Cf"][e] @ f
+                r = ch[0] - ca.sqrt(ch[1] ** 2 + ch[2] ** 2 + ch[3] ** 2 + 1e-12)
+                rows.append(r * v["mu"][i] / ca.sqrt(1 + v["mu"][i] ** 2))
+            else:
+                c = v["c0"][i, :].T + v["Cf"][i] @ f
+                nrm = v["nrm"][i, :].T
+                cn = ca.dot(nrm, c)
+                ct = c - cn * nrm
+                rows.append((v["mu"][i] * cn - ca.sqrt(ca.dot(ct, ct) + 1e-12))
+                            / ca.sqrt(1 + v["mu"][i] ** 2))
+        elif code == 2 and form == "tangency":
+            for a in range(N_BRANCHES):
+                ab = ca.SX.sym(f"ab{i}_{a}", 2)
+                rows.append(lorentz_chart_margin(v, i, e, a, f, s, ab))
+                groups.append((len(phis), len(phis) + 1))
+                phis += [ab[0], ab[1]]
+                star = lorentz_chart_point(v, i, e, a, f, s)
+                stars += [star[0], star[1]]
+        elif code == 2:
+            psis += elliptic_rows(v, e, f, s, lam[e])
+        else:
+            for a in range(N_BRANCHES):
+                ph = ca.SX.sym(f"phi{i}_{a}")
+                rows.append(tangency_margin(v, i, f, s, ph))
+                groups.append((len(phis),))
+                phis.append(ph)
+                stars.append(tangent_angle(v, i, a, f, s))
+        e += code == 2
+    rows += psis
+    if st.n_faces:
+        rows.append(v["alpha"] + v["beta"] @ f - (0 if centre else v["kappa"] * s))
+    rows = ca.vertcat(*rows)
+    if centre or not phis:
+        return rows, None, None, ()
+    return rows, ca.vertcat(*phis), ca.vertcat(*stars), tuple(groups)
+
+
+def _expressions(st: Structure, objective: str, phase1: bool, form: str = "lifted"):
     k, n, m = st.k, st.n, st.m
-    nx = k + (1 if phase1 else 0)
+    # S-lemma multipliers λ̂ (soft-elliptic contacts, lifted form)
+    ne = st.n_elliptic if objective != "centre" and form == "lifted" else 0
+    nx = k + ne + (1 if phase1 else 0)
     x = ca.SX.sym("x", nx)
     p = ca.SX.sym("p", param_table(st).size)
     v = param_table(st).symbols(p)
@@ -170,7 +323,11 @@ def _expressions(st: Structure, objective: str, phase1: bool):
     b = v["b_g"] + v["B"] @ f
     q = ca.dot(b, v["Q0inv"] @ b)
     phi = phi_star = None
-    if objective == "centre":  # the centres' margins (s = 0): concave in f
+    groups: tuple[tuple[int, ...], ...] = ()
+    if st.soft:
+        rows, phi, phi_star, groups = _soft_rows(st, v, f, s, x[k:k + ne],
+                                                 objective == "centre", form)
+    elif objective == "centre":  # the centres' margins (s = 0): concave in f
         if not st.spatial:
             rows = v["alpha"] + v["beta"] @ f
         else:
@@ -213,17 +370,25 @@ def _expressions(st: Structure, objective: str, phase1: bool):
         else:
             raise ValueError(objective)
         g = ca.vertcat(*g)
-    return x, p, J, g, np.concatenate(lbg), np.concatenate(ubg), phi, phi_star
+    return x, p, J, g, np.concatenate(lbg), np.concatenate(ubg), phi, phi_star, groups
 
 
 @cache
-def nlp(st: Structure, objective: str, phase1: bool = False) -> NLP:
-    """The NLP of a structure and objective (phase 1: the largest common margin)."""
-    x, p, J, g_phi, lbg, ubg, phi, phi_star = _expressions(st, objective, phase1)
+def nlp(st: Structure, objective: str, phase1: bool = False, form: str = "lifted") -> NLP:
+    """The NLP of a structure and objective (phase 1: the largest common margin).
+
+    ``form`` (structures with soft-elliptic contacts): "lifted" — the S-lemma multipliers
+    are variables, global and exact, but degenerate where two tangency points tie (the
+    S-lemma's hard case, common at optima: slow convergence); "tangency" — N_BRANCHES
+    tracked tangency points per elliptic cone (ties are two smooth rows): the polish of a
+    lifted solution (:mod:`planner.search.full`)."""
+    x, p, J, g_phi, lbg, ubg, phi, phi_star, groups = _expressions(st, objective, phase1,
+                                                                  form)
     if phi is None:
-        return NLP(st, objective, phase1, x, p, J, g_phi, lbg, ubg)
+        return NLP(st, objective, phase1, x, p, J, g_phi, lbg, ubg, form=form)
     g = ca.substitute(g_phi, phi, phi_star)
-    return NLP(st, objective, phase1, x, p, J, g, lbg, ubg, phi, phi_star, g_phi)
+    return NLP(st, objective, phase1, x, p, J, g, lbg, ubg, phi, phi_star, g_phi, form,
+               groups if st.soft else ())
 
 
 def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarray,

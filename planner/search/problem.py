@@ -25,6 +25,26 @@ Entries (per configuration; P = Γ_F⁺, N = I − Γ_F⁺Γ_F, S_i = (H_F W_τ 
   local minima of h_i (the tangency points); the NLP tracks each (local reduction,
   :mod:`planner.search.nlp`).
 
+* soft-finger contacts (:mod:`planner.model.contacts`; forces in the padded (n, 4) layout
+  of :mod:`planner.dynamics.friction`): every point and soft-linear contact keeps the
+  tracked tangency rows of its force part; the exact planes of the soft models — the two
+  torsional planes γ f_n ∓ m ≥ 0 of a soft-linear contact, the apex plane y₀ ≥ 0 of a
+  soft-elliptic one — are face rows α + βᵀf − κ s ≥ 0 like the planar edges (``alpha``,
+  ``beta``, ``kappa``, σ units); each soft-elliptic contact adds the S-lemma row of
+  :func:`planner.dynamics.friction.elliptic_translation` in the Lorentz coordinates of its
+  cone, with its multiplier λ = s² λ̃ a variable of the NLP:
+  ψ(λ̃; f) = ĉᵀJĉ − s² λ̃ − Σ_j (w0 + W1 f)_j² / (ν0_j + λ̃) ≥ 0, λ̃ ≥ e_lb = max(0, −ν0_min)
+  (ĉ = ``e_c0`` + ``e_Cf`` f, J = diag(1, −1, −1, −1); ν0 and the rows of VᵀL̂0ᵀJ that make
+  ``e_w0``, ``e_W1`` from the eigenpairs of L̂0ᵀJL̂0, L̂0 = Ĝ0^½, computed here in numpy;
+  ``e_nu`` holds ν̂ = ν0 + e_lb, so that the NLP's λ̂ = λ̃ − e_lb ≥ 0 has its pole at 0).
+  E ⊂ K iff some λ̃ does it (the S-lemma is exact), so the feasible f_I are exactly the
+  projection of the lifted set.  For the polish in the tangency form (:func:`planner.
+  search.nlp.nlp`) the same cone in the semi-infinite form: h(w; f) = μ/√(1+μ²)
+  [a(w)ᵀĉ − s (a(w)ᵀĜ0 a(w))^½] ≥ 0 for every unit w, a(w) = (1, −w), Ĝ0 = ``e_G0``;
+  ``e_chart`` holds per tracked branch a start direction w0 (a local minimum of h,
+  :meth:`ProblemData.with_angles`) and its tangent basis (e1, e2).  The point entries are
+  the ones of the force rows (the same graph, :func:`data_function`).
+
 The effective friction coefficient μ_eff = μ (1 − safety) is applied here, once.
 """
 
@@ -47,25 +67,51 @@ N_BRANCHES = 2  # tracked local minima (tangency points) per spatial contact
 @dataclass(frozen=True)
 class Structure:
     """Dimensions of a problem: m object coordinates, k internal-force components,
-    n contacts, c force components per contact (2 planar, 3 spatial), n_q joints."""
+    n contacts, c force components per contact (2 planar, 3 spatial; 4 — the padded
+    layout — with soft-finger contacts), n_q joints; ``soft``: the contact model codes
+    (0 point, 1 soft-linear, 2 soft-elliptic) when some contact is soft, else ()."""
 
     m: int
     k: int
     n: int
     c: int
     nq: int
+    soft: tuple[int, ...] = ()
 
     @property
     def spatial(self) -> bool:
-        return self.c == 3
+        return self.c >= 3
 
     @property
     def tag(self) -> str:
-        return f"m{self.m}k{self.k}n{self.n}c{self.c}q{self.nq}"
+        base = f"m{self.m}k{self.k}n{self.n}c{self.c}q{self.nq}"
+        return base + (f"s{''.join(map(str, self.soft))}" if self.soft else "")
+
+    @property
+    def point(self) -> Structure:
+        """The structure of the force rows alone (c = 3, no soft models)."""
+        return Structure(self.m, self.k, self.n, 3, self.nq) if self.soft else self
+
+    @property
+    def n_linear(self) -> int:
+        return sum(c == 1 for c in self.soft)
+
+    @property
+    def n_elliptic(self) -> int:
+        return sum(c == 2 for c in self.soft)
+
+    @property
+    def n_faces(self) -> int:
+        """Soft face rows: two torsional planes per soft-linear contact, the apex plane of
+        each soft-elliptic one."""
+        return 2 * self.n_linear + self.n_elliptic
 
     @classmethod
     def of(cls, batch) -> Structure:
         gm = batch.matrices
+        if gm.soft:
+            return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=4, nq=gm.n_q,
+                       soft=tuple(int(x) for x in gm.codes))
         return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_q)
 
 
@@ -137,9 +183,19 @@ def param_table(st: Structure) -> ParamTable:
     if not st.spatial:
         return ParamTable(common + (("alpha", (2 * n,)), ("beta", (2 * n, k)),
                                     ("kappa", (2 * n,))))
-    return ParamTable(common + (
-        ("c0", (n, 3)), ("Cf", (n, 3, k)), ("G0", (n, 3, 3)), ("nrm", (n, 3)), ("t1", (n, 3)),
-        ("t2", (n, 3)), ("mu", (n,)), ("phi0", (n, N_BRANCHES))))
+    point = (("c0", (n, 3)), ("Cf", (n, 3, k)), ("G0", (n, 3, 3)), ("nrm", (n, 3)),
+             ("t1", (n, 3)), ("t2", (n, 3)), ("mu", (n,)), ("phi0", (n, N_BRANCHES)))
+    if not st.soft:
+        return ParamTable(common + point)
+    nf, ne = st.n_faces, st.n_elliptic
+    soft: tuple = ()
+    if nf:
+        soft += (("alpha", (nf,)), ("beta", (nf, k)), ("kappa", (nf,)))
+    if ne:
+        soft += (("e_c0", (ne, 4)), ("e_Cf", (ne, 4, k)), ("e_w0", (ne, 4)),
+                 ("e_W1", (ne, 4, k)), ("e_nu", (ne, 4)), ("e_lb", (ne,)), ("e_G0", (ne, 4, 4)),
+                 ("e_chart", (ne * N_BRANCHES, 3, 3)))
+    return ParamTable(common + point + soft)
 
 
 def contact_blocks(S: np.ndarray, n: int, c: int) -> np.ndarray:
@@ -185,6 +241,9 @@ def data_function(st: Structure) -> ca.Function:
     Evaluated compiled for the numbers (:class:`ProblemData`) and differentiated by CasADi
     for the sensitivities (:mod:`planner.search.sensitivity`): one implementation of both.
     """
+    if st.soft:
+        raise ValueError("data_function takes the point structure of the force rows "
+                         "(Structure.point); soft-finger entries are computed numerically")
     m, k, n, c, nq = st.m, st.k, st.n, st.c, st.nq
     GB = ca.SX.sym("Gamma_B", m, nq)
     P = ca.SX.sym("P", nq, k)
@@ -250,6 +309,15 @@ def _data_kernel(st: Structure) -> BatchFunction:
     return BatchFunction(f, vectors=tuple(vec), scalars=("w_G0",))
 
 
+def _charts(ch: np.ndarray, Gh: np.ndarray) -> np.ndarray:
+    """Charts (N, ne·N_BRANCHES, 3, 3) — columns w0, e1, e2 — at the N_BRANCHES lowest
+    tangency points of soft-elliptic ellipsoids (ĉ (N, ne, 4), Ĝ (N, ne, 4, 4))."""
+    W = friction.lorentz_tangent_directions(ch, Gh, N_BRANCHES)  # (N, ne, B, 3)
+    e1, e2 = friction.tangent_basis(W)
+    C = np.stack([W, e1, e2], axis=-1)  # (N, ne, B, 3, 3)
+    return C.reshape((C.shape[0], -1, 3, 3))
+
+
 def tangent_axes(normals: np.ndarray) -> np.ndarray:
     """The axis of :func:`planner.dynamics.friction.tangent_basis` per normal (..., 3)."""
     return np.eye(3)[np.argmin(np.abs(np.asarray(normals, dtype=float)), axis=-1)]
@@ -273,24 +341,106 @@ class ProblemData:
         P, Nm = batch.projections  # the SVD projectors of the closed forms below
         self.P_pinv, self.N_proj = P, Nm
         n, c = st.n, st.c
+        f_Cg, HFW = red.f_Cg, red.HFW
+        if st.soft:  # the padded (n, 4) layout of the friction tests
+            idx = gm.row_index
+            f_Cg = friction.pad_contact_rows(f_Cg, idx, axis=-1)
+            HFW = friction.pad_contact_rows(HFW, idx, axis=-2)
         self.arrays = {  # per-configuration closed-form inputs, sliced by take()
-            "f_Cg": red.f_Cg.reshape(len(batch), n, c),
-            "grams": contact_blocks(red.HFW @ Nm @ T(red.HFW), n, c),
-            "centre_maps": (red.HFW @ P).reshape(len(batch), n, c, st.k),
-            "normals": gm.normals, "HFW": red.HFW, "P": P, "N": Nm, "mu_eff": self.mu_eff}
+            "f_Cg": f_Cg.reshape(len(batch), n, c),
+            "grams": contact_blocks(HFW @ Nm @ T(HFW), n, c),
+            "centre_maps": (HFW @ P).reshape(len(batch), n, c, st.k),
+            "normals": gm.normals, "HFW": HFW, "P": P, "N": Nm, "mu_eff": self.mu_eff}
+        if st.soft:
+            self.arrays["gamma"] = np.broadcast_to(gm.gammas, (len(batch), n))
         N = len(batch)
         axis = tangent_axes(gm.normals) if st.spatial else np.zeros((N, n, 3))
-        outs = _data_kernel(st)(red.Gamma_B, P, Nm, red.b_g, red.f_Cg, red.HFW,
+        sp = st.point
+        if st.soft:  # the point entries from the force rows
+            force = gm.row_index[:, :3].reshape(-1)
+            f_Cg, HFW = red.f_Cg[:, force], red.HFW[:, force]
+        else:
+            f_Cg, HFW = red.f_Cg, red.HFW
+        outs = _data_kernel(sp)(red.Gamma_B, P, Nm, red.b_g, f_Cg, HFW,
                                 gm.normals, np.broadcast_to(self.mu_eff[:, None], (N, n)),
                                 np.full(N, options.min_margin), axis)
-        vals = dict(zip(data_function(st).name_out(), outs, strict=True))
+        vals = dict(zip(data_function(sp).name_out(), outs, strict=True))
         if st.spatial:
             self.sigma = vals.pop("sigma")
             for name, shape in (("Cf", (n, 3, st.k)), ("G0", (n, 3, 3))):
                 vals[name] = vals[name].reshape((N,) + shape)
             vals["phi0"] = np.zeros((N, n, N_BRANCHES))
+        if st.soft:
+            vals.update(self._soft_values(gm))
         self.values = vals
         self.P = self.table.pack(vals)
+
+    def _soft_values(self, gm) -> dict[str, np.ndarray]:
+        """The soft-finger entries of the parameter table (module docstring), σ units,
+        and the bounds e_lb of the S-lemma multipliers."""
+        st, a, opts = self.structure, self.arrays, self.options
+        n = st.n
+        codes = np.array(st.soft)
+        mu = self.mu_eff[:, None] * np.ones((1, n))
+        gam = a["gamma"]
+        nrm = a["normals"]
+        shift = opts.min_margin * np.sqrt(1 + mu**2) / mu  # the δ' of the point rows
+        c0 = a["f_Cg"].copy()
+        c0[..., :3] -= shift[..., None] * nrm
+        sig = self.sigma[..., None]
+        c0, Cf, G0 = c0 / sig, a["centre_maps"] / sig[..., None], \
+            a["grams"] / (sig**2)[..., None]
+        scale = mu / np.sqrt(1 + mu**2)
+        alpha, beta, kappa = [], [], []
+        out: dict[str, list] = {key: [] for key in ("e_c0", "e_Cf", "e_w0", "e_W1", "e_nu",
+                                                    "e_lb", "e_G0")}
+        for i in np.flatnonzero(codes == friction.SOFT_LINEAR):
+            for sgn in (-1.0, 1.0):
+                av = np.concatenate([nrm[:, i], (sgn / gam[:, i])[:, None]], -1) * \
+                    scale[:, i, None]
+                alpha.append(np.einsum("nj,nj->n", av, c0[:, i]))
+                beta.append(np.einsum("nj,njk->nk", av, Cf[:, i]))
+                kappa.append(np.sqrt(np.clip(np.einsum("ni,nij,nj->n", av, G0[:, i], av),
+                                             0, None)))
+        for i in np.flatnonzero(codes == friction.SOFT_ELLIPTIC):
+            M = friction.lorentz_frame(nrm[:, i], mu[:, i], gam[:, i])
+            ch = np.einsum("nij,nj->ni", M, c0[:, i])
+            Ch = np.einsum("nij,njk->nik", M, Cf[:, i])
+            Gh = np.einsum("nij,njk,nlk->nil", M, G0[:, i], M)
+            out["e_G0"].append(Gh)
+            Lh = friction.sym_sqrt(Gh)
+            nu, V = np.linalg.eigh(np.einsum("nji,j,njk->nik", Lh, friction.J_LORENTZ, Lh))
+            Mw = np.einsum("nji,nkj,k->nik", V, Lh, friction.J_LORENTZ)  # Vᵀ L̂ᵀ J
+            alpha.append(ch[:, 0] * scale[:, i])  # the apex plane y₀ ≥ 0
+            beta.append(Ch[:, 0] * scale[:, i, None])
+            kappa.append(np.linalg.norm(Lh[:, 0], axis=-1) * scale[:, i])
+            out["e_c0"].append(ch)
+            out["e_Cf"].append(Ch)
+            out["e_w0"].append(np.einsum("nij,nj->ni", Mw, ch))
+            out["e_W1"].append(Mw @ Ch)
+            lb = np.maximum(0.0, -nu[:, 0])
+            out["e_nu"].append(nu + lb[:, None])  # ν̂ = ν0 + e_lb ≥ 0: the pole at λ̂ = 0
+            out["e_lb"].append(lb)
+        vals = {"alpha": np.stack(alpha, 1), "beta": np.stack(beta, 1),
+                "kappa": np.stack(kappa, 1)}
+        if st.n_elliptic:
+            vals.update({key: np.stack(v, 1) for key, v in out.items()})
+            vals["e_chart"] = _charts(vals["e_c0"], vals["e_G0"])
+        return vals
+
+    def multipliers(self, F: np.ndarray) -> np.ndarray:
+        """The S-lemma variables at internal forces F (N, k): per soft-elliptic contact the
+        shifted multiplier λ̂ = λ̃ − e_lb that maximizes ψ (strictly positive), then the
+        slacks z = w²/(ν̂ + λ̂) (raised by 10⁻⁹ relative: strictly inside their rows),
+        (N, 5 n_elliptic)."""
+        v = self.values
+        s2 = np.maximum(1.0 - self.norm2(F[:, None])[:, 0], EPS_NORM / 10)[:, None]
+        ch = v["e_c0"] + np.einsum("neik,nk->nei", v["e_Cf"], F)
+        w = v["e_w0"] + np.einsum("neik,nk->nei", v["e_W1"], F)
+        lb = v["e_lb"]
+        alpha = np.einsum("nei,i,nei->ne", ch, friction.J_LORENTZ, ch) - s2 * lb
+        lam = friction.psi_max(w / np.sqrt(s2)[..., None], v["e_nu"], alpha / s2)[1]
+        return np.maximum(np.where(np.isfinite(lam), lam, 0.0), 1e-12)
 
     def with_angles(self, F: np.ndarray) -> ProblemData:
         """Spatial: these data with the tracked tangent angles φ0 set to the N_BRANCHES
@@ -307,6 +457,9 @@ class ProblemData:
         out = object.__new__(ProblemData)
         out.__dict__.update(self.__dict__)
         out.values = dict(v, phi0=phi.reshape(len(F), st.n, N_BRANCHES))
+        if st.n_elliptic:  # the tangency points of every elliptic cone at F
+            ch = v["e_c0"] + np.einsum("neik,nk->nei", v["e_Cf"], F)
+            out.values["e_chart"] = _charts(ch, s2[:, None, None, None] * v["e_G0"])
         out.P = self.table.pack(out.values)
         return out
 
@@ -379,10 +532,15 @@ class ProblemData:
         if not self.structure.spatial:
             return self.planar_faces
         a = self.arrays
-        faces = friction.polyhedral_faces(a["normals"], self.mu_eff[:, None], inner, n_dirs)
         delta = self.options.min_margin
         mu = self.mu_eff[:, None]
         shift = (delta * np.sqrt(1 + mu**2) / mu)[..., None] * a["normals"]  # (N, n, 3)
+        if self.structure.soft:
+            faces = friction.soft_faces(a["normals"], mu, a["gamma"],
+                                        np.array(self.structure.soft), inner, n_dirs)
+            shift = np.concatenate([shift, np.zeros(shift.shape[:-1] + (1,))], axis=-1)
+        else:
+            faces = friction.polyhedral_faces(a["normals"], mu, inner, n_dirs)
         f_Cg = a["f_Cg"].reshape(len(self), -1) - shift.reshape(len(self), -1)
         return face_coefficients(f_Cg, a["HFW"], self.P_pinv, self.N_proj, faces)
 
@@ -406,10 +564,20 @@ class ProblemData:
         centres = f_Cg + np.einsum("nick,ntk->ntic", self.contact_centre_maps, F)
         grams = np.clip(s2, 0, None)[..., None, None, None] * self.contact_grams[:, None]
         mu = np.broadcast_to(self.mu_eff[:, None, None], (N, T, st.n))
-        normals = np.broadcast_to(self.arrays["normals"][:, None], (N, T, st.n, st.c))
-        m = friction.margins(friction.ForceEllipsoids(centres, grams), normals, mu)
+        normals = np.broadcast_to(self.arrays["normals"][:, None], (N, T, st.n, min(st.c, 3)))
+        ell = friction.ForceEllipsoids(centres, grams)
+        if st.soft:
+            gam = np.broadcast_to(self.arrays["gamma"][:, None], (N, T, st.n))
+            m = friction.margins(ell, normals, mu, gam, np.array(st.soft))
+        else:
+            m = friction.margins(ell, normals, mu)
         return np.where((s2 < 0)[..., None], -np.inf, m)
 
-    def start_vector(self, F: np.ndarray) -> np.ndarray:
-        """NLP variables at internal forces F (N, k)."""
-        return np.asarray(F, dtype=float)
+    def start_vector(self, F: np.ndarray, multipliers: bool = True) -> np.ndarray:
+        """NLP variables at internal forces F (N, k): F and, for soft-elliptic contacts in
+        the lifted form (``multipliers``), the S-lemma multipliers that maximize ψ there
+        (:meth:`multipliers`)."""
+        F = np.asarray(F, dtype=float)
+        if not self.structure.n_elliptic or not multipliers:
+            return F
+        return np.concatenate([F, self.multipliers(np.nan_to_num(F))], axis=1)
