@@ -19,6 +19,7 @@ import numpy as np
 
 from planner import __version__
 from planner.errors import InvalidInputError, PlannerError, SingularGraspError
+from planner.model.contacts import parse_contact
 from planner.options import (
     FrictionCheck,
     Objective,
@@ -54,6 +55,7 @@ _finite = _arg(lambda t: parse_number("value", t))
 _fraction = _arg(lambda t: parse_fraction("value", t))
 _nonneg = _arg(lambda t: parse_number("value", t, lo=0.0, hi=1e6))
 _fhat = _arg(lambda t: parse_number("f̂_I", t, lo=0.0, hi=1.0))
+_contact = _arg(lambda t: parse_contact("--contact", t))
 
 
 def _int_in(lo: int, hi: int):
@@ -103,6 +105,8 @@ def summary(res) -> str:
         kkt = "n/a" if res.kkt_residual is None else f"{res.kkt_residual:.1e}"
         lines.append(f"solver             {res.solver}, {res.iterations} iterations, "
                      f"{res.n_starts} local solves, verified {res.verified}, KKT residual {kkt}")
+    if any(c != "point" for c in res.contacts):
+        lines.append(f"contacts           {', '.join(res.contacts)}  (γ in m)")
     if res.message:
         lines.append(res.message)
     return "\n".join(lines)
@@ -161,6 +165,10 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="basis search and full search side by side")
     _pose(c)
     _common(c)
+    for x in (s, c):
+        x.add_argument("--contact", type=_contact, default=None, metavar="MODEL",
+                       help="override every finger's contact model: point, "
+                            "soft-linear:GAMMA or soft-elliptic:GAMMA (GAMMA in m)")
 
     m = sub.add_parser("map", help="w̄_G and w_G over a grid of object poses (any hand)")
     m.add_argument("--hand", default="paper-2f")
@@ -268,7 +276,7 @@ def _analysis(args):
     from planner.analysis import GraspAnalysis
     from planner.model.hand import load_hand
 
-    hand = load_hand(args.hand, args.object)
+    hand = load_hand(args.hand, args.object, getattr(args, "contact", None))
     planar = hand.spec.planar
     dim = 2 if planar else 3
     if args.object_position is not None and len(args.object_position) != dim:
@@ -532,7 +540,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except PlannerError as exc:
-        status = "singular" if isinstance(exc, SingularGraspError) else "error"
+        status = getattr(exc, "status", None) or \
+            ("singular" if isinstance(exc, SingularGraspError) else "error")
         if getattr(args, "json", False):
             print(json.dumps({"status": status, "error": type(exc).__name__,
                               "message": str(exc)}))

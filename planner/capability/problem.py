@@ -216,6 +216,9 @@ def build_problem(ga: GraspAnalysis, cones="linear", part: Part = "full", fixed_
     torque-realized f_I [N] (k numbers) held fixed, or None (free); torques: "box" or
     "ball".
     """
+    if ga.matrices.soft:
+        raise InvalidInputError("capability sets take point contacts; this grasp has "
+                                "soft-finger contacts (use --contact point)")
     cones = parse_cones(cones)
     part = parse_choice("part", part, Part)  # type: ignore[assignment]
     torques = parse_choice("torques", torques, TorqueSet)  # type: ignore[assignment]

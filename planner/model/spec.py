@@ -641,7 +641,8 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
         if model.soft and planar:
             raise InvalidInputError(f"contact {str(model)!r}: soft-finger contacts are spatial "
                                     "(a planar contact transmits no moment about its "
-                                    f"normal); hand {file} is planar: use point")
+                                    f"normal); hand {data.get('name', path.stem)!r} is "
+                                    "planar: use point")
         fingers = tuple(dataclasses.replace(f, contact=model) for f in fingers)
     if not planar and len(fingers) < 3 and not all(f.contact.soft for f in fingers):
         raise r.fail("fingers", f"a spatial hand with point contacts needs at least 3 "

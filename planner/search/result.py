@@ -86,6 +86,7 @@ class SolveResult:
     object_position [m], object_angle (planar, rad) or object_rpy (spatial, rad), gravity
     [m/s²], direction: the configuration and the basis direction.
     certificate: :class:`Certificate`; solver, iterations, n_starts: full-search diagnostics.
+    contacts: every finger's contact model ("point", "soft-linear:γ", "soft-elliptic:γ").
     """
 
     status: str
@@ -117,6 +118,7 @@ class SolveResult:
     solver: str = ""
     iterations: int = 0
     n_starts: int = 0
+    contacts: list[str] = field(default_factory=list)
 
     @property
     def verified(self) -> bool:
@@ -176,6 +178,7 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
     f_max = batch.f_I_max(dirs)
     f_hat = np.einsum("nk,nk->n", total, dirs) / f_max
     out = []
+    contacts = [str(c) for c in batch.hand.contact_models]
     for j in range(N):
         st = batch.states[j]
         status = statuses[j]
@@ -213,7 +216,7 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
             friction_check=friction_check, friction_safety=opts.friction_safety,
             min_margin=opts.min_margin, objective=opts.objective if method == "full" else None,
             message=msg, solver=ex.get("solver", ""), iterations=int(ex.get("iterations", 0)),
-            n_starts=int(ex.get("n_starts", 0))))
+            n_starts=int(ex.get("n_starts", 0)), contacts=contacts))
     return out
 
 

@@ -54,6 +54,7 @@ class Chunk:
     safeties: tuple
     mu_used: float = float("nan")
     mass_used: float = float("nan")
+    contact: str = "spec"  # the study's contact model override (studyfile)
 
     @property
     def n_rows(self) -> int:
@@ -61,11 +62,12 @@ class Chunk:
 
 
 @cache
-def variant_hand(hand: str, obj: str, mu, mass, torque_scale):
-    """The hand of one variant (cached per process: each worker loads it once)."""
+def variant_hand(hand: str, obj: str, mu, mass, torque_scale, contact: str = "spec"):
+    """The hand of one variant (cached per process: each worker loads it once);
+    ``contact``: the study's contact model for every finger ("spec": each finger's own)."""
     from planner.model.hand import Hand, load_hand
 
-    spec = load_hand(hand, None if obj == "default" else obj).spec
+    spec = load_hand(hand, None if obj == "default" else obj, contact).spec
     o = spec.object
     if mu is not None:
         o = dataclasses.replace(o, mu=float(mu))
@@ -91,7 +93,7 @@ def run_chunk(chunk: Chunk) -> dict:
     results: dict[tuple, list] = {}
     errors: list = [None] * len(pts)
     try:
-        hand = variant_hand(*chunk.variant)
+        hand = variant_hand(*chunk.variant, chunk.contact)
         for safety in chunk.safeties:
             if "basis" in chunk.methods:
                 out = solve_poses(hand, pts, gravity=gravity, methods=("basis",),

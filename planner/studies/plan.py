@@ -149,6 +149,11 @@ def plan(spec: StudySpec) -> Plan:
             digests[name] = hand_files_digest(name)
         except PlannerError as exc:
             raise _fail(spec, f"grid.hand[{i}] {name!r}", exc) from None
+        if spec.contact != "spec":
+            try:
+                load_hand(name, contact=spec.contact)
+            except PlannerError as exc:
+                raise _fail(spec, "contact", f"{exc} (hand {name!r})") from None
         h = hands[name]
         for j, obj in enumerate(g["object"]):
             try:
@@ -172,7 +177,7 @@ def plan(spec: StudySpec) -> Plan:
             base = variant_hand(hand, obj, None, None, 1.0)
         try:
             mu_used, mass_used = _check_variant(spec, base, variant)
-            variant_hand(*variant)  # builds and checks the variant's model once
+            variant_hand(*variant, spec.contact)  # builds and checks the variant's model once
         except ModelFileError:
             raise
         except PlannerError as exc:
@@ -184,6 +189,7 @@ def plan(spec: StudySpec) -> Plan:
                 chunks.append(Chunk(len(chunks), variant, gravity,
                                     tuple(map(tuple, block.tolist())), config,
                                     tuple(g["method"]), tuple(g["objective"]),
-                                    tuple(g["friction_safety"]), mu_used, mass_used))
+                                    tuple(g["friction_safety"]), mu_used, mass_used,
+                                    spec.contact))
                 config += len(block) * per_point
     return Plan(spec, tuple(chunks), digests, config)

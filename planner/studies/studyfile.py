@@ -15,6 +15,7 @@ the grids and the workspace points::
     n = 21                      # fan: n × n polar grid; apex "auto" or [x, y]
     [run]
     chunk_size = 200
+    # contact = "soft-linear:0.005"   # optional: every finger's contact model (all hands)
 
 Every value goes through the parsers of :mod:`planner.options` (the ones the CLI and the
 API use) with the field's dotted name, e.g. ``s.toml: grid.gravity[1][0] must be a finite
@@ -23,7 +24,10 @@ planar hand takes gravity in its plane, list points of its dimension, a fan need
 hand — is checked by :func:`planner.studies.plan.plan` before anything is computed.
 
 The study's *digest* identifies it in its results folder: a hash of the normalized grid,
-workspace and chunking (comments, key order and the name do not change it).
+workspace and chunking (comments, key order and the name do not change it), and of the
+optional top-level ``contact`` ("point", "soft-linear:GAMMA", "soft-elliptic:GAMMA",
+GAMMA in m): every finger's contact model for every hand of the study, like the CLI's
+``--contact`` (default "spec": each finger's own).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from planner.errors import InvalidInputError, ModelFileError
+from planner.model.contacts import parse_contact
 from planner.options import (
     GravityName,
     Method,
@@ -82,12 +87,16 @@ class StudySpec:
     text: str
     description: str = ""
     file: str = "study"
+    contact: str = "spec"  # "spec" (each finger's own) or a contact model for every finger
 
     @property
     def digest(self) -> str:
         """16 hex digits identifying the study's table (see the module docstring)."""
-        canon = json.dumps({"format": FORMAT, "grid": self.grid, "workspace": self.workspace,
-                            "chunk_size": self.chunk_size}, sort_keys=True, default=list)
+        body = {"format": FORMAT, "grid": self.grid, "workspace": self.workspace,
+                "chunk_size": self.chunk_size}
+        if self.contact != "spec":  # studies without the field keep their digest
+            body["contact"] = self.contact
+        canon = json.dumps(body, sort_keys=True, default=list)
         return hashlib.sha256(canon.encode()).hexdigest()[:16]
 
 
@@ -243,10 +252,16 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
-    unknown = sorted(set(data) - {"name", "description", "grid", "workspace", "run"})
+    unknown = sorted(set(data) - {"name", "description", "grid", "workspace", "run",
+                                  "contact"})
     if unknown:
         raise _fail(file, ", ".join(unknown), "unknown top-level key(s); expected name, "
-                    "description, grid, workspace, run")
+                    "description, grid, workspace, run, contact")
+    contact = "spec"
+    if "contact" in data:
+        value = data["contact"]
+        if value != "spec":
+            contact = str(_check(file, "contact", value, parse_contact, number=False))
     grid_raw = data.get("grid", {})
     if not isinstance(grid_raw, dict):
         raise _fail(file, "grid", "must be a table")
@@ -280,7 +295,7 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise _fail(file, "description", f"must be a string, got {show(description)}")
-    return StudySpec(name.strip(), grid, workspace, chunk, text, description, file)
+    return StudySpec(name.strip(), grid, workspace, chunk, text, description, file, contact)
 
 
 def load_study(path: str | Path) -> StudySpec:

@@ -219,10 +219,14 @@ def plan(hand: Hand, waypoints: Waypoints, *, gravity="none", duration: float | 
     from planner.analysis import gravity_vector
 
     t0 = time.perf_counter()
+    if hand.soft:
+        raise InvalidInputError("trajectories take point contacts; this hand has soft-finger "
+                                "contacts (load it with contact='point')")
     a_g = gravity_vector(hand, gravity)
     n_instants = int(parse_number("instants", n_instants, lo=3, hi=10**6, integer=True))
     friction_safety = parse_fraction("friction_safety", friction_safety)
-    rl = parse_rate_limits(hand, torque_rate_limits)
+    rl = parse_rate_limits(hand, hand.tau_rate_limits if torque_rate_limits is None
+                           else torque_rate_limits)
     wp = waypoints
     if duration is not None:
         duration = parse_number("duration", duration, lo=0.0, lo_open=True, unit="s")
