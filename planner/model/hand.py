@@ -220,7 +220,7 @@ class Hand:
                     f"{spec.path.name}: fingers[{fi}].distal_link {f.distal_link!r} is not a "
                     f"link of {spec.urdf.name}"
                 )
-            body = model.getFrameId(f.distal_link)
+            body = model.getFrameId(f.distal_link, pin.BODY)
             parent_joint = model.frames[body].parentJoint
             if parent_joint != model.getJointId(f.joints[-1]):
                 raise ModelFileError(

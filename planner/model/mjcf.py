@@ -19,6 +19,7 @@ torque bounds and are required where the MJCF gives none.
 
 from __future__ import annotations
 
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -116,12 +117,45 @@ def actuators(path: Path) -> dict[str, Actuator]:
 
 
 def build_model(path: Path) -> pin.Model:
-    """The pinocchio model of an MJCF file (raises ModelFileError naming the file)."""
-    _parse(path)  # a clear message for malformed XML
+    """The pinocchio model of an MJCF file (raises ModelFileError naming the file).
+
+    Pinocchio's parser reads the first body under ``<worldbody>`` only (measured with
+    pinocchio 3.x: a hand of two top-level fingers loses the second).  A file with several
+    top-level bodies is read through a copy (in a temporary folder) whose bodies hang from
+    one fixed root body at the origin, which changes no placement; every joint of the file
+    must then be in the model.
+    """
+    root = _parse(path)  # a clear message for malformed XML
+    world = root.find("worldbody")
+    tops = [] if world is None else world.findall("body")
+    n_joints = 0 if world is None else sum(1 for j in world.iter("joint")
+                                           if j.get("type", "hinge") in ("hinge", "slide"))
     try:
-        model = pin.buildModelFromMJCF(str(path))
+        if len(tops) > 1:
+            if root.find(".//include") is not None:
+                raise ModelFileError(
+                    f"{path.name}: has {len(tops)} bodies under <worldbody> and <include>s; "
+                    "pinocchio reads only the first top-level body: put the fingers in one "
+                    "root body (a body without a joint at the origin)")
+            wrapper = ET.Element("body", {"name": "dmgrasp_root"})
+            for b in tops:
+                world.remove(b)
+                wrapper.append(b)
+            world.append(wrapper)
+            with tempfile.TemporaryDirectory() as tmp:
+                copy = Path(tmp) / path.name
+                copy.write_text(ET.tostring(root, encoding="unicode"))
+                model = pin.buildModelFromMJCF(str(copy))
+        else:
+            model = pin.buildModelFromMJCF(str(path))
+    except ModelFileError:
+        raise
     except Exception as exc:  # pinocchio raises various errors on bad MJCF
         raise ModelFileError(f"{path.name}: could not load the MJCF ({exc})") from None
+    if model.njoints - 1 < n_joints:
+        raise ModelFileError(f"{path.name}: pinocchio read {model.njoints - 1} of the file's "
+                             f"{n_joints} joints; check the MJCF (every finger in one tree "
+                             "under <worldbody>)")
     check_inertias(model, path.name)
     return model
 
