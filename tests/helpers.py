@@ -65,3 +65,94 @@ def face_data(ga, n_dirs: int | None = None, friction_safety: float = 0.0):
     return SimpleNamespace(alpha=alpha, beta=beta, kappa=kappa, R=v["R"], B=v["B"],
                            b_g=v["b_g"], Q0inv=v["Q0inv"], w_G0=float(v["w_G0"]),
                            face_margins=face_margins, w_bar_w_G_eta=w_bar_w_G_eta)
+
+
+# ---------------------------------------------------------------------- oracles of any grasp
+def direct_solve_error(ga, rng, n: int = 5) -> float:
+    """Oracle 1: the closed forms against the direct solve of (19) at n random torques
+    (relative error, worst over v̇_B and f_C)."""
+    from planner.dynamics.matrices import direct_solve
+
+    gm, red = ga.matrices, ga.reduction
+    worst = 0.0
+    for _ in range(n):
+        tau = rng.uniform(-1, 1, gm.n_q) * gm.w_tau
+        vdot, f_C = direct_solve(gm, tau)
+        v_cf = np.linalg.solve(gm.M_B, red.G_BB @ (-gm.g_B) + red.G_BF @ (tau - gm.g_F))
+        f_cf = red.H_B @ (-gm.g_B) + red.H_F @ (tau - gm.g_F)
+        worst = max(worst, np.abs(vdot - v_cf).max() / np.abs(vdot).max(),
+                    np.abs(f_C - f_cf).max() / np.abs(f_C).max())
+    return worst
+
+
+def monte_carlo(ga, f_I, rng, n: int = 2000):
+    """Oracle 2: torques with Γ_F τ̂ = f_I, ‖τ̂‖ ≤ 1 (random, and on the principal axes)
+    pushed through the direct solve.  Returns (largest normalized radius of the
+    accelerations in {b + Γ_G u} — ≤ 1 —, smallest reach along the principal axes — ≈ 1 —,
+    largest error of the internal force against f_I + f_Ig [N])."""
+    from planner.dynamics.matrices import direct_solve
+
+    gm, red = ga.matrices, ga.reduction
+    meas = ga.measures(f_I)
+    P = ga.Gamma_F_pinv  # the backward-stable SVD projector (Γ_F is ill-conditioned)
+    _, s, Vt = np.linalg.svd(red.Gamma_F)
+    Z = Vt[len(s):].T
+    u = rng.normal(size=(n, Z.shape[1]))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    u *= rng.uniform(0, 1, (n, 1)) ** (1 / Z.shape[1])
+    # Γ_G = s Γ_B N with N = Z Zᵀ from the SVD (stable); its principal axes: the SVD of
+    # Γ_B Z, whose right singular vectors are the boundary torques
+    U, sig, Wt = np.linalg.svd(red.Gamma_B @ Z, full_matrices=False)
+    Q = (meas.s * U * sig) @ (meas.s * U * sig).T
+    w, V = meas.s**2 * sig**2, U
+    taus = [P @ f_I + meas.s * (ui @ Z.T) for ui in u]
+    taus += [P @ f_I + meas.s * sg * Z @ Wt[k] for k in range(gm.m) for sg in (1, -1)]
+    proj = np.linalg.pinv(gm.E) @ (np.eye(gm.D_B.shape[0]) -
+                                   np.linalg.pinv(gm.D_B.T) @ gm.D_B.T)
+    Qinv = np.linalg.inv(Q)
+    quad, reach, ferr = 0.0, np.zeros((gm.m, 2)), 0.0
+    for th in taus:
+        vdot, f_C = direct_solve(gm, gm.w_tau * th)
+        rel = gm.Wv_inv @ vdot - meas.b
+        quad = max(quad, float(rel @ Qinv @ rel))
+        ferr = max(ferr, float(np.abs(proj @ f_C - f_I - red.f_Ig).max()))
+        for k in range(gm.m):
+            for j, sg in enumerate((1, -1)):
+                reach[k, j] = max(reach[k, j], sg * rel @ V[:, k] / np.sqrt(w[k]))
+    return quad, float(reach.min()), ferr
+
+
+def point_margins(X, normals, mu, gamma=None, codes=None):
+    """Margins [N] of single contact forces X (..., c) — the per-point value whose minimum
+    over an ellipsoid is its exact margin: μ/√(1+μ²) × the normal force the point can lose
+    (point: (μ f_n − ‖f_t‖)/√(1+μ²); soft-linear: min of that and the torsional planes;
+    soft-elliptic: μ/√(1+μ²) (f_n − (‖f_t‖²/μ² + m²/γ²)^½))."""
+    X = np.asarray(X, float)
+    n = np.asarray(normals, float)
+    fn = np.einsum("...i,...i->...", X[..., :n.shape[-1]], n)
+    ft = np.linalg.norm(X[..., :n.shape[-1]] - fn[..., None] * n, axis=-1)
+    point = (mu * fn - ft) / np.sqrt(1 + mu**2)
+    if codes is None or codes == 0:
+        return point
+    scale = mu / np.sqrt(1 + mu**2)
+    m = X[..., 3]
+    if codes == 1:
+        return np.minimum(point, scale * (fn - np.abs(m) / gamma))
+    return scale * (fn - np.sqrt(ft**2 / mu**2 + m**2 / gamma**2))
+
+
+def sampled_margins(ga, f_I, rng, n: int = 20000) -> np.ndarray:
+    """Oracle 3: per contact, the smallest margin over n points sampled on the surface of
+    its force ellipsoid (an upper bound of the exact margin that converges to it)."""
+    ell = ga.ellipsoids(f_I)
+    gm = ga.matrices
+    out = []
+    for i in range(gm.n_contacts):
+        c, L = ell.centres[i], ell.factors[i]
+        u = rng.normal(size=(n, len(c)))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        X = c + u @ L.T
+        code = int(gm.codes[i]) if gm.soft else 0
+        out.append(point_margins(X, gm.normals[i], float(gm.mu), float(gm.gammas[i]),
+                                 code).min())
+    return np.array(out)
