@@ -445,8 +445,8 @@ def _placement(fields: dict, obj: ObjectSpec, planar: bool, where: str,
         else:
             n = _n_faces(obj)
             if isinstance(face, bool) or not isinstance(face, int) or not 0 <= face < n:
-                what = "edge" if shape == "polygon" else "face"
-                raise r.fail("contact_face", f"must be a {what} index 0 … {n - 1} of the "
+                what = "an edge" if shape == "polygon" else "a face"
+                raise r.fail("contact_face", f"must be {what} index 0 … {n - 1} of the "
                              f"{shape}; got {show(face)}")
         if shape == "cylinder" and ("contact_angle_deg" in fields or "contact_height" in fields):
             raise r.fail("contact_face", "places the contact on a cap; contact_angle_deg and "
