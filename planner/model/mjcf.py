@@ -126,6 +126,7 @@ def build_model(path: Path) -> pin.Model:
     must then be in the model.
     """
     root = _parse(path)  # a clear message for malformed XML
+    _check_inertials(root, path.name)
     world = root.find("worldbody")
     tops = [] if world is None else world.findall("body")
     n_joints = 0 if world is None else sum(1 for j in world.iter("joint")
@@ -158,6 +159,28 @@ def build_model(path: Path) -> pin.Model:
                              "under <worldbody>)")
     check_inertias(model, path.name)
     return model
+
+
+def _check_inertials(root: ET.Element, file: str) -> None:
+    """Every ``<inertial>`` of the file: a mass 0 or within [10⁻⁹, 10⁶] kg and principal
+    moments ≥ 0 (pinocchio's parser reads a negative mass as 0: checked here first)."""
+    for body in root.iter("body"):
+        el = body.find("inertial")
+        if el is None:
+            continue
+        name = body.get("name", "?")
+        try:
+            mass = float(el.get("mass", "nan"))
+            diag = _numbers(el.get("diaginertia"))
+        except ValueError:
+            raise ModelFileError(f"{file}: body {name!r} has a non-numeric <inertial>; fix "
+                                 "its mass / diaginertia") from None
+        if not np.isfinite(mass) or mass < 0 or mass > SI_MAX or 0 < mass < 1e-9:
+            raise ModelFileError(f"{file}: body {name!r} has mass {mass:g} kg; give 0 or a "
+                                 "mass within [1e-09, 1e+06] kg in its <inertial>")
+        if any(not np.isfinite(x) or x < 0 or x > INERTIA_MAX for x in diag):
+            raise ModelFileError(f"{file}: body {name!r} has diaginertia {diag} kg·m²; give "
+                                 "principal moments ≥ 0")
 
 
 def check_inertias(model: pin.Model, file: str) -> None:
