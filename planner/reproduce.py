@@ -335,6 +335,9 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     sections = [capability_section(out, quick=quick, maps={hand_name: maps,
                                                            **({extra_hand: maps3}
                                                               if extra_hand else {})})]
+    from planner.soft_fingers import soft_finger_section  # soft fingertips (issue 13)
+
+    sections.append(soft_finger_section(out, quick=quick))
     try:
         sections.append(view_section(out).markdown)
     except PlannerError as exc:  # no browser and no matplotlib 3-D: say so, keep the rest
