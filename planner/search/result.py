@@ -89,6 +89,7 @@ class SolveResult:
     gradient: full search with ``gradient=True`` and an optimum (status "optimal" or
         "omnidirectional-unreachable"): the :class:`~planner.search.sensitivity.Gradient`
         of the optimal measure with respect to the pose; None otherwise.
+    contacts: every finger's contact model ("point", "soft-linear:γ", "soft-elliptic:γ").
     """
 
     status: str
@@ -121,6 +122,7 @@ class SolveResult:
     iterations: int = 0
     n_starts: int = 0
     gradient: object | None = None  # planner.search.sensitivity.Gradient (full search)
+    contacts: list[str] = field(default_factory=list)
 
     @classmethod
     def _build(cls, common: dict, fields: dict) -> SolveResult:
@@ -205,6 +207,7 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
               "objective": opts.objective if method == "full" else None, "method": method,
               "gradient": None}
     out = []
+    contacts = [str(c) for c in batch.hand.contact_models]
     for j in range(N):
         st = batch.states[j]
         status = statuses[j]
@@ -237,7 +240,7 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
             "object_rpy": list(_rpy(st.rotation)) if spatial else None,
             "gravity": grav_l[j], "direction": dirs_l[j], "message": msg,
             "solver": ex.get("solver", ""), "iterations": int(ex.get("iterations", 0)),
-            "n_starts": int(ex.get("n_starts", 0))}))
+            "n_starts": int(ex.get("n_starts", 0)), "contacts": list(contacts)}))
     return out
 
 

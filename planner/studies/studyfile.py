@@ -15,6 +15,7 @@ the grids and the workspace points::
     n = 21                      # fan: n × n polar grid; apex "auto" or [x, y]
     [run]
     chunk_size = 200
+    # contact = "soft-linear:0.005"   # optional: every finger's contact model (all hands)
 
 An optional top-level ``capability = true`` (or a ``[capability]`` table with ``cones``)
 adds the capability columns to every row (:mod:`planner.studies.capability`).
@@ -26,8 +27,10 @@ planar hand takes gravity in its plane, list points of its dimension, a fan need
 hand — is checked by :func:`planner.studies.plan.plan` before anything is computed.
 
 The study's *digest* identifies it in its results folder: a hash of the normalized grid,
-workspace, chunking and, when on, the capability option (comments, key order and the name
-do not change it).
+workspace, chunking, when on, the capability option (comments, key order and the name
+do not change it), and the optional top-level ``contact`` ("point", "soft-linear:GAMMA",
+"soft-elliptic:GAMMA", GAMMA in m): every finger's contact model for every hand of the
+study, like the CLI's ``--contact`` (default "spec": each finger's own).
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from planner.errors import InvalidInputError, ModelFileError
+from planner.model.contacts import parse_contact
 from planner.options import (
     GravityName,
     Method,
@@ -88,6 +92,7 @@ class StudySpec:
     description: str = ""
     file: str = "study"
     capability: str | None = None  # cones of the capability columns, None: no columns
+    contact: str = "spec"  # "spec" (each finger's own) or a contact model for every finger
 
     @property
     def digest(self) -> str:
@@ -96,6 +101,8 @@ class StudySpec:
                  "chunk_size": self.chunk_size}
         if self.capability is not None:  # studies without the columns keep their digest
             canon[cap.KEY] = self.capability
+        if self.contact != "spec":  # studies without the field keep their digest
+            canon["contact"] = self.contact
         text = json.dumps(canon, sort_keys=True, default=list)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -252,11 +259,17 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
-    unknown = sorted(set(data) - {"name", "description", "grid", "workspace", "run", cap.KEY})
+    unknown = sorted(set(data) - {"name", "description", "grid", "workspace", "run", cap.KEY,
+                                  "contact"})
     if unknown:
         raise _fail(file, ", ".join(unknown), "unknown top-level key(s); expected name, "
-                    "description, grid, workspace, run, capability")
+                    "description, grid, workspace, run, capability, contact")
     capability = cap.parse_option(file, data)
+    contact = "spec"
+    if "contact" in data:
+        value = data["contact"]
+        if value != "spec":
+            contact = str(_check(file, "contact", value, parse_contact, number=False))
     grid_raw = data.get("grid", {})
     if not isinstance(grid_raw, dict):
         raise _fail(file, "grid", "must be a table")
@@ -291,7 +304,7 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
     if not isinstance(description, str):
         raise _fail(file, "description", f"must be a string, got {show(description)}")
     return StudySpec(name.strip(), grid, workspace, chunk, text, description, file,
-                     capability)
+                     capability, contact)
 
 
 def load_study(path: str | Path) -> StudySpec:
