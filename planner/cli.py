@@ -291,6 +291,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--rotation", t, lo=0.0, hi=180.0, unit="deg")), default=None, metavar="DEG",
         help="spatial: bound of each rotation-vector component about the default "
              "orientation [deg] (default 14.3; 0 keeps the orientation)")
+    pl.add_argument("--contacts", action="store_true",
+                    help="also move the contacts on the object (box/polygon face offsets, "
+                         "disk/cylinder angles, sphere directions) within --contact-range")
+    pl.add_argument("--contact-range", nargs=2, type=_finite, metavar=("MM", "DEG"),
+                    default=(10.0, 28.6479),
+                    help="with --contacts: how far each contact parameter may move from the "
+                         "spec's, lengths [mm] and angles [deg] (default 10 mm, 28.6°)")
     pl.add_argument("--coarse", type=_int_in(2, 101), default=None, metavar="N",
                     help="coarse-map values per axis (default planar 11, spatial 3)")
     pl.add_argument("--starts", type=_int_in(1, 20), default=3, metavar="K",
@@ -374,6 +381,10 @@ def _cmd_solve(args) -> int:
         raise InvalidInputError("--gradient needs --method full (the gradient is that of the "
                                 "full search's optimum); add --method full")
     ga = _analysis(args)
+    if args.gradient:
+        from planner.search.sensitivity import require_point_contacts
+
+        require_point_contacts(ga.hand, "--gradient")
     if args.fhat is not None:
         res = evaluate(ga, args.fhat, args.direction, check=args.friction_check,
                        friction_safety=args.friction_safety)
@@ -599,7 +610,9 @@ def _cmd_place(args) -> int:
     region = Region.build(hand, args.x, args.y, args.z,
                           None if args.angle is None else np.radians(args.angle),
                           None if args.rotation is None else math.radians(args.rotation),
-                          args.half_width)
+                          args.half_width, contacts=args.contacts,
+                          contact_range=(args.contact_range[0] / 1e3,
+                                         math.radians(args.contact_range[1])))
     if args.out is not None:
         from planner.model.files import writable_folder
 
@@ -622,6 +635,10 @@ def _cmd_place(args) -> int:
         print(f"{what}* = {res.value:.6g} (default pose {_fmt(res.default_value)}"
               + ("" if res.gain is None else f", gain {100 * res.gain:+.2f} %") + ")"
               + f", η* = {res.eta:.4g}")
+    if res.contacts_object is not None and res.theta is not None:
+        moved = ", ".join(f"{n} {v:+.5g} {u}" for n, v, u in
+                          zip(res.names, res.theta, res.units, strict=True) if "." in n)
+        print(f"contacts: {moved}")
     c = res.certificate
     if c is not None:
         kkt = "n/a" if c.kkt is None else f"{c.kkt:.1e}"

@@ -22,6 +22,7 @@ from planner.analysis import GraspBatch
 from planner.dynamics import derivatives as der
 from planner.dynamics.matrices import GraspMatrices, grasp_matrices
 from planner.dynamics.reduction import evaluate
+from planner.model.grasp import contact_parameters
 from planner.options import SearchOptions
 from planner.search import gradcheck
 from planner.search.full import full_results, full_search
@@ -197,3 +198,68 @@ def test_follow_pose_is_the_minimum_norm_branch():
 
     ref = grasp_state(tri, p, s0.rotation, seed=s0.q)
     assert np.allclose(der.follow_pose(tri, s0, p, s0.rotation).q, ref.q, atol=1e-9)
+
+
+def test_soft_finger_hands_refuse_pose_gradients_in_one_line():
+    """Pose gradients are built for point contacts: a soft-finger hand gets one clear
+    refusal from the API, `solve --gradient` and `place` — never a traceback or a number."""
+    from planner.errors import InvalidInputError
+    from planner.model.hand import models_root
+    from planner.place import place
+
+    pinch = models_root() / "examples" / "soft-pinch" / "hand.toml"
+    hand = load_hand(pinch)
+    ga = GraspAnalysis.at(hand)
+    with pytest.raises(InvalidInputError, match=r"gradient: pose gradients .* soft-elliptic"):
+        full_search(ga, gradient=True)
+    with pytest.raises(InvalidInputError, match=r"place: .*point contacts"):
+        place(hand)
+    out = subprocess.run([sys.executable, "-m", "planner.cli", "solve", "--hand", str(pinch),
+                          "--method", "full", "--gradient", "--json"],
+                         capture_output=True, text=True)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    msg = json.loads(out.stdout)
+    assert msg["status"] == "error" and "--gradient" in msg["message"]
+    assert "--contact point" in msg["message"]
+
+
+_EXAMPLES = ["paper-2f", "planar-3f", "trifinger", "disk-3f", "planar-3f-polygon",
+             "allegro-cylinder"]
+
+
+def _example(name):
+    from planner.model.hand import models_root
+
+    path = models_root() / "examples" / name / "hand.toml"
+    return load_hand(path if path.is_file() else name)
+
+
+@pytest.mark.parametrize("name", _EXAMPLES)
+def test_contact_tangents_match_differences(name):
+    """Moving a contact on the object (face offsets, disk angles, sphere chart angles,
+    cylinder angle and height): joint angles, contacts, every matrix, the reduction and
+    the NLP data vs fourth-order differences of the re-solved grasp (the fingers following
+    the moved contact by the same redundancy resolution)."""
+    hand = _example(name)
+    ga = GraspAnalysis.at(hand, gravity="down")
+    data = ProblemData(ga.batch, SearchOptions())
+    dirs = der.contact_directions(hand)
+    assert len(dirs) == sum(len(t) for t in contact_parameters(hand)) > 0
+    errors = gradcheck.check_tangents(data, 0, dirs)
+    worst = max(errors, key=errors.get)
+    assert errors[worst] <= 1e-6, (worst, errors[worst])
+
+
+@pytest.mark.parametrize("name", ["paper-2f", "trifinger", "disk-3f", "allegro-cylinder"])
+def test_value_gradient_with_respect_to_the_contacts_matches_differences(name):
+    """dV*/d(pose, contact parameters) by the envelope theorem vs differences of the
+    polished perturbed optima (gravity down; η* where no force is omnidirectional)."""
+    hand = _example(name)
+    data = ProblemData(GraspAnalysis.at(hand, gravity="down").batch, SearchOptions())
+    r = full_results(data)[0]
+    assert r.status in ("optimal", "omnidirectional-unreachable")
+    obj = "wbar" if r.status == "optimal" else "eta"
+    dirs = der.join_directions(der.pose_directions(hand), der.contact_directions(hand))
+    c = gradcheck.check_value_gradient(data, 0, r.f_I, obj, dirs)
+    assert c["checked"] and c["error"] <= 1e-6, c
+    assert np.abs(c["gradient"][-2:]).max() > 1e-3  # the contacts do matter here

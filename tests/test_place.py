@@ -138,3 +138,94 @@ def test_cli_place(tmp_path):
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "planar" in bad.stderr
     bad = subprocess.run(run + ["--x", "0.01", "-0.01"], capture_output=True, text=True)
     assert bad.returncode == 2 and "x range" in bad.stderr and bad.stderr.count("\n") == 1
+
+
+# ---------------------------------------------------------------- moving contacts
+def test_region_with_contact_variables():
+    """The contacts' parameters follow the pose variables, within the spec's value ± the
+    range and the face; the coarse grid keeps the spec's contacts; chain passes them
+    through."""
+    hand = load_hand("paper-2f")
+    r = Region.build(hand, contacts=True, contact_range=(0.004, 0.3))
+    assert r.names == ("x", "y", "c1.offset", "c2.offset") and r.n_pose == 2
+    assert r.units == ("m", "m", "m", "m")
+    np.testing.assert_allclose(r.lower[2:], [-0.004, -0.004])
+    np.testing.assert_allclose(r.upper[2:], [0.004, 0.004])
+    g = r.grid(5)
+    assert g.shape == (25, 4) and np.all(g[:, 2:] == 0.0)
+    assert [p.tolist() for p in r.contact_params(g[0])] == [[0.0], [0.0]]
+    # a contact at a face end cannot leave the face: the face bound wins over the range
+    wide = Region.build(hand, contacts=True, contact_range=(0.5, 0.3))
+    half = hand.spec.object.size[1] / 2
+    np.testing.assert_allclose(wide.upper[2:], [half, half])
+    # spatial cube faces: two offsets per finger
+    cube = Region.build(load_hand("trifinger", "cube"), contacts=True, rotation=0)
+    assert cube.names[3:] == ("c1.offset_y", "c1.offset_z", "c2.offset_x", "c2.offset_z",
+                              "c3.offset_x", "c3.offset_z")
+
+
+def test_region_polyhedron_faces_give_linear_constraints(tmp_path):
+    """A contact on a polyhedron face moves within the face polygon: A θ ≤ b rows, which
+    the outer problem keeps as constraints b − A θ ≥ 0 with a constant Jacobian."""
+    from planner.model.hand import resolve_hand_path
+    from tests.test_objects import _spec
+
+    h = 0.0325
+    poly = (f"\n[objects.poly]\nshape = \"polyhedron\"\nfaces = [[1, 0, 0, {h}], [-1, 0, 0, "
+            f"{h}], [0, 1, 0, {h}], [0, -1, 0, {h}], [0, 0, 1, {h}], [0, 0, -1, {h}], "
+            f"[1, 1, 0, {1.2 * h}]]\nmass = 0.094\ninertia = [6.62e-5, 6.62e-5, 6.62e-5]\n"
+            "mu = 0.8\ncontacts = [1, 2, 3]\n")
+    path = _spec(tmp_path, resolve_hand_path("trifinger"), lambda t: t + poly)
+    hand = load_hand(path, "poly")
+    r = Region.build(hand, contacts=True, rotation=0, contact_range=(0.05, 0.5))
+    assert r.contact_A is not None and r.contact_A.shape[1] == r.dim
+    theta = r.grid(3)[13]
+    assert np.all(r.contact_A @ theta <= r.contact_b + 1e-12)  # the spec's contacts
+    prob = _Problem(hand, r, np.array([0, 0, -9.81]), SearchOptions(), 0.0, 0.005)
+    ev = prob.evaluate(r.scale(theta), "eta")  # the first stage where η* ≥ 1
+    assert ev.ok, ev.message
+    # the face rows and their Jacobian
+    names = prob.constraint_names()
+    rows = [i for i, n in enumerate(names) if n.startswith("contact face limit")]
+    assert len(rows) == len(r.contact_A)
+    np.testing.assert_allclose(ev.c[rows], r.contact_b - r.contact_A @ theta, atol=1e-15)
+    width = r.upper - r.lower
+    np.testing.assert_allclose(ev.Jc[rows], -r.contact_A * width, atol=1e-15)
+
+
+def test_place_with_moving_contacts_beats_the_fixed_contacts():
+    """paper-2f: with the contacts free to slide along their faces the placement is at
+    least as good as with the spec's contacts (whose poses it contains) and verified; the
+    value belongs to the returned pose and contacts (a fresh full search there)."""
+    from planner.analysis import GraspAnalysis
+    from planner.model.grasp import with_contact_parameters
+    from planner.search.full import full_search
+
+    hand = load_hand("paper-2f")
+    fixed = place(hand, "none", Region.build(hand))
+    free = place(hand, "none", Region.build(hand, contacts=True))
+    assert free.status in ("optimal", "stationary") and free.result.verified
+    assert free.value >= fixed.value * (1 - 1e-9), (free.value, fixed.value)
+    assert free.value > 1.05 * fixed.value  # moving the contacts pays here (measured +13 %)
+    params = Region.build(hand, contacts=True).contact_params(free.theta)
+    moved = with_contact_parameters(hand, params)
+    pos, _ = Region.build(hand).pose(free.theta[:2])
+    again = full_search(GraspAnalysis.at(moved, pos))
+    assert again.w_bar == pytest.approx(free.value, rel=1e-6)
+    d = free.to_dict()
+    pts = d["contacts_object"]
+    assert len(pts) == 2 and pts[0]["point"][1] == pytest.approx(free.theta[2], abs=1e-15)
+    assert set(d["theta"]) == {"x", "y", "c1.offset", "c2.offset"}
+
+
+def test_cli_place_contacts():
+    out = subprocess.run([sys.executable, "-m", "planner.cli", "place", "--hand", "paper-2f",
+                          "--contacts", "--contact-range", "5", "20", "--starts", "1",
+                          "--json"], capture_output=True, text=True, check=True)
+    d = json.loads(out.stdout)
+    assert d["variables"] == {"x": "m", "y": "m", "c1.offset": "m", "c2.offset": "m"}
+    assert all(abs(d["theta"][k]) <= 0.005 + 1e-12 for k in ("c1.offset", "c2.offset"))
+    bad = subprocess.run([sys.executable, "-m", "planner.cli", "place", "--contacts",
+                          "--contact-range", "-1", "20"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "contact range" in bad.stderr
+    assert "Traceback" not in bad.stderr

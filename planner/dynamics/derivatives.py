@@ -37,7 +37,13 @@ import pinocchio as pin
 
 from planner.dynamics.matrices import MATRIX_FIELDS, GraspMatrices, skew
 from planner.errors import UnreachablePoseError
-from planner.model.grasp import GraspState, object_contacts, spatial_contacts
+from planner.model.grasp import (
+    GraspState,
+    contact_parameters,
+    contact_surface,
+    object_contacts,
+    spatial_contacts,
+)
 from planner.model.hand import Hand
 
 PLANAR_POSE = (("x", "m"), ("y", "m"), ("angle", "rad"))
@@ -50,7 +56,10 @@ class Directions:
 
     names, units: one per direction (a gradient's entries are per these units);
     dp (n_d, dim) [m]; omega (n_d, 3) [rad] (planar: z only); dc_local, dn_local
-    (n_d, n, dim): motions of the contacts and normals on the object, object frame.
+    (n_d, n, dim): motions of the contacts and normals on the object, object frame;
+    dtheta: the contact-parameter rates behind dc_local, dn_local (the parameters of
+    :func:`planner.model.grasp.contact_parameters`, fingers one after the other) — what
+    :func:`moved` follows — or None (the pose only).
     """
 
     names: tuple[str, ...]
@@ -59,6 +68,7 @@ class Directions:
     omega: np.ndarray
     dc_local: np.ndarray
     dn_local: np.ndarray
+    dtheta: np.ndarray | None = None  # (n_d, Σ len θ_i): contact-parameter rates, or None
 
     def __len__(self) -> int:
         return len(self.names)
@@ -81,6 +91,45 @@ def pose_directions(hand: Hand) -> Directions:
         om[3 + np.arange(3), np.arange(3)] = 1.0
     z = np.zeros((nd, n, dim))
     return Directions(tuple(t[0] for t in table), tuple(t[1] for t in table), dp, om, z, z)
+
+
+def contact_directions(hand: Hand, params=None) -> Directions:
+    """The unit directions of every finger's contact parameters θ_i at ``params`` (one
+    vector per finger, None = the spec's placement): entry (i, j) moves contact i on the
+    object by ∂c_i/∂θ_ij and its normal by ∂n_i/∂θ_ij (object frame,
+    :func:`planner.model.grasp.contact_surface`); the pose stays.  Names
+    "c<finger>.<parameter>" (fingers from 1), units those of the parameter tables."""
+    tables = contact_parameters(hand)
+    surf = contact_surface(hand, params)
+    dim, n = (2 if hand.spec.planar else 3), hand.n_fingers
+    names, units, dcs, dns = [], [], [], []
+    for i, (table, sp) in enumerate(zip(tables, surf, strict=True)):
+        for j, par in enumerate(table):
+            dc = np.zeros((n, dim))
+            dn = np.zeros((n, dim))
+            dc[i], dn[i] = sp.dpoint[:, j], sp.dnormal[:, j]
+            names.append(f"c{i + 1}.{par.name}")
+            units.append(par.unit)
+            dcs.append(dc)
+            dns.append(dn)
+    nd = len(names)
+    return Directions(tuple(names), tuple(units), np.zeros((nd, dim)), np.zeros((nd, 3)),
+                      np.array(dcs).reshape(nd, n, dim), np.array(dns).reshape(nd, n, dim),
+                      np.eye(nd))
+
+
+def join_directions(*parts: Directions) -> Directions:
+    """Directions one after the other (e.g. the pose's, then the contacts'); their
+    contact-parameter rates side by side (zero rows where a part has none)."""
+    widths = [0 if d.dtheta is None else d.dtheta.shape[1] for d in parts]
+    width = max(widths)
+    if any(w not in (0, width) for w in widths):
+        raise ValueError("join_directions: the parts have different contact parameters")
+    dtheta = None if width == 0 else np.concatenate(
+        [np.zeros((len(d), width)) if d.dtheta is None else d.dtheta for d in parts])
+    return Directions(sum((d.names for d in parts), ()), sum((d.units for d in parts), ()),
+                      *(np.concatenate([getattr(d, f) for d in parts]) for f in
+                        ("dp", "omega", "dc_local", "dn_local")), dtheta)
 
 
 def _cross(omega: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -260,20 +309,33 @@ def rotation_vector_matrix(w) -> np.ndarray:
     return np.eye(3) + math.sin(t) / t * K + (1 - math.cos(t)) / t**2 * K @ K
 
 
-def moved(hand: Hand, state: GraspState, directions: Directions, step) -> GraspState:
+def moved(hand: Hand, state: GraspState, directions: Directions, step,
+          params=None) -> GraspState:
     """The grasp state after moving the object from ``state`` by ``step`` (n_d,) along
-    ``directions`` (p + Σ s_d dp_d; R ← exp([Σ s_d ω_d ×]) R, planar angle + Σ s_d ω_z),
-    the fingers following by :func:`follow_pose`.  Contact directions are not supported
-    here (the pose only)."""
+    ``directions`` (p + Σ s_d dp_d; R ← exp([Σ s_d ω_d ×]) R, planar angle + Σ s_d ω_z)
+    and the contacts on the object to θ + Σ s_d dθ_d (``params``: θ of ``state``, one
+    vector per finger, None = the spec's placement), the fingers following by
+    :func:`follow_pose`.  Contact motions need the directions' ``dtheta``."""
+    from planner.model.grasp import contact_parameters0, with_contact_parameters
+
     step = np.asarray(step, dtype=float).reshape(len(directions))
-    if np.abs(np.einsum("d,dnc->nc", step, directions.dc_local)).max(initial=0) > 0 or \
-            np.abs(np.einsum("d,dnc->nc", step, directions.dn_local)).max(initial=0) > 0:
-        raise NotImplementedError("moving the contacts on the object needs a contact model")
+    moves = np.abs(np.einsum("d,dnc->nc", step, directions.dc_local)).max(initial=0) > 0 or \
+        np.abs(np.einsum("d,dnc->nc", step, directions.dn_local)).max(initial=0) > 0
+    target = hand
+    if moves or (directions.dtheta is not None and np.any(step @ directions.dtheta)):
+        if directions.dtheta is None:
+            raise ValueError("moved: contact motions without contact-parameter rates")
+        base = contact_parameters0(hand) if params is None else \
+            [np.asarray(t, dtype=float) for t in params]
+        flat = np.concatenate([np.ravel(t) for t in base] + [np.zeros(0)])
+        flat = flat + step @ directions.dtheta
+        cuts = np.cumsum([len(np.ravel(t)) for t in base])[:-1]
+        target = with_contact_parameters(hand, np.split(flat, cuts))
     p = state.position + step @ directions.dp
     w = step @ directions.omega
     if hand.spec.planar:
-        return follow_pose(hand, state, p, state.angle + w[2])
-    return follow_pose(hand, state, p, rotation_vector_matrix(w) @ state.rotation)
+        return follow_pose(target, state, p, state.angle + w[2])
+    return follow_pose(target, state, p, rotation_vector_matrix(w) @ state.rotation)
 
 
 # ---------------------------------------------------------------------- the IK branch

@@ -170,6 +170,27 @@ def contact_surface(hand: Hand, params=None) -> list[SurfacePoint]:
     return out
 
 
+def with_contact_parameters(hand: Hand, params) -> Hand:
+    """The hand with its contacts moved on the object to the parameters θ_i (one vector per
+    finger, :func:`contact_parameters`): a shallow copy sharing the pinocchio model whose
+    fingers touch the object at the explicit points and inward normals of
+    :func:`contact_surface` — every pose function (contacts, inverse kinematics, grasp
+    matrices) then uses them.  Contact tables and bounds stay those of ``hand``."""
+    import copy
+    import dataclasses
+
+    surf = contact_surface(hand, params)
+    fingers = []
+    for f, sp in zip(hand.spec.fingers, surf, strict=True):
+        pl = dataclasses.replace(f.placement, mode="explicit",
+                                 point=tuple(float(x) for x in sp.point),
+                                 normal=tuple(float(x) for x in sp.normal))
+        fingers.append(dataclasses.replace(f, placement=pl))
+    out = copy.copy(hand)
+    out.spec = dataclasses.replace(hand.spec, fingers=tuple(fingers))
+    return out
+
+
 def _wrap_into(q: float, lo: float, hi: float) -> float:
     """Shift q by a multiple of 2π into [lo, hi] when possible (else the closest copy)."""
     two_pi = 2 * math.pi

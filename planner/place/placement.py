@@ -48,7 +48,12 @@ from planner.dynamics.matrices import grasp_matrices, skew
 from planner.dynamics.reduction import reduce
 from planner.errors import InvalidInputError, PlannerError
 from planner.maps.poses import solve_poses
-from planner.model.grasp import GraspState, grasp_state
+from planner.model.grasp import (
+    GraspState,
+    contact_surface,
+    grasp_state,
+    with_contact_parameters,
+)
 from planner.model.hand import Hand
 from planner.model.rotations import rotation_from
 from planner.options import SearchOptions, parse_number
@@ -56,7 +61,7 @@ from planner.place.sqp import Evaluation, first_order_residual, sqp
 from planner.search.full import full_results
 from planner.search.problem import ProblemData
 from planner.search.result import SolveResult, _json
-from planner.search.sensitivity import value_gradient
+from planner.search.sensitivity import require_point_contacts, value_gradient
 
 KKT_OK = 1e-5  # outer first-order residual (scaled variables) of an "optimal" placement
 
@@ -87,14 +92,27 @@ class Region:
     planar: bool
     free_angle: bool
     reference: np.ndarray  # spatial: R0; planar: the reference origin of the contact rule
+    n_pose: int = 0  # the pose variables come first; the contact parameters after them
+    contact_slices: tuple = ()  # per finger, its θ_i in θ (empty: the contact stays)
+    contact_A: np.ndarray | None = None  # face limits A θ ≤ b of the contact parameters
+    contact_b: np.ndarray | None = None
+    contact0: tuple = ()  # per finger, θ_i of the spec (the coarse map's contacts)
 
     @classmethod
     def build(cls, hand: Hand, x=None, y=None, z=None, angle=None, rotation=None,
-              half_width: float | None = None) -> Region:
+              half_width: float | None = None, contacts: bool = False,
+              contact_range: tuple[float, float] = (0.01, 0.5)) -> Region:
         """Θ of a hand: ``x``, ``y`` (``z``) as (low, high) [m], default the spec's default
         position ± ``half_width`` (planar 20 mm, spatial 10 mm); planar ``angle`` (low,
         high) [rad] or None (the contact rule); spatial ``rotation`` [rad] bound of each
-        rotation-vector component (default 0.25 rad ≈ 14°; 0 fixes the orientation)."""
+        rotation-vector component (default 0.25 rad ≈ 14°; 0 fixes the orientation).
+
+        ``contacts``: the contact locations are variables too — every finger's contact
+        parameters θ_i (:func:`planner.model.grasp.contact_parameters`: box and polygon
+        face offsets [m], disk and cylinder angles [rad], cylinder heights [m], sphere
+        chart angles [rad]; explicit contacts stay) within the spec's value ±
+        ``contact_range`` (lengths [m], angles [rad]) and the face (bounds and the face
+        polygons' A θ_i ≤ b)."""
         spec = hand.spec
         planar = spec.planar
         p0 = spec.default_object_position
@@ -139,12 +157,63 @@ class Region:
                 units += ["rad"] * 3
                 free_angle = True
             ref = rotation_from(spec.default_object_rpy)
-        return cls(tuple(names), tuple(units), np.array(lo), np.array(hi), planar, free_angle,
-                   ref)
+        n_pose = len(names)
+        slices, rows_A, rows_b, theta0 = [], [], [], []
+        if contacts:
+            from planner.model.grasp import (
+                contact_limits,
+                contact_parameters,
+                contact_parameters0,
+            )
+
+            r_len = parse_number("contact range (length)", contact_range[0], lo=0.0, unit="m")
+            r_ang = parse_number("contact range (angle)", contact_range[1], lo=0.0,
+                                 hi=math.pi, unit="rad")
+            tables, th0 = contact_parameters(hand), contact_parameters0(hand)
+            for i, (table, t0, (flo, fhi, ineq)) in enumerate(
+                    zip(tables, th0, contact_limits(hand), strict=True)):
+                start = len(names)
+                for j, par in enumerate(table):
+                    r = r_len if par.unit == "m" else r_ang
+                    names.append(f"c{i + 1}.{par.name}")
+                    units.append(par.unit)
+                    lo.append(max(flo[j], t0[j] - r) if not par.periodic else t0[j] - r)
+                    hi.append(min(fhi[j], t0[j] + r) if not par.periodic else t0[j] + r)
+                slices.append(slice(start, len(names)))
+                theta0.append(np.asarray(t0, dtype=float))
+                if ineq is not None:
+                    A, b = ineq
+                    for a_row, b_k in zip(np.atleast_2d(A), np.atleast_1d(b), strict=True):
+                        rows_A.append((start, np.asarray(a_row, dtype=float)))
+                        rows_b.append(float(b_k))
+            if len(names) == n_pose:
+                raise InvalidInputError(
+                    f"contacts: hand {hand.name!r} has no contact parameters to move (every "
+                    "contact is explicit); drop --contacts")
+        A_full = np.zeros((len(rows_A), len(names)))
+        for r_i, (start, a_row) in enumerate(rows_A):
+            A_full[r_i, start:start + len(a_row)] = a_row
+        lo_a, hi_a = np.array(lo), np.array(hi)
+        flat = lo_a >= hi_a  # a parameter with no room (e.g. a zero range): held fixed
+        hi_a[flat] = lo_a[flat] + 1e-12
+        return cls(tuple(names), tuple(units), lo_a, hi_a, planar, free_angle, ref,
+                   n_pose, tuple(slices), A_full if rows_A else None,
+                   np.array(rows_b) if rows_A else None, tuple(theta0))
 
     @property
     def dim(self) -> int:
         return len(self.names)
+
+    @property
+    def moves_contacts(self) -> bool:
+        return bool(self.contact_slices)
+
+    def contact_params(self, theta) -> list[np.ndarray] | None:
+        """θ → every finger's contact parameters θ_i (None: the contacts stay)."""
+        if not self.contact_slices:
+            return None
+        theta = np.asarray(theta, dtype=float)
+        return [theta[sl] for sl in self.contact_slices]
 
     def pose(self, theta) -> tuple[np.ndarray, object]:
         """θ → (position, orientation): planar angle [rad] or None (contact rule); spatial
@@ -158,8 +227,15 @@ class Region:
 
     def chain(self, theta, state: GraspState, pose_grad: np.ndarray) -> np.ndarray:
         """d/dθ of a quantity from its derivatives along the pose directions
-        (:func:`planner.dynamics.derivatives.pose_directions`), (n_pose,) or (n_pose, m)."""
+        (:func:`planner.dynamics.derivatives.pose_directions`), (n_pose,) or (n_pose, m),
+        followed by those along the contact parameters (already per θ entry)."""
         g = np.asarray(pose_grad, dtype=float)
+        n_dir = 3 if self.planar else 6
+        if self.contact_slices:
+            return np.concatenate([self._chain_pose(theta, state, g[:n_dir]), g[n_dir:]])
+        return self._chain_pose(theta, state, g)
+
+    def _chain_pose(self, theta, state: GraspState, g: np.ndarray) -> np.ndarray:
         if self.planar:
             if self.free_angle:
                 return g
@@ -175,7 +251,15 @@ class Region:
 
     def grid(self, n: int, n_rot: int = 3) -> np.ndarray:
         """Coarse grid of Θ (N, dim): n values per position axis (and the angle), and for a
-        spatial rotation the identity plus ± half the bound about each axis (n_rot > 1)."""
+        spatial rotation the identity plus ± half the bound about each axis (n_rot > 1);
+        the contacts at the spec's placement."""
+        pose = self._pose_grid(n, n_rot)
+        if not self.contact_slices:
+            return pose
+        c0 = np.concatenate(self.contact0)
+        return np.concatenate([pose, np.broadcast_to(c0, (len(pose), len(c0)))], axis=1)
+
+    def _pose_grid(self, n: int, n_rot: int) -> np.ndarray:
         axes = [np.linspace(lo, hi, n) for lo, hi in
                 zip(self.lower[:2 if self.planar else 3], self.upper[:2 if self.planar else 3],
                     strict=True)]
@@ -246,6 +330,8 @@ class Placement:
     grid: np.ndarray | None = None  # the coarse map's poses θ (N, dim)
     grid_value: np.ndarray | None = None  # w̄_G* (w_G*) there, NaN where not feasible
     grid_eta: np.ndarray | None = None  # η* there, NaN where not feasible
+    contacts_object: list[dict] | None = None  # moving contacts: per finger its point [m]
+    # and inward normal in the object frame at θ ({"point", "normal"}); None: they stay
 
     def to_dict(self) -> dict:
         r = self.result
@@ -267,7 +353,8 @@ class Placement:
             "result": None if r is None else r.to_dict(),
             "default": None if self.default is None else self.default.to_dict(),
             "starts": self.starts, "paths": self.paths, "evaluations": self.evaluations,
-            "time_s": self.time_s, "message": self.message})
+            "time_s": self.time_s, "message": self.message,
+            "contacts_object": self.contacts_object})
 
 
 class _Reached(Exception):  # noqa: N818 - a control-flow signal, not an error
@@ -308,28 +395,46 @@ class _Problem:
              for i in self.lo_idx]
         j += [f"joint {self.hand.spec.fingers[self._finger(i)].name}:{i} upper"
               for i in self.hi_idx]
-        return j + [f"spacing contacts {a + 1}-{b + 1}" for a, b in self.pairs]
+        j += [f"spacing contacts {a + 1}-{b + 1}" for a, b in self.pairs]
+        n_face = 0 if self.region.contact_A is None else len(self.region.contact_A)
+        return j + [f"contact face limit {r + 1}" for r in range(n_face)]
+
+    def hand_at(self, theta) -> Hand:
+        """The hand with its contacts at θ's contact parameters (the hand itself when the
+        contacts stay)."""
+        params = self.region.contact_params(theta)
+        return self.hand if params is None else with_contact_parameters(self.hand, params)
+
+    def directions(self, theta) -> der.Directions:
+        """The pose directions, then (moving contacts) those of the contact parameters."""
+        pose = der.pose_directions(self.hand)
+        params = self.region.contact_params(theta)
+        if params is None:
+            return pose
+        return der.join_directions(pose, der.contact_directions(self.hand, params))
 
     def _finger(self, joint: int) -> int:
         return next(f for f, sl in enumerate(self.hand.finger_slices)
                     if sl.start <= joint < sl.stop)
 
-    def state_at(self, theta) -> GraspState:
+    def state_at(self, theta, hand: Hand | None = None) -> GraspState:
+        hand = self.hand_at(theta) if hand is None else hand
         pos, ori = self.region.pose(theta)
         if self.anchor is not None:
             try:
-                return der.follow_pose(self.hand, self.anchor.state, pos, ori)
+                return der.follow_pose(hand, self.anchor.state, pos, ori)
             except PlannerError:
                 pass
         seed = None if self.anchor is None else self.anchor.state.q
-        return grasp_state(self.hand, pos, ori, seed=seed)
+        return grasp_state(hand, pos, ori, seed=seed)
 
     def solve(self, theta, warm=None) -> _Point:
         """The full search at pose θ (raises PlannerError where it cannot be analysed)."""
-        st = self.state_at(theta)
-        gm = grasp_matrices(self.hand, st, self.a_g)
+        hand = self.hand_at(theta)
+        st = self.state_at(theta, hand)
+        gm = grasp_matrices(hand, st, self.a_g)
         red = reduce(gm)
-        batch = GraspBatch(self.hand, (st,), gm.as_batch(), red.as_batch())
+        batch = GraspBatch(hand, (st,), gm.as_batch(), red.as_batch())
         data = ProblemData(batch, self.options)
         w = None if warm is None else np.asarray(warm, dtype=float)[None]
         self.n_eval += 1
@@ -353,7 +458,8 @@ class _Problem:
         if stage == "wbar" and r.status != "optimal":
             return Evaluation(False, message="no omnidirectional internal force here (η* ≥ 1)")
         obj = "eta" if stage == "eta" else self.options.objective
-        T = der.grasp_tangents(self.hand, pt.state, pt.data.batch.matrices.at(0))
+        T = der.grasp_tangents(pt.data.batch.hand, pt.state, pt.data.batch.matrices.at(0),
+                               self.directions(theta))
         G = value_gradient(pt.data, 0, r.f_I, obj, tangents=T)
         width = self.region.upper - self.region.lower
         dV = self.region.chain(theta, pt.state, G.values) * width
@@ -382,6 +488,11 @@ class _Problem:
             rows.append(dist - self.min_spacing)
             dd = np.einsum("pc,c->p", dc[:, b] - dc[:, a], e / dist)
             jac.append(self.region.chain(theta, st, dd) * width)
+        A, b = self.region.contact_A, self.region.contact_b
+        if A is not None:  # the contacts stay on their faces: b − A θ ≥ 0
+            for a_row, b_k in zip(A, b, strict=True):
+                rows.append(b_k - a_row @ theta)
+                jac.append(-a_row * width)
         return np.array(rows), np.array(jac).reshape(len(rows), self.region.dim)
 
     def _remember(self, pt: _Point) -> None:
@@ -418,6 +529,7 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
     [rad]; min_spacing [m]; max_iter: SQP iterations per start.
     """
     t0 = time.perf_counter()
+    require_point_contacts(hand, "place")
     region = Region.build(hand) if region is None else region
     opts = options or SearchOptions()
     opts = SearchOptions.parse(objective, opts.friction_safety, opts.min_margin, opts.solver,
@@ -503,9 +615,14 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
                f"closest is η* = {r.eta:.6g} (η < 1 needed); the torque limits cannot "
                "balance gravity with a margin in every direction here — try a larger "
                "region, another orientation or gravity case")
+    contacts_object = None
+    if region.moves_contacts:
+        contacts_object = [{"point": sp.point.tolist(), "normal": sp.normal.tolist()}
+                           for sp in contact_surface(hand, region.contact_params(best.theta))]
     return Placement(status, objective, hand.name, region.names, region.units,
                      best.theta.copy(), val, r.eta, r, default, dv, gain, cert, start_rows,
-                     paths, prob.n_eval, time.perf_counter() - t0, msg, **coarse)
+                     paths, prob.n_eval, time.perf_counter() - t0, msg, **coarse,
+                     contacts_object=contacts_object)
 
 
 def _value(r: SolveResult | None, objective: str) -> float | None:

@@ -461,7 +461,10 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         prev[0] = np.nan
         okp = _feasible(data, prev[:, None])[:, 0]
         vp = np.where(okp, data.value(np.nan_to_num(prev)[:, None], objective)[:, 0], -np.inf)
-        better = okp & (vp > best["value"] + TIE * np.maximum(1.0, np.abs(best["value"])))
+        bv = best["value"]
+        fin = np.isfinite(bv)
+        thr = np.where(fin, bv + TIE * np.maximum(1.0, np.abs(np.where(fin, bv, 0.0))), bv)
+        better = okp & (vp > thr)
         rows = np.flatnonzero(better)
         if len(rows):
             groups.append({"cfg": rows, "F": prev[rows], "kkt": np.full(len(rows), np.inf),
@@ -577,6 +580,10 @@ def full_results(data: ProblemData, directions=None, warm=None,
     """:class:`SolveResult` of the full search at every configuration of ``data``;
     ``gradient``: each optimum also carries the gradient of its measure with respect to
     the object pose (:mod:`planner.search.sensitivity`)."""
+    if gradient:
+        from planner.search.sensitivity import require_point_contacts
+
+        require_point_contacts(data.batch.hand, "gradient")
     t0 = time.perf_counter()
     F, statuses, extras, messages = full_points(data, directions, warm, neighbours)
     elapsed = (time.perf_counter() - t0) / max(1, len(data))

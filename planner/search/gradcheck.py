@@ -34,7 +34,7 @@ from planner.dynamics.reduction import INPUTS, OUTPUTS, evaluate, reduction_func
 from planner.model.grasp import GraspState
 from planner.model.hand import Hand
 from planner.search.nlp import nlp
-from planner.search.problem import ProblemData
+from planner.search.problem import ProblemData, tangent_axes
 from planner.search.sensitivity import data_tangents, forward_ad, polish, value_gradient
 
 STEPS = (1e-5, 1e-4, 1e-6)  # [m] or [rad]
@@ -79,9 +79,11 @@ def check_dynamics(hand: Hand, q: np.ndarray, a_g) -> dict[str, float]:
     return _best(dynamics_errors, hand, q, a_g)
 
 
-def check_tangents(data: ProblemData, j: int) -> dict[str, float]:
-    """:func:`tangent_errors` over the steps."""
-    return _best(tangent_errors, data, j)
+def check_tangents(data: ProblemData, j: int, directions: der.Directions | None = None
+                   ) -> dict[str, float]:
+    """:func:`tangent_errors` over the steps (``directions``: default the pose's; e.g.
+    :func:`planner.dynamics.derivatives.contact_directions` for the contact parameters)."""
+    return _best(lambda *a: tangent_errors(*a[:-1], h=a[-1], directions=directions), data, j)
 
 
 def dynamics_errors(hand: Hand, q: np.ndarray, a_g, h: float) -> dict[str, float]:
@@ -110,19 +112,21 @@ def _analysed(hand: Hand, state: GraspState, a_g) -> tuple[GraspMatrices, object
     return gm, evaluate(gm)
 
 
-def tangent_errors(data: ProblemData, j: int, h: float) -> dict[str, float]:
+def tangent_errors(data: ProblemData, j: int, h: float,
+                   directions: der.Directions | None = None) -> dict[str, float]:
     """The grasp tangents of configuration j of ``data`` — joint angles, contacts,
     normals, every matrix, the reduction outputs and the NLP parameter entries — vs central
-    differences along every pose direction."""
+    differences along every direction (default: the pose's)."""
     from planner.analysis import GraspBatch
 
     batch = data.batch
     hand, state, gm = batch.hand, batch.states[j], batch.matrices.at(j)
-    dirs = der.pose_directions(hand)
+    dirs = der.pose_directions(hand) if directions is None else directions
     T = der.grasp_tangents(hand, state, gm, dirs)
     dv = data_tangents(data, j, T)
     fd: dict[str, list] = {}
     base: dict[str, np.ndarray] = {}
+    gauge = False
     for d in range(len(dirs)):
         vals = []
         for s, _w in STENCIL:
@@ -132,6 +136,9 @@ def tangent_errors(data: ProblemData, j: int, h: float) -> dict[str, float]:
             g2, r2 = _analysed(hand, st, gm.a_g)
             b2 = GraspBatch(hand, (st,), g2.as_batch(), r2.as_batch())
             d2 = ProblemData(b2, data.options)
+            if gm.normals.shape[-1] == 3 and not np.array_equal(
+                    tangent_axes(st.normals), tangent_axes(gm.normals)):
+                gauge = True  # the tangent frame's axis choice switches in the stencil
             v = {"q": st.q, "contacts": st.contacts, "pads": st.pad_centers}
             v.update({f"matrix {f}": getattr(g2, f) for f in CHECKED_MATRICES})
             v.update({f"reduction {f}": getattr(r2, f) for f in CHECKED_REDUCTION})
@@ -155,22 +162,25 @@ def tangent_errors(data: ProblemData, j: int, h: float) -> dict[str, float]:
         exact[f"reduction {f}"] = d_red[f]
         base[f"reduction {f}"] = getattr(red, f)
     for name, _ in data.table.entries:
-        if name != "phi0":
+        # t1, t2: the tangent frame of each cone, a gauge (no value depends on it) whose
+        # axis choice is locally constant; where it switches inside the stencil (a normal
+        # with two equal smallest components) differences of it mean nothing
+        if name != "phi0" and not (gauge and name in ("t1", "t2")):
             exact[f"data {name}"] = dv[name]
             base[f"data {name}"] = data.values[name][j]
     return {key: relative_error(exact[key], np.array(fd[key]).reshape(np.shape(exact[key])),
                                 base[key], dirs.units) for key in exact}
 
 
-def check_value_gradient(data: ProblemData, j: int, f_I: np.ndarray, objective: str
-                         ) -> dict:
+def check_value_gradient(data: ProblemData, j: int, f_I: np.ndarray, objective: str,
+                         directions: der.Directions | None = None) -> dict:
     """The gradient of the optimal value of configuration j (optimum f_I) vs differences
     of the polished perturbed optima, over the steps.  Returns {"error", "gradient", "fd",
     "checked", "value"}: ``checked`` is False where the gradient has a caveat or a
     perturbed polish was not accepted at any step (an active-set change within the
     stencil: not smooth there)."""
     batch = data.batch
-    dirs = der.pose_directions(batch.hand)
+    dirs = der.pose_directions(batch.hand) if directions is None else directions
     G = value_gradient(data, j, f_I, objective, dirs)
     prob = nlp(data.structure, objective)
     one = data.take([j]).with_angles(np.asarray(f_I, dtype=float)[None])

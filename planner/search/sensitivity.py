@@ -91,6 +91,25 @@ class Gradient:
 
 # ---------------------------------------------------------------------- forward AD
 @cache
+def require_point_contacts(hand, field: str = "gradient") -> None:
+    """Refuse pose gradients of a hand with soft-finger contacts in one line: the chained
+    derivatives (moment rows of D_B and J_CF, the soft cones' rows in the sensitivity) are
+    built for point contacts only.  ``field``: what asked for them (the CLI option or the
+    API argument)."""
+    soft = [f"finger {i + 1}: {c}" for i, c in enumerate(map(str, hand.contact_models))
+            if c != "point"]
+    if soft:
+        from planner.errors import InvalidInputError
+
+        fix = {"--gradient": "drop --gradient or add --contact point",
+               "gradient": 'use gradient=False, or load the hand with contact="point"',
+               "place": "placement needs point contacts (load the hand with "
+                        'contact="point")'}.get(field, "use point contacts")
+        raise InvalidInputError(
+            f"{field}: pose gradients are computed for point contacts only; hand "
+            f"{hand.name!r} has {', '.join(soft)}; {fix}")
+
+
 def _forward(f: ca.Function, n: int) -> ca.Function:
     return f.forward(n)
 
