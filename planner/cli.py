@@ -319,6 +319,14 @@ def build_parser() -> argparse.ArgumentParser:
     from planner.capability.cli import add_arguments
 
     add_arguments(cap, _finite)
+    # every command that loads a hand takes the contact-model override (solve and compare
+    # above); the ones that need point contacts refuse soft ones in one line
+    for name in ("map", "view", "trajectory", "place", "capability"):
+        sp = sub.choices[name]
+        if not any("--contact" in a.option_strings for a in sp._actions):
+            sp.add_argument("--contact", type=_contact, default=None, metavar="MODEL",
+                            help="override every finger's contact model: point, "
+                                 "soft-linear:GAMMA or soft-elliptic:GAMMA (GAMMA in m)")
     return p
 
 
@@ -452,7 +460,7 @@ def _cmd_map(args) -> int:
     from planner.maps.grid import PoseGrid, run_map
     from planner.model.hand import load_hand
 
-    hand = load_hand(args.hand, args.object)
+    hand = load_hand(args.hand, args.object, args.contact)
     if args.x is None or args.y is None:
         raise InvalidInputError("map needs --x LOW HIGH COUNT and --y LOW HIGH COUNT (and --z "
                                 "for spatial hands)")
@@ -552,7 +560,7 @@ def _cmd_trajectory(args) -> int:
     from planner.model.hand import load_hand
     from planner.trajectory.run import run_trajectory
 
-    hand = load_hand(args.hand, args.object)
+    hand = load_hand(args.hand, args.object, args.contact)
     rl = args.torque_rate_limit
     s = run_trajectory(hand, args.waypoints, args.out, duration=args.duration,
                        gravity=args.gravity, n_instants=args.instants, degree=args.degree,
@@ -599,7 +607,7 @@ def _cmd_place(args) -> int:
     from planner.place import Region, place
     from planner.place.report import write
 
-    hand = load_hand(args.hand, args.object)
+    hand = load_hand(args.hand, args.object, args.contact)
     planar = hand.spec.planar
     if planar and (args.z is not None or args.rotation is not None):
         raise InvalidInputError(f"hand {hand.name!r} is planar: --z and --rotation are for "

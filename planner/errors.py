@@ -76,3 +76,11 @@ class SolverError(PlannerError):
     def __init__(self, message: str, stats: dict | None = None):
         super().__init__(message)
         self.stats = stats or {}
+
+
+def error_status(reason: str | None) -> str:
+    """The status of a row whose configuration could not be analysed, from its reason
+    ("ErrorType: message"): "over-constrained" for an over-constrained grasp, else
+    "error"."""
+    return "over-constrained" if reason and reason.startswith(
+        OverconstrainedGraspError.__name__) else "error"

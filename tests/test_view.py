@@ -354,3 +354,72 @@ def test_picture_with_matplotlib(solved, tmp_path):
     assert p.renderer == "matplotlib" and p.path.stat().st_size > 10_000
     with pytest.raises(InvalidInputError, match="renderer"):
         picture(*solved["allegro"], tmp_path / "b.png", renderer="povray")
+
+
+# ---------------------------------------------------------------- other object shapes
+EXAMPLES = ("disk-3f", "planar-3f-polygon", "allegro-cylinder", "soft-pinch")
+
+
+def _example(name):
+    from planner.model.hand import models_root
+
+    return load_hand(models_root() / "examples" / name / "hand.toml")
+
+
+def _mesh_volume(V, T):
+    """Signed volume of a closed triangle mesh (divergence theorem; > 0: faces outward)."""
+    a, b, c = V[T[:, 0]], V[T[:, 1]], V[T[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def test_object_meshes_are_closed_outward_and_of_the_right_volume():
+    """Every drawn shape is a closed mesh with outward faces whose volume is the shape's
+    (prisms of the planar shapes with their drawn depth; circles as 48-gons)."""
+    from planner.model.objects import shape_of
+    from planner.viz.scene import CIRCLE_SEGMENTS, PLANAR_DEPTH, object_mesh
+
+    ngon = CIRCLE_SEGMENTS / 2 * np.sin(2 * np.pi / CIRCLE_SEGMENTS)  # area / r²
+    for name in EXAMPLES[:3] + ("paper-2f", "trifinger"):
+        hand = _example(name) if name in EXAMPLES else load_hand(name, "cube" if
+                                                                  name == "trifinger" else None)
+        obj, planar = hand.spec.object, hand.spec.planar
+        V, T, E, half = object_mesh(obj, planar)
+        edges = {tuple(sorted(e)) for t in T for e in ((t[0], t[1]), (t[1], t[2]),
+                                                        (t[2], t[0]))}
+        assert len(V) - len(edges) + len(T) == 2 or obj.shape == "polyhedron", name
+        vol = _mesh_volume(V, T)
+        if obj.shape == "disk":
+            r = obj.size[0]
+            expect = ngon * r**2 * 2 * PLANAR_DEPTH * r
+        elif obj.shape == "cylinder":
+            expect = ngon * obj.size[0] ** 2 * obj.size[1]
+        elif obj.shape == "polygon":
+            P = np.asarray(obj.vertices)
+            area = 0.5 * np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1])
+            expect = area * PLANAR_DEPTH * float((P.max(0) - P.min(0)).min())
+        else:
+            w = np.asarray(obj.size, dtype=float)
+            expect = w[0] * w[1] * (w[2] if len(w) == 3 else PLANAR_DEPTH * w.min())
+        assert vol == pytest.approx(expect, rel=1e-12), name
+        # the nearest surface point: every spec contact lies at least that far away
+        shape = shape_of(obj, planar)
+        d_min = min(np.linalg.norm(shape.place(f.placement)[0]) for f in hand.spec.fingers)
+        assert half <= d_min + 1e-12, name
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_browser_draws_other_shapes_and_soft_contacts(browser, tmp_path, name):
+    """Disks, polygons, cylinders and soft-finger contacts render: the object's inner
+    points land on drawn pixels; soft contacts draw the force part of their ellipsoids."""
+    hand = _example(name)
+    ga = GraspAnalysis.at(hand, gravity="down")
+    res = full_search(ga)
+    out, img = _capture(browser, ga, res, tmp_path / f"{name}.html")
+    background = _background(img)
+    mask = _drawn(img, background)
+    obj = out.scene.object
+    inner = obj.position + 0.5 * obj.half_size * np.vstack([np.zeros(3), np.eye(3), -np.eye(3)])
+    px = out.camera.project(inner)
+    assert _usable(px, *img.shape[1::-1]).all() and _hits(mask, px).all()
+    if res.f_I is not None:
+        assert all(f.ellipsoid.centre.shape == (3,) for f in out.scene.forces)

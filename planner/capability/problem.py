@@ -218,7 +218,8 @@ def build_problem(ga: GraspAnalysis, cones="linear", part: Part = "full", fixed_
     """
     if ga.matrices.soft:
         raise InvalidInputError("capability sets take point contacts; this grasp has "
-                                "soft-finger contacts (use --contact point)")
+                                "soft-finger contacts (add --contact point; API: load_hand(..., "
+                                "contact=\"point\"))")
     cones = parse_cones(cones)
     part = parse_choice("part", part, Part)  # type: ignore[assignment]
     torques = parse_choice("torques", torques, TorqueSet)  # type: ignore[assignment]

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.errors import InvalidInputError
+from planner.errors import InvalidInputError, error_status
 from planner.maps.poses import solve_poses
 from planner.maps.progress import progress
 from planner.model.files import writable_folder
@@ -28,6 +28,7 @@ from planner.options import SearchOptions, gravity_label, parse_number
 
 AXES = ("x", "y", "z")
 ANGLES = ("roll", "pitch", "yaw")
+UNANALYSED = ("error", "over-constrained")  # statuses of poses that could not be analysed
 COLUMNS = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg", "angle_deg", "gravity",
            "method", "status", "feasible", "error", "f_hat", "w_G", "eta", "w_bar",
            "omnidirectional", "margin_min", "solver", "kkt_residual")
@@ -122,7 +123,7 @@ def _row(grid: PoseGrid, i: int, g_label: str, method: str, r, err) -> dict:
         rpy = grid.pose_rpy_deg[i]
         row.update(roll_deg=float(rpy[0]), pitch_deg=float(rpy[1]), yaw_deg=float(rpy[2]))
     if r is None:
-        row.update(status="error", feasible=False, error=err)
+        row.update(status=error_status(err), feasible=False, error=err)
         return row
     row.update(status=r.status, feasible=r.feasible, error="" if r.feasible else r.message,
                f_hat=r.f_hat, w_G=r.w_G, eta=r.eta, w_bar=r.w_bar,
@@ -163,13 +164,13 @@ def run_map(hand: Hand, grid: PoseGrid, gravity="none", methods=("full",),
         rs = [r for r in rows if r["method"] == m]
         feas = [r for r in rs if r["feasible"]]
         summary[m] = {
-            "reachable": sum(r["status"] != "error" for r in rs),
+            "reachable": sum(r["status"] not in UNANALYSED for r in rs),
             "feasible": len(feas),
             "omnidirectional": sum(bool(r["omnidirectional"]) for r in feas),
             # share of the reachable poses (null when none is reachable)
             "omnidirectional_share": (
                 sum(bool(r["omnidirectional"]) for r in feas) / n_reach
-                if (n_reach := sum(r["status"] != "error" for r in rs)) else None),
+                if (n_reach := sum(r["status"] not in UNANALYSED for r in rs)) else None),
             "w_bar_max": max((r["w_bar"] for r in feas), default=None),
             "w_G_max": max((r["w_G"] for r in feas), default=None),
             "statuses": {s: sum(r["status"] == s for r in rs)

@@ -298,7 +298,8 @@ def grid_map(res, key: str = "w_bar", method: str = "full", max_panels: int = 6)
     rows = [r for r in res.rows if r["method"] == method]
     vals = np.array([r[key] if r["feasible"] and r[key] is not None else np.nan for r in rows],
                     dtype=float).reshape(grid.shape)
-    reach = np.array([r["status"] != "error" for r in rows]).reshape(grid.shape)
+    reach = np.array([r["status"] not in ("error", "over-constrained")
+                      for r in rows]).reshape(grid.shape)
     names = list(grid.axes)
     var = grid.varying
     a1, a2 = var[0], var[1]

@@ -103,8 +103,8 @@ def require_point_contacts(hand, field: str = "gradient") -> None:
 
         fix = {"--gradient": "drop --gradient or add --contact point",
                "gradient": 'use gradient=False, or load the hand with contact="point"',
-               "place": "placement needs point contacts (load the hand with "
-                        'contact="point")'}.get(field, "use point contacts")
+               "place": 'placement needs point contacts: add --contact point (API: '
+                        'load_hand(..., contact="point"))'}.get(field, "use point contacts")
         raise InvalidInputError(
             f"{field}: pose gradients are computed for point contacts only; hand "
             f"{hand.name!r} has {', '.join(soft)}; {fix}")

@@ -8,9 +8,10 @@ of workers (only ``time_s`` does).
 
 Rows (:data:`COLUMNS`, Arrow :func:`schema`): every input (hand, object, the μ and object
 mass actually used, torque scale, gravity, method, objective, safety, position) and every
-output.  A configuration that could not be analysed is a row with status "error" and its
-reason; a result that is not feasible carries null measures (``f_hat``, ``w_G``, ``eta``,
-``w_bar``, ``omnidirectional``, ``f_I``), never numbers — :class:`planner.search.result.
+output.  A configuration that could not be analysed is a row with status "error"
+("over-constrained" for an over-constrained grasp) and its reason; a result that is not
+feasible carries null measures (``f_hat``, ``w_G``, ``eta``, ``w_bar``,
+``omnidirectional``, ``f_I``), never numbers — :class:`planner.search.result.
 SolveResult` already holds None there, and the rows copy it.  ``z`` is null for planar
 hands.  A study with the capability option (:mod:`planner.studies.capability`) has the
 columns :data:`CAPABILITY_COLUMNS` too (:func:`columns`, :func:`schema`), null unless the
@@ -26,7 +27,7 @@ from functools import cache
 
 import numpy as np
 
-from planner.errors import PlannerError
+from planner.errors import PlannerError, error_status
 from planner.options import SearchOptions
 from planner.studies.capability import CAPABILITY_COLUMNS, CAPABILITY_TYPES, chunk_capability
 from planner.studies.studyfile import gravity_label
@@ -165,7 +166,7 @@ def rows(chunk: Chunk, results: dict, errors: list, elapsed: float,
                     out["z"].append(float(p[2]) if len(p) > 2 else None)
                     err = errors[i] if i < len(errors) else None
                     if r is None:
-                        out["status"].append("error")
+                        out["status"].append(error_status(err))
                         out["error"].append(err or "no result")
                         for c in ("f_hat", "f_I_max", "w_G", "eta", "w_bar", "margin_min"):
                             out[c].append(None)

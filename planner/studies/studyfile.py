@@ -15,7 +15,9 @@ the grids and the workspace points::
     n = 21                      # fan: n × n polar grid; apex "auto" or [x, y]
     [run]
     chunk_size = 200
-    # contact = "soft-linear:0.005"   # optional: every finger's contact model (all hands)
+
+A top-level ``contact = "soft-linear:0.005"`` (before the tables) sets every finger's
+contact model for every hand of the study.
 
 An optional top-level ``capability = true`` (or a ``[capability]`` table with ``cones``)
 adds the capability columns to every row (:mod:`planner.studies.capability`).

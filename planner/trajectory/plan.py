@@ -221,7 +221,8 @@ def plan(hand: Hand, waypoints: Waypoints, *, gravity="none", duration: float | 
     t0 = time.perf_counter()
     if hand.soft:
         raise InvalidInputError("trajectories take point contacts; this hand has soft-finger "
-                                "contacts (load it with contact='point')")
+                                "contacts (add --contact point; API: load_hand(..., "
+                                "contact=\"point\"))")
     a_g = gravity_vector(hand, gravity)
     n_instants = int(parse_number("instants", n_instants, lo=3, hi=10**6, integer=True))
     friction_safety = parse_fraction("friction_safety", friction_safety)

@@ -128,7 +128,12 @@ def draw(scene: GraspScene, layers: tuple[str, ...] | None = None) -> SceneRecor
         hand_vis.display(scene.hand.q_model(scene.q))
     obj = scene.object
     if "object" in show:
-        geom = mg.Sphere(obj.size[0]) if obj.shape == "sphere" else mg.Box(list(obj.size))
+        if obj.shape == "sphere":
+            geom = mg.Sphere(obj.size[0])
+        elif obj.shape == "box":
+            geom = mg.Box(list(obj.size))
+        else:  # disks, polygons, cylinders, polyhedra: their surface mesh
+            geom = mg.TriangularMeshGeometry(obj.vertices, obj.triangles)
         root["object"].set_object(geom, _material(OBJECT_RGB, OBJECT_OPACITY))
         To = np.eye(4)
         To[:3, :3], To[:3, 3] = obj.rotation, obj.position

@@ -268,11 +268,9 @@ def matplotlib_picture(scene: GraspScene, png_path: str | Path, width: int = 120
                           obj.position[1] + r * np.sin(u) * np.sin(v),
                           obj.position[2] + r * np.cos(v), color="#3b7dd8", lw=0.4)
     else:
-        c = obj.extremes()
-        for i in range(8):
-            for j in range(i + 1, 8):
-                if bin(i ^ j).count("1") == 1:
-                    ax.plot(*np.vstack([c[i], c[j]]).T, color="#3b7dd8", lw=1.0)
+        c = obj.extremes()  # the mesh vertices in the hand frame
+        for i, j in obj.edges:
+            ax.plot(*np.vstack([c[i], c[j]]).T, color="#3b7dd8", lw=1.0)
     ax.scatter(*scene.contacts.T, s=20, color="k")
     for cones, color in ((scene.cones, "0.5"), (scene.safety_cones, "#16a3a3")):
         for cone in cones:

@@ -123,27 +123,98 @@ class Ellipsoid:
 
 @dataclass(frozen=True, eq=False)
 class ObjectView:
-    """The grasped object: shape "box" or "sphere", size: box edge lengths (3,) / sphere
-    radius (1,) [m] (a planar box gets a depth of PLANAR_DEPTH × its smaller side),
-    position (3,)
-    [m], rotation (3, 3) object → hand frame."""
+    """The grasped object: shape (a spatial shape name; planar objects are drawn as prisms
+    of depth PLANAR_DEPTH × their smaller extent), size: box edge lengths (3,) / sphere
+    radius (1,) / other shapes their bounding-box extents (3,) [m], position (3,) [m],
+    rotation (3, 3) object → hand frame, and for every shape but the sphere its surface
+    mesh in the object frame: vertices (V, 3) [m], triangles (T, 3) and the edges (E, 2)
+    a wireframe draws (face outlines, no triangulation diagonals)."""
 
     shape: str
     size: np.ndarray
     position: np.ndarray
     rotation: np.ndarray
+    vertices: np.ndarray | None = None
+    triangles: np.ndarray | None = None
+    edges: np.ndarray | None = None
+    half: float | None = None  # distance centre → nearest surface point [m]
 
     @property
     def half_size(self) -> float:
-        """Distance from the centre to the nearest face (box) or the radius [m]."""
+        """Distance from the centre to the nearest surface point [m]."""
+        if self.half is not None:
+            return float(self.half)
         return float(self.size[0] if self.shape == "sphere" else np.min(self.size) / 2)
 
     def extremes(self) -> np.ndarray:
         if self.shape == "sphere":
             return self.position + self.size[0] * np.vstack([np.eye(3), -np.eye(3)])
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
-                            for sz in (-1, 1)]) * self.size / 2
-        return self.position + corners @ self.rotation.T
+        return self.position + self.vertices @ self.rotation.T
+
+
+def prism(outline: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mesh of the prism over a convex counter-clockwise outline (P, 2) [m], z ∈ ±depth/2:
+    (vertices (2P, 3), triangles, edges)."""
+    P = len(outline)
+    lo = np.column_stack([outline, np.full(P, -depth / 2)])
+    hi = np.column_stack([outline, np.full(P, depth / 2)])
+    V = np.vstack([lo, hi])
+    tri = [(0, k + 1, k) for k in range(1, P - 1)] + \
+          [(P, P + k, P + k + 1) for k in range(1, P - 1)]
+    edges = []
+    for k in range(P):
+        j = (k + 1) % P
+        tri += [(k, j, P + j), (k, P + j, P + k)]
+        edges += [(k, j), (P + k, P + j)]
+    step = max(1, P // 8)  # a smooth side (disk, cylinder): a few generators only
+    edges += [(k, P + k) for k in range(0, P, step if P > 12 else 1)]
+    return V, np.array(tri), np.array(edges)
+
+
+def polyhedron_mesh(polygons) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mesh of a convex polyhedron from its face polygons (each (P_j, 3), ordered)."""
+    V, tri, edges = [], [], []
+    for poly in polygons:
+        base = len(V)
+        V += [np.asarray(p, dtype=float) for p in poly]
+        P = len(poly)
+        tri += [(base, base + k, base + k + 1) for k in range(1, P - 1)]
+        edges += [(base + k, base + (k + 1) % P) for k in range(P)]
+    return np.array(V), np.array(tri), np.array(edges)
+
+
+CIRCLE_SEGMENTS = 48
+
+
+def object_mesh(obj, planar: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Surface mesh (object frame) of a validated object spec and the distance from its
+    centre to the nearest surface point [m] (planar shapes: prisms, see ObjectView)."""
+    from planner.model.objects import shape_of
+
+    circle = np.column_stack([np.cos(a := np.linspace(0, 2 * np.pi, CIRCLE_SEGMENTS,
+                                                       endpoint=False)), np.sin(a)])
+    if planar:
+        if obj.shape == "disk":
+            r = float(obj.size[0])
+            return (*prism(r * circle, 2 * PLANAR_DEPTH * r), r)
+        if obj.shape == "polygon":
+            V = np.asarray(obj.vertices, dtype=float)
+            ext = V.max(0) - V.min(0)
+            shape = shape_of(obj, True)
+            half = float(min(-shape.signed_distance(np.zeros(2)), ext.min() / 2))
+            return (*prism(V, PLANAR_DEPTH * float(ext.min())), half)
+        w, h = (float(x) for x in obj.size)
+        rect = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) / 2
+        return (*prism(rect, PLANAR_DEPTH * min(w, h)), min(w, h) / 2)
+    if obj.shape == "cylinder":
+        r, h = float(obj.size[0]), float(obj.size[1])
+        return (*prism(r * circle, h), min(r, h / 2))
+    if obj.shape == "polyhedron":
+        shape = shape_of(obj, False)
+        return (*polyhedron_mesh(shape.polygons), float(np.min(shape.d)))
+    sx, sy, sz = (float(x) / 2 for x in obj.size)  # box
+    rect = np.array([[-sx, -sy], [sx, -sy], [sx, sy], [-sx, sy]])
+    return (*prism(rect, 2 * sz), min(sx, sy, sz))
 
 
 @dataclass(frozen=True, eq=False)
@@ -415,15 +486,20 @@ def _check_pair(ga: GraspAnalysis, result: SolveResult) -> None:
 
 def _object_view(ga: GraspAnalysis) -> ObjectView:
     spec, st = ga.hand.spec.object, ga.state
-    if ga.hand.spec.planar:
-        w, h = spec.size
+    planar = ga.hand.spec.planar
+    if not planar and spec.shape == "sphere":
+        return ObjectView("sphere", np.asarray(spec.size, dtype=float),
+                          np.asarray(st.position, dtype=float),
+                          np.asarray(st.rotation, dtype=float))
+    V, T, E, half = object_mesh(spec, planar)
+    size = V.max(0) - V.min(0)
+    if planar:
         c, s = math.cos(st.angle), math.sin(st.angle)
         R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        return ObjectView("box", np.array([w, h, PLANAR_DEPTH * min(w, h)]),
-                          _embed(st.position), R)
-    R = np.asarray(st.rotation, dtype=float)
-    return ObjectView(spec.shape, np.asarray(spec.size, dtype=float),
-                      np.asarray(st.position, dtype=float), R)
+        shape = {"box": "box", "disk": "cylinder", "polygon": "polyhedron"}[spec.shape]
+        return ObjectView(shape, size, _embed(st.position), R, V, T, E, half)
+    return ObjectView(spec.shape, size, np.asarray(st.position, dtype=float),
+                      np.asarray(st.rotation, dtype=float), V, T, E, half)
 
 
 def _cones(contacts, normals, planar: bool, height: float, mu: float) -> tuple[Cone, ...]:
@@ -499,7 +575,9 @@ def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry |
     anchor_pts = [near if len(near) else pts, obj.extremes()]
     if result.f_I is not None:
         ell = ga.ellipsoids(result.f_I)
-        C, S = ell.centres, ell.grams
+        # soft-finger contacts (padded (n, 4) layout: force, then the moment about the
+        # normal): the force ellipsoid drawn is the projection onto the force coordinates
+        C, S = ell.centres[..., :3], ell.grams[..., :3, :3]
         lam = np.sqrt(np.clip(np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, -1, -2))), 0, None))
         extent = float(np.max(np.linalg.norm(C, axis=1) + lam.max(axis=1)))
         force_scale = nice_floor(0.9 * L / extent) if extent > 0 else 1.0
