@@ -62,7 +62,7 @@ def sample_poses(hand, n: int, seed: int = 0):
 def _value(r):
     if r is None or not r.feasible:
         return None
-    return -r.eta if r.status == "omnidirectional-unreachable" else r.w_bar
+    return -r.eta if r.status in ("omnidirectional-unreachable", "fallback") else r.w_bar
 
 
 def slsqp_peer(ga):
@@ -151,6 +151,11 @@ def bench_hand(name: str, n: int, n_single: int, peers: bool) -> dict:
                                                                        strict=True)
                  if a is not None and b is not None]
         row["auto_equals_ipopt_share"] = float(np.mean(agree)) if agree else None
+        # auto at least as good as the reference (IPOPT alone can stop at a fallback point)
+        geq = [a >= b - 1e-6 * max(1, abs(b)) for a, b in zip(vals["auto"], vals["ipopt"],
+                                                             strict=True)
+               if a is not None and b is not None]
+        row["auto_at_least_ipopt_share"] = float(np.mean(geq)) if geq else None
         better = [(a is not None) and (b is None or a >= b - 1e-7 * max(1, abs(b)))
                   for a, b in zip(vals["auto"], vals["slsqp"], strict=False)]
         row["auto_at_least_slsqp_share"] = float(np.mean(better)) if better else None
@@ -160,7 +165,8 @@ def bench_hand(name: str, n: int, n_single: int, peers: bool) -> dict:
               f"{100 * row['batched_own_share']:.0f} %)  basis {row['batched_basis_us']:7.1f} µs"
               f"  single auto {row.get('single_auto_ms', float('nan')):6.2f} ms  ipopt "
               f"{row.get('single_ipopt_ms', float('nan')):6.2f} ms  slsqp "
-              f"{row.get('single_slsqp_ms', float('nan')):6.2f} ms  auto=ipopt "
+              f"{row.get('single_slsqp_ms', float('nan')):6.2f} ms  auto≥ipopt "
+              f"{row.get('auto_at_least_ipopt_share')}  auto=ipopt "
               f"{row['auto_equals_ipopt_share']}  auto≥slsqp {row['auto_at_least_slsqp_share']}",
               flush=True)
     return out

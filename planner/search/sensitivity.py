@@ -89,8 +89,6 @@ class Gradient:
                 "caveat": self.caveat}
 
 
-# ---------------------------------------------------------------------- forward AD
-@cache
 def require_point_contacts(hand, field: str = "gradient") -> None:
     """Refuse pose gradients of a hand with soft-finger contacts in one line: the chained
     derivatives (moment rows of D_B and J_CF, the soft cones' rows in the sensitivity) are
@@ -110,6 +108,8 @@ def require_point_contacts(hand, field: str = "gradient") -> None:
             f"{hand.name!r} has {', '.join(soft)}; {fix}")
 
 
+# ---------------------------------------------------------------------- forward AD
+@cache
 def _forward(f: ca.Function, n: int) -> ca.Function:
     return f.forward(n)
 
