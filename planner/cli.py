@@ -445,6 +445,8 @@ def _cmd_compare(args) -> int:
             ("time [ms]", f"{basis.time_s * 1e3:.3f}", f"{full.time_s * 1e3:.3f}")]
     print(f"hand {basis.hand}   object at {_fmt_vec(basis.object_position, 'm')}   "
           f"objective {args.objective}   solver {full.solver}")
+    if any(c != "point" for c in full.contacts):
+        print(f"contacts {', '.join(full.contacts)}  (γ in m)")
     print(f"{'':22s}{'basis (paper)':>24s}{'full (dmgrasp)':>24s}")
     for name, a, b in rows:
         print(f"{name:22s}{a:>24s}{b:>24s}")
@@ -482,7 +484,10 @@ def _cmd_map(args) -> int:
             print(f"{hand.name} {mth}: {s['reachable']}/{len(grid.positions)} poses reachable, "
                   f"{s['feasible']} feasible, {s['omnidirectional']} omnidirectional"
                   + ("" if share is None else f" ({100 * share:.1f} %)")
-                  + f", max w̄_G {_fmt(s['w_bar_max'])}, max w_G {_fmt(s['w_G_max'])}")
+                  + f", max w̄_G {_fmt(s['w_bar_max'])}, max w_G {_fmt(s['w_G_max'])}"
+                  + (f"; {n_oc} over-constrained (the contacts leave the object fewer than "
+                     "its degrees of freedom; see the error column)"
+                     if (n_oc := s["statuses"].get("over-constrained", 0)) else ""))
         print(f"→ {res.out} ({res.time_s:.1f} s)")
     return 0
 
@@ -534,15 +539,26 @@ def _cmd_study(args) -> int:
 
 
 def _cmd_models(args) -> int:
-    from planner.model.hand import bundled_models
+    from planner.model.hand import bundled_models, example_models
     from planner.model.spec import load_spec
 
-    for name, path in bundled_models().items():
-        spec = load_spec(path)
+    examples = example_models()
+    width = max(map(len, [*bundled_models(), *examples]))
+
+    def show(label, spec):
         objs = ", ".join(["default"] + list(spec.objects))
-        print(f"{name:11s} {'planar ' if spec.planar else 'spatial'} "
-              f"{len(spec.fingers)} fingers, {spec.n_joints:2d} joints; objects: {objs}"
-              f"\n{'':11s} {spec.description}")
+        contacts = sorted({str(f.contact) for f in spec.fingers})
+        print(f"{label:{width}s} {'planar ' if spec.planar else 'spatial'} "
+              f"{len(spec.fingers)} fingers, {spec.n_joints:2d} joints; {spec.object.shape}; "
+              f"contacts {', '.join(contacts)}; objects: {objs}"
+              f"\n{'':{width}s} {spec.description}")
+
+    for name, path in bundled_models().items():
+        show(name, load_spec(path))
+    if examples:
+        print("\nexample hands (models/examples/, --hand NAME works for them too):")
+        for name, path in examples.items():
+            show(name, load_spec(path))
     return 0
 
 

@@ -319,3 +319,36 @@ def test_bad_polyhedra_are_one_clear_line(tmp_path, faces, needle):
         load_hand(_spec(tmp_path, resolve_hand_path("trifinger"), lambda t: t + obj))
     assert needle in str(err.value), str(err.value)
     assert len(str(err.value).splitlines()) == 1
+
+
+def test_example_hands_load_by_name_and_are_listed(capsys):
+    """`--hand disk-3f` works like a bundled name; `dmgrasp models` lists the examples
+    with their shape and contact models; an unknown name lists both sets."""
+    from planner.cli import main
+    from planner.errors import ModelFileError
+    from planner.model.hand import example_models
+
+    names = set(example_models())
+    assert {"disk-3f", "planar-3f-polygon", "allegro-cylinder", "soft-pinch",
+            "paper-2f-mjcf"} <= names
+    assert load_hand("disk-3f").spec.object.shape == "disk"
+    assert main(["models"]) == 0
+    out = capsys.readouterr().out
+    assert "soft-pinch" in out and "contacts soft-elliptic:0.004" in out
+    assert "disk-3f" in out and "; disk;" in out
+    with pytest.raises(ModelFileError, match=r"not an example \(allegro-cylinder"):
+        load_hand("no-such-hand")
+
+
+def test_map_reports_over_constrained_poses(tmp_path, capsys):
+    """TriFinger with soft contacts is over-constrained: map rows carry that status (not
+    "error") and the summary line says so."""
+    from planner.cli import main
+
+    rc = main(["map", "--hand", "trifinger", "--contact", "soft-linear:0.005", "--x", "-0.01",
+               "0.01", "2", "--y", "0", "0", "1", "--z", "0.06", "0.06", "1", "--out",
+               str(tmp_path), "--quiet", "--method", "full"])
+    assert rc == 0
+    assert "2 over-constrained" in capsys.readouterr().out
+    text = next(tmp_path.glob("*.csv")).read_text()
+    assert text.count(",over-constrained,") == 2

@@ -62,8 +62,15 @@ def bundled_models() -> dict[str, Path]:
             if (root / name / "hand.toml").is_file()}
 
 
+def example_models() -> dict[str, Path]:
+    """The example hands of ``models/examples/`` (name → spec file): shapes, soft-finger
+    contacts and MJCF hands.  ``load_hand`` takes their names like the bundled ones."""
+    root = models_root() / "examples"
+    return {p.parent.name: p for p in sorted(root.glob("*/hand.toml"))}
+
+
 def resolve_hand_path(hand: str | Path) -> Path:
-    """A bundled model name or a spec path → the spec file path."""
+    """A bundled model name, an example name or a spec path → the spec file path."""
     models = bundled_models()
     if str(hand) in models:
         return models[str(hand)]
@@ -72,9 +79,12 @@ def resolve_hand_path(hand: str | Path) -> Path:
         return p / "hand.toml"
     if p.is_file():
         return p
+    examples = example_models()
+    if str(hand) in examples:
+        return examples[str(hand)]
     raise ModelFileError(
-        f"unknown hand {str(hand)!r}: not a bundled model ({', '.join(models) or 'none'}) "
-        "and not an existing spec file"
+        f"unknown hand {str(hand)!r}: not a bundled model ({', '.join(models) or 'none'}), "
+        f"not an example ({', '.join(examples) or 'none'}) and not an existing spec file"
     )
 
 
