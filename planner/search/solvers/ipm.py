@@ -34,8 +34,16 @@ from planner.search.solvers import LocalSolution
 
 MU0 = 1e-3
 TOL = 1e-10
+# A problem whose step is rejected MAX_BACKTRACK times stops unconverged: the search then
+# relies on its other starts and, where no certified point confirms the optimum, IPOPT.
+# Such stragglers keep whole batches looping (every backtrack is a kernel call).  Planar
+# problems (exact faces): 12 halvings (α = 2⁻¹² of the boundary step) — planar-3f under
+# gravity 2.3× faster than with 30, every value within 4·10⁻¹⁰ (relative) of before.
+# Spatial problems keep 30: there a stopped start can leave only IPOPT, which often ends
+# in a fallback point on Allegro (its golden table needs the 30).
 MAX_ITER = 300
 MAX_BACKTRACK = 30
+MAX_BACKTRACK_PLANAR = 12
 KAPPA_SIGMA = 1e6  # duals stay within this factor of the central path μ/c
 RESET_BELOW = 0.01  # a step backtracked below this share of the boundary step restarts z
 
@@ -102,6 +110,8 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     ``refresh(X, P) -> P``: new parameter rows after every accepted step (e.g. the
     tracked tangency points moved to the lowest minima at the new iterate)."""
     N, nx, ng = X0.shape[0], problem.nx, problem.ng
+    st = getattr(problem, "structure", None)
+    n_backtrack = MAX_BACKTRACK_PLANAR if st is not None and not st.spatial else MAX_BACKTRACK
     P = np.array(P, dtype=float)
     rows = _Rows(problem, lbx, ubx)
     X = np.array(X0, dtype=float)
@@ -170,7 +180,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         slope = np.einsum("ni,ni->n", grad_phi, dx)  # < 0: descent
         alpha = ap.copy()
         accepted = np.zeros(len(a), bool)
-        for _ls in range(MAX_BACKTRACK):
+        for _ls in range(n_backtrack):
             todo = np.flatnonzero(~accepted)
             if len(todo) == 0:
                 break
