@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 
 import numpy as np
@@ -295,7 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also move the contacts on the object (box/polygon face offsets, "
                          "disk/cylinder angles, sphere directions) within --contact-range")
     pl.add_argument("--contact-range", nargs=2, type=_finite, metavar=("MM", "DEG"),
-                    default=(10.0, 28.6479),
+                    default=None,
                     help="with --contacts: how far each contact parameter may move from the "
                          "spec's, lengths [mm] and angles [deg] (default 10 mm, 28.6°)")
     pl.add_argument("--coarse", type=_int_in(2, 101), default=None, metavar="N",
@@ -447,9 +448,11 @@ def _cmd_compare(args) -> int:
           f"objective {args.objective}   solver {full.solver}")
     if any(c != "point" for c in full.contacts):
         print(f"contacts {', '.join(full.contacts)}  (γ in m)")
-    print(f"{'':22s}{'basis (paper)':>24s}{'full (dmgrasp)':>24s}")
+    wa = max(16, 2 + max(len(a) for _, a, _ in rows))  # each column as wide as its text
+    wb = max(16, 2 + max(len(b) for _, _, b in rows))
+    print(f"{'':22s}{'basis (paper)':>{wa}s}{'full (dmgrasp)':>{wb}s}")
     for name, a, b in rows:
-        print(f"{name:22s}{a:>24s}{b:>24s}")
+        print(f"{name:22s}{a:>{wa}s}{b:>{wb}s}")
     for key, label in (("w_bar", "w̄_G"), ("w_G", "w_G")):
         g = gain[key]
         print(f"gain in {label:5s}          " + ("n/a (basis value 0 or infeasible)"
@@ -631,12 +634,17 @@ def _cmd_place(args) -> int:
     if not planar and args.angle is not None:
         raise InvalidInputError(f"hand {hand.name!r} is spatial: --angle is for planar hands; "
                                 "use --rotation DEG")
+    if args.contact_range is not None and not args.contacts:
+        raise InvalidInputError("--contact-range limits how far the contacts move: it needs "
+                                "--contacts")
+    mm, deg = (10.0, 28.6479) if args.contact_range is None else args.contact_range
+    mm = parse_number("--contact-range MM", mm, lo=0.0, hi=1000.0, unit="mm")
+    deg = parse_number("--contact-range DEG", deg, lo=0.0, hi=180.0, unit="deg")
     region = Region.build(hand, args.x, args.y, args.z,
                           None if args.angle is None else np.radians(args.angle),
                           None if args.rotation is None else math.radians(args.rotation),
                           args.half_width, contacts=args.contacts,
-                          contact_range=(args.contact_range[0] / 1e3,
-                                         math.radians(args.contact_range[1])))
+                          contact_range=(mm / 1e3, math.radians(deg)))
     if args.out is not None:
         from planner.model.files import writable_folder
 
@@ -696,6 +704,12 @@ def main(argv: list[str] | None = None) -> int:
                               "message": str(exc)}))
         print(f"dmgrasp: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (e.g. `| head`): stop quietly
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - flushed at exit
+        except OSError:
+            pass
+        return 0
 
 
 if __name__ == "__main__":

@@ -40,7 +40,8 @@ def test_contact_syntax(text, model):
 @pytest.mark.parametrize("text,needle", [
     ("soft-linear:-0.01", "γ must be ≥ 0 m"), ("soft-linear", "give the torsional friction"),
     ("soft:0.01", "must be point, soft-linear:GAMMA"), ("soft-elliptic:x", "must be a number"),
-    ("soft-linear:5", "must lie in [0, 1] m"), ("", "must be point")])
+    ("soft-linear:5", "must lie in [0, 1] m"), ("", "must be point"),
+    ("soft-elliptic:1e-300", "is below 1e-06 m"), ("soft-linear:1e-9", "use 0 (point)")])
 def test_bad_contact_models_are_one_clear_line(text, needle):
     with pytest.raises(InvalidInputError) as err:
         parse_contact("--contact", text)

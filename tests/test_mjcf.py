@@ -185,3 +185,16 @@ def test_torque_rate_limits_in_the_spec(tmp_path):
         with pytest.raises(ModelFileError) as err:
             load_hand(tmp_path / "bad.toml")
         assert needle in str(err.value), str(err.value)
+
+
+def test_mjcf_field_pointing_at_a_urdf_or_a_folder_is_one_line(tmp_path):
+    from planner.model.hand import models_root
+
+    src = (models_root() / "examples" / "paper-2f-mjcf" / "hand.toml").read_text()
+    urdf = models_root() / "paper-2f" / "paper_2f.urdf"
+    for value, needle in ((str(urdf), "is not an MJCF file"), (".", "points to the folder")):
+        spec = tmp_path / "hand.toml"
+        spec.write_text(re.sub(r'^mjcf = ".*"', f'mjcf = "{value}"', src, flags=re.M))
+        with pytest.raises(ModelFileError) as err:
+            load_hand(spec)
+        assert needle in str(err.value) and len(str(err.value).splitlines()) == 1

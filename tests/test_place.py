@@ -227,5 +227,47 @@ def test_cli_place_contacts():
     assert all(abs(d["theta"][k]) <= 0.005 + 1e-12 for k in ("c1.offset", "c2.offset"))
     bad = subprocess.run([sys.executable, "-m", "planner.cli", "place", "--contacts",
                           "--contact-range", "-1", "20"], capture_output=True, text=True)
-    assert bad.returncode == 2 and "contact range" in bad.stderr
+    assert bad.returncode == 2 and "--contact-range MM" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_place_with_a_fixed_contact_rule_and_impossible_constraints():
+    """disk-3f's contact rule is "fixed" (the angle does not follow the position): the
+    certificate's gradient is the pose gradient of `solve --gradient`, no NaN; a spacing no
+    pose can keep gives no-feasible-pose naming it, with clean JSON on stdout."""
+    from planner.analysis import GraspAnalysis
+    from planner.search.full import full_search
+
+    hand = load_hand("disk-3f")
+    region = Region.build(hand, x=(0.004, 0.006), y=(0.004, 0.006))
+    P = place(hand, "none", region, n_coarse=3, n_starts=1)
+    assert P.status in ("optimal", "stationary") and P.certificate.kkt is not None
+    assert np.isfinite(P.certificate.kkt)
+    pos, _ = region.pose(P.theta)
+    g = full_search(GraspAnalysis.at(hand, pos), gradient=True).gradient
+    np.testing.assert_allclose([P.certificate.gradient["x"], P.certificate.gradient["y"]],
+                               g.values[:2], rtol=1e-5, atol=1e-6)
+    out = subprocess.run([sys.executable, "-m", "planner.cli", "place", "--min-spacing", "1",
+                          "--coarse", "3", "--json"], capture_output=True, text=True,
+                         check=True)
+    d = json.loads(out.stdout)  # nothing but the JSON on stdout
+    assert d["status"] == "no-feasible-pose" and d["value"] is None
+    assert "spacing contacts 1-2" in d["message"]
+    bad = subprocess.run([sys.executable, "-m", "planner.cli", "place", "--contact-range", "5",
+                          "10"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "needs --contacts" in bad.stderr
+
+
+def test_moved_contacts_must_stay_on_the_face():
+    from planner.errors import InvalidInputError
+    from planner.model.grasp import with_contact_parameters
+
+    hand = load_hand("paper-2f")
+    with pytest.raises(InvalidInputError, match="lies off the face"):
+        with_contact_parameters(hand, [[0.5], [0.0]])
+    with pytest.raises(InvalidInputError, match="finite numbers"):
+        with_contact_parameters(hand, [["a"], [0.0]])
+    with pytest.raises(InvalidInputError, match="one vector per finger"):
+        with_contact_parameters(hand, 0.0)
+    with pytest.raises(InvalidInputError, match="contact_range must be"):
+        Region.build(hand, contacts=True, contact_range=(0.01,))

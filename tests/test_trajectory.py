@@ -435,3 +435,20 @@ def test_rest_without_gravity_needs_no_force_and_is_certified(hands):
     ev = tr.evaluate()
     assert ev.feasible and ev.forces.certified.all()
     assert ev.forces.peak.max() < 1e-8 and ev.forces.friction_margin.min() >= 0
+
+
+def test_bundled_trifinger_wiggle_has_a_uniform_scaling():
+    """The bundled TriFinger trajectory (gravity none) is feasible at its duration; the
+    almost-static instants of the "arbitrarily slow" check once stopped the active-set QP at
+    its iteration limit on a degenerate working set with a KKT residual of 5e-16 — such a
+    point is certified by its residual, so the scaling exists."""
+    from planner.model.hand import models_root
+    from planner.trajectory.run import read_waypoints
+
+    h = load_hand("trifinger")
+    wp = read_waypoints(h, models_root() / "trajectories" / "trifinger_wiggle.csv")
+    tr = plan(h, wp, n_instants=200)
+    us = uniform_scaling(tr)
+    assert tr.evaluate().feasible
+    assert us.feasible and us.min_duration is not None and us.min_duration < tr.duration
+    assert tr.evaluate(us.scale).worst_margin >= 0

@@ -35,6 +35,8 @@ ContactKind = Literal["point", "soft-linear", "soft-elliptic"]
 CONTACT_KINDS: tuple[str, ...] = ("point", "soft-linear", "soft-elliptic")
 CODES = {"point": 0, "soft-linear": 1, "soft-elliptic": 2}  # GraspMatrices.contact_model
 GAMMA_MAX = 1.0  # largest accepted torsional friction coefficient [m]
+GAMMA_MIN = 1e-6  # smallest positive one [m] (a 1 µm patch; below, the moment rows of the
+# soft cone scale as 1/γ and the 4-D tests lose all precision — use 0, the point contact)
 SYNTAX = "point, soft-linear:GAMMA or soft-elliptic:GAMMA (GAMMA in m, e.g. soft-linear:0.005)"
 
 
@@ -104,4 +106,9 @@ def parse_contact(field: str, value) -> ContactModel:
                                 f"(0 is the point contact), got {show(value)}; e.g. "
                                 f"{kind}:0.005")
     g = parse_number(f"{field} γ", g, lo=0.0, hi=GAMMA_MAX, unit="m")
+    if 0.0 < g < GAMMA_MIN:
+        raise InvalidInputError(f"{field}: the torsional friction coefficient γ = {g:g} m "
+                                f"is below {GAMMA_MIN:g} m, where the soft cone carries no "
+                                f"moment worth modelling; use 0 (point) or γ ≥ {GAMMA_MIN:g} "
+                                f"m, e.g. {kind}:0.005")
     return POINT if g == 0.0 else ContactModel(kind, g)  # type: ignore[arg-type]

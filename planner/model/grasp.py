@@ -156,16 +156,33 @@ def contact_surface(hand: Hand, params=None) -> list[SurfacePoint]:
     fingers = hand.spec.fingers
     if params is None:
         params = [shape.parameters0(f.placement) for f in fingers]
-    if len(params) != len(fingers):
+    if isinstance(params, (str, bytes)) or not hasattr(params, "__len__") or \
+            len(params) != len(fingers):
         raise InvalidInputError(f"contact parameters: give one vector per finger "
-                                f"({len(fingers)}), got {len(params)}")
+                                f"({len(fingers)}), got {params!r}")
     out = []
     for f, th in zip(fingers, params, strict=True):
-        th = np.asarray(th, dtype=float).reshape(-1)
-        n = len(shape.parameter_table(f.placement))
-        if th.size != n or not np.all(np.isfinite(th)):
+        table = shape.parameter_table(f.placement)
+        n = len(table)
+        try:
+            th = np.asarray(th, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            th = None
+        if th is None or th.size != n or not np.all(np.isfinite(th)):
             raise InvalidInputError(f"contact parameters of finger {f.name!r} must be {n} "
-                                    f"finite numbers, got {th.tolist()}")
+                                    f"finite numbers ({', '.join(p.name for p in table)}), "
+                                    f"got {params[fingers.index(f)]!r}")
+        for j, par in enumerate(table):
+            if not par.periodic and not (par.lower - 1e-12 <= th[j] <= par.upper + 1e-12):
+                raise InvalidInputError(
+                    f"contact parameter {par.name} of finger {f.name!r} = {th[j]:g} "
+                    f"{par.unit} lies off the face ([{par.lower:g}, {par.upper:g}] "
+                    f"{par.unit}); the contact must stay on the object surface")
+        ineq = shape.inequalities(f.placement)
+        if ineq is not None and np.any(ineq[0] @ th > ineq[1] + 1e-12):
+            raise InvalidInputError(
+                f"contact parameters of finger {f.name!r} {th.tolist()} lie outside its "
+                f"face {f.placement.face}; the contact must stay on the object surface")
         out.append(shape.surface(f.placement, th))
     return out
 

@@ -46,10 +46,15 @@ class Actuator:
 
 def _parse(path: Path) -> ET.Element:
     try:
-        return ET.parse(path).getroot()
+        root = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
         raise ModelFileError(f"{path.name}: could not read the MJCF ({exc}); fix the XML"
                              ) from None
+    if root.tag != "mujoco":
+        raise ModelFileError(f"{path.name}: is not an MJCF file (its root element is "
+                             f"<{root.tag}>, not <mujoco>); give a MuJoCo XML, or a URDF as "
+                             "urdf = ...")
+    return root
 
 
 def _defaults(root: ET.Element) -> dict[str, dict[str, dict[str, str]]]:

@@ -604,6 +604,25 @@ def check_polygon(vertices, where: str) -> None:
                              "strictly inside the polygon; shift the vertices")
 
 
+def _unbounded_direction(normals: np.ndarray) -> np.ndarray | None:
+    """A unit direction v with n_jᵀv ≤ 0 for every face (the polyhedron is unbounded along
+    it), or None when the normals positively span R³ (Stiemke: Nᵀλ = 0 with λ ≥ 1 is
+    feasible exactly then)."""
+    from scipy.optimize import linprog
+
+    m = len(normals)
+    lp = linprog(np.zeros(m), A_eq=normals.T, b_eq=np.zeros(3), bounds=[(1.0, None)] * m,
+                 method="highs")
+    if lp.status == 0:
+        return None
+    for c in np.vstack([np.eye(3), -np.eye(3)]):  # some open direction, for the message
+        lp = linprog(-c, A_ub=normals, b_ub=np.zeros(m), bounds=[(-1.0, 1.0)] * 3,
+                     method="highs")
+        if lp.status == 0 and np.linalg.norm(lp.x) > 1e-9:
+            return lp.x / np.linalg.norm(lp.x)
+    return np.zeros(3)
+
+
 def check_polyhedron(faces, where: str) -> None:
     """Half-spaces of a bounded convex polyhedron, the origin strictly inside, no redundant
     face."""
@@ -621,6 +640,11 @@ def check_polyhedron(faces, where: str) -> None:
                                  "object frame origin (its centre of mass) lies strictly "
                                  "inside; check the sign of the normal (outward)")
     n_out, d = F[:, :3] / scale[:, None], F[:, 3] / scale
+    open_dir = _unbounded_direction(n_out)
+    if open_dir is not None:
+        raise ModelFileError(f"{where}.faces do not bound a polyhedron: it is open along "
+                             f"{np.round(open_dir, 3).tolist()} (no face's outward normal "
+                             "points that way); add a face that closes it")
     polys = face_polygons(n_out, d)
     for j, P in enumerate(polys):
         if len(P) < 3:

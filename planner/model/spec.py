@@ -600,6 +600,8 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
                              "exclude each other: give the hand as one URDF, URDF parts or "
                              "one MJCF file")
         mjcf = resolve_urdf_reference(r.string("mjcf"), path.parent)
+        if mjcf.is_dir():
+            raise r.fail("mjcf", f"points to the folder {mjcf}; give an MJCF file (.xml)")
         if not mjcf.is_file():
             raise r.fail("mjcf", f"points to {mjcf}, which does not exist")
         urdf = mjcf
@@ -645,9 +647,12 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
                                     "planar: use point")
         fingers = tuple(dataclasses.replace(f, contact=model) for f in fingers)
     if not planar and len(fingers) < 3 and not all(f.contact.soft for f in fingers):
-        raise r.fail("fingers", f"a spatial hand with point contacts needs at least 3 "
-                     f"fingers to hold an object (got {len(fingers)}; two soft-finger "
-                     "contacts can hold one)")
+        why = (f"--contact {contact}: " if contact is not None and contact != "spec"
+               else f"{r.file}: fingers: ")
+        raise ModelFileError(f"{why}a spatial hand with point contacts needs at least 3 "
+                             f"fingers to hold an object (this one has {len(fingers)}); two "
+                             "soft-finger contacts can hold one (soft-linear:GAMMA or "
+                             "soft-elliptic:GAMMA)")
     names = [f.name for f in fingers]
     if len(set(names)) != len(names):
         raise r.fail("fingers", f"names must be unique, got {names}")

@@ -97,6 +97,7 @@ class Region:
     contact_A: np.ndarray | None = None  # face limits A θ ≤ b of the contact parameters
     contact_b: np.ndarray | None = None
     contact0: tuple = ()  # per finger, θ_i of the spec (the coarse map's contacts)
+    angle_rule: bool = False  # planar: the angle follows the position (sides-facing-origin)
 
     @classmethod
     def build(cls, hand: Hand, x=None, y=None, z=None, angle=None, rotation=None,
@@ -166,8 +167,13 @@ class Region:
                 contact_parameters0,
             )
 
-            r_len = parse_number("contact range (length)", contact_range[0], lo=0.0, unit="m")
-            r_ang = parse_number("contact range (angle)", contact_range[1], lo=0.0,
+            if isinstance(contact_range, (str, bytes)) or not hasattr(
+                    contact_range, "__len__") or len(contact_range) != 2:
+                raise InvalidInputError(
+                    f"contact_range must be (length [m], angle [rad]), got {contact_range!r}")
+            r_len = parse_number("contact_range length", contact_range[0], lo=0.0, hi=1.0,
+                                 unit="m")
+            r_ang = parse_number("contact_range angle", contact_range[1], lo=0.0,
                                  hi=math.pi, unit="rad")
             tables, th0 = contact_parameters(hand), contact_parameters0(hand)
             for i, (table, t0, (flo, fhi, ineq)) in enumerate(
@@ -196,9 +202,10 @@ class Region:
         lo_a, hi_a = np.array(lo), np.array(hi)
         flat = lo_a >= hi_a  # a parameter with no room (e.g. a zero range): held fixed
         hi_a[flat] = lo_a[flat] + 1e-12
+        rule = planar and not free_angle and spec.object.contact_rule == "sides-facing-origin"
         return cls(tuple(names), tuple(units), lo_a, hi_a, planar, free_angle, ref,
                    n_pose, tuple(slices), A_full if rows_A else None,
-                   np.array(rows_b) if rows_A else None, tuple(theta0))
+                   np.array(rows_b) if rows_A else None, tuple(theta0), rule)
 
     @property
     def dim(self) -> int:
@@ -239,6 +246,8 @@ class Region:
         if self.planar:
             if self.free_angle:
                 return g
+            if not self.angle_rule:  # contact rule "fixed": the angle stays 0
+                return g[:2]
             r = state.position - self.reference
             r2 = float(r @ r)
             dangle = np.array([-r[1], r[0]]) / r2  # angle = atan2(r_y, r_x) − π/2
@@ -495,8 +504,30 @@ class _Problem:
                 jac.append(-a_row * width)
         return np.array(rows), np.array(jac).reshape(len(rows), self.region.dim)
 
+    def constraint_values(self, theta, q, contacts) -> np.ndarray:
+        """The outer constraints' values (≥ 0 feasible; order of
+        :meth:`constraint_names`) at pose θ with joint angles q and world contacts."""
+        rows = [q[i] - self.hand.lower[i] - self.joint_margin for i in self.lo_idx]
+        rows += [self.hand.upper[i] - q[i] - self.joint_margin for i in self.hi_idx]
+        rows += [float(np.linalg.norm(contacts[b] - contacts[a])) - self.min_spacing
+                 for a, b in self.pairs]
+        A, b = self.region.contact_A, self.region.contact_b
+        if A is not None:
+            rows += list(b - A @ np.asarray(theta, dtype=float))
+        return np.array(rows, dtype=float)
+
+    def violation(self, theta, q, contacts) -> tuple[float, str]:
+        """(largest violation, its constraint's name) — (0, "") where all hold."""
+        c = self.constraint_values(theta, q, contacts)
+        if not len(c) or c.min() >= -1e-9:
+            return 0.0, ""
+        i = int(np.argmin(c))
+        return float(-c[i]), self.constraint_names()[i]
+
     def _remember(self, pt: _Point) -> None:
         self.seen.append(pt)
+        if self.violation(pt.theta, pt.state.q, pt.state.contacts)[0] > 0:
+            return  # outside the outer constraints: never the answer
         if _better(pt.result, None if self.best is None else self.best.result,
                    self.options.objective):
             self.best = pt
@@ -547,9 +578,15 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
     res = pr.results["full"]
     order = sorted(range(len(grid)), key=lambda i: _score(res[i], objective), reverse=True)
     starts: list[int] = []  # distinct basins: ≥ 0.3 apart in the unit-scaled variables
+    worst: dict[str, float] = {}  # per violated constraint, its smallest violation
     for i in order:
         if _score(res[i], objective)[0] == 0 or len(starts) == n_starts:
             break
+        viol, name = prob.violation(grid[i], res[i].joint_angles,
+                                    _grid_contacts(prob, grid[i]))
+        if viol > 0:  # a start must keep the outer constraints
+            worst[name] = min(worst.get(name, np.inf), viol)
+            continue
         if all(np.abs(region.scale(grid[i]) - region.scale(grid[j])).max() >= 0.3
                for j in starts):
             starts.append(i)
@@ -561,12 +598,20 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
     geta = np.array([np.nan if q is None or not q.feasible else q.eta for q in res])
     coarse = {"grid": grid, "grid_value": gval, "grid_eta": geta}
     if not starts:
+        if worst:
+            name, v = min(worst.items(), key=lambda kv: kv[1])
+            why = (f"no pose of the {len(grid)}-point grid with a feasible internal force "
+                   f"keeps the outer constraints: '{name}' is violated by at least "
+                   f"{v:.4g} (m or rad) everywhere; lower --min-spacing / --joint-margin "
+                   "or widen the region")
+        else:
+            why = (f"no pose of the {len(grid)}-point grid has a feasible internal "
+                   f"force ({sum(r is None for r in res)} unreachable or singular); "
+                   "widen the region or lower the friction safety")
         return Placement("no-feasible-pose", objective, hand.name, region.names, region.units,
                          None, None, None, None, default, _value(default, objective), None,
                          None, start_rows, [], prob.n_eval, time.perf_counter() - t0,
-                         f"no pose of the {len(grid)}-point grid has a feasible internal "
-                         f"force ({sum(r is None for r in res)} unreachable or singular); "
-                         "widen the region or lower the friction safety", **coarse)
+                         why, **coarse)
     # 2. local solves
     paths, runs = [], []
     for i in starts:
@@ -575,8 +620,15 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
         paths.append(run["path"])
     # 3. choice and checks
     best = prob.best
+    if best is None:  # every evaluated pose left the outer constraints
+        return Placement("no-feasible-pose", objective, hand.name, region.names, region.units,
+                         None, None, None, None, default, _value(default, objective), None,
+                         None, start_rows, paths, prob.n_eval, time.perf_counter() - t0,
+                         "no evaluated pose kept the outer constraints (joint margins, "
+                         "contact spacing, faces)", **coarse)
     fresh = prob.solve(best.theta)  # no warm start: the value must not depend on the path
-    if _better(fresh.result, best.result, objective):
+    if _better(fresh.result, best.result, objective) and \
+            prob.violation(fresh.theta, fresh.state.q, fresh.state.contacts)[0] == 0:
         best = fresh
     r = best.result
     dv = _value(default, objective)
@@ -623,6 +675,18 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
                      best.theta.copy(), val, r.eta, r, default, dv, gain, cert, start_rows,
                      paths, prob.n_eval, time.perf_counter() - t0, msg, **coarse,
                      contacts_object=contacts_object)
+
+
+def _grid_contacts(prob: _Problem, theta) -> np.ndarray:
+    """World contacts at a grid pose θ (no inverse kinematics: the contacts follow the
+    object)."""
+    from planner.model.grasp import object_contacts, spatial_contacts
+
+    hand = prob.hand_at(theta)
+    pos, ori = prob.region.pose(theta)
+    if prob.region.planar:
+        return object_contacts(hand, pos, ori)[0]
+    return spatial_contacts(hand, pos, ori)[0]
 
 
 def _value(r: SolveResult | None, objective: str) -> float | None:

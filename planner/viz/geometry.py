@@ -156,6 +156,9 @@ def hand_geometry(hand: Hand) -> HandGeometry:
     whose meshes cannot be read, gives capsules — the latter with a ``note`` saying why.
     """
     note = ""
+    if hand.spec.mjcf is not None:  # an MJCF hand: capsules (its URDF reader does not apply)
+        return HandGeometry(capsule_geometry(hand), "capsules", 0,
+                            "an MJCF hand is drawn with capsules")
     try:
         gm = _urdf_visuals(hand)
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError on unreadable meshes
