@@ -6,7 +6,8 @@ Rows (median wall time per configuration over random reachable configurations, g
 down): the planar polytope (double description with and without its LP certificate,
 the iterative convex hull on HiGHS, pycapacity's iterative convex-hull method); the
 spatial translational polytope (TriFinger, Allegro; linear:8 inscribed cones; HiGHS
-engine and pycapacity); guaranteed acceleration only (planar: double description;
+engine — facets confirmed by dual certificates — beside the plain stopping rule of one LP
+per open facet, and pycapacity); guaranteed acceleration only (planar: double description;
 spatial: nearest-facet LPs); exact cones (SOCP sandwich, volume ratio 0.99).  Anchor:
 pycapacity's acceleration polytope of the 7-DoF Panda arm (example-robot-data).  With
 --maps: the Fig. 8 correlation maps (81 × 81 fan, three gravities, both planar hands on
@@ -23,7 +24,9 @@ import numpy as np
 
 from planner import GraspAnalysis, PlannerError, load_hand
 from planner.capability import build_problem, guaranteed_acceleration, polytopes
-from planner.capability.hull import pycapacity_polytope
+from planner.capability.hull import pycapacity_polytope, sandwich
+from planner.capability.oracles import LinearOracle
+from planner.capability.sets import FACET_TOL
 
 
 def configs(name: str, n: int, seed: int = 0) -> list[GraspAnalysis]:
@@ -131,6 +134,13 @@ def main() -> None:
         row(f"{name}: translational polytope (linear:8), iterative hull (HiGHS)", ms, 100,
             f"median {np.median([len(o.inner.vertices) for o in outs]):.0f} vertices, "
             f"{np.median([o.certificate.n_supports for o in outs]):.0f} LPs")
+        ms, plain = timed(lambda p: sandwich(LinearOracle(p), p.dim, FACET_TOL,
+                                             certificates=False), probs)
+        dv = max(abs(a.inner.volume / b.inner.volume - 1) for a, b in zip(plain, outs,
+                                                                           strict=True))
+        row(f"{name}: same, plain stopping rule (an LP per open facet)", ms, None,
+            f"{np.median([o.n_supports for o in plain]):.0f} LPs, max volume difference "
+            f"{dv:.1e}")
         ms, outs2 = timed(lambda p: pycapacity_polytope(p), probs[:3])
         dv = max(abs(a.volume / b.inner.volume - 1) for a, b in zip(outs2, outs, strict=False))
         row(f"{name}: translational polytope (linear:8), pycapacity", ms, None,

@@ -198,6 +198,81 @@ def test_support_function_against_direct_lp_and_engines_agree(key):
         assert lp.inner.support(d) == pytest.approx(val, rel=1e-8, abs=1e-9)
 
 
+@pytest.mark.parametrize("key", ["p3f-down", TRIFINGER, "allegro"])
+def test_dual_certificates_bound_the_support_function(key):
+    """The LP oracle's dual certificates: from a vertex found in one direction, an upper
+    bound of h in every direction (≥ an independent interior-point LP, by weak duality),
+    equal to h in its own direction and along every facet normal through that vertex."""
+    if key == "allegro":
+        ga = analysis(("allegro", None, None, "down"))
+    else:
+        ga = analysis(key)
+    part = "full" if ga.matrices.c == 2 else "translational"
+    prob = build_problem(ga, "linear:8", part)
+    o = LinearOracle(prob)
+    rng = np.random.default_rng(4)
+    D = rng.normal(size=(12, prob.dim))
+    sup = [o.support(d) for d in D]
+    certs = [s.certificate for s in sup]
+    assert all(c is not None for c in certs)
+    o.prepare(certs)
+    scale = max(1.0, max(np.abs(s.point).max() for s in sup))
+    for s in sup:
+        assert s.certificate.L is not None
+        own = o.bounds(s.direction[None], s.certificate.L[None])[0]
+        assert own == pytest.approx(s.value, abs=1e-9 * scale)
+        E = rng.normal(size=(10, prob.dim))
+        ub = o.bounds(E, np.broadcast_to(s.certificate.L, (10,) + s.certificate.L.shape))
+        for e, u in zip(E, ub, strict=True):
+            val = lp_support(prob.T.T @ e, prob.G, prob.h, prob.E if len(prob.e) else None,
+                             prob.e if len(prob.e) else None, prob.n_q)[0] + e @ prob.y0
+            assert u >= val - 1e-8 * scale
+    # facet normals of the exact polytope through a certified vertex: tight
+    poly = polytopes(prob, "support-lp").inner
+    for s in sup:
+        on = np.abs(poly.A @ s.point - poly.b) <= 1e-9 * scale
+        if on.any():
+            ub = o.bounds(poly.A[on], np.broadcast_to(s.certificate.L,
+                                                      (on.sum(),) + s.certificate.L.shape))
+            assert np.all(ub >= poly.b[on] - 1e-9 * scale)
+            active = (np.sum(prob.h - prob.G @ s.tau <= 1e-9) + len(prob.e)
+                      + np.sum(np.abs(s.tau) >= 1 - 1e-9))
+            if active == prob.n_q:  # a simple vertex: its basis covers its normal cone
+                assert np.allclose(ub, poly.b[on], atol=1e-9 * scale, rtol=0)
+
+
+@pytest.mark.parametrize("key", ["p3f-down", TRIFINGER, "allegro"])
+def test_certified_stopping_rule_gives_the_plain_polytope(key):
+    """The iterative hull with facets confirmed by dual certificates (the engine) and with
+    the plain rule (an LP for every open facet): the same polytope — volume to 1e-9, each
+    one's facets support the other's vertices to 1e-9 of the extent, the same vertices
+    (up to duplicates closer than that) — with fewer LPs."""
+    from scipy.spatial.distance import cdist
+
+    from planner.capability.hull import sandwich
+    from planner.capability.sets import FACET_TOL
+
+    if key == "allegro":
+        ga = analysis(("allegro", None, None, "down"))
+    else:
+        ga = analysis(key)
+    part = "full" if ga.matrices.c == 2 else "translational"
+    prob = build_problem(ga, "linear:8", part)
+    fast = sandwich(LinearOracle(prob), prob.dim, FACET_TOL)
+    plain = sandwich(LinearOracle(prob), prob.dim, FACET_TOL, certificates=False)
+    assert fast.converged and plain.converged
+    P, Q = fast.inner, plain.inner
+    scale = np.abs(Q.vertices).max()
+    assert P.volume == pytest.approx(Q.volume, rel=1e-9)
+    assert fast.max_gap <= FACET_TOL * scale
+    assert np.abs((P.A @ Q.vertices.T).max(axis=1) - P.b).max() <= 1e-9 * scale
+    assert np.abs((Q.A @ P.vertices.T).max(axis=1) - Q.b).max() <= 1e-9 * scale
+    D = cdist(P.vertices, Q.vertices)
+    assert D.min(axis=0).max() <= 1e-9 * scale and D.min(axis=1).max() <= 1e-9 * scale
+    assert fast.n_supports < plain.n_supports
+    assert prob.violation(np.array([s.tau for s in fast.supports])).max() <= 1e-9
+
+
 def test_exact_cones_inner_set_outer():
     """TriFinger translational part, exact cones: volume ratio ≥ 0.99; in random
     directions h_inner ≤ h_SOCP ≤ h_outer, and the set lies between the 256-facet inscribed

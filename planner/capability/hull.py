@@ -14,7 +14,10 @@
   inner = conv(support points), outer = ∩ {dᵀy ≤ h(d)} over every queried d; each
   facet of the inner hull is queried along its normal until it is final (h(a) − β ≤ tol)
   or the volume ratio inner/outer reaches the target.  With the LP oracle and tol ≈ 0
-  the two coincide: the exact polytope, certified facet by facet.
+  the two coincide: the exact polytope, certified facet by facet — there, most facets
+  are confirmed by the dual certificate of an LP already solved at one of their vertices
+  (weak duality, no new LP), and an LP is spent only where it can find a new vertex
+  (about one per vertex).
 * :func:`pycapacity_polytope` — pycapacity's own implementation (GLPK through cvxopt),
   the reference the tests and the benchmark compare with.
 * :func:`inscribed_ball` — the largest ball about the origin inside a set without building
@@ -108,8 +111,9 @@ def unique_facets(A: np.ndarray, b: np.ndarray, scale: float = 1.0
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Merge coplanar facets (Qhull triangulates them): unique (normal, offset) rows."""
     key = np.round(np.hstack([A, (b / scale)[:, None]]), 8)
-    _, idx = np.unique(key, axis=0, return_index=True)
-    idx = np.sort(idx)
+    order = np.lexsort(key.T[::-1])  # stable: the first of equal rows leads its run
+    ks = key[order]
+    idx = np.sort(order[np.r_[True, np.any(ks[1:] != ks[:-1], axis=1)]])
     return A[idx], b[idx]
 
 
@@ -201,34 +205,74 @@ def _outer(supports: list[Support], interior: np.ndarray, p: int) -> Polytope:
     return Polytope.from_points(hs.intersections)
 
 
+def _facet_keys(A: np.ndarray, b: np.ndarray, scale: float) -> list[bytes]:
+    """Keys identifying facets (normal, offset) across the hulls of one run."""
+    K = np.round(np.hstack([A, (b / scale)[:, None]]), 9)
+    return [row.tobytes() for row in K]
+
+
 def sandwich(oracle, p: int, rel_tol: float = 1e-9, volume_ratio: float | None = None,
-             max_supports: int = 20000) -> Sandwich:
+             max_supports: int = 20000, certificates: bool = True) -> Sandwich:
     """Inner and outer polytopes of a set given by its support ``oracle`` (module
     docstring).  ``rel_tol``: a facet is final when h(a) − β ≤ rel_tol × the set's extent;
     ``volume_ratio``: stop once inner/outer volume reaches it (conic oracles; None: only
-    the facet test — the exact polytope with the LP oracle)."""
+    the facet test — the exact polytope with the LP oracle).
+
+    With the LP oracle (it has dual certificates, ``oracle.bounds``) each pass of the
+    facet test spends LPs only where they can find a vertex:
+
+    * a facet is first tested against the dual certificates of the support points on
+      it: an upper bound of h(a) within tol of β makes it final without an LP — the same
+      test, with a bound that is rigorous by weak duality (and equal to h(a) when the
+      basis of one of those points is optimal for a — on a true facet through a simple
+      vertex always);
+    * a facet that a point found earlier in the same pass already lies beyond is left to
+      the next pass (the next hull replaces it; its LP would mostly return that point
+      again);
+    * the remaining LPs start from the basis of the facet's vertex of lowest bound.
+
+    The stopping rule is unchanged — every facet of the final hull certified within
+    tol — so the result is the same exact polytope, with about one LP per vertex instead
+    of two to three.  Conic oracles (and ``certificates=False``) run the plain method: one
+    support per facet that is not yet final."""
     supports = [oracle.support(d) for d in initial_directions(p)]
     pts = [s.point for s in supports]
+    owner = list(supports)  # the support that produced each point
     scale = max(1.0, max(float(np.abs(s.point).max()) for s in supports))
     tol = rel_tol * scale
-    gaps: dict[bytes, float] = {}  # facet key → h(a) − β when it was queried
+    certified = certificates and hasattr(oracle, "bounds")
+    gaps: dict[bytes, float] = {}  # facet key → (a bound of) h(a) − β when it was queried
     converged = False
     outer = None
     while True:
-        inner = Polytope.from_points(np.array(pts))
+        P = np.array(pts)
+        inner = Polytope.from_points(P)
         if p == 1:
             converged = True
             break
+        keys = _facet_keys(inner.A, inner.b, scale)
+        todo = [j for j, k in enumerate(keys) if not (k in gaps and gaps[k] <= tol)]
+        best, warm = _certify(oracle, inner, P, owner, todo, tol) if certified else ({}, {})
         new = []
-        for a, beta in zip(inner.A, inner.b, strict=True):
-            key = np.round(np.append(a, beta / scale), 9).tobytes()
-            if key in gaps and gaps[key] <= tol:
+        found = np.empty((len(todo), p))  # the points of ``new`` (LP oracle)
+        for j in todo:
+            a, beta = inner.A[j], float(inner.b[j])
+            if gaps.get(keys[j], np.inf) <= tol:  # a twin facet (same key) of this pass
                 continue
-            s = oracle.support(a)
+            if certified:
+                if j in best and best[j] - beta <= tol:
+                    gaps[keys[j]] = best[j] - beta
+                    continue
+                if new and np.any(found[:len(new)] @ a - beta > tol):
+                    continue
+                s = oracle.support(a, warm.get(j))
+            else:
+                s = oracle.support(a)
             supports.append(s)
-            gaps[key] = s.value - beta
+            gaps[keys[j]] = s.value - beta
             if s.lower - beta > tol:
-                new.append(s.point)
+                found[len(new)] = s.point
+                new.append(s)
         if volume_ratio is not None:
             outer = _outer(supports, inner.vertices.mean(axis=0), p)
             if inner.volume >= volume_ratio * outer.volume:
@@ -237,9 +281,9 @@ def sandwich(oracle, p: int, rel_tol: float = 1e-9, volume_ratio: float | None =
         if not new or len(supports) >= max_supports:
             converged = not new
             break
-        pts.extend(new)
-    keys = [np.round(np.append(a, beta / scale), 9).tobytes()
-            for a, beta in zip(inner.A, inner.b, strict=True)]
+        pts.extend(s.point for s in new)
+        owner.extend(new)
+    keys = _facet_keys(inner.A, inner.b, scale)
     max_gap = max([max(0.0, gaps.get(k, np.inf)) for k in keys] or [0.0])
     if outer is None:
         # the LP oracle: every facet is confirmed within max_gap, so A lies inside the
@@ -247,6 +291,32 @@ def sandwich(oracle, p: int, rel_tol: float = 1e-9, volume_ratio: float | None =
         outer = inner if oracle_is_exact(oracle) else _outer(supports,
                                                              inner.vertices.mean(axis=0), p)
     return Sandwich(inner, outer, supports, float(max_gap), len(supports), converged)
+
+
+def _certify(oracle, inner: Polytope, P: np.ndarray, owner: list, todo: list[int],
+             tol: float) -> tuple[dict[int, float], dict[int, object]]:
+    """For the facets ``todo`` of ``inner`` (hull of the points P, owner[i] the support
+    of P[i]): the lowest dual-certificate bound of h(a_j) over the points on facet j,
+    and the basis of that point (the LP's warm start)."""
+    if not todo:
+        return {}, {}
+    oracle.prepare([o.certificate for o in owner if o.certificate is not None])
+    idx = np.flatnonzero([o.certificate is not None and o.certificate.L is not None
+                          for o in owner])
+    if not len(idx):
+        return {}, {}
+    A, b = inner.A[todo], inner.b[todo]
+    on = A @ P[idx].T >= b[:, None] - max(tol, 1e-7 * float(np.abs(P).max()))
+    jj, ii = np.nonzero(on)
+    if not len(jj):
+        return {}, {}
+    ub = oracle.bounds(A[jj], np.stack([owner[i].certificate.L for i in idx[ii]]))
+    # per facet the pair of lowest bound: the first of each facet's run, sorted by bound
+    order = np.lexsort((ub, jj))
+    first = order[np.r_[True, jj[order][1:] != jj[order][:-1]]]
+    best = {todo[j]: float(u) for j, u in zip(jj[first], ub[first], strict=True)}
+    warm = {todo[j]: owner[i].basis for j, i in zip(jj[first], idx[ii[first]], strict=True)}
+    return best, warm
 
 
 def oracle_is_exact(oracle) -> bool:

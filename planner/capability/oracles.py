@@ -1,8 +1,14 @@
 """Support functions of a capability set: h(d) = max { dᵀy : y ∈ A } by LP or SOCP.
 
 * :class:`LinearOracle` — the polytope case (box torques, linearized cones): one HiGHS
-  model (dual simplex, warm-started between directions; only the cost changes), so the
-  maximizer is a vertex and h(d) is exact to rounding.
+  model (primal simplex, warm-started between directions — from the previous optimum
+  or from a given vertex's basis; only the cost changes), so the maximizer is a vertex
+  and h(d) is exact to rounding.  Each support also carries its *dual certificate*, the
+  optimal basis, whose multipliers are a linear map of the direction; from it
+  :meth:`LinearOracle.bounds` gives an upper bound of h(a) for any other direction a by
+  weak duality (no LP; valid for any multipliers, so rigorous to the rounding of its
+  own evaluation) — equal to h(a) whenever that basis is optimal for a, e.g. when a is
+  the normal of a facet through a simple vertex.
 * :class:`ConicOracle` — exact friction cones and/or the torque ball: one Clarabel SOCP
   (interior point; only the cost is updated between directions).  h(d) is bracketed by
   the value of the returned point (a lower bound, once the point is checked feasible) and
@@ -40,13 +46,31 @@ def _optional(name: str, extra: str = "capability"):
 
 @dataclass(frozen=True)
 class Support:
-    """One support evaluation: value ≥ h(d) ≥ lower = dᵀpoint, point ∈ A, tau its τ̂."""
+    """One support evaluation: value ≥ h(d) ≥ lower = dᵀpoint, point ∈ A, tau its τ̂.
+
+    LP oracle only: ``certificate``, the optimal basis as a :class:`DualCertificate`, and
+    ``basis``, the solver's basis there (a ``highspy.HighsBasis``, a warm start)."""
 
     direction: np.ndarray
     value: float
     lower: float
     point: np.ndarray
     tau: np.ndarray
+    certificate: DualCertificate | None = None
+    basis: object = None
+
+
+@dataclass
+class DualCertificate:
+    """The optimal basis of one support LP: ``active``, the n_q rows of [G; E; I] that
+    define the vertex (the nonbasic rows and the torques at ±1), and — once
+    :meth:`LinearOracle.prepare` has formed it — ``L`` (n_G + n_E, p), the multipliers
+    (λ on G τ̂ ≤ h, μ on E τ̂ = e) as a linear function of the direction (None: singular,
+    the vertex certifies nothing)."""
+
+    active: np.ndarray
+    L: np.ndarray | None = None
+    formed: bool = False
 
 
 class InvalidProblem(PlannerError):
@@ -96,6 +120,12 @@ class LinearOracle:
         up = np.concatenate([prob.h, prob.e])
         h = _new_highs(highspy)
         h.setOptionValue("presolve", "off")
+        # only the cost changes between directions: the last (or a given) optimal basis
+        # stays primal feasible, so the primal simplex continues from it (2–3 pivots on
+        # the iterative hull's directions instead of 8–9 for the dual simplex); the rows
+        # are unit vectors and the columns the box [-1, 1]: no scaling needed
+        h.setOptionValue("simplex_strategy", 4)
+        h.setOptionValue("simplex_scale_strategy", 0)
         h.setOptionValue("primal_feasibility_tolerance", 1e-10)
         h.setOptionValue("dual_feasibility_tolerance", 1e-10)
         lp = highspy.HighsLp()
@@ -110,11 +140,18 @@ class LinearOracle:
         lp.sense_ = highspy.ObjSense.kMaximize
         h.passModel(lp)
         self._h, self._hs, self._idx = h, highspy, np.arange(nq, dtype=np.int32)
+        self._TT = np.ascontiguousarray(prob.T.T)
+        self._GE = A  # rows of the multipliers λ (G) then μ (E)
+        self._rows = np.vstack([A, np.eye(nq)])  # the rows of a basis: A, then the box
 
-    def support(self, d) -> Support:
+    def support(self, d, warm=None) -> Support:
+        """h(d), the maximizer and its dual certificate; ``warm``: a basis (of an earlier
+        :class:`Support`) to start the simplex from instead of the last optimum."""
         d = np.asarray(d, dtype=float)
         p = self.prob
-        self._h.changeColsCost(p.n_q, self._idx, p.T.T @ d)
+        if warm is not None:
+            self._h.setBasis(warm)
+        self._h.changeColsCost(p.n_q, self._idx, self._TT @ d)
         self._h.run()
         self.calls += 1
         status = self._h.getModelStatus()
@@ -128,7 +165,67 @@ class LinearOracle:
         tau = np.clip(np.array(self._h.getSolution().col_value), -1.0, 1.0)
         y = p.T @ tau + p.y0
         v = float(d @ y)
-        return Support(d, v, v, y, tau)
+        return Support(d, v, v, y, tau, self._certificate(), self._h.getBasis())
+
+    def _certificate(self) -> DualCertificate | None:
+        """The current optimal basis: its nonbasic rows and nonbasic columns (the torques
+        at ±1; |N| + |N_c| = n_q for any basis)."""
+        basic = self._h.getBasicVariables()[1]
+        nr = len(self._GE)
+        nb = np.ones(nr + self.prob.n_q, dtype=bool)
+        nb[np.where(basic >= 0, nr + basic, -1 - basic)] = False
+        idx = np.flatnonzero(nb)
+        return DualCertificate(idx) if len(idx) == self.prob.n_q else None
+
+    def prepare(self, certs) -> None:
+        """Form ``L`` of the certificates that lack it, in one batched solve: with
+        M = [A_N; I_{N_c}] the active rows, stationarity Mᵀ y = Tᵀ d gives y_N — the
+        other rows' multipliers are 0, the box multipliers are left to the residual of
+        :meth:`bounds` — for the p unit directions d."""
+        todo = [c for c in certs if not c.formed]
+        if not todo:
+            return
+        nr, p = len(self._GE), self.prob.dim
+        idx = np.stack([c.active for c in todo])
+        M = self._rows[idx].transpose(0, 2, 1)
+        rhs = np.broadcast_to(self._TT, (len(todo),) + self._TT.shape)
+        try:
+            Y = np.linalg.solve(M, rhs)
+            ok = np.isfinite(Y).all(axis=(1, 2))
+        except np.linalg.LinAlgError:  # some basis is singular: one by one
+            Y = np.zeros(rhs.shape)
+            ok = np.zeros(len(todo), dtype=bool)
+            for i in range(len(todo)):
+                try:
+                    Y[i] = np.linalg.solve(M[i], self._TT)
+                    ok[i] = np.isfinite(Y[i]).all()
+                except np.linalg.LinAlgError:
+                    pass
+        for c, y, good in zip(todo, Y, ok, strict=True):
+            c.formed = True
+            if good:
+                k = int(np.searchsorted(c.active, nr))
+                L = np.zeros((nr, p))
+                L[c.active[:k]] = y[:k]
+                c.L = L
+
+    def bounds(self, D: np.ndarray, duals: np.ndarray) -> np.ndarray:
+        """Upper bounds of h(D_k) (k = 1 … K) from the multiplier maps duals[k] = L
+        (K, n_G + n_E, p) of :class:`DualCertificate` — weak duality with λ = max(0, L d),
+        μ = L d:
+
+            h(d) ≤ dᵀy0 + hᵀλ + eᵀμ + ‖Tᵀd − Gᵀλ − Eᵀμ‖₁
+
+        valid for every d and any multipliers (the box |τ̂| ≤ 1 takes the residual), and
+        equal to h(d) when the certificate's basis is optimal for d (a simple vertex: when
+        it is a maximizer for d)."""
+        p = self.prob
+        D = np.asarray(D, dtype=float)
+        nG = len(p.h)
+        Y = np.einsum("kmp,kp->km", duals, D)
+        lam, mu = np.maximum(Y[:, :nG], 0.0), Y[:, nG:]
+        R = D @ p.T - lam @ p.G - mu @ p.E
+        return D @ p.y0 + lam @ p.h + mu @ p.e + np.abs(R).sum(axis=1)
 
 
 def _clarabel_data(prob: CapabilityProblem, extra_cols: int = 0):

@@ -46,7 +46,9 @@ class CapabilityCertificate:
         (Clarabel) or "pycapacity" (its iterative convex-hull method, GLPK);
     n_supports: LP/SOCP solves; max_facet_gap: largest h(a) − β over the facets of the
         (inner) polytope, normalized units (≈ 0: every facet confirmed by the support
-        function — the LP certificate of the H-representation);
+        function — the LP certificate of the H-representation; for "support-lp" an upper
+        bound of it, each facet's h(a) bounded by an LP or by the dual certificate of an
+        LP solved at one of its vertices);
     max_vertex_violation: largest constraint violation of the torques that realize the
         vertices (box, cones, equalities; 0 ⇔ every vertex is realized);
     volume_ratio: volume(inner) / volume(outer) (1 for polytopes);

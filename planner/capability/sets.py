@@ -12,7 +12,8 @@
 
 Engines (``engine``): "double-description" (pycddlib; the default for planar hands —
 their torque spaces are small), "support-lp" (the iterative convex-hull method on
-warm-started HiGHS LPs; the default for spatial hands), "pycapacity" (pycapacity's own
+warm-started HiGHS LPs, facets confirmed by the LPs' dual certificates where they suffice;
+the default for spatial hands), "pycapacity" (pycapacity's own
 iterative convex-hull method, the reference); exact cones always use the Clarabel SOCP
 oracle and stop at the inner/outer volume ratio ``volume_ratio`` (0.99 by default).
 
