@@ -208,6 +208,11 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
               "gradient": None}
     out = []
     contacts = [str(c) for c in batch.hand.contact_models]
+    # every per-row array is a row of one array owned by these results (no per-row copies)
+    F_own, total_own = np.array(F), np.array(total)
+    marg_own = np.array(margins)
+    Q_own = np.array([st.q for st in batch.states])
+    pos_l = [st.position.tolist() for st in batch.states]
     for j in range(N):
         st = batch.states[j]
         status = statuses[j]
@@ -227,15 +232,15 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
                            else None)
         out.append(SolveResult._build(common, {
             "status": status, "feasible": feas,
-            "f_I": F[j].copy() if feas else None,
-            "f_I_total": total[j].copy() if feas else None,
+            "f_I": F_own[j] if feas else None,
+            "f_I_total": total_own[j] if feas else None,
             "f_hat": f_hat_l[j] if feas else None, "f_I_max": f_max_l[j],
             "w_G": wG_l[j] if feas else None, "eta": eta_l[j] if feas else None,
             "w_bar": wbar_l[j] if feas else None,
             "omnidirectional": (eta_l[j] < 1.0) if feas else None,
-            "friction_margin": margins[j].copy() if fin_l[j] else np.full(n, -np.inf),
-            "joint_angles": st.q.copy(), "certificate": cert,
-            "object_position": st.position.tolist(),
+            "friction_margin": marg_own[j] if fin_l[j] else np.full(n, -np.inf),
+            "joint_angles": Q_own[j], "certificate": cert,
+            "object_position": pos_l[j],
             "object_angle": None if spatial else float(st.angle),
             "object_rpy": list(_rpy(st.rotation)) if spatial else None,
             "gravity": grav_l[j], "direction": dirs_l[j], "message": msg,
