@@ -263,3 +263,24 @@ def test_value_gradient_with_respect_to_the_contacts_matches_differences(name):
     c = gradcheck.check_value_gradient(data, 0, r.f_I, obj, dirs)
     assert c["checked"] and c["error"] <= 1e-6, c
     assert np.abs(c["gradient"][-2:]).max() > 1e-3  # the contacts do matter here
+
+
+def test_moved_follows_the_states_contacts_when_given():
+    """moved(..., params): the state's contacts are the given parameters, also for a pure
+    pose step (a zero step returns the state; a pose step keeps the contacts on the
+    object where params put them)."""
+    from planner.model.grasp import contact_parameters0, grasp_state, with_contact_parameters
+
+    hand = load_hand("trifinger", "cube")
+    params = [t + 0.002 for t in contact_parameters0(hand)]
+    moved_hand = with_contact_parameters(hand, params)
+    st = grasp_state(moved_hand, hand.spec.default_object_position)
+    dirs = der.pose_directions(hand)
+    same = der.moved(hand, st, dirs, np.zeros(len(dirs)), params)
+    np.testing.assert_allclose(same.q, st.q, atol=1e-12)
+    np.testing.assert_allclose(same.contacts, st.contacts, atol=1e-15)
+    step = np.zeros(len(dirs))
+    step[0] = 1e-4
+    ahead = der.moved(hand, st, dirs, step, params)
+    np.testing.assert_allclose(ahead.contacts - st.contacts,
+                               np.broadcast_to([1e-4, 0, 0], st.contacts.shape), atol=1e-15)

@@ -322,13 +322,14 @@ def moved(hand: Hand, state: GraspState, directions: Directions, step,
     moves = np.abs(np.einsum("d,dnc->nc", step, directions.dc_local)).max(initial=0) > 0 or \
         np.abs(np.einsum("d,dnc->nc", step, directions.dn_local)).max(initial=0) > 0
     target = hand
-    if moves or (directions.dtheta is not None and np.any(step @ directions.dtheta)):
-        if directions.dtheta is None:
-            raise ValueError("moved: contact motions without contact-parameter rates")
+    if moves and directions.dtheta is None:
+        raise ValueError("moved: contact motions without contact-parameter rates")
+    if moves or params is not None:  # the state's contacts (params), moved by the step
         base = contact_parameters0(hand) if params is None else \
             [np.asarray(t, dtype=float) for t in params]
         flat = np.concatenate([np.ravel(t) for t in base] + [np.zeros(0)])
-        flat = flat + step @ directions.dtheta
+        if directions.dtheta is not None:
+            flat = flat + step @ directions.dtheta
         cuts = np.cumsum([len(np.ravel(t)) for t in base])[:-1]
         target = with_contact_parameters(hand, np.split(flat, cuts))
     p = state.position + step @ directions.dp

@@ -64,6 +64,7 @@ from planner.search.result import SolveResult, _json
 from planner.search.sensitivity import require_point_contacts, value_gradient
 
 KKT_OK = 1e-5  # outer first-order residual (scaled variables) of an "optimal" placement
+FEAS_TOL = 1e-7  # [m or rad] an outer constraint violated by less holds (SQP accuracy)
 
 
 def _left_jacobian(w: np.ndarray) -> np.ndarray:
@@ -519,7 +520,7 @@ class _Problem:
     def violation(self, theta, q, contacts) -> tuple[float, str]:
         """(largest violation, its constraint's name) — (0, "") where all hold."""
         c = self.constraint_values(theta, q, contacts)
-        if not len(c) or c.min() >= -1e-9:
+        if not len(c) or c.min() >= -FEAS_TOL:
             return 0.0, ""
         i = int(np.argmin(c))
         return float(-c[i]), self.constraint_names()[i]

@@ -68,7 +68,7 @@ def _quiet_stdout():
     try:
         sys.stdout.flush()
         saved = os.dup(1)
-    except (OSError, ValueError):  # no real stdout (e.g. captured): nothing to protect
+    except (OSError, ValueError, AttributeError):  # no real stdout: nothing to protect
         yield
         return
     try:

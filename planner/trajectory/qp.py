@@ -146,6 +146,7 @@ def solve(H, g, C, d, x0, W_guess=(), max_iter: int = 200) -> QPResult:
             W = _independent(C, W + [block])
     # the iteration limit (cycling on a degenerate working set, e.g. at the tiny forces of
     # an almost static instant): the point is still certified when its KKT residual is
+    # small enough
     lam = _multipliers(H, g, C, x, W)
     kkt = kkt_residual(H, g, C, d, x, lam)
     return QPResult(x, lam, tuple(sorted(W)), max_iter, kkt, kkt <= 1e-8)

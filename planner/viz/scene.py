@@ -153,8 +153,12 @@ class ObjectView:
 
 
 def prism(outline: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mesh of the prism over a convex counter-clockwise outline (P, 2) [m], z ∈ ±depth/2:
-    (vertices (2P, 3), triangles, edges)."""
+    """Mesh of the prism over a convex outline (P, 2) [m] (either order), z ∈ ±depth/2:
+    (vertices (2P, 3), triangles with outward faces, edges)."""
+    outline = np.asarray(outline, dtype=float)
+    x, y = outline[:, 0], outline[:, 1]
+    if np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) < 0:  # clockwise: faces would point in
+        outline = outline[::-1]
     P = len(outline)
     lo = np.column_stack([outline, np.full(P, -depth / 2)])
     hi = np.column_stack([outline, np.full(P, depth / 2)])
@@ -194,18 +198,23 @@ def object_mesh(obj, planar: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     circle = np.column_stack([np.cos(a := np.linspace(0, 2 * np.pi, CIRCLE_SEGMENTS,
                                                        endpoint=False)), np.sin(a)])
     if planar:
+        # the nearest surface point of the drawn prism: its depth face (as before the
+        # meshes: a planar box's half size is PLANAR_DEPTH/2 × its smaller side)
         if obj.shape == "disk":
             r = float(obj.size[0])
-            return (*prism(r * circle, 2 * PLANAR_DEPTH * r), r)
+            d = 2 * PLANAR_DEPTH * r
+            return (*prism(r * circle, d), min(r, d / 2))
         if obj.shape == "polygon":
             V = np.asarray(obj.vertices, dtype=float)
             ext = V.max(0) - V.min(0)
             shape = shape_of(obj, True)
-            half = float(min(-shape.signed_distance(np.zeros(2)), ext.min() / 2))
-            return (*prism(V, PLANAR_DEPTH * float(ext.min())), half)
+            d = PLANAR_DEPTH * float(ext.min())
+            half = float(min(-shape.signed_distance(np.zeros(2)), d / 2))
+            return (*prism(V, d), half)
         w, h = (float(x) for x in obj.size)
         rect = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) / 2
-        return (*prism(rect, PLANAR_DEPTH * min(w, h)), min(w, h) / 2)
+        d = PLANAR_DEPTH * min(w, h)
+        return (*prism(rect, d), min(w, h, d) / 2)
     if obj.shape == "cylinder":
         r, h = float(obj.size[0]), float(obj.size[1])
         return (*prism(r * circle, h), min(r, h / 2))

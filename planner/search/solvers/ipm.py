@@ -37,7 +37,7 @@ TOL = 1e-10
 # A problem whose step is rejected MAX_BACKTRACK times stops unconverged: the search then
 # relies on its other starts and, where no certified point confirms the optimum, IPOPT.
 # Such stragglers keep whole batches looping (every backtrack is a kernel call).  Planar
-# problems (exact faces): 12 halvings (α = 2⁻¹² of the boundary step) — planar-3f under
+# problems (exact faces): 12 trials (the last at α = 2⁻¹¹ of the boundary step) — planar-3f under
 # gravity 2.3× faster than with 30, every value within 4·10⁻¹⁰ (relative) of before.
 # Spatial problems keep 30: there a stopped start can leave only IPOPT, which often ends
 # in a fallback point on Allegro (its golden table needs the 30).
