@@ -20,14 +20,13 @@ Reference: J. Nocedal, S. J. Wright, *Numerical Optimization*, 2nd ed., §18.1�
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from planner.stdio import quiet_stdout
 
 
 @dataclass
@@ -61,25 +60,6 @@ class SQPResult:
     multipliers: np.ndarray | None = None
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """OSQP's C code prints its setup errors to file descriptor 1 even with verbose off;
-    they would corrupt a --json output.  Redirect the descriptor while a QP is solved."""
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError, AttributeError):  # no real stdout: nothing to protect
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def _qp(B, g, c, Jc, lo, hi):
     """The SQP subproblem (module docstring): (d, μ, ν) or None."""
     from qpsolvers import Problem, solve_problem
@@ -90,7 +70,7 @@ def _qp(B, g, c, Jc, lo, hi):
     if np.linalg.eigvalsh(0.5 * (B + B.T))[0] <= 0:  # the model must be convex
         return None
     prob = Problem(B, g, -Jc if len(c) else None, c if len(c) else None, lb=lo, ub=hi)
-    with warnings.catch_warnings(), _quiet_stdout():
+    with warnings.catch_warnings(), quiet_stdout():
         warnings.simplefilter("ignore")
         try:
             sol = solve_problem(prob, solver="osqp", eps_abs=1e-12, eps_rel=1e-12,

@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 
 from planner.search.solvers import LocalSolution
+from planner.stdio import quiet_stdout
 
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
@@ -22,8 +23,11 @@ IPOPT_OPTIONS = {
     "ipopt.mu_strategy": "adaptive",
 }
 SQP_OPTIONS = {
-    "qpsol": "qrqp",
-    "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+    # qpOASES (active set, warm within a solve): the same points as qrqp to 1e-12 on the
+    # planar NLPs, and no runaway subproblems — qrqp spent 2–5 ms on some 6–8-iteration
+    # solves of the log-η stage, 5.7× the total of qpOASES on planar-3f under gravity
+    "qpsol": "qpoases",
+    "qpsol_options": {"printLevel": "none", "error_on_fail": False},
     "print_header": False,
     "print_iteration": False,
     "print_status": False,
@@ -43,8 +47,10 @@ SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "SUCCESS")
 @cache
 def _nlpsol(problem, plugin: str) -> ca.Function:
     opts = IPOPT_OPTIONS if plugin == "ipopt" else SQP_OPTIONS
-    return ca.nlpsol(f"{problem.name}_{plugin}", plugin,
-                     {"x": problem.x, "p": problem.p, "f": problem.J, "g": problem.g}, opts)
+    with quiet_stdout():  # qpOASES prints its licence banner when a solver is created
+        return ca.nlpsol(f"{problem.name}_{plugin}", plugin,
+                         {"x": problem.x, "p": problem.p, "f": problem.J, "g": problem.g},
+                         opts)
 
 
 def solver_for(plugin: str):
