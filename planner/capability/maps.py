@@ -224,7 +224,7 @@ def capability_section(out_dir, quick: bool = False, maps: dict | None = None,
                        "reachable": int(o["cmaps"].reachable.sum())} for o in results],
             "paper_position": {g: r.to_dict() for g, r in at_paper.items()},
             "figures": figures, "time_s": time.perf_counter() - t0}
-    from planner.capability.result import json_safe
+    from planner.stdio import json_safe
 
     (out / "capability.json").write_text(json.dumps(json_safe(data), indent=1))
     np.savez_compressed(out / "capability_maps.npz", **{

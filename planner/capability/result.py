@@ -15,27 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.stdio import json_safe
+
 STATUSES = ("feasible", "degenerate", "infeasible")
-
-
-def json_safe(x):
-    """numbers or null (never NaN/∞), arrays → lists, recursively."""
-    import math
-
-    if isinstance(x, np.ndarray):
-        return [json_safe(v) for v in x.tolist()]
-    if isinstance(x, (list, tuple)):
-        return [json_safe(v) for v in x]
-    if isinstance(x, dict):
-        return {k: json_safe(v) for k, v in x.items()}
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    return x
 
 
 @dataclass(frozen=True)

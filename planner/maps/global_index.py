@@ -27,7 +27,7 @@ from planner.errors import InvalidInputError
 from planner.maps.poses import solve_poses
 from planner.model.hand import Hand
 from planner.options import SearchOptions
-from planner.search.result import _json
+from planner.stdio import json_safe
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class GlobalIndex:
     time_s: float
 
     def to_dict(self) -> dict:
-        return _json({"objective": self.objective, "mean": self.mean, "worst": self.worst,
+        return json_safe({"objective": self.objective, "mean": self.mean, "worst": self.worst,
                       "mean_reachable": self.mean_reachable, "reachable": self.reachable,
                       "feasible": self.feasible, "omnidirectional": self.omnidirectional,
                       "integral": self.integral, "poses": int(len(self.values)),

@@ -60,8 +60,9 @@ from planner.options import SearchOptions, parse_number
 from planner.place.sqp import Evaluation, first_order_residual, sqp
 from planner.search.full import full_results
 from planner.search.problem import ProblemData
-from planner.search.result import SolveResult, _json
+from planner.search.result import SolveResult
 from planner.search.sensitivity import require_point_contacts, value_gradient
+from planner.stdio import json_safe
 
 KKT_OK = 1e-5  # outer first-order residual (scaled variables) of an "optimal" placement
 FEAS_TOL = 1e-7  # [m or rad] an outer constraint violated by less holds (SQP accuracy)
@@ -345,7 +346,7 @@ class Placement:
 
     def to_dict(self) -> dict:
         r = self.result
-        return _json({
+        return json_safe({
             "status": self.status, "objective": self.objective, "hand": self.hand,
             "variables": dict(zip(self.names, self.units, strict=True)),
             "theta": None if self.theta is None else dict(zip(self.names, self.theta,

@@ -112,13 +112,23 @@ def _analysed(hand: Hand, state: GraspState, a_g) -> tuple[GraspMatrices, object
     return gm, evaluate(gm)
 
 
+def _perturbed(data: ProblemData, j: int, dirs, step):
+    """Configuration j of ``data`` moved by ``step`` along ``dirs`` and analysed (its own
+    gravity): (state, matrices, reduction, problem data with ``data``'s options)."""
+    from planner.analysis import GraspBatch
+
+    hand = data.batch.hand
+    st = der.moved(hand, data.batch.states[j], dirs, step)
+    g2, r2 = _analysed(hand, st, data.batch.matrices.a_g[j])
+    return st, g2, r2, ProblemData(GraspBatch(hand, (st,), g2.as_batch(), r2.as_batch()),
+                                   data.options)
+
+
 def tangent_errors(data: ProblemData, j: int, h: float,
                    directions: der.Directions | None = None) -> dict[str, float]:
     """The grasp tangents of configuration j of ``data`` — joint angles, contacts,
     normals, every matrix, the reduction outputs and the NLP parameter entries — vs central
     differences along every direction (default: the pose's)."""
-    from planner.analysis import GraspBatch
-
     batch = data.batch
     hand, state, gm = batch.hand, batch.states[j], batch.matrices.at(j)
     dirs = der.pose_directions(hand) if directions is None else directions
@@ -132,10 +142,7 @@ def tangent_errors(data: ProblemData, j: int, h: float,
         for s, _w in STENCIL:
             step = np.zeros(len(dirs))
             step[d] = s * h
-            st = der.moved(hand, state, dirs, step)
-            g2, r2 = _analysed(hand, st, gm.a_g)
-            b2 = GraspBatch(hand, (st,), g2.as_batch(), r2.as_batch())
-            d2 = ProblemData(b2, data.options)
+            st, g2, r2, d2 = _perturbed(data, j, dirs, step)
             if gm.normals.shape[-1] == 3 and not np.array_equal(
                     tangent_axes(st.normals), tangent_axes(gm.normals)):
                 gauge = True  # the tangent frame's axis choice switches in the stencil
@@ -202,10 +209,6 @@ def check_value_gradient(data: ProblemData, j: int, f_I: np.ndarray, objective: 
 
 
 def _value_differences(data, j, f_I, objective, prob, base, dirs, h):
-    from planner.analysis import GraspBatch
-
-    batch = data.batch
-    hand, state, gm = batch.hand, batch.states[j], batch.matrices.at(j)
     fd = np.zeros(len(dirs))
     m = data.structure.m
     phi0 = data.take([j]).with_angles(np.asarray(f_I, dtype=float)[None]).values.get("phi0")
@@ -214,10 +217,7 @@ def _value_differences(data, j, f_I, objective, prob, base, dirs, h):
         for s, _w in STENCIL:
             step = np.zeros(len(dirs))
             step[d] = s * h
-            st = der.moved(hand, state, dirs, step)
-            g2, r2 = _analysed(hand, st, gm.a_g)
-            d2 = ProblemData(GraspBatch(hand, (st,), g2.as_batch(), r2.as_batch()),
-                             data.options)
+            d2 = _perturbed(data, j, dirs, step)[3]
             if data.structure.spatial:  # track the base optimum's tangency points
                 d2.values["phi0"] = phi0
                 d2.P = d2.table.pack(d2.values)

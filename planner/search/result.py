@@ -21,13 +21,13 @@ solver point confirmed it; the best verified candidate), "omnidirectional-unreac
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from planner.model.rotations import matrix_rpy
 from planner.search.problem import EPS_NORM, ProblemData
+from planner.stdio import json_safe
 
 VERIFY_TOL = 1e-9  # [N] violation of the independent check tolerated in a verified point
 FEASIBLE_STATUSES = ("feasible", "evaluated", "optimal", "fallback",
@@ -50,23 +50,6 @@ class Certificate:
     verified: bool
     max_violation: float
     kkt_residual: float | None = None
-
-
-def _json(x):
-    if isinstance(x, np.ndarray):
-        return [_json(v) for v in x.tolist()]
-    if isinstance(x, (list, tuple)):
-        return [_json(v) for v in x]
-    if isinstance(x, dict):
-        return {k: _json(v) for k, v in x.items()}
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    return x
 
 
 @dataclass(frozen=True)
@@ -157,7 +140,7 @@ class SolveResult:
             d.pop("object_rpy")
         if self.gradient is not None:
             d["gradient"] = self.gradient.to_dict()
-        return _json(d)
+        return json_safe(d)
 
 
 def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method: str, *,
