@@ -390,6 +390,10 @@ def _cmd_solve(args) -> int:
         raise InvalidInputError("--gradient needs --method full (the gradient is that of the "
                                 "full search's optimum); add --method full")
     ga = _analysis(args)
+    if args.gradient and args.contact is not None and args.contact.soft:
+        raise InvalidInputError(f"--contact {args.contact}: --gradient needs point contacts "
+                                "(the pose gradients are built for them); use --contact "
+                                "point or drop --gradient")
     if args.gradient:
         from planner.search.sensitivity import require_point_contacts
 
@@ -626,6 +630,10 @@ def _cmd_place(args) -> int:
     from planner.place import Region, place
     from planner.place.report import write
 
+    if args.contact is not None and args.contact.soft:
+        raise InvalidInputError(f"--contact {args.contact}: placement needs point contacts "
+                                "(its pose gradients are built for them); use --contact "
+                                "point")
     hand = load_hand(args.hand, args.object, args.contact)
     planar = hand.spec.planar
     if planar and (args.z is not None or args.rotation is not None):

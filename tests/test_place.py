@@ -271,3 +271,16 @@ def test_moved_contacts_must_stay_on_the_face():
         with_contact_parameters(hand, 0.0)
     with pytest.raises(InvalidInputError, match="contact_range must be"):
         Region.build(hand, contacts=True, contact_range=(0.01,))
+
+
+def test_place_refuses_a_soft_contact_override_naming_it(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "planner.cli", "place", "--hand", "trifinger",
+                          "--contact", "soft-linear:0.01"], capture_output=True, text=True)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert "--contact soft-linear:0.01: placement needs point contacts" in out.stderr
+    traj = subprocess.run([sys.executable, "-m", "planner.cli", "trajectory", "--hand",
+                           "trifinger", "--contact", "soft-linear:0.01", "--waypoints",
+                           "models/trajectories/trifinger_wiggle.csv", "--out",
+                           str(tmp_path / "t")], capture_output=True, text=True)
+    assert traj.returncode == 2 and "trajectories take point contacts" in traj.stderr
+    assert not (tmp_path / "t").exists()  # refused before any output

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.errors import InvalidInputError
 from planner.maps.progress import progress
 from planner.model.files import writable_folder
 from planner.model.hand import Hand
@@ -101,6 +102,10 @@ def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
                    global_index: bool = True, cell: float = 0.005, figures: bool = True,
                    quiet: bool = False) -> dict:
     """The whole ``dmgrasp trajectory`` pipeline; returns the summary dictionary."""
+    if hand.soft:  # before any output or progress bar (plan() says the same)
+        raise InvalidInputError("trajectories take point contacts; this hand has soft-finger "
+                                "contacts (add --contact point; API: load_hand(..., "
+                                "contact=\"point\"))")
     out = writable_folder(out)
     wp = waypoints if not isinstance(waypoints, (str, Path)) else read_waypoints(hand, waypoints)
     with progress(n_instants, "trajectory", quiet=quiet, unit="instant") as bar:
