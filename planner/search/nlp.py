@@ -190,6 +190,17 @@ def tangency_margin(v: dict, i: int, f, s, phi):
     return (ca.dot(a, c) - s * ca.sqrt(ca.fmax(quad, 1e-300))) / ca.sqrt(1 + v["mu"][i] ** 2)
 
 
+def centre_margin(v: dict, i: int, f):
+    """Signed distance of the ellipsoid centre c_i(f) to the circular cone of contact i,
+    (μ c_n − ‖c_t‖)/√(1+μ²), smoothed by 10⁻⁶ σ_i at c_t = 0 (conservative by at most
+    that) — the rows of the centre problem."""
+    c = v["c0"][i, :].T + v["Cf"][i] @ f
+    nrm = v["nrm"][i, :].T
+    cn = ca.dot(nrm, c)
+    ct = c - cn * nrm
+    return (v["mu"][i] * cn - ca.sqrt(ca.dot(ct, ct) + 1e-12)) / ca.sqrt(1 + v["mu"][i] ** 2)
+
+
 def tangent_angle(v: dict, i: int, branch: int, f, s):
     """φ_ia(f): the local minimizer of h_i(·; f) tracked from the start angle phi0[i, a] by
     :data:`N_NEWTON` unrolled Newton steps on ∂h/∂φ = 0 (each step clipped to ±0.5 rad,
@@ -277,12 +288,7 @@ def _soft_rows(st: Structure, v: dict, f, s, lam, centre: bool, form: str = "lif
                 r = ch[0] - ca.sqrt(ch[1] ** 2 + ch[2] ** 2 + ch[3] ** 2 + 1e-12)
                 rows.append(r * v["mu"][i] / ca.sqrt(1 + v["mu"][i] ** 2))
             else:
-                c = v["c0"][i, :].T + v["Cf"][i] @ f
-                nrm = v["nrm"][i, :].T
-                cn = ca.dot(nrm, c)
-                ct = c - cn * nrm
-                rows.append((v["mu"][i] * cn - ca.sqrt(ca.dot(ct, ct) + 1e-12))
-                            / ca.sqrt(1 + v["mu"][i] ** 2))
+                rows.append(centre_margin(v, i, f))
         elif code == 2 and form == "tangency":
             for a in range(N_BRANCHES):
                 ab = ca.SX.sym(f"ab{i}_{a}", 2)
@@ -333,16 +339,7 @@ def _expressions(st: Structure, objective: str, phase1: bool, form: str = "lifte
         if not st.spatial:
             rows = v["alpha"] + v["beta"] @ f
         else:
-            marg = []
-            for i in range(n):
-                c = v["c0"][i, :].T + v["Cf"][i] @ f
-                nrm = v["nrm"][i, :].T
-                cn = ca.dot(nrm, c)
-                ct = c - cn * nrm
-                # smoothed by 10⁻⁶ σ_i at c_t = 0 (conservative by at most that)
-                marg.append((v["mu"][i] * cn - ca.sqrt(ca.dot(ct, ct) + 1e-12))
-                            / ca.sqrt(1 + v["mu"][i] ** 2))
-            rows = ca.vertcat(*marg)
+            rows = ca.vertcat(*(centre_margin(v, i, f) for i in range(n)))
     elif not st.spatial:
         rows = v["alpha"] + v["beta"] @ f - v["kappa"] * s
     else:
