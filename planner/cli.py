@@ -144,9 +144,9 @@ def _common(s: argparse.ArgumentParser) -> None:
     s.add_argument("--objective", choices=choices(Objective), default="wbar",
                    help="full search: maximize w̄_G (default) or the unpenalized w_G")
     s.add_argument("--solver", choices=choices(SolverName), default="auto",
-                   help="full search: auto (batched interior point for many local solves, "
-                        "sqpmethod for few; default), ipm, ipopt (the reference) or "
-                        "sqpmethod; every point is certified, IPOPT re-solves the rest")
+                   help="full search: auto (the interior point; sqpmethod for few planar "
+                        "solves without a C compiler; default), ipm, ipopt (the reference) "
+                        "or sqpmethod; every point is certified, IPOPT re-solves the rest")
     s.add_argument("--friction-safety", type=_fraction, default=0.0, metavar="FRAC",
                    help="shrink μ by this fraction in the friction test (e.g. 0.1)")
     s.add_argument("--min-margin", type=_nonneg, default=0.0, metavar="N",

@@ -106,6 +106,19 @@ def _build(code: str, name: str) -> Path | None:
     return so
 
 
+def c_library(functions, extra: str, name: str) -> ctypes.CDLL | None:
+    """CasADi's generated C code of ``functions`` followed by the C code ``extra``, compiled
+    once per machine into a cached shared library and loaded; None without a compiler or
+    when compiling fails (callers then use CasADi's virtual machine or numpy)."""
+    if compiler() is None:
+        return None
+    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_int": "long long"})
+    for f in functions:
+        cg.add(f)
+    so = _build(cg.dump() + extra, name)
+    return None if so is None else ctypes.CDLL(str(so))
+
+
 class BatchFunction:
     """A CasADi function evaluated over a batch of configurations (see module docstring).
 
@@ -120,10 +133,16 @@ class BatchFunction:
     """
 
     def __init__(self, f: ca.Function, vectors=(), scalars=()):
-        if any(not f.sparsity_out(i).is_dense() for i in range(f.n_out())):
+        if f.is_a("SXFunction") or any(not f.sparsity_out(i).is_dense()
+                                       for i in range(f.n_out())):
+            # dense outputs; SX graphs with their common subexpressions merged (ca.cse:
+            # the same operations on the same operands, once — identical numbers, ~20 %
+            # fewer instructions on the spatial NLPs)
             sym = f.sx_in()
-            f = ca.Function(f.name(), sym, [ca.densify(o) for o in f.call(sym)], f.name_in(),
-                            f.name_out())
+            outs = [ca.densify(o) for o in f.call(sym)]
+            if f.is_a("SXFunction"):
+                outs = ca.cse(outs)
+            f = ca.Function(f.name(), sym, outs, f.name_in(), f.name_out())
         self.f = f
         self.name = f.name()
         self.n_in, self.n_out = f.n_in(), f.n_out()
@@ -144,16 +163,10 @@ class BatchFunction:
         return "compiled" if self._lib is not None else "casadi"
 
     def _load(self) -> None:
-        if compiler() is None:
+        lib = c_library([self.f], _DRIVER.format(name=self.name, n_in=self.n_in,
+                                                 n_out=self.n_out), self.name)
+        if lib is None:
             return
-        cg = ca.CodeGenerator(f"{self.name}.c", {"with_header": False,
-                                                 "casadi_int": "long long"})
-        cg.add(self.f)
-        code = cg.dump() + _DRIVER.format(name=self.name, n_in=self.n_in, n_out=self.n_out)
-        so = _build(code, self.name)
-        if so is None:
-            return
-        lib = ctypes.CDLL(str(so))
         fn = getattr(lib, self.name + "_batch")
         fn.restype = ctypes.c_int
         fn.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,

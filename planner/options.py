@@ -200,9 +200,10 @@ class SearchOptions:
     objective: "wbar" (maximize w̄_G) or "wG" (the unpenalized w_G).
     friction_safety: μ is shrunk to μ (1 − safety) in every friction test [-], [0, 1).
     min_margin: minimum signed friction margin δ of every contact [N], ≥ 0.
-    solver: "auto" (the default: the batched interior point over compiled kernels for
-        batches of at least 16 local solves, CasADi's sqpmethod for smaller ones), "ipm",
-        "ipopt" (the reference) or "sqpmethod"; every solver point is certified.
+    solver: "auto" (the default: the interior-point method, its loop in C; without a C
+        compiler its numpy loop for batches of at least 16 local solves and CasADi's
+        sqpmethod for smaller planar ones), "ipm", "ipopt" (the reference) or
+        "sqpmethod"; every solver point is certified.
     n_starts: local solves per configuration from the best feasible starts.
     n_random_directions: pseudo-random lines through the internal-force space for starts.
     """

@@ -4,6 +4,7 @@ certificate that every solver point must pass."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from planner import GraspAnalysis, basis_search, load_hand
 from planner.options import SearchOptions
@@ -11,6 +12,7 @@ from planner.search import solvers
 from planner.search.nlp import kkt_residual, nlp
 from planner.search.problem import ProblemData
 from planner.search.solvers.ipm import slack
+from planner.search.solvers.ipm import solve as ipm_solve
 
 from .helpers import random_positions
 
@@ -72,3 +74,143 @@ def test_certificate_rejects_a_non_stationary_point():
     wrong_sign = -np.abs(sol.lam_g) - 1.0  # every multiplier claims an active lower bound
     assert not np.isfinite(kkt_residual(prob, sol.x, wrong_sign, sol.lam_x, data.P, lbx,
                                         ubx)[0])
+
+
+# ---------------------------------------------------------------- the C loop (ipm.c)
+def _spatial_data(name: str, n: int, gravity: str = "down", seed: int = 3):
+    from planner.analysis import analyze
+
+    hand = load_hand(name)
+    rng = np.random.default_rng(seed)
+    centre = np.asarray(hand.spec.default_object_position)
+    pos = centre + rng.uniform(-0.01, 0.01, size=(n, 3))
+    rpy = list(rng.uniform(-0.1, 0.1, size=(n, 3)))
+    an = analyze(hand, pos, rpy, gravity)
+    return ProblemData(an.batch, SearchOptions())
+
+
+def _compiled_or_skip(prob):
+    from planner.kernels import compiler
+    from planner.search.solvers.ipm import _compiled_loop
+
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    # with a compiler the C loop must build: a silent fallback would hide a broken ipm.c
+    assert _compiled_loop(prob) is not None
+
+
+def _starts(prob, data, rng, per: int):
+    rows, X = [], []
+    for j in range(len(data)):
+        x = _interior_starts(prob, data.take([j]), rng, count=per)
+        rows += [j] * len(x)
+        X += list(x)
+    return np.array(rows, dtype=int), np.array(X)
+
+
+@pytest.mark.parametrize("name", ["paper-2f", "planar-3f", "trifinger"])
+def test_c_loop_takes_the_numpy_loops_iterations(name):
+    """The C loop is the numpy loop's algorithm: the same convergence flags, the same
+    iteration counts and the same points (to rounding) from the same starts."""
+    rng = np.random.default_rng(5)
+    if name == "trifinger":
+        batches = [_spatial_data(name, 6)]
+    else:
+        batches = [ProblemData(ga.batch, SearchOptions()) for gravity in ("none", "up")
+                   for ga in random_positions(load_hand(name), 3, seed=4, gravity=gravity)]
+    total = same_its = 0
+    for data, objective in [(d, o) for d in batches for o in ("wbar", "eta", "wG")]:
+        prob = nlp(data.structure, objective)
+        _compiled_or_skip(prob)
+        rows, X0 = _starts(prob, data, rng, 3)
+        if not len(rows):
+            continue
+        sub = data.take(rows)
+        lbx, ubx = prob.bounds_x(sub)
+        a = ipm_solve(prob, X0, sub.P, lbx, ubx, loop="numpy")
+        b = ipm_solve(prob, X0, sub.P, lbx, ubx, loop="c")
+        assert np.array_equal(a.converged, b.converged)
+        total += len(rows)
+        same_its += int(np.sum(a.iterations == b.iterations))
+        both = a.converged & b.converged
+        Ja, Jb = prob.fg(a.x, sub.P)[0], prob.fg(b.x, sub.P)[0]
+        assert np.all(np.abs(Ja - Jb)[both] <= 1e-10 * np.maximum(1.0, np.abs(Ja[both])))
+        ka = kkt_residual(prob, b.x, b.lam_g, b.lam_x, sub.P, lbx, ubx)
+        assert np.all(ka[b.converged] <= 1e-6)
+    assert total >= 10
+    assert same_its >= 0.95 * total
+
+
+def test_c_loop_leaves_outside_starts_unchanged():
+    ga = GraspAnalysis.at(load_hand("planar-3f"), (0.0, 0.08), gravity="down")
+    data = ProblemData(ga.batch, SearchOptions())
+    prob = nlp(data.structure, "wG")
+    _compiled_or_skip(prob)
+    lbx, ubx = prob.bounds_x(data)
+    X0 = np.full((1, prob.nx), 50.0)  # far outside the norm ellipsoid (45)
+    sol = ipm_solve(prob, X0, data.P, lbx, ubx, loop="c")
+    assert not sol.converged[0] and sol.iterations[0] == 0
+    assert np.array_equal(sol.x, X0)
+
+
+@pytest.mark.parametrize("name", ["trifinger", "allegro"])
+def test_c_cone_test_equals_the_exact_test(name):
+    """cone.c's exact margins (the C loop's tangency hooks) against friction.py's exact
+    test: to 1e-12 N (σ units) inside the norm ellipsoid, to 1e-7 at its shell where the
+    ellipsoids vanish (the stationarity polynomial degenerates)."""
+    from planner.dynamics import friction
+    from planner.search.full import _tangency_hooks
+    from planner.search.solvers.ipm import cone_margins
+
+    data = _spatial_data(name, 40)
+    prob = nlp(data.structure, "wbar")
+    _compiled_or_skip(prob)
+    _, _, (layout, _) = _tangency_hooks(data.structure)
+    v = data.table.unpack(data.P)
+    rng = np.random.default_rng(8)
+    k = data.structure.k
+    dirs = rng.normal(size=(len(data), k))
+    unit = dirs / np.sqrt(np.einsum("ni,nij,nj->n", dirs, v["R"], dirs))[:, None]
+    for radius, tol in ((0.3, 1e-12), (0.9, 1e-12), (0.999999, 1e-11), (1.0, 1e-7)):
+        X = unit * radius
+        s2 = np.clip(1 - np.einsum("ni,nij,nj->n", X, v["R"], X), 0, None)
+        c = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], X)
+        G = s2[:, None, None, None] * v["G0"]
+        ref = friction.spatial_margins(c, G, v["nrm"], v["mu"])
+        got = cone_margins(prob, X, data.P, layout)
+        assert np.max(np.abs(got - ref)) <= tol * max(1.0, np.abs(ref).max())
+
+
+def test_c_hooks_keep_every_iterate_exactly_feasible():
+    """The hooked C loop (every trial point passes cone.c's exact test, the tracked points
+    follow the lowest minima): its points pass friction.py's exact test, and where both
+    loops converge they reach the same objective."""
+    from planner.search.full import _tangency_hooks
+
+    data = _spatial_data("trifinger", 8, gravity="up", seed=11)
+    prob = nlp(data.structure, "eta")  # η ≥ 1 here: the stage before w̄_G
+    _compiled_or_skip(prob)
+    accept, refresh, cone = _tangency_hooks(data.structure)
+    from planner.search.basis import basis_points
+    from planner.search.full import _line_starts
+
+    d0 = basis_points(data)[2]  # the search's own starts: feasible intervals on lines
+    F, m = _line_starts(data, d0, 4)
+    rows, slot = np.nonzero(m > 1e-6)
+    rows, slot = rows[::3], slot[::3]
+    X0 = F[rows, slot]
+    sub = data.take(rows).with_angles(X0)
+    lbx, ubx = prob.bounds_x(sub)
+    keep = accept(X0, sub.P) & (slack(prob, X0, sub.P, lbx, ubx) > 0)
+    X0, sub, lbx, ubx = X0[keep], sub.take(np.flatnonzero(keep)), lbx[keep], ubx[keep]
+    assert len(X0) >= 4
+    a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, loop="numpy")
+    b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, cone=cone,
+                  loop="c")
+    assert b.p is not None
+    margins = sub.exact_margins(b.x[:, None, :data.structure.k])[:, 0].min(axis=-1)
+    assert np.all(margins >= 0)
+    both = a.converged & b.converged
+    assert both.sum() >= 0.5 * len(X0)
+    Ja, Jb = prob.fg(a.x, a.p)[0], prob.fg(b.x, b.p)[0]
+    assert np.all(np.abs(Ja - Jb)[both] <= 1e-7 * np.maximum(1.0, np.abs(Ja[both])))

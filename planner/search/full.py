@@ -43,6 +43,7 @@ from functools import cache
 import numpy as np
 
 from planner.dynamics import friction
+from planner.kernels import compiler
 from planner.options import SearchOptions, parse_vector
 from planner.search import solvers
 from planner.search.basis import basis_points
@@ -89,7 +90,9 @@ def _line_starts(data: ProblemData, d0: np.ndarray, n_random: int
                  ) -> tuple[np.ndarray, np.ndarray]:
     """Midpoints and left ends of the feasible intervals on lines through 0 (N, C, k),
     NaN where a slot holds no point, and their smallest face margins (N, C) [N].  They are
-    feasible by construction (exact planar faces; inner cones for spatial hands)."""
+    feasible by construction (exact planar faces; inner cones for spatial hands).  Per
+    configuration the points come in the order line by line, midpoints before left ends,
+    packed to the front (C: the most any configuration has)."""
     N, k = len(data), data.structure.k
     dirs = np.concatenate([d0[:, None, :], np.broadcast_to(_directions(k, n_random),
                                                            (N, k + (n_random if k > 1 else 0), k))],
@@ -106,9 +109,26 @@ def _line_starts(data: ProblemData, d0: np.ndarray, n_random: int
         left, right, valid = ln.intervals(-t_max, t_max, bisect_steps=START_BISECT)
         mid = 0.5 * (left + right)
         t = np.concatenate([np.where(valid, mid, np.nan), np.where(valid, left, np.nan)], 2)
-        m = np.where(np.isfinite(t), ln.margin(np.nan_to_num(t)), -np.inf)
-        out.append(ln.points(t).reshape(sl.stop - sl.start, -1, k))
-        marg.append(m.reshape(sl.stop - sl.start, -1))
+        n_sl = sl.stop - sl.start
+        t = t.reshape(n_sl, -1)
+        has = np.isfinite(t)
+        n_i, slot = np.nonzero(has)  # row-major: the order of the slots is kept
+        line = slot // (t.shape[1] // L)
+        tt = t[n_i, slot]
+        m = ln.margin_at(n_i, line, tt)
+        pts = v[n_i, line] * tt[:, None]  # the lines pass through 0
+        col = np.cumsum(has, axis=1)[n_i, slot] - 1
+        width = max(1, int(has.sum(axis=1).max(initial=0)))
+        P = np.full((n_sl, width, k), np.nan)
+        M = np.full((n_sl, width), -np.inf)
+        P[n_i, col], M[n_i, col] = pts, m
+        out.append(P)
+        marg.append(M)
+    width = max(o.shape[1] for o in out)
+    out = [np.pad(o, ((0, 0), (0, width - o.shape[1]), (0, 0)), constant_values=np.nan)
+           for o in out]
+    marg = [np.pad(m, ((0, 0), (0, width - m.shape[1])), constant_values=-np.inf)
+            for m in marg]
     return np.concatenate(out, axis=0), np.concatenate(marg, axis=0)
 
 
@@ -205,13 +225,16 @@ def _phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int,
 
 
 def resolve_solver(solver: str, n_problems: int, spatial: bool) -> str:
-    """The backend of "auto": the batched interior point for spatial hands (the feasible
-    method is the robust one on their tracked-tangency constraints) and for AUTO_BATCH
-    planar local solves or more; CasADi's sqpmethod (a C++ loop, cheaper per solve for a
-    handful) for fewer planar ones."""
+    """The backend of "auto": the interior-point method for spatial hands (the feasible
+    method is the robust one on their tracked-tangency constraints), for every planar
+    problem where its C loop is compiled (:mod:`planner.search.solvers.ipm`) and else for
+    AUTO_BATCH planar local solves or more; CasADi's sqpmethod (a C++ loop, cheaper per
+    solve than the numpy loop for a handful) for fewer planar ones without a compiler."""
     if solver != "auto":
         return solver
-    return "ipm" if spatial or n_problems >= AUTO_BATCH else "sqpmethod"
+    if spatial or n_problems >= AUTO_BATCH or compiler() is not None:
+        return "ipm"
+    return "sqpmethod"
 
 
 def _centre_point(data: ProblemData, solver: str, d0: np.ndarray) -> np.ndarray:
@@ -239,7 +262,8 @@ def _tangency_hooks(st):
     solve`): ``accept`` — every trial point passes the exact cone test (all local minima of
     the margin function, not only the tracked ones) with the rows' guard; ``refresh`` —
     after every step the tracked tangency points move to the lowest local minima at the new
-    point.  Both read the problem data from the parameter rows (σ-scaled units)."""
+    point.  Both read the problem data from the parameter rows (σ-scaled units).  Third:
+    (layout, guard), the same hooks for the C loop (``solvers/cone.c``)."""
     table = param_table(st)
     k = st.k
 
@@ -259,7 +283,10 @@ def _tangency_hooks(st):
         v["phi0"] = friction.tangent_angles(c, G, v["nrm"], v["mu"], N_BRANCHES)
         return table.pack(v)
 
-    return accept, refresh
+    off = table.offsets
+    layout = np.array([st.n, k, N_BRANCHES] + [off[name][0] for name in
+                                               ("R", "c0", "Cf", "G0", "nrm", "mu", "phi0")])
+    return accept, refresh, (layout, GUARD)
 
 
 def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
@@ -291,8 +318,9 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
         if hooks:
             from planner.search.solvers.ipm import solve as ipm_solve
 
-            accept, refresh = _tangency_hooks(data.structure)
-            sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh)
+            accept, refresh, cone = _tangency_hooks(data.structure)
+            sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh,
+                            cone=cone)
         else:
             sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
         F[todo] = sol.x[:, :k]
@@ -619,8 +647,8 @@ def full_search(ga, objective: str = "wbar", friction_safety: float = 0.0,
     objective: "wbar" (default) or "wG" (the paper's unpenalized volume).
     friction_safety: shrink μ by this fraction (0.1 → 10 %) in the constraints.
     min_margin: minimum signed friction margin δ [N] of every contact.
-    solver: "auto" (default: batched interior point for many local solves, sqpmethod for
-        few planar ones), "ipm", "ipopt" (reference) or "sqpmethod";
+    solver: "auto" (default: the interior point; sqpmethod for few planar solves without a
+        C compiler), "ipm", "ipopt" (reference) or "sqpmethod";
         whatever solves, IPOPT re-solves a configuration no certified point confirms.
     n_starts: local solves from this many of the best feasible starts.
     warm_start: a torque-realized f_I (e.g. a neighbour's solution) tried as a start.

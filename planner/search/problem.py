@@ -50,6 +50,7 @@ The effective friction coefficient μ_eff = μ (1 − safety) is applied here, o
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache, cached_property
 
@@ -173,6 +174,14 @@ class ParamTable:
                 b, r, c = shape
                 out[name] = [ca.reshape(block[j * r * c:(j + 1) * r * c], r, c) for j in range(b)]
         return out
+
+
+def quadratic_form(F: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """fᵀ M_n f for every f of F (N, ..., k) with its configuration's M (N, k, k) →
+    (N, ...) (batched matrix products: several times faster than one einsum)."""
+    N, k = F.shape[0], F.shape[-1]
+    G = F.reshape(N, int(np.prod(F.shape[1:-1])), k)  # explicit: N may be 0
+    return np.einsum("nti,nti->nt", G @ M, G).reshape(F.shape[:-1])
 
 
 @cache
@@ -324,6 +333,26 @@ def tangent_axes(normals: np.ndarray) -> np.ndarray:
     return np.eye(3)[np.argmin(np.abs(np.asarray(normals, dtype=float)), axis=-1)]
 
 
+class _TakenRows(Mapping):
+    """The rows ``idx`` of every array of a name → array mapping, each taken when it is
+    first read (a search reads few of them on most of its sub-batches)."""
+
+    def __init__(self, source: Mapping, idx: np.ndarray):
+        self._source, self._idx, self._got = source, idx, {}
+
+    def __getitem__(self, key):
+        got = self._got.get(key)
+        if got is None:
+            got = self._got[key] = self._source[key][self._idx]
+        return got
+
+    def __iter__(self):
+        return iter(self._source)
+
+    def __len__(self) -> int:
+        return len(self._source)
+
+
 class ProblemData:
     """Numeric problem data of a batch of configurations for given search options.
 
@@ -340,7 +369,6 @@ class ProblemData:
         self.mu_eff = np.asarray(gm.mu, dtype=float) * (1.0 - options.friction_safety)
         T = lambda A: np.swapaxes(A, -1, -2)  # noqa: E731
         P, Nm = batch.projections  # the SVD projectors of the closed forms below
-        self.P_pinv, self.N_proj = P, Nm
         n, c = st.n, st.c
         f_Cg, HFW = red.f_Cg, red.HFW
         if st.soft:  # the padded (n, 4) layout of the friction tests
@@ -468,6 +496,16 @@ class ProblemData:
         return self.P.shape[0]
 
     @property
+    def P_pinv(self) -> np.ndarray:
+        """The projector P of the closed forms (N, k, ·) (:attr:`GraspBatch.projections`)."""
+        return self.arrays["P"]
+
+    @property
+    def N_proj(self) -> np.ndarray:
+        """The projector N of the closed forms (:attr:`GraspBatch.projections`)."""
+        return self.arrays["N"]
+
+    @property
     def batch(self):
         """The :class:`~planner.analysis.GraspBatch` of these data (taken lazily)."""
         if self._idx is not None:
@@ -484,10 +522,9 @@ class ProblemData:
         else:
             out._batch, out._idx = self._batch, self._idx[idx]
         out.options, out.structure, out.table = self.options, self.structure, self.table
-        out.arrays = {k: v[idx] for k, v in self.arrays.items()}
+        out.arrays = _TakenRows(self.arrays, idx)
         out.mu_eff = out.arrays["mu_eff"]
-        out.P_pinv, out.N_proj = out.arrays["P"], out.arrays["N"]
-        out.values = {k: v[idx] for k, v in self.values.items()}
+        out.values = _TakenRows(self.values, idx)
         out.P = self.P[idx]
         if hasattr(self, "sigma"):
             out.sigma = self.sigma[idx]
@@ -496,16 +533,16 @@ class ProblemData:
     # ------------------------------------------------------------------ closed forms
     def norm2(self, F: np.ndarray) -> np.ndarray:
         """‖Γ_F⁺ f‖² at F (N, ..., k)."""
-        R = self.values["R"]
-        return np.einsum("n...i,nij,n...j->n...", F, R, F)
+        return quadratic_form(F, self.values["R"])
 
     def measures(self, F: np.ndarray) -> dict[str, np.ndarray]:
         """(w̄_G, w_G, η) at F (N, ..., k) from the closed forms (∞ / 0 outside (45))."""
         v = self.values
         s2 = 1.0 - self.norm2(F)
-        b = v["b_g"].reshape((len(self),) + (1,) * (F.ndim - 2) + (self.structure.m,)) + \
-            np.einsum("nij,n...j->n...i", v["B"], F)
-        q = np.einsum("n...i,nij,n...j->n...", b, v["Q0inv"], b)
+        N, k = len(self), F.shape[-1]
+        T = int(np.prod(F.shape[1:-1]))
+        b = v["b_g"][:, None, :] + F.reshape(N, T, k) @ np.swapaxes(v["B"], 1, 2)
+        q = quadratic_form(b, v["Q0inv"]).reshape(F.shape[:-1])
         ok = s2 > 0
         with np.errstate(divide="ignore", invalid="ignore"):
             eta = np.where(ok, q / np.where(ok, s2, 1.0), np.inf)

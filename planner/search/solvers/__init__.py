@@ -6,8 +6,9 @@ their multipliers in CasADi's sign convention.  No backend is trusted: the searc
 certify every returned point with :func:`planner.search.nlp.kkt_residual` and verify it
 with the independent friction test of the analysis.
 
-* ``ipm`` (:mod:`.ipm`): a batched primal-dual interior-point method over the compiled
-  kernels — the fast path, the default;
+* ``ipm`` (:mod:`.ipm`): a primal-dual interior-point method — its loop in C over the
+  generated kernels (``ipm.c``, with the exact cone test of ``cone.c`` as its hooks), or
+  batched numpy without a C compiler — the fast path, the default;
 * ``ipopt`` (:mod:`.casadi_nlpsol`): IPOPT (MUMPS) through CasADi — the reference;
 * ``sqpmethod`` (:mod:`.casadi_nlpsol`): CasADi's SQP with its active-set QP solver.
 """

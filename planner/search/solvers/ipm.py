@@ -1,8 +1,16 @@
-"""A batched feasible primal-dual interior-point method: one call solves N small NLPs.
+"""A feasible primal-dual interior-point method: one call solves N small NLPs.
 
 The problems of a batch share one structure (the same compiled kernels, different
-parameters).  Every iteration evaluates the derivatives of all unfinished problems in one
-compiled call and does the linear algebra with batched numpy; finished problems drop out.
+parameters).  Two loops run the same iterations:
+
+* the C loop (``ipm.c``, compiled once per problem structure with the CasADi-generated
+  code of its kernels): each problem runs to its end without numpy temporaries; the
+  tangency hooks of spatial point contacts (every trial point passes the exact cone test,
+  the tracked tangency points follow the lowest minima) are ``cone.c``;
+* the numpy loop (below): every iteration evaluates the derivatives of all unfinished
+  problems in one compiled call and does the linear algebra batched; finished problems
+  drop out.  It serves hooks given as Python functions and machines without a C compiler;
+  the tests hold the two loops to the same convergence flags and iteration counts.
 
 Problem: min J(x) s.t. lbg ≤ g(x) ≤ ubg, lbx ≤ x ≤ ubx (finite sides only), written as
 c(x) ≥ 0.  The iterates stay strictly inside (c(x) > 0; the searches start from verified
@@ -28,8 +36,13 @@ A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barri
 
 from __future__ import annotations
 
+import ctypes
+from functools import cache
+from pathlib import Path
+
 import numpy as np
 
+from planner.kernels import c_library
 from planner.search.solvers import LocalSolution
 
 MU0 = 1e-3
@@ -98,9 +111,80 @@ def slack(problem, X: np.ndarray, P: np.ndarray, lbx, ubx) -> np.ndarray:
     return c.min(axis=1) if c.shape[1] else np.full(len(X), np.inf)
 
 
+@cache
+def _compiled_loop(problem):
+    """The C library of this problem: ``cone.c`` and ``ipm.c`` after the generated code of
+    its two kernels; None without a C compiler."""
+    fg, der = problem.fg.f, problem.derivatives.f
+    head = (f"\n#define FG {fg.name()}\n#define FG_WORK {fg.name()}_work\n"
+            f"#define DER {der.name()}\n#define DER_WORK {der.name()}_work\n")
+    here = Path(__file__).parent
+    code = head + (here / "cone.c").read_text() + (here / "ipm.c").read_text()
+    lib = c_library([fg, der], code, problem.name + "_ipm")
+    if lib is None:
+        return None
+    lib.dmgrasp_ipm.restype = ctypes.c_int
+    lib.dmgrasp_ipm.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 13
+    lib.dmgrasp_cone_margins.restype = ctypes.c_int
+    lib.dmgrasp_cone_margins.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p,
+                                                                   ctypes.c_double] + \
+        [ctypes.c_void_p] * 3
+    return lib
+
+
+def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> np.ndarray | None:
+    """The exact cone margins (N, n) [σ units] that the C loop's tangency hooks apply at
+    points X (N, nx) with parameter rows P (``cone.c``; ``layout`` as for :func:`solve`),
+    for tests against :mod:`planner.dynamics.friction`; None without a C compiler."""
+    lib = _compiled_loop(problem)
+    if lib is None:
+        return None
+    X = np.ascontiguousarray(X, dtype=float)
+    P = np.ascontiguousarray(P, dtype=float)
+    lay = np.ascontiguousarray(layout, dtype=np.int64)
+    out = np.zeros((len(X), int(lay[0])))
+    lib.dmgrasp_cone_margins(len(X), X.shape[1], P.shape[1], _ptr(lay), 0.0, _ptr(X), _ptr(P),
+                             _ptr(out))
+    return out
+
+
+def _ptr(a: np.ndarray) -> int:
+    return a.__array_interface__["data"][0]
+
+
+def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
+                    cone) -> LocalSolution:
+    rows = _Rows(problem, lbx, ubx)
+    N = X0.shape[0]
+    X = np.array(X0, dtype=float, order="C")
+    P = np.array(P, dtype=float, order="C")  # a copy: the hooks refresh it
+    lbx = np.ascontiguousarray(np.broadcast_to(lbx, X.shape), dtype=float)
+    ubx = np.ascontiguousarray(np.broadcast_to(ubx, X.shape), dtype=float)
+    nc = rows.n_lo + rows.n_up + len(rows.jlo) + len(rows.jup)
+    dims = np.array([problem.nx, problem.ng, P.shape[1], rows.n_lo, rows.n_up,
+                     len(rows.jlo), len(rows.jup), max_iter, n_backtrack], dtype=np.int64)
+    idx = np.concatenate([rows.ilo, rows.iup, rows.jlo, rows.jup, [0]]).astype(np.int64)
+    lbg = np.ascontiguousarray(problem.lbg, dtype=float)
+    ubg = np.ascontiguousarray(problem.ubg, dtype=float)
+    guard = 0.0 if cone is None else float(cone[1])
+    consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard])
+    lay = None if cone is None else np.ascontiguousarray(cone[0], dtype=np.int64)
+    Z = np.zeros((N, max(nc, 1)))
+    conv = np.zeros(N, dtype=np.int64)
+    iters = np.zeros(N, dtype=np.int64)
+    rc = lib.dmgrasp_ipm(N, _ptr(dims), _ptr(idx), _ptr(lbg), _ptr(ubg), _ptr(consts),
+                         _ptr(X), _ptr(P), _ptr(lbx), _ptr(ubx), _ptr(Z), _ptr(conv),
+                         _ptr(iters), None if lay is None else _ptr(lay))
+    if rc != 0:  # pragma: no cover - only when memory could not be had
+        raise MemoryError("the interior-point loop could not allocate its work memory")
+    Z = Z[:, :nc]
+    return LocalSolution(X, rows.lam_g(Z), rows.lam_x(Z), conv.astype(bool),
+                         iters.astype(int), "ipm", None if cone is None else P)
+
+
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
           mu0: float = MU0, tol: float = TOL, max_iter: int = MAX_ITER,
-          accept=None, refresh=None) -> LocalSolution:
+          accept=None, refresh=None, cone=None, loop: str = "auto") -> LocalSolution:
     """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
     strictly inside are returned unchanged and not converged.
 
@@ -108,10 +192,25 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     exact friction test where the NLP's rows are a local reduction of it): a trial it
     rejects backtracks like one outside c > 0, so every iterate satisfies it.
     ``refresh(X, P) -> P``: new parameter rows after every accepted step (e.g. the
-    tracked tangency points moved to the lowest minima at the new iterate)."""
+    tracked tangency points moved to the lowest minima at the new iterate).
+    ``cone``: (layout, guard) — the same two hooks for spatial point contacts as the C loop
+    applies them (``cone.c``): layout = (n, k, branches, and the offsets of R, c0, Cf, G0,
+    nrm, mu, phi0 in a parameter row); the C loop then ignores ``accept``/``refresh``.
+
+    ``loop``: "c" — the same iterations in C, each problem to its end with the compiled
+    kernels (``ipm.c``); "numpy" — the batched numpy loop below (the only one for other
+    hooks, and on machines without a C compiler); "auto" — C where it can serve."""
     N, nx, ng = X0.shape[0], problem.nx, problem.ng
     st = getattr(problem, "structure", None)
     n_backtrack = MAX_BACKTRACK_PLANAR if st is not None and not st.spatial else MAX_BACKTRACK
+    hooked = accept is not None or refresh is not None
+    if loop != "numpy" and (not hooked or cone is not None):
+        lib = _compiled_loop(problem)
+        if lib is not None:
+            return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
+                                   n_backtrack, cone)
+        if loop == "c":
+            raise RuntimeError("the C loop of the interior-point method needs a C compiler")
     P = np.array(P, dtype=float)
     rows = _Rows(problem, lbx, ubx)
     X = np.array(X0, dtype=float)

@@ -1,0 +1,333 @@
+/* The interior-point loop of planner/search/solvers/ipm.py, one problem at a time, in C.
+ *
+ * The same algorithm, step for step, as the numpy loop there (its module docstring gives
+ * the method; the constants come from Python): the numpy loop vectorizes over the
+ * problems of a batch, this loop runs each problem to its end with the CasADi-generated
+ * kernels FG (x, p -> J, g) and DER (x, p, lam -> J, g, dJ, Jg, H) called directly — no
+ * numpy temporaries per iteration.  Python prepends the generated code of both kernels
+ * and defines FG, FG_WORK, DER, DER_WORK to their names.  Dense linear algebra: cyclic
+ * Jacobi for the eigenvalues of the condensed matrix (inertia correction), Gaussian
+ * elimination with partial pivoting for the step (LAPACK's gesv does the same).  The
+ * tangency hooks of spatial point contacts (planner/search/full.py's _tangency_hooks) come
+ * from cone.c, which Python places before this file (with math.h and the type ll).
+ */
+
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+  ll nx, ng, np, nc;
+  ll n_lo, n_up, n_xlo, n_xup;
+  const ll *ilo, *iup, *jlo, *jup;
+  const double *lbg, *ubg;
+  double mu0, tol, kappa_sigma, reset_below;
+  ll max_iter, n_backtrack;
+} ipm_problem;
+
+typedef struct {
+  const double *arg[8];
+  double *res[8];
+  ll *iw;
+  double *w;
+} kernel_mem;
+
+/* c(x) >= 0: [g[ilo] - lbg, ubg - g[iup], x[jlo] - lbx, ubx - x[jup]] */
+static void rows_c(const ipm_problem *q, const double *x, const double *g, const double *lbx,
+                   const double *ubx, double *c) {
+  ll r = 0;
+  for (ll i = 0; i < q->n_lo; ++i) c[r++] = g[q->ilo[i]] - q->lbg[q->ilo[i]];
+  for (ll i = 0; i < q->n_up; ++i) c[r++] = q->ubg[q->iup[i]] - g[q->iup[i]];
+  for (ll i = 0; i < q->n_xlo; ++i) c[r++] = x[q->jlo[i]] - lbx[q->jlo[i]];
+  for (ll i = 0; i < q->n_xup; ++i) c[r++] = ubx[q->jup[i]] - x[q->jup[i]];
+}
+
+/* A = dc/dx (nc x nx, row-major) from Jg (ng x nx, column-major as CasADi stores it) */
+static void rows_A(const ipm_problem *q, const double *Jg, double *A) {
+  ll nx = q->nx, ng = q->ng, r = 0;
+  memset(A, 0, sizeof(double) * q->nc * nx);
+  for (ll i = 0; i < q->n_lo; ++i, ++r)
+    for (ll j = 0; j < nx; ++j) A[r * nx + j] = Jg[j * ng + q->ilo[i]];
+  for (ll i = 0; i < q->n_up; ++i, ++r)
+    for (ll j = 0; j < nx; ++j) A[r * nx + j] = -Jg[j * ng + q->iup[i]];
+  for (ll i = 0; i < q->n_xlo; ++i, ++r) A[r * nx + q->jlo[i]] = 1.0;
+  for (ll i = 0; i < q->n_xup; ++i, ++r) A[r * nx + q->jup[i]] = -1.0;
+}
+
+static void lam_of_z(const ipm_problem *q, const double *z, double *lam) {
+  memset(lam, 0, sizeof(double) * q->ng);
+  for (ll i = 0; i < q->n_lo; ++i) lam[q->ilo[i]] -= z[i];
+  for (ll i = 0; i < q->n_up; ++i) lam[q->iup[i]] += z[q->n_lo + i];
+}
+
+static int all_positive(const double *c, ll n) {
+  for (ll i = 0; i < n; ++i)
+    if (!(c[i] > 0)) return 0;
+  return 1;
+}
+
+/* smallest eigenvalue and largest |eigenvalue| of the symmetric n x n matrix S (copied) */
+static void eig_range(const double *S, ll n, double *work, double *ev_min, double *ev_abs) {
+  double *a = work;
+  memcpy(a, S, sizeof(double) * n * n);
+  for (int sweep = 0; sweep < 100; ++sweep) {
+    double off = 0.0, tot = 0.0;
+    for (ll i = 0; i < n; ++i)
+      for (ll j = 0; j < n; ++j) {
+        double v = a[i * n + j] * a[i * n + j];
+        tot += v;
+        if (i != j) off += v;
+      }
+    if (off <= 1e-32 * tot || off == 0.0) break;
+    for (ll p = 0; p < n - 1; ++p)
+      for (ll r = p + 1; r < n; ++r) {
+        double apr = a[p * n + r];
+        if (apr == 0.0) continue;
+        double theta = (a[r * n + r] - a[p * n + p]) / (2.0 * apr);
+        double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+        double cs = 1.0 / sqrt(t * t + 1.0), sn = t * cs;
+        for (ll k = 0; k < n; ++k) { /* rows p, r */
+          double akp = a[p * n + k], akr = a[r * n + k];
+          a[p * n + k] = cs * akp - sn * akr;
+          a[r * n + k] = sn * akp + cs * akr;
+        }
+        for (ll k = 0; k < n; ++k) { /* columns p, r */
+          double akp = a[k * n + p], akr = a[k * n + r];
+          a[k * n + p] = cs * akp - sn * akr;
+          a[k * n + r] = sn * akp + cs * akr;
+        }
+      }
+  }
+  double lo = INFINITY, ab = 0.0;
+  for (ll i = 0; i < n; ++i) {
+    double d = a[i * n + i];
+    if (d < lo) lo = d;
+    if (fabs(d) > ab) ab = fabs(d);
+  }
+  *ev_min = lo;
+  *ev_abs = ab;
+}
+
+/* solve M y = b (n x n, row-major, overwritten) by partial pivoting; y overwrites b */
+static int lu_solve(double *M, double *b, ll n) {
+  for (ll k = 0; k < n; ++k) {
+    ll piv = k;
+    double best = fabs(M[k * n + k]);
+    for (ll i = k + 1; i < n; ++i)
+      if (fabs(M[i * n + k]) > best) best = fabs(M[i * n + k]), piv = i;
+    if (best == 0.0) return 1;
+    if (piv != k) {
+      for (ll j = 0; j < n; ++j) {
+        double t = M[k * n + j]; M[k * n + j] = M[piv * n + j]; M[piv * n + j] = t;
+      }
+      double t = b[k]; b[k] = b[piv]; b[piv] = t;
+    }
+    for (ll i = k + 1; i < n; ++i) {
+      double l = M[i * n + k] / M[k * n + k];
+      if (l == 0.0) continue;
+      for (ll j = k; j < n; ++j) M[i * n + j] -= l * M[k * n + j];
+      b[i] -= l * b[k];
+    }
+  }
+  for (ll k = n - 1; k >= 0; --k) {
+    double s = b[k];
+    for (ll j = k + 1; j < n; ++j) s -= M[k * n + j] * b[j];
+    b[k] = s / M[k * n + k];
+  }
+  return 0;
+}
+
+static void call_fg(kernel_mem *m, const double *x, const double *p, double *J, double *g) {
+  m->arg[0] = x; m->arg[1] = p;
+  m->res[0] = J; m->res[1] = g;
+  FG(m->arg, m->res, m->iw, m->w, 0);
+}
+
+static double barrier(double J, double mu, const double *c, ll nc) {
+  double s = 0.0;
+  for (ll i = 0; i < nc; ++i) s += log(c[i]);
+  return J - mu * s;
+}
+
+/* one problem from x (overwritten with the end point); z (nc) the duals at the end */
+static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, double *x,
+                      double *p, const double *lbx, const double *ubx, double *z,
+                      ll *conv, ll *iters, double *buf, const cone_layout *hooks) {
+  ll nx = q->nx, ng = q->ng, nc = q->nc;
+  double *g = buf, *dJ = g + ng, *Jg = dJ + nx, *H = Jg + ng * nx, *lam = H + nx * nx;
+  double *c = lam + ng, *A = c + nc, *rd = A + nc * nx, *K = rd + nx, *Kw = K + nx * nx;
+  double *gphi = Kw + nx * nx, *dx = gphi + nx, *dz = dx + nx, *dc = dz + nc;
+  double *xt = dc + nc, *ct = xt + nx, *Sig = ct + nc;
+  double J, Jt, mu = q->mu0;
+  *conv = 0;
+  *iters = 0;
+  memset(z, 0, sizeof(double) * nc);
+  call_fg(mf, x, p, &J, g);
+  rows_c(q, x, g, lbx, ubx, c);
+  for (ll i = 0; i < nc; ++i)
+    if (!(c[i] > 0) || !isfinite(c[i])) return; /* not strictly inside: unchanged */
+  for (ll i = 0; i < nc; ++i) z[i] = mu / c[i];
+  double nc1 = nc > 1 ? (double)nc : 1.0;
+  for (ll it = 0; it <= q->max_iter; ++it) {
+    lam_of_z(q, z, lam);
+    md->arg[0] = x; md->arg[1] = p; md->arg[2] = lam;
+    md->res[0] = &J; md->res[1] = g; md->res[2] = dJ; md->res[3] = Jg; md->res[4] = H;
+    DER(md->arg, md->res, md->iw, md->w, 0);
+    rows_c(q, x, g, lbx, ubx, c);
+    rows_A(q, Jg, A);
+    double zs = 0.0, err_d = 0.0, ecz = 0.0;
+    int finite = 1;
+    for (ll i = 0; i < nc; ++i) zs += fabs(z[i]);
+    double sd = fmax(100.0, zs / nc1) / 100.0;
+    for (ll j = 0; j < nx; ++j) {
+      double s = dJ[j];
+      for (ll i = 0; i < nc; ++i) s -= A[i * nx + j] * z[i];
+      rd[j] = s;
+      finite &= isfinite(s);
+      err_d = fmax(err_d, fabs(s));
+    }
+    err_d /= sd;
+    for (ll i = 0; i < nc; ++i) {
+      double v = fabs(c[i] * z[i]);
+      finite &= isfinite(v);
+      ecz = fmax(ecz, v);
+    }
+    double err0 = fmax(err_d, ecz / sd);
+    int ok = finite && isfinite(err0);
+    int done = ok && err0 <= q->tol;
+    *conv = done;
+    *iters = it;
+    for (int u = 0; u < 8; ++u) { /* barrier updates while the barrier problem is solved */
+      double em = 0.0;
+      for (ll i = 0; i < nc; ++i) {
+        double v = fabs(c[i] * z[i] - mu);
+        if (!(v <= em)) em = v;
+      }
+      double err_mu = fmax(err_d, em / sd);
+      if (!(err_mu <= 10.0 * mu && mu > q->tol / 10)) break;
+      mu = fmax(q->tol / 10, fmin(0.2 * mu, pow(mu, 1.5)));
+    }
+    if (it == q->max_iter || !ok || done) return;
+    /* condensed Newton matrix K = H + A' diag(z/c) A, symmetrized, inertia-corrected */
+    for (ll i = 0; i < nc; ++i) Sig[i] = z[i] / c[i];
+    for (ll a = 0; a < nx; ++a)
+      for (ll b = 0; b < nx; ++b) {
+        double s = H[b * nx + a]; /* column-major */
+        for (ll i = 0; i < nc; ++i) s += A[i * nx + a] * Sig[i] * A[i * nx + b];
+        K[a * nx + b] = s;
+      }
+    for (ll a = 0; a < nx; ++a)
+      for (ll b = a + 1; b < nx; ++b) {
+        double s = 0.5 * (K[a * nx + b] + K[b * nx + a]);
+        K[a * nx + b] = K[b * nx + a] = s;
+      }
+    double ev_min, ev_abs;
+    eig_range(K, nx, Kw, &ev_min, &ev_abs);
+    double scale = fmax(1.0, ev_abs);
+    double shift = ev_min < 1e-13 * scale ? -ev_min + 1e-12 * scale : 0.0;
+    for (ll a = 0; a < nx; ++a) K[a * nx + a] += shift;
+    for (ll j = 0; j < nx; ++j) {
+      double s = dJ[j];
+      for (ll i = 0; i < nc; ++i) s -= A[i * nx + j] * (mu / c[i]);
+      gphi[j] = s;
+      dx[j] = -s;
+    }
+    memcpy(Kw, K, sizeof(double) * nx * nx);
+    if (lu_solve(Kw, dx, nx)) return; /* singular even after the shift: stop */
+    double tau = fmax(0.99, 1.0 - mu), ad = INFINITY, ap = INFINITY;
+    for (ll i = 0; i < nc; ++i) {
+      double s = 0.0;
+      for (ll j = 0; j < nx; ++j) s += A[i * nx + j] * dx[j];
+      dc[i] = s;
+      dz[i] = mu / c[i] - z[i] - Sig[i] * s;
+      if (dz[i] < 0) ad = fmin(ad, -tau * z[i] / dz[i]);
+      if (s < 0) ap = fmin(ap, -tau * c[i] / s);
+    }
+    ad = fmin(1.0, ad);
+    ap = fmin(1.0, ap);
+    double phi0 = barrier(J, mu, c, nc), slope = 0.0;
+    for (ll j = 0; j < nx; ++j) slope += gphi[j] * dx[j];
+    double alpha = ap;
+    int accepted = 0;
+    for (ll ls = 0; ls < q->n_backtrack; ++ls) {
+      for (ll j = 0; j < nx; ++j) xt[j] = x[j] + alpha * dx[j];
+      call_fg(mf, xt, p, &Jt, g);
+      rows_c(q, xt, g, lbx, ubx, ct);
+      if (all_positive(ct, nc)) {
+        double phit = barrier(Jt, mu, ct, nc);
+        if (isfinite(phit) && phit <= phi0 + 1e-4 * alpha * fmin(slope, 0.0)
+                                          + 1e-14 * fmax(1.0, fabs(phi0))
+            && (hooks == NULL || cone_accept(hooks, xt, p))) {
+          accepted = 1;
+          break;
+        }
+      }
+      alpha *= 0.5;
+    }
+    if (!accepted) alpha = 0.0;
+    for (ll j = 0; j < nx; ++j) x[j] += alpha * dx[j];
+    if (hooks != NULL && accepted) cone_refresh(hooks, x, p);
+    if (!accepted || hooks != NULL) { /* else ct is already c at the new point */
+      call_fg(mf, x, p, &Jt, g);
+      rows_c(q, x, g, lbx, ubx, ct);
+    }
+    int lost = !all_positive(ct, nc); /* a guard: the accepted trial had c > 0 */
+    int reset = alpha < q->reset_below * ap;
+    for (ll i = 0; i < nc; ++i) {
+      double cn = ct[i] > 0 ? ct[i] : 1.0;
+      double zn = reset ? mu / cn : z[i] + ad * dz[i];
+      double lo = mu / (q->kappa_sigma * cn), hi = q->kappa_sigma * mu / cn;
+      z[i] = fmin(fmax(zn, lo), hi);
+    }
+    if (!accepted || lost) return; /* no acceptable step: stop (not converged) */
+  }
+}
+
+static int alloc_mem(kernel_mem *m, int fg) {
+  ll sz_arg, sz_res, sz_iw, sz_w;
+  if (fg) FG_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  else DER_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  if (sz_arg > 8 || sz_res > 8) return 1;
+  m->iw = (ll *)malloc(sizeof(ll) * (sz_iw > 0 ? sz_iw : 1));
+  m->w = (double *)malloc(sizeof(double) * (sz_w > 0 ? sz_w : 1));
+  return m->iw == NULL || m->w == NULL;
+}
+
+/* n problems: X (n x nx, in/out), P (n x np; in/out: the hooks refresh it), LBX/UBX
+ * (n x nx), Z (n x nc, out), conv/iters (n, out); lay: NULL, or the cone layout of the
+ * tangency hooks (every trial point passes the exact cone test, the tracked tangency
+ * points follow the lowest minima after every step).  Returns 0, or 1 when memory could
+ * not be had. */
+int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const double *ubg,
+                const double *consts, double *X, double *P, const double *LBX,
+                const double *UBX, double *Z, ll *conv, ll *iters, const ll *lay) {
+  ipm_problem q;
+  q.nx = dims[0]; q.ng = dims[1]; q.np = dims[2];
+  q.n_lo = dims[3]; q.n_up = dims[4]; q.n_xlo = dims[5]; q.n_xup = dims[6];
+  q.max_iter = dims[7]; q.n_backtrack = dims[8];
+  q.nc = q.n_lo + q.n_up + q.n_xlo + q.n_xup;
+  q.ilo = idx; q.iup = q.ilo + q.n_lo; q.jlo = q.iup + q.n_up; q.jup = q.jlo + q.n_xlo;
+  q.lbg = lbg; q.ubg = ubg;
+  q.mu0 = consts[0]; q.tol = consts[1]; q.kappa_sigma = consts[2]; q.reset_below = consts[3];
+  cone_layout hooks;
+  const cone_layout *hp = NULL;
+  if (lay != NULL) {
+    cone_layout h = {lay[0], lay[1], lay[2], lay[3], lay[4], lay[5], lay[6], lay[7],
+                     lay[8], lay[9], consts[4]};
+    hooks = h;
+    hp = &hooks;
+    cone_init();
+  }
+  kernel_mem mf, md;
+  if (alloc_mem(&mf, 1) || alloc_mem(&md, 0)) return 1;
+  ll nx = q.nx, ng = q.ng, nc = q.nc;
+  ll nbuf = 2 * ng + 2 * nx + ng * nx + 2 * nx * nx + nc + nc * nx + 2 * nx * nx + 4 * nx
+            + 5 * nc + 16;
+  double *buf = (double *)malloc(sizeof(double) * nbuf);
+  if (buf == NULL) return 1;
+  for (ll r = 0; r < n; ++r)
+    solve_one(&q, &mf, &md, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
+              Z + r * nc, conv + r, iters + r, buf, hp);
+  free(buf);
+  free(mf.iw); free(mf.w); free(md.iw); free(md.w);
+  return 0;
+}
