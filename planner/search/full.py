@@ -541,9 +541,11 @@ def _collect(data: ProblemData, groups: list[dict], objective: str,
     np.maximum.at(best_score, cfg, score)
     chosen_obj = np.where(use_eta, "eta", objective)
     pick = np.full(N, -1)
-    for i in np.argsort(-score, kind="stable"):  # best first; the first of each wins
-        if pick[cfg[i]] < 0 and okF[i]:
-            pick[cfg[i]] = i
+    cand = np.flatnonzero(okF)  # per configuration the best verified point, ties: the first
+    order = cand[np.lexsort((cand, -score[cand], cfg[cand]))]
+    first = np.ones(len(order), bool)
+    first[1:] = cfg[order[1:]] != cfg[order[:-1]]
+    pick[cfg[order[first]]] = order[first]
     certified = (tag != "start") & (kkt <= KKT_TOL) & okF & (tag == chosen_obj[cfg])
     tie = TIE * np.maximum(1.0, np.abs(best_score[cfg]))
     confirm = certified & (score >= best_score[cfg] - tie)
@@ -552,9 +554,9 @@ def _collect(data: ProblemData, groups: list[dict], objective: str,
     kk = np.full(N, np.inf)
     np.minimum.at(kk, cfg[confirm], kkt[confirm])
     by = np.full(N, "", object)
-    for i in np.flatnonzero(confirm):
-        if kkt[i] == kk[cfg[i]]:
-            by[cfg[i]] = solver[i]
+    last = np.flatnonzero(confirm & (kkt == kk[cfg]))[::-1]  # the last such point wins
+    _, at = np.unique(cfg[last], return_index=True)
+    by[cfg[last[at]]] = solver[last[at]]
     feasible = pick >= 0
     Fb = np.full((N, k), np.nan)
     Fb[feasible] = F[pick[feasible]]

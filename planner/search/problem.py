@@ -598,6 +598,13 @@ class ProblemData:
         N, T, _ = F.shape
         st = self.structure
         s2 = 1.0 - self.norm2(F)
+        if not st.spatial:  # the exact faces: min over both edges of α + δ + βᵀf − κ s
+            alpha, beta, kappa = self.planar_faces
+            s = np.sqrt(np.clip(s2, 0, None))
+            g = (alpha + self.options.min_margin)[:, None, :] + F @ np.swapaxes(beta, 1, 2) \
+                - kappa[:, None, :] * s[..., None]
+            m = g.reshape(N, T, st.n, 2).min(axis=-1)
+            return np.where((s2 < 0)[..., None], -np.inf, m)
         f_Cg = self.arrays["f_Cg"][:, None]
         centres = f_Cg + np.einsum("nick,ntk->ntic", self.contact_centre_maps, F)
         grams = np.clip(s2, 0, None)[..., None, None, None] * self.contact_grams[:, None]

@@ -69,19 +69,23 @@ static int all_positive(const double *c, ll n) {
 static void eig_range(const double *S, ll n, double *work, double *ev_min, double *ev_abs) {
   double *a = work;
   memcpy(a, S, sizeof(double) * n * n);
-  for (int sweep = 0; sweep < 100; ++sweep) {
-    double off = 0.0, tot = 0.0;
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    double off = 0.0;
     for (ll i = 0; i < n; ++i)
-      for (ll j = 0; j < n; ++j) {
-        double v = a[i * n + j] * a[i * n + j];
-        tot += v;
-        if (i != j) off += v;
-      }
-    if (off <= 1e-32 * tot || off == 0.0) break;
+      for (ll j = i + 1; j < n; ++j) off += fabs(a[i * n + j]);
+    if (off == 0.0) break;
     for (ll p = 0; p < n - 1; ++p)
       for (ll r = p + 1; r < n; ++r) {
         double apr = a[p * n + r];
         if (apr == 0.0) continue;
+        /* negligible against both diagonal entries: zero (the cyclic Jacobi threshold of
+         * Numerical Recipes; the eigenvalues move by far less than their rounding) */
+        double g = 100.0 * fabs(apr);
+        if (fabs(a[p * n + p]) + g == fabs(a[p * n + p]) &&
+            fabs(a[r * n + r]) + g == fabs(a[r * n + r])) {
+          a[p * n + r] = a[r * n + p] = 0.0;
+          continue;
+        }
         double theta = (a[r * n + r] - a[p * n + p]) / (2.0 * apr);
         double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
         double cs = 1.0 / sqrt(t * t + 1.0), sn = t * cs;
@@ -105,6 +109,23 @@ static void eig_range(const double *S, ll n, double *work, double *ev_min, doubl
   }
   *ev_min = lo;
   *ev_abs = ab;
+}
+
+/* whether S - theta I (n x n, symmetric) has a Cholesky factor (work: n x n) */
+static int cholesky_ok(const double *S, ll n, double theta, double *L) {
+  for (ll j = 0; j < n; ++j) {
+    double d = S[j * n + j] - theta;
+    for (ll k = 0; k < j; ++k) d -= L[j * n + k] * L[j * n + k];
+    if (!(d > 0)) return 0;
+    d = sqrt(d);
+    L[j * n + j] = d;
+    for (ll i = j + 1; i < n; ++i) {
+      double v = S[i * n + j];
+      for (ll k = 0; k < j; ++k) v -= L[i * n + k] * L[j * n + k];
+      L[i * n + j] = v / d;
+    }
+  }
+  return 1;
 }
 
 /* solve M y = b (n x n, row-major, overwritten) by partial pivoting; y overwrites b */
@@ -220,10 +241,19 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
         double s = 0.5 * (K[a * nx + b] + K[b * nx + a]);
         K[a * nx + b] = K[b * nx + a] = s;
       }
-    double ev_min, ev_abs;
-    eig_range(K, nx, Kw, &ev_min, &ev_abs);
-    double scale = fmax(1.0, ev_abs);
-    double shift = ev_min < 1e-13 * scale ? -ev_min + 1e-12 * scale : 0.0;
+    /* the numpy loop's rule: shift by -ev_min + 1e-12 scale when ev_min < 1e-13 scale,
+     * scale = max(1, max |ev|).  When K - theta I, theta = 1e-13 max(1, |K|_F) >= 1e-13
+     * scale, has a Cholesky factor, ev_min > theta and there is no shift: the same decision
+     * without the eigenvalues, which only the other case computes */
+    double shift = 0.0, frob = 0.0;
+    for (ll a = 0; a < nx * nx; ++a) frob += K[a] * K[a];
+    double theta = 1e-13 * fmax(1.0, sqrt(frob));
+    if (!cholesky_ok(K, nx, theta, Kw)) {
+      double ev_min, ev_abs;
+      eig_range(K, nx, Kw, &ev_min, &ev_abs);
+      double scale = fmax(1.0, ev_abs);
+      shift = ev_min < 1e-13 * scale ? -ev_min + 1e-12 * scale : 0.0;
+    }
     for (ll a = 0; a < nx; ++a) K[a * nx + a] += shift;
     for (ll j = 0; j < nx; ++j) {
       double s = dJ[j];
