@@ -1,11 +1,25 @@
 """The exact spatial ellipsoid-in-cone test (METHOD.md): against dense sampling of the
-semi-infinite form, against the S-lemma form, and its tangency points."""
+semi-infinite form, against the S-lemma form, and its tangency points — for friction.py's
+numpy test and for its compiled twin (cone.c, the searches' own checks)."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from planner.dynamics.friction import s_lemma, spatial_margins, tangent_angles, tangent_basis
+from planner.dynamics import friction
+from planner.dynamics.friction import (
+    exact_spatial_margins,
+    exact_tangent_angles,
+    s_lemma,
+    spatial_margins,
+    tangent_angles,
+    tangent_basis,
+)
+from planner.kernels import compiler
+
+TESTS = [pytest.param((spatial_margins, tangent_angles), id="numpy"),
+         pytest.param((exact_spatial_margins, exact_tangent_angles), id="cone.c")]
 
 
 def _pairs(rng, K):
@@ -27,10 +41,11 @@ def _dense(c, G, n, mu, S=200_000):
     return h / np.sqrt(1 + mu**2), phi, h
 
 
-def test_exact_margin_against_200000_samples_on_300_pairs():
+@pytest.mark.parametrize("impl", TESTS)
+def test_exact_margin_against_200000_samples_on_300_pairs(impl):
     rng = np.random.default_rng(0)
     c, G, n, mu = _pairs(rng, 300)
-    m = spatial_margins(c, G, n, mu)
+    m = impl[0](c, G, n, mu)
     worst_over = worst_gap = 0.0
     for i in range(300):
         hs, _, _ = _dense(c[i], G[i], n[i], mu[i])
@@ -53,11 +68,12 @@ def test_s_lemma_and_semi_infinite_forms_agree():
     assert np.all(lam >= 0)
 
 
-def test_tangent_angles_are_the_local_minima():
+@pytest.mark.parametrize("impl", TESTS)
+def test_tangent_angles_are_the_local_minima(impl):
     rng = np.random.default_rng(2)
     c, G, n, mu = _pairs(rng, 200)
-    ang = tangent_angles(c, G, n, mu, 2)
-    m = spatial_margins(c, G, n, mu)
+    ang = impl[1](c, G, n, mu, 2)
+    m = impl[0](c, G, n, mu)
     two = 0
     for i in range(200):
         hs, phi, h = _dense(c[i], G[i], n[i], mu[i], 20000)
@@ -69,3 +85,31 @@ def test_tangent_angles_are_the_local_minima():
             d = np.abs(np.angle(np.exp(1j * (phi[loc][:, None] - ang[i][None]))))
             assert d.min(axis=0).max() < 1e-3  # both found angles are local minima
     assert two > 20
+
+
+def test_compiled_test_equals_the_numpy_test():
+    """cone.c against friction.py on 20,000 pairs (flat and vanishing ellipsoids among
+    them): margins to 1e-12 N, the same tangency points to 1e-8 rad."""
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    assert friction._cone_library() is not None  # with a compiler cone.c must build
+    rng = np.random.default_rng(7)
+    c, G, n, mu = _pairs(rng, 20000)
+    G[:2000] *= 0.0  # vanished ellipsoids: the stationarity polynomial degenerates
+    G[2000:4000] *= 1e-12
+    ref, got = spatial_margins(c, G, n, mu), exact_spatial_margins(c, G, n, mu)
+    scale = 1 + np.abs(c).max()
+    assert np.max(np.abs(got - ref)) <= 1e-12 * scale
+    a, b = tangent_angles(c, G, n, mu, 2), exact_tangent_angles(c, G, n, mu, 2)
+    h = lambda ang: friction._h(ang, *friction._local_frame(c, G, n), mu)  # noqa: E731
+    same = np.abs(np.angle(np.exp(1j * (a - b)))) <= 1e-8
+    # where the angles differ, h ties there (two equal minima, picked in another order)
+    assert np.all(same | (np.abs(h(a) - h(b)) <= 1e-12 * scale))
+    assert same[4000:].mean() > 0.99  # ties aside (vanished ellipsoids tie often)
+    # batch shapes and broadcasting like friction.py's
+    sh = exact_spatial_margins(c[:12].reshape(3, 4, 3), G[:12].reshape(3, 4, 3, 3),
+                               n[:12].reshape(3, 4, 3), 0.5)
+    np.testing.assert_allclose(sh, spatial_margins(c[:12].reshape(3, 4, 3),
+                                                   G[:12].reshape(3, 4, 3, 3),
+                                                   n[:12].reshape(3, 4, 3), 0.5),
+                               atol=1e-12 * scale, rtol=0)

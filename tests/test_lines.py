@@ -54,3 +54,26 @@ def test_intervals_cover_the_sampled_feasible_set():
             ends = np.array([[[x, y]]])
             assert np.all(ln.margin(np.broadcast_to(ends, (40, 1, 2)))[j, 0] >= 0)
         np.testing.assert_array_equal(inside, m[j] >= 0)
+
+
+def test_compiled_margin_is_the_numpy_margin(monkeypatch):
+    """lines.c takes the numpy loop's operations in its order: the same numbers."""
+    import planner.search.lines as lines
+    from planner.kernels import compiler
+
+    if compiler() is None:
+        import pytest
+
+        pytest.skip("no C compiler on this machine")
+    assert lines._library() is not None
+    rng = np.random.default_rng(3)
+    N, L, F, T = 40, 5, 30, 25
+    A = rng.normal(size=(N, 3, 3))
+    ln = Lines(rng.normal(size=(N, F)), rng.normal(size=(N, F, 3)), rng.uniform(0, 1, (N, F)),
+               A @ np.swapaxes(A, 1, 2), rng.normal(size=(N, L, 3)) * 0.1,
+               rng.normal(size=(N, L, 3)))
+    t = rng.normal(size=(N, L, T))
+    compiled = ln.margin(t)
+    monkeypatch.setattr(lines, "_library", lambda: None)
+    np.testing.assert_array_equal(compiled, ln.margin(t))
+    assert np.isinf(compiled).any() and np.isfinite(compiled).any()

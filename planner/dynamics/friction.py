@@ -39,6 +39,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
 
 import numpy as np
 from numpy.polynomial import polynomial as _poly
@@ -191,6 +193,67 @@ def spatial_margins(centres, grams, normals, mu) -> np.ndarray:
     normals[..., 0].
     """
     return _stationary(centres, grams, normals, mu)[0]
+
+
+CONE_SOURCE = Path(__file__).with_name("cone.c")
+
+
+@cache
+def _cone_library():
+    """``cone.c`` compiled (once per machine, :func:`planner.kernels.c_library`), or None."""
+    import ctypes
+
+    from planner.kernels import c_library
+
+    lib = c_library([], CONE_SOURCE.read_text(), "cone_test")
+    if lib is None:
+        return None
+    lib.dmgrasp_cone_init()
+    lib.dmgrasp_spatial_margins.restype = ctypes.c_int
+    lib.dmgrasp_spatial_margins.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
+    lib.dmgrasp_tangent_angles.restype = ctypes.c_int
+    lib.dmgrasp_tangent_angles.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 4 + \
+        [ctypes.c_longlong, ctypes.c_void_p]
+    return lib
+
+
+def _cone_inputs(centres, grams, normals, mu):
+    c = np.asarray(centres, dtype=float)
+    shape = c.shape[:-1]
+    C = np.ascontiguousarray(c.reshape(-1, 3))
+    G = np.ascontiguousarray(np.broadcast_to(grams, shape + (3, 3)), dtype=float).reshape(-1, 9)
+    Nr = np.ascontiguousarray(np.broadcast_to(normals, shape + (3,)), dtype=float).reshape(-1, 3)
+    M = np.ascontiguousarray(np.broadcast_to(np.asarray(mu, dtype=float), shape)).reshape(-1)
+    return shape, [a.__array_interface__["data"][0] for a in (C, G, Nr, M)], (C, G, Nr, M)
+
+
+def exact_spatial_margins(centres, grams, normals, mu) -> np.ndarray:
+    """:func:`spatial_margins` computed by ``cone.c`` (the same semi-infinite form; the real
+    roots of the stationarity polynomial isolated in the Bernstein basis instead of the
+    companion matrix's eigenvalues), 3–4 µs per contact against ~13 µs; the searches' own
+    checks.  The two agree to ~1e-13 N, to ~1e-8 N where an ellipsoid vanishes; without a C
+    compiler this is :func:`spatial_margins`.  Results are verified by
+    :func:`spatial_margins` itself (:func:`planner.search.result.build_results`)."""
+    lib = _cone_library()
+    if lib is None or np.size(centres) == 0:
+        return spatial_margins(centres, grams, normals, mu)
+    shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
+    out = np.empty(len(keep[0]))
+    lib.dmgrasp_spatial_margins(len(out), *ptrs, out.__array_interface__["data"][0])
+    return out.reshape(shape)
+
+
+def exact_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:
+    """:func:`tangent_angles` computed by ``cone.c`` (the candidates of
+    :func:`exact_spatial_margins`), (..., count) [rad]; without a C compiler, or for more
+    than 8 angles, :func:`tangent_angles`."""
+    lib = _cone_library()
+    if lib is None or np.size(centres) == 0 or count > 8:
+        return tangent_angles(centres, grams, normals, mu, count)
+    shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
+    out = np.empty((len(keep[0]), count))
+    lib.dmgrasp_tangent_angles(len(out), *ptrs, count, out.__array_interface__["data"][0])
+    return out.reshape(shape + (count,))
 
 
 def tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:

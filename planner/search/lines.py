@@ -15,6 +15,9 @@ R (N, k, k), origins and steps (N, L, k), ranges [lo, hi] (N, L).
 
 from __future__ import annotations
 
+from functools import cache
+from pathlib import Path
+
 import numpy as np
 
 BISECT_STEPS = 60
@@ -43,9 +46,13 @@ class Lines:
     def margin(self, t: np.ndarray) -> np.ndarray:
         """Smallest face margin at parameters t (N, L, T); −∞ outside the norm ellipsoid.
 
-        Accumulated face by face (no (N, L, T, F) temporary: memory, not arithmetic, bounds
-        this on large batches)."""
+        Compiled (``lines.c``, the same operations in the same order), else accumulated
+        face by face (no (N, L, T, F) temporary: memory, not arithmetic, bounds this on
+        large batches)."""
         t = np.asarray(t, dtype=float)
+        lib = _library()
+        if lib is not None and t.size:
+            return _margin_compiled(lib, self, t)
         s2 = self.s2(t)
         s = np.sqrt(np.clip(s2, 0, None))
         out = np.full(t.shape, np.inf)
@@ -165,6 +172,33 @@ class Lines:
             n, l = np.nonzero(seg)
             out[n, l] = self.polish(n, l, bad[n, l], good[n, l])
         return out
+
+
+@cache
+def _library():
+    """``lines.c`` compiled (:func:`planner.kernels.c_library`), or None."""
+    import ctypes
+
+    from planner.kernels import c_library
+
+    lib = c_library([], Path(__file__).with_name("lines.c").read_text(), "lines_margin")
+    if lib is None:
+        return None
+    lib.dmgrasp_lines_margin.restype = ctypes.c_int
+    lib.dmgrasp_lines_margin.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 8
+    return lib
+
+
+def _margin_compiled(lib, ln: Lines, t: np.ndarray) -> np.ndarray:
+    N, L = ln.a0.shape[:2]
+    F = ln.a0.shape[-1]
+    T = t.shape[-1]
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in
+              (ln.a0, ln.a1, ln.kappa, ln.r00, ln.r01, ln.r11, np.broadcast_to(t, (N, L, T)))]
+    out = np.empty((N, L, T))
+    lib.dmgrasp_lines_margin(N * L, F, T, *[a.__array_interface__["data"][0] for a in arrays],
+                             out.__array_interface__["data"][0])
+    return out
 
 
 def chunked(n_configs: int, n_lines: int, n_faces: int) -> list[slice]:

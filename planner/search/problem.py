@@ -482,7 +482,7 @@ class ProblemData:
         s2 = np.clip(1.0 - self.norm2(F[:, None])[:, 0], 0, None)
         centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], F)
         grams = s2[:, None, None, None] * v["G0"]
-        phi = friction.tangent_angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
+        phi = friction.exact_tangent_angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
         out = object.__new__(ProblemData)
         out.__dict__.update(self.__dict__)
         out.values = dict(v, phi0=phi.reshape(len(F), st.n, N_BRANCHES))
@@ -594,7 +594,11 @@ class ProblemData:
 
     def exact_margins(self, F: np.ndarray) -> np.ndarray:
         """Exact friction margins (N, T, n) [N] at the effective μ at internal forces
-        F (N, T, k), from the closed forms of (44); −∞ outside the norm ellipsoid (45)."""
+        F (N, T, k), from the closed forms of (44); −∞ outside the norm ellipsoid (45).
+        The searches' own checks: planar the exact faces, spatial point contacts
+        :func:`planner.dynamics.friction.exact_spatial_margins` (compiled); every result
+        is verified again by the analysis' own test (:func:`~planner.search.result.
+        build_results`)."""
         N, T, _ = F.shape
         st = self.structure
         s2 = 1.0 - self.norm2(F)
@@ -610,12 +614,12 @@ class ProblemData:
         grams = np.clip(s2, 0, None)[..., None, None, None] * self.contact_grams[:, None]
         mu = np.broadcast_to(self.mu_eff[:, None, None], (N, T, st.n))
         normals = np.broadcast_to(self.arrays["normals"][:, None], (N, T, st.n, min(st.c, 3)))
-        ell = friction.ForceEllipsoids(centres, grams)
         if st.soft:
             gam = np.broadcast_to(self.arrays["gamma"][:, None], (N, T, st.n))
-            m = friction.margins(ell, normals, mu, gam, np.array(st.soft))
+            m = friction.margins(friction.ForceEllipsoids(centres, grams), normals, mu, gam,
+                                 np.array(st.soft))
         else:
-            m = friction.margins(ell, normals, mu)
+            m = friction.exact_spatial_margins(centres, grams, normals, mu)
         return np.where((s2 < 0)[..., None], -np.inf, m)
 
     def start_vector(self, F: np.ndarray, multipliers: bool = True) -> np.ndarray:

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.dynamics.friction import CONE_SOURCE
 from planner.kernels import c_library
 from planner.search.solvers import LocalSolution
 
@@ -113,16 +114,16 @@ def slack(problem, X: np.ndarray, P: np.ndarray, lbx, ubx) -> np.ndarray:
 
 @cache
 def _compiled_loop(problem):
-    """The C library of this problem: ``cone.c`` and ``ipm.c`` after the generated code of
-    its two kernels; None without a C compiler."""
+    """The C library of this problem: ``planner/dynamics/cone.c`` and ``ipm.c`` after the
+    generated code of its two kernels; None without a C compiler."""
     fg, der = problem.fg.f, problem.derivatives.f
     head = (f"\n#define FG {fg.name()}\n#define FG_WORK {fg.name()}_work\n"
             f"#define DER {der.name()}\n#define DER_WORK {der.name()}_work\n")
-    here = Path(__file__).parent
-    code = head + (here / "cone.c").read_text() + (here / "ipm.c").read_text()
+    code = head + CONE_SOURCE.read_text() + Path(__file__).with_name("ipm.c").read_text()
     lib = c_library([fg, der], code, problem.name + "_ipm")
     if lib is None:
         return None
+    lib.dmgrasp_cone_init()
     lib.dmgrasp_ipm.restype = ctypes.c_int
     lib.dmgrasp_ipm.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 13
     lib.dmgrasp_cone_margins.restype = ctypes.c_int

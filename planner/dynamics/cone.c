@@ -1,0 +1,400 @@
+/* The exact test of a force ellipsoid in a circular friction cone, in C: the semi-infinite
+ * form of planner/dynamics/friction.py (``_stationary``, ``tangent_angles``) for the
+ * searches' own checks (``exact_spatial_margins``) and for the tangency hooks of the
+ * interior-point loop (planner/search/solvers/ipm.c, which Python places after this file).
+ *
+ * In the local frame (n, t1, t2) of a contact, with c the ellipsoid centre and G its Gram
+ * matrix, h(phi) sqrt(1 + mu^2) = mu c_n - c_1 cos(phi) - c_2 sin(phi) - sqrt(Q(phi)).  Its
+ * stationary points solve 4 lin^2 Q - Q'^2 = 0, a trigonometric polynomial of degree 4:
+ * sampled at 16 angles, its Fourier coefficients are exact, and with t = tan(phi/2) it is a
+ * polynomial of degree 8.  The candidates are its real roots and those of its derivative
+ * (near-double roots), with |t| <= 1 directly and |t| > 1 through the reversed polynomial,
+ * each isolated in the Bernstein basis (Descartes' rule: no sign change, no root; one, one
+ * root, polished by safeguarded Newton steps) — then the 24 fixed angles of friction.py
+ * and the direction of the centre's tangential part; the margin is the smallest h over
+ * them.  friction.py takes the real parts of all eigenvalues of the companion matrix
+ * instead; the two agree to ~1e-13 N and to ~1e-8 N where the ellipsoids vanish at the
+ * shell of (45) (the polynomial degenerates) — tests/test_friction.py — and every point
+ * the searches return is verified by friction.py itself.
+ */
+
+#include <math.h>
+#include <stddef.h>
+
+typedef long long ll;
+
+#define CONE_DEG 8
+#define CONE_MAXC (8 * CONE_DEG + 24 + 1)
+
+static double cone_T_re[9][9], cone_T_im[9][9];
+static double cone_co[16], cone_si[16], cone_dft_re[9][16], cone_dft_im[9][16];
+static double cone_fix_co[24], cone_fix_si[24];
+static double binom[CONE_DEG + 1][CONE_DEG + 1];
+static int cone_T_ready = 0;
+
+/* (1 + t^2)^4 e^{ik phi} = (1 + it)^{4+k} (1 - it)^{4-k}, k = -4..4, ascending powers */
+static void cone_init(void) {
+  if (cone_T_ready) return;
+  for (int row = 0; row < 9; ++row) {
+    int k = row - 4;
+    double re[9] = {1.0}, im[9] = {0.0};
+    int deg = 0;
+    for (int f = 0; f < 8; ++f) {
+      double s = f < 4 + k ? 1.0 : -1.0; /* multiply by (1 + s i t) */
+      double nre[9] = {0}, nim[9] = {0};
+      for (int d = 0; d <= deg; ++d) {
+        nre[d] += re[d];
+        nim[d] += im[d];
+        nre[d + 1] += -s * im[d];
+        nim[d + 1] += s * re[d];
+      }
+      ++deg;
+      for (int d = 0; d <= deg; ++d) re[d] = nre[d], im[d] = nim[d];
+    }
+    for (int d = 0; d < 9; ++d) cone_T_re[row][d] = re[d], cone_T_im[row][d] = im[d];
+    for (int j = 0; j < 16; ++j) { /* e^{-2 pi i j k / 16} / 16 */
+      double a = -2 * M_PI * j * k / 16;
+      cone_dft_re[row][j] = cos(a) / 16;
+      cone_dft_im[row][j] = sin(a) / 16;
+    }
+  }
+  for (int j = 0; j < 16; ++j) cone_co[j] = cos(j * (2 * M_PI / 16)), cone_si[j] = sin(j * (2 * M_PI / 16));
+  for (int j = 0; j < 24; ++j)
+    cone_fix_co[j] = cos(j * (2 * M_PI / 24)), cone_fix_si[j] = sin(j * (2 * M_PI / 24));
+  for (int n = 0; n <= CONE_DEG; ++n)
+    for (int k = 0; k <= n; ++k)
+      binom[n][k] = k == 0 || k == n ? 1.0 : binom[n - 1][k - 1] + binom[n - 1][k];
+  cone_T_ready = 1;
+}
+
+static double poly_eval(const double *c, int deg, double t) {
+  double v = c[deg];
+  for (int i = deg - 1; i >= 0; --i) v = v * t + c[i];
+  return v;
+}
+
+/* the root of c in [a, b] where c changes sign exactly once: Newton steps kept inside the
+ * shrinking bracket, bisection where a step would leave it; to 1e-10 in t after the last
+ * step (quadratic convergence: the root to ~1e-20) — h is stationary there, so an angle
+ * error e moves the margin by O(e^2) */
+static double poly_bracket_root(const double *c, const double *d, int deg, double a, double b) {
+  double fa = poly_eval(c, deg, a);
+  double x = 0.5 * (a + b);
+  for (int it = 0; it < 100; ++it) {
+    double fx = poly_eval(c, deg, x);
+    if (fx == 0.0) return x;
+    if ((fx < 0) == (fa < 0)) a = x, fa = fx;
+    else b = x;
+    double dx = poly_eval(d, deg - 1, x);
+    double xn = dx != 0.0 ? x - fx / dx : 0.5 * (a + b);
+    if (!(xn > a && xn < b)) xn = 0.5 * (a + b);
+    if (fabs(xn - x) <= 1e-10 * fmax(1e-3, fabs(x)) || b - a <= 1e-15) return xn;
+    x = xn;
+  }
+  return x;
+}
+
+typedef struct {
+  const double *c, *d; /* the polynomial in t on [-1, 1] and its derivative */
+  int deg, n;
+  double *roots;
+} bern_job;
+
+static int sign_changes(const double *b, int deg) {
+  int v = 0, last = 0;
+  for (int i = 0; i <= deg; ++i) {
+    int s = b[i] > 0 ? 1 : (b[i] < 0 ? -1 : 0);
+    if (s != 0) {
+      if (last != 0 && s != last) ++v;
+      last = s;
+    }
+  }
+  return v;
+}
+
+/* the real roots in u in [lo, hi] of the polynomial with Bernstein coefficients b on
+ * [lo, hi] (u in [0, 1], t = 2u - 1): no sign change in b, no root; one, exactly one
+ * (Descartes' rule for the Bernstein basis), polished on the power form in t; more, the
+ * halves (de Casteljau) — down to a width of 1e-12, where the midpoint is a candidate
+ * (a cluster of roots) */
+static void bern_isolate(bern_job *J, const double *b, double lo, double hi, int depth) {
+  int deg = J->deg;
+  if (b[0] == 0.0 && J->n < 2 * CONE_DEG) J->roots[J->n++] = 2 * lo - 1;
+  int v = sign_changes(b, deg);
+  if (v == 0) return;
+  if (v == 1 && (b[0] < 0) != (b[deg] < 0) && b[0] != 0.0 && b[deg] != 0.0) {
+    if (J->n < 2 * CONE_DEG)
+      J->roots[J->n++] = poly_bracket_root(J->c, J->d, deg, 2 * lo - 1, 2 * hi - 1);
+    return;
+  }
+  if (depth > 45 || hi - lo < 1e-12) {
+    if (J->n < 2 * CONE_DEG) J->roots[J->n++] = lo + hi - 1; /* t of the midpoint */
+    return;
+  }
+  double tmp[CONE_DEG + 1], left[CONE_DEG + 1], right[CONE_DEG + 1];
+  for (int i = 0; i <= deg; ++i) tmp[i] = b[i];
+  left[0] = tmp[0];
+  right[deg] = tmp[deg];
+  for (int r = 1; r <= deg; ++r) {
+    for (int i = 0; i <= deg - r; ++i) tmp[i] = 0.5 * (tmp[i] + tmp[i + 1]);
+    left[r] = tmp[0];
+    right[deg - r] = tmp[deg - r];
+  }
+  double mid = 0.5 * (lo + hi);
+  bern_isolate(J, left, lo, mid, depth + 1);
+  bern_isolate(J, right, mid, hi, depth + 1);
+}
+
+/* real roots of c (ascending, degree deg <= CONE_DEG) in t in [-1, 1]; their number */
+static int poly_roots_unit(const double *c, int deg, double *roots) {
+  while (deg > 0 && c[deg] == 0.0) --deg;
+  if (deg <= 0) return 0;
+  /* a(u) = c(2u - 1) by Horner on polynomials */
+  double a[CONE_DEG + 1] = {0};
+  a[0] = c[deg];
+  for (int i = deg - 1; i >= 0; --i) {
+    for (int k = deg - i; k >= 1; --k) a[k] = 2 * a[k - 1] - a[k];
+    a[0] = -a[0] + c[i];
+  }
+  double b[CONE_DEG + 1], d[CONE_DEG];
+  for (int k = 0; k <= deg; ++k) { /* power basis on [0, 1] to Bernstein */
+    double s = 0.0;
+    for (int j = 0; j <= k; ++j) s += binom[k][j] / binom[deg][j] * a[j];
+    b[k] = s;
+  }
+  for (int i = 0; i < deg; ++i) d[i] = (i + 1) * c[i + 1];
+  bern_job J = {c, d, deg, 0, roots};
+  bern_isolate(&J, b, 0.0, 1.0, 0);
+  if (b[deg] == 0.0 && J.n < 2 * CONE_DEG) roots[J.n++] = 1.0;
+  return J.n;
+}
+
+static double cone_h_cs(double co, double si, const double *cl, const double *Gl, double mu) {
+  double Q = mu * mu * Gl[0] - 2 * mu * (Gl[1] * co + Gl[2] * si) + Gl[4] * co * co
+             + 2 * Gl[5] * co * si + Gl[8] * si * si;
+  return mu * cl[0] - cl[1] * co - cl[2] * si - sqrt(Q > 0 ? Q : 0.0);
+}
+
+/* candidate directions (cos, sin of phi) for one contact (local frame: cl (3), Gl (3x3,
+ * row-major, symmetric)) and h sqrt(1+mu^2) at them; returns their number.  Roots t of the
+ * degree-8 polynomial and of its derivative with |t| <= 1 directly, |t| > 1 as the roots
+ * u = 1/t of the reversed polynomials: cos = (1 - t^2)/(1 + t^2), sin = 2t/(1 + t^2). */
+static int cone_candidates(const double *cl, const double *Gl, double mu, double *co_out,
+                           double *si_out, double *vals) {
+  double y[16];
+  for (int j = 0; j < 16; ++j) {
+    double co = cone_co[j], si = cone_si[j];
+    double Q = mu * mu * Gl[0] - 2 * mu * (Gl[1] * co + Gl[2] * si) + Gl[4] * co * co
+               + 2 * Gl[5] * co * si + Gl[8] * si * si;
+    double dQ = -2 * mu * (-Gl[1] * si + Gl[2] * co) - 2 * Gl[4] * co * si
+                + 2 * Gl[5] * (co * co - si * si) + 2 * Gl[8] * si * co;
+    double lin = cl[1] * si - cl[2] * co;
+    y[j] = 4 * lin * lin * Q - dQ * dQ;
+  }
+  double coef[9] = {0};
+  for (int row = 0; row < 9; ++row) { /* F_k (k = row - 4) times row `row` of T */
+    double fre = 0.0, fim = 0.0;
+    for (int j = 0; j < 16; ++j) {
+      fre += y[j] * cone_dft_re[row][j];
+      fim += y[j] * cone_dft_im[row][j];
+    }
+    for (int d = 0; d < 9; ++d) coef[d] += fre * cone_T_re[row][d] - fim * cone_T_im[row][d];
+  }
+  double scale = 0.0;
+  for (int d = 0; d < 9; ++d) scale = fmax(scale, fabs(coef[d]));
+  if (scale > 0)
+    for (int d = 0; d < 9; ++d) coef[d] /= scale;
+  if (fabs(coef[8]) < 1e-12) coef[8] = coef[8] < 0 ? -1e-12 : 1e-12;
+  int nc = 0;
+  double r[2 * CONE_DEG], poly[CONE_DEG + 1], deriv[CONE_DEG];
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int i = 0; i <= CONE_DEG; ++i) poly[i] = pass ? coef[CONE_DEG - i] : coef[i];
+    for (int i = 0; i < CONE_DEG; ++i) deriv[i] = (i + 1) * poly[i + 1];
+    for (int level = 0; level < 2; ++level) {
+      int nr = poly_roots_unit(level ? deriv : poly, CONE_DEG - level, r);
+      for (int i = 0; i < nr; ++i) {
+        double t = r[i], t2 = t * t;
+        if (pass == 0) co_out[nc] = (1 - t2) / (1 + t2), si_out[nc] = 2 * t / (1 + t2);
+        else co_out[nc] = (t2 - 1) / (1 + t2), si_out[nc] = 2 * t / (1 + t2); /* t = 1/u */
+        ++nc;
+      }
+    }
+  }
+  for (int i = 0; i < 24; ++i, ++nc) co_out[nc] = cone_fix_co[i], si_out[nc] = cone_fix_si[i];
+  double ct = hypot(cl[1], cl[2]); /* the direction of the centre's tangential part */
+  co_out[nc] = ct > 0 ? cl[1] / ct : 1.0;
+  si_out[nc] = ct > 0 ? cl[2] / ct : 0.0;
+  ++nc;
+  for (int i = 0; i < nc; ++i) vals[i] = cone_h_cs(co_out[i], si_out[i], cl, Gl, mu);
+  return nc;
+}
+
+/* Where the tracked-tangency rows live in a parameter row (planner.search.problem's
+ * ParamTable; matrices column-major): R (k x k), c0 (n x 3), Cf (n x 3 x k), G0
+ * (n x 3 x 3), nrm (n x 3), mu (n), phi0 (n x nb). */
+typedef struct {
+  ll on, k, nb, oR, oc0, oCf, oG0, onrm, omu, ophi;
+  double guard;
+} cone_layout;
+
+/* centre c (3) and Gram matrix G (3x3, row-major) in the frame (n, t1, t2) of the unit
+ * normal nv, t1, t2 from friction.tangent_basis (the axis of the smallest |n_i|) */
+static void cone_local(const double *c, const double *G, const double *nv, double *cl,
+                       double *Gl) {
+  double ax[3] = {0, 0, 0}, t1[3], t2[3];
+  int am = 0;
+  for (int a = 1; a < 3; ++a)
+    if (fabs(nv[a]) < fabs(nv[am])) am = a;
+  ax[am] = 1.0;
+  t1[0] = nv[1] * ax[2] - nv[2] * ax[1];
+  t1[1] = nv[2] * ax[0] - nv[0] * ax[2];
+  t1[2] = nv[0] * ax[1] - nv[1] * ax[0];
+  double nt = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+  for (int a = 0; a < 3; ++a) t1[a] /= nt;
+  t2[0] = nv[1] * t1[2] - nv[2] * t1[1];
+  t2[1] = nv[2] * t1[0] - nv[0] * t1[2];
+  t2[2] = nv[0] * t1[1] - nv[1] * t1[0];
+  const double *B[3] = {nv, t1, t2};
+  for (int r = 0; r < 3; ++r) {
+    cl[r] = B[r][0] * c[0] + B[r][1] * c[1] + B[r][2] * c[2];
+    for (int q = 0; q < 3; ++q) {
+      double v = 0.0;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) v += B[r][a] * G[a * 3 + b] * B[q][b];
+      Gl[r * 3 + q] = v;
+    }
+  }
+}
+
+/* the exact margin of one contact [units of c]: min h over the candidates */
+static double cone_margin(const double *cl, const double *Gl, double mu) {
+  double co[CONE_MAXC], si[CONE_MAXC], vals[CONE_MAXC];
+  int nc = cone_candidates(cl, Gl, mu, co, si, vals);
+  double m = INFINITY;
+  for (int j = 0; j < nc; ++j) {
+    if (isnan(vals[j])) return NAN;
+    m = fmin(m, vals[j]);
+  }
+  return m / sqrt(1 + mu * mu);
+}
+
+/* the local frame of contact i at internal force f = x[0:k] from a parameter row p:
+ * cl (3), Gl (3x3); returns mu */
+static double cone_frame(const cone_layout *L, const double *x, const double *p, ll i,
+                         double *cl, double *Gl) {
+  ll n = L->on, k = L->k;
+  double s2 = 1.0;
+  for (ll a = 0; a < k; ++a)
+    for (ll b = 0; b < k; ++b) s2 -= x[a] * p[L->oR + b * k + a] * x[b];
+  if (s2 < 0) s2 = 0;
+  double c[3], G[9], nv[3];
+  for (int a = 0; a < 3; ++a) {
+    double v = p[L->oc0 + a * n + i];
+    for (ll j = 0; j < k; ++j) v += p[L->oCf + i * 3 * k + j * 3 + a] * x[j];
+    c[a] = v;
+    nv[a] = p[L->onrm + a * n + i];
+    for (int b = 0; b < 3; ++b) G[a * 3 + b] = s2 * p[L->oG0 + i * 9 + b * 3 + a];
+  }
+  cone_local(c, G, nv, cl, Gl);
+  return p[L->omu + i];
+}
+
+/* every contact's exact margin (sigma units) above the guard */
+static int cone_accept(const cone_layout *L, const double *x, const double *p) {
+  double cl[3], Gl[9];
+  for (ll i = 0; i < L->on; ++i) {
+    double mu = cone_frame(L, x, p, i, cl, Gl);
+    if (!(cone_margin(cl, Gl, mu) > L->guard)) return 0;
+  }
+  return 1;
+}
+
+/* the nb lowest local minima of h of one contact (friction.tangent_angles: the global
+ * minimizer first, then the lowest local minima more than 1e-3 rad from those chosen, the
+ * global one repeated where there are fewer), angles in [0, 2 pi) */
+static void cone_minima(const double *cl, const double *Gl, double mu, ll nb, double *angles) {
+  double co[CONE_MAXC], si[CONE_MAXC], vals[CONE_MAXC], score[CONE_MAXC];
+  int out[8];
+  const double cd = cos(1e-4), sd = sin(1e-4), near = cos(1e-3);
+  int nc = cone_candidates(cl, Gl, mu, co, si, vals);
+  int jmin = 0;
+  for (int j = 0; j < nc; ++j) {
+    double v = vals[j];
+    int is_min = cone_h_cs(co[j] * cd - si[j] * sd, si[j] * cd + co[j] * sd, cl, Gl, mu) >= v
+                 && cone_h_cs(co[j] * cd + si[j] * sd, si[j] * cd - co[j] * sd, cl, Gl, mu)
+                        >= v;
+    score[j] = is_min ? v : INFINITY;
+    if (v < vals[jmin]) jmin = j;
+  }
+  out[0] = jmin;
+  if (nb > 8) nb = 8;
+  for (ll b = 1; b < nb; ++b) {
+    int best = -1;
+    for (int j = 0; j < nc; ++j) {
+      int distinct = 1;
+      for (ll q = 0; q < b; ++q) distinct &= co[j] * co[out[q]] + si[j] * si[out[q]] < near;
+      if (distinct && isfinite(score[j]) && (best < 0 || score[j] < score[best])) best = j;
+    }
+    out[b] = best >= 0 ? best : out[0];
+  }
+  for (ll b = 0; b < nb; ++b) {
+    double a = atan2(si[out[b]], co[out[b]]);
+    angles[b] = a < 0 ? a + 2 * M_PI : a;
+  }
+}
+
+/* the tracked tangent angles phi0 of p moved to the nb lowest local minima of h at x */
+static void cone_refresh(const cone_layout *L, const double *x, double *p) {
+  double cl[3], Gl[9], angles[8];
+  ll n = L->on, nb = L->nb < 8 ? L->nb : 8;
+  for (ll i = 0; i < n; ++i) {
+    double mu = cone_frame(L, x, p, i, cl, Gl);
+    cone_minima(cl, Gl, mu, nb, angles);
+    for (ll b = 0; b < nb; ++b) p[L->ophi + b * n + i] = angles[b];
+  }
+}
+
+/* for Python: the margins (m x n, sigma units) the loop's hooks apply at points X (m x nx)
+ * with parameter rows P (m x np) — for its tests against friction.py */
+int dmgrasp_cone_margins(ll m, ll nx, ll np_, const ll *lay, double guard, const double *X,
+                         const double *P, double *out) {
+  cone_layout L = {lay[0], lay[1], lay[2], lay[3], lay[4], lay[5], lay[6], lay[7], lay[8],
+                   lay[9], guard};
+  double cl[3], Gl[9];
+  for (ll r = 0; r < m; ++r)
+    for (ll i = 0; i < L.on; ++i) {
+      double mu = cone_frame(&L, X + r * nx, P + r * np_, i, cl, Gl);
+      out[r * L.on + i] = cone_margin(cl, Gl, mu);
+    }
+  return 0;
+}
+
+/* friction.exact_spatial_margins: m ellipsoids (centres m x 3, Gram matrices m x 3 x 3,
+ * row-major), unit normals (m x 3), mu (m) -> exact margins (m) */
+int dmgrasp_spatial_margins(ll m, const double *C, const double *G, const double *Nrm,
+                            const double *Mu, double *out) {
+  double cl[3], Gl[9];
+  for (ll r = 0; r < m; ++r) {
+    cone_local(C + 3 * r, G + 9 * r, Nrm + 3 * r, cl, Gl);
+    out[r] = cone_margin(cl, Gl, Mu[r]);
+  }
+  return 0;
+}
+
+/* friction.exact_tangent_angles: m contacts as above -> the count (<= 8) lowest local
+ * minima of h each (m x count) */
+int dmgrasp_tangent_angles(ll m, const double *C, const double *G, const double *Nrm,
+                           const double *Mu, ll count, double *out) {
+  double cl[3], Gl[9];
+  for (ll r = 0; r < m; ++r) {
+    cone_local(C + 3 * r, G + 9 * r, Nrm + 3 * r, cl, Gl);
+    cone_minima(cl, Gl, Mu[r], count, out + r * count);
+  }
+  return 0;
+}
+
+/* the tables of the test (once, when the library is loaded) */
+int dmgrasp_cone_init(void) {
+  cone_init();
+  return 0;
+}
