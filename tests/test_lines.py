@@ -69,11 +69,20 @@ def test_compiled_margin_is_the_numpy_margin(monkeypatch):
     rng = np.random.default_rng(3)
     N, L, F, T = 40, 5, 30, 25
     A = rng.normal(size=(N, 3, 3))
-    ln = Lines(rng.normal(size=(N, F)), rng.normal(size=(N, F, 3)), rng.uniform(0, 1, (N, F)),
+    ln = Lines(rng.uniform(0.0, 0.5, (N, F)), rng.normal(size=(N, F, 3)) * 0.3,
+               rng.uniform(0, 0.1, (N, F)),
                A @ np.swapaxes(A, 1, 2), rng.normal(size=(N, L, 3)) * 0.1,
                rng.normal(size=(N, L, 3)))
     t = rng.normal(size=(N, L, T))
     compiled = ln.margin(t)
+    lo, hi = -np.ones((N, L)), np.ones((N, L))
+    ends = ln.intervals(lo, hi), ln.smallest_feasible(lo, hi)
     monkeypatch.setattr(lines, "_library", lambda: None)
     np.testing.assert_array_equal(compiled, ln.margin(t))
     assert np.isinf(compiled).any() and np.isfinite(compiled).any()
+    # the polished interval ends (Illinois, row by row in C): the same iterations
+    ref = ln.intervals(lo, hi), ln.smallest_feasible(lo, hi)
+    for a, b in zip(ends[0], ref[0]):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(ends[1], ref[1])
+    assert np.isfinite(ref[1]).sum() >= 10 and ref[0][2].sum() >= 10

@@ -77,15 +77,20 @@ static double poly_eval(const double *c, int deg, double t) {
  * shrinking bracket, bisection where a step would leave it; to 1e-10 in t after the last
  * step (quadratic convergence: the root to ~1e-20) — h is stationary there, so an angle
  * error e moves the margin by O(e^2) */
-static double poly_bracket_root(const double *c, const double *d, int deg, double a, double b) {
+static double poly_bracket_root(const double *c, const double *d, int deg, double a, double b,
+                                double x) {
+  (void)d;
   double fa = poly_eval(c, deg, a);
-  double x = 0.5 * (a + b);
+  if (!(x > a && x < b)) x = 0.5 * (a + b);
   for (int it = 0; it < 100; ++it) {
-    double fx = poly_eval(c, deg, x);
+    double fx = c[deg], dx = 0.0; /* p and p' in one Horner pass */
+    for (int i = deg - 1; i >= 0; --i) {
+      dx = dx * x + fx;
+      fx = fx * x + c[i];
+    }
     if (fx == 0.0) return x;
     if ((fx < 0) == (fa < 0)) a = x, fa = fx;
     else b = x;
-    double dx = poly_eval(d, deg - 1, x);
     double xn = dx != 0.0 ? x - fx / dx : 0.5 * (a + b);
     if (!(xn > a && xn < b)) xn = 0.5 * (a + b);
     if (fabs(xn - x) <= 1e-10 * fmax(1e-3, fabs(x)) || b - a <= 1e-15) return xn;
@@ -123,8 +128,16 @@ static void bern_isolate(bern_job *J, const double *b, double lo, double hi, int
   int v = sign_changes(b, deg);
   if (v == 0) return;
   if (v == 1 && (b[0] < 0) != (b[deg] < 0) && b[0] != 0.0 && b[deg] != 0.0) {
+    /* Newton from where the control polygon crosses zero (close to the root) */
+    double u = 0.5;
+    for (int i = 0; i < deg; ++i)
+      if ((b[i] < 0) != (b[i + 1] < 0) && b[i] != b[i + 1]) {
+        u = (i + b[i] / (b[i] - b[i + 1])) / deg;
+        break;
+      }
+    double x0 = 2 * (lo + (hi - lo) * u) - 1;
     if (J->n < 2 * CONE_DEG)
-      J->roots[J->n++] = poly_bracket_root(J->c, J->d, deg, 2 * lo - 1, 2 * hi - 1);
+      J->roots[J->n++] = poly_bracket_root(J->c, J->d, deg, 2 * lo - 1, 2 * hi - 1, x0);
     return;
   }
   if (depth > 45 || hi - lo < 1e-12) {

@@ -116,19 +116,21 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
         r = rows[brk]
         side = np.zeros(len(brk))
         for _ in range(60):  # Illinois: keeps the bracket (bad a, good b)
-            if np.all(b - a <= 1e-12):
+            o = np.flatnonzero(b - a > 1e-12)  # the brackets still open
+            if not len(o):
                 break
+            ao, bo, fao, fbo = a[o], b[o], fa[o], fb[o]
             with np.errstate(divide="ignore", invalid="ignore"):
-                x = b - fb * (b - a) / (fb - fa)
-            x = np.where(np.isfinite(x) & (x > a) & (x < b), x, 0.5 * (a + b))
-            fx = feas(r, x[:, None])[:, 0]
+                x = bo - fbo * (bo - ao) / (fbo - fao)
+            x = np.where(np.isfinite(x) & (x > ao) & (x < bo), x, 0.5 * (ao + bo))
+            fx = feas(r[o], x[:, None])[:, 0]
             fx = np.where(np.isfinite(fx), fx, -1.0)
             good = fx >= 0
-            b, fb = np.where(good, x, b), np.where(good, fx, fb)
-            a, fa = np.where(good, a, x), np.where(good, fa, fx)
-            fa = np.where(good & (side == 1), fa / 2, fa)
-            fb = np.where(~good & (side == -1), fb / 2, fb)
-            side = np.where(good, 1, -1)
+            b[o], fb[o] = np.where(good, x, bo), np.where(good, fx, fbo)
+            a[o], fa[o] = np.where(good, ao, x), np.where(good, fao, fx)
+            fa[o] = np.where(good & (side[o] == 1), fa[o] / 2, fa[o])
+            fb[o] = np.where(~good & (side[o] == -1), fb[o] / 2, fb[o])
+            side[o] = np.where(good, 1, -1)
         out[r] = b
     return out
 

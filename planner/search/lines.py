@@ -99,8 +99,19 @@ class Lines:
     def polish(self, n, l, bad, good, steps: int = BISECT_STEPS) -> np.ndarray:
         """The feasible end of brackets [bad, good] of lines (n[i], l[i]) (compact (M,)):
         regula falsi with the Illinois modification on the smallest face margin, which
-        keeps a bracket (m(bad) < 0 ≤ m(good)); at most ``steps`` evaluations."""
+        keeps a bracket (m(bad) < 0 ≤ m(good)); at most ``steps`` evaluations.  Compiled
+        (``lines.c``: the same iterations row by row), else batched numpy."""
         bad, good = np.array(bad, dtype=float), np.array(good, dtype=float)
+        lib = _library()
+        if lib is not None and len(bad):
+            arrays = [np.ascontiguousarray(a, dtype=float) for a in
+                      (self.a0[n, l], self.a1[n, l], self.kappa[n, l], self.r00[n, l],
+                       self.r01[n, l], self.r11[n, l], bad)]
+            good = np.ascontiguousarray(good)
+            lib.dmgrasp_lines_polish(len(bad), arrays[0].shape[1], steps, T_TOL,
+                                     *[a.__array_interface__["data"][0] for a in arrays],
+                                     good.__array_interface__["data"][0])
+            return good
         fb = self.margin_at(n, l, bad)
         fg = self.margin_at(n, l, good)
         fb = np.where(np.isfinite(fb), fb, -1.0)
@@ -186,6 +197,9 @@ def _library():
         return None
     lib.dmgrasp_lines_margin.restype = ctypes.c_int
     lib.dmgrasp_lines_margin.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 8
+    lib.dmgrasp_lines_polish.restype = ctypes.c_int
+    lib.dmgrasp_lines_polish.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_double] + \
+        [ctypes.c_void_p] * 8
     return lib
 
 
