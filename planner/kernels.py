@@ -76,8 +76,10 @@ def compiler() -> str | None:
     return None
 
 
-def _build(code: str, name: str) -> Path | None:
-    """Compile ``code`` into a cached shared library; None if compiling is impossible."""
+def _build(code: str, name: str, source=None) -> Path | None:
+    """Compile ``code`` into a cached shared library keyed by its hash; None if compiling
+    is impossible.  ``source()``: the C text to compile instead, made only when the library
+    is not cached yet (the same functions, simplified)."""
     cc = compiler()
     if cc is None:
         return None
@@ -93,7 +95,7 @@ def _build(code: str, name: str) -> Path | None:
         return so
     with tempfile.TemporaryDirectory() as td:
         src = Path(td) / f"{name}.c"
-        src.write_text(code)
+        src.write_text(code if source is None else source())
         out = Path(td) / f"{name}.so"
         try:
             subprocess.run([cc, "-O2", "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
@@ -106,16 +108,33 @@ def _build(code: str, name: str) -> Path | None:
     return so
 
 
-def c_library(functions, extra: str, name: str) -> ctypes.CDLL | None:
-    """CasADi's generated C code of ``functions`` followed by the C code ``extra``, compiled
-    once per machine into a cached shared library and loaded; None without a compiler or
-    when compiling fails (callers then use CasADi's virtual machine or numpy)."""
-    if compiler() is None:
-        return None
+def _generated(functions, name: str) -> str:
     cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, "casadi_int": "long long"})
     for f in functions:
         cg.add(f)
-    so = _build(cg.dump() + extra, name)
+    return cg.dump()
+
+
+def _simplified(f: ca.Function) -> ca.Function:
+    """An SX function with its common subexpressions merged (``ca.cse``: the same operations
+    on the same operands once — identical numbers, ~20 % fewer instructions on the spatial
+    NLPs), same name and signature; other functions unchanged."""
+    if not f.is_a("SXFunction"):
+        return f
+    sym = f.sx_in()
+    return ca.Function(f.name(), sym, ca.cse(f.call(sym)), f.name_in(), f.name_out())
+
+
+def c_library(functions, extra: str, name: str) -> ctypes.CDLL | None:
+    """CasADi's generated C code of ``functions`` followed by the C code ``extra``, compiled
+    once per machine into a cached shared library and loaded; None without a compiler or
+    when compiling fails (callers then use CasADi's virtual machine or numpy).  The library
+    is keyed by the code of the functions as given and compiled from their simplified form
+    (:func:`_simplified`, costly on large graphs: done only when it is not cached)."""
+    if compiler() is None:
+        return None
+    so = _build(_generated(functions, name) + extra, name,
+                lambda: _generated([_simplified(f) for f in functions], name) + extra)
     return None if so is None else ctypes.CDLL(str(so))
 
 
@@ -133,16 +152,10 @@ class BatchFunction:
     """
 
     def __init__(self, f: ca.Function, vectors=(), scalars=()):
-        if f.is_a("SXFunction") or any(not f.sparsity_out(i).is_dense()
-                                       for i in range(f.n_out())):
-            # dense outputs; SX graphs with their common subexpressions merged (ca.cse:
-            # the same operations on the same operands, once — identical numbers, ~20 %
-            # fewer instructions on the spatial NLPs)
+        if any(not f.sparsity_out(i).is_dense() for i in range(f.n_out())):
             sym = f.sx_in()
-            outs = [ca.densify(o) for o in f.call(sym)]
-            if f.is_a("SXFunction"):
-                outs = ca.cse(outs)
-            f = ca.Function(f.name(), sym, outs, f.name_in(), f.name_out())
+            f = ca.Function(f.name(), sym, [ca.densify(o) for o in f.call(sym)], f.name_in(),
+                            f.name_out())
         self.f = f
         self.name = f.name()
         self.n_in, self.n_out = f.n_in(), f.n_out()

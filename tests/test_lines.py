@@ -82,7 +82,7 @@ def test_compiled_margin_is_the_numpy_margin(monkeypatch):
     assert np.isinf(compiled).any() and np.isfinite(compiled).any()
     # the polished interval ends (Illinois, row by row in C): the same iterations
     ref = ln.intervals(lo, hi), ln.smallest_feasible(lo, hi)
-    for a, b in zip(ends[0], ref[0]):
+    for a, b in zip(ends[0], ref[0], strict=True):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(ends[1], ref[1])
     assert np.isfinite(ref[1]).sum() >= 10 and ref[0][2].sum() >= 10
