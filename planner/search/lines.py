@@ -78,7 +78,7 @@ class Lines:
                              self.a0**2 - k2 * (1 - self.r00[..., None])], -1)
         disc = qb**2 - 4 * qa * qc
         sq = np.sqrt(np.clip(disc, 0, None))
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             lin = np.abs(qa) <= 1e-300
             r1 = np.where(lin, -qc / qb, (-qb - sq) / (2 * qa))
             r2 = np.where(lin, np.nan, (-qb + sq) / (2 * qa))
