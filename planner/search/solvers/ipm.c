@@ -21,7 +21,8 @@ typedef struct {
   const ll *ilo, *iup, *jlo, *jup;
   const double *lbg, *ubg;
   double mu0, tol, kappa_sigma, reset_below;
-  ll max_iter, n_backtrack;
+  ll max_iter, n_backtrack, n_tiny;
+  double tiny;
 } ipm_problem;
 
 typedef struct {
@@ -188,6 +189,7 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
     if (!(c[i] > 0) || !isfinite(c[i])) return; /* not strictly inside: unchanged */
   for (ll i = 0; i < nc; ++i) z[i] = mu / c[i];
   double nc1 = nc > 1 ? (double)nc : 1.0;
+  ll n_tiny = 0; /* consecutive steps accepted below TINY of the boundary step */
   for (ll it = 0; it <= q->max_iter; ++it) {
     lam_of_z(q, z, lam);
     md->arg[0] = x; md->arg[1] = p; md->arg[2] = lam;
@@ -309,6 +311,8 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
       z[i] = fmin(fmax(zn, lo), hi);
     }
     if (!accepted || lost) return; /* no acceptable step: stop (not converged) */
+    n_tiny = alpha < q->tiny * ap ? n_tiny + 1 : 0;
+    if (n_tiny >= q->n_tiny) return; /* crawling: stop (not converged) */
   }
 }
 
@@ -333,11 +337,12 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
   ipm_problem q;
   q.nx = dims[0]; q.ng = dims[1]; q.np = dims[2];
   q.n_lo = dims[3]; q.n_up = dims[4]; q.n_xlo = dims[5]; q.n_xup = dims[6];
-  q.max_iter = dims[7]; q.n_backtrack = dims[8];
+  q.max_iter = dims[7]; q.n_backtrack = dims[8]; q.n_tiny = dims[9];
   q.nc = q.n_lo + q.n_up + q.n_xlo + q.n_xup;
   q.ilo = idx; q.iup = q.ilo + q.n_lo; q.jlo = q.iup + q.n_up; q.jup = q.jlo + q.n_xlo;
   q.lbg = lbg; q.ubg = ubg;
   q.mu0 = consts[0]; q.tol = consts[1]; q.kappa_sigma = consts[2]; q.reset_below = consts[3];
+  q.tiny = consts[5];
   cone_layout hooks;
   const cone_layout *hp = NULL;
   if (lay != NULL) {

@@ -56,6 +56,10 @@ TOL = 1e-10
 # Spatial problems keep 30: there a stopped start can leave only IPOPT, which often ends
 # in a fallback point on Allegro (its golden table needs the 30).
 MAX_ITER = 300
+# A problem that takes N_TINY steps in a row below TINY of the boundary step stops
+# unconverged: it crawls along its constraints (a TriFinger start without gravity took 300
+# such iterations of ~25 halvings each, 25 ms), and the search relies on its other starts.
+TINY, N_TINY = 2.0 ** -20, 10
 MAX_BACKTRACK = 30
 MAX_BACKTRACK_PLANAR = 12
 KAPPA_SIGMA = 1e6  # duals stay within this factor of the central path μ/c
@@ -163,12 +167,13 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     ubx = np.ascontiguousarray(np.broadcast_to(ubx, X.shape), dtype=float)
     nc = rows.n_lo + rows.n_up + len(rows.jlo) + len(rows.jup)
     dims = np.array([problem.nx, problem.ng, P.shape[1], rows.n_lo, rows.n_up,
-                     len(rows.jlo), len(rows.jup), max_iter, n_backtrack], dtype=np.int64)
+                     len(rows.jlo), len(rows.jup), max_iter, n_backtrack, N_TINY],
+                    dtype=np.int64)
     idx = np.concatenate([rows.ilo, rows.iup, rows.jlo, rows.jup, [0]]).astype(np.int64)
     lbg = np.ascontiguousarray(problem.lbg, dtype=float)
     ubg = np.ascontiguousarray(problem.ubg, dtype=float)
     guard = 0.0 if cone is None else float(cone[1])
-    consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard])
+    consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard, TINY])
     lay = None if cone is None else np.ascontiguousarray(cone[0], dtype=np.int64)
     Z = np.zeros((N, max(nc, 1)))
     conv = np.zeros(N, dtype=np.int64)
@@ -223,6 +228,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     Z = np.where(inside[:, None], mu[:, None] / np.where(c0 > 0, c0, 1.0), 0.0)
     conv = np.zeros(N, bool)
     iters = np.zeros(N, int)
+    n_tiny = np.zeros(N, int)  # consecutive steps below TINY of the boundary step
     active = np.flatnonzero(inside)
     eye = np.eye(nx)
     for it in range(max_iter + 1):
@@ -311,8 +317,9 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         # a strongly backtracked step leaves the dual direction stale: restart z = μ/c
         Zn = np.where((alpha < RESET_BELOW * ap)[:, None], mua[:, None] / cn, Zn)
         Z[a] = np.clip(Zn, mua[:, None] / (KAPPA_SIGMA * cn), KAPPA_SIGMA * mua[:, None] / cn)
-        stuck = ~accepted | lost
-        if stuck.any():  # no acceptable step: stop these (not converged)
+        n_tiny[a] = np.where(alpha < TINY * ap, n_tiny[a] + 1, 0)
+        stuck = ~accepted | lost | (n_tiny[a] >= N_TINY)  # no step, or crawling
+        if stuck.any():  # stop these (not converged)
             mu[a[stuck]] = np.nan
         active = a[~stuck]
     return LocalSolution(X, rows.lam_g(Z), rows.lam_x(Z), conv, iters, "ipm",
