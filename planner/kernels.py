@@ -48,11 +48,15 @@ int {name}_batch(long long n, const double** in, const long long* in_sz, double*
 """
 
 _LOCK = threading.Lock()
+# no fused multiply-adds: the C twins of numpy code (lines.c, ipm.c, cone.c) keep numpy's
+# rounding on every architecture
+CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 
 
-def _address(a: np.ndarray) -> int:
+def address(a: np.ndarray) -> int:
     """The data address of a C-contiguous numpy array (cheaper than ``ctypes.data_as``)."""
     return a.__array_interface__["data"][0]
+
 
 
 def cache_dir() -> Path:
@@ -83,7 +87,7 @@ def _build(code: str, name: str, source=None) -> Path | None:
     cc = compiler()
     if cc is None:
         return None
-    digest = hashlib.sha256(code.encode()).hexdigest()[:24]
+    digest = hashlib.sha256((" ".join(CFLAGS) + "\n" + code).encode()).hexdigest()[:24]
     folder = cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -98,7 +102,7 @@ def _build(code: str, name: str, source=None) -> Path | None:
         src.write_text(code if source is None else source())
         out = Path(td) / f"{name}.so"
         try:
-            subprocess.run([cc, "-O2", "-fPIC", "-shared", str(src), "-o", str(out), "-lm"],
+            subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
                            check=True, capture_output=True, timeout=600)
         except (OSError, subprocess.SubprocessError):
             return None
@@ -189,8 +193,8 @@ class BatchFunction:
         self._w = np.zeros(max(1, sizes[3].value))
         self._iw = np.zeros(max(1, sizes[2].value), dtype=np.int64)
         self._fn, self._lib = fn, lib
-        self._fixed = (_address(self._in_sz), _address(self._out_sz), _address(self._w),
-                       _address(self._iw))
+        self._fixed = (address(self._in_sz), address(self._out_sz), address(self._w),
+                       address(self._iw))
 
     # ------------------------------------------------------------------ evaluation
     def _flat_inputs(self, args, n: int) -> list[np.ndarray]:
@@ -223,10 +227,10 @@ class BatchFunction:
         ins = self._flat_inputs(args, n)
         if self._lib is not None:
             outs = [np.empty((n, r * c)) for r, c in self.out_shape]
-            in_ptrs = np.array([_address(a) for a in ins], dtype=np.uintp)
-            out_ptrs = np.array([_address(o) for o in outs], dtype=np.uintp)
+            in_ptrs = np.array([address(a) for a in ins], dtype=np.uintp)
+            out_ptrs = np.array([address(o) for o in outs], dtype=np.uintp)
             isz, osz, w, iw = self._fixed
-            rc = self._fn(n, _address(in_ptrs), isz, _address(out_ptrs), osz, w, iw)
+            rc = self._fn(n, address(in_ptrs), isz, address(out_ptrs), osz, w, iw)
             if rc != 0:  # pragma: no cover - generated code does not fail on numbers
                 raise RuntimeError(f"kernel {self.name} failed")
             return self._shape_outputs(outs, n)

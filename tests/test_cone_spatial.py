@@ -113,3 +113,31 @@ def test_compiled_test_equals_the_numpy_test():
                                                    G[:12].reshape(3, 4, 3, 3),
                                                    n[:12].reshape(3, 4, 3), 0.5),
                                atol=1e-12 * scale, rtol=0)
+
+
+def test_compiled_test_at_the_bernstein_split_points():
+    """The tangency angle placed at the points where cone.c's root isolation splits its
+    intervals (t = tan(φ/2) ∈ {0, ±1/4, ±1/2, ±3/4, ±1, ±2, ±4}): still the numpy test's
+    margin (a root next to a split point must not be lost to rounding)."""
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    rng = np.random.default_rng(11)
+    c, G, n, mu = _pairs(rng, 400)
+    t1, t2 = tangent_basis(n)
+    phi0 = tangent_angles(c, G, n, mu, 1)[:, 0]
+    targets = 2 * np.arctan(np.array([0.0, 0.25, -0.25, 0.5, -0.5, 0.75, -0.75, 1.0, -1.0,
+                                      2.0, -2.0, 4.0, -4.0]))
+    worst = 0.0
+    for target in targets:
+        d = target - phi0  # rotate each ellipsoid about its normal: the minimizer moves by d
+        co, si = np.cos(d)[:, None], np.sin(d)[:, None]
+        Rot = (n[:, :, None] * n[:, None, :]
+               + (co[..., None] * (t1[:, :, None] * t1[:, None, :] + t2[:, :, None] * t2[:, None, :]))
+               + si[..., None] * (t2[:, :, None] * t1[:, None, :] - t1[:, :, None] * t2[:, None, :]))
+        cr = np.einsum("nij,nj->ni", Rot, c)
+        Gr = Rot @ G @ np.swapaxes(Rot, 1, 2)
+        ref, got = spatial_margins(cr, Gr, n, mu), exact_spatial_margins(cr, Gr, n, mu)
+        worst = max(worst, float(np.max(np.abs(got - ref))))
+        ang = tangent_angles(cr, Gr, n, mu, 1)[:, 0]
+        assert np.mean(np.abs(np.angle(np.exp(1j * (ang - target)))) < 1e-6) > 0.9
+    assert worst <= 1e-12 * (1 + np.abs(c).max())

@@ -19,12 +19,13 @@
  */
 
 #include <math.h>
-#include <stddef.h>
+#include <stddef.h> /* NULL: ipm.c follows this file */
 
 typedef long long ll;
 
 #define CONE_DEG 8
-#define CONE_MAXC (8 * CONE_DEG + 24 + 1)
+#define CONE_ROOTS (3 * CONE_DEG) /* candidates of one polynomial on [-1, 1] */
+#define CONE_MAXC (4 * CONE_ROOTS + 24 + 1)
 
 static double cone_T_re[9][9], cone_T_im[9][9];
 static double cone_co[16], cone_si[16], cone_dft_re[9][16], cone_dft_im[9][16];
@@ -77,10 +78,8 @@ static double poly_eval(const double *c, int deg, double t) {
  * shrinking bracket, bisection where a step would leave it; to 1e-10 in t after the last
  * step (quadratic convergence: the root to ~1e-20) — h is stationary there, so an angle
  * error e moves the margin by O(e^2) */
-static double poly_bracket_root(const double *c, const double *d, int deg, double a, double b,
+static double poly_bracket_root(const double *c, int deg, double a, double fa, double b,
                                 double x) {
-  (void)d;
-  double fa = poly_eval(c, deg, a);
   if (!(x > a && x < b)) x = 0.5 * (a + b);
   for (int it = 0; it < 100; ++it) {
     double fx = c[deg], dx = 0.0; /* p and p' in one Horner pass */
@@ -100,10 +99,14 @@ static double poly_bracket_root(const double *c, const double *d, int deg, doubl
 }
 
 typedef struct {
-  const double *c, *d; /* the polynomial in t on [-1, 1] and its derivative */
+  const double *c; /* the polynomial in t on [-1, 1] */
   int deg, n;
   double *roots;
 } bern_job;
+
+static void add_root(bern_job *J, double t) {
+  if (J->n < CONE_ROOTS) J->roots[J->n++] = t;
+}
 
 static int sign_changes(const double *b, int deg) {
   int v = 0, last = 0;
@@ -121,13 +124,24 @@ static int sign_changes(const double *b, int deg) {
  * [lo, hi] (u in [0, 1], t = 2u - 1): no sign change in b, no root; one, exactly one
  * (Descartes' rule for the Bernstein basis), polished on the power form in t; more, the
  * halves (de Casteljau) — down to a width of 1e-12, where the midpoint is a candidate
- * (a cluster of roots) */
-static void bern_isolate(bern_job *J, const double *b, double lo, double hi, int depth) {
+ * (a cluster of roots).  A zero at lo is recorded where lo is new (the start, a split
+ * point).  Rounding can misplace a root next to a split point: where the power form does
+ * not change sign over a one-sign-change interval, both ends are candidates (extra
+ * candidates only lower the minimum over them). */
+static void bern_isolate(bern_job *J, const double *b, double lo, double hi, int depth,
+                         int new_lo) {
   int deg = J->deg;
-  if (b[0] == 0.0 && J->n < 2 * CONE_DEG) J->roots[J->n++] = 2 * lo - 1;
+  if (new_lo && b[0] == 0.0) add_root(J, 2 * lo - 1);
   int v = sign_changes(b, deg);
   if (v == 0) return;
   if (v == 1 && (b[0] < 0) != (b[deg] < 0) && b[0] != 0.0 && b[deg] != 0.0) {
+    double ta = 2 * lo - 1, tb = 2 * hi - 1;
+    double fa = poly_eval(J->c, deg, ta), fb = poly_eval(J->c, deg, tb);
+    if ((fa < 0) == (fb < 0) || fa == 0.0 || fb == 0.0) {
+      add_root(J, ta);
+      add_root(J, tb);
+      return;
+    }
     /* Newton from where the control polygon crosses zero (close to the root) */
     double u = 0.5;
     for (int i = 0; i < deg; ++i)
@@ -135,13 +149,11 @@ static void bern_isolate(bern_job *J, const double *b, double lo, double hi, int
         u = (i + b[i] / (b[i] - b[i + 1])) / deg;
         break;
       }
-    double x0 = 2 * (lo + (hi - lo) * u) - 1;
-    if (J->n < 2 * CONE_DEG)
-      J->roots[J->n++] = poly_bracket_root(J->c, J->d, deg, 2 * lo - 1, 2 * hi - 1, x0);
+    add_root(J, poly_bracket_root(J->c, deg, ta, fa, tb, 2 * (lo + (hi - lo) * u) - 1));
     return;
   }
   if (depth > 45 || hi - lo < 1e-12) {
-    if (J->n < 2 * CONE_DEG) J->roots[J->n++] = lo + hi - 1; /* t of the midpoint */
+    add_root(J, lo + hi - 1); /* t of the midpoint */
     return;
   }
   double tmp[CONE_DEG + 1], left[CONE_DEG + 1], right[CONE_DEG + 1];
@@ -154,11 +166,12 @@ static void bern_isolate(bern_job *J, const double *b, double lo, double hi, int
     right[deg - r] = tmp[deg - r];
   }
   double mid = 0.5 * (lo + hi);
-  bern_isolate(J, left, lo, mid, depth + 1);
-  bern_isolate(J, right, mid, hi, depth + 1);
+  bern_isolate(J, left, lo, mid, depth + 1, 0);
+  bern_isolate(J, right, mid, hi, depth + 1, 1);
 }
 
-/* real roots of c (ascending, degree deg <= CONE_DEG) in t in [-1, 1]; their number */
+/* real roots of c (ascending, degree deg <= CONE_DEG) in t in [-1, 1] (candidates: a few
+ * more where rounding blurs them); their number, at most CONE_ROOTS */
 static int poly_roots_unit(const double *c, int deg, double *roots) {
   while (deg > 0 && c[deg] == 0.0) --deg;
   if (deg <= 0) return 0;
@@ -169,16 +182,15 @@ static int poly_roots_unit(const double *c, int deg, double *roots) {
     for (int k = deg - i; k >= 1; --k) a[k] = 2 * a[k - 1] - a[k];
     a[0] = -a[0] + c[i];
   }
-  double b[CONE_DEG + 1], d[CONE_DEG];
+  double b[CONE_DEG + 1];
   for (int k = 0; k <= deg; ++k) { /* power basis on [0, 1] to Bernstein */
     double s = 0.0;
     for (int j = 0; j <= k; ++j) s += binom[k][j] / binom[deg][j] * a[j];
     b[k] = s;
   }
-  for (int i = 0; i < deg; ++i) d[i] = (i + 1) * c[i + 1];
-  bern_job J = {c, d, deg, 0, roots};
-  bern_isolate(&J, b, 0.0, 1.0, 0);
-  if (b[deg] == 0.0 && J.n < 2 * CONE_DEG) roots[J.n++] = 1.0;
+  bern_job J = {c, deg, 0, roots};
+  bern_isolate(&J, b, 0.0, 1.0, 0, 1);
+  if (b[deg] == 0.0) add_root(&J, 1.0);
   return J.n;
 }
 
@@ -219,7 +231,7 @@ static int cone_candidates(const double *cl, const double *Gl, double mu, double
     for (int d = 0; d < 9; ++d) coef[d] /= scale;
   if (fabs(coef[8]) < 1e-12) coef[8] = coef[8] < 0 ? -1e-12 : 1e-12;
   int nc = 0;
-  double r[2 * CONE_DEG], poly[CONE_DEG + 1], deriv[CONE_DEG];
+  double r[CONE_ROOTS], poly[CONE_DEG + 1], deriv[CONE_DEG];
   for (int pass = 0; pass < 2; ++pass) {
     for (int i = 0; i <= CONE_DEG; ++i) poly[i] = pass ? coef[CONE_DEG - i] : coef[i];
     for (int i = 0; i < CONE_DEG; ++i) deriv[i] = (i + 1) * poly[i + 1];

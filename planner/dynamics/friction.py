@@ -45,6 +45,8 @@ from pathlib import Path
 import numpy as np
 from numpy.polynomial import polynomial as _poly
 
+from planner.kernels import address, c_library
+
 FEAS_TOL = 1e-12  # [N] a margin ≥ −FEAS_TOL counts as inside the cone (rounding only)
 N_FACE_DIRS = 16  # tangent directions of the polyhedral cones of the line searches
 
@@ -203,8 +205,6 @@ def _cone_library():
     """``cone.c`` compiled (once per machine, :func:`planner.kernels.c_library`), or None."""
     import ctypes
 
-    from planner.kernels import c_library
-
     lib = c_library([], CONE_SOURCE.read_text(), "cone_test")
     if lib is None:
         return None
@@ -224,7 +224,7 @@ def _cone_inputs(centres, grams, normals, mu):
     G = np.ascontiguousarray(np.broadcast_to(grams, shape + (3, 3)), dtype=float).reshape(-1, 9)
     Nr = np.ascontiguousarray(np.broadcast_to(normals, shape + (3,)), dtype=float).reshape(-1, 3)
     M = np.ascontiguousarray(np.broadcast_to(np.asarray(mu, dtype=float), shape)).reshape(-1)
-    return shape, [a.__array_interface__["data"][0] for a in (C, G, Nr, M)], (C, G, Nr, M)
+    return shape, [address(a) for a in (C, G, Nr, M)], (C, G, Nr, M)
 
 
 def exact_spatial_margins(centres, grams, normals, mu) -> np.ndarray:
@@ -239,7 +239,7 @@ def exact_spatial_margins(centres, grams, normals, mu) -> np.ndarray:
         return spatial_margins(centres, grams, normals, mu)
     shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
     out = np.empty(len(keep[0]))
-    lib.dmgrasp_spatial_margins(len(out), *ptrs, out.__array_interface__["data"][0])
+    lib.dmgrasp_spatial_margins(len(out), *ptrs, address(out))
     return out.reshape(shape)
 
 
@@ -252,7 +252,7 @@ def exact_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndar
         return tangent_angles(centres, grams, normals, mu, count)
     shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
     out = np.empty((len(keep[0]), count))
-    lib.dmgrasp_tangent_angles(len(out), *ptrs, count, out.__array_interface__["data"][0])
+    lib.dmgrasp_tangent_angles(len(out), *ptrs, count, address(out))
     return out.reshape(shape + (count,))
 
 

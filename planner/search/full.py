@@ -263,7 +263,7 @@ def _tangency_hooks(st):
     the margin function, not only the tracked ones) with the rows' guard; ``refresh`` —
     after every step the tracked tangency points move to the lowest local minima at the new
     point.  Both read the problem data from the parameter rows (σ-scaled units).  Third:
-    (layout, guard), the same hooks for the C loop (``solvers/cone.c``)."""
+    (layout, guard), the same hooks for the C loop (``planner/dynamics/cone.c``)."""
     table = param_table(st)
     k = st.k
 

@@ -21,7 +21,8 @@ int dmgrasp_lines_margin(long long n_lines, long long n_faces, long long n_t,
       double s = sqrt(s2 > 0 ? s2 : 0.0), m = INFINITY;
       for (long long f = 0; f < n_faces; ++f) {
         double g = A1[f] * tj + A0[f] - K[f] * s;
-        if (g < m) m = g;
+        if (g < m || isnan(g)) m = g; /* a NaN face keeps NaN, as numpy's minimum does */
+        if (isnan(m)) break;
       }
       out[l * n_t + j] = s2 >= 0 ? m : -INFINITY;
     }
@@ -35,7 +36,8 @@ static double margin_at(const double *A0, const double *A1, const double *K, lon
   double s = sqrt(s2 > 0 ? s2 : 0.0), m = INFINITY;
   for (long long f = 0; f < F; ++f) {
     double g = A0[f] + A1[f] * t - K[f] * s;
-    if (g < m) m = g;
+    if (g < m || isnan(g)) m = g; /* NaN propagates, as in numpy's min */
+    if (isnan(m)) break;
   }
   return s2 >= 0 ? m : -INFINITY;
 }

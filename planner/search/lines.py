@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.kernels import address, c_library
+
 BISECT_STEPS = 60
 MAX_ELEMENTS = 4_000_000  # configurations × lines × faces per vectorized chunk
 T_TOL = 1e-13  # relative width of a polished bracket
@@ -109,8 +111,7 @@ class Lines:
                        self.r01[n, l], self.r11[n, l], bad)]
             good = np.ascontiguousarray(good)
             lib.dmgrasp_lines_polish(len(bad), arrays[0].shape[1], steps, T_TOL,
-                                     *[a.__array_interface__["data"][0] for a in arrays],
-                                     good.__array_interface__["data"][0])
+                                     *map(address, arrays), address(good))
             return good
         fb = self.margin_at(n, l, bad)
         fg = self.margin_at(n, l, good)
@@ -190,8 +191,6 @@ def _library():
     """``lines.c`` compiled (:func:`planner.kernels.c_library`), or None."""
     import ctypes
 
-    from planner.kernels import c_library
-
     lib = c_library([], Path(__file__).with_name("lines.c").read_text(), "lines_margin")
     if lib is None:
         return None
@@ -210,8 +209,7 @@ def _margin_compiled(lib, ln: Lines, t: np.ndarray) -> np.ndarray:
     arrays = [np.ascontiguousarray(a, dtype=float) for a in
               (ln.a0, ln.a1, ln.kappa, ln.r00, ln.r01, ln.r11, np.broadcast_to(t, (N, L, T)))]
     out = np.empty((N, L, T))
-    lib.dmgrasp_lines_margin(N * L, F, T, *[a.__array_interface__["data"][0] for a in arrays],
-                             out.__array_interface__["data"][0])
+    lib.dmgrasp_lines_margin(N * L, F, T, *map(address, arrays), address(out))
     return out
 
 

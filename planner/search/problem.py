@@ -335,7 +335,8 @@ def tangent_axes(normals: np.ndarray) -> np.ndarray:
 
 class _TakenRows(Mapping):
     """The rows ``idx`` of every array of a name → array mapping, each taken when it is
-    first read (a search reads few of them on most of its sub-batches)."""
+    first read (a search reads few of them on most of its sub-batches).  A view: the
+    source must not be written after a take (no caller does; writers build new data)."""
 
     def __init__(self, source: Mapping, idx: np.ndarray):
         self._source, self._idx, self._got = source, idx, {}
@@ -474,7 +475,7 @@ class ProblemData:
     def with_angles(self, F: np.ndarray) -> ProblemData:
         """Spatial: these data with the tracked tangent angles φ0 set to the N_BRANCHES
         lowest local minima of the exact margin function at internal forces F (N, k)
-        (:func:`planner.dynamics.friction.tangent_angles`).  Planar: unchanged."""
+        (:func:`planner.dynamics.friction.exact_tangent_angles`).  Planar: unchanged."""
         if not self.structure.spatial:
             return self
         v = self.values

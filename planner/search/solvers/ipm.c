@@ -316,11 +316,14 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
   }
 }
 
+/* work memory of a kernel: 0, 1 (no memory) or 2 (more arguments than kernel_mem has) */
 static int alloc_mem(kernel_mem *m, int fg) {
   ll sz_arg, sz_res, sz_iw, sz_w;
+  m->iw = NULL;
+  m->w = NULL;
   if (fg) FG_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
   else DER_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  if (sz_arg > 8 || sz_res > 8) return 1;
+  if (sz_arg > 8 || sz_res > 8) return 2;
   m->iw = (ll *)malloc(sizeof(ll) * (sz_iw > 0 ? sz_iw : 1));
   m->w = (double *)malloc(sizeof(double) * (sz_w > 0 ? sz_w : 1));
   return m->iw == NULL || m->w == NULL;
@@ -329,8 +332,8 @@ static int alloc_mem(kernel_mem *m, int fg) {
 /* n problems: X (n x nx, in/out), P (n x np; in/out: the hooks refresh it), LBX/UBX
  * (n x nx), Z (n x nc, out), conv/iters (n, out); lay: NULL, or the cone layout of the
  * tangency hooks (every trial point passes the exact cone test, the tracked tangency
- * points follow the lowest minima after every step).  Returns 0, or 1 when memory could
- * not be had. */
+ * points follow the lowest minima after every step).  Returns 0; 1 when memory could not
+ * be had; 2 when a kernel takes more arguments than kernel_mem holds. */
 int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const double *ubg,
                 const double *consts, double *X, double *P, const double *LBX,
                 const double *UBX, double *Z, ll *conv, ll *iters, const ll *lay) {
@@ -352,17 +355,20 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
     hp = &hooks;
     cone_init();
   }
-  kernel_mem mf, md;
-  if (alloc_mem(&mf, 1) || alloc_mem(&md, 0)) return 1;
+  kernel_mem mf = {0}, md = {0};
   ll nx = q.nx, ng = q.ng, nc = q.nc;
-  ll nbuf = 2 * ng + 2 * nx + ng * nx + 2 * nx * nx + nc + nc * nx + 2 * nx * nx + 4 * nx
-            + 5 * nc + 16;
-  double *buf = (double *)malloc(sizeof(double) * nbuf);
-  if (buf == NULL) return 1;
-  for (ll r = 0; r < n; ++r)
-    solve_one(&q, &mf, &md, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
-              Z + r * nc, conv + r, iters + r, buf, hp);
+  /* what solve_one carves from buf: g, lam (ng); dJ, rd, gphi, dx, xt (nx); Jg (ng nx);
+   * H, K, Kw (nx^2); A (nc nx); c, dz, dc, ct, Sig (nc) */
+  ll nbuf = 2 * ng + 5 * nx + ng * nx + 3 * nx * nx + nc * nx + 5 * nc;
+  int rc = alloc_mem(&mf, 1);
+  if (rc == 0) rc = alloc_mem(&md, 0);
+  double *buf = rc == 0 ? (double *)malloc(sizeof(double) * (nbuf > 0 ? nbuf : 1)) : NULL;
+  if (rc == 0 && buf == NULL) rc = 1;
+  if (rc == 0)
+    for (ll r = 0; r < n; ++r)
+      solve_one(&q, &mf, &md, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
+                Z + r * nc, conv + r, iters + r, buf, hp);
   free(buf);
   free(mf.iw); free(mf.w); free(md.iw); free(md.w);
-  return 0;
+  return rc;
 }

@@ -10,7 +10,8 @@ parameters).  Two loops run the same iterations:
 * the numpy loop (below): every iteration evaluates the derivatives of all unfinished
   problems in one compiled call and does the linear algebra batched; finished problems
   drop out.  It serves hooks given as Python functions and machines without a C compiler;
-  the tests hold the two loops to the same convergence flags and iteration counts.
+  the tests hold the two loops to the same convergence flags and (on ≥ 95 % of the
+  problems) the same iteration counts.
 
 Problem: min J(x) s.t. lbg ≤ g(x) ≤ ubg, lbx ≤ x ≤ ubx (finite sides only), written as
 c(x) ≥ 0.  The iterates stay strictly inside (c(x) > 0; the searches start from verified
@@ -43,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.dynamics.friction import CONE_SOURCE
-from planner.kernels import c_library
+from planner.kernels import address, c_library
 from planner.search.solvers import LocalSolution
 
 MU0 = 1e-3
@@ -148,13 +149,9 @@ def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> n
     P = np.ascontiguousarray(P, dtype=float)
     lay = np.ascontiguousarray(layout, dtype=np.int64)
     out = np.zeros((len(X), int(lay[0])))
-    lib.dmgrasp_cone_margins(len(X), X.shape[1], P.shape[1], _ptr(lay), 0.0, _ptr(X), _ptr(P),
-                             _ptr(out))
+    lib.dmgrasp_cone_margins(len(X), X.shape[1], P.shape[1], address(lay), 0.0, address(X),
+                             address(P), address(out))
     return out
-
-
-def _ptr(a: np.ndarray) -> int:
-    return a.__array_interface__["data"][0]
 
 
 def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
@@ -178,11 +175,13 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     Z = np.zeros((N, max(nc, 1)))
     conv = np.zeros(N, dtype=np.int64)
     iters = np.zeros(N, dtype=np.int64)
-    rc = lib.dmgrasp_ipm(N, _ptr(dims), _ptr(idx), _ptr(lbg), _ptr(ubg), _ptr(consts),
-                         _ptr(X), _ptr(P), _ptr(lbx), _ptr(ubx), _ptr(Z), _ptr(conv),
-                         _ptr(iters), None if lay is None else _ptr(lay))
-    if rc != 0:  # pragma: no cover - only when memory could not be had
+    rc = lib.dmgrasp_ipm(N, *map(address, (dims, idx, lbg, ubg, consts, X, P, lbx, ubx, Z,
+                                            conv, iters)),
+                         None if lay is None else address(lay))
+    if rc == 1:  # pragma: no cover - only when memory could not be had
         raise MemoryError("the interior-point loop could not allocate its work memory")
+    if rc != 0:  # pragma: no cover - the kernels are built with 2 and 3 arguments
+        raise RuntimeError(f"{problem.name}: a kernel takes more arguments than ipm.c holds")
     Z = Z[:, :nc]
     return LocalSolution(X, rows.lam_g(Z), rows.lam_x(Z), conv.astype(bool),
                          iters.astype(int), "ipm", None if cone is None else P)
@@ -205,11 +204,20 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
 
     ``loop``: "c" — the same iterations in C, each problem to its end with the compiled
     kernels (``ipm.c``); "numpy" — the batched numpy loop below (the only one for other
-    hooks, and on machines without a C compiler); "auto" — C where it can serve."""
+    hooks, and on machines without a C compiler); "auto" — C where it can serve.  The two
+    differ only on rows that have failed already: where K is singular or H not finite,
+    numpy raises for the batch and C stops the row; a NaN dual becomes its lower clip in
+    C (``fmax``) and stays NaN in numpy."""
     N, nx, ng = X0.shape[0], problem.nx, problem.ng
     st = getattr(problem, "structure", None)
     n_backtrack = MAX_BACKTRACK_PLANAR if st is not None and not st.spatial else MAX_BACKTRACK
     hooked = accept is not None or refresh is not None
+    if cone is not None and not hooked:
+        raise ValueError("ipm.solve: `cone` needs the same hooks as Python functions "
+                         "(`accept`, `refresh`) for the numpy loop")
+    if loop == "c" and hooked and cone is None:
+        raise ValueError("ipm.solve: the C loop takes its hooks as `cone`, not as Python "
+                         "functions")
     if loop != "numpy" and (not hooked or cone is not None):
         lib = _compiled_loop(problem)
         if lib is not None:
