@@ -129,17 +129,34 @@ def _simplified(f: ca.Function) -> ca.Function:
     return ca.Function(f.name(), sym, ca.cse(f.call(sym)), f.name_in(), f.name_out())
 
 
-def c_library(functions, extra: str, name: str) -> ctypes.CDLL | None:
+_CTYPES = {"L": ctypes.c_longlong, "P": ctypes.c_void_p, "D": ctypes.c_double}
+
+
+def c_library(functions, extra: str, name: str, signatures: dict[str, str] | None = None,
+              init: str | None = None) -> ctypes.CDLL | None:
     """CasADi's generated C code of ``functions`` followed by the C code ``extra``, compiled
     once per machine into a cached shared library and loaded; None without a compiler or
     when compiling fails (callers then use CasADi's virtual machine or numpy).  The library
     is keyed by the code of the functions as given and compiled from their simplified form
-    (:func:`_simplified`, costly on large graphs: done only when it is not cached)."""
+    (:func:`_simplified`, costly on large graphs: done only when it is not cached).
+
+    ``signatures``: exported functions of ``extra`` → their argument types, one letter each
+    (L long long, P pointer, D double); they return int.  ``init``: an exported function
+    without arguments called once after loading (e.g. to fill constant tables)."""
     if compiler() is None:
         return None
     so = _build(_generated(functions, name) + extra, name,
                 lambda: _generated([_simplified(f) for f in functions], name) + extra)
-    return None if so is None else ctypes.CDLL(str(so))
+    if so is None:
+        return None
+    lib = ctypes.CDLL(str(so))
+    for symbol, args in (signatures or {}).items():
+        fn = getattr(lib, symbol)
+        fn.restype = ctypes.c_int
+        fn.argtypes = [_CTYPES[a] for a in args]
+    if init is not None:
+        getattr(lib, init)()
+    return lib
 
 
 class BatchFunction:

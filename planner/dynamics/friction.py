@@ -203,18 +203,9 @@ CONE_SOURCE = Path(__file__).with_name("cone.c")
 @cache
 def _cone_library():
     """``cone.c`` compiled (once per machine, :func:`planner.kernels.c_library`), or None."""
-    import ctypes
-
-    lib = c_library([], CONE_SOURCE.read_text(), "cone_test")
-    if lib is None:
-        return None
-    lib.dmgrasp_cone_init()
-    lib.dmgrasp_spatial_margins.restype = ctypes.c_int
-    lib.dmgrasp_spatial_margins.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 5
-    lib.dmgrasp_tangent_angles.restype = ctypes.c_int
-    lib.dmgrasp_tangent_angles.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 4 + \
-        [ctypes.c_longlong, ctypes.c_void_p]
-    return lib
+    return c_library([], CONE_SOURCE.read_text(), "cone_test", init="dmgrasp_cone_init",
+                     signatures={"dmgrasp_spatial_margins": "LPPPPP",
+                                 "dmgrasp_tangent_angles": "LPPPPLP"})
 
 
 def _cone_inputs(centres, grams, normals, mu):

@@ -189,17 +189,9 @@ class Lines:
 @cache
 def _library():
     """``lines.c`` compiled (:func:`planner.kernels.c_library`), or None."""
-    import ctypes
-
-    lib = c_library([], Path(__file__).with_name("lines.c").read_text(), "lines_margin")
-    if lib is None:
-        return None
-    lib.dmgrasp_lines_margin.restype = ctypes.c_int
-    lib.dmgrasp_lines_margin.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 8
-    lib.dmgrasp_lines_polish.restype = ctypes.c_int
-    lib.dmgrasp_lines_polish.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_double] + \
-        [ctypes.c_void_p] * 8
-    return lib
+    return c_library([], Path(__file__).with_name("lines.c").read_text(), "lines_margin",
+                     signatures={"dmgrasp_lines_margin": "LLL" + "P" * 8,
+                                 "dmgrasp_lines_polish": "LLLD" + "P" * 8})
 
 
 def _margin_compiled(lib, ln: Lines, t: np.ndarray) -> np.ndarray:

@@ -37,7 +37,6 @@ A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barri
 
 from __future__ import annotations
 
-import ctypes
 from functools import cache
 from pathlib import Path
 
@@ -125,17 +124,9 @@ def _compiled_loop(problem):
     head = (f"\n#define FG {fg.name()}\n#define FG_WORK {fg.name()}_work\n"
             f"#define DER {der.name()}\n#define DER_WORK {der.name()}_work\n")
     code = head + CONE_SOURCE.read_text() + Path(__file__).with_name("ipm.c").read_text()
-    lib = c_library([fg, der], code, problem.name + "_ipm")
-    if lib is None:
-        return None
-    lib.dmgrasp_cone_init()
-    lib.dmgrasp_ipm.restype = ctypes.c_int
-    lib.dmgrasp_ipm.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 13
-    lib.dmgrasp_cone_margins.restype = ctypes.c_int
-    lib.dmgrasp_cone_margins.argtypes = [ctypes.c_longlong] * 3 + [ctypes.c_void_p,
-                                                                   ctypes.c_double] + \
-        [ctypes.c_void_p] * 3
-    return lib
+    return c_library([fg, der], code, problem.name + "_ipm", init="dmgrasp_cone_init",
+                     signatures={"dmgrasp_ipm": "L" + "P" * 13,
+                                 "dmgrasp_cone_margins": "LLLPDPPP"})
 
 
 def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> np.ndarray | None:
