@@ -198,17 +198,19 @@ def test_support_function_against_direct_lp_and_engines_agree(key):
         assert lp.inner.support(d) == pytest.approx(val, rel=1e-8, abs=1e-9)
 
 
+def _linear_problem(key):
+    """The linear:8 capability problem of a case (planar: the full set; spatial: the
+    translational one); "allegro" is its default pose under gravity down."""
+    ga = analysis(("allegro", None, None, "down")) if key == "allegro" else analysis(key)
+    return build_problem(ga, "linear:8", "full" if ga.matrices.c == 2 else "translational")
+
+
 @pytest.mark.parametrize("key", ["p3f-down", TRIFINGER, "allegro"])
 def test_dual_certificates_bound_the_support_function(key):
     """The LP oracle's dual certificates: from a vertex found in one direction, an upper
     bound of h in every direction (≥ an independent interior-point LP, by weak duality),
     equal to h in its own direction and along every facet normal through that vertex."""
-    if key == "allegro":
-        ga = analysis(("allegro", None, None, "down"))
-    else:
-        ga = analysis(key)
-    part = "full" if ga.matrices.c == 2 else "translational"
-    prob = build_problem(ga, "linear:8", part)
+    prob = _linear_problem(key)
     o = LinearOracle(prob)
     rng = np.random.default_rng(4)
     D = rng.normal(size=(12, prob.dim))
@@ -252,12 +254,7 @@ def test_certified_stopping_rule_gives_the_plain_polytope(key):
     from planner.capability.hull import sandwich
     from planner.capability.sets import FACET_TOL
 
-    if key == "allegro":
-        ga = analysis(("allegro", None, None, "down"))
-    else:
-        ga = analysis(key)
-    part = "full" if ga.matrices.c == 2 else "translational"
-    prob = build_problem(ga, "linear:8", part)
+    prob = _linear_problem(key)
     fast = sandwich(LinearOracle(prob), prob.dim, FACET_TOL)
     plain = sandwich(LinearOracle(prob), prob.dim, FACET_TOL, certificates=False)
     assert fast.converged and plain.converged
