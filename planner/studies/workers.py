@@ -65,34 +65,24 @@ def run_pool(missing: list[Chunk], write, bar, n: int) -> None:
     pending = list(missing)
     for _attempt in range(2):  # a crashed worker breaks the pool: retry once in a new one
         failed: list[Chunk] = []
-        ex = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"),
-                                 initializer=die_with_parent, initargs=(os.getpid(),))
-        futs: dict = {}
-        try:
+        with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"),
+                                 initializer=die_with_parent,
+                                 initargs=(os.getpid(),)) as ex:
             futs = {ex.submit(run_chunk_arrow, c): c for c in pending}
-            for fut in as_completed(futs):
-                c = futs[fut]
-                try:
-                    rows = fut.result()
-                except BrokenProcessPool:
-                    failed.append(c)
-                    continue
-                write(c, rows)
-                bar.update(len(c.points))
-        except KeyboardInterrupt:
-            for f in futs:
-                f.cancel()
-            raise
-        finally:
-            if failed:
-                # a worker killed while it held the pool's queue lock leaves the others
-                # blocked on it for good (CPython's executor): end them instead of joining
-                procs = getattr(ex, "_processes", None) or {}
-                for proc in list(procs.values()):
-                    proc.terminate()
-                ex.shutdown(wait=False, cancel_futures=True)
-            else:
-                ex.shutdown(wait=True)
+            try:
+                for fut in as_completed(futs):
+                    c = futs[fut]
+                    try:
+                        rows = fut.result()
+                    except BrokenProcessPool:
+                        failed.append(c)
+                        continue
+                    write(c, rows)
+                    bar.update(len(c.points))
+            except KeyboardInterrupt:
+                for f in futs:
+                    f.cancel()
+                raise
         if not failed:
             return
         pending = sorted(failed, key=lambda c: c.index)
