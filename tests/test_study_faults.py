@@ -500,6 +500,30 @@ def test_killed_worker_still_gives_the_uninterrupted_table(slow, tmp_path):
     assert table(out) == ref and study.status(out)["complete"]
 
 
+def _leave_a_thread_that_never_ends() -> int:
+    """Run in a pool worker: a non-daemon thread keeps the worker from ever exiting."""
+    import threading
+
+    threading.Thread(target=time.sleep, args=(3600,), daemon=False).start()
+    return os.getpid()
+
+
+def test_close_pool_does_not_wait_for_ever_on_a_worker_that_cannot_exit():
+    """The hang the killed-worker test once hit, made certain: a worker that will not exit
+    (there: blocked on the queue lock a killed worker held) is killed after the grace."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from planner.studies.workers import close_pool
+
+    ex = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    pid = ex.submit(_leave_a_thread_that_never_ends).result(timeout=60)
+    t0 = time.monotonic()
+    close_pool(ex, grace_s=1.0)
+    assert time.monotonic() - t0 < 10.0
+    assert not fs.pid_alive(pid)
+
+
 def test_ctrl_c_then_resume(slow, tmp_path):
     spec, ref = slow
     out = tmp_path / "out"

@@ -7,7 +7,9 @@ dies (even by ``kill -9``), and everywhere a watchdog thread checks ``os.getppid
 every 0.5 s.  (Dask's LocalCluster workers already exit when their parent dies.)
 
 A worker that dies breaks the pool: its chunks are retried once in a new pool, then
-recorded as error rows.  A Dask scheduler that cannot be reached is a one-line error
+recorded as error rows.  A pool is closed by :func:`close_pool`, which kills a worker
+that has not exited :data:`SHUTDOWN_GRACE_S` after the last result (a worker killed while
+the pool shuts down can leave the others blocked on the call queue's lock).  A Dask scheduler that cannot be reached is a one-line error
 within :data:`CONNECT_TIMEOUT_S`.
 """
 
@@ -25,6 +27,7 @@ from planner.studies.chunks import Chunk, crashed_rows, run_chunk, run_chunk_arr
 
 WATCHDOG_S = 0.5
 CONNECT_TIMEOUT_S = 10.0
+SHUTDOWN_GRACE_S = 5.0
 PR_SET_PDEATHSIG = 1
 
 
@@ -56,6 +59,27 @@ def run_serial(missing: list[Chunk], write, bar) -> None:
         bar.update(len(c.points))
 
 
+def close_pool(ex, grace_s: float = SHUTDOWN_GRACE_S) -> None:
+    """Shut the process pool ``ex`` down without waiting for ever on a worker.
+
+    CPython's executor joins its workers after sending each a stop sentinel through the
+    call queue.  A worker killed while it holds that queue's read lock (for instance
+    while the pool is already shutting down, where the executor no longer watches for
+    dead workers) leaves the others blocked on the lock, and the join never returns.
+    Here the workers get ``grace_s`` seconds to exit; any still alive then is killed.
+    Call it only when every result needed has been received (or on an interrupt).
+    """
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + grace_s
+    for proc in procs:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in procs:
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
+
+
 def run_pool(missing: list[Chunk], write, bar, n: int) -> None:
     """Compute ``missing`` in a pool of ``n`` spawned processes; ``write(chunk, rows)``."""
     import multiprocessing as mp
@@ -65,24 +89,21 @@ def run_pool(missing: list[Chunk], write, bar, n: int) -> None:
     pending = list(missing)
     for _attempt in range(2):  # a crashed worker breaks the pool: retry once in a new one
         failed: list[Chunk] = []
-        with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"),
-                                 initializer=die_with_parent,
-                                 initargs=(os.getpid(),)) as ex:
+        ex = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"),
+                                 initializer=die_with_parent, initargs=(os.getpid(),))
+        try:
             futs = {ex.submit(run_chunk_arrow, c): c for c in pending}
-            try:
-                for fut in as_completed(futs):
-                    c = futs[fut]
-                    try:
-                        rows = fut.result()
-                    except BrokenProcessPool:
-                        failed.append(c)
-                        continue
-                    write(c, rows)
-                    bar.update(len(c.points))
-            except KeyboardInterrupt:
-                for f in futs:
-                    f.cancel()
-                raise
+            for fut in as_completed(futs):
+                c = futs[fut]
+                try:
+                    rows = fut.result()
+                except BrokenProcessPool:
+                    failed.append(c)
+                    continue
+                write(c, rows)
+                bar.update(len(c.points))
+        finally:  # every result is in (or Ctrl-C): no worker is waited on for ever
+            close_pool(ex)
         if not failed:
             return
         pending = sorted(failed, key=lambda c: c.index)
