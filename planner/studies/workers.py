@@ -9,8 +9,9 @@ every 0.5 s.  (Dask's LocalCluster workers already exit when their parent dies.)
 A worker that dies breaks the pool: its chunks are retried once in a new pool, then
 recorded as error rows.  A pool is closed by :func:`close_pool`, which kills a worker
 that has not exited :data:`SHUTDOWN_GRACE_S` after the last result (a worker killed while
-the pool shuts down can leave the others blocked on the call queue's lock).  A Dask scheduler that cannot be reached is a one-line error
-within :data:`CONNECT_TIMEOUT_S`.
+the pool shuts down can leave the others blocked on the call queue's lock).
+A Dask scheduler that cannot be reached is a one-line error within
+:data:`CONNECT_TIMEOUT_S`.
 """
 
 from __future__ import annotations
