@@ -435,3 +435,31 @@ def test_figures(tmp_path):
     axes = plots.spatial_panels(res)
     axes[0].figure.savefig(tmp_path / "spatial.png")
     assert (tmp_path / "fig6.png").stat().st_size > 1000
+
+
+def test_hull_of_a_qhull_topology_error_is_the_joggled_hull_with_exact_offsets(monkeypatch):
+    """Where Qhull stops with a topology error (seen on a 6-D TriFinger set: a wide merge),
+    the hull is the joggled one with every facet offset the exact support of the points:
+    here it equals the plain hull of a random 6-D point cloud."""
+    import scipy.spatial
+
+    rng = np.random.default_rng(4)
+    pts = rng.normal(size=(200, 6))
+    plain = Polytope.from_points(pts)
+    real = scipy.spatial.ConvexHull
+
+    def failing(points, qhull_options=None, **kw):
+        if qhull_options is None:
+            raise scipy.spatial.QhullError("QH6271 qhull topology error (simulated)")
+        return real(points, qhull_options=qhull_options, **kw)
+
+    monkeypatch.setattr(scipy.spatial, "ConvexHull", failing)
+    jog = Polytope.from_points(pts)
+    assert sorted(map(tuple, np.round(jog.vertices, 12))) == \
+        sorted(map(tuple, np.round(plain.vertices, 12)))
+    np.testing.assert_allclose(jog.b, (jog.A @ pts.T).max(axis=1), rtol=0, atol=1e-15)
+    # every plain facet is among the joggled ones (joggling splits none away here)
+    for a, b in zip(plain.A, plain.b, strict=True):
+        d = np.abs(jog.A - a).max(axis=1) + np.abs(jog.b - b)
+        assert d.min() < 1e-7
+    assert jog.volume == pytest.approx(plain.volume, rel=1e-9)

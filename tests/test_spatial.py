@@ -82,8 +82,11 @@ def test_monte_carlo_ellipsoid_and_internal_force(spatial):
         u *= rng.uniform(0, 1, (n, 1)) ** (1 / Z.shape[1])
         Q = meas.Gamma_G @ meas.Gamma_G.T
         w, V = np.linalg.eigh(Q)
-        # targeted boundary torques: τ̂ = P f_I + s N ξ with Γ_G ξ = σ_k v_k (both signs)
-        xi = [sg * meas.Gamma_G.T @ V[:, k] / np.sqrt(w[k])
+        # targeted boundary torques: τ̂ = P f_I + s N ξ with Γ_G ξ = σ_k v_k (both signs);
+        # N = Z Zᵀ from this test's SVD: Γ_Gᵀ v_k lies in null(Γ_F) only to the rounding
+        # of the measure's projector (~1e-10 relative), which ‖Γ_F‖ ≈ 4e3 (Allegro) would
+        # turn into an internal force of ~5e-5 N that the torques really make
+        xi = [Z @ (Z.T @ (sg * meas.Gamma_G.T @ V[:, k] / np.sqrt(w[k])))
               for k in range(gm.m) for sg in (1, -1)]
         taus = [meas.P @ f_I + meas.s * (ui @ Z.T) for ui in u]
         taus += [meas.P @ f_I + meas.s * x for x in xi]

@@ -78,10 +78,20 @@ class Polytope:
             raise DegenerateSetError(f"the set has no interior in {p} dimensions")
         try:
             hull = ConvexHull(P)
-        except QhullError as exc:
-            raise DegenerateSetError(f"Qhull failed on the set: {exc}".splitlines()[0]) from None
-        eq = hull.equations
-        A, b = unique_facets(eq[:, :-1], -eq[:, -1], scale)
+            eq = hull.equations
+            A, b = eq[:, :-1], -eq[:, -1]
+        except QhullError:
+            # a topology error (e.g. a wide merge of nearly coplanar facets in 6-D): the
+            # hull of the joggled points (perturbed by ~1e-11 of the extent); each facet
+            # offset is then the exact support of the given points in its normal
+            try:
+                hull = ConvexHull(P, qhull_options="QJ")
+            except QhullError as exc:
+                raise DegenerateSetError(
+                    f"Qhull failed on the set: {exc}".splitlines()[0]) from None
+            A = hull.equations[:, :-1]
+            b = (A @ P.T).max(axis=1)
+        A, b = unique_facets(A, b, scale)
         return Polytope(P[hull.vertices], A, b, float(hull.volume))
 
     def support(self, d) -> np.ndarray:
@@ -359,8 +369,8 @@ class Inscribed:
 def inscribed_ball(prob: CapabilityProblem, oracle, rel_tol: float = 1e-9,
                    max_supports: int = 2000) -> Inscribed:
     """Largest ball about the origin inside the set (module docstring), in the problem's
-    own coordinates.  The origin outside: radius 0, direction = the direction in which the
-    set falls short of the origin, origin_distance > 0."""
+    own coordinates; converged: upper − lower ≤ rel_tol · max(1, upper).  The origin
+    outside: radius 0, direction = the direction in which the set falls short of the origin, origin_distance > 0."""
     p = prob.dim
     dist, z, _ = nearest_point(prob, np.zeros(p))
     supports = [oracle.support(d) for d in initial_directions(p)]
@@ -378,9 +388,10 @@ def inscribed_ball(prob: CapabilityProblem, oracle, rel_tol: float = 1e-9,
         s = oracle.support(a)
         n += 1
         upper = min(upper, s.value)
-        if s.value - beta <= tol or n >= max_supports or s.lower - beta <= tol:
+        tol_r = rel_tol * max(1.0, upper)  # the radius itself to rel_tol
+        if s.value - beta <= tol_r or n >= max_supports or s.lower - beta <= tol_r:
             return Inscribed(max(0.0, beta), max(0.0, upper), a, 0.0, n,
-                             s.value - beta <= tol)
+                             s.value - beta <= tol_r)
         pts.append(s.point)
 
 
