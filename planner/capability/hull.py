@@ -370,7 +370,8 @@ def inscribed_ball(prob: CapabilityProblem, oracle, rel_tol: float = 1e-9,
                    max_supports: int = 2000) -> Inscribed:
     """Largest ball about the origin inside the set (module docstring), in the problem's
     own coordinates; converged: upper − lower ≤ rel_tol · max(1, upper).  The origin
-    outside: radius 0, direction = the direction in which the set falls short of the origin, origin_distance > 0."""
+    outside: radius 0, direction = the direction in which the set falls short of the
+    origin, origin_distance > 0."""
     p = prob.dim
     dist, z, _ = nearest_point(prob, np.zeros(p))
     supports = [oracle.support(d) for d in initial_directions(p)]
