@@ -136,9 +136,17 @@ def _feasible(data: ProblemData, F: np.ndarray, with_margin: bool = False):
     """Exact feasibility (N, T) of candidate points F (N, T, k) (NaN rows: False), and
     with ``with_margin`` the smallest exact margin (−∞ where not a point)."""
     fin = np.all(np.isfinite(F), axis=-1)
-    Fz = np.where(fin[..., None], F, 0.0)
-    m = data.exact_margins(Fz).min(axis=-1)
-    n2 = data.norm2(Fz)
+    if fin.all():
+        m = data.exact_margins(F).min(axis=-1)
+        n2 = data.norm2(F)
+    else:  # only the points there are (the exact cone test costs ~4 µs per contact)
+        m = np.full(fin.shape, -np.inf)
+        n2 = np.full(fin.shape, np.inf)
+        rows, cols = np.nonzero(fin)
+        if len(rows):
+            sub, Fs = data.take(rows), F[rows, cols][:, None]
+            m[rows, cols] = sub.exact_margins(Fs).min(axis=-1)[:, 0]
+            n2[rows, cols] = sub.norm2(Fs)[:, 0]
     ok = fin & (m >= data.options.min_margin - VERIFY_TOL) & (n2 <= 1 - EPS_NORM + VERIFY_TOL)
     if with_margin:
         return ok, np.where(fin, m, -np.inf)
