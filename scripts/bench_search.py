@@ -111,7 +111,11 @@ def bench_hand(name: str, n: int, n_single: int, peers: bool) -> dict:
         res = full_results(data)
         row["batched_full_us"] = 1e6 * (time.perf_counter() - t0) / len(data)
         solvers_used = [r.solver for r in res]
-        row["batched_own_share"] = float(np.mean([s not in ("ipopt",) for s in solvers_used]))
+        # certified by the fast path itself: a certified status and no IPOPT confirmation
+        # (a configuration IPOPT re-solved in vain keeps the fast path's name, "fallback")
+        row["batched_own_share"] = float(np.mean([
+            s != "ipopt" and r.status in ("optimal", "omnidirectional-unreachable")
+            for s, r in zip(solvers_used, res, strict=True)]))
         row["statuses"] = {s: sum(r.status == s for r in res) for s in {r.status for r in res}}
         t0 = time.perf_counter()
         basis_results(data)
@@ -162,7 +166,8 @@ def bench_hand(name: str, n: int, n_single: int, peers: bool) -> dict:
         out["gravity"][g] = row
         print(f"{name:9s} {g:4s} batched full {row['batched_full_us']:9.1f} µs "
               f"(= {row['batched_full_in_evals']:6.0f} kernel evals; own certificates "
-              f"{100 * row['batched_own_share']:.0f} %)  basis {row['batched_basis_us']:7.1f} µs"
+              f"{100 * row['batched_own_share']:.1f} %; {row['statuses']}) "
+              f"  basis {row['batched_basis_us']:7.1f} µs"
               f"  single auto {row.get('single_auto_ms', float('nan')):6.2f} ms  ipopt "
               f"{row.get('single_ipopt_ms', float('nan')):6.2f} ms  slsqp "
               f"{row.get('single_slsqp_ms', float('nan')):6.2f} ms  auto≥ipopt "
