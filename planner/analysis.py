@@ -131,8 +131,10 @@ class GraspBatch:
         """Internal forces given by a user → (N, k) [N]: one k-vector for every
         configuration, or one per configuration; anything else is an InvalidInputError."""
         if isinstance(f_I, np.ndarray) and f_I.dtype.kind == "f" and \
-                f_I.shape in ((len(self), self.k), (self.k,)) and np.all(np.isfinite(f_I)):
-            return np.broadcast_to(f_I, (len(self), self.k))  # the searches' own arrays
+                f_I.shape in ((len(self), self.k), (self.k,)) and np.isfinite(f_I).all():
+            if f_I.ndim == 2:  # the searches' own arrays (callers do not write them)
+                return f_I
+            return np.broadcast_to(f_I, (len(self), self.k))
         a = np.asarray(f_I, dtype=object) if not isinstance(f_I, np.ndarray) else f_I
         if a.ndim == 2 and a.shape[0] == len(self) and len(self) > 1:
             return np.stack([parse_vector(f"f_I[{j}]", row, self.k, "N")
@@ -155,7 +157,7 @@ class GraspBatch:
         """Fingertip-force ellipsoids (44) at f_I (N, k) [N] (s = 0 outside (45))."""
         f_I = self.forces(f_I)
         P, Nm = self.projections
-        s = np.sqrt(np.clip(1.0 - self.norm2(f_I), 0, None))
+        s = np.sqrt(np.maximum(1.0 - self.norm2(f_I), 0.0))
         r, gm = self.reduction, self.matrices
         return friction.force_ellipsoids(r.f_Cg, r.HFW, P, Nm, s, f_I, gm.c,
                                          gm.row_index if gm.soft else None)

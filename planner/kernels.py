@@ -54,8 +54,12 @@ CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 
 
 def address(a: np.ndarray) -> int:
-    """The data address of a C-contiguous numpy array (cheaper than ``ctypes.data_as``)."""
-    return a.__array_interface__["data"][0]
+    """The data address of a C-contiguous numpy array: through the buffer protocol (0.5 µs)
+    where the array is writable and not empty, else its array interface (1.5 µs)."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+    except (TypeError, ValueError, BufferError):
+        return a.__array_interface__["data"][0]
 
 
 

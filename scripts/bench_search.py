@@ -215,7 +215,7 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=None, help="poses per hand (default: planar "
                     "5000, trifinger 1000, allegro 500)")
     ap.add_argument("--single", type=int, default=10, help="single-configuration poses")
-    ap.add_argument("--n-map", type=int, default=1000)
+    ap.add_argument("--n-map", type=int, default=1000, help="TriFinger map poses (0: skip)")
     ap.add_argument("--no-peers", action="store_true")
     ap.add_argument("--out", default="results/bench_search.json")
     args = ap.parse_args(argv)
@@ -223,7 +223,8 @@ def main(argv=None) -> int:
     for h in args.hands:
         n = args.n or {"trifinger": 1000, "allegro": 500}.get(h, 5000)
         report["hands"].append(bench_hand(h, n, args.single, not args.no_peers))
-    report["map"] = bench_map(args.n_map)
+    if args.n_map > 0:
+        report["map"] = bench_map(args.n_map)
     report["cli"] = bench_cli()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=2))

@@ -141,3 +141,28 @@ def test_compiled_test_at_the_bernstein_split_points():
         ang = tangent_angles(cr, Gr, n, mu, 1)[:, 0]
         assert np.mean(np.abs(np.angle(np.exp(1j * (ang - target)))) < 1e-6) > 0.9
     assert worst <= 1e-12 * (1 + np.abs(c).max())
+
+
+def test_sampled_tangent_angles(monkeypatch):
+    """The first passes' start angles (sampled_tangent_angles): sample angles, the first
+    the lowest of the 24 samples of h, the second a sampled local minimum where h has two
+    (else the first again); each within one sample spacing of a true local minimum
+    (dense sampling), and cone.c's equal to the numpy twin's."""
+    rng = np.random.default_rng(4)
+    c, G, n, mu = _pairs(rng, 300)
+    got = friction.sampled_tangent_angles(c, G, n, mu, 2)
+    step = 2 * np.pi / 24
+    np.testing.assert_allclose(got / step, np.round(got / step), atol=1e-12)
+    h = friction._h(friction._PHI_FIXED[None].repeat(300, 0), *friction._local_frame(c, G, n),
+                    mu)
+    np.testing.assert_array_equal(np.round(got[:, 0] / step).astype(int) % 24,
+                                  np.argmin(h, axis=1))
+    for i in range(60):
+        hs, phi, hd = _dense(c[i], G[i], n[i], mu[i], 20000)
+        loc = np.flatnonzero((hd <= np.roll(hd, 1)) & (hd <= np.roll(hd, -1)))
+        d = np.abs(np.angle(np.exp(1j * (phi[loc][:, None] - got[i][None]))))
+        assert d.min(axis=0).max() <= step + 1e-9
+    if compiler() is not None:
+        assert friction._cone_library() is not None
+        monkeypatch.setattr(friction, "_cone_library", lambda: None)
+        np.testing.assert_array_equal(friction.sampled_tangent_angles(c, G, n, mu, 2), got)

@@ -165,7 +165,7 @@ def test_c_cone_test_equals_the_exact_test(name):
     data = _spatial_data(name, 40)
     prob = nlp(data.structure, "wbar")
     _compiled_or_skip(prob)
-    _, _, (layout, _) = _tangency_hooks(data.structure)
+    _, _, (layout, _), _ = _tangency_hooks(data.structure)
     v = data.table.unpack(data.P)
     rng = np.random.default_rng(8)
     k = data.structure.k
@@ -190,7 +190,7 @@ def test_c_hooks_keep_every_iterate_exactly_feasible():
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
     prob = nlp(data.structure, "eta")  # η ≥ 1 here: the stage before w̄_G
     _compiled_or_skip(prob)
-    accept, refresh, cone = _tangency_hooks(data.structure)
+    accept, refresh, cone, _ = _tangency_hooks(data.structure)
     from planner.search.basis import basis_points
     from planner.search.full import _line_starts
 
@@ -214,3 +214,87 @@ def test_c_hooks_keep_every_iterate_exactly_feasible():
     assert both.sum() >= 0.5 * len(X0)
     Ja, Jb = prob.fg(a.x, a.p)[0], prob.fg(b.x, b.p)[0]
     assert np.all(np.abs(Ja - Jb)[both] <= 1e-7 * np.maximum(1.0, np.abs(Ja[both])))
+
+
+def test_sampled_tracking_loops_agree_and_stay_inside_their_rows():
+    """The first passes' sampled hooks (the tracked points moved to the lowest sampled
+    minima at every trial point, no exact test): the C loop and its numpy twin take the
+    same iterations, every end point is strictly inside its rows with the moved points,
+    and the tracked angles it returns are sample angles (multiples of 2π/24)."""
+    from planner.search.basis import basis_points
+    from planner.search.full import _line_starts, _tangency_hooks, _track_accept
+
+    data = _spatial_data("trifinger", 8, gravity="up", seed=11)
+    prob = nlp(data.structure, "eta")
+    _compiled_or_skip(prob)
+    _, _, cone, track = _tangency_hooks(data.structure)
+    d0 = basis_points(data)[2]
+    F, m = _line_starts(data, d0, 4)
+    rows, slot = np.nonzero(m > 1e-6)
+    rows, slot = rows[::3], slot[::3]
+    X0 = F[rows, slot]
+    sub = data.take(rows).with_angles(X0)
+    lbx, ubx = prob.bounds_x(sub)
+    keep = slack(prob, X0, sub.P, lbx, ubx) > 0
+    X0, sub, lbx, ubx = X0[keep], sub.take(np.flatnonzero(keep)), lbx[keep], ubx[keep]
+    assert len(X0) >= 4
+    accept = _track_accept(prob, track)
+    a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, loop="numpy")
+    b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, cone=cone,
+                  loop="c", sampled=True)
+    both = a.converged & b.converged
+    assert both.sum() >= 0.5 * len(X0)
+    np.testing.assert_array_equal(a.iterations[both], b.iterations[both])
+    np.testing.assert_allclose(a.x[both], b.x[both], rtol=0, atol=1e-9)
+    assert slack(prob, b.x, b.p, lbx, ubx).min() > 0
+    phi = data.table.unpack(b.p)["phi0"]
+    moved = phi != data.table.unpack(sub.P)["phi0"]
+    assert moved.any()
+    steps = phi[moved] / (2 * np.pi / 24)
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-12)
+    with pytest.raises(ValueError, match="sampled"):
+        ipm_solve(prob, X0, sub.P, lbx, ubx, loop="c", sampled=True)
+
+
+def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypatch):
+    """Where no certified point of the fast path confirms the best value (here: every
+    interior-point result stripped of its multipliers), IPOPT re-solves from that best
+    point first — one solve per configuration, no re-solve from all the starts — and the
+    results are the certified optima of the normal search."""
+    import planner.search.full as full
+    from planner.analysis import analyze
+    from planner.search.solvers import ipm
+
+    hand = load_hand("planar-3f")
+    rng = np.random.default_rng(5)
+    centre = np.asarray(hand.spec.default_object_position)
+    an = analyze(hand, centre + rng.uniform(-0.01, 0.01, size=(6, 2)), gravity="down")
+    assert an.batch is not None and len(an.index) >= 4
+    data = ProblemData(an.batch, SearchOptions())
+    ref = full.full_results(data)
+    real = ipm.solve
+
+    def no_multipliers(*args, **kw):
+        sol = real(*args, **kw)
+        return solvers.LocalSolution(sol.x, np.zeros_like(sol.lam_g),
+                                     np.zeros_like(sol.lam_x), sol.converged,
+                                     sol.iterations, sol.solver, sol.p)
+
+    monkeypatch.setattr(ipm, "solve", no_multipliers)
+    starts = []
+    real_run = full._run_local
+
+    def run_local(d, cfg, F0, solver, objective, anchors):
+        if solver == "ipopt":
+            starts.append(len(cfg))
+        return real_run(d, cfg, F0, solver, objective, anchors)
+
+    monkeypatch.setattr(full, "_run_local", run_local)
+    got = full.full_results(data)
+    assert starts == []  # the polish from the best point confirmed every configuration
+    for r, g in zip(ref, got, strict=True):
+        assert g.status == r.status and g.solver == "ipopt"
+        assert g.certificate.kkt_residual is not None and g.certificate.kkt_residual <= 1e-6
+        v_r = r.w_bar if r.status == "optimal" else -r.eta
+        v_g = g.w_bar if g.status == "optimal" else -g.eta
+        assert v_g >= v_r - 1e-7 * max(1.0, abs(v_r))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from planner.search.lines import Lines
 
@@ -56,29 +57,33 @@ def test_intervals_cover_the_sampled_feasible_set():
         np.testing.assert_array_equal(inside, m[j] >= 0)
 
 
-def test_compiled_margin_is_the_numpy_margin(monkeypatch):
+@pytest.mark.parametrize("F", [4, 30])  # few breakpoints (insertion sort) and many (qsort)
+def test_compiled_margin_is_the_numpy_margin(monkeypatch, F):
     """lines.c takes the numpy loop's operations in its order: the same numbers."""
     import planner.search.lines as lines
     from planner.kernels import compiler
 
     if compiler() is None:
-        import pytest
-
         pytest.skip("no C compiler on this machine")
     assert lines._library() is not None
     rng = np.random.default_rng(3)
-    N, L, F, T = 40, 5, 30, 25
+    N, L, T = 40, 5, 25
     A = rng.normal(size=(N, 3, 3))
     ln = Lines(rng.uniform(0.0, 0.5, (N, F)), rng.normal(size=(N, F, 3)) * 0.3,
                rng.uniform(0, 0.1, (N, F)),
                A @ np.swapaxes(A, 1, 2), rng.normal(size=(N, L, 3)) * 0.1,
                rng.normal(size=(N, L, 3)))
     t = rng.normal(size=(N, L, T))
+    t[0, 0, :3] = np.nan, 1e6, -1e6  # points that are nowhere feasible
     compiled = ln.margin(t)
+    signs = ln.feasible(t)
     lo, hi = -np.ones((N, L)), np.ones((N, L))
     ends = ln.intervals(lo, hi), ln.smallest_feasible(lo, hi)
     monkeypatch.setattr(lines, "_library", lambda: None)
     np.testing.assert_array_equal(compiled, ln.margin(t))
+    # the compiled sign test (first failing face) is the numpy margin's sign
+    np.testing.assert_array_equal(signs, ln.margin(t) >= 0)
+    assert signs.any() and not signs.all() and not signs[0, 0, :3].any()
     assert np.isinf(compiled).any() and np.isfinite(compiled).any()
     # the polished interval ends (Illinois, row by row in C): the same iterations
     ref = ln.intervals(lo, hi), ln.smallest_feasible(lo, hi)

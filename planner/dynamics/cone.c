@@ -260,6 +260,7 @@ static int cone_candidates(const double *cl, const double *Gl, double mu, double
 typedef struct {
   ll on, k, nb, oR, oc0, oCf, oG0, onrm, omu, ophi;
   double guard;
+  int sampled; /* the interior-point hooks: 0 exact test + exact refresh, 1 sampled refresh */
 } cone_layout;
 
 /* centre c (3) and Gram matrix G (3x3, row-major) in the frame (n, t1, t2) of the unit
@@ -379,12 +380,63 @@ static void cone_refresh(const cone_layout *L, const double *x, double *p) {
   }
 }
 
+/* the nb lowest local minima of h among its values at the 24 fixed angles (circular
+ * neighbours; friction.sampled_tangent_angles): the lowest sample first, then the lowest
+ * sampled local minima, the lowest sample repeated where there are fewer — start angles
+ * for the tracked tangency points, not a test */
+static void cone_sampled_minima(const double *cl, const double *Gl, double mu, ll nb,
+                                double *angles) {
+  double v[24];
+  int out[8], jmin = 0;
+  for (int j = 0; j < 24; ++j) {
+    v[j] = cone_h_cs(cone_fix_co[j], cone_fix_si[j], cl, Gl, mu);
+    if (v[j] < v[jmin]) jmin = j;
+  }
+  out[0] = jmin;
+  if (nb > 8) nb = 8;
+  for (ll b = 1; b < nb; ++b) {
+    int best = -1;
+    for (int j = 0; j < 24; ++j) {
+      if (!(v[j] <= v[(j + 23) % 24] && v[j] <= v[(j + 1) % 24])) continue;
+      int taken = 0;
+      for (ll q = 0; q < b; ++q) taken |= out[q] == j;
+      if (!taken && (best < 0 || v[j] < v[best])) best = j;
+    }
+    out[b] = best >= 0 ? best : jmin;
+  }
+  for (ll b = 0; b < nb; ++b) angles[b] = out[b] * (2 * M_PI / 24);
+}
+
+/* the same refresh from the sampled minima (cheap: 24 values of h per contact) */
+static void cone_refresh_sampled(const cone_layout *L, const double *x, double *p) {
+  double cl[3], Gl[9], angles[8];
+  ll n = L->on, nb = L->nb < 8 ? L->nb : 8;
+  for (ll i = 0; i < n; ++i) {
+    double mu = cone_frame(L, x, p, i, cl, Gl);
+    cone_sampled_minima(cl, Gl, mu, nb, angles);
+    for (ll b = 0; b < nb; ++b) p[L->ophi + b * n + i] = angles[b];
+  }
+}
+
+/* friction.sampled_tangent_angles: m ellipsoids (as dmgrasp_spatial_margins) -> the nb
+ * sampled minima (m x nb) */
+int dmgrasp_sampled_angles(ll m, const double *C, const double *G, const double *Nrm,
+                           const double *Mu, ll nb, double *out) {
+  double cl[3], Gl[9];
+  cone_init();
+  for (ll r = 0; r < m; ++r) {
+    cone_local(C + 3 * r, G + 9 * r, Nrm + 3 * r, cl, Gl);
+    cone_sampled_minima(cl, Gl, Mu[r], nb, out + r * nb);
+  }
+  return 0;
+}
+
 /* for Python: the margins (m x n, sigma units) the loop's hooks apply at points X (m x nx)
  * with parameter rows P (m x np) — for its tests against friction.py */
 int dmgrasp_cone_margins(ll m, ll nx, ll np_, const ll *lay, double guard, const double *X,
                          const double *P, double *out) {
   cone_layout L = {lay[0], lay[1], lay[2], lay[3], lay[4], lay[5], lay[6], lay[7], lay[8],
-                   lay[9], guard};
+                   lay[9], guard, 0};
   double cl[3], Gl[9];
   for (ll r = 0; r < m; ++r)
     for (ll i = 0; i < L.on; ++i) {

@@ -71,7 +71,7 @@ def sym_sqrt(S: np.ndarray) -> np.ndarray:
     """Symmetric positive semi-definite square root (batched), negative rounding clipped."""
     S = 0.5 * (S + np.swapaxes(S, -1, -2))
     w, V = np.linalg.eigh(S)
-    return (V * np.sqrt(np.clip(w, 0, None))[..., None, :]) @ np.swapaxes(V, -1, -2)
+    return (V * np.sqrt(np.maximum(w, 0.0))[..., None, :]) @ np.swapaxes(V, -1, -2)
 
 
 def force_ellipsoids(f_Cg, HFW, P, N, s, f_I, c: int, index=None) -> ForceEllipsoids:
@@ -125,7 +125,7 @@ def planar_margins(centres, grams, normals, mu) -> np.ndarray:
     """Exact planar margins (..., n) [N]: min over both cone edges of aᵀc − (aᵀ L Lᵀ a)^½."""
     a = cone_edge_normals(normals, mu)  # (..., n, 2, 2)
     quad = np.einsum("...ei,...ij,...ej->...e", a, grams, a)
-    m = np.einsum("...ei,...i->...e", a, centres) - np.sqrt(np.clip(quad, 0, None))
+    m = np.einsum("...ei,...i->...e", a, centres) - np.sqrt(np.maximum(quad, 0.0))
     return m.min(axis=-1)
 
 
@@ -185,7 +185,7 @@ def _h(phi, cl, Gl, mu):
     Q = (E(mu) ** 2 * E(Gl[..., 0, 0]) - 2 * E(mu) * (E(Gl[..., 0, 1]) * co + E(Gl[..., 0, 2]) * si)
          + E(Gl[..., 1, 1]) * co**2 + 2 * E(Gl[..., 1, 2]) * co * si + E(Gl[..., 2, 2]) * si**2)
     return (E(mu) * E(cl[..., 0]) - E(cl[..., 1]) * co - E(cl[..., 2]) * si
-            - np.sqrt(np.clip(Q, 0, None)))
+            - np.sqrt(np.maximum(Q, 0.0)))
 
 
 def spatial_margins(centres, grams, normals, mu) -> np.ndarray:
@@ -205,7 +205,8 @@ def _cone_library():
     """``cone.c`` compiled (once per machine, :func:`planner.kernels.c_library`), or None."""
     return c_library([], CONE_SOURCE.read_text(), "cone_test", init="dmgrasp_cone_init",
                      signatures={"dmgrasp_spatial_margins": "LPPPPP",
-                                 "dmgrasp_tangent_angles": "LPPPPLP"})
+                                 "dmgrasp_tangent_angles": "LPPPPLP",
+                                 "dmgrasp_sampled_angles": "LPPPPLP"})
 
 
 def _cone_inputs(centres, grams, normals, mu):
@@ -245,6 +246,37 @@ def exact_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndar
     out = np.empty((len(keep[0]), count))
     lib.dmgrasp_tangent_angles(len(out), *ptrs, count, address(out))
     return out.reshape(shape + (count,))
+
+
+def sampled_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:
+    """Start angles for tracked tangency points, (..., count) [rad]: among the values of
+    h at the 24 fixed angles, the lowest first, then the lowest sampled local minima (not
+    larger than either circular neighbour), the lowest repeated where there are fewer.
+    Not a test (a dip between samples is missed): the interior-point first passes' cheap
+    refresh, whose points the exact test checks afterwards.  Compiled (``cone.c``) or numpy,
+    the same comparisons."""
+    lib = _cone_library()
+    if lib is not None and np.size(centres) and count <= 8:
+        shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
+        out = np.empty((len(keep[0]), count))
+        lib.dmgrasp_sampled_angles(len(out), *ptrs, count, address(out))
+        return out.reshape(shape + (count,))
+    cl, Gl = _local_frame(np.asarray(centres, float), np.asarray(grams, float), normals)
+    mu_b = np.broadcast_to(np.asarray(mu, dtype=float), cl.shape[:-1])
+    v = _h(np.broadcast_to(_PHI_FIXED, cl.shape[:-1] + (24,)), cl, Gl, mu_b)
+    is_min = (v <= np.roll(v, 1, axis=-1)) & (v <= np.roll(v, -1, axis=-1))
+    # the lowest sample, the first of equals; a NaN value is never the lowest (C: v[j] <
+    # v[jmin] is false), and a NaN first sample stays the choice
+    first = np.where(np.isnan(v[..., 0]), 0,
+                     np.argmin(np.where(np.isnan(v), np.inf, v), axis=-1))
+    out = [first]
+    taken = np.zeros(v.shape, bool)
+    for _ in range(1, count):
+        np.put_along_axis(taken, out[-1][..., None], True, -1)
+        valid = is_min & ~taken
+        best = np.argmin(np.where(valid, v, np.inf), axis=-1)
+        out.append(np.where(valid.any(axis=-1), best, first))
+    return np.stack(out, axis=-1) * (2 * np.pi / 24)
 
 
 def tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:
@@ -544,7 +576,7 @@ def lorentz_margin(W, ch, Gh):
     a = np.concatenate([np.ones(W.shape[:-1] + (1,)), -W], axis=-1)
     lin = np.einsum("...ki,...i->...k", a, ch)
     quad = np.einsum("...ki,...ij,...kj->...k", a, Gh, a)
-    return lin - np.sqrt(np.clip(quad, 0, None))
+    return lin - np.sqrt(np.maximum(quad, 0.0))
 
 
 def _fibonacci(n: int) -> np.ndarray:
@@ -624,7 +656,7 @@ def soft_margins(centres, grams, normals, mu, gamma, codes) -> np.ndarray:
         for sgn in (-1.0, 1.0):
             a = np.concatenate([normals, (sgn / g)[..., None]], axis=-1)
             t = (np.einsum("...i,...i->...", a, centres)
-                 - np.sqrt(np.clip(np.einsum("...i,...ij,...j->...", a, grams, a), 0, None)))
+                 - np.sqrt(np.maximum(np.einsum("...i,...ij,...j->...", a, grams, a), 0.0)))
             out = np.where(lin, np.minimum(out, scale * t), out)
     ell = codes == SOFT_ELLIPTIC
     if ell.any():

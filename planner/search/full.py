@@ -17,13 +17,17 @@ batch of one (:func:`full_search`).  Per configuration:
 3. **Local solves** from the ``n_starts`` best distinct starts, all configurations in one
    solver call per objective (:mod:`planner.search.solvers`).  For w̄_G, starts with η ≥ 1
    first minimize η, then maximize w̄_G from the points that reached η < 1.
-   Spatial hands: a solver point that violates a tangency point the NLP did not track
-   is solved again by the interior-point method with the exact cone test on every trial
-   point and the tracked points following the lowest minima (:func:`_tangency_hooks`).
+   Spatial point contacts: the interior-point method's first pass moves the tracked
+   tangency points to the lowest sampled minima of the margin function at every trial
+   point (24 values per contact; a trial must stay strictly inside with them); a solver
+   point that still violates a tangency point the NLP did not track is solved again with
+   the exact cone test on every trial point and the tracked points following the lowest
+   exact minima (:func:`_tangency_hooks`).
 4. **Certificates**: every solver point's KKT residual from its multipliers
    (:func:`planner.search.nlp.kkt_residual`) and its exact friction margins and norm; a
    configuration whose best value no certified solver point confirms is solved again by
-   IPOPT (the reference) from the same starts when another solver was used.
+   IPOPT (the reference) when another solver was used: from that best point, and where
+   that does not confirm it either, from the same starts.
 5. **Choice**: the best verified candidate; if w̄_G = 0 on all of them (η ≥ 1 everywhere
    reached), the smallest η: ``omnidirectional-unreachable``.  The result is rebuilt and
    re-verified by :func:`planner.search.result.build_results`.
@@ -77,13 +81,18 @@ class Pool:
     iterations: np.ndarray
 
 
+@cache
 def _directions(k: int, n_random: int) -> np.ndarray:
+    """The start lines' directions (read-only): the coordinate axes, then n_random fixed
+    pseudo-random unit vectors."""
     dirs = [np.eye(k)[i] for i in range(k)]
     rng = np.random.default_rng(12345)  # fixed: results are repeatable
     for _ in range(n_random if k > 1 else 0):
         v = rng.normal(size=k)
         dirs.append(v / np.linalg.norm(v))
-    return np.array(dirs).reshape(-1, k)
+    out = np.array(dirs).reshape(-1, k)
+    out.flags.writeable = False
+    return out
 
 
 def _line_starts(data: ProblemData, d0: np.ndarray, n_random: int
@@ -124,6 +133,8 @@ def _line_starts(data: ProblemData, d0: np.ndarray, n_random: int
         P[n_i, col], M[n_i, col] = pts, m
         out.append(P)
         marg.append(M)
+    if len(out) == 1:
+        return out[0], marg[0]
     width = max(o.shape[1] for o in out)
     out = [np.pad(o, ((0, 0), (0, width - o.shape[1]), (0, 0)), constant_values=np.nan)
            for o in out]
@@ -135,18 +146,19 @@ def _line_starts(data: ProblemData, d0: np.ndarray, n_random: int
 def _feasible(data: ProblemData, F: np.ndarray, with_margin: bool = False):
     """Exact feasibility (N, T) of candidate points F (N, T, k) (NaN rows: False), and
     with ``with_margin`` the smallest exact margin (−∞ where not a point)."""
-    fin = np.all(np.isfinite(F), axis=-1)
+    fin = np.isfinite(F).all(axis=-1)
     if fin.all():
-        m = data.exact_margins(F).min(axis=-1)
         n2 = data.norm2(F)
+        m = data.exact_margins(F, n2).min(axis=-1)
     else:  # only the points there are (the exact cone test costs ~4 µs per contact)
         m = np.full(fin.shape, -np.inf)
         n2 = np.full(fin.shape, np.inf)
         rows, cols = np.nonzero(fin)
         if len(rows):
             sub, Fs = data.take(rows), F[rows, cols][:, None]
-            m[rows, cols] = sub.exact_margins(Fs).min(axis=-1)[:, 0]
-            n2[rows, cols] = sub.norm2(Fs)[:, 0]
+            n2s = sub.norm2(Fs)
+            m[rows, cols] = sub.exact_margins(Fs, n2s).min(axis=-1)[:, 0]
+            n2[rows, cols] = n2s[:, 0]
     ok = fin & (m >= data.options.min_margin - VERIFY_TOL) & (n2 <= 1 - EPS_NORM + VERIFY_TOL)
     if with_margin:
         return ok, np.where(fin, m, -np.inf)
@@ -271,14 +283,17 @@ def _tangency_hooks(st):
     the margin function, not only the tracked ones) with the rows' guard; ``refresh`` —
     after every step the tracked tangency points move to the lowest local minima at the new
     point.  Both read the problem data from the parameter rows (σ-scaled units).  Third:
-    (layout, guard), the same hooks for the C loop (``planner/dynamics/cone.c``)."""
+    (layout, guard), the same hooks for the C loop (``planner/dynamics/cone.c``).  Fourth,
+    ``track``: the first passes' refresh — the tracked points moved to the lowest sampled
+    minima (:func:`planner.dynamics.friction.sampled_tangent_angles`), no test of the trial
+    points (``sampled`` in :func:`planner.search.solvers.ipm.solve`)."""
     table = param_table(st)
     k = st.k
 
     def ellipsoids(X, P):
         v = table.unpack(P)
         f = X[:, :k]
-        s2 = np.clip(1.0 - np.einsum("ni,nij,nj->n", f, v["R"], f), 0.0, None)
+        s2 = np.maximum(1.0 - np.einsum("ni,nij,nj->n", f, v["R"], f), 0.0)
         centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], f)
         return v, centres, s2[:, None, None, None] * v["G0"]
 
@@ -291,21 +306,44 @@ def _tangency_hooks(st):
         v["phi0"] = friction.tangent_angles(c, G, v["nrm"], v["mu"], N_BRANCHES)
         return table.pack(v)
 
+    def track(X, P):
+        v, c, G = ellipsoids(X, P)
+        v["phi0"] = friction.sampled_tangent_angles(c, G, v["nrm"], v["mu"], N_BRANCHES)
+        return table.pack(v)
+
     off = table.offsets
     layout = np.array([st.n, k, N_BRANCHES] + [off[name][0] for name in
                                                ("R", "c0", "Cf", "G0", "nrm", "mu", "phi0")])
-    return accept, refresh, (layout, GUARD)
+    return accept, refresh, (layout, GUARD), track
+
+
+def _track_accept(prob, track):
+    """The numpy twin of the C loop's sampled hooks' test of a trial point: with the
+    tracked tangency points moved by ``track``, every row of g strictly inside its bounds."""
+    lo, hi = prob.lbg, prob.ubg
+
+    def accept(X, P):
+        _, g = prob.fg(X, track(X, P))
+        g = g.reshape(len(X), -1)
+        with np.errstate(invalid="ignore"):
+            return ((g - lo > 0) | ~np.isfinite(lo)).all(axis=1) & \
+                ((hi - g > 0) | ~np.isfinite(hi)).all(axis=1)
+
+    return accept
 
 
 def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
                  solver: str, anchors: np.ndarray, form: str = "lifted"):
     """Local solves of ``objective`` from F0 (M, k) for configurations cfg (M,):
-    (F (M, k), KKT residual (M,), iterations (M,)).  The interior-point solver starts
-    strictly inside: boundary starts move toward ``anchors`` (M, k).  ``form``: the NLP
-    form of soft-elliptic contacts (:func:`planner.search.nlp.nlp`)."""
+    (F (M, k), KKT residual (M,), iterations (M,), verification (M,)).  The interior-point
+    solver starts strictly inside: boundary starts move toward ``anchors`` (M, k).
+    ``form``: the NLP form of soft-elliptic contacts (:func:`planner.search.nlp.nlp`).
+    The verification is :func:`_feasible` of the returned points where this function
+    computed it (spatial hands, to find violated untracked tangency points): 1.0 / 0.0,
+    NaN where it did not (:func:`_verified` completes it)."""
     k = data.structure.k
     if len(cfg) == 0:
-        return np.zeros((0, k)), np.zeros(0), np.zeros(0, int)
+        return np.zeros((0, k)), np.zeros(0), np.zeros(0, int), np.zeros(0)
     prob = nlp(data.structure, objective, form=form)
     lifted = prob.n_multipliers > 0
     solver = resolve_solver(solver, len(cfg), data.structure.spatial)
@@ -314,6 +352,7 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
     kkt = np.full(len(cfg), np.inf)
     its = np.zeros(len(cfg), int)
     todo = np.arange(len(cfg))
+    verified = np.full(len(cfg), np.nan)
     hooks = False
     angles_at = F0
     for _pass in range(MAX_PASSES):
@@ -323,12 +362,20 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
         if solver == "ipm":
             X0, _ = interior_starts(prob, X0, sub.P, lbx, ubx,
                                     sub.start_vector(anchors[todo], lifted))
-        if hooks:
+        point = data.structure.spatial and not data.structure.soft and prob.phi is not None
+        if point and solver == "ipm":
+            # point contacts: the first pass tracks the lowest sampled minima (Allegro's
+            # first passes left 88 % of the starts to the hooked pass without it: 3–4×
+            # slower), the second tests every trial point exactly
             from planner.search.solvers.ipm import solve as ipm_solve
 
-            accept, refresh, cone = _tangency_hooks(data.structure)
-            sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh,
-                            cone=cone)
+            accept, refresh, cone, track = _tangency_hooks(data.structure)
+            if hooks:
+                sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh,
+                                cone=cone)
+            else:
+                sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=_track_accept(prob, track),
+                                refresh=track, cone=cone, sampled=True)
         else:
             sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
         F[todo] = sol.x[:, :k]
@@ -343,15 +390,30 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
         # tracked points following the lowest minima (the interior-point hooks); soft
         # contacts track the lowest minima found at the solver point and solve again
         ok = _feasible(sub, F[todo][:, None])[:, 0]
-        bad = ~ok & np.all(np.isfinite(F[todo]), axis=1)
-        if not bad.any():
+        verified[todo] = ok
+        bad = ~ok & np.isfinite(F[todo]).all(axis=1)
+        if not bad.any() or _pass == MAX_PASSES - 1:
             break
         if soft:
             angles_at = F.copy()
         else:
             hooks = True
         todo = todo[bad]
-    return F, kkt, its
+        verified[todo] = np.nan  # solved again below
+    return F, kkt, its, verified
+
+
+def _verified(data: ProblemData, cfg: np.ndarray, F: np.ndarray,
+              known: np.ndarray | None = None) -> np.ndarray:
+    """:func:`_feasible` of points F (M, k) of configurations cfg (M,), computed only
+    where ``known`` (M,) is NaN (the flags :func:`_solve_group` returns)."""
+    if known is None:
+        known = np.full(len(cfg), np.nan)
+    out = known == 1.0
+    todo = np.flatnonzero(np.isnan(known))
+    if len(todo):
+        out[todo] = _feasible(data.take(cfg[todo]), F[todo][:, None])[:, 0]
+    return out
 
 
 def _local(data: ProblemData, cfg: np.ndarray, F0: np.ndarray, solver: str, objective: str,
@@ -362,20 +424,20 @@ def _local(data: ProblemData, cfg: np.ndarray, F0: np.ndarray, solver: str, obje
     if objective == "wbar":
         eta0 = data.take(cfg).measures(F0[:, None])["eta"][:, 0]
         omni = eta0 < 1.0
-        F1, k1, i1 = _solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
-        Fe, ke, ie = _solve_group(data, "eta", cfg[~omni], F0[~omni], solver, A[~omni])
+        F1, k1, i1, v1 = _solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
+        ce = cfg[~omni]
+        Fe, ke, ie, ve = _solve_group(data, "eta", ce, F0[~omni], solver, A[~omni])
         reach = np.zeros(len(Fe), bool)
         if len(Fe):
-            ce = cfg[~omni]
-            ok = _feasible(data.take(ce), Fe[:, None])[:, 0]
+            ok = _verified(data, ce, Fe, ve)
+            ve = ok.astype(float)
             reach = ok & (data.take(ce).measures(Fe[:, None])["eta"][:, 0] < 1.0)
-        F2, k2, i2 = _solve_group(data, "wbar", cfg[~omni][reach], Fe[reach], solver,
-                                  Fe[reach])
-        out += [(cfg[omni], F1, k1, i1, "wbar"), (cfg[~omni], Fe, ke, ie, "eta"),
-                (cfg[~omni][reach], F2, k2, i2, "wbar")]
+        F2, k2, i2, v2 = _solve_group(data, "wbar", ce[reach], Fe[reach], solver, Fe[reach])
+        out += [(cfg[omni], F1, k1, i1, v1, "wbar"), (ce, Fe, ke, ie, ve, "eta"),
+                (ce[reach], F2, k2, i2, v2, "wbar")]
     else:
-        F1, k1, i1 = _solve_group(data, objective, cfg, F0, solver, A)
-        out.append((cfg, F1, k1, i1, objective))
+        F1, k1, i1, v1 = _solve_group(data, objective, cfg, F0, solver, A)
+        out.append((cfg, F1, k1, i1, v1, objective))
     return out
 
 
@@ -440,7 +502,10 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         thin = need[~(c_ok[:, 0] & (c_m[:, 0] >= THIN)) & np.isfinite(inner_m[need])]
         if len(thin):
             centre[thin, 1] = _phase1(data, thin, d0, opts.n_random_directions, opts.solver)
-    centre_ok, centre_m = _feasible(data, centre, with_margin=True)
+    if len(need):
+        centre_ok, centre_m = _feasible(data, centre, with_margin=True)
+    else:  # no centre point anywhere
+        centre_ok, centre_m = np.zeros((N, 2), bool), np.full((N, 2), -np.inf)
     cands = np.concatenate([head, centre, lines], axis=1)
     ok = np.concatenate([head_ok, centre_ok, lines_ok], axis=1)
     margin = np.concatenate([head_m, centre_m, lines_m], axis=1)
@@ -462,7 +527,7 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         feas = _feasible(data.take(p1), ph[:, None])[:, 0]
         extra_F[p1[feas]] = ph[feas]
         diag[p1] = ph
-    got = np.flatnonzero(np.all(np.isfinite(extra_F), axis=1))
+    got = np.flatnonzero(np.isfinite(extra_F).all(axis=1))
     if len(got):
         cfg = np.concatenate([cfg, got])
         F0 = np.concatenate([F0, extra_F[got]])
@@ -480,13 +545,27 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
             sel = rows[best["use_eta"][rows] == use_eta]
             obj = "eta" if use_eta else objective
             if len(sel):
-                F1, k1, i1 = _solve_group(data, obj, sel, best["F"][sel], opts.solver,
-                                          anchors[sel], form="tangency")
-                groups.append({"cfg": sel, "F": F1, "kkt": k1, "it": i1, "objective": obj,
-                               "solver": opts.solver})
+                F1, k1, i1, v1 = _solve_group(data, obj, sel, best["F"][sel], opts.solver,
+                                              anchors[sel], form="tangency")
+                groups.append({"cfg": sel, "F": F1, "kkt": k1, "it": i1, "verified": v1,
+                               "objective": obj, "solver": opts.solver})
         if len(rows):
             best = _collect(data, groups, objective, has_start)
     if opts.solver != "ipopt":
+        # IPOPT (the reference) where no certified point confirms the best value: first
+        # from that point (its own local optimum is confirmed in a few iterations), then
+        # where that does not confirm it either, from the same starts
+        redo = np.flatnonzero(has_start & ~best["confirmed"] & best["feasible"])
+        for use_eta in (False, True):
+            sel = redo[best["use_eta"][redo] == use_eta]
+            if len(sel):
+                obj = "eta" if use_eta else objective
+                F1, k1, i1, v1 = _solve_group(data, obj, sel, best["F"][sel], "ipopt",
+                                              anchors[sel])
+                groups.append({"cfg": sel, "F": F1, "kkt": k1, "it": i1, "verified": v1,
+                               "objective": obj, "solver": "ipopt"})
+        if len(redo):
+            best = _collect(data, groups, objective, has_start)
         redo = np.flatnonzero(has_start & ~best["confirmed"])
         if len(redo):
             sel = np.isin(cfg, redo)
@@ -513,8 +592,9 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
 
 
 def _run_local(data, cfg, F0, solver, objective, anchors):
-    return [{"cfg": c, "F": F, "kkt": K, "it": It, "objective": o, "solver": solver}
-            for c, F, K, It, o in _local(data, cfg, F0, solver, objective, anchors)]
+    return [{"cfg": c, "F": F, "kkt": K, "it": It, "verified": V, "objective": o,
+             "solver": solver}
+            for c, F, K, It, V, o in _local(data, cfg, F0, solver, objective, anchors)]
 
 
 def _collect(data: ProblemData, groups: list[dict], objective: str,
@@ -525,19 +605,25 @@ def _collect(data: ProblemData, groups: list[dict], objective: str,
     cfg = np.concatenate([g["cfg"] for g in groups]).astype(int)
     F = np.concatenate([g["F"].reshape(-1, k) for g in groups])
     kkt = np.concatenate([g["kkt"] for g in groups])
-    tag = np.concatenate([np.full(len(g["cfg"]), g["objective"], object) for g in groups])
-    solver = np.concatenate([np.full(len(g["cfg"]), g["solver"], object) for g in groups])
-    its = np.zeros(N, int)
-    for g in groups:
-        np.add.at(its, g["cfg"].astype(int), g["it"])
+    sizes = [len(g["cfg"]) for g in groups]
+    tag = np.repeat(np.array([g["objective"] for g in groups], object), sizes)
+    solver = np.repeat(np.array([g["solver"] for g in groups], object), sizes)
+    its = np.bincount(cfg, weights=np.concatenate([g["it"] for g in groups]),
+                      minlength=N).astype(int)
     n_solves = np.bincount(cfg[tag != "start"], minlength=N)
     M = len(cfg)
     okF = np.zeros(M, bool)
     meas = {"w_bar": np.zeros(M), "w_G": np.zeros(M), "eta": np.full(M, np.inf)}
     if M:
-        sub = data.take(cfg)
-        okF = _feasible(sub, F[:, None])[:, 0]
-        mz = sub.measures(np.nan_to_num(F)[:, None])
+        # each group verified once: what a solve or an earlier call found is kept
+        known = np.concatenate([g.get("verified", np.full(len(g["cfg"]), np.nan))
+                                for g in groups])
+        okF = _verified(data, cfg, F, known)
+        at = 0
+        for g in groups:
+            g["verified"] = okF[at:at + len(g["cfg"])].astype(float)
+            at += len(g["cfg"])
+        mz = data.take(cfg).measures(np.nan_to_num(F)[:, None])
         meas = {key: mz[key][:, 0] for key in meas}
     val = np.where(okF, {"wbar": meas["w_bar"], "wG": meas["w_G"]}[objective], -np.inf)
     eta = np.where(okF, meas["eta"], np.inf)

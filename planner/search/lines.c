@@ -4,10 +4,11 @@
  * min over the faces f of a0_f + a1_f t - kappa_f s (s = sqrt(max(s^2, 0))), -inf where
  * s^2 < 0.  Arrays: a0, a1, kappa (lines x faces), r00, r01, r11 (lines), t (lines x T),
  * out (lines x T); a line is one (configuration, line) pair, row-major.
- * And Lines.polish (below).
+ * And Lines.feasible (the sign of the same margin) and Lines.polish (below).
  */
 
 #include <math.h>
+#include <stdlib.h>
 
 int dmgrasp_lines_margin(long long n_lines, long long n_faces, long long n_t,
                          const double *a0, const double *a1, const double *kappa,
@@ -30,6 +31,29 @@ int dmgrasp_lines_margin(long long n_lines, long long n_faces, long long n_t,
   return 0;
 }
 
+/* Whether the margin above is >= 0 at every t (out 1/0, lines x T): s^2 >= 0 and no face
+ * negative or NaN; each point stops at its first failing face (the same comparisons). */
+int dmgrasp_lines_feasible(long long n_lines, long long n_faces, long long n_t,
+                           const double *a0, const double *a1, const double *kappa,
+                           const double *r00, const double *r01, const double *r11,
+                           const double *t, double *out) {
+  for (long long l = 0; l < n_lines; ++l) {
+    const double *A0 = a0 + l * n_faces, *A1 = a1 + l * n_faces, *K = kappa + l * n_faces;
+    for (long long j = 0; j < n_t; ++j) {
+      double tj = t[l * n_t + j];
+      double s2 = 1.0 - (r00[l] + 2 * tj * r01[l] + tj * tj * r11[l]);
+      int ok = s2 >= 0;
+      double s = sqrt(s2 > 0 ? s2 : 0.0);
+      for (long long f = 0; ok && f < n_faces; ++f) {
+        double g = A1[f] * tj + A0[f] - K[f] * s;
+        ok = g >= 0; /* false for NaN */
+      }
+      out[l * n_t + j] = ok;
+    }
+  }
+  return 0;
+}
+
 static double margin_at(const double *A0, const double *A1, const double *K, long long F,
                         double r00, double r01, double r11, double t) {
   double s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11);
@@ -42,38 +66,170 @@ static double margin_at(const double *A0, const double *A1, const double *K, lon
   return s2 >= 0 ? m : -INFINITY;
 }
 
+/* the feasible end of one bracket [bad, good]: regula falsi with the Illinois modification
+ * on the smallest face margin, at most `steps` evaluations, to a relative width t_tol */
+static double polish_one(const double *A0, const double *A1, const double *K, long long F,
+                         double r00, double r01, double r11, double bad, double good,
+                         long long steps, double t_tol) {
+  double fb = margin_at(A0, A1, K, F, r00, r01, r11, bad);
+  double fg = margin_at(A0, A1, K, F, r00, r01, r11, good);
+  if (!isfinite(fb)) fb = -1.0;
+  int side = 0;
+  for (long long it = 0; it < steps; ++it) {
+    if (!(fabs(good - bad) > t_tol * fmax(1.0, fabs(good)))) break;
+    double x = good - fg * (good - bad) / (fg - fb);
+    if (!(isfinite(x) && (x - bad) * (x - good) < 0)) x = 0.5 * (bad + good);
+    double fx = margin_at(A0, A1, K, F, r00, r01, r11, x);
+    if (!isfinite(fx)) fx = -1.0;
+    if (fx >= 0) {
+      good = x, fg = fx;
+      if (side == 1) fb /= 2;
+      side = 1;
+    } else {
+      bad = x, fb = fx;
+      if (side == -1) fg /= 2;
+      side = -1;
+    }
+  }
+  return good;
+}
+
 /* Lines.polish: the feasible ends of M brackets [bad, good] (one line each: a0, a1, kappa
- * M x F, r00, r01, r11 M) by regula falsi with the Illinois modification, at most `steps`
- * evaluations each, to a relative width t_tol — the numpy loop's iterations row by row;
- * good (M) in, the polished ends out. */
+ * M x F, r00, r01, r11 M) — the numpy loop's iterations row by row; good (M) in, the
+ * polished ends out. */
 int dmgrasp_lines_polish(long long M, long long F, long long steps, double t_tol,
                          const double *a0, const double *a1, const double *kappa,
                          const double *r00, const double *r01, const double *r11,
                          const double *bad_in, double *good_io) {
-  for (long long i = 0; i < M; ++i) {
-    const double *A0 = a0 + i * F, *A1 = a1 + i * F, *K = kappa + i * F;
-    double bad = bad_in[i], good = good_io[i];
-    double fb = margin_at(A0, A1, K, F, r00[i], r01[i], r11[i], bad);
-    double fg = margin_at(A0, A1, K, F, r00[i], r01[i], r11[i], good);
-    if (!isfinite(fb)) fb = -1.0;
-    int side = 0;
-    for (long long it = 0; it < steps; ++it) {
-      if (!(fabs(good - bad) > t_tol * fmax(1.0, fabs(good)))) break;
-      double x = good - fg * (good - bad) / (fg - fb);
-      if (!(isfinite(x) && (x - bad) * (x - good) < 0)) x = 0.5 * (bad + good);
-      double fx = margin_at(A0, A1, K, F, r00[i], r01[i], r11[i], x);
-      if (!isfinite(fx)) fx = -1.0;
-      if (fx >= 0) {
-        good = x, fg = fx;
-        if (side == 1) fb /= 2;
-        side = 1;
-      } else {
-        bad = x, fb = fx;
-        if (side == -1) fg /= 2;
-        side = -1;
+  for (long long i = 0; i < M; ++i)
+    good_io[i] = polish_one(a0 + i * F, a1 + i * F, kappa + i * F, F, r00[i], r01[i],
+                            r11[i], bad_in[i], good_io[i], steps, t_tol);
+  return 0;
+}
+
+static int feasible_at(const double *A0, const double *A1, const double *K, long long F,
+                       double r00, double r01, double r11, double t) {
+  double s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11);
+  if (!(s2 >= 0)) return 0;
+  double s = sqrt(s2 > 0 ? s2 : 0.0);
+  for (long long f = 0; f < F; ++f)
+    if (!(A1[f] * t + A0[f] - K[f] * s >= 0)) return 0;
+  return 1;
+}
+
+static int cmp_double(const void *x, const void *y) {
+  double a = *(const double *)x, b = *(const double *)y;
+  return a < b ? -1 : a > b ? 1 : 0;
+}
+
+/* Lines.breakpoints of one line: lo, hi and the real zeros in [lo, hi] of s^2 and of every
+ * face's (a0 + a1 t)^2 - kappa^2 s^2, sorted (the numpy expressions in their order), into
+ * out (2F + 4); returns how many (the rest NaN). */
+static long long breakpoints_one(const double *A0, const double *A1, const double *K,
+                                 long long F, double r00, double r01, double r11,
+                                 double lo, double hi, double *out) {
+  long long n = 0, nan_lo = !(lo == lo), nan_hi = !(hi == hi);
+  if (!nan_lo) out[n++] = lo;
+  for (long long f = -1; f < F; ++f) {
+    double qa, qb, qc;
+    if (f < 0) {
+      qa = r11, qb = 2 * r01, qc = r00 - 1;
+    } else {
+      double k2 = K[f] * K[f];
+      qa = A1[f] * A1[f] + k2 * r11;
+      qb = 2 * A0[f] * A1[f] + 2 * k2 * r01;
+      qc = A0[f] * A0[f] - k2 * (1 - r00);
+    }
+    double disc = qb * qb - 4 * qa * qc;
+    double sq = sqrt(disc > 0 ? disc : 0.0);
+    int lin = fabs(qa) <= 1e-300;
+    double r[2];
+    r[0] = lin ? -qc / qb : (-qb - sq) / (2 * qa);
+    r[1] = lin ? NAN : (-qb + sq) / (2 * qa);
+    for (int j = 0; j < 2; ++j) {
+      double x = r[j];
+      if (disc < 0 || !isfinite(x) || x < lo || x > hi) continue;
+      out[n++] = x;
+    }
+  }
+  if (!nan_hi) out[n++] = hi;
+  if (n <= 24) { /* insertion sort: few candidates (planar hands) */
+    for (long long i = 1; i < n; ++i) {
+      double v = out[i];
+      long long j = i - 1;
+      while (j >= 0 && out[j] > v) { out[j + 1] = out[j]; --j; }
+      out[j + 1] = v;
+    }
+  } else {
+    qsort(out, (size_t)n, sizeof(double), cmp_double);
+  }
+  for (long long i = n; i < 2 * F + 4; ++i) out[i] = NAN;
+  return n;
+}
+
+/* Lines.intervals for n_lines lines (a0, a1, kappa n_lines x F; r00, r01, r11, lo, hi
+ * n_lines): per line up to 2F + 3 segments between consecutive breakpoints, those whose
+ * midpoint is feasible with their ends (each polished toward the midpoint where it is not
+ * feasible itself, `steps` evaluations) in left, right and valid (1/0) (n_lines x
+ * (2F + 3), NaN ends elsewhere); count (n_lines): the breakpoints of each line. */
+int dmgrasp_lines_intervals(long long n_lines, long long F, long long steps, double t_tol,
+                            const double *a0, const double *a1, const double *kappa,
+                            const double *r00, const double *r01, const double *r11,
+                            const double *lo, const double *hi, double *left,
+                            double *right, double *valid, double *count) {
+  long long B = 2 * F + 4;
+  double *c = (double *)malloc(sizeof(double) * (size_t)B);
+  if (c == NULL) return 1;
+  for (long long l = 0; l < n_lines; ++l) {
+    const double *A0 = a0 + l * F, *A1 = a1 + l * F, *K = kappa + l * F;
+    long long n = breakpoints_one(A0, A1, K, F, r00[l], r01[l], r11[l], lo[l], hi[l], c);
+    count[l] = (double)n;
+    double *L = left + l * (B - 1), *R = right + l * (B - 1), *V = valid + l * (B - 1);
+    for (long long j = 0; j < B - 1; ++j) {
+      L[j] = R[j] = NAN;
+      V[j] = 0.0;
+      if (j + 1 >= n || !isfinite(c[j]) || !isfinite(c[j + 1])) continue;
+      double a = c[j], b = c[j + 1], mid = 0.5 * (a + b);
+      if (!feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], mid)) continue;
+      V[j] = 1.0;
+      L[j] = feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], a) ? a :
+             polish_one(A0, A1, K, F, r00[l], r01[l], r11[l], a, mid, steps, t_tol);
+      R[j] = feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], b) ? b :
+             polish_one(A0, A1, K, F, r00[l], r01[l], r11[l], b, mid, steps, t_tol);
+    }
+  }
+  free(c);
+  return 0;
+}
+
+/* Lines.smallest_feasible for n_lines lines: the first feasible breakpoint, or the
+ * polished start of the first feasible segment before it (`steps` evaluations), NaN where
+ * none (out, n_lines). */
+int dmgrasp_lines_smallest(long long n_lines, long long F, long long steps, double t_tol,
+                           const double *a0, const double *a1, const double *kappa,
+                           const double *r00, const double *r01, const double *r11,
+                           const double *lo, const double *hi, double *out) {
+  long long B = 2 * F + 4;
+  double *c = (double *)malloc(sizeof(double) * (size_t)B);
+  if (c == NULL) return 1;
+  for (long long l = 0; l < n_lines; ++l) {
+    const double *A0 = a0 + l * F, *A1 = a1 + l * F, *K = kappa + l * F;
+    long long n = breakpoints_one(A0, A1, K, F, r00[l], r01[l], r11[l], lo[l], hi[l], c);
+    out[l] = NAN;
+    for (long long j = 0; j < n; ++j) {
+      if (isfinite(c[j]) && feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], c[j])) {
+        out[l] = c[j];
+        break;
+      }
+      if (j + 1 < n && isfinite(c[j]) && isfinite(c[j + 1])) {
+        double mid = 0.5 * (c[j] + c[j + 1]);
+        if (feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], mid)) {
+          out[l] = polish_one(A0, A1, K, F, r00[l], r01[l], r11[l], c[j], mid, steps, t_tol);
+          break;
+        }
       }
     }
-    good_io[i] = good;
   }
+  free(c);
   return 0;
 }

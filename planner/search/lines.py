@@ -56,7 +56,7 @@ class Lines:
         if lib is not None and t.size:
             return _margin_compiled(lib, self, t)
         s2 = self.s2(t)
-        s = np.sqrt(np.clip(s2, 0, None))
+        s = np.sqrt(np.maximum(s2, 0.0))
         out = np.full(t.shape, np.inf)
         tmp = np.empty(t.shape)
         for j in range(self.a0.shape[-1]):
@@ -66,12 +66,23 @@ class Lines:
             np.minimum(out, tmp, out=out)
         return np.where(s2 >= 0, out, -np.inf)
 
+    def feasible(self, t: np.ndarray) -> np.ndarray:
+        """margin(t) ≥ 0 (N, L, T) bool; compiled: each point stops at its first negative
+        face (``lines.c``)."""
+        t = np.asarray(t, dtype=float)
+        lib = _library()
+        if lib is not None and t.size:
+            return _margin_compiled(lib, self, t, sign_only=True) > 0
+        return self.margin(t) >= 0
+
     def points(self, t: np.ndarray) -> np.ndarray:
         """f_I at parameters t (N, L, T) → (N, L, T, k)."""
         return self.origin[:, :, None, :] + t[..., None] * self.step[:, :, None, :]
 
     def breakpoints(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Sorted candidates (N, L, B): lo, hi and every real zero in [lo, hi] (else NaN)."""
+        """Sorted candidates (N, L, B): lo, hi and every real zero in [lo, hi], NaN after
+        them; B is the most any line has (the columns where every line has NaN are
+        dropped: the margin is not evaluated there)."""
         k2 = self.kappa**2
         qa = np.concatenate([self.r11[..., None], self.a1**2 + k2 * self.r11[..., None]], -1)
         qb = np.concatenate([2 * self.r01[..., None],
@@ -79,7 +90,7 @@ class Lines:
         qc = np.concatenate([self.r00[..., None] - 1,
                              self.a0**2 - k2 * (1 - self.r00[..., None])], -1)
         disc = qb**2 - 4 * qa * qc
-        sq = np.sqrt(np.clip(disc, 0, None))
+        sq = np.sqrt(np.maximum(disc, 0.0))
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             lin = np.abs(qa) <= 1e-300
             r1 = np.where(lin, -qc / qb, (-qb - sq) / (2 * qa))
@@ -88,14 +99,16 @@ class Lines:
         bad = np.concatenate([disc < 0, disc < 0], axis=-1)
         roots = np.where(bad | ~np.isfinite(roots), np.nan, roots)
         roots = np.where((roots < lo[..., None]) | (roots > hi[..., None]), np.nan, roots)
-        return np.sort(np.concatenate([lo[..., None], roots, hi[..., None]], -1), -1)
+        out = np.sort(np.concatenate([lo[..., None], roots, hi[..., None]], -1), -1)
+        width = int((~np.isnan(out)).sum(axis=-1).max(initial=0))
+        return out[..., :max(width, 2)]
 
     def margin_at(self, n: np.ndarray, l: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Smallest face margin of lines (n[i], l[i]) at parameters t[i] (compact, (M,))."""
         r00, r01, r11 = self.r00[n, l], self.r01[n, l], self.r11[n, l]
         s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11)
         g = self.a0[n, l] + self.a1[n, l] * t[:, None] - \
-            self.kappa[n, l] * np.sqrt(np.clip(s2, 0, None))[:, None]
+            self.kappa[n, l] * np.sqrt(np.maximum(s2, 0.0))[:, None]
         return np.where(s2 >= 0, g.min(axis=-1), -np.inf)
 
     def polish(self, n, l, bad, good, steps: int = BISECT_STEPS) -> np.ndarray:
@@ -139,13 +152,17 @@ class Lines:
     def intervals(self, lo: np.ndarray, hi: np.ndarray, bisect_steps: int = BISECT_STEPS):
         """Feasible segments: (left ends, right ends, valid) each (N, L, B − 1); ends are
         polished (``bisect_steps`` halvings, only on the feasible segments) and always
-        feasible.  Adjacent feasible segments are kept separate."""
+        feasible.  Adjacent feasible segments are kept separate.  Compiled (``lines.c``:
+        the same operations line by line), else batched numpy."""
+        lib = _library()
+        if lib is not None and self.a0.size:
+            return _intervals_compiled(lib, self, lo, hi, bisect_steps)
         cands = self.breakpoints(lo, hi)
         a, b = cands[..., :-1], cands[..., 1:]
         valid = np.isfinite(a) & np.isfinite(b)
         a0, b0 = np.where(valid, a, 0.0), np.where(valid, b, 0.0)
         mid = 0.5 * (a0 + b0)
-        valid &= self.margin(mid) >= 0
+        valid &= self.feasible(mid)
         left = np.full(valid.shape, np.nan)
         right = np.full(valid.shape, np.nan)
         n, l, j = np.nonzero(valid)
@@ -161,13 +178,17 @@ class Lines:
         return left, right, valid
 
     def smallest_feasible(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """Smallest feasible parameter in [lo, hi] per line (N, L); NaN where none."""
+        """Smallest feasible parameter in [lo, hi] per line (N, L); NaN where none.
+        Compiled (``lines.c``), else batched numpy."""
+        lib = _library()
+        if lib is not None and self.a0.size:
+            return _smallest_compiled(lib, self, lo, hi)
         cands = self.breakpoints(lo, hi)
         n_l = cands.shape[:2]
         c0 = np.where(np.isfinite(cands), cands, hi[..., None])
         mids = 0.5 * (c0[..., :-1] + c0[..., 1:])
-        fc = (self.margin(c0) >= 0) & np.isfinite(cands)
-        fm = (self.margin(mids) >= 0) & np.isfinite(cands[..., :-1]) & \
+        fc = self.feasible(c0) & np.isfinite(cands)
+        fm = self.feasible(mids) & np.isfinite(cands[..., :-1]) & \
             np.isfinite(cands[..., 1:])
         ev = np.zeros(n_l + (cands.shape[-1] * 2 - 1,), dtype=bool)
         ev[..., 0::2], ev[..., 1::2] = fc, fm
@@ -191,17 +212,54 @@ def _library():
     """``lines.c`` compiled (:func:`planner.kernels.c_library`), or None."""
     return c_library([], Path(__file__).with_name("lines.c").read_text(), "lines_margin",
                      signatures={"dmgrasp_lines_margin": "LLL" + "P" * 8,
-                                 "dmgrasp_lines_polish": "LLLD" + "P" * 8})
+                                 "dmgrasp_lines_feasible": "LLL" + "P" * 8,
+                                 "dmgrasp_lines_polish": "LLLD" + "P" * 8,
+                                 "dmgrasp_lines_intervals": "LLLD" + "P" * 12,
+                                 "dmgrasp_lines_smallest": "LLLD" + "P" * 9})
 
 
-def _margin_compiled(lib, ln: Lines, t: np.ndarray) -> np.ndarray:
+def _line_arrays(ln: Lines, lo, hi) -> list[np.ndarray]:
+    """The per-line inputs of ``lines.c``, contiguous, lines = (configuration, line)."""
+    N, L = ln.a0.shape[:2]
+    return [np.ascontiguousarray(np.broadcast_to(a, shape), dtype=float) for a, shape in
+            ((ln.a0, ln.a0.shape), (ln.a1, ln.a0.shape), (ln.kappa, ln.a0.shape),
+             (ln.r00, (N, L)), (ln.r01, (N, L)), (ln.r11, (N, L)), (lo, (N, L)),
+             (hi, (N, L)))]
+
+
+def _intervals_compiled(lib, ln: Lines, lo, hi, steps: int):
+    N, L, F = ln.a0.shape
+    arrays = _line_arrays(ln, lo, hi)
+    B = 2 * F + 4
+    left, right, valid = (np.empty((N, L, B - 1)) for _ in range(3))
+    count = np.empty((N, L))
+    if lib.dmgrasp_lines_intervals(N * L, F, steps, T_TOL, *map(address, arrays),
+                                   address(left), address(right), address(valid),
+                                   address(count)):
+        raise MemoryError("lines.c could not allocate its work memory")
+    w = max(2, int(count.max(initial=0))) - 1  # the numpy path's width (breakpoints)
+    return left[..., :w], right[..., :w], valid[..., :w] > 0
+
+
+def _smallest_compiled(lib, ln: Lines, lo, hi) -> np.ndarray:
+    N, L, F = ln.a0.shape
+    out = np.empty((N, L))
+    if lib.dmgrasp_lines_smallest(N * L, F, BISECT_STEPS, T_TOL,
+                                  *map(address, _line_arrays(ln, lo, hi)), address(out)):
+        raise MemoryError("lines.c could not allocate its work memory")
+    return out
+
+
+def _margin_compiled(lib, ln: Lines, t: np.ndarray, sign_only: bool = False) -> np.ndarray:
+    """Lines.margin by ``lines.c``; ``sign_only``: 1.0 where it is ≥ 0, else 0.0."""
     N, L = ln.a0.shape[:2]
     F = ln.a0.shape[-1]
     T = t.shape[-1]
     arrays = [np.ascontiguousarray(a, dtype=float) for a in
               (ln.a0, ln.a1, ln.kappa, ln.r00, ln.r01, ln.r11, np.broadcast_to(t, (N, L, T)))]
     out = np.empty((N, L, T))
-    lib.dmgrasp_lines_margin(N * L, F, T, *map(address, arrays), address(out))
+    fn = lib.dmgrasp_lines_feasible if sign_only else lib.dmgrasp_lines_margin
+    fn(N * L, F, T, *map(address, arrays), address(out))
     return out
 
 

@@ -55,7 +55,13 @@ from planner.kernels import BatchFunction
 from planner.search.problem import EPS_NORM, N_BRANCHES, ProblemData, Structure, param_table
 
 GUARD = 2e-9
-N_NEWTON = 8  # unrolled Newton steps tracking a tangent angle
+# Unrolled Newton steps tracking a tangent angle (a chart point of a soft-elliptic cone).
+# 5 instead of 8: the kernels cost 2.5 / 3.1 instead of 3.7 / 4.4 µs per TriFinger row
+# (TriFinger batched −20 %), the golden table keeps 0 violations; at the solver points of
+# 1,000 TriFinger poses the angles not converged on an active row are 10 (8 steps: 121),
+# all a second branch joining the first one's minimum (the same row twice), and every
+# returned point passes the exact test whatever the tracking did.
+N_NEWTON = 5
 OBJECTIVES = ("wbar", "wG", "eta", "centre")
 
 
@@ -85,11 +91,11 @@ class NLP:
     form: str = "lifted"
     tracked: tuple[tuple[int, ...], ...] = ()
 
-    @property
+    @cached_property
     def nx(self) -> int:
         return self.x.shape[0]
 
-    @property
+    @cached_property
     def ng(self) -> int:
         return self.g.shape[0]
 
@@ -405,21 +411,25 @@ def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarr
     grad = dJ.reshape(N, problem.nx) + np.einsum("ngx,ng->nx", Jg, LAM_G) + LAM_X
     g = g.reshape(N, problem.ng)
 
-    def check(val, lam, lo, hi):
-        lo = np.broadcast_to(lo, val.shape)
-        hi = np.broadcast_to(hi, val.shape)
+    def check(val, lam, lo, hi):  # lo, hi broadcast against val (N, ·)
         neg, pos = np.minimum(lam, 0.0), np.maximum(lam, 0.0)
-        sign_ok = np.all((neg >= -1e-12) | np.isfinite(lo), axis=1) & \
-            np.all((pos <= 1e-12) | np.isfinite(hi), axis=1)
+        fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
+        sign_ok = ((neg >= -1e-12) | fin_lo).all(axis=1) & ((pos <= 1e-12) | fin_hi).all(axis=1)
         with np.errstate(invalid="ignore", over="ignore"):
-            feas = np.all((val - lo >= -feas_tol) | ~np.isfinite(lo), axis=1) & \
-                np.all((hi - val >= -feas_tol) | ~np.isfinite(hi), axis=1)
-            compl = np.maximum(np.where(neg < 0, -neg * (val - lo), 0.0),
-                               np.where(pos > 0, pos * (hi - val), 0.0))
-        compl = np.nan_to_num(compl, nan=np.inf)
-        return sign_ok & feas & np.all(np.isfinite(val), axis=1) & \
-            (compl.max(axis=1) <= compl_tol)
+            d_lo, d_hi = val - lo, hi - val
+            feas = ((d_lo >= -feas_tol) | ~fin_lo).all(axis=1) & \
+                ((d_hi >= -feas_tol) | ~fin_hi).all(axis=1)
+            compl = np.maximum(np.where(neg < 0, -neg * d_lo, 0.0),
+                               np.where(pos > 0, pos * d_hi, 0.0))
+        compl[np.isnan(compl)] = np.inf
+        return sign_ok & feas & np.isfinite(val).all(axis=1) & \
+            (compl.max(axis=1, initial=0.0) <= compl_tol)
 
-    ok = check(g, LAM_G, problem.lbg, problem.ubg) & check(X, LAM_X, lbx, ubx)
+    # one check of the rows and the variables side by side
+    ok = check(np.concatenate([g, X], axis=1), np.concatenate([LAM_G, LAM_X], axis=1),
+               np.concatenate([np.broadcast_to(problem.lbg, g.shape),
+                               np.broadcast_to(lbx, X.shape)], axis=1),
+               np.concatenate([np.broadcast_to(problem.ubg, g.shape),
+                               np.broadcast_to(ubx, X.shape)], axis=1))
     res = np.abs(grad).max(axis=1)
     return np.where(ok & np.isfinite(res), res, np.inf)

@@ -50,6 +50,7 @@ The effective friction coefficient μ_eff = μ (1 − safety) is applied here, o
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache, cached_property
@@ -128,7 +129,7 @@ class ParamTable:
         self.offsets: dict[str, tuple[int, int]] = {}
         i = 0
         for name, shape in entries:
-            size = int(np.prod(shape)) if shape else 1
+            size = math.prod(shape)
             self.offsets[name] = (i, i + size)
             i += size
         self.size = i
@@ -180,7 +181,7 @@ def quadratic_form(F: np.ndarray, M: np.ndarray) -> np.ndarray:
     """fᵀ M_n f for every f of F (N, ..., k) with its configuration's M (N, k, k) →
     (N, ...) (batched matrix products: several times faster than one einsum)."""
     N, k = F.shape[0], F.shape[-1]
-    G = F.reshape(N, int(np.prod(F.shape[1:-1])), k)  # explicit: N may be 0
+    G = F.reshape(N, math.prod(F.shape[1:-1]), k)  # explicit: N may be 0
     return np.einsum("nti,nti->nt", G @ M, G).reshape(F.shape[:-1])
 
 
@@ -228,7 +229,7 @@ def face_coefficients(f_Cg, HFW, P, Nm, faces) -> tuple[np.ndarray, ...]:
     S = contact_blocks(HFW @ Nm @ np.swapaxes(HFW, -1, -2), n, c)
     alpha = np.einsum("nidc,nic->nid", faces, c0)
     beta = np.einsum("nidc,nick->nidk", faces, Cf)
-    kappa = np.sqrt(np.clip(np.einsum("nidc,nice,nide->nid", faces, S, faces), 0, None))
+    kappa = np.sqrt(np.maximum(np.einsum("nidc,nice,nide->nid", faces, S, faces), 0.0))
     k = Cf.shape[-1]
     return alpha.reshape(N, n * d), beta.reshape(N, n * d, k), kappa.reshape(N, n * d)
 
@@ -319,6 +320,12 @@ def _data_kernel(st: Structure) -> BatchFunction:
     return BatchFunction(f, vectors=tuple(vec), scalars=("w_G0",))
 
 
+@cache
+def _data_names(st: Structure) -> tuple[str, ...]:
+    """The output names of :func:`data_function`."""
+    return tuple(data_function(st).name_out())
+
+
 def _charts(ch: np.ndarray, Gh: np.ndarray) -> np.ndarray:
     """Charts (N, ne·N_BRANCHES, 3, 3) — columns w0, e1, e2 — at the N_BRANCHES lowest
     tangency points of soft-elliptic ellipsoids (ĉ (N, ne, 4), Ĝ (N, ne, 4, 4))."""
@@ -394,7 +401,7 @@ class ProblemData:
         outs = _data_kernel(sp)(red.Gamma_B, P, Nm, red.b_g, f_Cg, HFW,
                                 gm.normals, np.broadcast_to(self.mu_eff[:, None], (N, n)),
                                 np.full(N, options.min_margin), axis)
-        vals = dict(zip(data_function(sp).name_out(), outs, strict=True))
+        vals = dict(zip(_data_names(sp), outs, strict=True))
         if st.spatial:
             self.sigma = vals.pop("sigma")
             for name, shape in (("Cf", (n, 3, st.k)), ("G0", (n, 3, 3))):
@@ -430,8 +437,8 @@ class ProblemData:
                     scale[:, i, None]
                 alpha.append(np.einsum("nj,nj->n", av, c0[:, i]))
                 beta.append(np.einsum("nj,njk->nk", av, Cf[:, i]))
-                kappa.append(np.sqrt(np.clip(np.einsum("ni,nij,nj->n", av, G0[:, i], av),
-                                             0, None)))
+                kappa.append(np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", av, G0[:, i], av),
+                                                0.0)))
         for i in np.flatnonzero(codes == friction.SOFT_ELLIPTIC):
             M = friction.lorentz_frame(nrm[:, i], mu[:, i], gam[:, i])
             ch = np.einsum("nij,nj->ni", M, c0[:, i])
@@ -480,7 +487,7 @@ class ProblemData:
             return self
         v = self.values
         st = self.structure
-        s2 = np.clip(1.0 - self.norm2(F[:, None])[:, 0], 0, None)
+        s2 = np.maximum(1.0 - self.norm2(F[:, None])[:, 0], 0.0)
         centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], F)
         grams = s2[:, None, None, None] * v["G0"]
         phi = friction.exact_tangent_angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
@@ -539,18 +546,20 @@ class ProblemData:
     def measures(self, F: np.ndarray) -> dict[str, np.ndarray]:
         """(w̄_G, w_G, η) at F (N, ..., k) from the closed forms (∞ / 0 outside (45))."""
         v = self.values
-        s2 = 1.0 - self.norm2(F)
-        N, k = len(self), F.shape[-1]
-        T = int(np.prod(F.shape[1:-1]))
-        b = v["b_g"][:, None, :] + F.reshape(N, T, k) @ np.swapaxes(v["B"], 1, 2)
-        q = quadratic_form(b, v["Q0inv"]).reshape(F.shape[:-1])
+        N, k = F.shape[0], F.shape[-1]
+        G = F.reshape(N, math.prod(F.shape[1:-1]), k)  # (N, T, k)
+        s2 = 1.0 - np.einsum("nti,nti->nt", G @ v["R"], G)  # quadratic_form, inline
+        b = v["b_g"][:, None, :] + G @ v["B"].transpose(0, 2, 1)
+        q = np.einsum("nti,nti->nt", b @ v["Q0inv"], b)
         ok = s2 > 0
         with np.errstate(divide="ignore", invalid="ignore"):
             eta = np.where(ok, q / np.where(ok, s2, 1.0), np.inf)
-        w0 = v["w_G0"].reshape((len(self),) + (1,) * (F.ndim - 2))
-        w_G = np.where(ok, w0 * np.clip(s2, 0, None) ** (self.structure.m / 2), 0.0)
+        w_G = np.where(ok, v["w_G0"][:, None] * np.maximum(s2, 0.0) ** (self.structure.m / 2),
+                       0.0)
         w_bar = np.where(eta <= 1, (1 - np.minimum(eta, 1)) * w_G, 0.0)
-        return {"w_bar": w_bar, "w_G": w_G, "eta": eta, "s2": s2}
+        shape = F.shape[:-1]
+        return {"w_bar": w_bar.reshape(shape), "w_G": w_G.reshape(shape),
+                "eta": eta.reshape(shape), "s2": s2.reshape(shape)}
 
     def value(self, F: np.ndarray, objective: str) -> np.ndarray:
         """The value to maximize: w̄_G, w_G or −η at F (N, ..., k)."""
@@ -593,26 +602,27 @@ class ProblemData:
         """(H_F W_τ Γ_F⁺)_i (N, n, c, k): the centre of E_i is f_Cg,i + this · f_I."""
         return self.arrays["centre_maps"]
 
-    def exact_margins(self, F: np.ndarray) -> np.ndarray:
+    def exact_margins(self, F: np.ndarray, norm2: np.ndarray | None = None) -> np.ndarray:
         """Exact friction margins (N, T, n) [N] at the effective μ at internal forces
         F (N, T, k), from the closed forms of (44); −∞ outside the norm ellipsoid (45).
+        ``norm2``: :meth:`norm2` at F where the caller has it.
         The searches' own checks: planar the exact faces, spatial point contacts
         :func:`planner.dynamics.friction.exact_spatial_margins` (compiled); every result
         is verified again by the analysis' own test (:func:`~planner.search.result.
         build_results`)."""
         N, T, _ = F.shape
         st = self.structure
-        s2 = 1.0 - self.norm2(F)
+        s2 = 1.0 - (self.norm2(F) if norm2 is None else norm2)
         if not st.spatial:  # the exact faces: min over both edges of α + δ + βᵀf − κ s
             alpha, beta, kappa = self.planar_faces
-            s = np.sqrt(np.clip(s2, 0, None))
+            s = np.sqrt(np.maximum(s2, 0.0))
             g = (alpha + self.options.min_margin)[:, None, :] + F @ np.swapaxes(beta, 1, 2) \
                 - kappa[:, None, :] * s[..., None]
             m = g.reshape(N, T, st.n, 2).min(axis=-1)
             return np.where((s2 < 0)[..., None], -np.inf, m)
         f_Cg = self.arrays["f_Cg"][:, None]
         centres = f_Cg + np.einsum("nick,ntk->ntic", self.contact_centre_maps, F)
-        grams = np.clip(s2, 0, None)[..., None, None, None] * self.contact_grams[:, None]
+        grams = np.maximum(s2, 0.0)[..., None, None, None] * self.contact_grams[:, None]
         mu = np.broadcast_to(self.mu_eff[:, None, None], (N, T, st.n))
         normals = np.broadcast_to(self.arrays["normals"][:, None], (N, T, st.n, min(st.c, 3)))
         if st.soft:

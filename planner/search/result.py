@@ -160,7 +160,7 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
     batch, opts = data.batch, data.options
     N, k = len(data), data.structure.k
     F = np.asarray(F, dtype=float).reshape(N, k)
-    finite = np.all(np.isfinite(F), axis=1)
+    finite = np.isfinite(F).all(axis=1)
     Fs = np.where(finite[:, None], F, 0.0)
     meas = batch.measures(Fs)
     margins = batch.friction_margins(Fs, mu=data.mu_eff, check=friction_check,

@@ -178,7 +178,7 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
   double *g = buf, *dJ = g + ng, *Jg = dJ + nx, *H = Jg + ng * nx, *lam = H + nx * nx;
   double *c = lam + ng, *A = c + nc, *rd = A + nc * nx, *K = rd + nx, *Kw = K + nx * nx;
   double *gphi = Kw + nx * nx, *dx = gphi + nx, *dz = dx + nx, *dc = dz + nc;
-  double *xt = dc + nc, *ct = xt + nx, *Sig = ct + nc;
+  double *xt = dc + nc, *ct = xt + nx, *Sig = ct + nc, *pt = Sig + nc; /* pt: np */
   double J, Jt, mu = q->mu0;
   *conv = 0;
   *iters = 0;
@@ -287,18 +287,33 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
       if (all_positive(ct, nc)) {
         double phit = barrier(Jt, mu, ct, nc);
         if (isfinite(phit) && phit <= phi0 + 1e-4 * alpha * fmin(slope, 0.0)
-                                          + 1e-14 * fmax(1.0, fabs(phi0))
-            && (hooks == NULL || cone_accept(hooks, xt, p))) {
-          accepted = 1;
-          break;
+                                          + 1e-14 * fmax(1.0, fabs(phi0))) {
+          if (hooks == NULL) {
+            accepted = 1;
+          } else if (hooks->sampled) {
+            /* the tracked points moved to the lowest sampled minima at the trial point:
+             * still strictly inside there (ct becomes c with the moved points) */
+            memcpy(pt, p, sizeof(double) * q->np);
+            cone_refresh_sampled(hooks, xt, pt);
+            call_fg(mf, xt, pt, &Jt, g);
+            rows_c(q, xt, g, lbx, ubx, ct);
+            accepted = all_positive(ct, nc);
+          } else {
+            accepted = cone_accept(hooks, xt, p);
+          }
+          if (accepted) break;
         }
       }
       alpha *= 0.5;
     }
     if (!accepted) alpha = 0.0;
     for (ll j = 0; j < nx; ++j) x[j] += alpha * dx[j];
-    if (hooks != NULL && accepted) cone_refresh(hooks, x, p);
-    if (!accepted || hooks != NULL) { /* else ct is already c at the new point */
+    if (hooks != NULL && accepted) {
+      if (hooks->sampled) memcpy(p, pt, sizeof(double) * q->np);
+      else cone_refresh(hooks, x, p);
+    }
+    /* else ct is already c at the new point (the sampled hooks: with the moved points) */
+    if (!accepted || (hooks != NULL && !hooks->sampled)) {
       call_fg(mf, x, p, &Jt, g);
       rows_c(q, x, g, lbx, ubx, ct);
     }
@@ -332,8 +347,10 @@ static int alloc_mem(kernel_mem *m, int fg) {
 /* n problems: X (n x nx, in/out), P (n x np; in/out: the hooks refresh it), LBX/UBX
  * (n x nx), Z (n x nc, out), conv/iters (n, out); lay: NULL, or the cone layout of the
  * tangency hooks (every trial point passes the exact cone test, the tracked tangency
- * points follow the lowest minima after every step).  Returns 0; 1 when memory could not
- * be had; 2 when a kernel takes more arguments than kernel_mem holds. */
+ * points follow the lowest minima after every step; consts[6] != 0: the tracked points
+ * move to the lowest sampled minima at every trial point, which must stay strictly inside
+ * with them — no exact test).  Returns 0; 1 when memory could not be had;
+ * 2 when a kernel takes more arguments than kernel_mem holds. */
 int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const double *ubg,
                 const double *consts, double *X, double *P, const double *LBX,
                 const double *UBX, double *Z, ll *conv, ll *iters, const ll *lay) {
@@ -350,7 +367,7 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
   const cone_layout *hp = NULL;
   if (lay != NULL) {
     cone_layout h = {lay[0], lay[1], lay[2], lay[3], lay[4], lay[5], lay[6], lay[7],
-                     lay[8], lay[9], consts[4]};
+                     lay[8], lay[9], consts[4], consts[6] != 0};
     hooks = h;
     hp = &hooks;
     cone_init();
@@ -358,8 +375,8 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
   kernel_mem mf = {0}, md = {0};
   ll nx = q.nx, ng = q.ng, nc = q.nc;
   /* what solve_one carves from buf: g, lam (ng); dJ, rd, gphi, dx, xt (nx); Jg (ng nx);
-   * H, K, Kw (nx^2); A (nc nx); c, dz, dc, ct, Sig (nc) */
-  ll nbuf = 2 * ng + 5 * nx + ng * nx + 3 * nx * nx + nc * nx + 5 * nc;
+   * H, K, Kw (nx^2); A (nc nx); c, dz, dc, ct, Sig (nc); pt (np) */
+  ll nbuf = 2 * ng + 5 * nx + ng * nx + 3 * nx * nx + nc * nx + 5 * nc + q.np;
   int rc = alloc_mem(&mf, 1);
   if (rc == 0) rc = alloc_mem(&md, 0);
   double *buf = rc == 0 ? (double *)malloc(sizeof(double) * (nbuf > 0 ? nbuf : 1)) : NULL;

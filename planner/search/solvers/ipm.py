@@ -37,7 +37,7 @@ A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barri
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, cached_property
 from pathlib import Path
 
 import numpy as np
@@ -51,19 +51,33 @@ TOL = 1e-10
 # A problem whose step is rejected MAX_BACKTRACK times stops unconverged: the search then
 # relies on its other starts and, where no certified point confirms the optimum, IPOPT.
 # Such stragglers keep whole batches looping (every backtrack is a kernel call).  Planar
-# problems (exact faces): 12 trials (the last at α = 2⁻¹¹ of the boundary step) — planar-3f under
-# gravity 2.3× faster than with 30, every value within 4·10⁻¹⁰ (relative) of before.
+# problems (exact faces): 20 trials (the last at α = 2⁻¹⁹ of the boundary step) — planar-3f under
+# gravity 2.3× faster than with 30, every value within 4·10⁻¹⁰ (relative) of before; with 12
+# a w̄_G solve from a point η reached barely inside (slack 7·10⁻¹²) stopped after 5 of its 10
+# iterations and IPOPT re-solved it (planar-3f under "up": 20 is 8 % faster than 12).
 # Spatial problems keep 30: there a stopped start can leave only IPOPT, which often ends
 # in a fallback point on Allegro (its golden table needs the 30).
-MAX_ITER = 300
+# Iterations per problem: 150 (was 300).  On 500 Allegro poses × 3 gravities 99 % of the
+# converged η solves take ≤ 68 iterations and 9 of ~1,800 more than 150, while 74 of 598
+# stragglers ran all 300 (58 % of the first pass): Allegro down −15 %, the golden table
+# keeps 0 violations.
+MAX_ITER = 150
 # A problem that takes N_TINY steps in a row below TINY of the boundary step stops
 # unconverged: it crawls along its constraints (a TriFinger start without gravity took 300
 # such iterations of ~25 halvings each, 25 ms), and the search relies on its other starts.
 TINY, N_TINY = 2.0 ** -20, 10
 MAX_BACKTRACK = 30
-MAX_BACKTRACK_PLANAR = 12
+MAX_BACKTRACK_PLANAR = 20
 KAPPA_SIGMA = 1e6  # duals stay within this factor of the central path μ/c
 RESET_BELOW = 0.01  # a step backtracked below this share of the boundary step restarts z
+
+
+@cache
+def _finite_rows(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The constraint rows with a finite lower / upper bound and those bounds."""
+    ilo = np.flatnonzero(np.isfinite(problem.lbg))
+    iup = np.flatnonzero(np.isfinite(problem.ubg))
+    return ilo, iup, problem.lbg[ilo], problem.ubg[iup]
 
 
 class _Rows:
@@ -72,20 +86,24 @@ class _Rows:
     def __init__(self, problem, lbx, ubx):
         self.ng, self.nx = problem.ng, problem.nx
         self.lbg, self.ubg = problem.lbg, problem.ubg
-        self.ilo = np.flatnonzero(np.isfinite(problem.lbg))
-        self.iup = np.flatnonzero(np.isfinite(problem.ubg))
+        self.ilo, self.iup, self.lbg_lo, self.ubg_up = _finite_rows(problem)
         self.jlo = np.flatnonzero(np.isfinite(lbx).any(axis=0))
         self.jup = np.flatnonzero(np.isfinite(ubx).any(axis=0))
         self.lbx, self.ubx = lbx, ubx
-        nxl, nxu = len(self.jlo), len(self.jup)
-        self.E = np.zeros((nxl + nxu, self.nx))
-        self.E[np.arange(nxl), self.jlo] = 1.0
-        self.E[nxl + np.arange(nxu), self.jup] = -1.0
         self.n_lo, self.n_up = len(self.ilo), len(self.iup)
 
+    @cached_property
+    def E(self) -> np.ndarray:
+        """The bound rows' Jacobian: +1 at lower, −1 at upper variable bounds."""
+        nxl, nxu = len(self.jlo), len(self.jup)
+        E = np.zeros((nxl + nxu, self.nx))
+        E[np.arange(nxl), self.jlo] = 1.0
+        E[nxl + np.arange(nxu), self.jup] = -1.0
+        return E
+
     def c(self, X, g, rows):
-        return np.concatenate([g[:, self.ilo] - self.lbg[self.ilo],
-                               self.ubg[self.iup] - g[:, self.iup],
+        return np.concatenate([g[:, self.ilo] - self.lbg_lo,
+                               self.ubg_up - g[:, self.iup],
                                X[:, self.jlo] - self.lbx[rows][:, self.jlo],
                                self.ubx[rows][:, self.jup] - X[:, self.jup]], 1)
 
@@ -146,7 +164,7 @@ def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> n
 
 
 def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
-                    cone) -> LocalSolution:
+                    cone, sampled: bool = False) -> LocalSolution:
     rows = _Rows(problem, lbx, ubx)
     N = X0.shape[0]
     X = np.array(X0, dtype=float, order="C")
@@ -161,7 +179,7 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     lbg = np.ascontiguousarray(problem.lbg, dtype=float)
     ubg = np.ascontiguousarray(problem.ubg, dtype=float)
     guard = 0.0 if cone is None else float(cone[1])
-    consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard, TINY])
+    consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard, TINY, float(sampled)])
     lay = None if cone is None else np.ascontiguousarray(cone[0], dtype=np.int64)
     Z = np.zeros((N, max(nc, 1)))
     conv = np.zeros(N, dtype=np.int64)
@@ -180,7 +198,8 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
 
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
           mu0: float = MU0, tol: float = TOL, max_iter: int = MAX_ITER,
-          accept=None, refresh=None, cone=None, loop: str = "auto") -> LocalSolution:
+          accept=None, refresh=None, cone=None, loop: str = "auto",
+          sampled: bool = False) -> LocalSolution:
     """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
     strictly inside are returned unchanged and not converged.
 
@@ -192,6 +211,11 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     ``cone``: (layout, guard) — the same two hooks for spatial point contacts as the C loop
     applies them (``cone.c``): layout = (n, k, branches, and the offsets of R, c0, Cf, G0,
     nrm, mu, phi0 in a parameter row); the C loop then ignores ``accept``/``refresh``.
+    ``sampled`` (with ``cone``): the C loop moves the tracked tangency points to the
+    lowest *sampled* minima (:func:`planner.dynamics.friction.sampled_tangent_angles`) at
+    every trial point, which must stay strictly inside with them — no exact test, a cheap
+    first pass whose points the caller tests; ``refresh`` and ``accept`` are its numpy
+    twins.
 
     ``loop``: "c" — the same iterations in C, each problem to its end with the compiled
     kernels (``ipm.c``); "numpy" — the batched numpy loop below (the only one for other
@@ -206,6 +230,9 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     if cone is not None and not hooked:
         raise ValueError("ipm.solve: `cone` needs the same hooks as Python functions "
                          "(`accept`, `refresh`) for the numpy loop")
+    if sampled and (cone is None or refresh is None):
+        raise ValueError("ipm.solve: `sampled` takes `cone` and the numpy twins `refresh`, "
+                         "`accept`")
     if loop == "c" and hooked and cone is None:
         raise ValueError("ipm.solve: the C loop takes its hooks as `cone`, not as Python "
                          "functions")
@@ -213,7 +240,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         lib = _compiled_loop(problem)
         if lib is not None:
             return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
-                                   n_backtrack, cone)
+                                   n_backtrack, cone, sampled)
         if loop == "c":
             raise RuntimeError("the C loop of the interior-point method needs a C compiler")
     P = np.array(P, dtype=float)
@@ -325,15 +352,32 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
                          P if refresh is not None else None)
 
 
+THETAS = (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 0.1, 0.3, 1.0)  # steps of interior_starts
+FEW_STARTS = 16  # up to this many starts: every step evaluated in one kernel call
+
+
 def interior_starts(problem, X0: np.ndarray, P: np.ndarray, lbx, ubx,
                     anchors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Move starts that are not strictly inside toward anchor points of the same
     configuration (points well inside the friction cones) by the smallest θ of
-    10⁻⁸ … 1 that makes them strictly inside.  Returns (X, ok)."""
+    THETAS that makes them strictly inside.  Returns (X, ok).  Up to FEW_STARTS starts
+    every θ is tried in one evaluation (the same result: the cost of a call, not of a
+    row, dominates there); more are tried θ by θ, only those still outside."""
     X = np.array(X0, dtype=float)
+    n = len(X)
+    if 0 < n <= FEW_STARTS:
+        th = np.array(THETAS)[:, None, None]
+        Xt = np.concatenate([X[None], X + th * (anchors - X)]).reshape(-1, X.shape[1])
+        rep = np.tile(np.arange(n), len(THETAS) + 1)
+        good = slack(problem, Xt, P[rep], lbx[rep], ubx[rep]).reshape(-1, n) > 0
+        ok = good.any(axis=0)
+        first = np.argmax(good, axis=0)  # the smallest θ (0: the start itself)
+        move = ok & (first > 0)
+        X[move] = Xt.reshape(len(THETAS) + 1, n, -1)[first[move], np.flatnonzero(move)]
+        return X, ok
     ok = slack(problem, X, P, lbx, ubx) > 0
     idx = np.flatnonzero(~ok)
-    for theta in (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 0.1, 0.3, 1.0):
+    for theta in THETAS:
         if not len(idx):
             break
         Xt = X[idx] + theta * (anchors[idx] - X[idx])
