@@ -181,6 +181,30 @@ def test_c_cone_test_equals_the_exact_test(name):
         assert np.max(np.abs(got - ref)) <= tol * max(1.0, np.abs(ref).max())
 
 
+def _line_start_problems(data, accept=None):
+    """η problems (η ≥ 1 at these TriFinger poses: the stage before w̄_G) from the search's
+    own starts — feasible intervals on lines — strictly inside (and passing ``accept``):
+    (problem, X0, data with the tracked angles at X0, lbx, ubx)."""
+    from planner.search.basis import basis_points
+    from planner.search.full import _line_starts
+
+    prob = nlp(data.structure, "eta")
+    _compiled_or_skip(prob)
+    d0 = basis_points(data)[2]
+    F, m = _line_starts(data, d0, 4)
+    rows, slot = np.nonzero(m > 1e-6)
+    rows, slot = rows[::3], slot[::3]
+    X0 = F[rows, slot]
+    sub = data.take(rows).with_angles(X0)
+    lbx, ubx = prob.bounds_x(sub)
+    keep = slack(prob, X0, sub.P, lbx, ubx) > 0
+    if accept is not None:
+        keep &= accept(X0, sub.P)
+    X0, sub, lbx, ubx = X0[keep], sub.take(np.flatnonzero(keep)), lbx[keep], ubx[keep]
+    assert len(X0) >= 4
+    return prob, X0, sub, lbx, ubx
+
+
 def test_c_hooks_keep_every_iterate_exactly_feasible():
     """The hooked C loop (every trial point passes cone.c's exact test, the tracked points
     follow the lowest minima): its points pass friction.py's exact test, and where both
@@ -188,22 +212,8 @@ def test_c_hooks_keep_every_iterate_exactly_feasible():
     from planner.search.full import _tangency_hooks
 
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
-    prob = nlp(data.structure, "eta")  # η ≥ 1 here: the stage before w̄_G
-    _compiled_or_skip(prob)
     accept, refresh, cone, _ = _tangency_hooks(data.structure)
-    from planner.search.basis import basis_points
-    from planner.search.full import _line_starts
-
-    d0 = basis_points(data)[2]  # the search's own starts: feasible intervals on lines
-    F, m = _line_starts(data, d0, 4)
-    rows, slot = np.nonzero(m > 1e-6)
-    rows, slot = rows[::3], slot[::3]
-    X0 = F[rows, slot]
-    sub = data.take(rows).with_angles(X0)
-    lbx, ubx = prob.bounds_x(sub)
-    keep = accept(X0, sub.P) & (slack(prob, X0, sub.P, lbx, ubx) > 0)
-    X0, sub, lbx, ubx = X0[keep], sub.take(np.flatnonzero(keep)), lbx[keep], ubx[keep]
-    assert len(X0) >= 4
+    prob, X0, sub, lbx, ubx = _line_start_problems(data, accept)
     a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, loop="numpy")
     b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, cone=cone,
                   loop="c")
@@ -221,23 +231,11 @@ def test_sampled_tracking_loops_agree_and_stay_inside_their_rows():
     minima at every trial point, no exact test): the C loop and its numpy twin take the
     same iterations, every end point is strictly inside its rows with the moved points,
     and the tracked angles it returns are sample angles (multiples of 2π/24)."""
-    from planner.search.basis import basis_points
-    from planner.search.full import _line_starts, _tangency_hooks, _track_accept
+    from planner.search.full import _tangency_hooks, _track_accept
 
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
-    prob = nlp(data.structure, "eta")
-    _compiled_or_skip(prob)
     _, _, cone, track = _tangency_hooks(data.structure)
-    d0 = basis_points(data)[2]
-    F, m = _line_starts(data, d0, 4)
-    rows, slot = np.nonzero(m > 1e-6)
-    rows, slot = rows[::3], slot[::3]
-    X0 = F[rows, slot]
-    sub = data.take(rows).with_angles(X0)
-    lbx, ubx = prob.bounds_x(sub)
-    keep = slack(prob, X0, sub.P, lbx, ubx) > 0
-    X0, sub, lbx, ubx = X0[keep], sub.take(np.flatnonzero(keep)), lbx[keep], ubx[keep]
-    assert len(X0) >= 4
+    prob, X0, sub, lbx, ubx = _line_start_problems(data)
     accept = _track_accept(prob, track)
     a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, loop="numpy")
     b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, cone=cone,

@@ -369,16 +369,6 @@ static void cone_minima(const double *cl, const double *Gl, double mu, ll nb, do
   }
 }
 
-/* the tracked tangent angles phi0 of p moved to the nb lowest local minima of h at x */
-static void cone_refresh(const cone_layout *L, const double *x, double *p) {
-  double cl[3], Gl[9], angles[8];
-  ll n = L->on, nb = L->nb < 8 ? L->nb : 8;
-  for (ll i = 0; i < n; ++i) {
-    double mu = cone_frame(L, x, p, i, cl, Gl);
-    cone_minima(cl, Gl, mu, nb, angles);
-    for (ll b = 0; b < nb; ++b) p[L->ophi + b * n + i] = angles[b];
-  }
-}
 
 /* the nb lowest local minima of h among its values at the 24 fixed angles (circular
  * neighbours; friction.sampled_tangent_angles): the lowest sample first, then the lowest
@@ -407,13 +397,15 @@ static void cone_sampled_minima(const double *cl, const double *Gl, double mu, l
   for (ll b = 0; b < nb; ++b) angles[b] = out[b] * (2 * M_PI / 24);
 }
 
-/* the same refresh from the sampled minima (cheap: 24 values of h per contact) */
-static void cone_refresh_sampled(const cone_layout *L, const double *x, double *p) {
+/* the tracked tangent angles phi0 of p moved to the nb lowest local minima of h at x:
+ * exact (cone_minima) or, with `sampled`, among 24 samples (cone_sampled_minima, cheap) */
+static void cone_refresh(const cone_layout *L, const double *x, double *p, int sampled) {
   double cl[3], Gl[9], angles[8];
   ll n = L->on, nb = L->nb < 8 ? L->nb : 8;
   for (ll i = 0; i < n; ++i) {
     double mu = cone_frame(L, x, p, i, cl, Gl);
-    cone_sampled_minima(cl, Gl, mu, nb, angles);
+    if (sampled) cone_sampled_minima(cl, Gl, mu, nb, angles);
+    else cone_minima(cl, Gl, mu, nb, angles);
     for (ll b = 0; b < nb; ++b) p[L->ophi + b * n + i] = angles[b];
   }
 }

@@ -10,50 +10,8 @@
 #include <math.h>
 #include <stdlib.h>
 
-int dmgrasp_lines_margin(long long n_lines, long long n_faces, long long n_t,
-                         const double *a0, const double *a1, const double *kappa,
-                         const double *r00, const double *r01, const double *r11,
-                         const double *t, double *out) {
-  for (long long l = 0; l < n_lines; ++l) {
-    const double *A0 = a0 + l * n_faces, *A1 = a1 + l * n_faces, *K = kappa + l * n_faces;
-    for (long long j = 0; j < n_t; ++j) {
-      double tj = t[l * n_t + j];
-      double s2 = 1.0 - (r00[l] + 2 * tj * r01[l] + tj * tj * r11[l]);
-      double s = sqrt(s2 > 0 ? s2 : 0.0), m = INFINITY;
-      for (long long f = 0; f < n_faces; ++f) {
-        double g = A1[f] * tj + A0[f] - K[f] * s;
-        if (g < m || isnan(g)) m = g; /* a NaN face keeps NaN, as numpy's minimum does */
-        if (isnan(m)) break;
-      }
-      out[l * n_t + j] = s2 >= 0 ? m : -INFINITY;
-    }
-  }
-  return 0;
-}
-
-/* Whether the margin above is >= 0 at every t (out 1/0, lines x T): s^2 >= 0 and no face
- * negative or NaN; each point stops at its first failing face (the same comparisons). */
-int dmgrasp_lines_feasible(long long n_lines, long long n_faces, long long n_t,
-                           const double *a0, const double *a1, const double *kappa,
-                           const double *r00, const double *r01, const double *r11,
-                           const double *t, double *out) {
-  for (long long l = 0; l < n_lines; ++l) {
-    const double *A0 = a0 + l * n_faces, *A1 = a1 + l * n_faces, *K = kappa + l * n_faces;
-    for (long long j = 0; j < n_t; ++j) {
-      double tj = t[l * n_t + j];
-      double s2 = 1.0 - (r00[l] + 2 * tj * r01[l] + tj * tj * r11[l]);
-      int ok = s2 >= 0;
-      double s = sqrt(s2 > 0 ? s2 : 0.0);
-      for (long long f = 0; ok && f < n_faces; ++f) {
-        double g = A1[f] * tj + A0[f] - K[f] * s;
-        ok = g >= 0; /* false for NaN */
-      }
-      out[l * n_t + j] = ok;
-    }
-  }
-  return 0;
-}
-
+/* the margin of one line at t (a0 + a1 t equals a1 t + a0 bit for bit: the numpy
+ * expressions of Lines.margin and Lines.margin_at alike) */
 static double margin_at(const double *A0, const double *A1, const double *K, long long F,
                         double r00, double r01, double r11, double t) {
   double s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11);
@@ -64,6 +22,42 @@ static double margin_at(const double *A0, const double *A1, const double *K, lon
     if (isnan(m)) break;
   }
   return s2 >= 0 ? m : -INFINITY;
+}
+
+/* margin_at(t) >= 0, stopping at the first failing face (false for NaN) */
+static int feasible_at(const double *A0, const double *A1, const double *K, long long F,
+                       double r00, double r01, double r11, double t) {
+  double s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11);
+  if (!(s2 >= 0)) return 0;
+  double s = sqrt(s2 > 0 ? s2 : 0.0);
+  for (long long f = 0; f < F; ++f)
+    if (!(A1[f] * t + A0[f] - K[f] * s >= 0)) return 0;
+  return 1;
+}
+
+int dmgrasp_lines_margin(long long n_lines, long long n_faces, long long n_t,
+                         const double *a0, const double *a1, const double *kappa,
+                         const double *r00, const double *r01, const double *r11,
+                         const double *t, double *out) {
+  for (long long l = 0; l < n_lines; ++l)
+    for (long long j = 0; j < n_t; ++j)
+      out[l * n_t + j] = margin_at(a0 + l * n_faces, a1 + l * n_faces, kappa + l * n_faces,
+                                   n_faces, r00[l], r01[l], r11[l], t[l * n_t + j]);
+  return 0;
+}
+
+/* Whether the margin above is >= 0 at every t (out 1/0, lines x T): s^2 >= 0 and no face
+ * negative or NaN; each point stops at its first failing face (the same comparisons). */
+int dmgrasp_lines_feasible(long long n_lines, long long n_faces, long long n_t,
+                           const double *a0, const double *a1, const double *kappa,
+                           const double *r00, const double *r01, const double *r11,
+                           const double *t, double *out) {
+  for (long long l = 0; l < n_lines; ++l)
+    for (long long j = 0; j < n_t; ++j)
+      out[l * n_t + j] = feasible_at(a0 + l * n_faces, a1 + l * n_faces,
+                                     kappa + l * n_faces, n_faces, r00[l], r01[l], r11[l],
+                                     t[l * n_t + j]);
+  return 0;
 }
 
 /* the feasible end of one bracket [bad, good]: regula falsi with the Illinois modification
@@ -107,15 +101,6 @@ int dmgrasp_lines_polish(long long M, long long F, long long steps, double t_tol
   return 0;
 }
 
-static int feasible_at(const double *A0, const double *A1, const double *K, long long F,
-                       double r00, double r01, double r11, double t) {
-  double s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11);
-  if (!(s2 >= 0)) return 0;
-  double s = sqrt(s2 > 0 ? s2 : 0.0);
-  for (long long f = 0; f < F; ++f)
-    if (!(A1[f] * t + A0[f] - K[f] * s >= 0)) return 0;
-  return 1;
-}
 
 static int cmp_double(const void *x, const void *y) {
   double a = *(const double *)x, b = *(const double *)y;

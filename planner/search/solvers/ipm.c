@@ -294,7 +294,7 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
             /* the tracked points moved to the lowest sampled minima at the trial point:
              * still strictly inside there (ct becomes c with the moved points) */
             memcpy(pt, p, sizeof(double) * q->np);
-            cone_refresh_sampled(hooks, xt, pt);
+            cone_refresh(hooks, xt, pt, 1);
             call_fg(mf, xt, pt, &Jt, g);
             rows_c(q, xt, g, lbx, ubx, ct);
             accepted = all_positive(ct, nc);
@@ -310,7 +310,7 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
     for (ll j = 0; j < nx; ++j) x[j] += alpha * dx[j];
     if (hooks != NULL && accepted) {
       if (hooks->sampled) memcpy(p, pt, sizeof(double) * q->np);
-      else cone_refresh(hooks, x, p);
+      else cone_refresh(hooks, x, p, 0);
     }
     /* else ct is already c at the new point (the sampled hooks: with the moved points) */
     if (!accepted || (hooks != NULL && !hooks->sampled)) {
