@@ -35,28 +35,20 @@ static int feasible_at(const double *A0, const double *A1, const double *K, long
   return 1;
 }
 
+/* the margin at every t (out lines x T) or, with sign_only, whether it is >= 0 (1/0:
+ * s^2 >= 0 and no face negative or NaN, each point stopping at its first failing face) */
 int dmgrasp_lines_margin(long long n_lines, long long n_faces, long long n_t,
-                         const double *a0, const double *a1, const double *kappa,
-                         const double *r00, const double *r01, const double *r11,
-                         const double *t, double *out) {
-  for (long long l = 0; l < n_lines; ++l)
-    for (long long j = 0; j < n_t; ++j)
-      out[l * n_t + j] = margin_at(a0 + l * n_faces, a1 + l * n_faces, kappa + l * n_faces,
-                                   n_faces, r00[l], r01[l], r11[l], t[l * n_t + j]);
-  return 0;
-}
-
-/* Whether the margin above is >= 0 at every t (out 1/0, lines x T): s^2 >= 0 and no face
- * negative or NaN; each point stops at its first failing face (the same comparisons). */
-int dmgrasp_lines_feasible(long long n_lines, long long n_faces, long long n_t,
-                           const double *a0, const double *a1, const double *kappa,
-                           const double *r00, const double *r01, const double *r11,
-                           const double *t, double *out) {
-  for (long long l = 0; l < n_lines; ++l)
-    for (long long j = 0; j < n_t; ++j)
-      out[l * n_t + j] = feasible_at(a0 + l * n_faces, a1 + l * n_faces,
-                                     kappa + l * n_faces, n_faces, r00[l], r01[l], r11[l],
-                                     t[l * n_t + j]);
+                         long long sign_only, const double *a0, const double *a1,
+                         const double *kappa, const double *r00, const double *r01,
+                         const double *r11, const double *t, double *out) {
+  for (long long l = 0; l < n_lines; ++l) {
+    const double *A0 = a0 + l * n_faces, *A1 = a1 + l * n_faces, *K = kappa + l * n_faces;
+    for (long long j = 0; j < n_t; ++j) {
+      double tj = t[l * n_t + j];
+      out[l * n_t + j] = sign_only ? feasible_at(A0, A1, K, n_faces, r00[l], r01[l], r11[l], tj)
+                                   : margin_at(A0, A1, K, n_faces, r00[l], r01[l], r11[l], tj);
+    }
+  }
   return 0;
 }
 

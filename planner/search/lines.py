@@ -211,8 +211,7 @@ class Lines:
 def _library():
     """``lines.c`` compiled (:func:`planner.kernels.c_library`), or None."""
     return c_library([], Path(__file__).with_name("lines.c").read_text(), "lines_margin",
-                     signatures={"dmgrasp_lines_margin": "LLL" + "P" * 8,
-                                 "dmgrasp_lines_feasible": "LLL" + "P" * 8,
+                     signatures={"dmgrasp_lines_margin": "LLLL" + "P" * 8,
                                  "dmgrasp_lines_polish": "LLLD" + "P" * 8,
                                  "dmgrasp_lines_intervals": "LLLD" + "P" * 12,
                                  "dmgrasp_lines_smallest": "LLLD" + "P" * 9})
@@ -258,8 +257,7 @@ def _margin_compiled(lib, ln: Lines, t: np.ndarray, sign_only: bool = False) -> 
     arrays = [np.ascontiguousarray(a, dtype=float) for a in
               (ln.a0, ln.a1, ln.kappa, ln.r00, ln.r01, ln.r11, np.broadcast_to(t, (N, L, T)))]
     out = np.empty((N, L, T))
-    fn = lib.dmgrasp_lines_feasible if sign_only else lib.dmgrasp_lines_margin
-    fn(N * L, F, T, *map(address, arrays), address(out))
+    lib.dmgrasp_lines_margin(N * L, F, T, int(sign_only), *map(address, arrays), address(out))
     return out
 
 
