@@ -28,7 +28,7 @@ import shutil
 import subprocess
 import tempfile
 import threading
-from functools import cache
+from functools import cache, cached_property
 from pathlib import Path
 
 import casadi as ca
@@ -199,6 +199,15 @@ class BatchFunction:
     @property
     def backend(self) -> str:
         return "compiled" if self._lib is not None else "casadi"
+
+    @cached_property
+    def native(self) -> ca.Function:
+        """This function of one configuration as a CasADi function for CasADi's own solvers:
+        the compiled library loaded by CasADi (``casadi.external``: the same machine code
+        as the batch evaluation) where there is one, else the symbolic function."""
+        if self._lib is None:
+            return self.f
+        return ca.external(self.name, self._lib._name)
 
     def _load(self) -> None:
         lib = c_library([self.f], _DRIVER.format(name=self.name, n_in=self.n_in,

@@ -166,3 +166,37 @@ def test_sampled_tangent_angles(monkeypatch):
         assert friction._cone_library() is not None
         monkeypatch.setattr(friction, "_cone_library", lambda: None)
         np.testing.assert_array_equal(friction.sampled_tangent_angles(c, G, n, mu, 2), got)
+
+
+def test_smallest_margins_equal_the_minimum_of_the_exact_margins():
+    """The searches' feasibility tests take the smallest margin of a point's contacts,
+    computed exactly only for the contacts that can be the smallest (cone.c: lower and
+    upper bounds from h at 48 angles): bit for bit the minimum of the exact margins — on
+    points whose contacts range from far inside to far outside, with contacts near
+    tangency and vanished ellipsoids among them, NaN kept."""
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    rng = np.random.default_rng(19)
+    M, n = 6000, 4
+    c, G, nrm, mu = _pairs(rng, M * n)
+    c, nrm, mu = c.reshape(M, n, 3), nrm.reshape(M, n, 3), mu.reshape(M, n)
+    G = G.reshape(M, n, 3, 3)
+    G[:500, 0] = 0.0  # vanished ellipsoids
+    # one contact per point moved to tangency (its margin ~0): the others decide nothing
+    m0 = exact_spatial_margins(c[:, 1], G[:, 1], nrm[:, 1], mu[:, 1])
+    c[:, 1] -= (m0 * np.sqrt(1 + mu[:, 1] ** 2))[:, None] * nrm[:, 1] * \
+        rng.uniform(0.999, 1.001, (M, 1)) / mu[:, 1, None]
+    c[7, 2, 0] = np.nan
+    ref = exact_spatial_margins(c, G, nrm, mu).min(axis=-1)
+    got = friction.exact_smallest_margins(c, G, nrm, mu)
+    assert np.isnan(got[7]) and np.isnan(ref[7])
+    np.testing.assert_array_equal(got, ref)
+    assert np.abs(exact_spatial_margins(c[:, 1], G[:, 1], nrm[:, 1], mu[:, 1])).max() < 0.1
+    # one contact: the exact margin itself; shapes (..., n, 3) -> (...)
+    np.testing.assert_array_equal(
+        friction.exact_smallest_margins(c[:10, :1], G[:10, :1], nrm[:10, :1], mu[:10, :1]),
+        exact_spatial_margins(c[:10, 0], G[:10, 0], nrm[:10, 0], mu[:10, 0]))
+    sh = friction.exact_smallest_margins(c[:12].reshape(3, 4, n, 3),
+                                         G[:12].reshape(3, 4, n, 3, 3),
+                                         nrm[:12].reshape(3, 4, n, 3), mu[:12].reshape(3, 4, n))
+    np.testing.assert_array_equal(sh, ref[:12].reshape(3, 4))

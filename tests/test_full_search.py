@@ -154,3 +154,38 @@ def test_cli_full_and_compare(capsys):
     assert main(["compare", "--object-position", "0.01", "0.09"]) == 0
     text = capsys.readouterr().out
     assert "basis (paper)" in text and "gain in w̄_G" in text
+
+
+# one of the benchmark's Allegro poses (scripts/bench_search.py, seed 0, pose 416)
+ALLEGRO_CYCLING_POSE = ((0.09304465027258266, -0.003275237960940267, 0.004974935349601939),
+                        (-0.06217074004038667, -0.011256735598241085, 0.19422022115866505))
+
+
+def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeypatch):
+    """Allegro at this pose, without gravity: the sampled first pass of the η solve stops
+    unconverged (its barrier problem is not solved: a tracked tangency point trades places
+    between two minima); the re-solve from the best verified point with the exact test of
+    every trial point certifies the optimum — IPOPT is not called — and improves on it."""
+    import planner.search.full as full
+
+    ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
+    calls = []
+    real = full._solve_group
+
+    def spy(data, objective, cfg, F0, solver, anchors, form="lifted", exact=False):
+        out = real(data, objective, cfg, F0, solver, anchors, form=form, exact=exact)
+        calls.append((objective, solver, exact, out[1].copy(), data.take(cfg).measures(
+            np.nan_to_num(out[0])[:, None])["eta"][:, 0]))
+        return out
+
+    monkeypatch.setattr(full, "_solve_group", spy)
+    r = full_search(ga)
+    first = [c for c in calls if c[0] == "eta" and not c[2]]
+    rescue = [c for c in calls if c[2]]
+    assert first and not (first[0][3] <= full.KKT_TOL).any()  # no certificate in pass one
+    assert len(rescue) == 1 and rescue[0][3].min() <= full.KKT_TOL
+    assert all(c[1] != "ipopt" for c in calls)
+    assert r.status == "omnidirectional-unreachable" and r.solver != "ipopt"
+    _check_verified(r, ga)
+    assert r.kkt_residual is not None and r.kkt_residual <= 1e-6
+    assert r.eta <= first[0][4].min() + 1e-12

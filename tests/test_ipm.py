@@ -296,3 +296,82 @@ def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypat
         v_r = r.w_bar if r.status == "optimal" else -r.eta
         v_g = g.w_bar if g.status == "optimal" else -g.eta
         assert v_g >= v_r - 1e-7 * max(1.0, abs(v_r))
+
+
+@pytest.mark.parametrize("name", ["planar-3f", "trifinger"])
+def test_ipopt_with_the_kernels_derivatives_finds_the_symbolic_optimum(name):
+    """IPOPT runs on the NLP's own kernels (compiled, :attr:`BatchFunction.native`; for
+    spatial hands the envelope derivatives of the tracked margins): from the same starts it
+    reaches the optimum of IPOPT on the symbolic NLP (CasADi's own differentiation, through
+    the unrolled Newton steps) — values to 1e-9, points to 1e-6 — and its points carry
+    the package's KKT certificate."""
+    import casadi as ca
+
+    from planner.search.solvers import casadi_nlpsol
+
+    if name == "planar-3f":
+        hand = load_hand(name)
+        data = ProblemData(random_positions(hand, 1, seed=4, gravity="down")[0].batch,
+                           SearchOptions())
+        prob = nlp(data.structure, "eta")
+        starts = _interior_starts(prob, data, np.random.default_rng(4), count=4)
+        P = np.repeat(data.P, len(starts), axis=0)
+    else:
+        data = _spatial_data("trifinger", 8, gravity="up", seed=11)
+        prob, starts, sub, _, _ = _line_start_problems(data)
+        starts, P = starts[:4], sub.P[:4]
+    lbx, ubx = prob.bounds_x(data.take(np.zeros(len(starts), int)))
+    ours = solvers.solve("ipopt", prob, starts, P, lbx, ubx)
+    if prob.fg.backend == "compiled":
+        assert prob.derivatives.native.is_a("External")
+    ref = ca.nlpsol("ref", "ipopt", {"x": prob.x, "p": prob.p, "f": prob.J, "g": prob.g},
+                    casadi_nlpsol.IPOPT_OPTIONS)
+    kkt = kkt_residual(prob, ours.x, ours.lam_g, ours.lam_x, P, lbx, ubx)
+    compared = 0
+    for j, x0 in enumerate(starts):
+        sol = ref(x0=x0, p=P[j], lbg=prob.lbg, ubg=prob.ubg)
+        if not ref.stats()["success"] or not ours.converged[j]:
+            continue
+        compared += 1
+        J_ref = float(sol["f"])
+        J_ours = float(prob.fg(ours.x[j:j + 1], P[j:j + 1])[0][0])
+        assert abs(J_ours - J_ref) <= 1e-9 * max(1.0, abs(J_ref))
+        np.testing.assert_allclose(ours.x[j], np.array(sol["x"]).ravel(), atol=1e-6)
+        assert kkt[j] <= 1e-6
+    assert compared >= 3
+
+
+def test_stalled_barrier_problems_stop_in_both_loops(monkeypatch):
+    """``stall``: a first pass whose barrier parameter stays put for N_STALL iterations
+    stops there, unconverged, in the C loop and its numpy twin alike (the same iteration,
+    the same point to rounding); without it the same start runs to the iteration cap."""
+    from planner.search.full import full_search
+    from planner.search.solvers import ipm
+
+    from .test_full_search import ALLEGRO_CYCLING_POSE
+
+    ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
+    seen = []
+    real = ipm.solve
+
+    def record(problem, X0, P, lbx, ubx, **kw):
+        seen.append((problem, X0, P, lbx, ubx, kw))
+        return real(problem, X0, P, lbx, ubx, **kw)
+
+    monkeypatch.setattr(ipm, "solve", record)
+    full_search(ga)
+    monkeypatch.setattr(ipm, "solve", real)
+    prob, X0, P, lbx, ubx, kw = next(c for c in seen if c[5].get("stall"))
+    _compiled_or_skip(prob)
+    a = real(prob, X0, P, lbx, ubx, **kw)
+    numpy_kw = {key: kw[key] for key in ("accept", "refresh")}
+    b = real(prob, X0, P, lbx, ubx, loop="numpy", stall=True, **numpy_kw)
+    c = real(prob, X0, P, lbx, ubx, **dict(kw, stall=False))
+    stalled = ~a.converged & (a.iterations < ipm.MAX_ITER)
+    assert stalled.any()
+    assert np.all(a.iterations[stalled] >= ipm.N_STALL - 1)  # steps 0 … N_STALL − 1
+    np.testing.assert_array_equal(a.iterations, b.iterations)
+    np.testing.assert_array_equal(a.converged, b.converged)
+    # the iterates cycle for ~50 iterations: rounding differences grow to ~1e-8 relative
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-7, atol=0)
+    assert np.all(c.iterations[stalled] == ipm.MAX_ITER) and not c.converged[stalled].any()

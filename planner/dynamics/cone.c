@@ -29,7 +29,7 @@ typedef long long ll;
 
 static double cone_T_re[9][9], cone_T_im[9][9];
 static double cone_co[16], cone_si[16], cone_dft_re[9][16], cone_dft_im[9][16];
-static double cone_fix_co[24], cone_fix_si[24];
+static double cone_fix_co[24], cone_fix_si[24], cone_s48_co[48], cone_s48_si[48];
 static double binom[CONE_DEG + 1][CONE_DEG + 1];
 static int cone_T_ready = 0;
 
@@ -62,6 +62,8 @@ static void cone_init(void) {
   for (int j = 0; j < 16; ++j) cone_co[j] = cos(j * (2 * M_PI / 16)), cone_si[j] = sin(j * (2 * M_PI / 16));
   for (int j = 0; j < 24; ++j)
     cone_fix_co[j] = cos(j * (2 * M_PI / 24)), cone_fix_si[j] = sin(j * (2 * M_PI / 24));
+  for (int j = 0; j < 48; ++j)
+    cone_s48_co[j] = cos(j * (2 * M_PI / 48)), cone_s48_si[j] = sin(j * (2 * M_PI / 48));
   for (int n = 0; n <= CONE_DEG; ++n)
     for (int k = 0; k <= n; ++k)
       binom[n][k] = k == 0 || k == n ? 1.0 : binom[n - 1][k - 1] + binom[n - 1][k];
@@ -446,6 +448,80 @@ int dmgrasp_spatial_margins(ll m, const double *C, const double *G, const double
   for (ll r = 0; r < m; ++r) {
     cone_local(C + 3 * r, G + 9 * r, Nrm + 3 * r, cl, Gl);
     out[r] = cone_margin(cl, Gl, Mu[r]);
+  }
+  return 0;
+}
+
+/* bounds of one contact's exact margin from h at 48 angles: *up = the lowest sample (h at
+ * any angle bounds its minimum from above); *lo = the larger of two lower bounds: the
+ * centre's distance to the cone minus the largest semi-axis (sqrt of the smaller of the
+ * Gershgorin and trace bounds of G's largest eigenvalue), and the samples less the
+ * Lipschitz constant of h in phi over half a spacing, per interval (h_j + h_j+1 - L d)/2:
+ * |d/dphi (a.c)| <= |c_t| and sqrt(a'G a') is a seminorm of a, whose tangential part moves
+ * at unit speed, so L = |c_t| + sqrt(largest eigenvalue of the tangential block of G) */
+static void cone_bounds(const double *cl, const double *Gl, double mu, double *up,
+                        double *lo) {
+  double w = sqrt(1 + mu * mu), h[48], u = INFINITY;
+  int bad = 0;
+  for (int j = 0; j < 48; ++j) {
+    h[j] = cone_h_cs(cone_s48_co[j], cone_s48_si[j], cl, Gl, mu);
+    u = fmin(u, h[j]);
+    bad |= isnan(h[j]);
+  }
+  if (bad) { /* no bounds: the exact test decides (and gives NaN) */
+    *up = *lo = NAN;
+    return;
+  }
+  double gersh = 0.0, trace = 0.0;
+  for (int a = 0; a < 3; ++a) {
+    double rs = 0.0;
+    for (int b = 0; b < 3; ++b) rs += fabs(Gl[a * 3 + b]);
+    gersh = fmax(gersh, rs);
+    trace += fmax(Gl[a * 4], 0.0);
+  }
+  double ct = hypot(cl[1], cl[2]);
+  double ball = (mu * cl[0] - ct) / w - sqrt(fmin(gersh, trace));
+  double half = 0.5 * (Gl[4] - Gl[8]), mid = 0.5 * (Gl[4] + Gl[8]);
+  double lt = mid + sqrt(half * half + Gl[5] * Gl[5]);
+  double lip = (ct + sqrt(lt > 0 ? lt : 0.0)) * (2 * M_PI / 48), s = INFINITY;
+  for (int j = 0; j < 48; ++j) s = fmin(s, 0.5 * (h[j] + h[(j + 1) % 48] - lip));
+  *up = u / w;
+  *lo = fmax(ball, s / w);
+}
+
+/* friction.exact_smallest_margins: m points of n contacts each (the arrays of
+ * dmgrasp_spatial_margins, m n rows, a point's contacts consecutive, n <= 64) -> the
+ * smallest exact margin of each point (m), the same number as the minimum of
+ * dmgrasp_spatial_margins over its contacts (NaN where one of them is NaN).  The exact
+ * margins are computed in the order of the contacts' upper bounds (cone_bounds) and only
+ * where a contact can be the smallest: a contact whose lower bound exceeds the smallest
+ * margin found by more than 1e-9 (1 + |margin|) is skipped. */
+int dmgrasp_smallest_margins(ll m, ll n, const double *C, const double *G, const double *Nrm,
+                             const double *Mu, double *out) {
+  double cl[64][3], Gl[64][9], up[64], lo[64];
+  int order[64];
+  if (n > 64) return 1;
+  for (ll r = 0; r < m; ++r) {
+    for (ll i = 0; i < n; ++i) {
+      ll row = r * n + i;
+      cone_local(C + 3 * row, G + 9 * row, Nrm + 3 * row, cl[i], Gl[i]);
+      cone_bounds(cl[i], Gl[i], Mu[row], up + i, lo + i);
+      int at = (int)i; /* insertion by the upper bound (NaN last) */
+      while (at > 0 && (isnan(up[order[at - 1]]) || up[order[at - 1]] > up[i])) {
+        order[at] = order[at - 1];
+        --at;
+      }
+      order[at] = (int)i;
+    }
+    double best = INFINITY;
+    for (ll q = 0; q < n; ++q) {
+      int i = order[q];
+      if (lo[i] > best + 1e-9 * (1 + fabs(best))) continue;
+      double v = cone_margin(cl[i], Gl[i], Mu[r * n + i]);
+      if (isnan(v)) { best = NAN; break; }
+      best = fmin(best, v);
+    }
+    out[r] = best;
   }
   return 0;
 }

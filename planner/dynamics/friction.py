@@ -205,6 +205,7 @@ def _cone_library():
     """``cone.c`` compiled (once per machine, :func:`planner.kernels.c_library`), or None."""
     return c_library([], CONE_SOURCE.read_text(), "cone_test", init="dmgrasp_cone_init",
                      signatures={"dmgrasp_spatial_margins": "LPPPPP",
+                                 "dmgrasp_smallest_margins": "LLPPPPP",
                                  "dmgrasp_tangent_angles": "LPPPPLP",
                                  "dmgrasp_sampled_angles": "LPPPPLP"})
 
@@ -233,6 +234,24 @@ def exact_spatial_margins(centres, grams, normals, mu) -> np.ndarray:
     out = np.empty(len(keep[0]))
     lib.dmgrasp_spatial_margins(len(out), *ptrs, address(out))
     return out.reshape(shape)
+
+
+def exact_smallest_margins(centres, grams, normals, mu) -> np.ndarray:
+    """The smallest of :func:`exact_spatial_margins` over the contacts (the axis before the
+    components: centres (..., n, 3)), (...) [N] — the same numbers, computed in ``cone.c``
+    only for the contacts that can be the smallest (a lower bound of each contact's margin
+    against the exact margins found; the feasibility tests of the searches need no more).
+    NaN where a margin is NaN; without a C compiler the minimum of
+    :func:`spatial_margins`."""
+    c = np.asarray(centres, dtype=float)
+    lib = _cone_library()
+    n = c.shape[-2] if c.ndim >= 2 else 0
+    if lib is None or c.size == 0 or n > 64:
+        return exact_spatial_margins(centres, grams, normals, mu).min(axis=-1)
+    shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
+    out = np.empty(len(keep[0]) // n)
+    lib.dmgrasp_smallest_margins(len(out), n, *ptrs, address(out))
+    return out.reshape(shape[:-1])
 
 
 def exact_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:

@@ -108,7 +108,7 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
 
     def feas(rows, t):  # exact margin − δ at t (rows, T)
         F = origin[rows, None, :] + t[..., None] * step[rows, None, :]
-        return data.take(rows).exact_margins(F).min(axis=-1) - min_margin
+        return data.take(rows).smallest_margins(F) - min_margin
 
     for tight in (True, False):
         rows = todo[np.isfinite(t_in[todo]) == tight]

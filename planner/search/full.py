@@ -149,7 +149,7 @@ def _feasible(data: ProblemData, F: np.ndarray, with_margin: bool = False):
     fin = np.isfinite(F).all(axis=-1)
     if fin.all():
         n2 = data.norm2(F)
-        m = data.exact_margins(F, n2).min(axis=-1)
+        m = data.smallest_margins(F, n2)
     else:  # only the points there are (the exact cone test costs ~4 µs per contact)
         m = np.full(fin.shape, -np.inf)
         n2 = np.full(fin.shape, np.inf)
@@ -157,7 +157,7 @@ def _feasible(data: ProblemData, F: np.ndarray, with_margin: bool = False):
         if len(rows):
             sub, Fs = data.take(rows), F[rows, cols][:, None]
             n2s = sub.norm2(Fs)
-            m[rows, cols] = sub.exact_margins(Fs, n2s).min(axis=-1)[:, 0]
+            m[rows, cols] = sub.smallest_margins(Fs, n2s)[:, 0]
             n2[rows, cols] = n2s[:, 0]
     ok = fin & (m >= data.options.min_margin - VERIFY_TOL) & (n2 <= 1 - EPS_NORM + VERIFY_TOL)
     if with_margin:
@@ -235,7 +235,7 @@ def _phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int,
     shrink = n2 > 1 - EPS_NORM  # the shell attracts phase 1 (the ellipsoids vanish)
     F[shrink] *= np.sqrt((1 - EPS_NORM - 1e-9) / n2[shrink])[:, None]
     mm = np.where(np.all(np.isfinite(F), 1),
-                  sub.exact_margins(np.nan_to_num(F)[:, None])[:, 0].min(axis=-1), -np.inf)
+                  sub.smallest_margins(np.nan_to_num(F)[:, None])[:, 0], -np.inf)
     best = np.full((len(rows), k), np.nan)
     best_m = np.full(len(rows), -np.inf)
     for i in range(len(cfg)):
@@ -332,12 +332,23 @@ def _track_accept(prob, track):
     return accept
 
 
+def _exact_passes(data: ProblemData, solver: str, n_problems: int) -> bool:
+    """Whether local solves of ``solver`` on ``data`` are interior-point passes with the
+    tangency hooks of spatial point contacts (:func:`_tangency_hooks`)."""
+    st = data.structure
+    return bool(st.spatial and not st.soft and
+                resolve_solver(solver, n_problems, st.spatial) == "ipm")
+
+
 def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
-                 solver: str, anchors: np.ndarray, form: str = "lifted"):
+                 solver: str, anchors: np.ndarray, form: str = "lifted",
+                 exact: bool = False):
     """Local solves of ``objective`` from F0 (M, k) for configurations cfg (M,):
     (F (M, k), KKT residual (M,), iterations (M,), verification (M,)).  The interior-point
     solver starts strictly inside: boundary starts move toward ``anchors`` (M, k).
     ``form``: the NLP form of soft-elliptic contacts (:func:`planner.search.nlp.nlp`).
+    ``exact`` (spatial point contacts, interior point): one pass with the exact test of
+    every trial point from the start (:func:`_exact_passes`), not the sampled first pass.
     The verification is :func:`_feasible` of the returned points where this function
     computed it (spatial hands, to find violated untracked tangency points): 1.0 / 0.0,
     NaN where it did not (:func:`_verified` completes it)."""
@@ -353,7 +364,7 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
     its = np.zeros(len(cfg), int)
     todo = np.arange(len(cfg))
     verified = np.full(len(cfg), np.nan)
-    hooks = False
+    hooks = exact and _exact_passes(data, solver, len(cfg))
     angles_at = F0
     for _pass in range(MAX_PASSES):
         sub = base.take(todo).with_angles(angles_at[todo])
@@ -375,7 +386,7 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
                                 cone=cone)
             else:
                 sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=_track_accept(prob, track),
-                                refresh=track, cone=cone, sampled=True)
+                                refresh=track, cone=cone, sampled=True, stall=True)
         else:
             sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
         F[todo] = sol.x[:, :k]
@@ -535,8 +546,10 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         anchors[fresh] = extra_F[fresh]
     has_start = np.zeros(N, bool)
     has_start[cfg] = True
+    # every start passed _feasible above (the candidates' test, the QP and phase-1 points')
     starts = {"cfg": cfg, "F": F0, "kkt": np.full(len(cfg), np.inf),
-              "it": np.zeros(len(cfg), int), "objective": "start", "solver": ""}
+              "it": np.zeros(len(cfg), int), "verified": np.ones(len(cfg)),
+              "objective": "start", "solver": ""}
     groups = [starts] + _run_local(data, cfg, F0, opts.solver, objective, anchors)
     best = _collect(data, groups, objective, has_start)
     if data.structure.n_elliptic:  # polish in the tangency form (ties: two smooth rows)
@@ -552,20 +565,25 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         if len(rows):
             best = _collect(data, groups, objective, has_start)
     if opts.solver != "ipopt":
-        # IPOPT (the reference) where no certified point confirms the best value: first
-        # from that point (its own local optimum is confirmed in a few iterations), then
-        # where that does not confirm it either, from the same starts
-        redo = np.flatnonzero(has_start & ~best["confirmed"] & best["feasible"])
-        for use_eta in (False, True):
-            sel = redo[best["use_eta"][redo] == use_eta]
-            if len(sel):
-                obj = "eta" if use_eta else objective
-                F1, k1, i1, v1 = _solve_group(data, obj, sel, best["F"][sel], "ipopt",
-                                              anchors[sel])
-                groups.append({"cfg": sel, "F": F1, "kkt": k1, "it": i1, "verified": v1,
-                               "objective": obj, "solver": "ipopt"})
-        if len(redo):
-            best = _collect(data, groups, objective, has_start)
+        # where no certified point confirms the best value: spatial point contacts first
+        # solve again from that point with the exact test of every trial point (a sampled
+        # first pass can cycle where two minima of a contact's margin function trade
+        # places: Allegro, 3 in 500 poses, each then cost IPOPT ~150 ms); then IPOPT (the
+        # reference) from that point (its own local optimum is confirmed in a few
+        # iterations), and where that does not confirm it either, from the same starts
+        rescues = [(opts.solver, True)] if _exact_passes(data, opts.solver, 1) else []
+        for solver, exact in rescues + [("ipopt", False)]:
+            redo = np.flatnonzero(has_start & ~best["confirmed"] & best["feasible"])
+            for use_eta in (False, True):
+                sel = redo[best["use_eta"][redo] == use_eta]
+                if len(sel):
+                    obj = "eta" if use_eta else objective
+                    F1, k1, i1, v1 = _solve_group(data, obj, sel, best["F"][sel], solver,
+                                                  anchors[sel], exact=exact)
+                    groups.append({"cfg": sel, "F": F1, "kkt": k1, "it": i1,
+                                   "verified": v1, "objective": obj, "solver": solver})
+            if len(redo):
+                best = _collect(data, groups, objective, has_start)
         redo = np.flatnonzero(has_start & ~best["confirmed"])
         if len(redo):
             sel = np.isin(cfg, redo)
@@ -583,8 +601,8 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         rows = np.flatnonzero(better)
         if len(rows):
             groups.append({"cfg": rows, "F": prev[rows], "kkt": np.full(len(rows), np.inf),
-                           "it": np.zeros(len(rows), int), "objective": "start",
-                           "solver": ""})
+                           "it": np.zeros(len(rows), int), "verified": np.ones(len(rows)),
+                           "objective": "start", "solver": ""})
             groups += _run_local(data, rows, prev[rows], opts.solver, objective, anchors)
             has_start[rows] = True
             best = _collect(data, groups, objective, has_start)
@@ -679,7 +697,7 @@ def _statuses(data: ProblemData, best: dict, diag: np.ndarray):
                 margin = np.nan
                 if np.all(np.isfinite(diag[j])):
                     F[j] = diag[j]
-                    margin = float(data.take([j]).exact_margins(diag[j][None, None]).min())
+                    margin = float(data.take([j]).smallest_margins(diag[j][None, None])[0, 0])
                 else:
                     F[j] = 0.0
                 messages.append(f"no internal force satisfies friction: best smallest margin "

@@ -620,11 +620,7 @@ class ProblemData:
                 - kappa[:, None, :] * s[..., None]
             m = g.reshape(N, T, st.n, 2).min(axis=-1)
             return np.where((s2 < 0)[..., None], -np.inf, m)
-        f_Cg = self.arrays["f_Cg"][:, None]
-        centres = f_Cg + np.einsum("nick,ntk->ntic", self.contact_centre_maps, F)
-        grams = np.maximum(s2, 0.0)[..., None, None, None] * self.contact_grams[:, None]
-        mu = np.broadcast_to(self.mu_eff[:, None, None], (N, T, st.n))
-        normals = np.broadcast_to(self.arrays["normals"][:, None], (N, T, st.n, min(st.c, 3)))
+        centres, grams, normals, mu = self._ellipsoids(F, s2)
         if st.soft:
             gam = np.broadcast_to(self.arrays["gamma"][:, None], (N, T, st.n))
             m = friction.margins(friction.ForceEllipsoids(centres, grams), normals, mu, gam,
@@ -632,6 +628,29 @@ class ProblemData:
         else:
             m = friction.exact_spatial_margins(centres, grams, normals, mu)
         return np.where((s2 < 0)[..., None], -np.inf, m)
+
+    def smallest_margins(self, F: np.ndarray, norm2: np.ndarray | None = None) -> np.ndarray:
+        """The smallest of :meth:`exact_margins` over the contacts (N, T) [N] — the same
+        numbers; spatial point contacts compute the exact margin only of the contacts
+        that can be the smallest (:func:`planner.dynamics.friction.exact_smallest_margins`)."""
+        st = self.structure
+        if not st.spatial or st.soft:
+            return self.exact_margins(F, norm2).min(axis=-1)
+        s2 = 1.0 - (self.norm2(F) if norm2 is None else norm2)
+        m = friction.exact_smallest_margins(*self._ellipsoids(F, s2))
+        return np.where(s2 < 0, -np.inf, m)
+
+    def _ellipsoids(self, F: np.ndarray, s2: np.ndarray):
+        """The fingertip-force ellipsoids (44) at internal forces F (N, T, k) with s² = 1 −
+        ‖·‖² (N, T): centres (N, T, n, 3), Gram matrices (N, T, n, 3, 3), and per contact
+        the normals (N, T, n, 3) and the effective μ (N, T, n)."""
+        N, T, _ = F.shape
+        n, c = self.structure.n, self.structure.c
+        centres = self.arrays["f_Cg"][:, None] + np.einsum("nick,ntk->ntic",
+                                                           self.contact_centre_maps, F)
+        grams = np.maximum(s2, 0.0)[..., None, None, None] * self.contact_grams[:, None]
+        normals = np.broadcast_to(self.arrays["normals"][:, None], (N, T, n, min(c, 3)))
+        return centres, grams, normals, np.broadcast_to(self.mu_eff[:, None, None], (N, T, n))
 
     def start_vector(self, F: np.ndarray, multipliers: bool = True) -> np.ndarray:
         """NLP variables at internal forces F (N, k): F and, for soft-elliptic contacts in

@@ -44,13 +44,43 @@ SQP_OPTIONS = {
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "SUCCESS")
 
 
+def _ipopt_problem(problem) -> tuple[dict, dict]:
+    """IPOPT's problem and derivative functions from the NLP's own kernels (compiled where
+    they are, :attr:`planner.kernels.BatchFunction.native`): J and g from ``fg``; ∇J, ∂g/∂x
+    and the Hessian of the Lagrangian λ_f J + λ_gᵀg from ``derivatives`` — for spatial
+    hands the envelope / implicit-function derivatives of the tracked tangency margins that
+    the interior-point method uses (:meth:`planner.search.nlp.NLP.derivatives`), not CasADi's
+    differentiation through the unrolled Newton steps (Allegro: 0.4 instead of 2 ms per
+    iteration, and a 10⁻¹²-equal optimum).  The Hessian is linear in λ_g:
+    λ_f ∇²J + Σ λ_g,r ∇²g_r = λ_f H(0) + H(λ_g) − H(0), H(λ) = ∇²(J + λᵀg)."""
+    fg, der = problem.fg.native, problem.derivatives.native
+    x, p = ca.MX.sym("x", problem.nx), ca.MX.sym("p", problem.p.shape[0])
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", problem.ng)
+    J, g = fg(x, p)
+    J0, g0, dJ0, Jg0, H0 = der(x, p, ca.MX.zeros(problem.ng))
+    H = der(x, p, lam_g)[4]
+    opts = {
+        "grad_f": ca.Function("grad_f", [x, p], [J0, dJ0], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("jac_g", [x, p], [g0, Jg0], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("hess_lag", [x, p, lam_f, lam_g],
+                                [ca.triu(lam_f * H0 + (H - H0))],
+                                ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"]),
+        # the multipliers come from IPOPT itself; no gradient function of the whole NLP
+        "calc_lam_p": False, "no_nlp_grad": True,
+    }
+    return {"x": x, "p": p, "f": J, "g": g}, opts
+
+
 @cache
 def _nlpsol(problem, plugin: str) -> ca.Function:
-    opts = IPOPT_OPTIONS if plugin == "ipopt" else SQP_OPTIONS
+    if plugin == "ipopt":
+        nlp, extra = _ipopt_problem(problem)
+        opts = {**IPOPT_OPTIONS, **extra}
+    else:
+        nlp = {"x": problem.x, "p": problem.p, "f": problem.J, "g": problem.g}
+        opts = SQP_OPTIONS
     with quiet_stdout():  # qpOASES prints its licence banner when a solver is created
-        return ca.nlpsol(f"{problem.name}_{plugin}", plugin,
-                         {"x": problem.x, "p": problem.p, "f": problem.J, "g": problem.g},
-                         opts)
+        return ca.nlpsol(f"{problem.name}_{plugin}", plugin, nlp, opts)
 
 
 def solver_for(plugin: str):

@@ -21,7 +21,7 @@ typedef struct {
   const ll *ilo, *iup, *jlo, *jup;
   const double *lbg, *ubg;
   double mu0, tol, kappa_sigma, reset_below;
-  ll max_iter, n_backtrack, n_tiny;
+  ll max_iter, n_backtrack, n_tiny, n_stall;
   double tiny;
 } ipm_problem;
 
@@ -190,6 +190,7 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
   for (ll i = 0; i < nc; ++i) z[i] = mu / c[i];
   double nc1 = nc > 1 ? (double)nc : 1.0;
   ll n_tiny = 0; /* consecutive steps accepted below TINY of the boundary step */
+  ll n_same = 0; /* consecutive iterations without a barrier update */
   for (ll it = 0; it <= q->max_iter; ++it) {
     lam_of_z(q, z, lam);
     md->arg[0] = x; md->arg[1] = p; md->arg[2] = lam;
@@ -219,6 +220,7 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
     int done = ok && err0 <= q->tol;
     *conv = done;
     *iters = it;
+    double mu_before = mu;
     for (int u = 0; u < 8; ++u) { /* barrier updates while the barrier problem is solved */
       double em = 0.0;
       for (ll i = 0; i < nc; ++i) {
@@ -230,6 +232,8 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
       mu = fmax(q->tol / 10, fmin(0.2 * mu, pow(mu, 1.5)));
     }
     if (it == q->max_iter || !ok || done) return;
+    n_same = mu == mu_before ? n_same + 1 : 0;
+    if (n_same >= q->n_stall) return; /* the barrier problem is not solved: stop */
     /* condensed Newton matrix K = H + A' diag(z/c) A, symmetrized, inertia-corrected */
     for (ll i = 0; i < nc; ++i) Sig[i] = z[i] / c[i];
     for (ll a = 0; a < nx; ++a)
@@ -357,7 +361,7 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
   ipm_problem q;
   q.nx = dims[0]; q.ng = dims[1]; q.np = dims[2];
   q.n_lo = dims[3]; q.n_up = dims[4]; q.n_xlo = dims[5]; q.n_xup = dims[6];
-  q.max_iter = dims[7]; q.n_backtrack = dims[8]; q.n_tiny = dims[9];
+  q.max_iter = dims[7]; q.n_backtrack = dims[8]; q.n_tiny = dims[9]; q.n_stall = dims[10];
   q.nc = q.n_lo + q.n_up + q.n_xlo + q.n_xup;
   q.ilo = idx; q.iup = q.ilo + q.n_lo; q.jlo = q.iup + q.n_up; q.jup = q.jlo + q.n_xlo;
   q.lbg = lbg; q.ubg = ubg;

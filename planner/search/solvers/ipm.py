@@ -66,6 +66,17 @@ MAX_ITER = 150
 # unconverged: it crawls along its constraints (a TriFinger start without gravity took 300
 # such iterations of ~25 halvings each, 25 ms), and the search relies on its other starts.
 TINY, N_TINY = 2.0 ** -20, 10
+# With ``stall`` (the searches' sampled first passes of spatial hands: :mod:`planner.search.
+# full`), a problem whose barrier parameter has not decreased for N_STALL iterations in a
+# row stops unconverged: its barrier problem is not being solved.  On Allegro the starts
+# that never converge (14 % of the η starts, 44 % of their iterations) sit at one μ from
+# iteration ~29 to the cap, cycling where a tracked tangency point trades places between two
+# minima of a contact's margin function; converged starts keep one μ for ≤ 44 iterations
+# (median 26: the approach at μ₀) but for one in ~600 (101).  The search relies on its other
+# starts and, where none confirms the optimum, on a re-solve with the exact test
+# (:mod:`planner.search.full`).  Not for other solves: a centre problem stopped this way
+# left one Allegro pose in 260 without a start (a false "infeasible").
+N_STALL = 80
 MAX_BACKTRACK = 30
 MAX_BACKTRACK_PLANAR = 20
 KAPPA_SIGMA = 1e6  # duals stay within this factor of the central path μ/c
@@ -164,7 +175,7 @@ def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> n
 
 
 def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
-                    cone, sampled: bool = False) -> LocalSolution:
+                    cone, sampled: bool, n_stall: int) -> LocalSolution:
     rows = _Rows(problem, lbx, ubx)
     N = X0.shape[0]
     X = np.array(X0, dtype=float, order="C")
@@ -173,7 +184,7 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     ubx = np.ascontiguousarray(np.broadcast_to(ubx, X.shape), dtype=float)
     nc = rows.n_lo + rows.n_up + len(rows.jlo) + len(rows.jup)
     dims = np.array([problem.nx, problem.ng, P.shape[1], rows.n_lo, rows.n_up,
-                     len(rows.jlo), len(rows.jup), max_iter, n_backtrack, N_TINY],
+                     len(rows.jlo), len(rows.jup), max_iter, n_backtrack, N_TINY, n_stall],
                     dtype=np.int64)
     idx = np.concatenate([rows.ilo, rows.iup, rows.jlo, rows.jup, [0]]).astype(np.int64)
     lbg = np.ascontiguousarray(problem.lbg, dtype=float)
@@ -199,7 +210,7 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
           mu0: float = MU0, tol: float = TOL, max_iter: int = MAX_ITER,
           accept=None, refresh=None, cone=None, loop: str = "auto",
-          sampled: bool = False) -> LocalSolution:
+          sampled: bool = False, stall: bool = False) -> LocalSolution:
     """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
     strictly inside are returned unchanged and not converged.
 
@@ -216,6 +227,8 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     every trial point, which must stay strictly inside with them — no exact test, a cheap
     first pass whose points the caller tests; ``refresh`` and ``accept`` are its numpy
     twins.
+    ``stall``: problems whose barrier parameter has not decreased for :data:`N_STALL`
+    iterations in a row stop unconverged (for first passes that other solves back up).
 
     ``loop``: "c" — the same iterations in C, each problem to its end with the compiled
     kernels (``ipm.c``); "numpy" — the batched numpy loop below (the only one for other
@@ -224,6 +237,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     numpy raises for the batch and C stops the row; a NaN dual becomes its lower clip in
     C (``fmax``) and stays NaN in numpy."""
     N, nx, ng = X0.shape[0], problem.nx, problem.ng
+    n_stall = N_STALL if stall else max_iter + 1
     st = getattr(problem, "structure", None)
     n_backtrack = MAX_BACKTRACK_PLANAR if st is not None and not st.spatial else MAX_BACKTRACK
     hooked = accept is not None or refresh is not None
@@ -240,7 +254,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         lib = _compiled_loop(problem)
         if lib is not None:
             return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
-                                   n_backtrack, cone, sampled)
+                                   n_backtrack, cone, sampled, n_stall)
         if loop == "c":
             raise RuntimeError("the C loop of the interior-point method needs a C compiler")
     P = np.array(P, dtype=float)
@@ -255,6 +269,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     conv = np.zeros(N, bool)
     iters = np.zeros(N, int)
     n_tiny = np.zeros(N, int)  # consecutive steps below TINY of the boundary step
+    n_same = np.zeros(N, int)  # consecutive iterations without a barrier update
     active = np.flatnonzero(inside)
     eye = np.eye(nx)
     for it in range(max_iter + 1):
@@ -285,6 +300,10 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
             mua = np.where(dec, np.maximum(tol / 10, np.minimum(0.2 * mua, mua ** 1.5)), mua)
         keep = ok & ~done
         if it == max_iter or not keep.any():
+            break
+        n_same[a] = np.where(mua == mu[a], n_same[a] + 1, 0)
+        keep &= n_same[a] < n_stall  # the barrier problem is not solved: stop these
+        if not keep.any():
             break
         a, Xa, Za, mua, Pa = a[keep], Xa[keep], Za[keep], mua[keep], Pa[keep]
         J, dJ, H, A, c = J[keep], dJ[keep], H[keep], A[keep], c[keep]
