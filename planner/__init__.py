@@ -17,15 +17,8 @@ friction cones; ``capability_set(ga)``), :mod:`planner.maps` (maps, the global i
 :mod:`planner.trajectory`, :mod:`planner.studies`.
 """
 
-from planner.analysis import GraspAnalysis, GraspBatch, analyze
-from planner.capability import (
-    CapabilityCertificate,
-    CapabilityResult,
-    Guaranteed,
-    capability_set,
-    guaranteed_acceleration,
-    inscribed_radius_6d,
-)
+from importlib import import_module
+
 from planner.errors import (
     InfeasibleFrictionError,
     InvalidInputError,
@@ -36,15 +29,42 @@ from planner.errors import (
     SolverError,
     UnreachablePoseError,
 )
-from planner.maps.global_index import GlobalIndex, global_index
-from planner.model.hand import Hand, bundled_models, load_hand
-from planner.options import SearchOptions
-from planner.place import Placement, Region, place
-from planner.search.basis import basis_search, evaluate
-from planner.search.full import full_search
-from planner.search.result import Certificate, SolveResult
 
 __version__ = "0.2.0"
+
+# the public names and their modules, imported on first use (PEP 562): ``import planner``
+# or the command line's ``from planner import __version__`` need not import the
+# capability sets, maps and placement (~0.1 s of a 0.5 s ``dmgrasp solve``)
+_LAZY = {
+    "GraspAnalysis": "planner.analysis", "GraspBatch": "planner.analysis",
+    "analyze": "planner.analysis",
+    "CapabilityCertificate": "planner.capability", "CapabilityResult": "planner.capability",
+    "Guaranteed": "planner.capability", "capability_set": "planner.capability",
+    "guaranteed_acceleration": "planner.capability",
+    "inscribed_radius_6d": "planner.capability",
+    "GlobalIndex": "planner.maps.global_index", "global_index": "planner.maps.global_index",
+    "Hand": "planner.model.hand", "bundled_models": "planner.model.hand",
+    "load_hand": "planner.model.hand",
+    "SearchOptions": "planner.options",
+    "Placement": "planner.place", "Region": "planner.place", "place": "planner.place",
+    "basis_search": "planner.search.basis", "evaluate": "planner.search.basis",
+    "full_search": "planner.search.full",
+    "Certificate": "planner.search.result", "SolveResult": "planner.search.result",
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'planner' has no attribute {name!r}")
+    value = getattr(import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "GraspAnalysis", "GraspBatch", "analyze", "Hand", "SolveResult", "Certificate",

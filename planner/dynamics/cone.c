@@ -400,16 +400,22 @@ static void cone_sampled_minima(const double *cl, const double *Gl, double mu, l
 }
 
 /* the tracked tangent angles phi0 of p moved to the nb lowest local minima of h at x:
- * exact (cone_minima) or, with `sampled`, among 24 samples (cone_sampled_minima, cheap) */
-static void cone_refresh(const cone_layout *L, const double *x, double *p, int sampled) {
+ * exact (cone_minima) or, with `sampled`, among 24 samples (cone_sampled_minima, cheap);
+ * returns whether an angle changed */
+static int cone_refresh(const cone_layout *L, const double *x, double *p, int sampled) {
   double cl[3], Gl[9], angles[8];
   ll n = L->on, nb = L->nb < 8 ? L->nb : 8;
+  int moved = 0;
   for (ll i = 0; i < n; ++i) {
     double mu = cone_frame(L, x, p, i, cl, Gl);
     if (sampled) cone_sampled_minima(cl, Gl, mu, nb, angles);
     else cone_minima(cl, Gl, mu, nb, angles);
-    for (ll b = 0; b < nb; ++b) p[L->ophi + b * n + i] = angles[b];
+    for (ll b = 0; b < nb; ++b) {
+      moved |= p[L->ophi + b * n + i] != angles[b];
+      p[L->ophi + b * n + i] = angles[b];
+    }
   }
+  return moved;
 }
 
 /* friction.sampled_tangent_angles: m ellipsoids (as dmgrasp_spatial_margins) -> the nb

@@ -17,17 +17,20 @@ batch of one (:func:`full_search`).  Per configuration:
 3. **Local solves** from the ``n_starts`` best distinct starts, all configurations in one
    solver call per objective (:mod:`planner.search.solvers`).  For w̄_G, starts with η ≥ 1
    first minimize η, then maximize w̄_G from the points that reached η < 1.
-   Spatial point contacts: the interior-point method's first pass moves the tracked
-   tangency points to the lowest sampled minima of the margin function at every trial
-   point (24 values per contact; a trial must stay strictly inside with them); a solver
-   point that still violates a tangency point the NLP did not track is solved again with
-   the exact cone test on every trial point and the tracked points following the lowest
-   exact minima (:func:`_tangency_hooks`).
+   Spatial point contacts: the interior-point method's first pass starts from and moves
+   the tracked tangency points to the lowest sampled minima of the margin function at
+   every trial point (24 values per contact; a trial must stay strictly inside with them)
+   and stops a start whose barrier problem stalls (:data:`~planner.search.solvers.ipm.
+   N_STALL`); a solver point that still violates a tangency point the NLP did not track
+   is solved again with the exact cone test on every trial point and the tracked points
+   following the lowest exact minima (:func:`_tangency_hooks`).
 4. **Certificates**: every solver point's KKT residual from its multipliers
-   (:func:`planner.search.nlp.kkt_residual`) and its exact friction margins and norm; a
-   configuration whose best value no certified solver point confirms is solved again by
-   IPOPT (the reference) when another solver was used: from that best point, and where
-   that does not confirm it either, from the same starts.
+   (:func:`planner.search.nlp.kkt_residual`) and its exact friction margins and norm.  A
+   configuration whose best value no certified solver point confirms is solved again from
+   that best point: spatial point contacts first by the interior-point method with the
+   exact cone test on every trial point, then (and planar hands at once) by IPOPT, the
+   reference, when another solver was used — and where that does not confirm it either,
+   by IPOPT from the same starts.
 5. **Choice**: the best verified candidate; if w̄_G = 0 on all of them (η ≥ 1 everywhere
    reached), the smallest η: ``omnidirectional-unreachable``.  The result is rebuilt and
    re-verified by :func:`planner.search.result.build_results`.
@@ -366,14 +369,15 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
     verified = np.full(len(cfg), np.nan)
     hooks = exact and _exact_passes(data, solver, len(cfg))
     angles_at = F0
+    point = data.structure.spatial and not data.structure.soft and prob.phi is not None
     for _pass in range(MAX_PASSES):
-        sub = base.take(todo).with_angles(angles_at[todo])
+        first = point and solver == "ipm" and not hooks  # the sampled first pass
+        sub = base.take(todo).with_angles(angles_at[todo], sampled=first)
         X0 = sub.start_vector(F0[todo], lifted)
         lbx, ubx = prob.bounds_x(sub)
         if solver == "ipm":
             X0, _ = interior_starts(prob, X0, sub.P, lbx, ubx,
                                     sub.start_vector(anchors[todo], lifted))
-        point = data.structure.spatial and not data.structure.soft and prob.phi is not None
         if point and solver == "ipm":
             # point contacts: the first pass tracks the lowest sampled minima (Allegro's
             # first passes left 88 % of the starts to the hooked pass without it: 3–4×

@@ -479,10 +479,13 @@ class ProblemData:
         lam = friction.psi_max(w / np.sqrt(s2)[..., None], v["e_nu"], alpha / s2)[1]
         return np.maximum(np.where(np.isfinite(lam), lam, 0.0), 1e-12)
 
-    def with_angles(self, F: np.ndarray) -> ProblemData:
+    def with_angles(self, F: np.ndarray, sampled: bool = False) -> ProblemData:
         """Spatial: these data with the tracked tangent angles φ0 set to the N_BRANCHES
         lowest local minima of the exact margin function at internal forces F (N, k)
-        (:func:`planner.dynamics.friction.exact_tangent_angles`).  Planar: unchanged."""
+        (:func:`planner.dynamics.friction.exact_tangent_angles`), or with ``sampled`` to
+        the lowest sampled ones (:func:`~planner.dynamics.friction.sampled_tangent_angles`:
+        the start angles of the interior-point first passes, which move them there at
+        every step anyway).  Planar: unchanged."""
         if not self.structure.spatial:
             return self
         v = self.values
@@ -490,7 +493,8 @@ class ProblemData:
         s2 = np.maximum(1.0 - self.norm2(F[:, None])[:, 0], 0.0)
         centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], F)
         grams = s2[:, None, None, None] * v["G0"]
-        phi = friction.exact_tangent_angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
+        angles = friction.sampled_tangent_angles if sampled else friction.exact_tangent_angles
+        phi = angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
         out = object.__new__(ProblemData)
         out.__dict__.update(self.__dict__)
         out.values = dict(v, phi0=phi.reshape(len(F), st.n, N_BRANCHES))

@@ -296,12 +296,15 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
             accepted = 1;
           } else if (hooks->sampled) {
             /* the tracked points moved to the lowest sampled minima at the trial point:
-             * still strictly inside there (ct becomes c with the moved points) */
+             * still strictly inside there (ct becomes c with the moved points; where no
+             * point moved it is that already, and positive) */
             memcpy(pt, p, sizeof(double) * q->np);
-            cone_refresh(hooks, xt, pt, 1);
-            call_fg(mf, xt, pt, &Jt, g);
-            rows_c(q, xt, g, lbx, ubx, ct);
-            accepted = all_positive(ct, nc);
+            accepted = 1;
+            if (cone_refresh(hooks, xt, pt, 1)) {
+              call_fg(mf, xt, pt, &Jt, g);
+              rows_c(q, xt, g, lbx, ubx, ct);
+              accepted = all_positive(ct, nc);
+            }
           } else {
             accepted = cone_accept(hooks, xt, p);
           }
