@@ -17,8 +17,11 @@ friction cones; ``capability_set(ga)``), :mod:`planner.maps` (maps, the global i
 :mod:`planner.trajectory`, :mod:`planner.studies`.
 """
 
+import sys
+import types
 from importlib import import_module
 
+from planner.analysis import GraspAnalysis, GraspBatch, analyze
 from planner.errors import (
     InfeasibleFrictionError,
     InvalidInputError,
@@ -29,31 +32,26 @@ from planner.errors import (
     SolverError,
     UnreachablePoseError,
 )
+from planner.maps.global_index import GlobalIndex, global_index
+from planner.model.hand import Hand, bundled_models, load_hand
+from planner.options import SearchOptions
+from planner.search.basis import basis_search, evaluate
+from planner.search.full import full_search
+from planner.search.result import Certificate, SolveResult
 
 __version__ = "0.2.0"
 
-# the public names and their modules, imported on first use (PEP 562): ``import planner``
-# or the command line's ``from planner import __version__`` need not import the
-# capability sets, maps and placement (~0.1 s of a 0.5 s ``dmgrasp solve``)
-_LAZY = {
-    "GraspAnalysis": "planner.analysis", "GraspBatch": "planner.analysis",
-    "analyze": "planner.analysis",
-    "CapabilityCertificate": "planner.capability", "CapabilityResult": "planner.capability",
-    "Guaranteed": "planner.capability", "capability_set": "planner.capability",
-    "guaranteed_acceleration": "planner.capability",
-    "inscribed_radius_6d": "planner.capability",
-    "GlobalIndex": "planner.maps.global_index", "global_index": "planner.maps.global_index",
-    "Hand": "planner.model.hand", "bundled_models": "planner.model.hand",
-    "load_hand": "planner.model.hand",
-    "SearchOptions": "planner.options",
-    "Placement": "planner.place", "Region": "planner.place", "place": "planner.place",
-    "basis_search": "planner.search.basis", "evaluate": "planner.search.basis",
-    "full_search": "planner.search.full",
-    "Certificate": "planner.search.result", "SolveResult": "planner.search.result",
-}
+# the capability sets (Qhull, pycddlib) and grasp placement (its SQP and sensitivities),
+# ~50 ms of a 0.45 s ``dmgrasp solve``, are imported on first use (PEP 562)
+_LAZY = {name: "planner.capability" for name in (
+    "CapabilityCertificate", "CapabilityResult", "Guaranteed", "capability_set",
+    "guaranteed_acceleration", "inscribed_radius_6d")}
+_LAZY.update(Placement="planner.place", Region="planner.place")
 
 
 def __getattr__(name: str):
+    if name == "capability":  # the subpackage, as when it was imported eagerly
+        return import_module("planner.capability")
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'planner' has no attribute {name!r}")
@@ -63,8 +61,32 @@ def __getattr__(name: str):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | {"capability", "place"})
 
+
+class _Package(types.ModuleType):
+    """This package's module: ``planner.place`` is the placement function, imported on
+    first use.  The subpackage of the same name stays importable (``planner.place.*``);
+    the import system's binding of it to this attribute is not kept (as when the function
+    was imported eagerly, after the subpackage), other assignments are (e.g. a test's
+    monkeypatch)."""
+
+    @property
+    def place(self):
+        fn = self.__dict__.get("_place")
+        if fn is None:
+            from planner.place.placement import place as fn
+
+            self.__dict__["_place"] = fn
+        return fn
+
+    @place.setter
+    def place(self, value):
+        if not isinstance(value, types.ModuleType):
+            self.__dict__["_place"] = value
+
+
+sys.modules[__name__].__class__ = _Package
 
 __all__ = [
     "GraspAnalysis", "GraspBatch", "analyze", "Hand", "SolveResult", "Certificate",

@@ -200,3 +200,29 @@ def test_smallest_margins_equal_the_minimum_of_the_exact_margins():
                                          G[:12].reshape(3, 4, n, 3, 3),
                                          nrm[:12].reshape(3, 4, n, 3), mu[:12].reshape(3, 4, n))
     np.testing.assert_array_equal(sh, ref[:12].reshape(3, 4))
+
+
+@pytest.mark.parametrize("force", [1.0, 1e4, 1e8])
+def test_smallest_margins_where_the_bounds_are_tight(force):
+    """Points and spheres (the lower bounds are then the margin itself, to rounding), two
+    contacts per point with margins a few rounding units apart, at forces up to 1e8 N, and a
+    μ that overflows h: still bit for bit the minimum of the exact margins."""
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    rng = np.random.default_rng(23)
+    M = 3000
+    nrm = rng.normal(size=(M, 1, 3))
+    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
+    c = force * (nrm * rng.uniform(0.5, 2, (M, 1, 1)) + 0.2 * rng.normal(size=(M, 1, 3)))
+    nrm, c = np.repeat(nrm, 2, axis=1), np.repeat(c, 2, axis=1)
+    mu = rng.uniform(0.3, 1.2, (M, 1)) * np.ones((M, 2))
+    c[:, 1] += force * 1e-15 * rng.normal(size=(M, 3))  # the second contact: a hair away
+    r = force * rng.uniform(0, 0.3, (M, 1, 1, 1)) * (rng.random((M, 1, 1, 1)) < 0.5)
+    G = np.repeat(r**2 * np.eye(3), 2, axis=1)  # points (r = 0) and spheres
+    mu[:50, 1] = 1e300  # h overflows: the exact test decides (NaN for some)
+    ref = exact_spatial_margins(c, G, nrm, mu).min(axis=-1)
+    got = friction.exact_smallest_margins(c, G, nrm, mu)
+    np.testing.assert_array_equal(got, ref)
+    assert np.isnan(ref[:50]).any()  # the overflow gives NaN margins there, kept
+    with pytest.raises(ValueError, match=r"\(\.\.\., n, 3\)"):
+        friction.exact_smallest_margins(c[0, 0], G[0, 0], nrm[0, 0], mu[0, 0])

@@ -466,16 +466,16 @@ int dmgrasp_spatial_margins(ll m, const double *C, const double *G, const double
  * |d/dphi (a.c)| <= |c_t| and sqrt(a'G a') is a seminorm of a, whose tangential part moves
  * at unit speed, so L = |c_t| + sqrt(largest eigenvalue of the tangential block of G) */
 static void cone_bounds(const double *cl, const double *Gl, double mu, double *up,
-                        double *lo) {
+                        double *lo, double *scale) {
   double w = sqrt(1 + mu * mu), h[48], u = INFINITY;
-  int bad = 0;
+  int bad = !isfinite(w);
   for (int j = 0; j < 48; ++j) {
     h[j] = cone_h_cs(cone_s48_co[j], cone_s48_si[j], cl, Gl, mu);
     u = fmin(u, h[j]);
-    bad |= isnan(h[j]);
+    bad |= !isfinite(h[j]);
   }
-  if (bad) { /* no bounds: the exact test decides (and gives NaN) */
-    *up = *lo = NAN;
+  if (bad) { /* NaN or overflow: no bounds, the exact test decides */
+    *up = *lo = *scale = NAN;
     return;
   }
   double gersh = 0.0, trace = 0.0;
@@ -493,6 +493,8 @@ static void cone_bounds(const double *cl, const double *Gl, double mu, double *u
   for (int j = 0; j < 48; ++j) s = fmin(s, 0.5 * (h[j] + h[(j + 1) % 48] - lip));
   *up = u / w;
   *lo = fmax(ball, s / w);
+  /* the size of the terms of h / w: the bounds' rounding is a small multiple of eps times it */
+  *scale = (1 + fabs(mu)) * sqrt(cl[0] * cl[0] + ct * ct) / w + sqrt(trace);
 }
 
 /* friction.exact_smallest_margins: m points of n contacts each (the arrays of
@@ -501,17 +503,18 @@ static void cone_bounds(const double *cl, const double *Gl, double mu, double *u
  * dmgrasp_spatial_margins over its contacts (NaN where one of them is NaN).  The exact
  * margins are computed in the order of the contacts' upper bounds (cone_bounds) and only
  * where a contact can be the smallest: a contact whose lower bound exceeds the smallest
- * margin found by more than 1e-9 (1 + |margin|) is skipped. */
+ * margin found by more than 1e-9 (1 + |margin|) + 1e-12 scale (cone_bounds: the size of
+ * its terms, whose rounding the bounds carry) is skipped. */
 int dmgrasp_smallest_margins(ll m, ll n, const double *C, const double *G, const double *Nrm,
                              const double *Mu, double *out) {
-  double cl[64][3], Gl[64][9], up[64], lo[64];
+  double cl[64][3], Gl[64][9], up[64], lo[64], sc[64];
   int order[64];
   if (n > 64) return 1;
   for (ll r = 0; r < m; ++r) {
     for (ll i = 0; i < n; ++i) {
       ll row = r * n + i;
       cone_local(C + 3 * row, G + 9 * row, Nrm + 3 * row, cl[i], Gl[i]);
-      cone_bounds(cl[i], Gl[i], Mu[row], up + i, lo + i);
+      cone_bounds(cl[i], Gl[i], Mu[row], up + i, lo + i, sc + i);
       int at = (int)i; /* insertion by the upper bound (NaN last) */
       while (at > 0 && (isnan(up[order[at - 1]]) || up[order[at - 1]] > up[i])) {
         order[at] = order[at - 1];
@@ -522,7 +525,7 @@ int dmgrasp_smallest_margins(ll m, ll n, const double *C, const double *G, const
     double best = INFINITY;
     for (ll q = 0; q < n; ++q) {
       int i = order[q];
-      if (lo[i] > best + 1e-9 * (1 + fabs(best))) continue;
+      if (lo[i] > best + 1e-9 * (1 + fabs(best)) + 1e-12 * sc[i]) continue;
       double v = cone_margin(cl[i], Gl[i], Mu[r * n + i]);
       if (isnan(v)) { best = NAN; break; }
       best = fmin(best, v);

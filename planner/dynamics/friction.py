@@ -244,8 +244,11 @@ def exact_smallest_margins(centres, grams, normals, mu) -> np.ndarray:
     NaN where a margin is NaN; without a C compiler the minimum of
     :func:`spatial_margins`."""
     c = np.asarray(centres, dtype=float)
+    if c.ndim < 2:
+        raise ValueError(f"exact_smallest_margins: centres of shape {c.shape}; give them as "
+                         "(..., n, 3), the contacts on the axis before the components")
     lib = _cone_library()
-    n = c.shape[-2] if c.ndim >= 2 else 0
+    n = c.shape[-2]
     if lib is None or c.size == 0 or n > 64:
         return exact_spatial_margins(centres, grams, normals, mu).min(axis=-1)
     shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)

@@ -550,7 +550,9 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         anchors[fresh] = extra_F[fresh]
     has_start = np.zeros(N, bool)
     has_start[cfg] = True
-    # every start passed _feasible above (the candidates' test, the QP and phase-1 points')
+    # every start is exactly feasible: the head and centre candidates and the QP and
+    # phase-1 points passed _feasible above, the line starts are feasible for the inner
+    # polyhedral cones (planar: the exact faces) by construction
     starts = {"cfg": cfg, "F": F0, "kkt": np.full(len(cfg), np.inf),
               "it": np.zeros(len(cfg), int), "verified": np.ones(len(cfg)),
               "objective": "start", "solver": ""}

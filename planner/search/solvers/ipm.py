@@ -68,11 +68,12 @@ MAX_ITER = 150
 TINY, N_TINY = 2.0 ** -20, 10
 # With ``stall`` (the searches' sampled first passes of spatial hands: :mod:`planner.search.
 # full`), a problem whose barrier parameter has not decreased for N_STALL iterations in a
-# row stops unconverged: its barrier problem is not being solved.  On Allegro the starts
-# that never converge (14 % of the η starts, 44 % of their iterations) sit at one μ from
-# iteration ~29 to the cap, cycling where a tracked tangency point trades places between two
-# minima of a contact's margin function; converged starts keep one μ for ≤ 44 iterations
-# (median 26: the approach at μ₀) but for one in ~600 (101).  The search relies on its other
+# row stops unconverged: its barrier problem is not being solved.  On 500 Allegro poses ×
+# 3 gravities the η starts that never converge (13–14 % of them, 43–45 % of the
+# iterations) sit at one μ from iteration ~29 to the cap (median longest run 121), cycling
+# where a tracked tangency point trades places between two minima of a contact's margin
+# function; of 1,540 converged starts 99 % keep one μ for ≤ 40 iterations (median 26: the
+# approach at μ₀), all but one for ≤ 63 (that one: 101).  The search relies on its other
 # starts and, where none confirms the optimum, on a re-solve with the exact test
 # (:mod:`planner.search.full`).  Not for other solves: a centre problem stopped this way
 # left one Allegro pose in 260 without a start (a false "infeasible").
