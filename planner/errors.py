@@ -70,6 +70,11 @@ class InfeasibleFrictionError(PlannerError):
     """No internal force makes every fingertip-force ellipsoid lie inside its friction cone."""
 
 
+class MissingDependencyError(PlannerError, ImportError):
+    """An optional dependency a feature needs is not installed; the message names the
+    ``pip install`` command (:func:`planner.optional.require_optional`)."""
+
+
 class SolverError(PlannerError):
     """A numerical solver failed; ``stats`` holds the solver's raw statistics."""
 

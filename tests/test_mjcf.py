@@ -91,14 +91,29 @@ def test_mujoco_agrees_on_the_mass_matrix_and_the_actuators():
 
 
 def test_actuator_defaults_and_force_ranges(tmp_path):
+    """Actuator data come from MuJoCo's compiled model: default classes, a motor's bound
+    from its control range × gain, a general actuator's forcerange, a position actuator
+    without one (no bound), and a fixed tendon's moment arms × gear."""
     (tmp_path / "a.xml").write_text("""<mujoco><default><motor gear="7"/>
       <default class="big"><general gear="3 0 0 0 0 0" forcerange="-2 2"/></default></default>
-      <worldbody/><actuator><motor joint="j1" ctrlrange="-0.5 0.5"/>
-      <general joint="j2" class="big"/><position joint="j3" gear="4"/></actuator></mujoco>""")
-    acts = mjcf.actuators(tmp_path / "a.xml")
-    assert acts["j1"].gear == 7 and acts["j1"].torque_limit == pytest.approx(3.5)
-    assert acts["j2"].gear == 3 and acts["j2"].torque_limit == pytest.approx(6.0)
-    assert acts["j3"].gear == 4 and acts["j3"].torque_limit is None
+      <worldbody><body name="b1"><joint name="j1"/><geom size="0.01"/>
+      <body name="b2" pos="0 0 0.1"><joint name="j2"/><geom size="0.01"/>
+      <body name="b3" pos="0 0 0.1"><joint name="j3"/><geom size="0.01"/></body></body></body>
+      </worldbody><tendon><fixed name="t"><joint joint="j2" coef="0.01"/>
+      <joint joint="j3" coef="-0.02"/></fixed></tendon>
+      <actuator><motor joint="j1" ctrlrange="-0.5 0.5"/>
+      <general joint="j2" class="big"/><position joint="j3" gear="4"/>
+      <general tendon="t" gear="2" forcerange="-10 10"/></actuator></mujoco>""")
+    mj = mjcf.compile_mjcf(tmp_path / "a.xml")
+    acts = {a.name if a.kind == "tendon" else next(iter(a.moment)): a
+            for a in mjcf.actuators(mj, ("j1", "j2", "j3"), "a.xml")}
+    assert acts["j1"].gear == 7 and acts["j1"].force_limit == pytest.approx(0.5)
+    assert acts["j1"].moment == {"j1": 7.0}
+    assert acts["j2"].gear == 3 and acts["j2"].force_limit == pytest.approx(2.0)
+    assert acts["j3"].gear == 4 and acts["j3"].force_limit is None
+    tendon = next(a for a in acts.values() if a.kind == "tendon")
+    assert tendon.moment == pytest.approx({"j2": 0.02, "j3": -0.04})
+    assert tendon.force_limit == pytest.approx(10.0)
 
 
 def _mjcf_copy(tmp_path, edit_xml=lambda x: x, edit_spec=lambda t: t) -> Path:
@@ -109,12 +124,14 @@ def _mjcf_copy(tmp_path, edit_xml=lambda x: x, edit_spec=lambda t: t) -> Path:
 
 
 @pytest.mark.parametrize("edit_xml,edit_spec,needle", [
-    (lambda x: x.replace("<mujoco", "<<mujoco"), lambda t: t, "paper_2f.xml: could not read the MJCF"),
+    (lambda x: x.replace("<mujoco", "<<mujoco"), lambda t: t, "paper_2f.xml: MuJoCo could not compile the MJCF"),
+    (lambda x: x.replace('range="0.349065850399 3.14159265359"', 'range="nan 2.79"'), lambda t: t, "MuJoCo warns while compiling the MJCF: XML contains a 'NaN'"),
+    (lambda x: x.replace('range="0.349065850399 3.14159265359"', 'range="2 1"'), lambda t: t, "joint 'f1_joint1' has range [2, 1]; give finite limits with lower ≤ upper"),
     (lambda x: re.sub(r'<default class="proximal">.*?</default>', "", x, flags=re.S).replace(' class="proximal"', ""),
      lambda t: t, "fingers[0].torque_limits is required: the MJCF gives no actuator force range for joint 'f1_joint1'"),
     (lambda x: x, lambda t: t.replace('mjcf = "paper_2f.xml"', 'mjcf = "missing.xml"'), "mjcf points to"),
     (lambda x: x, lambda t: t.replace('mjcf = "paper_2f.xml"', 'mjcf = "paper_2f.xml"\nurdf = "x.urdf"'), "mjcf and urdf exclude each other"),
-    (lambda x: x.replace('mass="0.03"', 'mass="-0.03"', 1), lambda t: t, "body 'f1_link1' has mass -0.03 kg"),
+    (lambda x: x.replace('mass="0.03"', 'mass="-0.03"', 1), lambda t: t, "mass and inertia of moving bodies must be larger than mjMINVAL Element name 'f1_link1'"),
     (lambda x: x.replace('<motor gear="100"/>', '<motor gear="0"/>'), lambda t: t, "has gear 0"),
 ])
 def test_bad_mjcf_hands_are_one_clear_line(tmp_path, edit_xml, edit_spec, needle):

@@ -172,7 +172,7 @@ def linear_cone_rows(ga: GraspAnalysis, facets: int) -> tuple[np.ndarray, np.nda
     −aᵀ H_F,i W_τ τ̂ ≤ aᵀ f_Cg,i, normalized to unit rows (planar: the two exact edges;
     spatial: ``facets`` inscribed planes)."""
     gm, red = ga.matrices, ga.reduction
-    n, c, nq = gm.n_contacts, gm.c, gm.n_q
+    n, c, nq = gm.n_contacts, gm.c, gm.n_u
     if c == 2:
         a = cone_edge_normals(gm.normals, gm.mu)
     else:
@@ -189,7 +189,7 @@ def exact_cone_rows(ga: GraspAnalysis) -> tuple[tuple[np.ndarray, ...], tuple[np
     """Per contact (A_i, b_i) with s = b_i − A_i τ̂ = R_i f_C,i, R_i = [μ nᵀ; t₁ᵀ; t₂ᵀ]
     (planar [μ nᵀ; tᵀ]): f_C,i ∈ K_i ⇔ s₀ ≥ ‖s₁:‖."""
     gm, red = ga.matrices, ga.reduction
-    n, c, nq = gm.n_contacts, gm.c, gm.n_q
+    n, c, nq = gm.n_contacts, gm.c, gm.n_u
     HFW = red.HFW.reshape(n, c, nq)
     f = red.f_Cg.reshape(n, c)
     As, bs = [], []
@@ -224,7 +224,7 @@ def build_problem(ga: GraspAnalysis, cones="linear", part: Part = "full", fixed_
     part = parse_choice("part", part, Part)  # type: ignore[assignment]
     torques = parse_choice("torques", torques, TorqueSet)  # type: ignore[assignment]
     gm, red = ga.matrices, ga.reduction
-    m, nq, planar = gm.m, gm.n_q, gm.c == 2
+    m, nq, planar = gm.m, gm.n_u, gm.c == 2
     Wv = np.linalg.inv(gm.Wv_inv)
     lin, ang = part_indices(m, "translational")
     if np.abs(Wv[np.ix_(lin, ang)]).max() > 1e-12 * np.abs(Wv).max():

@@ -30,7 +30,7 @@ from planner.model.grasp import GraspState
 from planner.model.hand import Hand
 
 MATRIX_FIELDS = ("D_B", "J_CF", "M_B", "M_F", "g_B", "g_F", "E", "w_tau", "Wv_inv", "normals",
-                 "mu", "a_g", "contact_model", "gamma")
+                 "mu", "a_g", "contact_model", "gamma", "B")
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,8 @@ class GraspMatrices:
     g_B: (m,) object generalized gravity (13), −m a_g [N] (moment 0).
     g_F: (n_q,) finger generalized gravity (11) [N·m].
     E: (c n × k) internal-force basis (30), unit columns [e; −e] along contact pairs.
-    w_tau: (n_q,) diagonal of W_τ: joint torque limits after the gear [N·m].
+    w_tau: (n_q,) diagonal of W_τ: joint torque limits after the gear [N·m] (with a
+        transmission B: the actuator force bounds u_max, the diagonal of W_u).
     Wv_inv: (m × m) W_v̇⁻¹ (28).
     normals: (n, c) inward contact normals; mu: the spec's friction coefficient [-].
     a_g: gravity acceleration vector [m/s²] (world, 3 components).
@@ -56,6 +57,9 @@ class GraspMatrices:
     gamma: (n,) torsional friction coefficients γ [m] (0 for point contacts).  Soft
     contacts have 4 rows in D_B, J_CF and f_C (module docstring); ``c`` stays the number of
     force components.
+    B: (n_q × n_u) the transmission Sᵀ A W_u of a hand with couplings or actuators that are
+    not one per joint (:mod:`planner.model.actuation`), in place of W_τ; None for the
+    paper's hands.  J_CF, M_F and g_F are then in the independent coordinates θ.
     """
 
     D_B: np.ndarray
@@ -72,6 +76,7 @@ class GraspMatrices:
     a_g: np.ndarray
     contact_model: np.ndarray | None = None
     gamma: np.ndarray | None = None
+    B: np.ndarray | None = None
 
     @property
     def batched(self) -> bool:
@@ -124,7 +129,14 @@ class GraspMatrices:
 
     @property
     def n_q(self) -> int:
+        """Number of coordinates (the columns of J_CF)."""
         return self.J_CF.shape[-1]
+
+    @property
+    def n_u(self) -> int:
+        """Number of normalized inputs û (the columns of Γ_B, Γ_F, H_F W): n_q, or the
+        columns of the transmission B."""
+        return self.n_q if self.B is None else self.B.shape[-1]
 
     @staticmethod
     def stack(items: list[GraspMatrices]) -> GraspMatrices:
@@ -345,7 +357,8 @@ def _spatial_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMa
         g_F=hand.gravity_torque(state.q, a_g), E=E,
         w_tau=hand.w_tau.copy(), Wv_inv=Wv_inv, normals=state.normals.copy(),
         mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float), contact_model=codes,
-        gamma=np.array([c.gamma for c in models], dtype=float))
+        gamma=np.array([c.gamma for c in models], dtype=float),
+        B=None if hand.transmission is None else hand.transmission.copy())
 
 
 RCOND_FINGER = 1e-10  # σ_min/σ_max of a soft finger's J_CF block below which it is locked
@@ -414,11 +427,13 @@ def grasp_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMatri
         E=internal_force_basis(state.contacts), w_tau=hand.w_tau.copy(), Wv_inv=Wv_inv,
         normals=state.normals.copy(), mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float),
         contact_model=np.zeros(n, dtype=int), gamma=np.zeros(n),
+        B=None if hand.transmission is None else hand.transmission.copy(),
     )
 
 
 def direct_solve(gm: GraspMatrices, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Solve (19) for (v̇_B, f_C) at joint torques τ [N·m] — the oracle of the closed forms.
+    """Solve (19) for (v̇_B, f_C) at joint torques τ [N·m] — the oracle of the closed forms
+    (τ in the coordinates of J_CF: with a transmission, τ = B û).
 
     [[M, −Ψᵀ], [−Ψ, 0]] [v̇; f_C] = [u − g; 0] with M = diag(M_B, M_F), Ψ = [D_B, −J_CF],
     u = [0; τ], g = [g_B; g_F].  Returns v̇_B (m,) and f_C (c n,).

@@ -51,8 +51,10 @@ REGULARITY_CHECKS = (
 
 
 @cache
-def reduction_function(cn: int, m: int, nq: int, k: int) -> ca.Function:
-    """The CasADi SX function of the reduction for the given dimensions."""
+def reduction_function(cn: int, m: int, nq: int, k: int, nu: int | None = None
+                       ) -> ca.Function:
+    """The CasADi SX function of the reduction for the given dimensions; with ``nu`` its
+    input ``B`` (nq × nu, the transmission Sᵀ A W_u) takes the place of W_τ = diag(w_tau)."""
     D_B = ca.SX.sym("D_B", cn, m)
     J = ca.SX.sym("J_CF", cn, nq)
     M_B = ca.SX.sym("M_B", m, m)
@@ -60,7 +62,7 @@ def reduction_function(cn: int, m: int, nq: int, k: int) -> ca.Function:
     g_B = ca.SX.sym("g_B", m)
     g_F = ca.SX.sym("g_F", nq)
     E = ca.SX.sym("E", cn, k)
-    w_tau = ca.SX.sym("w_tau", nq)
+    w_tau = ca.SX.sym("w_tau", nq) if nu is None else ca.SX.sym("B", nq, nu)
     Wv_inv = ca.SX.sym("Wv_inv", m, m)
 
     Minv_B = ca.solve(M_B, ca.SX.eye(m))
@@ -72,7 +74,7 @@ def reduction_function(cn: int, m: int, nq: int, k: int) -> ca.Function:
     G_BF = D_B.T @ H_F  # (24)
     Pi = ca.SX.eye(cn) - D_B @ ca.solve(D_B.T @ D_B, D_B.T)  # I − (D_Bᵀ)⁺ D_Bᵀ
     E_pinv = ca.solve(E.T @ E, E.T)
-    W = ca.diag(w_tau)
+    W = ca.diag(w_tau) if nu is None else w_tau
     Gamma_B = Wv_inv @ Minv_B @ G_BF @ W  # (33)
     Gamma_F = E_pinv @ Pi @ H_F @ W  # (33)
     vdot_Bg = Minv_B @ (G_BB @ (-g_B) + G_BF @ (-g_F))  # (34)
@@ -80,14 +82,16 @@ def reduction_function(cn: int, m: int, nq: int, k: int) -> ca.Function:
     f_Ig = E_pinv @ Pi @ f_Cg  # (36)
     b_g = Wv_inv @ vdot_Bg
     outs = [Mt, H_B, H_F, G_BB, G_BF, Gamma_B, Gamma_F, vdot_Bg, f_Cg, f_Ig, b_g, H_F @ W, Pi]
-    return ca.Function(f"reduction_{cn}_{m}_{nq}_{k}",
-                       [D_B, J, M_B, M_F, g_B, g_F, E, w_tau, Wv_inv], outs,
-                       list(INPUTS), list(OUTPUTS))
+    names = list(INPUTS) if nu is None else [n if n != "w_tau" else "B" for n in INPUTS]
+    tag = f"{cn}_{m}_{nq}_{k}" + ("" if nu is None else f"_B{nu}")
+    return ca.Function(f"reduction_{tag}", [D_B, J, M_B, M_F, g_B, g_F, E, w_tau, Wv_inv],
+                       outs, names, list(OUTPUTS))
 
 
 @cache
-def _reduction_kernel(cn: int, m: int, nq: int, k: int) -> BatchFunction:
-    return BatchFunction(reduction_function(cn, m, nq, k),
+def _reduction_kernel(cn: int, m: int, nq: int, k: int, nu: int | None = None
+                      ) -> BatchFunction:
+    return BatchFunction(reduction_function(cn, m, nq, k, nu),
                          vectors=("vdot_Bg", "f_Cg", "f_Ig", "b_g"))
 
 
@@ -193,8 +197,10 @@ def singularities(gm: GraspMatrices, red: Reduction | None = None
 def evaluate(gm: GraspMatrices) -> Reduction:
     """Evaluate the reduction graph (batched or single); no regularity checks."""
     b = gm.as_batch()
-    kern = _reduction_kernel(b.D_B.shape[-2], b.m, b.n_q, b.k)
-    outs = kern(*[getattr(b, name) for name in INPUTS])
+    nu = None if b.B is None else b.n_u
+    kern = _reduction_kernel(b.D_B.shape[-2], b.m, b.n_q, b.k, nu)
+    outs = kern(*[getattr(b, "B" if name == "w_tau" and nu is not None else name)
+                  for name in INPUTS])
     red = Reduction(**dict(zip(OUTPUTS, outs, strict=True)))
     return red if gm.batched else red.at(0)
 

@@ -311,7 +311,7 @@ def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
     if seed is not None:
         seeds.append(np.clip(np.asarray(seed, dtype=float), lo_f, hi_f))
     if f.seed is not None:
-        seeds.append(np.clip(np.asarray(f.seed), lo_f, hi_f))
+        seeds.append(np.clip(hand.finger_seed(finger), lo_f, hi_f))
     seeds.append(0.5 * (lo_f + hi_f))
     rng = np.random.default_rng(1000 + finger)
     while len(seeds) < hand.spec.ik_seeds + (seed is not None):

@@ -31,10 +31,13 @@ import pinocchio as pin
 
 from planner.errors import InvalidInputError, ModelFileError
 from planner.model import mjcf as mjcf_io
+from planner.model.actuation import Actuation, joint_actuation
 from planner.model.contacts import ContactModel
-from planner.model.spec import HandSpec, URDFPart, load_spec
+from planner.model.coordinates import Coordinates, Coupling, coordinates
+from planner.model.rotations import rpy_matrix
+from planner.model.spec import HandSpec, URDFPart, load_spec, spec_from_table
 from planner.model.urdf import compose_urdf
-from planner.options import INERTIA_MAX, parse_number, parse_si
+from planner.options import INERTIA_MAX, SI_MAX, parse_number, parse_si, show
 
 BUNDLED = ("paper-2f", "planar-3f", "trifinger", "allegro")
 
@@ -164,99 +167,99 @@ class PlanarChain:
 
 
 class Hand:
-    """A multifingered hand loaded from a spec (see :func:`load_hand`)."""
+    """A multifingered hand loaded from a spec (see :func:`load_hand`).
 
-    def __init__(self, spec: HandSpec):
+    Coordinates (docs/method.md, "Hands as they are built"): the hand's free joints q —
+    every finger's joints, finger by finger, then the ``shared_joints`` — after the locked
+    joints are fixed (:attr:`locked`, out of the analysis); couplings leave the independent
+    coordinates θ (:attr:`coordinates`: q = q₀ + S θ).  Every joint-space vector this class
+    returns is in θ, finger by finger (:attr:`finger_slices`), the shared coordinates last:
+    the order of the columns of J_CF.  Without couplings θ = q.
+
+    Actuation (:attr:`actuation`): τ = A u, |u_j| ≤ u_max,j.  Hands with one actuator per
+    joint and no coupling (:attr:`direct`) have W_τ = diag(:attr:`w_tau`) as in the paper;
+    others enter the formulas through :attr:`transmission` B = Sᵀ A W_u.
+    """
+
+    def __init__(self, spec: HandSpec, model: pin.Model | None = None):
+        full, self.mujoco = _load_model(spec, model)
+        if self.mujoco is not None:
+            spec = _with_mjcf_pads(spec, self.mujoco)
         self.spec = spec
-        if spec.mjcf is not None:
-            self.model = mjcf_io.build_model(spec.mjcf)
-            if any(spec.base_xyz) or any(spec.base_rpy):
-                mjcf_io.place_base(self.model, spec.base_xyz, spec.base_rpy)
-        else:
-            for part in spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0),
-                                                (0.0, 0.0, 0.0)),):
-                check_urdf_inertials(part.path)
-            try:
-                if spec.parts or any(spec.base_xyz) or any(spec.base_rpy):
-                    parts = spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0),
-                                                    (0.0, 0.0, 0.0)),)
-                    xml = compose_urdf(parts, spec.base_xyz, spec.base_rpy, spec.name)
-                    self.model = pin.buildModelFromXML(xml)
-                else:
-                    self.model = pin.buildModelFromUrdf(str(spec.urdf))
-            except Exception as exc:  # pinocchio/ElementTree raise various errors on bad XML
-                raise ModelFileError(
-                    f"{spec.urdf.name}: could not load the URDF ({exc})") from None
+        for j in [j for f in spec.fingers for j in f.joints] + list(spec.shared_joints):
+            _joint_id(full, spec, j)
+        self.locked = _locked_angles(spec, full)
+        self.model = _lock(full, self.locked)
         model = self.model
-        names = list(model.names)
-        self.joint_ids: list[int] = []
-        for fi, f in enumerate(spec.fingers):
-            for j in f.joints:
-                if j not in names:
-                    raise ModelFileError(
-                        f"{spec.path.name}: fingers[{fi}].joints names {j!r}, which is not a "
-                        f"movable joint of {spec.urdf.name}; known joints: {', '.join(names[1:])}"
-                    )
-                jid = model.getJointId(j)
-                if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
-                    raise ModelFileError(
-                        f"{spec.path.name}: joint {j!r} must be a 1-DoF revolute joint"
-                    )
-                self.joint_ids.append(jid)
-        if model.nv != len(self.joint_ids):
-            extra = [n for i, n in enumerate(names) if i > 0 and i not in self.joint_ids]
-            kind = "MJCF" if spec.mjcf is not None else "URDF"
-            raise ModelFileError(
-                f"{spec.path.name}: the {kind} has joints no finger lists ({', '.join(extra)}); "
-                f"add them to a finger or make them fixed in the {kind}"
-            )
-        self.v_idx = np.array([model.joints[j].idx_v for j in self.joint_ids])
+        self.shared: tuple[str, ...] = spec.shared_joints
+        self.q_joints: tuple[str, ...] = tuple(
+            [j for f in spec.fingers for j in f.joints] + list(self.shared))
+        self.joint_ids = [_joint_id(model, spec, j) for j in self.q_joints]
+        self.v_idx = np.array([model.joints[j].idx_v for j in self.joint_ids], dtype=int)
+        self.q_idx = np.array([model.joints[j].idx_q for j in self.joint_ids], dtype=int)
         self._identity_order = bool(np.array_equal(self.v_idx, np.arange(model.nv)))
-        self.q_idx = np.array([model.joints[j].idx_q for j in self.joint_ids])
-        self.lower = model.lowerPositionLimit[self.q_idx].copy()
-        self.upper = model.upperPositionLimit[self.q_idx].copy()
-        arm = np.zeros(model.nv)
-        if spec.mjcf is not None:
-            spec, arm_spec = _with_mjcf_actuation(spec, model, self.v_idx)
-            arm[self.v_idx] = arm_spec
-            self.spec = spec
-        else:
-            arm[self.v_idx] = np.concatenate([f.armature for f in spec.fingers])
-        model.armature = arm
-        self.pad_frames: list[int] = []
-        for fi, f in enumerate(spec.fingers):
-            if not model.existBodyName(f.distal_link):
-                raise ModelFileError(
-                    f"{spec.path.name}: fingers[{fi}].distal_link {f.distal_link!r} is not a "
-                    f"link of {spec.urdf.name}"
-                )
-            body = model.getFrameId(f.distal_link, pin.BODY)
-            parent_joint = model.frames[body].parentJoint
-            if parent_joint != model.getJointId(f.joints[-1]):
-                raise ModelFileError(
-                    f"{spec.path.name}: fingers[{fi}].distal_link {f.distal_link!r} does not "
-                    f"move with the finger's last joint {f.joints[-1]!r}"
-                )
-            placement = model.frames[body].placement * pin.SE3(
-                np.eye(3), np.asarray(f.pad_center, dtype=float)
-            )
-            frame = pin.Frame(f"{f.name}_pad", parent_joint, body, placement, pin.OP_FRAME)
-            self.pad_frames.append(model.addFrame(frame))
+        self.actuation, spec, arm = _drive(spec, self.mujoco, self.q_joints, model, self.v_idx)
+        self.spec = spec
+        armature = np.zeros(model.nv)
+        armature[self.v_idx] = arm
+        model.armature = armature
+        passive = frozenset(self.actuation.passive)
+        self.coordinates = coordinates(self.q_joints, _couplings(spec, self.mujoco, self.q_joints),
+                                       prefer_dependent=passive, file=spec.path.name)
+        lower = model.lowerPositionLimit[self.q_idx].copy()
+        upper = model.upperPositionLimit[self.q_idx].copy()
+        self.q_lower, self.q_upper = lower, upper
+        self.lower, self.upper = ((lower, upper) if self.coordinates.identity
+                                  else self.coordinates.bounds(lower, upper))
+        self.finger_slices = _finger_slices(spec, self.coordinates)
+        self.pad_frames = [_pad_frame(model, spec, fi) for fi in range(len(spec.fingers))]
         self.data = model.createData()
-        # tau limits in spec order: W_tau diagonal [N m]
-        self.w_tau = np.concatenate([f.torque_limits for f in spec.fingers])
+        self.w_tau = (self.actuation.w_tau if self.actuation.direct
+                      else self.actuation.u_max.copy())
+        self.transmission: np.ndarray | None = (
+            None if self.coordinates.identity and self.actuation.direct
+            else self.actuation.B(self.coordinates.S))
         rates = [f.torque_rate_limits for f in spec.fingers]
         # joint torque-rate limits after the gear [N·m/s], spec order, or None
         self.tau_rate_limits: np.ndarray | None = (
-            np.concatenate(rates).astype(float) if all(r is not None for r in rates) else None)
-        self.finger_slices: list[slice] = []
-        k = 0
-        for f in spec.fingers:
-            self.finger_slices.append(slice(k, k + len(f.joints)))
-            k += len(f.joints)
+            np.concatenate(rates).astype(float) if all(r is not None for r in rates)
+            and self.direct else None)
         if spec.planar:
             self._check_planar()
         self._check_mass_matrix()
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_mjcf(cls, path: str | Path, fingers: list[dict], object: dict,  # noqa: A002
+                  root_body: str | None = None, planar: bool = False, **fields) -> Hand:
+        """A hand from an MJCF file without a TOML spec (e.g. in a notebook).
+
+        ``fingers``: one dict per finger with the keys of a spec's ``[[fingers]]`` table
+        (``name``, ``joints``, ``pad_site`` / ``pad_geom`` or ``distal_link`` +
+        ``pad_center`` + ``pad_radius``, ``contact_direction``, ...); ``object``: the keys of
+        its ``[object]`` table; ``fields``: any other top-level spec field
+        (``locked_joints``, ``couplings`` (list of dicts), ``shared_joints``,
+        ``default_object_position``, ...).  Validated exactly as a spec file is.
+        """
+        path = Path(path)
+        table = dict(fields, mjcf=str(path.resolve()), planar=planar, fingers=list(fingers),
+                     object=dict(object))
+        if root_body is not None:
+            table["root_body"] = root_body
+        table.setdefault("name", path.stem)
+        return cls(spec_from_table(table, path.with_suffix(".toml")))
+
+    @classmethod
+    def from_pinocchio(cls, model: pin.Model, fingers: list[dict], object: dict,  # noqa: A002
+                       planar: bool = False, name: str = "pinocchio-hand", **fields) -> Hand:
+        """A hand from a pinocchio model built elsewhere (inertias, joint limits, frames;
+        ``model.armature`` is kept where a finger gives no rotor_inertia).  ``fingers`` and
+        ``object`` as for :meth:`from_mjcf` (each finger needs ``torque_limits``)."""
+        if not isinstance(model, pin.Model):
+            raise InvalidInputError(f"model must be a pinocchio.Model, got {show(model)}")
+        table = dict(fields, urdf=name, planar=planar, fingers=list(fingers),
+                     object=dict(object), name=name)
+        return cls(spec_from_table(table, Path(f"{name}.toml"), given_model=name), model)
 
     # ------------------------------------------------------------------ structure
     @property
@@ -269,7 +272,40 @@ class Hand:
 
     @property
     def n_joints(self) -> int:
-        return len(self.joint_ids)
+        """Number of independent coordinates θ (the columns of J_CF; = joints without
+        couplings)."""
+        return self.coordinates.n_theta
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of normalized inputs û (actuators; = joints for direct hands)."""
+        return self.actuation.n_u
+
+    @property
+    def theta_names(self) -> tuple[str, ...]:
+        """Names of θ: the independent joints, finger by finger, shared last."""
+        return self.coordinates.independent
+
+    @property
+    def direct(self) -> bool:
+        """One actuator per joint, no coupling, no shared joint, no spring: the paper's
+        hand (every capability of dmgrasp applies)."""
+        return (self.transmission is None and not self.shared
+                and not self.actuation.has_springs)
+
+    def require_direct(self, what: str) -> None:
+        """Raise InvalidInputError when ``what`` (e.g. "pose gradients") needs a
+        :attr:`direct` hand."""
+        if self.direct:
+            return
+        why = [w for w, on in (("couplings", not self.coordinates.identity),
+                               ("shared joints", bool(self.shared)),
+                               ("a transmission", not self.actuation.direct),
+                               ("joint springs", self.actuation.has_springs)) if on]
+        raise InvalidInputError(
+            f"{what} are computed for hands whose joints are each directly actuated and "
+            f"belong to one finger; hand {self.name!r} has {', '.join(why)}; use solve, "
+            "compare, map, capability or view for it")
 
     @property
     def contact_models(self) -> tuple[ContactModel, ...]:
@@ -281,23 +317,50 @@ class Hand:
         """True when some finger has a soft-finger contact."""
         return any(c.soft for c in self.contact_models)
 
+    def finger_columns(self, finger: int) -> np.ndarray:
+        """Indices of the coordinates θ that move finger ``finger``: its own and the
+        shared ones."""
+        own = np.arange(self.finger_slices[finger].start, self.finger_slices[finger].stop)
+        shared = np.arange(self.finger_slices[-1].stop, self.n_joints) if self.shared else \
+            np.zeros(0, dtype=int)
+        return np.concatenate([own, shared]).astype(int)
+
+    def finger_seed(self, finger: int) -> np.ndarray | None:
+        """The spec's ``seed`` of a finger (one angle per joint [rad]) in θ: the angles of
+        its independent joints."""
+        f = self.spec.fingers[finger]
+        if f.seed is None:
+            return None
+        own = dict(zip(f.joints, f.seed, strict=True))
+        sl = self.finger_slices[finger]
+        return np.array([own[j] for j in self.theta_names[sl]])
+
+    def joint_angles(self, theta: np.ndarray) -> dict[str, float]:
+        """Every joint of the model at coordinates θ [rad]: the free joints (q = q₀ + S θ,
+        dependent ones included) and the locked ones."""
+        q = self.coordinates.q(np.asarray(theta, dtype=float))
+        out = {j: float(v) for j, v in zip(self.q_joints, q, strict=True)}
+        out.update(self.locked)
+        return out
+
     def q_model(self, q: np.ndarray) -> np.ndarray:
-        """Spec-ordered joint angles → pinocchio configuration vector."""
+        """Coordinates θ → pinocchio configuration vector."""
         qm = pin.neutral(self.model)
-        qm[self.q_idx] = q
+        qm[self.q_idx] = self.coordinates.q(q)
         return qm
 
     def _check_mass_matrix(self) -> None:
-        """M_F (with armature) must be positive definite: every joint moves some inertia.
-        Checked at q = 0 when the hand is loaded, so that a massless chain is reported as a
-        model error rather than as a singular grasp at every pose."""
+        """M_θ (with armature) must be positive definite: every coordinate moves some
+        inertia.  Checked at q = 0 when the hand is loaded, so that a massless chain is
+        reported as a model error rather than as a singular grasp at every pose."""
         M = self.mass_matrix(np.zeros(self.n_joints))
-        for fi, f in enumerate(self.spec.fingers):
-            sl = self.finger_slices[fi]
+        groups = ([(f.name, self.finger_slices[fi]) for fi, f in enumerate(self.spec.fingers)]
+                  if not self.shared else [("hand", slice(0, self.n_joints))])
+        for name, sl in groups:
             ev = np.linalg.eigvalsh(M[sl, sl])
             if not np.all(np.isfinite(ev)) or ev[0] <= RCOND_MODEL * max(ev[-1], 0.0):
                 raise ModelFileError(
-                    f"{self.spec.path.name}: finger {f.name!r}: its joint-space inertia M_F is "
+                    f"{self.spec.path.name}: finger {name!r}: its joint-space inertia M_F is "
                     f"singular at q = 0 (eigenvalues {', '.join(f'{e:.3g}' for e in ev)} "
                     "kg·m²): a joint moves no inertia; give its links a mass and inertia in "
                     f"{self.spec.urdf.name} or the joint a rotor_inertia")
@@ -345,41 +408,361 @@ class Hand:
 
     # ------------------------------------------------------------------ dynamics
     def pad_placements(self, q: np.ndarray) -> list[pin.SE3]:
-        """World placements of the pad centres at spec-ordered joint angles q [rad]."""
+        """World placements of the pad centres at coordinates θ [rad]."""
         pin.forwardKinematics(self.model, self.data, self.q_model(q))
         pin.updateFramePlacements(self.model, self.data)
         return [self.data.oMf[f].copy() for f in self.pad_frames]
 
     def pad_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
-        """6 × n_q frame Jacobians (LOCAL_WORLD_ALIGNED, [v; ω]) of the pad centres.
+        """6 × n_θ frame Jacobians (LOCAL_WORLD_ALIGNED, [v; ω]) of the pad centres.
 
-        Columns in spec joint order.  Units: m/rad (linear rows), 1 (angular rows).
+        Columns in θ order.  Units: m/rad (linear rows), 1 (angular rows).
         """
         return self.pad_kinematics(q)[1]
 
     def pad_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-        """Pad-centre positions (n, 3) [m] and their Jacobians, from one kinematics pass."""
+        """Pad-centre positions (n, 3) [m] and their Jacobians in θ, from one kinematics
+        pass (J_q S with couplings)."""
         qm = self.q_model(q)
         pin.computeJointJacobians(self.model, self.data, qm)  # includes forward kinematics
         pin.updateFramePlacements(self.model, self.data)
         pos = np.array([self.data.oMf[f].translation for f in self.pad_frames])
+        S = None if self.coordinates.identity else self.coordinates.S
         out = []
         for f in self.pad_frames:
             jac = pin.getFrameJacobian(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)
-            out.append(jac if self._identity_order else jac[:, self.v_idx])
+            jac = jac if self._identity_order else jac[:, self.v_idx]
+            out.append(jac if S is None else jac @ S)
         return pos, out
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """M_F(θ) of (11) incl. armature [kg·m²], spec order (block diagonal per finger)."""
+        """M_F(θ) of (11) incl. armature [kg·m²] in θ (Sᵀ M_F S with couplings)."""
         M = pin.crba(self.model, self.data, self.q_model(q))
         M = np.triu(M) + np.triu(M, 1).T  # pinocchio guarantees the upper triangle only
-        return M if self._identity_order else M[np.ix_(self.v_idx, self.v_idx)]
+        M = M if self._identity_order else M[np.ix_(self.v_idx, self.v_idx)]
+        if self.coordinates.identity:
+            return M
+        S = self.coordinates.S
+        return S.T @ M @ S
 
     def gravity_torque(self, q: np.ndarray, a_g: np.ndarray) -> np.ndarray:
-        """g_F(θ) of (11) [N·m] for the gravity acceleration vector a_g [m/s²] (world)."""
+        """g_F(θ) of (11) [N·m] for the gravity acceleration vector a_g [m/s²] (world), in
+        θ; joint springs enter as g + k (q − q_ref) (a spring torque −k (q − q_ref) moves
+        to the left-hand side like gravity)."""
         self.model.gravity.linear = np.asarray(a_g, dtype=float)
         g = pin.computeGeneralizedGravity(self.model, self.data, self.q_model(q))
-        return g[self.v_idx].copy()
+        g = g[self.v_idx].copy()
+        if self.actuation.has_springs:
+            g = g - self.actuation.spring_torque(self.coordinates.q(q))
+        return g if self.coordinates.identity else self.coordinates.S.T @ g
+
+
+# ---------------------------------------------------------------------- building a hand
+def _load_model(spec: HandSpec, given: pin.Model | None):
+    """The pinocchio model of every joint of the hand's model source, and MuJoCo's compiled
+    model of an MJCF hand (None otherwise)."""
+    if given is not None:
+        model = given.copy()
+        check_inertias(model, spec.urdf.name)
+        return model, None
+    if spec.mjcf is not None:
+        mj = mjcf_io.compile_mjcf(spec.mjcf)
+        base = pin.SE3(rpy_matrix(spec.base_rpy), np.asarray(spec.base_xyz, dtype=float))
+        tree = mjcf_io.build_model(mj, spec.root_body, spec.mjcf.name, base)
+        return tree.model, (mj, tree)
+    parts = spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),)
+    for part in parts:
+        check_urdf_inertials(part.path)
+    try:
+        if spec.parts or any(spec.base_xyz) or any(spec.base_rpy):
+            xml = compose_urdf(parts, spec.base_xyz, spec.base_rpy, spec.name)
+            return pin.buildModelFromXML(xml), None
+        return pin.buildModelFromUrdf(str(spec.urdf)), None
+    except Exception as exc:  # pinocchio/ElementTree raise various errors on bad XML
+        raise ModelFileError(f"{spec.urdf.name}: could not load the URDF ({exc})") from None
+
+
+def _with_mjcf_pads(spec: HandSpec, compiled) -> HandSpec:
+    """Fingers with ``pad_site`` / ``pad_geom`` get their distal link, pad centre and
+    radius from the compiled model."""
+    mj, _ = compiled
+    fingers = []
+    for fi, f in enumerate(spec.fingers):
+        where = f"fingers[{fi}]"
+        if f.pad_site is not None:
+            body, centre = mjcf_io.site_pad(mj, f.pad_site, spec.path.name, where)
+            radius = f.pad_radius
+        elif f.pad_geom is not None:
+            body, centre, radius = mjcf_io.geom_pad(mj, f.pad_geom, spec.path.name, where)
+        else:
+            fingers.append(f)
+            continue
+        if f.distal_link and f.distal_link != body:
+            raise ModelFileError(f"{spec.path.name}: {where}.distal_link {f.distal_link!r} "
+                                 f"is not the body of its pad ({body!r}); remove distal_link")
+        fingers.append(dataclasses.replace(f, distal_link=body, pad_center=centre,
+                                           pad_radius=radius))
+    return dataclasses.replace(spec, fingers=tuple(fingers))
+
+
+def _joint_id(model: pin.Model, spec: HandSpec, joint: str) -> int:
+    names = list(model.names)
+    if joint not in names:
+        kind = "MJCF" if spec.mjcf is not None else "URDF"
+        where = next((f"fingers[{i}].joints" for i, f in enumerate(spec.fingers)
+                      if joint in f.joints), "shared_joints")
+        raise ModelFileError(
+            f"{spec.path.name}: {where} names {joint!r}, which is not a movable joint of "
+            f"the {kind} {spec.urdf.name}; known joints: {', '.join(names[1:])}")
+    jid = model.getJointId(joint)
+    if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
+        raise ModelFileError(f"{spec.path.name}: joint {joint!r} must be a 1-DoF revolute "
+                             "(or prismatic) joint")
+    return jid
+
+
+def _locked_angles(spec: HandSpec, model: pin.Model) -> dict[str, float]:
+    """Every joint of the model that is neither a finger's nor shared, with its angle
+    [rad]: the spec's ``locked_joints``, and 0 (clamped into the joint's limits) for a
+    joint that moves no finger (e.g. the unused fingers of a hand).  A joint that moves a
+    finger must be listed somewhere."""
+    names = list(model.names)[1:]
+    listed = set(j for f in spec.fingers for j in f.joints) | set(spec.shared_joints)
+    locked = dict(spec.locked_joints)
+    for j in locked:
+        if j not in names:
+            raise ModelFileError(f"{spec.path.name}: locked_joints names {j!r}, which is not "
+                                 f"a joint of {spec.urdf.name}; joints: {', '.join(names)}")
+    for fi, f in enumerate(spec.fingers):
+        if f.distal_link and model.existBodyName(f.distal_link):
+            jid = model.frames[model.getFrameId(f.distal_link, pin.BODY)].parentJoint
+            for a in model.supports[jid][1:]:
+                name = model.names[a]
+                if name not in listed and name not in locked:
+                    raise ModelFileError(
+                        f"{spec.path.name}: joint {name!r} moves finger {f.name!r} but no "
+                        f"field lists it; add it to fingers[{fi}].joints, shared_joints or "
+                        "locked_joints (name = angle in degrees)")
+    for jid in range(1, model.njoints):
+        name = model.names[jid]
+        if name in listed or name in locked or model.joints[jid].nq == 0:
+            continue
+        iq = model.joints[jid].idx_q
+        lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+        locked[name] = float(np.clip(0.0, lo, hi))
+    for name, v in locked.items():
+        jid = model.getJointId(name)
+        if model.joints[jid].nq != 1:
+            raise ModelFileError(f"{spec.path.name}: locked joint {name!r} must be a 1-DoF "
+                                 "joint")
+        iq = model.joints[jid].idx_q
+        lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+        if not lo - 1e-9 <= v <= hi + 1e-9:
+            raise ModelFileError(
+                f"{spec.path.name}: locked_joints.{name} = {math.degrees(v):g}° lies outside "
+                f"the joint's limits [{math.degrees(lo):.2f}°, {math.degrees(hi):.2f}°]")
+    return locked
+
+
+def _lock(model: pin.Model, locked: dict[str, float]) -> pin.Model:
+    """The model with the locked joints fixed at their angles (pinocchio's reduced model)."""
+    if not locked:
+        return model
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, v in locked.items():
+        jid = model.getJointId(name)
+        q_ref[model.joints[jid].idx_q] = v
+        ids.append(jid)
+    arm = model.armature.copy()
+    keep = [model.joints[j].idx_v for j in range(1, model.njoints) if j not in ids
+            and model.joints[j].nv == 1]
+    reduced = pin.buildReducedModel(model, sorted(ids), q_ref)
+    reduced.armature = arm[keep] if len(arm) == model.nv else np.zeros(reduced.nv)
+    return reduced
+
+
+def _finger_slices(spec: HandSpec, coords: Coordinates) -> list[slice]:
+    """θ slice of every finger (its independent joints; θ keeps q's order)."""
+    owner = {j: fi for fi, f in enumerate(spec.fingers) for j in f.joints}
+    out = []
+    k = 0
+    for fi in range(len(spec.fingers)):
+        n = sum(1 for j in coords.independent if owner.get(j) == fi)
+        out.append(slice(k, k + n))
+        k += n
+    return out
+
+
+def _pad_frame(model: pin.Model, spec: HandSpec, fi: int) -> int:
+    """A frame at finger ``fi``'s pad centre on its distal link."""
+    f = spec.fingers[fi]
+    kind = "MJCF" if spec.mjcf is not None else "URDF"
+    if not model.existBodyName(f.distal_link):
+        raise ModelFileError(
+            f"{spec.path.name}: fingers[{fi}].distal_link {f.distal_link!r} is not a "
+            f"link of the {kind} {spec.urdf.name}")
+    body = model.getFrameId(f.distal_link, pin.BODY)
+    parent_joint = model.frames[body].parentJoint
+    if parent_joint != model.getJointId(f.joints[-1]):
+        raise ModelFileError(
+            f"{spec.path.name}: fingers[{fi}].distal_link {f.distal_link!r} does not "
+            f"move with the finger's last joint {f.joints[-1]!r}")
+    placement = model.frames[body].placement * pin.SE3(
+        np.eye(3), np.asarray(f.pad_center, dtype=float))
+    return model.addFrame(pin.Frame(f"{f.name}_pad", parent_joint, body, placement,
+                                    pin.OP_FRAME))
+
+
+def _couplings(spec: HandSpec, compiled, joints: tuple[str, ...]) -> tuple[Coupling, ...]:
+    """The MJCF's equality couplings among the free joints, then the spec's."""
+    out: tuple[Coupling, ...] = ()
+    if compiled is not None:
+        mj, tree = compiled
+        out = tuple(c for c in mjcf_io.couplings(mj, tree, spec.mjcf.name)
+                    if any(j in joints for j in c.joints))
+        locked_only = [c for c in out if not all(j in joints for j in c.joints)]
+        if locked_only:
+            c = locked_only[0]
+            raise ModelFileError(f"{spec.path.name}: {c.source} couples the locked joint(s) "
+                                 f"{[j for j in c.joints if j not in joints]} with free ones; "
+                                 "lock all of its joints or none")
+    return out + spec.couplings
+
+
+def check_inertias(model: pin.Model, file: str) -> None:
+    """Every body's mass in {0} ∪ [10⁻⁹, 10⁶] kg and a positive semidefinite inertia with
+    moments ≤ INERTIA_MAX (the checks :func:`check_urdf_inertials` makes on URDFs, here on
+    a model given in Python)."""
+    for j in range(1, model.njoints):
+        Y = model.inertias[j]
+        m = float(Y.mass)
+        name = model.names[j]
+        if not np.isfinite(m) or m < 0 or m > SI_MAX or 0 < m < 1e-9:
+            raise ModelFileError(f"{file}: the body of joint {name!r} has mass {m:g} kg; give "
+                                 "0 or a mass within [1e-09, 1e+06] kg")
+        ev = np.linalg.eigvalsh(Y.inertia)
+        if not np.all(np.isfinite(ev)) or ev[-1] > INERTIA_MAX or \
+                ev[0] < -1e-9 * max(abs(ev[-1]), 1e-30):
+            raise ModelFileError(f"{file}: the body of joint {name!r} has an inertia that is "
+                                 f"not positive semidefinite or out of range (principal "
+                                 f"moments {', '.join(f'{e:.3g}' for e in ev)} kg·m²)")
+
+
+def _drive(spec: HandSpec, compiled, q_joints: tuple[str, ...], model: pin.Model,
+           v_idx: np.ndarray) -> tuple[Actuation, HandSpec, np.ndarray]:
+    """The hand's actuation over q, its spec with the drive fields of MJCF fingers filled
+    in (gear_ratios, torque_limits, rotor_inertia of fingers driven joint by joint), and
+    the armature over q [kg·m²].
+
+    URDF (and given) models: one actuator per joint, the spec's torque limits (and
+    ``shared_torque_limits``), armature rotor_inertia × gear² (a given model's armature
+    where a finger has no rotor_inertia).  MJCF: the compiled model's actuators
+    (:func:`planner.model.mjcf.actuators`); a finger's ``torque_limits`` in the spec replace
+    the joint actuators of its joints, ``gear_ratios`` default to the actuators' gear and
+    ``rotor_inertia`` replaces MuJoCo's armature by rotor_inertia × gear².
+    """
+    base = np.asarray(model.armature, dtype=float)[v_idx] if len(model.armature) == model.nv \
+        else np.zeros(len(q_joints))
+    if compiled is None:
+        limits = np.concatenate([f.torque_limits for f in spec.fingers] +
+                                [np.asarray(spec.shared_torque_limits, dtype=float)])
+        if len(limits) != len(q_joints):
+            raise ModelFileError(f"{spec.path.name}: shared_torque_limits must give one torque "
+                                 f"limit per shared joint ({len(spec.shared_joints)}) [N·m]")
+        arm = np.concatenate([f.armature if f.rotor_inertia else base[_sl(spec, fi)]
+                              for fi, f in enumerate(spec.fingers)] +
+                             [base[len(limits) - len(spec.shared_joints):]])
+        return joint_actuation(q_joints, limits), spec, arm
+    return _mjcf_drive(spec, compiled, q_joints, base)
+
+
+def _sl(spec: HandSpec, fi: int) -> slice:
+    k = sum(len(f.joints) for f in spec.fingers[:fi])
+    return slice(k, k + len(spec.fingers[fi].joints))
+
+
+def _mjcf_drive(spec: HandSpec, compiled, q_joints: tuple[str, ...], base: np.ndarray
+                ) -> tuple[Actuation, HandSpec, np.ndarray]:
+    mj, tree = compiled
+    file = spec.path.name
+    given = {j: float(t) for f in spec.fingers if f.torque_limits
+             for j, t in zip(f.joints, f.torque_limits, strict=True)}
+    given.update(zip(spec.shared_joints, spec.shared_torque_limits, strict=False))
+    owner = {j: fi for fi, f in enumerate(spec.fingers) for j in f.joints}
+    cols: list[tuple[str, np.ndarray, float]] = []
+    gears: dict[str, float] = {}
+    for a in mjcf_io.actuators(mj, tree.joints, spec.mjcf.name):
+        col = np.array([a.moment.get(j, 0.0) for j in q_joints])
+        mine = [j for j in a.moment if j in given]
+        if mine:
+            if a.kind == "joint":
+                gears[mine[0]] = abs(a.gear)
+                continue
+            raise ModelFileError(f"{file}: torque_limits given for joint {mine[0]!r} replace "
+                                 f"its MJCF actuators, but tendon actuator {a.name!r} drives "
+                                 "it too; remove the spec's torque_limits of that finger")
+        if not col.any():
+            continue  # it moves locked joints only
+        if a.kind == "joint":
+            gears[next(iter(a.moment))] = abs(a.gear)
+        if a.force_limit is None:
+            j = next(iter(a.moment))
+            if a.kind == "joint" and j in owner:
+                raise ModelFileError(
+                    f"{file}: fingers[{owner[j]}].torque_limits is required: the MJCF gives "
+                    f"no actuator force range for joint {j!r} (give forcerange or a motor "
+                    "ctrlrange, or torque_limits in the spec, N·m)")
+            raise ModelFileError(f"{file}: actuator {a.name!r} gives no force range; give its "
+                                 "forcerange in the MJCF (or torque limits in the spec)")
+        cols.append((a.name, col, a.force_limit))
+    for j, t in given.items():
+        col = np.array([1.0 if q == j else 0.0 for q in q_joints])
+        cols.append((j, col, t))
+    cols.sort(key=lambda c: int(np.flatnonzero(c[1])[0]))
+    for name, col, u in cols:
+        t = float(np.abs(col).max() * u)
+        if not 1e-9 <= t <= 1e6:
+            j = q_joints[int(np.argmax(np.abs(col)))]
+            where = (f"fingers[{owner[j]}].torque_limits" if j in owner else
+                     "the actuator's forcerange")
+            raise ModelFileError(f"{file}: joint {j!r}: torque limit {t:g} N·m (from the MJCF "
+                                 f"actuator {name!r}) must lie in [1e-09, 1e+06]; give {where}")
+    k, ref = mjcf_io.springs(mj, tree)
+    tree_index = [tree.joints.index(j) for j in q_joints]
+    act = Actuation(names=tuple(c[0] for c in cols), joints=q_joints,
+                    A=np.column_stack([c[1] for c in cols]) if cols else
+                    np.zeros((len(q_joints), 0)),
+                    u_max=np.array([c[2] for c in cols], dtype=float),
+                    stiffness=k[tree_index], q_ref=ref[tree_index])
+    return _filled_mjcf_fingers(spec, act, gears, base)
+
+
+def _filled_mjcf_fingers(spec: HandSpec, act: Actuation, gears: dict[str, float],
+                         base: np.ndarray) -> tuple[Actuation, HandSpec, np.ndarray]:
+    """MJCF fingers driven joint by joint get gear_ratios, torque_limits and rotor_inertia
+    filled in (the spec's where given); the armature over q."""
+    fingers, arm = [], base.copy()
+    q_joints = act.joints
+    for fi, f in enumerate(spec.fingers):
+        sl = _sl(spec, fi)
+        gear = f.gear_ratios or tuple(gears.get(j, 1.0) for j in f.joints)
+        g = np.asarray(gear, dtype=float)
+        if f.rotor_inertia:
+            arm[sl] = np.asarray(f.rotor_inertia) * g**2
+        rotor = f.rotor_inertia or tuple(float(x) for x in base[sl] / g**2)
+        limits = f.torque_limits
+        if not limits:
+            taus = []
+            for j in f.joints:
+                col = [c for c in range(act.n_u) if act.A[q_joints.index(j), c] != 0]
+                only = len(col) == 1 and np.count_nonzero(act.A[:, col[0]]) == 1
+                taus.append(abs(act.A[q_joints.index(j), col[0]]) * act.u_max[col[0]]
+                            if only else None)
+            limits = tuple(float(t) for t in taus) if None not in taus else ()
+        fingers.append(dataclasses.replace(f, gear_ratios=tuple(float(x) for x in g),
+                                           torque_limits=limits, rotor_inertia=rotor))
+    return act, dataclasses.replace(spec, fingers=tuple(fingers)), arm
 
 
 def load_hand(hand: str | Path, object: str | None = None,  # noqa: A002
@@ -389,45 +772,3 @@ def load_hand(hand: str | Path, object: str | None = None,  # noqa: A002
     ``contact`` ("point", "soft-linear:GAMMA", "soft-elliptic:GAMMA" with GAMMA in m, or a
     :class:`~planner.model.contacts.ContactModel`) replaces every finger's contact model."""
     return Hand(load_spec(resolve_hand_path(hand), contact).with_object(object))
-
-
-def _with_mjcf_actuation(spec: HandSpec, model: pin.Model, v_idx: np.ndarray
-                         ) -> tuple[HandSpec, np.ndarray]:
-    """An MJCF hand's spec with the gear ratios, rotor inertias and torque limits it left
-    out taken from the MJCF (:mod:`planner.model.mjcf`), and the armature (spec order):
-    the MJCF's, or rotor_inertia × gear² where the spec gives rotor_inertia."""
-    acts = mjcf_io.actuators(spec.mjcf)
-    fingers, arm = [], []
-    k = 0
-    for fi, f in enumerate(spec.fingers):
-        nj = len(f.joints)
-        a_mjcf = np.asarray(model.armature[v_idx[k:k + nj]], dtype=float)
-        k += nj
-        gear = f.gear_ratios or tuple(acts[j].gear if j in acts else 1.0 for j in f.joints)
-        g = np.asarray(gear, dtype=float)
-        if f.torque_limits:
-            limits = f.torque_limits
-        else:
-            missing = [j for j in f.joints if j not in acts or acts[j].torque_limit is None]
-            if missing:
-                raise ModelFileError(
-                    f"{spec.path.name}: fingers[{fi}].torque_limits is required: the MJCF "
-                    f"gives no actuator force range for joint {missing[0]!r} (give "
-                    "forcerange or a motor ctrlrange, or torque_limits in the spec, N·m)")
-            limits = tuple(float(acts[j].torque_limit) for j in f.joints)
-            for j, t in zip(f.joints, limits, strict=True):
-                if not 1e-9 <= t <= 1e6:
-                    raise ModelFileError(
-                        f"{spec.path.name}: joint {j!r}: torque limit {t:g} N·m (from the "
-                        "MJCF actuator) must lie in [1e-09, 1e+06]; give "
-                        f"fingers[{fi}].torque_limits")
-        if f.rotor_inertia:
-            rotor = tuple(f.rotor_inertia)
-            arm.append(np.asarray(rotor) * g**2)
-        else:
-            rotor = tuple(float(x) for x in a_mjcf / g**2)
-            arm.append(a_mjcf)
-        fingers.append(dataclasses.replace(f, gear_ratios=tuple(float(x) for x in g),
-                                           torque_limits=tuple(float(x) for x in limits),
-                                           rotor_inertia=rotor))
-    return dataclasses.replace(spec, fingers=tuple(fingers)), np.concatenate(arm)

@@ -22,6 +22,7 @@ import numpy as np
 
 from planner.errors import InvalidInputError, ModelFileError
 from planner.model.contacts import POINT, ContactModel, parse_contact
+from planner.model.coordinates import Coupling
 from planner.model.objects import (
     FACES_PLANAR,
     FACES_SPATIAL,
@@ -76,6 +77,10 @@ class FingerSpec:
     contact: the contact model (:class:`~planner.model.contacts.ContactModel`; point by
         default, soft-finger models on spatial hands).
     torque_rate_limits: joint torque-rate limits after the gear [N·m/s], or None.
+    pad_site, pad_geom: MJCF hands: the site whose position is the pad centre (with
+        ``pad_radius``), or the sphere/capsule geom whose (distal) centre and radius are the
+        pad's; ``distal_link``, ``pad_center`` and ``pad_radius`` are then filled from the
+        compiled model (:mod:`planner.model.mjcf`).
     """
 
     name: str
@@ -94,6 +99,8 @@ class FingerSpec:
     contact: ContactModel = POINT
     torque_rate_limits: tuple[float, ...] | None = None
     placement_fields: tuple = ()  # the contact_* fields as read (resolved with the object)
+    pad_site: str | None = None
+    pad_geom: str | None = None
 
     @property
     def armature(self) -> np.ndarray:
@@ -148,32 +155,55 @@ class URDFPart:
     rpy: tuple[float, float, float]
 
 
-def resolve_urdf_reference(ref: str, spec_dir: Path) -> Path:
-    """A URDF reference → a file path.
+def resolve_model_reference(ref: str, spec_dir: Path) -> Path:
+    """A model file reference of a spec (``urdf``, ``mjcf``, ``[[parts]].urdf``) → a path.
 
-    ``"erd:robots/..."`` is a file of the installed ``example-robot-data`` package (found
-    through its distribution metadata, never by a machine-specific path); anything else is
-    relative to the spec file.
+    * ``"pkg:DISTRIBUTION/relative/path"`` — a file of any installed distribution (e.g.
+      ``pkg:gymnasium-robotics/gymnasium_robotics/envs/assets/hand/manipulate_block.xml``),
+      found through its distribution metadata, never by a machine's path;
+    * ``"erd:robots/..."`` — a file of the installed ``example-robot-data`` (its share
+      folder);
+    * anything else — relative to the spec file's folder (or absolute).
+
+    Raises
+    ------
+    ModelFileError
+        The distribution is not installed (the message names the pip command) or the
+        reference has no path after the distribution.
     """
     if ref.startswith("erd:"):
-        import importlib.metadata as md
-
-        try:
-            dist = md.distribution("example-robot-data")
-        except md.PackageNotFoundError:
-            raise ModelFileError(
-                f"{ref!r} needs the example-robot-data package: pip install example-robot-data"
-            ) from None
-        root = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data")))
-        return root / ref[4:]
+        return _distribution_root("example-robot-data", ref) / \
+            "cmeel.prefix/share/example-robot-data" / ref[4:]
+    if ref.startswith("pkg:"):
+        dist, _, rel = ref[4:].partition("/")
+        if not dist or not rel:
+            raise ModelFileError(f"{ref!r} must be pkg:DISTRIBUTION/relative/path (e.g. "
+                                 "pkg:gymnasium-robotics/gymnasium_robotics/envs/assets/hand/"
+                                 "robot.xml)")
+        return _distribution_root(dist, ref) / rel
     return spec_dir / ref
+
+
+def _distribution_root(dist: str, ref: str) -> Path:
+    import importlib.metadata as md
+
+    try:
+        d = md.distribution(dist)
+    except md.PackageNotFoundError:
+        raise ModelFileError(f"{ref!r} needs the {dist} package: pip install {dist}") from None
+    return Path(str(d.locate_file("")))
 
 
 @dataclass(frozen=True)
 class HandSpec:
     """A validated hand spec: URDF (or MJCF) path, fingers, object, defaults.
 
-    ``urdf`` is the model file (the MJCF file when ``mjcf`` is set)."""
+    ``urdf`` is the model file (the MJCF file when ``mjcf`` is set).  The joints of the
+    model: every finger's (``fingers[i].joints``), ``shared_joints`` (free joints that move
+    several fingers, e.g. a wrist: the hand is then one tree), ``locked_joints`` (name →
+    angle [rad], fixed and out of the analysis); ``couplings`` tie free joints rigidly
+    (:mod:`planner.model.coordinates`); ``root_body`` names the hand's root body in an MJCF
+    scene (the object, floor and other bodies are not part of the hand)."""
 
     name: str
     path: Path
@@ -193,6 +223,11 @@ class HandSpec:
     objects: dict[str, tuple[ObjectSpec, tuple]] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
     mjcf: Path | None = None
+    root_body: str | None = None
+    locked_joints: tuple[tuple[str, float], ...] = ()
+    shared_joints: tuple[str, ...] = ()
+    couplings: tuple[Coupling, ...] = ()
+    shared_torque_limits: tuple[float, ...] = ()
 
     def with_object(self, name: str | None) -> HandSpec:
         """This spec with one of its alternative objects (and its contacts) selected."""
@@ -373,12 +408,11 @@ def _finger(table: Any, i: int, file: str, planar: bool, mjcf: bool = False) -> 
         rates = r.vector("torque_rate_limits", nj, check=_si("N·m/s"), what=per)
     # MJCF hands: the gear, the armature and the torque limits may come from the MJCF
     optional = mjcf
+    pad = _pad_fields(r, mjcf)
     finger = FingerSpec(
         name=name,
         joints=tuple(joints),
-        distal_link=r.string("distal_link"),
-        pad_center=r.vector("pad_center", 3),  # type: ignore[arg-type]
-        pad_radius=r.number("pad_radius", check=_si("m", zero=True)),
+        **pad,
         torque_limits=(r.vector("torque_limits", nj, check=_si("N·m"), what=per)
                        if not optional or "torque_limits" in table else ()),
         gear_ratios=(r.vector("gear_ratios", nj, default=[1.0] * nj, check=_si(""), what=per)
@@ -395,6 +429,33 @@ def _finger(table: Any, i: int, file: str, planar: bool, mjcf: bool = False) -> 
     )
     r.check_unknown()
     return finger
+
+
+def _pad_fields(r: _Reader, mjcf: bool) -> dict[str, Any]:
+    """A finger's pad: ``distal_link`` + ``pad_center`` + ``pad_radius``, or on an MJCF
+    hand ``pad_site`` (+ ``pad_radius``) or ``pad_geom`` (a sphere or capsule: its centre
+    and radius), resolved on the compiled model (:mod:`planner.model.mjcf`)."""
+    site, geom = r.table.get("pad_site"), r.table.get("pad_geom")
+    if site is None and geom is None:
+        return dict(distal_link=r.string("distal_link"),
+                    pad_center=r.vector("pad_center", 3),
+                    pad_radius=r.number("pad_radius", check=_si("m", zero=True)))
+    key = "pad_site" if site is not None else "pad_geom"
+    if not mjcf:
+        raise r.fail(key, "names a site or geom of an MJCF hand; this hand is a URDF: give "
+                     "distal_link, pad_center and pad_radius")
+    if site is not None and geom is not None:
+        raise r.fail("pad_site", "and pad_geom exclude each other; give one")
+    taken = ["pad_center"] + (["pad_radius"] if geom is not None else [])
+    clash = [k for k in taken if k in r.table]
+    if clash:
+        raise r.fail(clash[0], f"is given by {key} {r.table[key]!r}; remove {clash[0]}")
+    radius = (r.number("pad_radius", check=_si("m", zero=True)) if site is not None
+              else 0.0)
+    return dict(distal_link=r.string("distal_link", "", empty=True),
+                pad_center=(0.0, 0.0, 0.0), pad_radius=radius,
+                pad_site=r.string("pad_site") if site is not None else None,
+                pad_geom=r.string("pad_geom") if geom is not None else None)
 
 
 def _placement(fields: dict, obj: ObjectSpec, planar: bool, where: str,
@@ -578,72 +639,192 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
         If the file is missing, is not valid TOML, or any field is missing or invalid.
     """
     path = Path(path)
-    file = path.name
+    if path.is_dir():
+        raise ModelFileError(f"hand spec {path} is a folder; pass its hand.toml or a .toml "
+                             "spec file")
     if not path.is_file():
         raise ModelFileError(f"hand spec {path} does not exist; pass a .toml spec file or a "
                              "bundled model name (see `dmgrasp models`)")
     try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ModelFileError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except UnicodeDecodeError:
+        raise ModelFileError(f"{path.name}: is not UTF-8 text; save the spec as UTF-8"
+                             ) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(f"{path.name}: not valid TOML ({exc}); fix the syntax") from None
+    return spec_from_table(data, path, contact)
+
+
+def spec_from_table(data: dict, path: Path, contact=None,
+                    given_model: str | None = None) -> HandSpec:
+    """A validated :class:`HandSpec` from the tables of a spec file (or the same tables
+    built in Python, e.g. by :meth:`planner.model.hand.Hand.from_mjcf`); ``path`` names the
+    spec in messages and anchors its relative file references.  ``given_model``: the hand's
+    model is given in Python (:meth:`planner.model.hand.Hand.from_pinocchio`), this names
+    it; the table's ``urdf`` is then only that name."""
+    path = Path(path)
+    file = path.name
+    if not isinstance(data, dict):
+        raise ModelFileError(f"{file}: a hand spec is a table of fields, got {show(data)}")
     r = _Reader(data, "", file)
     planar = r.get("planar", True)
     if not isinstance(planar, bool):
         raise r.fail("planar", f"must be true or false, got {planar!r}")
-    parts_raw = r.get("parts", None)
-    parts: list[URDFPart] = []
-    mjcf = None
+    if given_model is not None:
+        r.get("urdf", None)
+        urdf, parts, mjcf = Path(given_model), (), None
+    else:
+        urdf, parts, mjcf = _model_files(r, path.parent)
+    structure = _joint_structure(r, mjcf is not None, planar)
+    fingers = _fingers(r, planar, mjcf is not None, contact, structure)
+    obj = _object(r.get("object"), file, planar)
+    fingers = tuple(_resolve(f, obj, planar, f"fingers[{i}]", file)
+                    for i, f in enumerate(fingers))
+    _check_distinct(fingers, r)
+    frames = _frames(r, planar)
+    spec = HandSpec(
+        name=r.string("name", path.stem),
+        path=path,
+        urdf=urdf,
+        planar=planar,
+        fingers=fingers,
+        object=obj,
+        description=r.string("description", "", empty=True).strip(),
+        parts=parts,
+        objects=_alternative_objects(r, fingers, planar),
+        mjcf=mjcf,
+        **frames,
+        **structure,
+    )
+    r.check_unknown()
+    return spec
+
+
+def _model_files(r: _Reader, base: Path) -> tuple[Path, tuple[URDFPart, ...], Path | None]:
+    """The model source: one URDF (``urdf``), URDF parts (``[[parts]]``) or one MJCF
+    (``mjcf``) → (model file, parts, MJCF file or None)."""
+    data = r.table
     if "mjcf" in data:
         for other in ("urdf", "parts"):
             if other in data:
                 raise r.fail("mjcf", f"and {'[[parts]]' if other == 'parts' else other} "
                              "exclude each other: give the hand as one URDF, URDF parts or "
                              "one MJCF file")
-        mjcf = resolve_urdf_reference(r.string("mjcf"), path.parent)
-        if mjcf.is_dir():
-            raise r.fail("mjcf", f"points to the folder {mjcf}; give an MJCF file (.xml)")
-        if not mjcf.is_file():
-            raise r.fail("mjcf", f"points to {mjcf}, which does not exist")
-        urdf = mjcf
-    elif parts_raw is not None:
-        if "urdf" in data:
-            raise r.fail("urdf", "and [[parts]] exclude each other: give the URDF of each "
-                         "part in its [[parts]] table")
-        if not isinstance(parts_raw, list) or not parts_raw or \
-                not all(isinstance(t, dict) for t in parts_raw):
-            raise r.fail("parts", f"must be a non-empty list of [[parts]] tables, got "
-                         f"{show(parts_raw)}")
-        for i, t in enumerate(parts_raw):
-            pr = _Reader(t, f"parts[{i}]", file)
-            ppath = resolve_urdf_reference(pr.string("urdf"), path.parent)
-            if not ppath.is_file():
-                raise pr.fail("urdf", f"points to {ppath}, which does not exist")
-            parts.append(URDFPart(ppath, pr.string("prefix", "", empty=True),
-                                  pr.vector("xyz", 3, default=[0.0, 0.0, 0.0]),  # type: ignore
-                                  tuple(np.radians(pr.vector("rpy_deg", 3,  # type: ignore
-                                                             default=[0.0, 0.0, 0.0],
-                                                             check=_angle_deg)))))
-            pr.check_unknown()
-        prefixes = [p.prefix for p in parts]
-        if len(set(prefixes)) != len(prefixes):
-            raise r.fail("parts", f"prefixes must differ (they keep the link and joint names "
-                         f"of the parts apart), got {prefixes}")
-        urdf = parts[0].path
-    else:
-        urdf = resolve_urdf_reference(r.string("urdf"), path.parent)
-        if not urdf.is_file():
-            raise r.fail("urdf", f"points to {urdf}, which does not exist")
+        mjcf = _model_file(r, "mjcf", base, "an MJCF file (.xml)")
+        return mjcf, (), mjcf
+    parts_raw = r.get("parts", None)
+    if parts_raw is None:
+        return _model_file(r, "urdf", base, "a URDF file"), (), None
+    if "urdf" in data:
+        raise r.fail("urdf", "and [[parts]] exclude each other: give the URDF of each "
+                     "part in its [[parts]] table")
+    if not isinstance(parts_raw, list) or not parts_raw or \
+            not all(isinstance(t, dict) for t in parts_raw):
+        raise r.fail("parts", f"must be a non-empty list of [[parts]] tables, got "
+                     f"{show(parts_raw)}")
+    parts = []
+    for i, t in enumerate(parts_raw):
+        pr = _Reader(t, f"parts[{i}]", r.file)
+        parts.append(URDFPart(_model_file(pr, "urdf", base, "a URDF file"),
+                              pr.string("prefix", "", empty=True),
+                              pr.vector("xyz", 3, default=[0.0, 0.0, 0.0]),  # type: ignore
+                              tuple(np.radians(pr.vector("rpy_deg", 3,  # type: ignore
+                                                         default=[0.0, 0.0, 0.0],
+                                                         check=_angle_deg)))))
+        pr.check_unknown()
+    prefixes = [p.prefix for p in parts]
+    if len(set(prefixes)) != len(prefixes):
+        raise r.fail("parts", f"prefixes must differ (they keep the link and joint names "
+                     f"of the parts apart), got {prefixes}")
+    return parts[0].path, tuple(parts), None
+
+
+def _model_file(r: _Reader, key: str, base: Path, what: str) -> Path:
+    """A model file field (``urdf``/``mjcf``): resolved (:func:`resolve_model_reference`),
+    an existing file, not a folder."""
+    ref = r.string(key)
+    try:
+        p = resolve_model_reference(ref, base)
+    except ModelFileError as exc:
+        raise r.fail(key, str(exc)) from None
+    if p.is_dir():
+        raise r.fail(key, f"points to the folder {p}; give {what}")
+    if not p.is_file():
+        raise r.fail(key, f"points to {p}, which does not exist")
+    return p
+
+
+def _joint_structure(r: _Reader, mjcf: bool, planar: bool) -> dict[str, Any]:
+    """``root_body`` (MJCF scenes), ``locked_joints`` (name → angle [deg]),
+    ``shared_joints`` and ``[[couplings]]`` → the HandSpec fields of the same names."""
+    data = r.table
+    root = None
+    if "root_body" in data:
+        if not mjcf:
+            raise r.fail("root_body", "names the hand's root body of an MJCF scene; this hand "
+                         "is a URDF (its root is the URDF's root link): remove it")
+        root = r.string("root_body")
+    locked_raw = r.get("locked_joints", {})
+    if not isinstance(locked_raw, dict):
+        raise r.fail("locked_joints", f"must be a table of joint name = angle [deg], got "
+                     f"{show(locked_raw)}")
+    lr = _Reader(locked_raw, "locked_joints", r.file)
+    locked = tuple((name, math.radians(lr.number(name, check=_angle_deg)))
+                   for name in locked_raw)
+    shared = r.get("shared_joints", [])
+    if not isinstance(shared, list) or not all(isinstance(j, str) and j for j in shared):
+        raise r.fail("shared_joints", f"must be a list of joint names, got {show(shared)}")
+    couplings_raw = r.get("couplings", [])
+    if not isinstance(couplings_raw, list) or not all(isinstance(t, dict)
+                                                      for t in couplings_raw):
+        raise r.fail("couplings", f"must be a list of [[couplings]] tables, got "
+                     f"{show(couplings_raw)}")
+    if couplings_raw and planar:
+        raise r.fail("couplings", "couple joints of spatial hands (a planar finger has two "
+                     "joints, both needed for a contact); remove them")
+    couplings = tuple(_coupling(t, i, r.file) for i, t in enumerate(couplings_raw))
+    limits: tuple[float, ...] = ()
+    if "shared_torque_limits" in data:
+        limits = r.vector("shared_torque_limits", len(shared), check=_si("N·m"),
+                          what=" (one per shared joint)")
+    elif shared and not mjcf:
+        raise r.fail("shared_torque_limits", "is required with shared_joints on a URDF hand "
+                     "(one torque limit per shared joint, N·m)")
+    return dict(root_body=root, locked_joints=locked, shared_joints=tuple(shared),
+                couplings=couplings, shared_torque_limits=limits)
+
+
+def _coupling(table: dict, i: int, file: str) -> Coupling:
+    where = f"couplings[{i}]"
+    cr = _Reader(table, where, file)
+    joints = cr.get("joints")
+    if not isinstance(joints, list) or len(joints) < 1 or \
+            not all(isinstance(j, str) and j for j in joints) or len(set(joints)) != len(joints):
+        raise cr.fail("joints", f"must list distinct joint names, got {show(joints)}")
+    coef = cr.vector("coefficients", len(joints), what=" (one per joint)")
+    if max(abs(c) for c in coef) < 1e-12:
+        raise cr.fail("coefficients", f"must not all be zero, got {list(coef)}")
+    offset = cr.number("offset", 0.0)
+    cr.check_unknown()
+    return Coupling(tuple(joints), coef, offset, where)
+
+
+def _fingers(r: _Reader, planar: bool, mjcf: bool, contact, structure: dict
+             ) -> tuple[FingerSpec, ...]:
+    """The ``[[fingers]]`` tables (with ``contact`` replacing every contact model when
+    given), checked together: at least two (three spatial point-contact fingers), unique
+    names, no joint in two fingers or both in a finger and locked/shared, torque-rate
+    limits for all fingers or none."""
     fingers_raw = r.get("fingers")
     if not isinstance(fingers_raw, list) or len(fingers_raw) < 2:
         raise r.fail("fingers", "must list at least two [[fingers]] tables")
-    fingers = tuple(_finger(t, i, file, planar, mjcf is not None)
-                    for i, t in enumerate(fingers_raw))
+    fingers = tuple(_finger(t, i, r.file, planar, mjcf) for i, t in enumerate(fingers_raw))
     if contact is not None and contact != "spec":
         model = parse_contact("contact", contact)
         if model.soft and planar:
             raise InvalidInputError(f"contact {str(model)!r}: soft-finger contacts are spatial "
                                     "(a planar contact transmits no moment about its "
-                                    f"normal); hand {data.get('name', path.stem)!r} is "
+                                    f"normal); hand {r.table.get('name', r.file)!r} is "
                                     "planar: use point")
         fingers = tuple(dataclasses.replace(f, contact=model) for f in fingers)
     if not planar and len(fingers) < 3 and not all(f.contact.soft for f in fingers):
@@ -658,16 +839,26 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
         raise r.fail("fingers", f"names must be unique, got {names}")
     all_joints = [j for f in fingers for j in f.joints]
     if len(set(all_joints)) != len(all_joints):
-        raise r.fail("fingers", "share a joint; every joint belongs to exactly one finger")
+        raise r.fail("fingers", "share a joint; every joint belongs to exactly one finger "
+                     "(a joint that moves several fingers, e.g. a wrist, goes in "
+                     "shared_joints)")
+    for key, listed in (("locked_joints", [n for n, _ in structure["locked_joints"]]),
+                        ("shared_joints", structure["shared_joints"])):
+        both = [j for j in listed if j in all_joints]
+        if both:
+            raise r.fail(key, f"names {both[0]!r}, which a finger lists too; a joint is a "
+                         "finger's, shared or locked")
     rated = [f.torque_rate_limits is not None for f in fingers]
     if any(rated) and not all(rated):
         j = rated.index(False)
         raise r.fail(f"fingers[{j}].torque_rate_limits", "is missing: give torque_rate_limits "
                      "for every finger or for none")
-    obj = _object(r.get("object"), file, planar)
-    fingers = tuple(_resolve(f, obj, planar, f"fingers[{i}]", file)
-                    for i, f in enumerate(fingers))
-    _check_distinct(fingers, r)
+    return fingers
+
+
+def _alternative_objects(r: _Reader, fingers: tuple[FingerSpec, ...], planar: bool
+                         ) -> dict[str, tuple[ObjectSpec, tuple]]:
+    """The ``[objects.NAME]`` tables: alternative objects with one contact per finger."""
     objects: dict[str, tuple[ObjectSpec, tuple]] = {}
     objects_raw = r.get("objects", {})
     if not isinstance(objects_raw, dict):
@@ -684,27 +875,37 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
         if not isinstance(contacts, list) or len(contacts) != len(fingers):
             raise r.fail(f"objects.{oname}.contacts", f"must list one contact per finger "
                          f"({len(fingers)}): a face name (box) or a direction (sphere)")
-        o = _object(table, file, planar, f"objects.{oname}")
-        cl = []
-        for j, c in enumerate(contacts):
-            key = f"contacts[{j}]"
-            where = f"objects.{oname}.{key}"
-            if o.shape == "box" and not isinstance(c, dict):
-                if c not in (FACES_PLANAR if planar else FACES_SPATIAL):
-                    raise r.fail(where, f"is not a face name: {c!r}")
-                cl.append(_placement({"contact_face": c}, o, planar, where, file))
-            elif o.shape == "sphere" and not isinstance(c, dict):
-                cr = _Reader({key: c}, f"objects.{oname}", file)
-                if not isinstance(c, list) or len(c) != 3:
-                    raise cr.fail(key, f"must be a non-zero 3-vector (sphere contact "
-                                  f"direction), got {show(c)}")
-                cl.append(ContactPlacement("direction", direction=tuple(_direction(cr, key))))
-            else:
-                cl.append(_placement(_alternative_contact(c, o), o, planar, where, file))
+        o = _object(table, r.file, planar, f"objects.{oname}")
+        cl = tuple(_alternative_placement(r, c, o, planar, oname, j)
+                   for j, c in enumerate(contacts))
         keys = [pl.key() for pl in cl]
         if len(set(keys)) != len(keys):
             raise r.fail(f"objects.{oname}.contacts", "place two fingers at the same point")
-        objects[oname] = (o, tuple(cl))
+        objects[oname] = (o, cl)
+    return objects
+
+
+def _alternative_placement(r: _Reader, c, o: ObjectSpec, planar: bool, oname: str,
+                           j: int) -> ContactPlacement:
+    key = f"contacts[{j}]"
+    where = f"objects.{oname}.{key}"
+    if o.shape == "box" and not isinstance(c, dict):
+        if c not in (FACES_PLANAR if planar else FACES_SPATIAL):
+            raise r.fail(where, f"is not a face name: {c!r}")
+        return _placement({"contact_face": c}, o, planar, where, r.file)
+    if o.shape == "sphere" and not isinstance(c, dict):
+        cr = _Reader({key: c}, f"objects.{oname}", r.file)
+        if not isinstance(c, list) or len(c) != 3:
+            raise cr.fail(key, f"must be a non-zero 3-vector (sphere contact direction), got "
+                          f"{show(c)}")
+        return ContactPlacement("direction", direction=tuple(_direction(cr, key)))
+    return _placement(_alternative_contact(c, o), o, planar, where, r.file)
+
+
+def _frames(r: _Reader, planar: bool) -> dict[str, Any]:
+    """``up``, ``reference_origin``, the default object pose, the base placement and
+    ``ik_seeds`` → the HandSpec fields of the same names."""
+    data = r.table
     r.get("up", None)
     up = _direction(r, "up") if "up" in data else \
         ((0.0, 1.0, 0.0) if planar else (0.0, 0.0, 1.0))
@@ -712,38 +913,22 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
         raise r.fail("up", f"must lie in the x-y plane of a planar hand (gravity acts in that "
                      f"plane), got {list(up)}; e.g. up = [0, 1, 0]")
     dim = 2 if planar else 3
-    origin = r.vector("reference_origin", dim, default=[0.0] * dim)
     default_pos = r.get("default_object_position", None)
     if default_pos is not None:
         default_pos = r.vector("default_object_position", dim)
-    base_xyz = r.vector("base_xyz", 3, default=[0.0, 0.0, 0.0])
-    base_rpy = tuple(np.radians(r.vector("base_rpy_deg", 3, default=[0.0, 0.0, 0.0],
-                                         check=_angle_deg)))
-    obj_rpy = tuple(np.radians(r.vector("default_object_rpy_deg", 3, default=[0.0, 0.0, 0.0],
-                                        check=_angle_deg)))
-    ik_seeds = int(r.number("ik_seeds", 12, check=lambda f, v: parse_count(
-        f, v, lo=1, hi=IK_SEEDS_MAX)))
-    spec = HandSpec(
-        name=r.string("name", path.stem),
-        path=path,
-        urdf=urdf,
-        planar=planar,
-        fingers=fingers,
-        object=obj,
-        up=tuple(np.asarray(up) / np.linalg.norm(up)),  # type: ignore[arg-type]
-        reference_origin=origin,
+    return dict(
+        up=tuple(np.asarray(up) / np.linalg.norm(up)),
+        reference_origin=r.vector("reference_origin", dim, default=[0.0] * dim),
         default_object_position=default_pos,
-        description=r.string("description", "", empty=True).strip(),
-        parts=tuple(parts),
-        base_xyz=base_xyz,  # type: ignore[arg-type]
-        base_rpy=base_rpy,  # type: ignore[arg-type]
-        default_object_rpy=obj_rpy,  # type: ignore[arg-type]
-        ik_seeds=ik_seeds,
-        objects=objects,
-        mjcf=mjcf,
+        base_xyz=r.vector("base_xyz", 3, default=[0.0, 0.0, 0.0]),
+        base_rpy=tuple(np.radians(r.vector("base_rpy_deg", 3, default=[0.0, 0.0, 0.0],
+                                           check=_angle_deg))),
+        default_object_rpy=tuple(np.radians(r.vector("default_object_rpy_deg", 3,
+                                                     default=[0.0, 0.0, 0.0],
+                                                     check=_angle_deg))),
+        ik_seeds=int(r.number("ik_seeds", 12, check=lambda f, v: parse_count(
+            f, v, lo=1, hi=IK_SEEDS_MAX))),
     )
-    r.check_unknown()
-    return spec
 
 
 def _resolve(f: FingerSpec, obj: ObjectSpec, planar: bool, where: str,

@@ -112,9 +112,9 @@ class Structure:
     def of(cls, batch) -> Structure:
         gm = batch.matrices
         if gm.soft:
-            return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=4, nq=gm.n_q,
+            return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=4, nq=gm.n_u,
                        soft=tuple(int(x) for x in gm.codes))
-        return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_q)
+        return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_u)
 
 
 class ParamTable:

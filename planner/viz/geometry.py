@@ -3,7 +3,7 @@
 Spatial hands (TriFinger, Allegro) carry visual meshes in their URDFs (the files of the
 installed ``example-robot-data``); pinocchio reads them into a ``GeometryModel``
 (``buildGeomFromUrdf[String]`` with the package folder of that installation, found the way
-:func:`planner.model.spec.resolve_urdf_reference` finds the URDFs).  STL meshes are kept
+:func:`planner.model.spec.resolve_model_reference` finds the URDFs).  STL meshes are kept
 as pinocchio loaded them — indexed triangles, vertices shared — so that the viewer gets
 about 18 bytes per triangle instead of the 50 of a binary STL file.
 
@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from planner.errors import ModelFileError
 from planner.model.hand import Hand
-from planner.model.spec import URDFPart, resolve_urdf_reference
+from planner.model.spec import URDFPart, resolve_model_reference
 from planner.model.urdf import compose_urdf
 
 LINK_RGBA = (0.55, 0.57, 0.60, 1.0)  # capsule links of planar hands
@@ -95,7 +95,7 @@ def package_dirs(hand: Hand) -> list[str]:
     share folder (when installed) and the spec's folder."""
     dirs = [str(hand.spec.path.parent)]
     try:
-        dirs.insert(0, str(resolve_urdf_reference("erd:", Path()).parent))
+        dirs.insert(0, str(resolve_model_reference("erd:", Path()).parent))
     except ModelFileError:
         pass
     return dirs
