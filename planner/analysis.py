@@ -27,10 +27,11 @@ from functools import cached_property
 import numpy as np
 
 from planner.dynamics import friction
-from planner.dynamics.matrices import GraspMatrices, grasp_matrices
+from planner.dynamics.matrices import GraspMatrices, check_mobility, grasp_matrices
 from planner.dynamics.measures import Measures, measures_batch
+from planner.dynamics.reach import Reach, reach, reduce_reached
 from planner.dynamics.reduction import Reduction, evaluate, reduce, singularities
-from planner.errors import InvalidInputError, PlannerError
+from planner.errors import InvalidInputError, PlannerError, UnderactuatedGraspError
 from planner.model.grasp import GraspState, grasp_state
 from planner.model.hand import Hand
 from planner.options import FrictionCheck, parse_choice, parse_gravity, parse_vector, show
@@ -46,13 +47,16 @@ class GraspBatch:
     """N configurations of one hand, analysed (see module docstring).
 
     states: one :class:`GraspState` per configuration; matrices, reduction: batched
-    (leading axis N).
+    (leading axis N); reaches: per configuration, what a hand with a transmission reaches
+    (:class:`~planner.dynamics.reach.Reach`; None for the paper's hands) — the matrices
+    and reduction are then those restricted to it.
     """
 
     hand: Hand
     states: tuple[GraspState, ...]
     matrices: GraspMatrices
     reduction: Reduction
+    reaches: tuple[Reach, ...] | None = None
 
     def __len__(self) -> int:
         return len(self.states)
@@ -63,15 +67,24 @@ class GraspBatch:
         soft-finger contacts 3 n_point + 4 n_soft − 6)."""
         return self.matrices.k
 
+    @property
+    def m(self) -> int:
+        """Dimension of the object accelerations the measures are taken on: m (3 planar,
+        6 spatial), or the reachable subspace of an under-actuated configuration."""
+        return self.reduction.Gamma_B.shape[-2]
+
     def take(self, idx) -> GraspBatch:
         idx = np.asarray(idx, dtype=int).reshape(-1)
         return GraspBatch(self.hand, tuple(self.states[i] for i in idx),
-                          self.matrices.take(idx), self.reduction.take(idx))
+                          self.matrices.take(idx), self.reduction.take(idx),
+                          None if self.reaches is None else
+                          tuple(self.reaches[i] for i in idx))
 
     def one(self, j: int) -> GraspAnalysis:
         """Configuration j as a :class:`GraspAnalysis` (no recomputation)."""
         return GraspAnalysis(self.hand, self.states[j], self.matrices.at(j),
-                             self.reduction.at(j))
+                             self.reduction.at(j),
+                             None if self.reaches is None else self.reaches[j])
 
     @staticmethod
     def concat(batches: list[GraspBatch]) -> GraspBatch:
@@ -83,7 +96,10 @@ class GraspBatch:
         gm = GraspMatrices(**{f.name: np.concatenate([np.asarray(getattr(b.matrices, f.name))
                                                       for b in batches])
                               for f in fields(GraspMatrices)})
-        return GraspBatch(batches[0].hand, sum((b.states for b in batches), ()), gm, red)
+        reaches = None if any(b.reaches is None for b in batches) else \
+            sum((b.reaches for b in batches), ())
+        return GraspBatch(batches[0].hand, sum((b.states for b in batches), ()), gm, red,
+                          reaches)
 
     # ------------------------------------------------------------------ internal force
     def default_direction(self) -> np.ndarray:
@@ -193,13 +209,18 @@ class GraspAnalysis:
     """One configuration: grasp state, matrices and reduction (a batch of one).
 
     Build with :meth:`at` (from an object pose) or from given matrices (tests, custom
-    models) with ``GraspAnalysis(hand, state, matrices, reduction)``.
+    models) with ``GraspAnalysis(hand, state, matrices, reduction)``.  Hands with a
+    transmission (couplings, tendons, passive joints) carry their :attr:`reach`; where it
+    falls short, ``matrices`` and ``reduction`` are restricted to what the actuation
+    reaches (:mod:`planner.dynamics.reach`).
     """
 
     def __init__(self, hand: Hand, state: GraspState, matrices: GraspMatrices,
-                 reduction: Reduction):
+                 reduction: Reduction, reach: Reach | None = None):
         self.hand, self.state, self.matrices, self.reduction = hand, state, matrices, reduction
-        self.batch = GraspBatch(hand, (state,), matrices.as_batch(), reduction.as_batch())
+        self.reach = reach
+        self.batch = GraspBatch(hand, (state,), matrices.as_batch(), reduction.as_batch(),
+                                None if reach is None else (reach,))
 
     @classmethod
     def at(cls, hand: Hand, position=None, angle=None, gravity="none") -> GraspAnalysis:
@@ -216,15 +237,20 @@ class GraspAnalysis:
                 raise InvalidInputError(
                     f"hand {hand.name!r} has no default object position; pass one")
         a_g = gravity_vector(hand, gravity)
+        check_mobility(hand)  # before the inverse kinematics: fingers too weak to follow
         state = grasp_state(hand, position, angle)
         gm = grasp_matrices(hand, state, a_g)
-        return cls(hand, state, gm, reduce(gm))
+        if hand.transmission is None:
+            return cls(hand, state, gm, reduce(gm))
+        return cls(hand, state, *reduce_reached(gm))
 
     @classmethod
     def from_matrices(cls, hand: Hand, state: GraspState, matrices: GraspMatrices
                       ) -> GraspAnalysis:
         """An analysis of given matrices (raises :class:`SingularGraspError` if singular)."""
-        return cls(hand, state, matrices, reduce(matrices))
+        if matrices.B is None:
+            return cls(hand, state, matrices, reduce(matrices))
+        return cls(hand, state, *reduce_reached(matrices))
 
     @property
     def k(self) -> int:
@@ -306,6 +332,22 @@ def _point(field: str, p, dim: int) -> np.ndarray:
         raise InvalidInputError(f"{field} must be {dim} numbers [m], got {show(p)}") from None
 
 
+def _reach_errors(red: Reduction) -> tuple[list, list[Reach]]:
+    """Per configuration of a batch of a hand with a transmission: an
+    :class:`UnderactuatedGraspError` where the actuation falls short (a batch keeps one
+    structure; a single configuration, :meth:`GraspAnalysis.at`, is analysed on what it
+    reaches), and every configuration's :class:`Reach`."""
+    errs: list = []
+    reaches = []
+    for j in range(len(red.Gamma_B)):
+        r = reach(red.at(j))
+        reaches.append(r)
+        errs.append(None if r.full else UnderactuatedGraspError(
+            f"under-actuated grasp: {r.describe()}; the measures are taken on what it "
+            "reaches for a single pose (dmgrasp solve), not in a batch", r))
+    return errs, reaches
+
+
 def analyze(hand: Hand, positions, orientations=None, gravity="none",
             warm_ik: bool = False) -> Analyzed:
     """Analyse many object poses of one hand (gravity: one case for all, or one per pose).
@@ -348,6 +390,7 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
     seed = None
     for i in range(n):
         try:
+            check_mobility(hand)
             st = grasp_state(hand, pos[i], None if orientations is None else orientations[i],
                              seed=seed if warm_ik else None)
             gm = grasp_matrices(hand, st, gravities[i])
@@ -370,15 +413,17 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
         if keep:
             gm = gm.take(keep)
             red = evaluate(gm)
-            errs = singularities(gm, red)
+            errs, reaches = (singularities(gm, red), None) if gm.B is None else \
+                _reach_errors(red)
             keep2 = [j for j, e in enumerate(errs) if e is None]
             for j, e in enumerate(errs):
                 if e is not None:
-                    errors[valid[keep[j]]] = f"SingularGraspError: {e}"
+                    errors[valid[keep[j]]] = f"{type(e).__name__}: {e}"
             if keep2:
                 sel = [keep[j] for j in keep2]
                 batch = GraspBatch(hand, tuple(states[j] for j in sel), gm.take(keep2),
-                                   red.take(keep2))
+                                   red.take(keep2), None if reaches is None else
+                                   tuple(reaches[j] for j in keep2))
                 index = np.array([valid[j] for j in sel], dtype=int)
             else:
                 index = np.zeros(0, dtype=int)

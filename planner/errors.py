@@ -66,6 +66,24 @@ class OverconstrainedGraspError(SingularGraspError):
         self.mobility = mobility
 
 
+class UnderactuatedGraspError(SingularGraspError):
+    """The actuation cannot accelerate the object in every direction (rank Γ_B N < m) or
+    produce every internal force (rank Γ_F < k) at this configuration — a hand with
+    passive joints or too few actuators (:mod:`planner.dynamics.reach`).
+
+    Attributes
+    ----------
+    reach: the :class:`~planner.dynamics.reach.Reach` (ranks and bases);
+    status: "under-actuated".
+    """
+
+    status = "under-actuated"
+
+    def __init__(self, message: str, reach=None):
+        super().__init__(message, "Gamma_B N", float("inf"))
+        self.reach = reach
+
+
 class InfeasibleFrictionError(PlannerError):
     """No internal force makes every fingertip-force ellipsoid lie inside its friction cone."""
 
@@ -85,7 +103,9 @@ class SolverError(PlannerError):
 
 def error_status(reason: str | None) -> str:
     """The status of a row whose configuration could not be analysed, from its reason
-    ("ErrorType: message"): "over-constrained" for an over-constrained grasp, else
-    "error"."""
-    return "over-constrained" if reason and reason.startswith(
-        OverconstrainedGraspError.__name__) else "error"
+    ("ErrorType: message"): "over-constrained" or "under-actuated" for those grasps,
+    else "error"."""
+    for cls in (OverconstrainedGraspError, UnderactuatedGraspError):
+        if reason and reason.startswith(cls.__name__):
+            return cls.status
+    return "error"

@@ -279,16 +279,17 @@ def check_mobility(hand: Hand) -> None:
     """Raise :class:`OverconstrainedGraspError` when the contacts leave the object fewer
     than m = 6 degrees of freedom.
 
-    Finger i with n_qi joints and R_i contact rows (3 point, 4 soft) can move its contact
-    freely only if n_qi ≥ R_i; otherwise its contact imposes R_i − n_qi constraints on the
-    object velocity.  Generically the object keeps 6 − Σ_i max(0, R_i − n_qi) degrees of
+    Finger i with n_qi independent coordinates (its joints less its couplings; shared
+    joints not counted) and R_i contact rows (3 point, 4 soft) can move its contact freely
+    only if n_qi ≥ R_i; otherwise its contact imposes R_i − n_qi constraints on the object
+    velocity.  Generically the object keeps 6 − Σ_i max(0, R_i − n_qi) degrees of
     freedom; the whole closed chain keeps n_q + 6 − Σ_i R_i (the Grübler count, which for
     TriFinger with three soft 3-joint fingers is 9 + 6 − 12 = 3).
     """
-    if hand.spec.planar or not hand.soft:
+    if hand.spec.planar or (not hand.soft and hand.coordinates.identity and not hand.locked):
         return
     rows = [c.rows for c in hand.contact_models]
-    joints = [len(f.joints) for f in hand.spec.fingers]
+    joints = [sl.stop - sl.start for sl in hand.finger_slices]  # independent coordinates
     lost = sum(max(0, r - q) for r, q in zip(rows, joints, strict=True))
     if lost == 0:
         return
@@ -296,14 +297,49 @@ def check_mobility(hand: Hand) -> None:
     mobility = 6 - lost
     tight = [f.name for f, r, q in zip(hand.spec.fingers, rows, joints, strict=True) if r > q]
     n_soft = sum(r == 4 for r in rows)
+    if hand.shared:  # the shared joints may make up for it: the pose decides (mobility)
+        return
+    what = "joints" if hand.coordinates.identity else "independent joint coordinates"
     raise OverconstrainedGraspError(
         f"over-constrained grasp: {n_soft} soft-finger contact(s) and {len(rows) - n_soft} "
-        f"point contact(s) impose {R} constraints on {n_q} joints and the object's 6 "
+        f"point contact(s) impose {R} constraints on {n_q} {what} and the object's 6 "
         f"coordinates, so the grasp keeps {n_q} + 6 − {R} = {n_q + 6 - R} degrees of "
         f"freedom and the object only {mobility} of its 6 (finger(s) "
-        f"{', '.join(repr(t) for t in tight)} have fewer joints than contact constraints): "
+        f"{', '.join(repr(t) for t in tight)} have fewer {what} than contact constraints): "
         "the hand cannot accelerate it in every direction and the measures are not defined; "
-        "use point contacts (--contact point) or fingers with more joints", mobility)
+        "use point contacts (--contact point), fingers with more joints, or fewer "
+        "couplings / locked joints", mobility)
+
+
+RCOND_MOBILITY = 1e-9  # singular values of (I − J J⁺) D_B below this × ‖D_B‖ count as zero
+
+
+def mobility(D_B: np.ndarray, J: np.ndarray) -> int:
+    """Object degrees of freedom a grasp leaves at a pose: the dimension of
+    {v : ∃ θ̇, J θ̇ = D_B v} = m − rank((I − J J⁺) D_B) (docs/method.md, "Hands as they are
+    built")."""
+    U, sv, _ = np.linalg.svd(J, full_matrices=False)
+    r = int(np.sum(sv > 1e-12 * (sv[0] if len(sv) else 0.0)))
+    Q = U[:, :r]
+    X = D_B - Q @ (Q.T @ D_B)
+    s = np.linalg.svd(X, compute_uv=False)
+    scale = max(np.linalg.norm(D_B, 2), 1e-300)
+    return D_B.shape[1] - int(np.sum(s > RCOND_MOBILITY * scale))
+
+
+def check_pose_mobility(hand: Hand, D_B: np.ndarray, J_CF: np.ndarray) -> None:
+    """At a pose of a hand with couplings, locked or shared joints: raise
+    :class:`OverconstrainedGraspError` when the fingers' coordinates (J_CF = J S) cannot
+    follow every object velocity."""
+    if hand.direct and not hand.locked:
+        return
+    mob = mobility(D_B, J_CF)
+    if mob < D_B.shape[1]:
+        raise OverconstrainedGraspError(
+            f"over-constrained grasp at this pose: the fingers' independent joint "
+            f"coordinates leave the object {mob} of its {D_B.shape[1]} degrees of freedom "
+            "(the contacts fix more than the joints can follow); move the object, or unlock "
+            "or uncouple joints", mob)
 
 
 def skew(v) -> np.ndarray:
@@ -350,6 +386,7 @@ def _spatial_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMa
     codes = np.array([c.code for c in models], dtype=int)
     if soft:
         _check_soft_fingers(hand, J_CF)
+    check_pose_mobility(hand, D_B, J_CF)
     E = (internal_force_basis(state.contacts, D_B, codes) if soft else
          internal_force_basis(state.contacts))
     return GraspMatrices(
@@ -371,7 +408,7 @@ def _check_soft_fingers(hand: Hand, J_CF: np.ndarray) -> None:
     object at this pose."""
     row, lost, names = 0, 0, []
     for fi, (f, c) in enumerate(zip(hand.spec.fingers, hand.contact_models, strict=True)):
-        block = J_CF[row:row + c.rows, hand.finger_slices[fi]]
+        block = J_CF[row:row + c.rows, hand.finger_columns(fi)]
         row += c.rows
         if not c.soft:
             continue

@@ -673,8 +673,24 @@ def _drive(spec: HandSpec, compiled, q_joints: tuple[str, ...], model: pin.Model
         arm = np.concatenate([f.armature if f.rotor_inertia else base[_sl(spec, fi)]
                               for fi, f in enumerate(spec.fingers)] +
                              [base[len(limits) - len(spec.shared_joints):]])
-        return joint_actuation(q_joints, limits), spec, arm
-    return _mjcf_drive(spec, compiled, q_joints, base)
+        act = joint_actuation(q_joints, limits)
+    else:
+        act, spec, arm = _mjcf_drive(spec, compiled, q_joints, base)
+    return _without(act, spec), spec, arm
+
+
+def _without(act: Actuation, spec: HandSpec) -> Actuation:
+    """The actuation without the spec's ``disabled_actuators``."""
+    if not spec.disabled_actuators:
+        return act
+    unknown = [n for n in spec.disabled_actuators if n not in act.names]
+    if unknown:
+        raise ModelFileError(f"{spec.path.name}: disabled_actuators names {unknown[0]!r}, "
+                             f"which is not an actuator of the hand; actuators: "
+                             f"{', '.join(act.names)}")
+    keep = [c for c, name in enumerate(act.names) if name not in spec.disabled_actuators]
+    return dataclasses.replace(act, names=tuple(act.names[c] for c in keep), A=act.A[:, keep],
+                               u_max=act.u_max[keep])
 
 
 def _sl(spec: HandSpec, fi: int) -> slice:

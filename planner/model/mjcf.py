@@ -219,11 +219,11 @@ def build_model(mj, root_body: str | None, file: str,
         prev = None
         for j in range(int(mj.body_jntadr[b]), int(mj.body_jntadr[b] + mj.body_jntnum[b])):
             name = _name(mj, "joint", j)
+            jm = _joint_model(mj, j, file)
             if abs(float(mj.qpos0[mj.jnt_qposadr[j]])) > 0:
                 raise ModelFileError(f"{file}: joint {name!r} has a reference angle (ref) of "
                                      f"{float(mj.qpos0[mj.jnt_qposadr[j]]):g}; dmgrasp needs "
                                      "ref = 0 (joint angles are MuJoCo's qpos)")
-            jm = _joint_model(mj, j, file)
             anchor = np.asarray(mj.jnt_pos[j], dtype=float)
             place = (M_body * pin.SE3(np.eye(3), anchor) if prev is None
                      else pin.SE3(np.eye(3), anchor - prev))

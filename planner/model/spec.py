@@ -203,7 +203,9 @@ class HandSpec:
     several fingers, e.g. a wrist: the hand is then one tree), ``locked_joints`` (name →
     angle [rad], fixed and out of the analysis); ``couplings`` tie free joints rigidly
     (:mod:`planner.model.coordinates`); ``root_body`` names the hand's root body in an MJCF
-    scene (the object, floor and other bodies are not part of the hand)."""
+    scene (the object, floor and other bodies are not part of the hand);
+    ``disabled_actuators`` are removed (MJCF actuator names; on URDF hands, where every
+    joint has its own actuator, joint names) — e.g. to study a hand with failed motors."""
 
     name: str
     path: Path
@@ -228,6 +230,7 @@ class HandSpec:
     shared_joints: tuple[str, ...] = ()
     couplings: tuple[Coupling, ...] = ()
     shared_torque_limits: tuple[float, ...] = ()
+    disabled_actuators: tuple[str, ...] = ()
 
     def with_object(self, name: str | None) -> HandSpec:
         """This spec with one of its alternative objects (and its contacts) selected."""
@@ -790,8 +793,13 @@ def _joint_structure(r: _Reader, mjcf: bool, planar: bool) -> dict[str, Any]:
     elif shared and not mjcf:
         raise r.fail("shared_torque_limits", "is required with shared_joints on a URDF hand "
                      "(one torque limit per shared joint, N·m)")
+    disabled = r.get("disabled_actuators", [])
+    if not isinstance(disabled, list) or not all(isinstance(j, str) and j for j in disabled):
+        raise r.fail("disabled_actuators", f"must be a list of actuator names, got "
+                     f"{show(disabled)}")
     return dict(root_body=root, locked_joints=locked, shared_joints=tuple(shared),
-                couplings=couplings, shared_torque_limits=limits)
+                couplings=couplings, shared_torque_limits=limits,
+                disabled_actuators=tuple(disabled))
 
 
 def _coupling(table: dict, i: int, file: str) -> Coupling:

@@ -776,7 +776,12 @@ def full_search(ga, objective: str = "wbar", friction_safety: float = 0.0,
     gradient: also the gradient of the optimal measure with respect to the object pose
         (planar x, y, angle; spatial x, y, z and rotations rx, ry, rz about the world axes)
         by the envelope theorem (:mod:`planner.search.sensitivity`): ``result.gradient``.
+
+    An under-actuated configuration (:mod:`planner.dynamics.reach`) maximizes w_G of the
+    reachable subspace (status "under-actuated", ``w_G_reachable``).
     """
+    if ga.reach is not None and not ga.reach.accelerates_everywhere:
+        objective = "wG"  # the reachable subspace has no omnidirectionality: its volume
     opts = SearchOptions.parse(objective, friction_safety, min_margin, solver, n_starts,
                                n_random_directions)
     d = ga.direction(direction)

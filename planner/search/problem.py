@@ -70,7 +70,8 @@ N_BRANCHES = 2  # tracked local minima (tangency points) per spatial contact
 class Structure:
     """Dimensions of a problem: m object coordinates, k internal-force components,
     n contacts, c force components per contact (2 planar, 3 spatial; 4 — the padded
-    layout — with soft-finger contacts), n_q joints; ``soft``: the contact model codes
+    layout — with soft-finger contacts), nq normalized inputs τ̂ (one per joint, or per
+    actuator with a transmission); ``soft``: the contact model codes
     (0 point, 1 soft-linear, 2 soft-elliptic) when some contact is soft, else ()."""
 
     m: int
@@ -110,11 +111,15 @@ class Structure:
 
     @classmethod
     def of(cls, batch) -> Structure:
+        """The structure of a batch; m is the dimension the measures are taken on (the
+        reachable subspace of an under-actuated configuration, :mod:`planner.dynamics.
+        reach`) and nq the number of normalized inputs (the columns of Γ_B)."""
         gm = batch.matrices
+        m = batch.reduction.Gamma_B.shape[-2]
         if gm.soft:
-            return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=4, nq=gm.n_u,
+            return cls(m=m, k=gm.k, n=gm.n_contacts, c=4, nq=gm.n_u,
                        soft=tuple(int(x) for x in gm.codes))
-        return cls(m=gm.m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_u)
+        return cls(m=m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_u)
 
 
 class ParamTable:

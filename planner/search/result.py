@@ -16,7 +16,11 @@ Statuses: basis search "feasible" | "infeasible"; fixed f̂_I "evaluated" | "inf
 full search "optimal" (a certified solver point confirms the value), "fallback" (no
 solver point confirmed it; the best verified candidate), "omnidirectional-unreachable"
 (η ≥ 1 on the feasible set: η minimized, w̄_G = 0), "infeasible", "solver-failed"
-(feasible starts existed, none verified).
+(feasible starts existed, none verified).  Any method: "under-actuated" — a hand whose
+actuation cannot accelerate the object in every direction at this configuration
+(:mod:`planner.dynamics.reach`): the internal force keeps friction (verified) and the
+measure of the reachable subspace is ``w_G_reachable`` on ``reachable_dim`` dimensions;
+``w_G``, ``eta``, ``w_bar`` are None (no full measure exists).
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from planner.stdio import json_safe
 VERIFY_TOL = 1e-9  # [N] violation of the independent check tolerated in a verified point
 FEASIBLE_STATUSES = ("feasible", "evaluated", "optimal", "fallback",
                      "omnidirectional-unreachable")
-STATUSES = FEASIBLE_STATUSES + ("infeasible", "solver-failed")
+STATUSES = FEASIBLE_STATUSES + ("infeasible", "solver-failed", "under-actuated")
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,12 @@ class SolveResult:
         "omnidirectional-unreachable"): the :class:`~planner.search.sensitivity.Gradient`
         of the optimal measure with respect to the pose; None otherwise.
     contacts: every finger's contact model ("point", "soft-linear:γ", "soft-elliptic:γ").
+    reachable_dim, w_G_reachable: status "under-actuated": the dimension of the object
+        accelerations the actuation reaches and w_G on them (:mod:`planner.dynamics.
+        reach`); None otherwise.
+    internal_dim: hands with a transmission whose torques produce fewer internal forces
+        than the contacts have (rank Γ_F < k): that rank — f_I then has this many
+        components, in the restricted basis; None otherwise.
     """
 
     status: str
@@ -106,6 +116,9 @@ class SolveResult:
     n_starts: int = 0
     gradient: object | None = None  # planner.search.sensitivity.Gradient (full search)
     contacts: list[str] = field(default_factory=list)
+    reachable_dim: int | None = None
+    w_G_reachable: float | None = None
+    internal_dim: int | None = None
 
     @classmethod
     def _build(cls, common: dict, fields: dict) -> SolveResult:
@@ -213,10 +226,18 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
                            viol_l[j] if fin_l[j] else float("inf"),
                            float(kkt) if kkt is not None and feas and np.isfinite(kkt)
                            else None)
+        row_reach = _reach_fields(batch.reaches[j] if batch.reaches else None,
+                                  status, ver_l[j], wG_l[j])
+        if row_reach.get("reachable_dim") is not None:
+            status, feas = "under-actuated", False
+            msg = (f"under-actuated: the actuation reaches {row_reach['reachable_dim']} of "
+                   f"the object's {batch.matrices.m} acceleration directions here; "
+                   "w_G_reachable is the measure on them. " + msg).strip()
         out.append(SolveResult._build(common, {
+            **row_reach,
             "status": status, "feasible": feas,
-            "f_I": F_own[j] if feas else None,
-            "f_I_total": total_own[j] if feas else None,
+            "f_I": F_own[j] if feas or row_reach.get("reachable_dim") else None,
+            "f_I_total": total_own[j] if feas or row_reach.get("reachable_dim") else None,
             "f_hat": f_hat_l[j] if feas else None, "f_I_max": f_max_l[j],
             "w_G": wG_l[j] if feas else None, "eta": eta_l[j] if feas else None,
             "w_bar": wbar_l[j] if feas else None,
@@ -229,6 +250,17 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
             "gravity": grav_l[j], "direction": dirs_l[j], "message": msg,
             "solver": ex.get("solver", ""), "iterations": int(ex.get("iterations", 0)),
             "n_starts": int(ex.get("n_starts", 0)), "contacts": list(contacts)}))
+    return out
+
+
+def _reach_fields(r, status: str, verified: bool, w_G) -> dict:
+    """The reach fields of one result (module docstring): an under-actuated configuration
+    whose point is feasible and verified reports its measure only as w_G_reachable."""
+    out = {"reachable_dim": None, "w_G_reachable": None,
+           "internal_dim": None if r is None or r.k_reached == r.k else r.k_reached}
+    if r is not None and not r.accelerates_everywhere and status in FEASIBLE_STATUSES \
+            and verified:
+        out.update(reachable_dim=r.m_reached, w_G_reachable=w_G)
     return out
 
 

@@ -94,6 +94,7 @@ def require_point_contacts(hand, field: str = "gradient") -> None:
     derivatives (moment rows of D_B and J_CF, the soft cones' rows in the sensitivity) are
     built for point contacts only.  ``field``: what asked for them (the CLI option or the
     API argument)."""
+    hand.require_direct("grasp placements" if field == "place" else "pose gradients")
     soft = [f"finger {i + 1}: {c}" for i, c in enumerate(map(str, hand.contact_models))
             if c != "point"]
     if soft:

@@ -216,6 +216,7 @@ def plan(hand: Hand, waypoints: Waypoints, *, gravity="none", duration: float | 
     cones; torque_rate_limits: None, a number or one per joint [N·m/s]; check: validate
     every waypoint as a static grasp first (errors name the waypoint).
     """
+    hand.require_direct("trajectories")
     from planner.analysis import gravity_vector
 
     t0 = time.perf_counter()
