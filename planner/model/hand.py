@@ -181,8 +181,8 @@ class Hand:
     others enter the formulas through :attr:`transmission` B = Sᵀ A W_u.
     """
 
-    def __init__(self, spec: HandSpec, model: pin.Model | None = None):
-        full, self.mujoco = _load_model(spec, model)
+    def __init__(self, spec: HandSpec, model: pin.Model | None = None, compiled=None):
+        full, self.mujoco = _load_model(spec, model, compiled)
         if self.mujoco is not None:
             spec = _with_mjcf_pads(spec, self.mujoco)
         self.spec = spec
@@ -458,17 +458,19 @@ class Hand:
 
 
 # ---------------------------------------------------------------------- building a hand
-def _load_model(spec: HandSpec, given: pin.Model | None):
+def _load_model(spec: HandSpec, given: pin.Model | None, compiled=None):
     """The pinocchio model of every joint of the hand's model source, and MuJoCo's compiled
-    model of an MJCF hand (None otherwise)."""
+    model of an MJCF hand (None otherwise); ``compiled``: an MJCF hand's model compiled
+    already (a simulation's ``mujoco.MjModel``)."""
     if given is not None:
         model = given.copy()
         check_inertias(model, spec.urdf.name)
         return model, None
     if spec.mjcf is not None:
-        mj = mjcf_io.compile_mjcf(spec.mjcf)
+        mj = mjcf_io.compile_mjcf(spec.mjcf) if compiled is None else compiled
         base = pin.SE3(rpy_matrix(spec.base_rpy), np.asarray(spec.base_xyz, dtype=float))
-        tree = mjcf_io.build_model(mj, spec.root_body, spec.mjcf.name, base)
+        tree = mjcf_io.build_model(mj, spec.root_body, spec.mjcf.name, base,
+                                   spec.exclude_bodies)
         return tree.model, (mj, tree)
     parts = spec.parts or (URDFPart(spec.urdf, "", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),)
     for part in parts:

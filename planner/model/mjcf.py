@@ -185,12 +185,13 @@ def _inertia(mj, b: int, file: str) -> pin.Inertia:
     return pin.Inertia(mass, np.asarray(mj.body_ipos[b], dtype=float), R @ np.diag(diag) @ R.T)
 
 
-def build_model(mj, root_body: str | None, file: str,
-                base: pin.SE3 | None = None) -> MJCFTree:
+def build_model(mj, root_body: str | None, file: str, base: pin.SE3 | None = None,
+                exclude: tuple[str, ...] = ()) -> MJCFTree:
     """The pinocchio model of the hand's subtree (module docstring), placed by ``base``
     (the spec's base_xyz / base_rpy_deg: the whole hand moved in the world).
 
-    ``root_body`` None takes the whole file (then every joint must be a hinge or slide).
+    ``root_body`` None takes the whole file (then every joint must be a hinge or slide)
+    but the bodies named in ``exclude`` and their subtrees (a scene's object, floor, ...).
     MuJoCo's ``ref`` (a joint's reference angle) must be 0: dmgrasp's joint angles are
     MuJoCo's qpos.
     """
@@ -203,6 +204,12 @@ def build_model(mj, root_body: str | None, file: str,
             raise ModelFileError(f"{file}: root_body {root_body!r} is not a body of the MJCF; "
                                  f"bodies: {', '.join(bodies[:40])}")
     bodies = _subtree(mj, root)
+    for name in exclude:
+        b = _id(mj, "body", name)
+        if b < 0:
+            raise ModelFileError(f"{file}: exclude_bodies names {name!r}, which is not a body "
+                                 "of the MJCF")
+        bodies = [x for x in bodies if x not in _subtree(mj, b)]
     model = pin.Model()
     model.name = file
     base = pin.SE3.Identity() if base is None else base

@@ -203,7 +203,8 @@ class HandSpec:
     several fingers, e.g. a wrist: the hand is then one tree), ``locked_joints`` (name →
     angle [rad], fixed and out of the analysis); ``couplings`` tie free joints rigidly
     (:mod:`planner.model.coordinates`); ``root_body`` names the hand's root body in an MJCF
-    scene (the object, floor and other bodies are not part of the hand);
+    scene (the object, floor and other bodies are not part of the hand), or
+    ``exclude_bodies`` the scene's bodies that are not (when the hand has no single root);
     ``disabled_actuators`` are removed (MJCF actuator names; on URDF hands, where every
     joint has its own actuator, joint names) — e.g. to study a hand with failed motors."""
 
@@ -231,6 +232,7 @@ class HandSpec:
     couplings: tuple[Coupling, ...] = ()
     shared_torque_limits: tuple[float, ...] = ()
     disabled_actuators: tuple[str, ...] = ()
+    exclude_bodies: tuple[str, ...] = ()
 
     def with_object(self, name: str | None) -> HandSpec:
         """This spec with one of its alternative objects (and its contacts) selected."""
@@ -659,12 +661,13 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
 
 
 def spec_from_table(data: dict, path: Path, contact=None,
-                    given_model: str | None = None) -> HandSpec:
+                    given_model: str | None = None, mjcf: bool = False) -> HandSpec:
     """A validated :class:`HandSpec` from the tables of a spec file (or the same tables
     built in Python, e.g. by :meth:`planner.model.hand.Hand.from_mjcf`); ``path`` names the
     spec in messages and anchors its relative file references.  ``given_model``: the hand's
-    model is given in Python (:meth:`planner.model.hand.Hand.from_pinocchio`), this names
-    it; the table's ``urdf`` is then only that name."""
+    model is given in Python (:meth:`planner.model.hand.Hand.from_pinocchio`, or a compiled
+    MuJoCo model when ``mjcf``: :func:`planner.mujoco.grasp_from_state`), this names it;
+    the table's ``urdf`` / ``mjcf`` is then only that name."""
     path = Path(path)
     file = path.name
     if not isinstance(data, dict):
@@ -675,9 +678,11 @@ def spec_from_table(data: dict, path: Path, contact=None,
         raise r.fail("planar", f"must be true or false, got {planar!r}")
     if given_model is not None:
         r.get("urdf", None)
-        urdf, parts, mjcf = Path(given_model), (), None
+        r.get("mjcf", None)
+        urdf, parts, mjcf_path = Path(given_model), (), Path(given_model) if mjcf else None
     else:
-        urdf, parts, mjcf = _model_files(r, path.parent)
+        urdf, parts, mjcf_path = _model_files(r, path.parent)
+    mjcf = mjcf_path
     structure = _joint_structure(r, mjcf is not None, planar)
     fingers = _fingers(r, planar, mjcf is not None, contact, structure)
     obj = _object(r.get("object"), file, planar)
@@ -762,11 +767,15 @@ def _joint_structure(r: _Reader, mjcf: bool, planar: bool) -> dict[str, Any]:
     ``shared_joints`` and ``[[couplings]]`` → the HandSpec fields of the same names."""
     data = r.table
     root = None
+    for key in ("root_body", "exclude_bodies"):
+        if key in data and not mjcf:
+            raise r.fail(key, "names bodies of an MJCF scene; this hand is a URDF (its root "
+                         "is the URDF's root link): remove it")
     if "root_body" in data:
-        if not mjcf:
-            raise r.fail("root_body", "names the hand's root body of an MJCF scene; this hand "
-                         "is a URDF (its root is the URDF's root link): remove it")
         root = r.string("root_body")
+    exclude = r.get("exclude_bodies", [])
+    if not isinstance(exclude, list) or not all(isinstance(b, str) and b for b in exclude):
+        raise r.fail("exclude_bodies", f"must be a list of body names, got {show(exclude)}")
     locked_raw = r.get("locked_joints", {})
     if not isinstance(locked_raw, dict):
         raise r.fail("locked_joints", f"must be a table of joint name = angle [deg], got "
@@ -799,7 +808,7 @@ def _joint_structure(r: _Reader, mjcf: bool, planar: bool) -> dict[str, Any]:
                      f"{show(disabled)}")
     return dict(root_body=root, locked_joints=locked, shared_joints=tuple(shared),
                 couplings=couplings, shared_torque_limits=limits,
-                disabled_actuators=tuple(disabled))
+                disabled_actuators=tuple(disabled), exclude_bodies=tuple(exclude))
 
 
 def _coupling(table: dict, i: int, file: str) -> Coupling:

@@ -7,6 +7,10 @@ installed ``example-robot-data``); pinocchio reads them into a ``GeometryModel``
 as pinocchio loaded them — indexed triangles, vertices shared — so that the viewer gets
 about 18 bytes per triangle instead of the 50 of a binary STL file.
 
+MJCF hands are drawn with their visible geoms as MuJoCo compiled them (meshes with
+MuJoCo's own vertices and faces, capsules, spheres, cylinders, boxes), on the pinocchio
+frames of their bodies.
+
 Planar hands have no visuals: every link becomes a capsule from its joint to the next
 joint (or to the pad centre), and every pad a sphere of the pad radius, attached to the
 finger's joints so that pinocchio places them at any joint angles.
@@ -36,8 +40,9 @@ class HandGeometry:
     """Visual geometry of a hand.
 
     model: pinocchio ``GeometryModel`` attached to ``hand.model``'s joints;
-    source: "urdf-meshes" (the URDF's visual elements) or "capsules" (planar hands, and
-        hands whose URDF has no visual element);
+    source: "urdf-meshes" (the URDF's visual elements), "mjcf-geoms" (an MJCF hand's
+        visible geoms, compiled by MuJoCo) or "capsules" (planar hands, and hands whose
+        model has no visual element);
     n_triangles: triangles of the meshes (0 for capsules);
     note: why the hand is drawn as capsules when its URDF names meshes that could not be
         read ("" otherwise).
@@ -149,6 +154,55 @@ def capsule_geometry(hand: Hand) -> pin.GeometryModel:
     return gm
 
 
+def mujoco_geometry(hand: Hand) -> tuple[pin.GeometryModel, int]:
+    """The visible geoms (groups 0–2, MuJoCo's default) of an MJCF hand's bodies, from its
+    compiled model: spheres, capsules, cylinders, boxes and meshes (MuJoCo's own vertices
+    and faces), attached to the pinocchio frames of their bodies; and the triangle count."""
+    import mujoco
+
+    mj, _ = hand.mujoco
+    model = hand.model
+    gm = pin.GeometryModel()
+    n_tri = 0
+    T = mujoco.mjtGeom
+    for g in range(mj.ngeom):
+        body = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_BODY, int(mj.geom_bodyid[g]))
+        if mj.geom_group[g] > 2 or body is None or not model.existBodyName(body):
+            continue
+        kind, size = int(mj.geom_type[g]), np.asarray(mj.geom_size[g], dtype=float)
+        if kind == T.mjGEOM_SPHERE:
+            shape = coal.Sphere(size[0])
+        elif kind == T.mjGEOM_CAPSULE:
+            shape = coal.Capsule(size[0], 2 * size[1])
+        elif kind == T.mjGEOM_CYLINDER:
+            shape = coal.Cylinder(size[0], 2 * size[1])
+        elif kind == T.mjGEOM_BOX:
+            shape = coal.Box(*(2 * size[:3]))
+        elif kind == T.mjGEOM_MESH:
+            m = int(mj.geom_dataid[g])
+            v0, nv = int(mj.mesh_vertadr[m]), int(mj.mesh_vertnum[m])
+            f0, nf = int(mj.mesh_faceadr[m]), int(mj.mesh_facenum[m])
+            shape = coal.BVHModelOBBRSS()
+            shape.beginModel(nf, nv)
+            shape.addVertices(np.asarray(mj.mesh_vert[v0:v0 + nv], dtype=float))
+            shape.addTriangles(np.asarray(mj.mesh_face[f0:f0 + nf], dtype=int))
+            shape.endModel()
+            n_tri += nf
+        else:
+            continue
+        frame = model.frames[model.getFrameId(body, pin.BODY)]
+        w, x, y, z = (float(a) for a in mj.geom_quat[g])
+        local = pin.SE3(pin.Quaternion(w, x, y, z).toRotationMatrix(),
+                        np.asarray(mj.geom_pos[g], dtype=float))
+        name = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+        go = pin.GeometryObject(name, frame.parentJoint, frame.placement * local, shape)
+        mat = int(mj.geom_matid[g])
+        go.meshColor = np.asarray(mj.mat_rgba[mat] if mat >= 0 else mj.geom_rgba[g],
+                                  dtype=float)
+        gm.addGeometryObject(go)
+    return gm, n_tri
+
+
 def hand_geometry(hand: Hand) -> HandGeometry:
     """The visual geometry of a hand (see the module docstring).
 
@@ -156,9 +210,12 @@ def hand_geometry(hand: Hand) -> HandGeometry:
     whose meshes cannot be read, gives capsules — the latter with a ``note`` saying why.
     """
     note = ""
-    if hand.spec.mjcf is not None:  # an MJCF hand: capsules (its URDF reader does not apply)
+    if hand.mujoco is not None:  # an MJCF hand: its geoms, as MuJoCo compiled them
+        gm, n_tri = mujoco_geometry(hand)
+        if gm.ngeoms:
+            return HandGeometry(gm, "mjcf-geoms", n_tri)
         return HandGeometry(capsule_geometry(hand), "capsules", 0,
-                            "an MJCF hand is drawn with capsules")
+                            "the MJCF hand has no visible geom: capsules")
     try:
         gm = _urdf_visuals(hand)
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError on unreadable meshes

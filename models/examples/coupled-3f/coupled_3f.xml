@@ -10,11 +10,12 @@
   <compiler angle="radian" autolimits="true"/>
   <default>
     <joint type="hinge" armature="1e-06"/>
+    <geom friction="0.8 0.005 0.0001"/>
     <motor gear="50" ctrlrange="-0.006 0.006"/>
   </default>
   <worldbody>
     <body name="a_base" pos="-0.070000 -0.000000 0.1" quat="1.000000000 0 0 0.000000000">
-      <geom type="cylinder" size="0.012 0.006" rgba="0.3 0.3 0.35 1"/>
+      <geom type="cylinder" size="0.012 0.006" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>
       <body name="a_yaw_link">
         <joint name="a_yaw" axis="0 0 1" range="-1.0 1.0"/>
         <inertial pos="0 0 0" mass="0.01" diaginertia="2e-07 2e-07 2e-07"/>
@@ -37,7 +38,7 @@
       </body>
     </body>
     <body name="b_base" pos="0.035000 -0.060622 0.1" quat="0.500000000 0 0 0.866025404">
-      <geom type="cylinder" size="0.012 0.006" rgba="0.3 0.3 0.35 1"/>
+      <geom type="cylinder" size="0.012 0.006" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>
       <body name="b_yaw_link">
         <joint name="b_yaw" axis="0 0 1" range="-1.0 1.0"/>
         <inertial pos="0 0 0" mass="0.01" diaginertia="2e-07 2e-07 2e-07"/>
@@ -60,7 +61,7 @@
       </body>
     </body>
     <body name="c_base" pos="0.035000 0.060622 0.1" quat="-0.500000000 0 0 0.866025404">
-      <geom type="cylinder" size="0.012 0.006" rgba="0.3 0.3 0.35 1"/>
+      <geom type="cylinder" size="0.012 0.006" contype="0" conaffinity="0" rgba="0.3 0.3 0.35 1"/>
       <body name="c_yaw_link">
         <joint name="c_yaw" axis="0 0 1" range="-1.0 1.0"/>
         <inertial pos="0 0 0" mass="0.01" diaginertia="2e-07 2e-07 2e-07"/>
