@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.errors import InvalidInputError, ModelFileError, PlannerError
+from planner.errors import InvalidInputError, PlannerError
 from planner.model.rotations import matrix_rpy
 from planner.optional import require_optional
 
