@@ -131,6 +131,16 @@ def parse_inertia(field: str, value, *, zero: bool = False) -> float:
     return parse_si(field, value, "kg·m²", zero=zero, lo=INERTIA_MIN, hi=INERTIA_MAX)
 
 
+def parse_duration(field: str, value, *, lo: float = 1e-6, hi: float = 1e6) -> float:
+    """A duration [s] within [lo, hi] (default [10⁻⁶, 10⁶] s: a microsecond to eleven and a
+    half days, the motions a hand can carry out and time)."""
+    v = parse_number(field, value, unit="s")
+    if not lo <= v <= hi:
+        raise InvalidInputError(f"{field} must lie in [{lo:g}, {hi:g}] s, got {show(value)}; "
+                                "give it in seconds")
+    return v
+
+
 def parse_coordinate(field: str, value, unit: str = "m") -> float:
     """A finite coordinate (position component, bound) with |x| ≤ SI_MAX."""
     return parse_number(field, value, lo=-SI_MAX, hi=SI_MAX, unit=unit)

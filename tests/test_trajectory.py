@@ -385,10 +385,12 @@ def test_cli_trajectory_writes_table_figures_and_summary(tmp_path, capsys):
     assert code == 0
     s = json.loads(capsys.readouterr().out)
     for key in ("feasible", "binding", "duration", "min_uniform_duration", "toppra_duration",
-                "global_index"):
+                "convex_duration", "global_index"):
         assert key in s
     assert math.isclose(s["duration"], 0.8)
     assert s["toppra_duration"] <= s["min_uniform_duration"] * (1 + 1e-9)
+    assert s["convex_duration"] <= s["toppra_duration"] * (1 + 1e-9)
+    assert s["convex"]["max_violation"] <= 1e-6 and s["convex"]["max_rate_ratio"] > 0
     for f in ("trajectory.csv", "trajectory.parquet", "torques.png", "torque_rates.png",
               "margins.png", "wbar_along_path.png", "summary.json"):
         assert (out / f).is_file()

@@ -74,7 +74,7 @@ RHO_SLACK = 1e4  # ρ: exact-penalty weight of the friction slack [1/N]
 N_FACES = 16  # faces of the inscribed polyhedral cone (spatial contacts)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ContactModel:
     """Object-frame contact data of one trajectory (constant along it).
 
@@ -127,8 +127,8 @@ class ContactModel:
         faces = (friction.cone_edge_normals(normals0, mu) if planar else
                  friction.polyhedral_faces(normals0, mu, inner=True, n_dirs=n_faces))
         face_E = np.concatenate([faces[i] @ E0[c * i:c * i + c] for i in range(n)])
-        return cls(c, m, D0, np.linalg.pinv(D0.T), E0, faces, face_E, normals0,
-                   geometry.rho, mu)
+        return cls(c=c, m=m, D0=D0, D0T_pinv=np.linalg.pinv(D0.T), E0=E0, faces=faces,
+                   face_E=face_E, normals0=normals0, rho0=geometry.rho, mu=mu)
 
     def face_offsets(self, f_p: np.ndarray) -> np.ndarray:
         """a_fᵀ f_p,i per face (N, n d) for object-frame balancing forces f_p (N, c n)."""
@@ -137,7 +137,7 @@ class ContactModel:
         return np.einsum("idc,nic->nid", self.faces, fp).reshape(N, -1)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Forces:
     """Forces, torques and rates at N instants (one QP per instant, or a given f_I).
 
@@ -167,7 +167,7 @@ class Forces:
     qp_iterations: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class InstantData:
     """The per-instant numbers of the force problem (N leading axis).
 
@@ -239,7 +239,8 @@ def instant_data(hand: Hand, chain: Chain, cm: ContactModel, motion: ObjectMotio
     w0, w0d = object_wrench(hand, motion, a_g)
     f_p = w0 @ cm.D0T_pinv.T
     f_p_dot = w0d @ cm.D0T_pinv.T
-    return InstantData(td.tau, td.tau_dot, J_CF, J_CF_dot, Q, Om, w0, w0d, f_p, f_p_dot)
+    return InstantData(tau_F=td.tau, tau_F_dot=td.tau_dot, J_CF=J_CF, J_CF_dot=J_CF_dot, Q=Q,
+                       Omega=Om, w0=w0, w0_dot=w0d, f_p=f_p, f_p_dot=f_p_dot)
 
 
 # ---------------------------------------------------------------------- the QP
@@ -381,5 +382,7 @@ def forces_along(hand: Hand, cm: ContactModel, data: InstantData, qp: ForceQP | 
     f_C_dot = np.einsum("nij,nj->ni", data.Omega, f_C) + np.einsum("nij,nj->ni", data.Q, f0d)
     tau_dot = (data.tau_F_dot + np.einsum("nqc,nc->nq", JTd, f_C)
                + np.einsum("nqc,nc->nq", JT, f_C_dot))
-    return Forces(fI, fId, fC3, f_C_dot.reshape(N, n, c), tau, tau_dot, data.tau_F, peak,
-                  1.0 - peak, fm, slack, cert, kkt, active, its)
+    return Forces(f_I=fI, f_I_dot=fId, f_C=fC3, f_C_dot=f_C_dot.reshape(N, n, c), tau=tau,
+                  tau_dot=tau_dot, tau_fingers=data.tau_F, peak=peak, torque_margin=1.0 - peak,
+                  friction_margin=fm, slack=slack, certified=cert, kkt_residual=kkt,
+                  active=active, qp_iterations=its)

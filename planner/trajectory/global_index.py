@@ -32,7 +32,7 @@ from planner.search.result import FEASIBLE_STATUSES
 from planner.trajectory.plan import Trajectory
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class GlobalIndex:
     """Visit-weighted index (module docstring).
 
@@ -120,5 +120,6 @@ def visit_weighted_index(trajectories, gravity="none", cell: float = 0.005,
     for pz in poses:
         along.append(wbar[inv[start:start + len(pz)]])
         start += len(pz)
-    return GlobalIndex(value, share, wbar, feas, R, tuple(along), int((~feas).sum()),
-                       gi.errors, time.perf_counter() - t0)
+    return GlobalIndex(value=value, share=share, w_bar=wbar, feasible=feas, poses=R,
+                       along=tuple(along), n_infeasible=int((~feas).sum()), errors=gi.errors,
+                       time_s=time.perf_counter() - t0)

@@ -64,7 +64,7 @@ from planner.trajectory.waypoints import Waypoints
 SINGULAR_RCOND = 1e-7  # smallest accepted σ_min/σ_max of a finger's pad Jacobian
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ContactGeometry:
     """Object-frame contact data (constant along a path, read at the first instant).
 
@@ -79,7 +79,7 @@ class ContactGeometry:
     rho: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class JointMotion:
     """Joint trajectory and pad kinematics at N instants (spec joint order).
 
@@ -100,6 +100,11 @@ class JointMotion:
         """The same path λ times slower: q̇/λ, q̈/λ², q⃛/λ³ (J̇ ∝ q̇)."""
         return replace(self, qd=self.qd / lam, qdd=self.qdd / lam**2,
                        qddd=self.qddd / lam**3, Jd=self.Jd / lam)
+
+    def at_rest(self) -> JointMotion:
+        """The same joint path with every rate zero (run arbitrarily slowly)."""
+        zero = np.zeros_like(self.q)
+        return replace(self, qd=zero, qdd=zero, qddd=zero, Jd=np.zeros_like(self.Jd))
 
 
 def pad_frames(hand: Hand) -> list[tuple[int, np.ndarray]]:
@@ -240,7 +245,7 @@ def contact_geometry(hand: Hand, state) -> ContactGeometry:
     con = (lift(state.contacts) - p) @ R
     nor = lift(state.normals) @ R
     pads = (lift(state.pad_centers) - p) @ R
-    return ContactGeometry(con, nor, pads, con - pads)
+    return ContactGeometry(contacts=con, normals=nor, pads=pads, rho=con - pads)
 
 
 def _rotation3(hand: Hand, state) -> np.ndarray:
@@ -292,7 +297,7 @@ def joint_motion(hand: Hand, chain: Chain, motion: ObjectMotion, geometry: Conta
             if progress is not None:
                 progress(1)
         qd, qdd, qddd, J, Jd, red = _derivatives_or_raise(hand, chain, q, s, where)
-        return JointMotion(q, qd, qdd, qddd, J, Jd, red)
+        return JointMotion(q=q, qd=qd, qdd=qdd, qddd=qddd, J=J, Jd=Jd, redundant=red)
     # spatial: the rate law q̇ = J⁺ṡ integrated by RK4 between instants (predictor), then
     # minimum-norm Newton corrections onto the pad targets
     try:
@@ -307,7 +312,7 @@ def joint_motion(hand: Hand, chain: Chain, motion: ObjectMotion, geometry: Conta
         if progress is not None:
             progress(1)
     qd, qdd, qddd, J, Jd, red = _derivatives_or_raise(hand, chain, q, s, where)
-    return JointMotion(q, qd, qdd, qddd, J, Jd, red)
+    return JointMotion(q=q, qd=qd, qdd=qdd, qddd=qddd, J=J, Jd=Jd, redundant=red)
 
 
 def _pad_rates(hand: Hand, q: np.ndarray, sd: np.ndarray) -> np.ndarray:

@@ -106,7 +106,7 @@ def rodrigues(axis, angle):
 
 
 # ---------------------------------------------------------------------- the chain
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Chain:
     """The kinematic tree of a hand, read once from its pinocchio model.
 
@@ -168,7 +168,7 @@ class Chain:
             revolute=revolute, support=tuple(support))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Pass:
     """Forward-pass quantities per joint id (lists indexed by model joint id, entry 0 the
     universe), each (N, ...): liMi (R, p), oMi (oR, op), v, a, j (joint frames) [SI]."""
@@ -228,7 +228,7 @@ def forward(chain: Chain, q, qd=None, qdd=None, qddd=None, a_g=None) -> Pass:
         a[i] = Xa + qddi[:, None] * S + motion_cross(v[i], Sq)  # (NE2)
         j[i] = (act_inv_motion(R[i], p[i], j[lam]) + qdddi[:, None] * S  # (NE3)
                 + motion_cross(Xa + a[i], Sq) + motion_cross(v[i], qddi[:, None] * S))
-    return Pass(R, p, oR, op, v, a, j)
+    return Pass(R=R, p=p, oR=oR, op=op, v=v, a=a, j=j)
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,10 @@ Time law: every pose coordinate (planar x, y, angle; spatial x, y, z, roll, pitc
 an interpolating B-spline through the waypoints at their times, of degree 5 (quintic,
 C⁴) or 7 (septic, C⁶), with zero velocity and acceleration (septic: and jerk) at both ends
 (``scipy.interpolate.make_interp_spline``), so the object starts and ends at rest and its
-jerk exists everywhere.  One waypoint: the object rests there.  Angles are interpolated as
-given (no wrapping).
+jerk exists everywhere.  The spline is built over the normalized path parameter
+s = (t − t₀)/T ∈ [0, 1] (T the span of the waypoint times) and its k-th derivative divided by
+T^k, so its conditioning does not depend on the time unit or the span.  One waypoint: the
+object rests there.  Angles are interpolated as given (no wrapping).
 
 Orientation derivatives, exact (no differences):
 
@@ -39,7 +41,7 @@ from planner.trajectory.waypoints import Waypoints
 SPLINE_DEGREES = (5, 7)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ObjectMotion:
     """Object pose and derivatives at N instants (3-D even for planar hands, z = 0).
 
@@ -69,6 +71,12 @@ class ObjectMotion:
         return replace(self, t=self.t * lam, p_d=self.p_d / lam, p_dd=self.p_dd / lam**2,
                        p_ddd=self.p_ddd / lam**3, w=self.w / lam, w_d=self.w_d / lam**2,
                        w_dd=self.w_dd / lam**3)
+
+    def at_rest(self) -> ObjectMotion:
+        """The same poses with every derivative zero (the path run arbitrarily slowly);
+        the times stay the nominal ones."""
+        zero = np.zeros_like(self.p)
+        return replace(self, p_d=zero, p_dd=zero, p_ddd=zero, w=zero, w_d=zero, w_dd=zero)
 
     def take(self, idx) -> ObjectMotion:
         idx = np.asarray(idx)
@@ -121,8 +129,10 @@ def object_motion(hand: Hand, wp: Waypoints, times, degree: int = 5) -> ObjectMo
         D[0] = Y[0]
         segment = np.zeros(N, dtype=int)
     else:
-        spl = _spline(wp.t, Y, degree)
-        D = np.stack([spl(times, nu) for nu in range(4)])
+        t0, span = wp.t[0], wp.duration
+        spl = _spline((wp.t - t0) / span, Y, degree)
+        s = (times - t0) / span
+        D = np.stack([spl(s, nu) / span**nu for nu in range(4)])
         segment = np.clip(np.searchsorted(wp.t, times, side="right") - 1, 0, len(wp) - 2)
     P = np.zeros((4, N, 3))
     P[:, :, :dim] = D[:, :, :dim]
@@ -160,7 +170,8 @@ def object_motion(hand: Hand, wp: Waypoints, times, degree: int = 5) -> ObjectMo
         R = np.array([rpy_matrix(r) for r in A[0]])
         W[0], W[1], W[2] = _zyx_rates(A)
         angle = None
-    return ObjectMotion(times, P[0], P[1], P[2], P[3], R, W[0], W[1], W[2], angle, segment)
+    return ObjectMotion(t=times, p=P[0], p_d=P[1], p_dd=P[2], p_ddd=P[3], R=R, w=W[0],
+                        w_d=W[1], w_dd=W[2], angle=angle, segment=segment)
 
 
 def _zyx_rates(A):

@@ -5,7 +5,7 @@
     from planner import load_hand
     from planner.trajectory import plan, read_waypoints
     hand = load_hand("paper-2f")
-    traj = plan(hand, read_waypoints(hand, "models/trajectories/paper-2f_arc.csv"),
+    traj = plan(hand, read_waypoints(hand, "models/trajectories/paper-2f_sweep.csv"),
                 gravity="down", n_instants=200)
     ev = traj.evaluate()            # at the waypoints' own timing
     ev.feasible, ev.binding, ev.forces.tau, ev.forces.tau_dot, ev.friction_margin
@@ -31,6 +31,7 @@ Margins per instant (≥ 0 feasible):
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -38,7 +39,7 @@ import numpy as np
 
 from planner.errors import InvalidInputError
 from planner.model.hand import Hand
-from planner.options import G0, parse_fraction, parse_number, parse_vector
+from planner.options import G0, parse_duration, parse_fraction, parse_number, parse_vector
 from planner.trajectory.forces import (
     N_FACES,
     ContactModel,
@@ -57,12 +58,12 @@ from planner.trajectory.kinematics import (
 )
 from planner.trajectory.newton_euler import Chain
 from planner.trajectory.path import ObjectMotion, object_motion, sample_times
-from planner.trajectory.waypoints import Waypoints
+from planner.trajectory.waypoints import DURATION_MAX, DURATION_MIN, Waypoints
 
 MIN_FRICTION_MARGIN = 1e-9  # δ [N] every QP force keeps inside the faces (rounding guard)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Binding:
     """The constraint that limits an evaluation: kind "torque", "torque-rate" or
     "friction" (no internal force keeps that contact in its cone); ``where``: joint name
@@ -82,11 +83,12 @@ class Binding:
                 "friction_active_at": list(self.friction_active)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Evaluation:
     """Dynamics of a trajectory at one time scale λ (see the module docstring).
 
-    t: (N,) instants [s] at this scale; forces: :class:`~planner.trajectory.forces.Forces`;
+    scale: λ (∞: at rest along the path, :meth:`Trajectory.at_rest`); t: (N,) instants [s]
+    at this scale (at rest: the nominal ones); forces: :class:`~planner.trajectory.forces.Forces`;
     torque_margin, rate_margin (None without limits), friction_margin (per instant, [N]),
     worst: (N,); feasible: every worst margin ≥ 0 and every QP certified; binding: the
     instant and constraint of the smallest worst margin.
@@ -112,7 +114,7 @@ class Evaluation:
         return float(self.worst.min())
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Trajectory:
     """The λ-independent part of a trajectory (build with :func:`plan`)."""
 
@@ -161,6 +163,17 @@ class Trajectory:
                          f_I=f_I, f_I_dot=f_I_dot, rates=rates)
         return self._margins(lam, mo.t, F, rates, time.perf_counter() - t0)
 
+    def at_rest(self, rates: bool = True) -> Evaluation:
+        """The path run arbitrarily slowly (λ → ∞): every velocity, acceleration and jerk
+        zero, the poses q(s) alone — the static grasp at every instant (torques against
+        gravity, friction).  Its feasibility is the path's "feasible arbitrarily slowly",
+        whatever the nominal timing; instants keep their nominal times."""
+        t0 = time.perf_counter()
+        mo, jm = self.motion.at_rest(), self.joints.at_rest()
+        data = instant_data(self.hand, self.chain, self.contacts, mo, jm, self.a_g)
+        F = forces_along(self.hand, self.contacts, data, self.qp(), rates=rates)
+        return self._margins(math.inf, mo.t, F, rates, time.perf_counter() - t0)
+
     def _margins(self, lam, t, F: Forces, rates: bool, dt: float) -> Evaluation:
         tm = F.torque_margin
         rm = None
@@ -185,9 +198,12 @@ class Trajectory:
             where = self.finger_names[int(np.argmin(F.friction_margin[i]))]
         active = tuple(self.finger_names[c] for c in
                        np.flatnonzero(F.friction_margin[i] <= 1e-6 * weight))
-        b = Binding(kind, where, i, float(t[i]), float(worst[i]), active)
+        b = Binding(kind=kind, where=where, index=i, time=float(t[i]), margin=float(worst[i]),
+                    friction_active=active)
         feasible = bool(worst.min() >= 0.0 and F.certified.all())
-        return Evaluation(lam, t, F, tm, rm, fm, worst, feasible, b, dt)
+        return Evaluation(scale=lam, t=t, forces=F, torque_margin=tm, rate_margin=rm,
+                          friction_margin=fm, worst=worst, feasible=feasible, binding=b,
+                          time_s=dt)
 
 
 def parse_rate_limits(hand: Hand, value) -> np.ndarray | None:
@@ -210,7 +226,8 @@ def plan(hand: Hand, waypoints: Waypoints, *, gravity="none", duration: float | 
     """Build a trajectory through ``waypoints`` (see the module docstring).
 
     gravity: as everywhere ("none", "down", "up", a vector [m/s²]); duration: rescale the
-    waypoint times onto [0, duration] [s] (a single waypoint: rest for ``duration``);
+    waypoint times onto [0, duration] [s], duration in [10⁻⁶, 10⁶] s (a single waypoint:
+    rest for ``duration``);
     n_instants: sampled instants (≥ 3); degree: 5 (quintic) or 7 (septic) time law;
     friction_safety: μ shrunk to μ(1 − safety); n_faces: faces of the inscribed spatial
     cones; torque_rate_limits: None, a number or one per joint [N·m/s]; check: validate
@@ -230,7 +247,7 @@ def plan(hand: Hand, waypoints: Waypoints, *, gravity="none", duration: float | 
                            else torque_rate_limits)
     wp = waypoints
     if duration is not None:
-        duration = parse_number("duration", duration, lo=0.0, lo_open=True, unit="s")
+        duration = parse_duration("duration", duration, lo=DURATION_MIN, hi=DURATION_MAX)
         wp = wp.rescaled(duration)
     elif len(wp) == 1:
         raise InvalidInputError("a single waypoint holds the object at rest: give a duration "
@@ -242,5 +259,6 @@ def plan(hand: Hand, waypoints: Waypoints, *, gravity="none", duration: float | 
     geometry = contact_geometry(hand, first_state(hand, motion))
     joints = joint_motion(hand, chain, motion, geometry, wp, progress)
     cm = ContactModel.build(hand, geometry, friction_safety, n_faces)
-    return Trajectory(hand, wp, motion, joints, geometry, cm, chain, a_g, rl,
-                      time.perf_counter() - t0)
+    return Trajectory(hand=hand, waypoints=wp, motion=motion, joints=joints, geometry=geometry,
+                      contacts=cm, chain=chain, a_g=a_g, torque_rate_limits=rl,
+                      time_s=time.perf_counter() - t0)

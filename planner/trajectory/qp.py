@@ -24,7 +24,7 @@ FEAS = 1e-11  # primal feasibility tolerance (relative to 1 + |d|)
 FLAT = 1e-12  # reduced-Hessian eigenvalues below FLAT·max(1, ‖H‖) count as flat
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class QPResult:
     """x, multipliers λ (len(d),), working set (sorted row indices), iterations, KKT
     residual (stationarity relative to 1 + ‖g‖∞, feasibility to 1 + |d|), and ``optimal``
@@ -100,7 +100,8 @@ def solve(H, g, C, d, x0, W_guess=(), max_iter: int = 200) -> QPResult:
         if np.all(C @ x - d <= FEAS * scale) and lam[W].min(initial=0.0) >= -1e-12:
             kkt = kkt_residual(H, g, C, d, x, lam)
             if kkt <= 1e-8:
-                return QPResult(x, lam, tuple(W), 0, kkt, True)
+                return QPResult(x=x, lam=lam, working=tuple(W), iterations=0, kkt=kkt,
+                                optimal=True)
     x = np.asarray(x0, dtype=float).copy()
     r = C @ x - d
     W = _independent(C, [int(i) for i in np.flatnonzero(r >= -FEAS * scale)])
@@ -126,14 +127,18 @@ def solve(H, g, C, d, x0, W_guess=(), max_iter: int = 200) -> QPResult:
             lam = _multipliers(H, g, C, x, W)
             if not W or lam[W].min() >= -1e-12:
                 kkt = kkt_residual(H, g, C, d, x, lam)
-                return QPResult(x, lam, tuple(sorted(W)), it, kkt, kkt <= 1e-8)
+                return QPResult(x=x, lam=lam, working=tuple(sorted(W)), iterations=it,
+                                kkt=kkt, optimal=kkt <= 1e-8)
             j = min(W, key=lambda i: lam[i])
             W = [i for i in W if i != j]
             continue
         Cp = C @ p
         slack = d - C @ x
         alpha, block = (np.inf if ray else 1.0), None
-        for i in np.flatnonzero(Cp > 1e-14 * (1 + np.abs(C).max())):
+        # a row blocks only if it grows along p beyond rounding (relative to |p|: a long
+        # step on a nearly flat reduced Hessian leaves C_W p ≈ 0 only up to |p| · eps)
+        tol_p = 1e-14 * (1 + np.abs(C).max()) * max(1.0, float(np.abs(p).max()))
+        for i in np.flatnonzero(Cp > tol_p):
             if i in W:
                 continue
             a = max(slack[i], 0.0) / Cp[i]
@@ -149,7 +154,8 @@ def solve(H, g, C, d, x0, W_guess=(), max_iter: int = 200) -> QPResult:
     # small enough
     lam = _multipliers(H, g, C, x, W)
     kkt = kkt_residual(H, g, C, d, x, lam)
-    return QPResult(x, lam, tuple(sorted(W)), max_iter, kkt, kkt <= 1e-8)
+    return QPResult(x=x, lam=lam, working=tuple(sorted(W)), iterations=max_iter, kkt=kkt,
+                    optimal=kkt <= 1e-8)
 
 
 def _null_space(A, tol: float = 1e-12) -> np.ndarray:

@@ -4,8 +4,10 @@ Writes into the output folder: ``trajectory.csv`` (and ``trajectory.parquet`` wh
 is installed) — one row per instant: time, object pose, q, q̇, q̈, q⃛, τ, τ̇, internal
 force, fingertip forces, margins, w̄_G* of the instant's cell; ``torques.png``,
 ``torque_rates.png``, ``margins.png``, ``wbar_along_path.png``; ``summary.json`` with
-``feasible``, ``binding``, ``duration``, ``min_uniform_duration``, ``toppra_duration``,
-``global_index`` and the details of each part.
+``feasible``, ``binding``, ``duration``, ``min_uniform_duration``, ``toppra_duration``
+(toppra's reachability-analysis profile), ``convex_duration`` (the exact time-optimal
+profile of the same grid, with its certificate under ``convex``: duality gap, largest
+limit excess at a grid instant), ``global_index`` and the details of each part.
 """
 
 from __future__ import annotations
@@ -20,11 +22,13 @@ from planner.errors import InvalidInputError
 from planner.maps.progress import progress
 from planner.model.files import writable_folder
 from planner.model.hand import Hand
-from planner.options import SearchOptions
+from planner.options import SearchOptions, parse_duration
+from planner.trajectory.convex_profile import convex_scaling
 from planner.trajectory.global_index import visit_weighted_index
 from planner.trajectory.plan import Evaluation, Trajectory, plan
-from planner.trajectory.scaling import toppra_scaling, uniform_scaling
-from planner.trajectory.waypoints import read_waypoints
+from planner.trajectory.scaling import uniform_scaling
+from planner.trajectory.toppra_profile import toppra_scaling
+from planner.trajectory.waypoints import DURATION_MAX, DURATION_MIN, read_waypoints
 
 
 def table(traj: Trajectory, ev: Evaluation, w_bar_along=None) -> dict[str, np.ndarray]:
@@ -99,15 +103,20 @@ def _clean(x):
 def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
                    n_instants: int = 200, degree: int = 5, torque_rate_limits=None,
                    friction_safety: float = 0.0, toppra: bool = True, toppra_grid: int = 40,
-                   global_index: bool = True, cell: float = 0.005, figures: bool = True,
-                   quiet: bool = False) -> dict:
-    """The whole ``dmgrasp trajectory`` pipeline; returns the summary dictionary."""
+                   convex: bool = True, global_index: bool = True, cell: float = 0.005,
+                   figures: bool = True, quiet: bool = False) -> dict:
+    """The whole ``dmgrasp trajectory`` pipeline; returns the summary dictionary.
+
+    toppra, convex: compute toppra's profile and the exact convex one, both on
+    ``toppra_grid`` grid points with the uniform scaling's end speeds."""
     if hand.soft:  # before any output or progress bar (plan() says the same)
         raise InvalidInputError("trajectories take point contacts; this hand has soft-finger "
                                 "contacts (add --contact point; API: load_hand(..., "
                                 "contact=\"point\"))")
-    out = writable_folder(out)
+    if duration is not None:  # bad inputs before any output
+        duration = parse_duration("duration", duration, lo=DURATION_MIN, hi=DURATION_MAX)
     wp = waypoints if not isinstance(waypoints, (str, Path)) else read_waypoints(hand, waypoints)
+    out = writable_folder(out)
     with progress(n_instants, "trajectory", quiet=quiet, unit="instant") as bar:
         traj = plan(hand, wp, gravity=gravity, duration=duration, n_instants=n_instants,
                     degree=degree, friction_safety=friction_safety,
@@ -115,9 +124,11 @@ def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
     ev = traj.evaluate()
     us = uniform_scaling(traj)
     us_tf = us if traj.torque_rate_limits is None else uniform_scaling(traj, rates=False)
-    tp = None
+    tp = cv = None
     if toppra and us_tf.scale is not None:
         tp = toppra_scaling(traj, 1.0 / us_tf.scale, toppra_grid)
+    if convex and us_tf.scale is not None:
+        cv = convex_scaling(traj, 1.0 / us_tf.scale, toppra_grid)
     gi = visit_weighted_index(traj, gravity, cell=cell, options=SearchOptions()) \
         if global_index else None
     files = _write_table(table(traj, ev, None if gi is None else gi.along[0]), out)
@@ -146,6 +157,7 @@ def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
         "duration": traj.duration,
         "min_uniform_duration": us.min_duration,
         "toppra_duration": None if tp is None or not tp.feasible else tp.duration,
+        "convex_duration": None if cv is None or not cv.feasible else cv.duration,
         "global_index": None if gi is None else gi.value,
         "worst_margin": ev.worst_margin,
         "max_torque_ratio": float(F.peak.max()),
@@ -156,12 +168,14 @@ def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
         "uniform": us.to_dict(),
         "uniform_torque_friction_only": None if us_tf is us else us_tf.to_dict(),
         "toppra": None if tp is None else tp.to_dict(),
+        "convex": None if cv is None else cv.to_dict(),
         "global": None if gi is None else gi.to_dict(),
         "torque_rate_limits": None if traj.torque_rate_limits is None
         else traj.torque_rate_limits.tolist(),
         "files": files + ["summary.json"],
         "time_s": {"plan": traj.time_s, "evaluate": ev.time_s, "uniform": us.time_s,
                    "toppra": None if tp is None else tp.time_s,
+                   "convex": None if cv is None else cv.time_s,
                    "global_index": None if gi is None else gi.time_s},
         "out": str(out),
     }
