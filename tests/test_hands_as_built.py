@@ -340,3 +340,49 @@ def test_features_for_direct_hands_refuse_the_others_in_one_line(coupled):
     ga = GraspAnalysis.at(coupled, gravity="down")
     with pytest.raises(InvalidInputError, match="pose gradients"):
         full_search(ga, gradient=True)
+
+
+# ---------------------------------------------------------------------- simulation state
+SCENE = EX / "coupled-3f" / "scene.xml"
+
+
+def _scene_state():
+    m = mujoco.MjModel.from_xml_path(str(SCENE))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("grasp").id)
+    return m, d
+
+
+@pytest.mark.parametrize("spec", [None, COUPLED])
+def test_a_grasp_from_a_simulation_state_is_the_specs_grasp(spec):
+    """The coupled-3f scene's keyframe holds the ball where the spec's inverse kinematics
+    put it: grasp_from_state (MuJoCo's contacts and joint angles, no inverse kinematics)
+    gives the spec's matrices and full-search optimum, with or without the spec."""
+    from planner.mujoco import grasp_from_state
+
+    m, d = _scene_state()
+    ga = grasp_from_state(m, d, "ball", spec=spec)
+    ref = GraspAnalysis.at(load_hand(COUPLED), gravity="down")
+    np.testing.assert_allclose(ga.state.q, ref.state.q, atol=1e-10)
+    np.testing.assert_allclose(ga.state.contacts, ref.state.contacts, atol=1e-9)
+    np.testing.assert_allclose(ga.state.normals, ref.state.normals, atol=1e-9)
+    np.testing.assert_allclose(ga.matrices.J_CF, ref.matrices.J_CF, rtol=1e-7, atol=1e-10)
+    a, b = full_search(ga), full_search(ref)
+    assert a.status == b.status
+    assert a.w_G == pytest.approx(b.w_G, rel=1e-6)
+
+
+def test_states_that_cannot_make_a_grasp_are_one_clear_line():
+    from planner.mujoco import GraspStateError, grasp_from_state
+
+    m, d = _scene_state()
+    d.qpos[m.jnt_qposadr[m.joint("c_yaw").id]] += 0.8  # swing finger c off the ball
+    with pytest.raises(GraspStateError, match="'c' does not touch the object"):
+        grasp_from_state(m, d, "ball", spec=COUPLED)
+    m, d = _scene_state()
+    d.qpos[m.jnt_qposadr[m.joint("ball_joint").id] + 0] -= 0.004  # push the ball into a
+    with pytest.raises(GraspStateError, match="penetrates the object by"):
+        grasp_from_state(m, d, "ball", spec=COUPLED)
+    m, d = _scene_state()
+    with pytest.raises(InvalidInputError, match="object body 'cube' is not a body"):
+        grasp_from_state(m, d, "cube")
