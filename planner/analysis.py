@@ -33,7 +33,7 @@ from planner.dynamics.reach import Reach, reach, reduce_reached
 from planner.dynamics.reduction import Reduction, evaluate, reduce, singularities
 from planner.errors import InvalidInputError, PlannerError, UnderactuatedGraspError
 from planner.model.grasp import GraspState, grasp_state
-from planner.model.hand import Hand
+from planner.model.hand import Hand, load_hand
 from planner.options import FrictionCheck, parse_choice, parse_gravity, parse_vector, show
 
 
@@ -226,11 +226,15 @@ class GraspAnalysis:
     def at(cls, hand: Hand, position=None, angle=None, gravity="none") -> GraspAnalysis:
         """Analyse the grasp with the object centre at ``position`` [m].
 
+        ``hand``: a :class:`Hand` or what :func:`~planner.model.hand.load_hand` takes (a
+        bundled model name, an example name, a spec path).
         ``position`` defaults to the spec's ``default_object_position``; ``angle``: planar
         orientation [rad] (default: the contact rule) or, for spatial hands, the object
         orientation (roll-pitch-yaw [rad], quaternion x y z w, or a rotation matrix;
         default: the spec's); ``gravity`` is "none", "down", "up" or a vector [m/s²].
         """
+        if not isinstance(hand, Hand):
+            hand = load_hand(hand)  # a bundled model name or a spec path
         if position is None:
             position = hand.spec.default_object_position
             if position is None:

@@ -26,7 +26,7 @@ import numpy as np
 from planner.errors import InvalidInputError
 from planner.maps.poses import solve_poses
 from planner.model.hand import Hand
-from planner.options import SearchOptions
+from planner.options import SearchOptions, parse_number
 from planner.stdio import json_safe
 
 
@@ -82,6 +82,9 @@ def global_index(hand: Hand, positions, orientations=None, gravity="none", weigh
         raise InvalidInputError(f"global index: weights must be {n} finite numbers ≥ 0, not "
                                 "all zero")
     w = w / w.sum()
+    if measure is not None:
+        measure = parse_number("global index: measure", measure, lo=0.0, lo_open=True,
+                               unit="m² or m³")
     opts = SearchOptions.parse(objective) if options is None else \
         SearchOptions.parse(objective, options.friction_safety, options.min_margin,
                             options.solver, options.n_starts, options.n_random_directions)

@@ -16,8 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner.analysis import analyze
-from planner.model.hand import Hand
-from planner.options import Method, SearchOptions, parse_choice
+from planner.errors import InvalidInputError
+from planner.model.hand import Hand, load_hand
+from planner.options import Method, SearchOptions, parse_choice, parse_vector, show
 from planner.search.basis import basis_results
 from planner.search.full import full_results
 from planner.search.problem import ProblemData
@@ -43,10 +44,36 @@ class PoseResults:
         return len(self.errors)
 
 
+def _directions(hand: Hand, directions, n: int) -> np.ndarray:
+    """The basis directions given by a user, checked before any pose is analysed: one
+    direction of k numbers for every pose, or one per pose (n, k); each unit, finite and
+    non-zero (k = the hand's internal-force dimension, 2n − 3 planar, Σ rows − 6 spatial)."""
+    k = (2 * hand.n_fingers - 3 if hand.spec.planar else
+         sum(c.rows for c in hand.contact_models) - 6)
+    rows = np.asarray(directions, dtype=object)
+    if rows.ndim == 2:
+        if len(rows) != n:
+            raise InvalidInputError(f"directions: {len(rows)} rows for {n} poses; give one "
+                                    f"direction of {k} numbers, or one per pose")
+        return np.stack([_unit(f"directions[{i}]", list(r), k) for i, r in enumerate(rows)])
+    return np.broadcast_to(_unit("directions", directions, k), (n, k))
+
+
+def _unit(field: str, d, k: int) -> np.ndarray:
+    v = parse_vector(field, d, k)
+    top = float(np.abs(v).max())
+    if top == 0.0:
+        raise InvalidInputError(f"{field} must not be zero; give {k} numbers, not all zero")
+    v = v / top
+    return v / np.linalg.norm(v)
+
+
 def solve_poses(hand: Hand, positions, orientations=None, gravity="none",
                 methods=("basis", "full"), options: SearchOptions | None = None,
                 directions=None, neighbours: bool = False) -> PoseResults:
-    """Analyse every pose and search it with every method of ``methods``.
+    """Analyse every pose and search it with every method of ``methods`` ("basis",
+    "full", or a list of them).  ``hand``: a :class:`Hand` or what
+    :func:`~planner.model.hand.load_hand` takes.
 
     positions (N, 2 or 3) [m]; orientations: None or one per pose (see
     :func:`planner.analysis.analyze`); gravity: one case for all poses or one vector per
@@ -54,8 +81,18 @@ def solve_poses(hand: Hand, positions, orientations=None, gravity="none",
     search); directions: the basis direction (k,) or one per pose; neighbours: the full
     search also starts each pose from the previous pose's choice (maps along a sweep).
     """
+    if isinstance(methods, str):
+        methods = (methods,)
+    if not isinstance(methods, (list, tuple)) or not methods:
+        raise InvalidInputError(f"methods must be a list of basis / full, got {show(methods)}")
     methods = tuple(parse_choice("method", m, Method) for m in methods)
     options = SearchOptions() if options is None else options
+    if not isinstance(options, SearchOptions):
+        raise InvalidInputError(f"options must be a SearchOptions, got {show(options)}")
+    if not isinstance(hand, Hand):
+        hand = load_hand(hand)
+    n_poses = len(positions) if hasattr(positions, "__len__") else 0
+    dirs = None if directions is None else _directions(hand, directions, n_poses)
     an = analyze(hand, positions, orientations, gravity)
     n = len(an.errors)
     out = PoseResults(hand, np.asarray(positions, dtype=float), list(an.errors),
@@ -65,10 +102,7 @@ def solve_poses(hand: Hand, positions, orientations=None, gravity="none",
     if an.batch is None:
         return out
     data = ProblemData(an.batch, options)
-    d = None
-    if directions is not None:
-        d = np.asarray(directions, dtype=float)
-        d = d[an.index] if d.ndim == 2 else np.broadcast_to(d, (len(an.index), d.size))
+    d = None if dirs is None else dirs[an.index]
     for m in methods:
         t0 = time.perf_counter()
         res = basis_results(data, d) if m == "basis" else \

@@ -37,7 +37,9 @@ from planner.errors import InvalidInputError, JointLimitError, UnreachablePoseEr
 from planner.model.hand import Hand
 from planner.model.objects import ContactParameter, SurfacePoint, shape_of
 from planner.model.rotations import rotation_from
-from planner.options import parse_number
+from planner.options import SI_MAX, parse_number
+
+ANGLE_MAX_RAD = math.radians(3600.0)  # ±3600°, as spatial orientations and spec angles
 
 
 def rot2(angle: float) -> np.ndarray:
@@ -70,14 +72,18 @@ class GraspState:
 
 
 def _finite_vector(x, n: int, what: str) -> np.ndarray:
+    """n finite numbers within ±SI_MAX [m] (a position)."""
+    if isinstance(x, (str, bytes)):
+        raise InvalidInputError(f"{what} must be {n} numbers [m], got {x!r}")
     try:
         v = np.asarray(x, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         raise InvalidInputError(f"{what} must be {n} numbers, got {x!r}") from None
     if v.size != n:
         raise InvalidInputError(f"{what} must have {n} components for this hand, got {v.size}")
-    if not np.all(np.isfinite(v)):
-        raise InvalidInputError(f"{what} must be finite, got {v.tolist()}")
+    if not np.all(np.isfinite(v)) or np.abs(v).max() > SI_MAX:
+        raise InvalidInputError(f"{what} must be finite numbers within ±{SI_MAX:g} m, got "
+                                f"{v.tolist()}")
     return v
 
 
@@ -105,7 +111,8 @@ def object_contacts(hand: Hand, position, angle: float | None = None):
     else:  # a number [rad]; a string (degrees?) would be ambiguous
         if isinstance(angle, str):
             raise InvalidInputError(f"object angle must be a number [rad], got {angle!r}")
-        angle = parse_number("object angle", angle, unit="rad")
+        angle = parse_number("object angle", angle, lo=-ANGLE_MAX_RAD, hi=ANGLE_MAX_RAD,
+                             unit="rad")
     R = rot2(angle)
     contacts, normals = [], []
     for local, n_local in object_frame_contacts(hand):

@@ -74,6 +74,9 @@ def example_models() -> dict[str, Path]:
 
 def resolve_hand_path(hand: str | Path) -> Path:
     """A bundled model name, an example name or a spec path → the spec file path."""
+    if not isinstance(hand, (str, Path)) or not str(hand).strip():
+        raise InvalidInputError(f"hand must be a bundled model name, an example name or the "
+                                f"path of a hand .toml, got {show(hand)}")
     models = bundled_models()
     if str(hand) in models:
         return models[str(hand)]
@@ -105,7 +108,8 @@ def _urdf_number(file: str, where: str, text, check) -> float:
 
 
 def check_urdf_inertials(path: Path) -> None:
-    """Validate every ``<inertial>`` of a URDF before pinocchio reads it.
+    """Validate every joint ``<limit>`` (finite, lower ≤ upper) and every ``<inertial>`` of
+    a URDF before pinocchio reads it (urdfdom would print C++ messages first).
 
     A link mass must be 0 (a massless link) or within [SI_MIN, SI_MAX] kg; the inertia
     entries must be finite with magnitudes ≤ INERTIA_MAX kg·m² and form a positive
@@ -124,6 +128,17 @@ def check_urdf_inertials(path: Path) -> None:
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
         raise ModelFileError(f"{file}: could not read the URDF ({exc}); fix the XML") from None
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if limit is None or joint.get("type") in ("fixed", "continuous", "floating"):
+            continue
+        name = joint.get("name", "?")
+        bounds = [_urdf_number(file, f"joint {name!r} limit {k}", limit.get(k, "0"),
+                               lambda f, v: parse_number(f, v, unit="rad or m"))
+                  for k in ("lower", "upper")]
+        if bounds[0] > bounds[1]:
+            raise ModelFileError(f"{file}: joint {name!r} has limits lower {bounds[0]:g} > "
+                                 f"upper {bounds[1]:g}; fix its <limit>")
     for link in root.iter("link"):
         inertial = link.find("inertial")
         if inertial is None:

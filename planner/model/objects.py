@@ -65,6 +65,7 @@ FACES_PLANAR = ("left", "right", "top", "bottom")
 FACES_SPATIAL = ("+x", "-x", "+y", "-y", "+z", "-z")
 CONTACT_TOL = 1e-6  # [m] an explicit contact point this close to the surface is on it
 UNIT_TOL = 1e-6  # |‖n‖ − 1| accepted for an explicit normal
+NORMAL_TOL_DEG = 1.0  # an explicit normal may differ this much from the surface normal [deg]
 MAX_FACES = 64  # polygon vertices / polyhedron faces
 
 # planar box face → (centre as multiples of (w/2, h/2), inward normal, tangent axis)
@@ -185,11 +186,18 @@ class Shape:
             raise self._err(where, f"contact_point {p.tolist()} m lies {abs(sd):.3g} m "
                             f"{side} the {self.name} surface; give a point on it (within "
                             f"{CONTACT_TOL:g} m)")
-        if float(n @ self.inward_normal(p)) <= 1e-9:
+        inward = self.inward_normal(p)
+        cos = float(np.clip(n @ inward / norm, -1.0, 1.0))
+        if cos <= 1e-9:
             raise self._err(where, f"contact_normal {n.tolist()} points out of the object "
                             f"(the inward surface normal there is "
-                            f"{np.round(self.inward_normal(p), 6).tolist()}); give the inward "
-                            "normal")
+                            f"{np.round(inward, 6).tolist()}); give the inward normal")
+        off = math.degrees(math.acos(cos))
+        if off > NORMAL_TOL_DEG:
+            raise self._err(where, f"contact_normal {n.tolist()} is {off:.3g}° off the "
+                            f"surface's inward normal there {np.round(inward, 6).tolist()} "
+                            f"(more than {NORMAL_TOL_DEG:g}°): a contact's friction cone is "
+                            "about the surface normal; give that normal")
 
     def parameter_table(self, pl: ContactPlacement) -> tuple[ContactParameter, ...]:
         if pl.mode == "explicit":
@@ -593,6 +601,14 @@ def check_polygon(vertices, where: str) -> None:
         cross.append(e1[0] * e2[1] - e1[1] * e2[0])
     cross = np.array(cross)
     scale = np.abs(V).max() ** 2
+    E = np.roll(V, -1, axis=0) - V
+    turn = np.arctan2(np.cross(E, np.roll(E, -1, axis=0)),
+                      np.einsum("ij,ij->i", E, np.roll(E, -1, axis=0)))
+    winding = abs(float(turn.sum())) / (2 * np.pi)  # 1 for a simple polygon, 2 for a pentagram
+    if abs(winding - 1.0) > 1e-6:
+        raise ModelFileError(f"{where}.vertices wind {winding:.3g} times around the polygon "
+                             "(the edges cross: a star, not a convex polygon); give the "
+                             "vertices of a convex polygon in order")
     if not (np.all(cross > 1e-12 * scale) or np.all(cross < -1e-12 * scale)):
         raise ModelFileError(f"{where}.vertices do not form a convex polygon in order (the "
                              "turn at a vertex changes sense or is straight); give the "

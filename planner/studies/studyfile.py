@@ -261,6 +261,9 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
+    if not set(data) & {"grid", "workspace"}:
+        raise _fail(file, "grid", "is missing: a study file needs a [grid] (or [workspace]) "
+                    "table naming what to vary (an empty file is not a study)")
     unknown = sorted(set(data) - {"name", "description", "grid", "workspace", "run", cap.KEY,
                                   "contact"})
     if unknown:
