@@ -34,6 +34,7 @@ from planner.dynamics.reduction import Reduction, evaluate, reduce, singularitie
 from planner.errors import InvalidInputError, PlannerError, UnderactuatedGraspError
 from planner.model.grasp import GraspState, grasp_state
 from planner.model.hand import Hand, load_hand
+from planner.model.rotations import matrix_rpy as _rpy
 from planner.options import FrictionCheck, parse_choice, parse_gravity, parse_vector, show
 
 
@@ -260,6 +261,29 @@ class GraspAnalysis:
     def k(self) -> int:
         """Dimension of the internal-force space (planar 2n − 3, spatial 3n − 6)."""
         return self.matrices.k
+
+    def __repr__(self) -> str:
+        st = self.state
+        pose = (f"angle {np.degrees(st.angle):.4g}°" if self.hand.spec.planar else
+                "rpy " + str((np.round(np.degrees(_rpy(st.rotation)), 3) + 0.0).tolist()) + "°")
+        reach = "" if self.reach is None or self.reach.full else f"; {self.reach.describe()}"
+        return (f"GraspAnalysis(hand {self.hand.name!r}, object at "
+                f"{np.round(st.position, 5).tolist()} m, {pose}, gravity "
+                f"{np.round(self.matrices.a_g, 4).tolist()} m/s², k = {self.k}, f_Imax = "
+                f"{self.f_I_max():.4g} N{reach})")
+
+    def _repr_html_(self) -> str:
+        """A table for Jupyter: the pose, the joint angles, the contacts."""
+        from html import escape
+
+        st = self.state
+        rows = "".join(
+            f"<tr><td>{escape(f.name)}</td><td>{np.round(st.contacts[i], 5).tolist()}</td>"
+            f"<td>{np.round(st.normals[i], 4).tolist()}</td></tr>"
+            for i, f in enumerate(self.hand.spec.fingers))
+        return (f"<pre>{escape(repr(self))}</pre><table><tr><th>finger</th><th>contact [m]"
+                "</th><th>inward normal</th></tr>" + rows + "</table>joint angles [deg]: "
+                + escape(str(np.round(np.degrees(st.q), 3).tolist())))
 
     def default_direction(self) -> np.ndarray:
         return self.batch.default_direction()

@@ -386,3 +386,13 @@ def test_states_that_cannot_make_a_grasp_are_one_clear_line():
     m, d = _scene_state()
     with pytest.raises(InvalidInputError, match="object body 'cube' is not a body"):
         grasp_from_state(m, d, "cube")
+
+
+def test_hands_and_analyses_print_what_they_are(shadow):
+    text = repr(shadow)
+    assert "shadow-hand" in text and "13 free joints (2 coupled), 11 locked" in text
+    assert "11 coordinates, 11 inputs" in text
+    html = shadow._repr_html_()
+    assert html.count("<tr>") == 4 and "dependent (coupled): robot0:FFJ0" in html
+    weak = GraspAnalysis.at(load_hand(WEAK), gravity="down")
+    assert "5 of its 6 directions" in repr(weak) and "<table>" in weak._repr_html_()

@@ -276,6 +276,50 @@ class Hand:
                      object=dict(object), name=name)
         return cls(spec_from_table(table, Path(f"{name}.toml"), given_model=name), model)
 
+    # ------------------------------------------------------------------ display
+    def __repr__(self) -> str:
+        kind = "planar" if self.spec.planar else "spatial"
+        extra = []
+        if not self.coordinates.identity:
+            extra.append(f"{len(self.coordinates.couplings)} coupled")
+        if self.shared:
+            extra.append(f"{len(self.shared)} shared")
+        joints = f"{len(self.q_joints)} free joints" + (f" ({', '.join(extra)})" if extra
+                                                         else "")
+        if self.locked:
+            joints += f", {len(self.locked)} locked"
+        obj = self.spec.object
+        return (f"Hand({self.name!r}: {kind}, {self.n_fingers} fingers, {joints}, "
+                f"{self.n_joints} coordinates, {self.n_inputs} inputs; {obj.shape} object "
+                f"{obj.mass:g} kg, μ = {obj.mu:g})")
+
+    def _repr_html_(self) -> str:
+        """A table for Jupyter: the fingers, the drive and the object."""
+        from html import escape
+
+        rows = []
+        for fi, f in enumerate(self.spec.fingers):
+            sl = self.finger_slices[fi]
+            rows.append(f"<tr><td>{escape(f.name)}</td><td>{escape(', '.join(f.joints))}</td>"
+                        f"<td>{sl.stop - sl.start}</td><td>{escape(str(f.contact))}</td>"
+                        f"<td>{escape(f.distal_link)}</td><td>{f.pad_radius * 1000:.3g}</td></tr>")
+        a = self.actuation
+        drive = ("one actuator per joint" if self.direct else
+                 f"{a.n_u} actuators for {self.n_joints} coordinates" +
+                 (f"; passive: {', '.join(a.passive)}" if a.passive else ""))
+        notes = [f"locked: {', '.join(self.locked)}"] if self.locked else []
+        notes += [f"dependent (coupled): {', '.join(self.coordinates.dependent)}"] \
+            if not self.coordinates.identity else []
+        notes += [f"shared: {', '.join(self.shared)}"] if self.shared else []
+        obj = self.spec.object
+        return (f"<b>{escape(self.name)}</b> — {escape(self.spec.description)}<br>"
+                "<table><tr><th>finger</th><th>joints</th><th>coordinates</th>"
+                "<th>contact</th><th>distal link</th><th>pad radius [mm]</th></tr>"
+                + "".join(rows) + "</table>"
+                f"drive: {escape(drive)}<br>object: {escape(obj.shape)} "
+                f"{escape(str(list(obj.size)))} m, {obj.mass:g} kg, μ = {obj.mu:g}"
+                + "".join(f"<br>{escape(n)}" for n in notes))
+
     # ------------------------------------------------------------------ structure
     @property
     def name(self) -> str:
