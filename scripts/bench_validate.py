@@ -67,12 +67,15 @@ def residual_study(name: str, samples: int) -> list[dict]:
     ga = GraspAnalysis.at(load_hand(name), gravity="down")
     f_I = np.asarray(full_search(ga).f_I, dtype=float)
     rows = []
-    grid = [(d, r, 0) for d in (0.9, 0.99, 0.999, 0.9999) for r in (1.0, 10.0, 100.0, 1000.0)]
-    grid += [(0.9999, 100.0, 50), (0.99, 100.0, 50)]
-    for d, r, ns in grid:
-        s = MujocoSettings(impedance=d, impratio=r, noslip_iterations=ns)
+    grid = [(d, r, 0, 1.0) for d in (0.9, 0.99, 0.999, 0.9999)
+            for r in (1.0, 10.0, 100.0, 1000.0)]
+    grid += [(0.9999, 100.0, 50, 1.0), (0.99, 100.0, 50, 1.0), (0.9999, 100.0, 0, 0.02),
+             (0.9999, 100.0, 0, 0.002)]
+    for d, r, ns, tc in grid:
+        s = MujocoSettings(impedance=d, impratio=r, noslip_iterations=ns, instant_timeconst=tc)
         res = instant_check(ga, build_scene(ga.hand, ga.matrices.a_g, s), f_I, samples)
         rows.append({"impedance": d, "impratio": r, "noslip_iterations": ns,
+                     "instant_timeconst": tc,
                      "max_accel_error": res.max_accel_error,
                      "max_force_error": res.max_force_error,
                      "classification_agreement": res.classification_agreement,
@@ -81,14 +84,24 @@ def residual_study(name: str, samples: int) -> list[dict]:
 
 
 def rollout_study(name: str) -> list[dict]:
+    """Friction safety 0, 0.1, 0.25 on every bundled trajectory; then MuJoCo's roll-out
+    solref time constant and step on the first (safety 0.25)."""
     hand = load_hand(name)
-    ga = GraspAnalysis.at(hand, gravity="down")
-    scene = build_scene(hand, ga.matrices.a_g)
+    a_g = GraspAnalysis.at(hand, gravity="down").matrices.a_g
     rows = []
-    for traj, path in bundled_trajectories(hand).items():
+    trajectories = bundled_trajectories(hand)
+    scene = build_scene(hand, a_g)
+    for traj, path in trajectories.items():
         for fs in (0.0, 0.1, 0.25):
             r = rollout_check(scene, traj, path, "down", fs)
-            rows.append({"trajectory": traj, "friction_safety": fs, **r.to_dict()})
+            rows.append({"trajectory": traj, "friction_safety": fs, "timeconst": 0.002,
+                         "timestep": 1e-4, **r.to_dict()})
+    traj, path = next(iter(trajectories.items()))
+    for tc, dt in ((0.005, 1e-4), (0.02, 1e-4), (0.002, 5e-4), (0.02, 1e-3)):
+        sc = build_scene(hand, a_g, MujocoSettings(timeconst=tc, timestep=dt))
+        r = rollout_check(sc, traj, path, "down", 0.25)
+        rows.append({"trajectory": traj, "friction_safety": 0.25, "timeconst": tc,
+                     "timestep": dt, **r.to_dict()})
     return rows
 
 
@@ -142,9 +155,11 @@ def main() -> int:
     for name in ("paper-2f", "trifinger"):
         rows = residual_study(name, min(a.samples, 60))
         report["residual"][name] = rows
-        print(f"residual {name}: impedance impratio noslip | accel force tangential")
+        print(f"residual {name}: impedance impratio noslip solref-timeconst | accel force "
+              "tangential")
         for r in rows:
-            print(f"    {r['impedance']:<7g} {r['impratio']:<7g} {r['noslip_iterations']:<3d} | "
+            print(f"    {r['impedance']:<7g} {r['impratio']:<7g} {r['noslip_iterations']:<3d} "
+                  f"{r['instant_timeconst']:<6g} | "
                   f"{r['max_accel_error']:.2e} {r['max_force_error']:.2e} "
                   f"{r['sticking_tangential_accel']:.2e}  agree "
                   f"{r['classification_agreement']}")
@@ -160,7 +175,8 @@ def main() -> int:
             report["rollouts"][name] = rows
             for r in rows:
                 f = r["faster"]
-                print(f"rollout {r['trajectory']:18s} safety {r['friction_safety']:<4g} path "
+                print(f"rollout {r['trajectory']:18s} safety {r['friction_safety']:<4g} solref "
+                      f"{r['timeconst']:<5g} step {r['timestep']:<6g} path "
                       f"{r['path_error_m'] * 1e3:.3f} mm slip {r['max_slip_m'] * 1e3:.3f} mm"
                       f" | faster path {f['path_error_m'] * 1e3:.2f} mm slip "
                       f"{f['max_slip_m'] * 1e3:.2f} mm")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,14 +35,15 @@ from planner.validate.scene import (  # noqa: E402
 )
 from planner.validate.settings import MujocoSettings  # noqa: E402
 
-HANDS = ("paper-2f", "planar-3f", "trifinger")
+HANDS = ("paper-2f", "planar-3f", "trifinger", "paper-2f-mjcf")
 
 
 @pytest.fixture(scope="module")
 def grasps():
-    """hand name → (GraspAnalysis under gravity, the full search's f_I, MuJoCo scene)."""
+    """hand name → (GraspAnalysis under gravity, the full search's f_I, MuJoCo scene);
+    soft-pinch has soft-elliptic contacts (MuJoCo condim 4)."""
     out = {}
-    for name in ("paper-2f", "trifinger"):
+    for name in ("paper-2f", "trifinger", "soft-pinch"):
         ga = GraspAnalysis.at(load_hand(name), gravity="down")
         f_I = np.asarray(full_search(ga).f_I, dtype=float)
         out[name] = (ga, f_I, build_scene(ga.hand, ga.matrices.a_g))
@@ -62,7 +64,31 @@ def test_mujoco_mass_matrix_and_gravity_equal_pinocchio(name):
         assert np.abs(g_mj - g).max() <= 1e-8 * np.abs(g).max()
 
 
+@pytest.mark.parametrize("spec", ["hand.toml", "mjcf.toml"])
+def test_a_placed_base_is_placed_alike(spec, tmp_path):
+    """soft-pinch (URDF with a root link named "world", and its MJCF twin) moved by
+    base_xyz / base_rpy_deg: MuJoCo's composed model has pinocchio's dynamics."""
+    src = Path(__file__).resolve().parents[1] / "models" / "examples" / "soft-pinch"
+    for f in ("soft_pinch.urdf", "soft_pinch.xml"):
+        (tmp_path / f).write_text((src / f).read_text())
+    text = (src / spec).read_text().replace(
+        "up = [0.0, 0.0, 1.0]",
+        "up = [0.0, 0.0, 1.0]\nbase_xyz = [0.01, -0.02, 0.03]\nbase_rpy_deg = [10.0, -20.0, 30.0]")
+    (tmp_path / spec).write_text(text)
+    hand = load_hand(tmp_path / spec)
+    a_g = np.array([0.0, 0.0, -9.81])
+    scene = build_scene(hand, a_g)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = rng.uniform(-1.0, 1.0, hand.n_joints)
+        M = hand.mass_matrix(q)
+        g = hand.gravity_torque(q, a_g)
+        assert np.abs(scene.mass_matrix(q) - M).max() <= 1e-8 * np.abs(M).max()
+        assert np.abs(scene.gravity_torque(q) - g).max() <= 1e-8 * np.abs(g).max()
+
+
 @pytest.mark.parametrize("name, obj, rpy", [("paper-2f", None, None),
+                                            ("paper-2f-mjcf", None, None),
                                             ("trifinger", None, (0.2, -0.1, 0.3)),
                                             ("trifinger", "cube", (0.1, 0.05, -0.2))])
 def test_the_object_has_the_spec_mass_and_inertia(name, obj, rpy):
@@ -136,7 +162,7 @@ def test_contact_forces_satisfy_the_objects_newton_euler_equation(grasps):
         tau_hat, _ = torque_samples(ga, f_I, 20, seed=2)
         obj = ga.hand.spec.object
         for t in tau_hat:
-            a, F, Mn, _, _ = mujoco_forward(scene, ga.state, ga.matrices.w_tau * t)
+            a, F, Mn = mujoco_forward(scene, ga.state, ga.matrices.w_tau * t)[:3]
             _, _, normals, points = scene.contact_forces()
             ok = ~np.isnan(F[:, 0])
             force = F[ok].sum(axis=0) + obj.mass * ga.matrices.a_g
@@ -153,11 +179,11 @@ def test_contact_forces_satisfy_the_objects_newton_euler_equation(grasps):
             np.testing.assert_allclose(a, want, rtol=1e-7, atol=1e-7 * np.abs(want).max())
 
 
-@pytest.mark.parametrize("name", ["paper-2f", "trifinger"])
+@pytest.mark.parametrize("name", ["paper-2f", "trifinger", "soft-pinch"])
 def test_instant_check_meets_the_targets(grasps, name):
     ga, f_I, scene = grasps[name]
     r = instant_check(ga, scene, f_I, 30, seed=0)
-    assert r.sticking >= 10 and r.sticking < r.samples  # both classes present
+    assert 10 <= r.sticking < r.samples  # both classes present
     assert r.max_accel_error <= 1e-2 and r.max_force_error <= 1e-2
     assert r.classification_agreement == 1.0
     assert r.clear.sum() >= 25
@@ -165,6 +191,10 @@ def test_instant_check_meets_the_targets(grasps, name):
     inside = np.array([k in ("extreme", "inside") for k in r.kinds])
     assert r.stick_dmgrasp[inside].all() and r.stick_mujoco[inside].all()
     assert (~r.stick_mujoco).sum() >= 3
+    # MuJoCo's sticking contacts barely move (regularization / impratio), its slipping
+    # ones (force on the cone) clearly do
+    assert r.sticking_tangential_accel < 1e-6
+    assert r.slipping_tangential_accel > 1e3 * r.sticking_tangential_accel
 
 
 def test_the_residual_is_the_regularization():
@@ -234,7 +264,8 @@ def test_measures_without_samples_are_null():
                         semi_axis=1.0, accel_error=np.full(n, np.nan),
                         force_error=np.full(n, np.nan), relative_margin=np.full(n, 0.01),
                         stick_dmgrasp=np.zeros(n, bool), stick_mujoco=np.zeros(n, bool),
-                        sticking_tangential_accel=None, time_s=0.0)
+                        sticking_tangential_accel=None, slipping_tangential_accel=None,
+                        time_s=0.0)
     res = ValidationResult(hand="x", gravity=(0.0, 0.0, 0.0), search_status="none",
                            instant=inst, rollouts=(), settings=MujocoSettings(),
                            inertia_repairs=(), friction_safety=0.25, mujoco_version="4",

@@ -26,17 +26,22 @@ cone test of :mod:`planner.dynamics.friction` on the direct-solve forces: every 
 ≥ 0) the acceleration error ‖W_v̇⁻¹ (v̇_MuJoCo − v̇_B)‖ / σ_max(Γ_G) (relative to the
 ellipsoid's largest semi-axis) and the force error max_i ‖f_MuJoCo,i − f_C,i‖ / max_i f_n,i
 (relative to the largest normal force).  Sticking vs slipping: dmgrasp's classification
-against MuJoCo's (a contact sticks when its force lies strictly inside MuJoCo's elliptic
-cone, 1 − ``CONE_TOL``, with a positive normal force); the agreement is the share over
-the samples whose relative friction margin min_i margin_i / |f_n,i| is beyond ± 2 %
-(``CLEAR_MARGIN``).  The tangential accelerations MuJoCo leaves at contacts it classifies
-as sticking are reported too (relative to the semi-axis in SI units).
+against MuJoCo's — a contact sticks in MuJoCo when its normal force is positive, its force
+lies strictly inside MuJoCo's elliptic cone (load below 1 − ``CONE_TOL``) and the
+tangential acceleration between pad and object at the contact (MuJoCo's constraint
+Jacobian rows times q̈) is below ``STICK_ACCEL_TOL`` × σ_max(W_v̇ Γ_G) (the ellipsoid's
+largest semi-axis in SI units); the agreement is the share over the samples whose
+relative friction margin min_i margin_i / |f_n,i| is beyond ± 2 % (``CLEAR_MARGIN``).  The
+largest tangential acceleration at MuJoCo's sticking contacts and the smallest at its
+slipping ones (force on the cone) of the clear slips are reported, relative to the same
+scale: the two criteria agree when they are far apart.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -49,6 +54,7 @@ from planner.validate.scene import Scene, instant_mode
 SAMPLE_KINDS = ("extreme", "inside", "ball", "beyond", "weak")
 CLEAR_MARGIN = 0.02  # |relative friction margin| beyond which a sample's class is clear
 CONE_TOL = 1e-3  # MuJoCo: ‖f_t‖ ≥ (1 − CONE_TOL) μ f_n is on the cone (slipping)
+STICK_ACCEL_TOL = 1e-2  # MuJoCo: a larger tangential contact acceleration is slipping [-]
 SHARES = {"inside": 0.4, "ball": 0.2, "beyond": 0.2, "weak": 0.2}  # after the extremes
 
 
@@ -60,9 +66,10 @@ class InstantCheck:
     of the inputs [N] (k,); semi_axis: σ_max(Γ_G) (normalized units); accel_error,
     force_error: (N,) relative errors (NaN where dmgrasp predicts slipping);
     relative_margin: (N,) dmgrasp's min_i margin_i / |f_n,i|; stick_dmgrasp, stick_mujoco:
-    (N,) classifications; sticking_tangential_accel: largest tangential acceleration at
-    contacts MuJoCo classifies as sticking, relative to σ_max(W_v̇ Γ_G) [-] (None without);
-    time_s.
+    (N,) classifications; sticking_tangential_accel, slipping_tangential_accel: largest
+    tangential acceleration at contacts MuJoCo classifies as sticking and smallest at those
+    whose force is on its cone in the samples of clear slip (relative margin below
+    −CLEAR_MARGIN), relative to σ_max(W_v̇ Γ_G) [-] (None without); time_s.
     """
 
     kinds: tuple[str, ...]
@@ -75,6 +82,7 @@ class InstantCheck:
     stick_dmgrasp: np.ndarray
     stick_mujoco: np.ndarray
     sticking_tangential_accel: float | None
+    slipping_tangential_accel: float | None
     time_s: float
 
     @property
@@ -200,11 +208,24 @@ def dmgrasp_margins(ga: GraspAnalysis, f_C: np.ndarray) -> np.ndarray:
     return friction.margins(ell, gm.normals[None], gm.mu)[0]
 
 
-def mujoco_forward(scene: Scene, state, tau: np.ndarray):
-    """MuJoCo at the analysed grasp under joint torques τ [N·m]: object acceleration
-    (dmgrasp's coordinates), pad forces on the object (n, 3) [N], moments about the
-    normals (n,) [N·m], stick flags (n,) and tangential contact accelerations (n,)
-    [m/s²]."""
+class MujocoInstant(NamedTuple):
+    """MuJoCo's answer at rest (:func:`mujoco_forward`): object acceleration in dmgrasp's
+    coordinates (planar (ẍ, ÿ, θ̈), spatial (p̈_B, ω̇) world) [m/s², rad/s²]; per pad the
+    force on the object (n, 3) [N] and the moment about the normal (n,) [N·m] (world),
+    the normal force (n,) [N], inside its cone (n,: positive normal force, load below
+    1 − CONE_TOL) and the tangential pad–object acceleration at the contact (n,) [m/s²];
+    NaN / False for a pad without an active contact."""
+
+    accel: np.ndarray
+    forces: np.ndarray
+    moments: np.ndarray
+    normal_forces: np.ndarray
+    inside: np.ndarray
+    tangential_accel: np.ndarray
+
+
+def mujoco_forward(scene: Scene, state, tau: np.ndarray) -> MujocoInstant:
+    """``mj_forward`` at the analysed grasp (at rest) under joint torques τ [N·m]."""
     scene.set_grasp(state)
     d = scene.data
     d.qfrc_applied[scene.dof_idx] = tau
@@ -213,22 +234,24 @@ def mujoco_forward(scene: Scene, state, tau: np.ndarray):
     mu = float(scene.hand.spec.object.mu)
     nv = scene.model.nv
     J = d.efc_J.reshape(-1, nv) if d.nefc else np.zeros((0, nv))
-    stick = np.zeros(len(F), dtype=bool)
-    a_t = np.full(len(F), np.nan)
+    n = len(F)
+    inside = np.zeros(n, dtype=bool)
+    fn = np.full(n, np.nan)
+    a_t = np.full(n, np.nan)
     for i, k in enumerate(scene.contacts()):
         if k is None:
             continue
         c = d.contact[k]
-        fn = float(F[i] @ normals[i])
-        ft = np.linalg.norm(F[i] - fn * normals[i])
+        fn[i] = float(F[i] @ normals[i])
+        ft = np.linalg.norm(F[i] - fn[i] * normals[i])
         load = (ft / mu) ** 2
         if scene.condim[i] >= 4:
             gamma = float(scene.hand.spec.fingers[i].contact.gamma)
             load += (Mn[i] / gamma) ** 2
-        stick[i] = fn > 0 and np.sqrt(load) < (1 - CONE_TOL) * fn
-        rows = J[c.efc_address + 1:c.efc_address + 3]
+        inside[i] = fn[i] > 0 and np.sqrt(load) < (1 - CONE_TOL) * fn[i]
+        rows = J[c.efc_address + 1:c.efc_address + 3]  # the tangent rows (elliptic cone)
         a_t[i] = float(np.linalg.norm(rows @ d.qacc))
-    return scene.object_acceleration(), F, Mn, stick, a_t
+    return MujocoInstant(scene.object_acceleration(), F, Mn, fn, inside, a_t)
 
 
 def instant_check(ga: GraspAnalysis, scene: Scene, f_I: np.ndarray, n: int,
@@ -250,8 +273,8 @@ def instant_check(ga: GraspAnalysis, scene: Scene, f_I: np.ndarray, n: int,
     rel = np.zeros(n)
     st_dm = np.zeros(n, dtype=bool)
     st_mj = np.zeros(n, dtype=bool)
-    worst_at = 0.0
-    any_stick = False
+    at_stick: list[float] = []
+    at_slip: list[float] = []
     for j in range(n):
         tau = gm.w_tau * tau_hat[j]
         vd, f_C = direct_solve(gm, tau)
@@ -259,11 +282,14 @@ def instant_check(ga: GraspAnalysis, scene: Scene, f_I: np.ndarray, n: int,
         fn = _normal_components(ga, f_C)
         rel[j] = float(np.min(margin / np.maximum(np.abs(fn), 1e-300)))
         st_dm[j] = bool(np.all(margin >= -friction.FEAS_TOL))
-        a, F, Mn, stick, a_t = mujoco_forward(scene, ga.state, tau)
+        mj = mujoco_forward(scene, ga.state, tau)
+        a, F, Mn = mj.accel, mj.forces, mj.moments
+        rel_at = mj.tangential_accel / semi_si
+        stick = mj.inside & (rel_at <= STICK_ACCEL_TOL)
         st_mj[j] = bool(stick.all())
-        if stick.any():
-            any_stick = True
-            worst_at = max(worst_at, float(np.nanmax(a_t[stick])) / semi_si)
+        at_stick += rel_at[stick].tolist()
+        if rel[j] < -CLEAR_MARGIN:  # a clear slip: its contacts on the cone
+            at_slip += rel_at[~mj.inside & (mj.normal_forces > 0)].tolist()
         if st_dm[j]:
             acc_err[j] = float(np.linalg.norm(gm.Wv_inv @ (a - vd))) / semi
             err = 0.0
@@ -278,5 +304,6 @@ def instant_check(ga: GraspAnalysis, scene: Scene, f_I: np.ndarray, n: int,
     return InstantCheck(kinds=kinds, tau_hat=tau_hat, f_I=np.asarray(f_I, dtype=float),
                         semi_axis=semi, accel_error=acc_err, force_error=f_err,
                         relative_margin=rel, stick_dmgrasp=st_dm, stick_mujoco=st_mj,
-                        sticking_tangential_accel=worst_at if any_stick else None,
+                        sticking_tangential_accel=max(at_stick) if at_stick else None,
+                        slipping_tangential_accel=min(at_slip) if at_slip else None,
                         time_s=time.perf_counter() - t0)

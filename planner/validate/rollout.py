@@ -48,8 +48,8 @@ from planner.validate.scene import Scene, rollout_mode
 
 PD_FREQUENCY = 5.0  # [Hz] natural frequency of the joint PD (ζ = 1)
 FASTER = 1.2  # the contrast run is this many times faster than the fastest feasible
-SCALING_TOL = 1e-2  # relative width of the uniform-scaling bisection
-INSTANTS = 100  # instants of the planned trajectory
+SCALING_TOL = 3e-2  # relative width of the uniform-scaling bisection (the contrast only)
+INSTANTS = 60  # instants of the planned trajectory (Hermite-interpolated with τ̇)
 
 
 @dataclass(frozen=True)

@@ -8,14 +8,19 @@ compare the two mass matrices and gravity torques).  Then:
 
 * URDF visuals and collision meshes are dropped (only the pads touch the object), fixed
   links stay bodies (``fusestatic`` off) so every distal link keeps its name, inertias
-  come from the file only (``inertiafromgeom`` off).  MuJoCo rejects two things pinocchio
-  accepts: a principal moment ≤ 0 and principal moments that violate the triangle
-  inequality (A + B ≥ C).  Such an inertia is repaired minimally — moments raised to
-  10⁻⁹ × the largest, then the two smaller raised equally until A + B = C, in the link's
-  own principal frame — and every repair is listed in :attr:`Scene.repairs` with its size.
+  come from the file only (``inertiafromgeom`` off), a link named ``world`` is renamed
+  (MuJoCo would take it for its world body and drop its placement in a composed hand).
+  MuJoCo rejects two things pinocchio accepts: a principal moment ≤ 0 and principal
+  moments that violate the triangle inequality (A + B ≥ C).  Such an inertia is repaired
+  minimally — moments raised to 10⁻⁹ × the largest, then the two smaller raised equally
+  until A + B = (1 + 10⁻⁹) C, in the link's own principal frame — and every repair is
+  listed in :attr:`Scene.repairs` with its size.
 * Every hand joint gets the hand's armature (reflected rotor inertia, pinocchio's
   ``armature``), no damping, friction loss or stiffness, and no limits (the analysis has
-  none of them); MJCF geoms of the hand are made non-colliding.
+  none of them); MJCF geoms of the hand are made non-colliding and its actuators removed.
+  Two actuators per joint serve the roll-outs (a feed-forward one, force = control, and a
+  PD one, force = −K_p q − K_d q̇), their sum clamped at the joint's torque limit; the
+  instant check applies its torques as ``qfrc_applied`` with the PD gains zero.
 * Each finger's pad is a sphere of ``pad_radius`` at ``pad_center`` of its distal link.
 * The object is a body with the spec's mass and principal inertia (explicit, its frame
   origin at the centre of mass) and a geom of its shape (:mod:`planner.model.objects`):
@@ -48,12 +53,14 @@ from planner.errors import ModelFileError
 from planner.model.grasp import GraspState
 from planner.model.hand import Hand
 from planner.model.objects import face_polygons
+from planner.model.rotations import rpy_matrix
 from planner.model.spec import URDFPart
 from planner.model.urdf import compose_urdf
 from planner.validate.settings import MujocoSettings
 
 OBJECT_BODY = "dmgrasp_object"
 OBJECT_GEOM = "dmgrasp_object_geom"
+WORLD_LINK = "dmgrasp_world_link"  # a URDF link named "world", renamed for MuJoCo
 MOMENT_FLOOR = 1e-9  # smallest principal moment MuJoCo gets, relative to the largest
 TRIANGLE_SLACK = 1e-9  # A + B ≥ (1 + slack) C after a repair (MuJoCo's own eigen-
 # decomposition of the written inertia differs from numpy's in the last digits)
@@ -122,6 +129,16 @@ def hand_urdf(hand: Hand) -> tuple[str, tuple[InertiaRepair, ...]]:
     else:
         text = spec.urdf.read_text()
     root = ET.fromstring(text)
+    # MuJoCo takes a link named "world" for its world body and drops the placement of the
+    # joint into it (composed hands, base_xyz/base_rpy): rename it
+    for link in root.iter("link"):
+        if link.get("name") == "world":
+            link.set("name", WORLD_LINK)
+    for joint in root.iter("joint"):
+        for tag in ("parent", "child"):
+            el = joint.find(tag)
+            if el is not None and el.get("link") == "world":
+                el.set("link", WORLD_LINK)
     repairs: list[InertiaRepair] = []
     for link in root.iter("link"):
         for tag in ("visual", "collision"):
@@ -326,12 +343,10 @@ def _hand_spec(hand: Hand) -> tuple[mujoco.MjSpec, tuple[InertiaRepair, ...]]:
 
 def _place_base(ms: mujoco.MjSpec, xyz, rpy) -> None:
     """Hang every top-level body of an MJCF hand from a frame at the spec's base pose."""
-    from planner.model.rotations import rpy_matrix
-
     frame = ms.worldbody.add_frame(pos=list(map(float, xyz)),
                                    quat=list(_quat_wxyz(rpy_matrix(rpy))))
     for b in list(ms.worldbody.bodies):
-        b.frame = frame
+        b.set_frame(frame)
 
 
 def _object_geom(hand: Hand, body, ms: mujoco.MjSpec) -> None:
@@ -365,6 +380,16 @@ def _object_geom(hand: Hand, body, ms: mujoco.MjSpec) -> None:
         g.type, g.meshname = G.mjGEOM_MESH, "dmgrasp_object_mesh"
 
 
+def _plain_joint(j, armature: float) -> None:
+    """A joint with the given armature [kg·m²] and no damping, friction loss, stiffness
+    or limits."""
+    j.damping = np.zeros_like(np.asarray(j.damping, dtype=float))  # MuJoCo 4: arrays
+    j.stiffness = np.zeros_like(np.asarray(j.stiffness, dtype=float))
+    j.frictionloss = 0.0
+    j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    j.armature = armature
+
+
 def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = None
                 ) -> Scene:
     """Compile the hand, its pads and its object in MuJoCo (module docstring); gravity
@@ -382,11 +407,7 @@ def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = N
                for k, a in enumerate(hand.model.armature[
                    hand.v_idx[hand.finger_slices[fi]]])}
     for j in ms.joints:
-        j.damping = np.zeros_like(np.asarray(j.damping, dtype=float))  # MuJoCo 4: arrays
-        j.stiffness = np.zeros_like(np.asarray(j.stiffness, dtype=float))
-        j.frictionloss = 0.0
-        j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
-        j.armature = arm.get(j.name, 0.0)
+        _plain_joint(j, arm.get(j.name, 0.0))
     for g in ms.geoms:
         g.contype, g.conaffinity = 0, 0
     joint_names = [j for f in spec.fingers for j in f.joints]
@@ -420,13 +441,15 @@ def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = N
     if spec.planar:
         izz = float(obj.inertia)
         body.inertia = [izz, izz, izz]  # x, y moments do not enter the planar motion
-        for name, typ, axis in (("x", mujoco.mjtJoint.mjJNT_SLIDE, [1, 0, 0]),
-                                ("y", mujoco.mjtJoint.mjJNT_SLIDE, [0, 1, 0]),
-                                ("angle", mujoco.mjtJoint.mjJNT_HINGE, [0, 0, 1])):
-            body.add_joint(name=f"dmgrasp_object_{name}", type=typ, axis=axis)
+        joints = [body.add_joint(name=f"dmgrasp_object_{name}", type=typ, axis=axis)
+                  for name, typ, axis in (("x", mujoco.mjtJoint.mjJNT_SLIDE, [1, 0, 0]),
+                                          ("y", mujoco.mjtJoint.mjJNT_SLIDE, [0, 1, 0]),
+                                          ("angle", mujoco.mjtJoint.mjJNT_HINGE, [0, 0, 1]))]
     else:
         body.inertia = [float(x) for x in obj.inertia]
-        body.add_freejoint(name="dmgrasp_object_free")
+        joints = [body.add_freejoint(name="dmgrasp_object_free")]
+    for j in joints:  # a free object: nothing of an MJCF's joint defaults (armature, ...)
+        _plain_joint(j, 0.0)
     _object_geom(hand, body, ms)
     condim = []
     for fi, (f, name) in enumerate(zip(spec.fingers, pads, strict=True)):
