@@ -5,7 +5,8 @@ Per hand (paper-2f, planar-3f, TriFinger, Allegro), in one run:
 * the wall time of the whole command as a fresh process (imports, model compilation, the
   full search, 100 instant samples, the roll-outs of the hand's bundled trajectories),
   beside — the reference measured side by side — ``dmgrasp solve --method full`` at the
-  same pose as a fresh process (budget: validate ≤ 10 s per hand);
+  same pose as a fresh process, medians of ``--repeat`` interleaved runs (budget:
+  validate ≤ 10 s per hand);
 * the command's numbers: sticking samples, largest acceleration and force errors,
   classification agreement, per trajectory the path error and largest slip (nominal and
   20 % faster than the fastest feasible uniform duration), orientation error and the
@@ -18,7 +19,8 @@ Per hand (paper-2f, planar-3f, TriFinger, Allegro), in one run:
   check is repeated with pinocchio given the repaired inertias too, which separates the
   repair from everything else.
 
-    .venv/bin/python scripts/bench_validate.py [--samples 100] [--rollouts] [--json out.json]
+    .venv/bin/python scripts/bench_validate.py [--samples 100] [--repeat 3] [--rollouts]
+        [--times-only] [--json out.json]
 """
 
 from __future__ import annotations
@@ -54,13 +56,18 @@ def wall(argv: list[str]) -> tuple[float, str]:
     return time.perf_counter() - t0, out.stdout
 
 
-def command_times(name: str, samples: int) -> dict:
-    t_val, out = wall([sys.executable, "-c", CLI, "--hand", name, "--samples", str(samples),
+def command_times(name: str, samples: int, repeat: int) -> dict:
+    """Median wall times of ``repeat`` fresh processes of each command, interleaved."""
+    val, ref, out = [], [], ""
+    for _ in range(repeat):
+        t, out = wall([sys.executable, "-c", CLI, "--hand", name, "--samples", str(samples),
                        "--json"])
-    t_ref, _ = wall([sys.executable, "-m", "planner.cli", "solve", "--hand", name,
-                     "--method", "full", "--gravity", "down", "--json"])
-    return {"validate_s": t_val, "solve_full_s": t_ref, "budget_s": BUDGET_S,
-            "within_budget": t_val <= BUDGET_S, "json": json.loads(out)}
+        val.append(t)
+        ref.append(wall([sys.executable, "-m", "planner.cli", "solve", "--hand", name,
+                         "--method", "full", "--gravity", "down", "--json"])[0])
+    t_val, t_ref = float(np.median(val)), float(np.median(ref))
+    return {"validate_s": t_val, "validate_runs_s": val, "solve_full_s": t_ref,
+            "budget_s": BUDGET_S, "within_budget": t_val <= BUDGET_S, "json": json.loads(out)}
 
 
 def residual_study(name: str, samples: int) -> list[dict]:
@@ -130,18 +137,22 @@ def allegro_with_repaired_inertias(samples: int) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--samples", type=int, default=100)
+    ap.add_argument("--repeat", type=int, default=3, help="fresh processes per command")
+    ap.add_argument("--times-only", action="store_true", help="the command times alone")
     ap.add_argument("--rollouts", action="store_true", help="the friction-safety study")
     ap.add_argument("--json", default=None, help="write every number to this file")
     a = ap.parse_args()
     report: dict = {"hands": {}, "residual": {}, "rollouts": {}}
     for name in HANDS:
-        t = command_times(name, a.samples)
+        t = command_times(name, a.samples, a.repeat)
         res = validate(load_hand(name), a.samples)  # in-process twin: the details
         report["hands"][name] = {**t, "in_process_s": res.time_s, "targets": res.targets(),
                                  "rollout_details": {r.trajectory: r.to_dict()
                                                      for r in res.rollouts}}
         j = t["json"]
-        print(f"{name:10s} validate {t['validate_s']:5.2f} s (in process {res.time_s:.2f} s; "
+        print(f"{name:10s} validate {t['validate_s']:5.2f} s (runs "
+              f"{', '.join(f'{x:.2f}' for x in t['validate_runs_s'])}; in process "
+              f"{res.time_s:.2f} s; "
               f"solve --method full {t['solve_full_s']:.2f} s; budget {BUDGET_S:g} s) "
               f"sticking {j['sticking']}/{j['samples']}  accel {j['max_accel_error']:.2e}  "
               f"force {j['max_force_error']:.2e}  agree {j['classification_agreement']}")
@@ -152,6 +163,10 @@ def main() -> int:
                   f"{r.nominal.orientation_error_rad:.3f} rad  reference sliding "
                   f"{max(r.nominal.planned_sliding_m) * 1e3:.2f} mm | 20 % faster: path "
                   f"{f.path_error_m * 1e3:.2f} mm  slip {f.max_slip_m * 1e3:.2f} mm")
+    if a.times_only:
+        if a.json:
+            Path(a.json).write_text(json.dumps(report, indent=2, default=float))
+        return 0
     for name in ("paper-2f", "trifinger"):
         rows = residual_study(name, min(a.samples, 60))
         report["residual"][name] = rows

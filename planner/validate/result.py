@@ -38,9 +38,10 @@ class ValidationResult:
     """dmgrasp's predictions checked in MuJoCo for one hand (module docstring).
 
     hand: name; gravity: a_g [m/s²]; search_status: the full search's status at the
-    analysed pose (its f_I is the inputs' internal force; "none" when it gave none and
-    f_I = 0 was used); instant; rollouts; settings; inertia_repairs: MuJoCo's changes to
-    the hand's inertias (dicts); friction_safety: the roll-outs' planning safety; time_s.
+    analysed pose (its f_I is the inputs' internal force; f_I = 0 where it gives none,
+    e.g. "infeasible"); instant; rollouts; settings; inertia_repairs: MuJoCo's changes to
+    the hand's inertias (dicts); friction_safety: the roll-outs' planning safety;
+    mujoco_version; time_s.
     """
 
     hand: str

@@ -67,7 +67,7 @@ def validate(hand: Hand, samples: int = 100, gravity="down", *, position=None,
             checks.append(rollout_check(scene, name, path, gravity, friction_safety))
     return ValidationResult(
         hand=hand.name, gravity=tuple(float(x) for x in a_g),
-        search_status=res.status if res.f_I is not None else "none", instant=inst,
+        search_status=res.status, instant=inst,
         rollouts=tuple(checks), settings=settings,
         inertia_repairs=tuple(r.to_dict() for r in scene.repairs),
         friction_safety=friction_safety, mujoco_version=mujoco.__version__,
