@@ -7,6 +7,7 @@ JSON has exactly its keys."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -17,7 +18,7 @@ mujoco = pytest.importorskip("mujoco")
 
 from planner import GraspAnalysis, full_search, load_hand  # noqa: E402
 from planner.dynamics.matrices import direct_solve  # noqa: E402
-from planner.errors import InvalidInputError  # noqa: E402
+from planner.errors import InvalidInputError, SolverError  # noqa: E402
 from planner.validate import cli  # noqa: E402
 from planner.validate.instant import (  # noqa: E402
     SAMPLE_KINDS,
@@ -275,3 +276,13 @@ def test_measures_without_samples_are_null():
     assert d["classification_agreement"] is None  # no sample beyond the 2 % margin
     assert set(UNITS) >= {"max_accel_error", "path_error_m", "max_slip_m"}
     json.dumps(d, allow_nan=False)
+
+
+def test_a_pad_off_the_object_is_an_error(grasps):
+    """A pad 1 µm away from the object (beyond the 10 nm margin) stops the check with one
+    line instead of comparing against a contact that is not there."""
+    ga, f_I, _ = grasps["paper-2f"]
+    scene = build_scene(ga.hand, ga.matrices.a_g)
+    moved = dataclasses.replace(ga.state, position=ga.state.position + [1e-6, 0.0])
+    with pytest.raises(SolverError, match=r"pad of finger 'finger1' and the object .*distance 9.6\de-07 m"):
+        instant_check(GraspAnalysis(ga.hand, moved, ga.matrices, ga.reduction), scene, f_I, 4)

@@ -49,6 +49,7 @@ import numpy as np
 from planner.analysis import GraspAnalysis
 from planner.dynamics import friction
 from planner.dynamics.matrices import direct_solve
+from planner.errors import SolverError
 from planner.validate.scene import Scene, instant_mode
 
 SAMPLE_KINDS = ("extreme", "inside", "ball", "beyond", "weak")
@@ -254,11 +255,36 @@ def mujoco_forward(scene: Scene, state, tau: np.ndarray) -> MujocoInstant:
     return MujocoInstant(scene.object_acceleration(), F, Mn, fn, inside, a_t)
 
 
+def check_touching(scene: Scene, state) -> None:
+    """Every pad has an active contact with the object at the analysed grasp.
+
+    Raises
+    ------
+    SolverError
+        Naming the pad and its distance when MuJoCo finds no active contact (the pads
+        are placed touching, within the IK residual ≤ 10⁻⁹ m, below the margin 10⁻⁸ m).
+    """
+    scene.set_grasp(state)
+    mujoco.mj_forward(scene.model, scene.data)
+    for i, k in enumerate(scene.contacts()):
+        if k is None:
+            g = scene.pad_geoms[i]
+            dist = mujoco.mj_geomDistance(scene.model, scene.data, int(g),
+                                          scene.object_geom, 0.01, None)
+            raise SolverError(
+                f"MuJoCo finds no contact between the pad of finger "
+                f"{scene.hand.spec.fingers[i].name!r} and the object at the analysed grasp "
+                f"(distance {dist:.3g} m, margin "
+                f"{scene.settings.margin:g} m); raise MujocoSettings.margin or check the "
+                "object's shape")
+
+
 def instant_check(ga: GraspAnalysis, scene: Scene, f_I: np.ndarray, n: int,
                   seed: int = 0) -> InstantCheck:
     """Run the instant check on n samples at internal force f_I [N] (module docstring)."""
     t0 = time.perf_counter()
     instant_mode(scene)
+    check_touching(scene, ga.state)
     gm = ga.matrices
     tau_hat, kinds = torque_samples(ga, f_I, n, seed)
     Pf, N, V, s = ellipsoid_axes(ga, f_I)
