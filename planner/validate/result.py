@@ -30,6 +30,8 @@ UNITS = {
                                 "the normal force classified alike",
     "path_error_m": "m: max_t ‖p_B − p_ref‖ of the object centre",
     "max_slip_m": "m: largest ∫‖v_t‖dt of a contact (relative tangential motion)",
+    "mujoco": "SI: timeconst, instant_timeconst, timestep s; margin m; gravity m/s²; "
+              "rollout_pd_frequency_hz Hz; the rest dimensionless",
 }
 
 
@@ -74,6 +76,11 @@ class ValidationResult:
     @property
     def classification_agreement(self) -> float | None:
         return self.instant.classification_agreement
+
+    @property
+    def meets_targets(self) -> bool:
+        """Every target with data met (:meth:`targets`)."""
+        return all(v is not False for v in self.targets().values())
 
     def targets(self) -> dict[str, bool | None]:
         """Each target of :data:`TARGETS` met (True), missed (False) or without data."""
