@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from planner.analysis import GraspAnalysis, gravity_vector
-from planner.model.hand import Hand
+from planner.model.hand import Hand, load_hand
 from planner.options import parse_count, parse_fraction
 from planner.search.full import full_search
 from planner.validate.instant import instant_check
@@ -51,6 +51,9 @@ def validate(hand: Hand, samples: int = 100, gravity="down", *, position=None,
         For a bad number or gravity (before any work).
     """
     t0 = time.perf_counter()
+    if not isinstance(hand, Hand):
+        hand = load_hand(hand)
+    hand.require_direct("MuJoCo validations")
     samples = parse_count("samples", samples, hi=MAX_SAMPLES)
     seed = parse_count("seed", seed, lo=0, hi=2**32 - 1)
     friction_safety = parse_fraction("friction safety", friction_safety)
