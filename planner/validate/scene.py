@@ -399,6 +399,23 @@ def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = N
     ms, repairs = _hand_spec(hand)
     ms.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     ms.compiler.fusestatic = False
+    joint_names = _drive(hand, ms)
+    pads = _pads(hand, ms)
+    nv = _object_body(hand, ms)
+    condim = _pairs(hand, ms, pads, settings)
+    _options(ms, a_g, settings)
+    try:
+        model = ms.compile()
+    except ValueError as exc:
+        raise ModelFileError(f"{spec.path.name}: MuJoCo could not compile the hand and its "
+                             f"object ({exc})") from None
+    return _scene(hand, model, settings, joint_names, pads, condim, nv, repairs)
+
+
+def _drive(hand: Hand, ms) -> list[str]:
+    """Plain joints (the hand's armature, nothing else), non-colliding geoms, the joint
+    torque limits, and per joint a feed-forward and a PD actuator; the joint names."""
+    spec = hand.spec
     arm = {j: float(a) for f in spec.fingers for j, a in zip(f.joints, f.armature,
                                                             strict=True)}
     if spec.mjcf is not None:  # the MJCF's armature unless the spec replaced it
@@ -422,6 +439,12 @@ def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = N
     for j in joint_names:
         ms.add_actuator(name=f"dmgrasp_pd_{j}", target=j, trntype=mujoco.mjtTrn.mjTRN_JOINT,
                         gainprm=[0.0] * 10, biastype=mujoco.mjtBias.mjBIAS_AFFINE)
+    return joint_names
+
+
+def _pads(hand: Hand, ms) -> list[str]:
+    """A sphere of the pad radius at every pad centre; their geom names."""
+    spec = hand.spec
     pads = []
     for fi, f in enumerate(spec.fingers):
         body = ms.body(f.distal_link)
@@ -432,6 +455,13 @@ def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = N
                             size=[f.pad_radius, 0, 0], pos=list(map(float, f.pad_center)))
         pad.contype, pad.conaffinity = 0, 0
         pads.append(pad.name)
+    return pads
+
+
+def _object_body(hand: Hand, ms) -> int:
+    """The object: a body with the spec's mass and inertia, free (planar: x, y, angle);
+    its number of degrees of freedom."""
+    spec = hand.spec
     obj = spec.object
     body = ms.worldbody.add_body(name=OBJECT_BODY)
     body.explicitinertial = True
@@ -451,8 +481,14 @@ def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = N
     for j in joints:  # a free object: nothing of an MJCF's joint defaults (armature, ...)
         _plain_joint(j, 0.0)
     _object_geom(hand, body, ms)
+    return 3 if spec.planar else 6
+
+
+def _pairs(hand: Hand, ms, pads: list[str], settings: MujocoSettings) -> list[int]:
+    """One contact pair per pad with the object (μ, γ, solref/solimp, margin); condims."""
+    obj = hand.spec.object
     condim = []
-    for fi, (f, name) in enumerate(zip(spec.fingers, pads, strict=True)):
+    for fi, (f, name) in enumerate(zip(hand.spec.fingers, pads, strict=True)):
         soft = f.contact.soft
         condim.append(4 if soft else 3)
         ms.add_pair(name=f"dmgrasp_pair_{fi}", geomname1=name, geomname2=OBJECT_GEOM,
@@ -460,6 +496,11 @@ def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = N
                     friction=[obj.mu, obj.mu, f.contact.gamma if soft else 0.0, 0.0, 0.0],
                     solref=[settings.timeconst, settings.dampratio],
                     solimp=list(settings.solimp), margin=settings.margin)
+    return condim
+
+
+def _options(ms, a_g: np.ndarray, settings: MujocoSettings) -> None:
+    """Gravity, elliptic cones, impratio, noslip, the Newton solver and its tolerances."""
     opt = ms.option
     opt.gravity = list(map(float, a_g))
     opt.timestep = settings.timestep
@@ -472,40 +513,38 @@ def build_scene(hand: Hand, a_g: np.ndarray, settings: MujocoSettings | None = N
     opt.ls_tolerance = 1e-12
     opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
-    try:
-        model = ms.compile()
-    except ValueError as exc:
-        raise ModelFileError(f"{spec.path.name}: MuJoCo could not compile the hand and its "
-                             f"object ({exc})") from None
+
+
+def _scene(hand: Hand, model, settings: MujocoSettings, joint_names: list[str],
+           pads: list[str], condim: list[int], nv: int, repairs) -> Scene:
+    """The compiled model's indices of the hand's joints, the object, pads and actuators."""
+    spec = hand.spec
     qpos_idx, dof_idx = [], []
-    for f in spec.fingers:
-        for j in f.joints:
-            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)
-            if jid < 0:
-                raise ModelFileError(f"{spec.path.name}: MuJoCo's model of the hand has no "
-                                     f"joint {j!r}")
-            qpos_idx.append(model.jnt_qposadr[jid])
-            dof_idx.append(model.jnt_dofadr[jid])
+    for j in joint_names:
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+        if jid < 0:
+            raise ModelFileError(f"{spec.path.name}: MuJoCo's model of the hand has no "
+                                 f"joint {j!r}")
+        qpos_idx.append(model.jnt_qposadr[jid])
+        dof_idx.append(model.jnt_dofadr[jid])
     ob = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
     j0 = model.body_jntadr[ob]
     nq = 3 if spec.planar else 7
-    nv = 3 if spec.planar else 6
     obj_qpos = np.arange(model.jnt_qposadr[j0], model.jnt_qposadr[j0] + nq)
     obj_dof = np.arange(model.jnt_dofadr[j0], model.jnt_dofadr[j0] + nv)
     pad_ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, p) for p in pads])
     act = {kind: np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
                                              f"dmgrasp_{kind}_{j}") for j in joint_names])
            for kind in ("ff", "pd")}
-    scene = Scene(hand=hand, model=model, data=mujoco.MjData(model), settings=settings,
-                  qpos_idx=np.array(qpos_idx), dof_idx=np.array(dof_idx), obj_qpos=obj_qpos,
-                  obj_dof=obj_dof, pad_geoms=pad_ids,
-                  object_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_GEOM),
-                  object_body=ob, condim=np.array(condim), ff_act=act["ff"],
-                  pd_act=act["pd"], repairs=repairs)
     if model.nv != len(dof_idx) + nv:
         raise ModelFileError(f"{spec.path.name}: MuJoCo's model has {model.nv} degrees of "
                              f"freedom, the hand {len(dof_idx)} plus the object's {nv}")
-    return scene
+    return Scene(hand=hand, model=model, data=mujoco.MjData(model), settings=settings,
+                 qpos_idx=np.array(qpos_idx), dof_idx=np.array(dof_idx), obj_qpos=obj_qpos,
+                 obj_dof=obj_dof, pad_geoms=pad_ids,
+                 object_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, OBJECT_GEOM),
+                 object_body=ob, condim=np.array(condim), ff_act=act["ff"],
+                 pd_act=act["pd"], repairs=repairs)
 
 
 def instant_mode(scene: Scene) -> None:
