@@ -84,3 +84,11 @@ def error_status(reason: str | None) -> str:
     "error"."""
     return "over-constrained" if reason and reason.startswith(
         OverconstrainedGraspError.__name__) else "error"
+
+
+def is_unreachable(reason: str | None) -> bool:
+    """True when a row's reason ("ErrorType: message") is a pose the hand cannot reach
+    (:class:`UnreachablePoseError`, :class:`JointLimitError`) — a fact of the workspace,
+    not a failure of the analysis."""
+    return bool(reason) and reason.startswith((UnreachablePoseError.__name__,
+                                                 JointLimitError.__name__))

@@ -35,6 +35,9 @@ MU_MAX = 100.0
 SI_MIN, SI_MAX = 1e-9, 1e6  # accepted magnitudes of masses, lengths, torques (SI units)
 # moments of inertia [kg·m²]: a mass times a length squared, both within [SI_MIN, SI_MAX]
 INERTIA_MIN, INERTIA_MAX = SI_MIN**3, SI_MAX**3
+# largest accepted angle [deg]: ten turns; beyond it an angle is a typo or radians taken for
+# degrees (the spec files use the same bound, planner.model.spec.ANGLE_MAX_DEG)
+ANGLE_MAX_DEG = 3600.0
 
 
 def show(value, limit: int = 60) -> str:
@@ -134,6 +137,15 @@ def parse_inertia(field: str, value, *, zero: bool = False) -> float:
 def parse_coordinate(field: str, value, unit: str = "m") -> float:
     """A finite coordinate (position component, bound) with |x| ≤ SI_MAX."""
     return parse_number(field, value, lo=-SI_MAX, hi=SI_MAX, unit=unit)
+
+
+def parse_angle_deg(field: str, value) -> float:
+    """An angle [deg] within ±ANGLE_MAX_DEG (an object orientation, a swept angle)."""
+    v = parse_number(field, value, unit="deg")
+    if abs(v) > ANGLE_MAX_DEG:
+        raise InvalidInputError(f"{field} must be an angle within ±{ANGLE_MAX_DEG:g} deg, got "
+                                f"{show(value)}; give it in degrees")
+    return v
 
 
 def parse_text(field: str, value, *, empty: bool = True) -> str:
