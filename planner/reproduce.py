@@ -3,7 +3,9 @@
 Regenerates Figures 6–8, places the paper's numbers and claims beside ours in a table
 computed from the data (``claims.json`` / ``report.md``), and adds the full search's maps
 and gains.  Everything is written to one folder: PNG and SVG figures, ``maps.npz`` and
-``maps.csv`` (every workspace point), ``fig6.csv``, ``claims.json`` and ``report.md``.
+``maps.csv`` (every workspace point), ``fig6.csv``, ``claims.json`` and ``report.md``;
+``claims.json`` lists every file the run wrote (``files``), and a run into a folder used
+before removes the files the earlier ``claims.json`` listed that it did not write again.
 """
 
 from __future__ import annotations
@@ -19,12 +21,19 @@ import numpy as np
 from planner.analysis import GraspAnalysis
 from planner.errors import PlannerError
 from planner.maps.workspace import WorkspaceMaps, choose_fan_apex, workspace_maps
-from planner.model.files import writable_folder
+from planner.model.files import (
+    listed_outputs,
+    replace_outputs,
+    snapshot,
+    writable_folder,
+    written_since,
+)
 from planner.model.hand import load_hand
 from planner.search.basis import basis_search
 
 PAPER_POSITION = (-0.02, 0.07)
 FIG6_FHATS = (0.0, 0.2, 0.4, 0.6, 0.8, 0.95)
+CLAIMS, REPORT = "claims.json", "report.md"  # the summary (lists every file) and the report
 ETA_CRITICAL = 1e-3  # |η − 1| below this counts as critical (53)
 
 
@@ -257,7 +266,9 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     from planner.maps import plots
 
     t0 = time.perf_counter()
-    out = writable_folder(out_dir, "--out")  # before any computation: no work is lost
+    # before any computation, no work is lost: the folder and the files written over
+    out = writable_folder(out_dir, "--out", [CLAIMS, REPORT, *listed_outputs(out_dir, CLAIMS)])
+    before = snapshot(out)
     n = 15 if quick else int(resolution)
     hand = load_hand(hand_name)
     ga = GraspAnalysis.at(hand, PAPER_POSITION)
@@ -326,7 +337,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
               "claims": [asdict(c) for c in table], "full_search": gains, "extra": extra,
               "spatial": spatial,
               "figures": figures, "time_s": time.perf_counter() - t0}
-    (out / "claims.json").write_text(json.dumps(result, indent=2, default=float))
+    (out / CLAIMS).write_text(json.dumps(result, indent=2, default=float))
     # beyond the paper: the exact capability set and how w̄_G ranks grasps (issue 11), and
     # the spatial hands' grasps in 3-D (issue 14)
     from planner.capability.maps import capability_section
@@ -343,8 +354,11 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     except PlannerError as exc:  # no browser and no matplotlib 3-D: say so, keep the rest
         sections.append(f"## Spatial hands: the grasp in 3-D\n\n(not drawn: {exc})\n")
     result["time_s"] = time.perf_counter() - t0
-    (out / "claims.json").write_text(json.dumps(result, indent=2, default=float))
-    (out / "report.md").write_text(report_markdown(result) + "\n" + "\n".join(sections))
+    # every file of this run (sections and sub-folders included); an earlier run's others go
+    result["files"] = sorted({*written_since(out, before), CLAIMS, REPORT})
+    replace_outputs(out, result["files"], CLAIMS)
+    (out / CLAIMS).write_text(json.dumps(result, indent=2, default=float))
+    (out / REPORT).write_text(report_markdown(result) + "\n" + "\n".join(sections))
     return result
 
 

@@ -226,7 +226,7 @@ def test_status_fields(serial):
     assert info["complete"] and info["missing"] == [] and info["damaged"] == []
     assert info["chunks_done"] == info["chunks"] and info["rows"] == info["rows_expected"]
     assert sum(info["statuses"].values()) == info["rows"]
-    assert info["errors"] == info["statuses"]["error"]
+    assert info["errors"] + info["unreachable"] == info["statuses"]["error"]
 
 
 def test_other_study_in_the_same_folder_is_refused(serial, tmp_path):

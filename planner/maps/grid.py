@@ -6,6 +6,9 @@ angle (roll, pitch or yaw [deg]) about a fixed roll-pitch-yaw.  :func:`run_map` 
 every pose (:func:`planner.maps.poses.solve_poses`, in chunks, with a progress bar) and
 writes ``map.csv`` (and ``map.parquet`` when pyarrow is installed), ``summary.json`` and
 figures of w̄_G and w_G over the first two varying axes, one panel per value of a third.
+The summary lists the files (``files``, ``figures``); a map into a folder used before
+removes what the earlier summary listed and this map did not write again.  A grid holds at
+most :data:`MAX_POSES` poses.
 """
 
 from __future__ import annotations
@@ -22,12 +25,13 @@ import numpy as np
 from planner.errors import InvalidInputError, error_status
 from planner.maps.poses import solve_poses
 from planner.maps.progress import progress
-from planner.model.files import writable_folder
+from planner.model.files import replace_outputs, writable_folder
 from planner.model.hand import Hand
-from planner.options import SearchOptions, gravity_label, parse_number
+from planner.options import SearchOptions, gravity_label, parse_angle_deg, parse_number
 
 AXES = ("x", "y", "z")
 ANGLES = ("roll", "pitch", "yaw")
+MAX_POSES = 1_000_000  # largest map [poses]: hours of searches and ~1 GB of rows per method
 UNANALYSED = ("error", "over-constrained")  # statuses of poses that could not be analysed
 COLUMNS = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg", "angle_deg", "gravity",
            "method", "status", "feasible", "error", "f_hat", "w_G", "eta", "w_bar",
@@ -80,15 +84,27 @@ class PoseGrid:
             axes["z"] = axis_values("z", z)
         elif z is not None:
             raise InvalidInputError(f"hand {hand.name!r} is planar: it takes x and y, not z")
+        if planar and rpy_deg is not None:
+            raise InvalidInputError(f"rpy is for spatial hands; hand {hand.name!r} is planar "
+                                    "(the contact rule sets its object angle): leave --rpy out")
         base = np.degrees(hand.spec.default_object_rpy) if rpy_deg is None else \
-            np.asarray(rpy_deg, dtype=float)
+            np.array([parse_angle_deg(f"rpy {a}", v) for a, v in
+                      zip(ANGLES, _three(rpy_deg), strict=True)])
         if sweep is not None:
             if planar:
                 raise InvalidInputError("an orientation sweep is for spatial hands")
             name = sweep[0]
             if name not in ANGLES:
                 raise InvalidInputError(f"sweep angle must be roll, pitch or yaw, got {name!r}")
-            axes[name + "_deg"] = axis_values(name, sweep[1:])
+            values = axis_values(name, sweep[1:])
+            for v in (values[0], values[-1]):
+                parse_angle_deg(f"sweep {name}", v)
+            axes[name + "_deg"] = values
+        n = math.prod(len(v) for v in axes.values())
+        if n > MAX_POSES:
+            counts = " × ".join(f"{k} {len(v)}" for k, v in axes.items())
+            raise InvalidInputError(f"map: {n:,} poses ({counts}) exceed the limit of "
+                                    f"{MAX_POSES:,}; lower the counts")
         mesh = np.meshgrid(*axes.values(), indexing="ij")
         flat = {k: m.ravel() for k, m in zip(axes, mesh, strict=True)}
         dim = 2 if planar else 3
@@ -100,6 +116,12 @@ class PoseGrid:
                 rpy[:, ANGLES.index(sweep[0])] = flat[sweep[0] + "_deg"]
             ori = np.radians(rpy)
         return cls(axes, pos, ori, tuple(float(v) for v in base), None if planar else rpy)
+
+
+def _three(rpy) -> list:
+    if not isinstance(rpy, (list, tuple, np.ndarray)) or len(rpy) != 3:
+        raise InvalidInputError(f"rpy must be 3 angles (roll pitch yaw, deg), got {rpy!r}")
+    return list(rpy)
 
 
 @dataclass
@@ -141,7 +163,7 @@ def run_map(hand: Hand, grid: PoseGrid, gravity="none", methods=("full",),
             chunk: int = 512, quiet: bool = False, figures: bool = True) -> MapResult:
     """Solve every pose of ``grid`` and write the table, summary and figures to ``out``."""
     t0 = time.perf_counter()
-    out_dir = writable_folder(out, "--out") if out is not None else None
+    out_dir = writable_folder(out, "--out", _files(methods)) if out is not None else None
     g_label = gravity_label(gravity)
     rows: list[dict] = []
     n = len(grid.positions)
@@ -183,6 +205,12 @@ def run_map(hand: Hand, grid: PoseGrid, gravity="none", methods=("full",),
     return result
 
 
+def _files(methods) -> list[str]:
+    """Every file a map may write (checked before any work)."""
+    return ["map.csv", "map.parquet", "summary.json"] + [
+        f"map_{m}_{key}.png" for m in methods for key in ("w_bar", "w_G")]
+
+
 def _write(res: MapResult, methods, figures: bool) -> None:
     out = res.out
     with open(out / "map.csv", "w", newline="") as fh:
@@ -209,4 +237,5 @@ def _write(res: MapResult, methods, figures: bool) -> None:
                 plots.close(fig)
                 res.figures.append(name)
     res.summary["figures"] = res.figures
+    replace_outputs(out, res.summary["files"] + res.figures)  # an earlier run's, not rewritten
     (out / "summary.json").write_text(json.dumps(res.summary, indent=2))

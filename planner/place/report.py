@@ -8,16 +8,20 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.model.files import writable_folder
+from planner.model.files import replace_outputs, writable_folder
 from planner.place.placement import Placement
+
+FILES = ("summary.json", "path.csv", "place.png", "place.svg")  # what write() may write
 
 
 def write(placement: Placement, out) -> Path:
-    """Write summary.json (:meth:`Placement.to_dict`), path.csv (every accepted iterate of
-    every local solve: start, iteration, θ, w̄_G* or w_G*, η*, stage) and place.png/.svg
-    (matplotlib installed) into the folder ``out``; returns the folder."""
-    folder = writable_folder(out, "--out")
-    (folder / "summary.json").write_text(json.dumps(placement.to_dict(), indent=1))
+    """Write path.csv (every accepted iterate of every local solve: start, iteration, θ,
+    w̄_G* or w_G*, η*, stage), place.png/.svg (matplotlib installed) and summary.json
+    (:meth:`Placement.to_dict` and ``files``, the files written) into the folder ``out``;
+    the files an earlier run listed there and this one did not write are removed.
+    Returns the folder."""
+    folder = writable_folder(out, "--out", FILES)
+    files = ["path.csv"]
     with open(folder / "path.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["start", "iteration", *placement.names, "value", "eta", "stage"])
@@ -29,9 +33,15 @@ def write(placement: Placement, out) -> Path:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        return folder
-    figure(placement).savefig(folder / "place.png", dpi=160)
-    figure(placement).savefig(folder / "place.svg")
+        pass
+    else:
+        figure(placement).savefig(folder / "place.png", dpi=160)
+        figure(placement).savefig(folder / "place.svg")
+        files += ["place.png", "place.svg"]
+    files.append("summary.json")
+    replace_outputs(folder, files)
+    (folder / "summary.json").write_text(json.dumps({**placement.to_dict(), "files": files},
+                                                    indent=1))
     return folder
 
 

@@ -29,6 +29,7 @@ import os
 import time
 from pathlib import Path
 
+from planner.errors import is_unreachable
 from planner.maps.progress import progress
 from planner.model.files import writable_folder
 from planner.studies import folder as fs
@@ -90,6 +91,7 @@ def run(spec: str | Path | StudySpec, out: str | Path, workers: int | None = Non
         check_scheduler(scheduler)
     p = plan(spec)
     out = writable_folder(out, "--out")
+    writable_folder(out / fs.CHUNKS, "--out chunks folder")  # of a resumed study too
     token = fs.new_token()
     with fs.FolderLock(out, wait=wait):
         manifest = fs.open_folder(out, p, token)
@@ -157,15 +159,18 @@ def _concat(out, found):
 
 def _info(out: Path, m: dict, found) -> dict:
     statuses: dict[str, int] = {}
-    rows = 0
+    rows = unreachable = 0
     for t in found.ok.values():
         rows += t.num_rows
-        for s in t.column("status").to_pylist():
+        for s, why in zip(t.column("status").to_pylist(), t.column("error").to_pylist(),
+                          strict=True):
             statuses[s] = statuses.get(s, 0) + 1
+            unreachable += s == "error" and is_unreachable(why)
     missing = [i for i in range(m["chunks"]) if i not in found.ok]
     return {"name": m["name"], "digest": m["digest"], "chunks_done": len(found.ok),
             "chunks": m["chunks"], "rows_expected": m["rows"], "rows": rows,
-            "errors": statuses.get("error", 0), "statuses": statuses,
+            "errors": statuses.get("error", 0) - unreachable, "unreachable": unreachable,
+            "statuses": statuses,
             "missing": missing, "damaged": [str(b) for b in found.bad],
             "stray": [f.name for f in found.stray], "running": fs.holder(out),
             "complete": not missing and not found.bad}
@@ -174,10 +179,12 @@ def _info(out: Path, m: dict, found) -> dict:
 def status(out: str | Path) -> dict:
     """Progress and health of a study folder (read only; safe while a run is going).
 
-    Returns name, digest, chunks_done / chunks, rows / rows_expected, errors (error rows),
-    statuses (row count per status), missing (chunk indices), damaged (damaged or foreign
-    chunk files with the reason; ``run`` quarantines and recomputes them), stray (files of
-    chunks/ that are not chunks), running (the holder of the folder's lock, or None) and
+    Returns name, digest, chunks_done / chunks, rows / rows_expected, unreachable (rows of
+    status "error" at a pose the hand cannot reach: unreachable or out of the joint
+    limits), errors (the other rows of status "error"), statuses (row count per status),
+    missing (chunk indices), damaged (damaged or foreign chunk files with the reason;
+    ``run`` quarantines and recomputes them), stray (files of chunks/ that are not
+    chunks), running (the holder of the folder's lock, or None) and
     complete (every chunk there and valid).
     """
     out = Path(out)

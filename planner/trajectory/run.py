@@ -18,13 +18,17 @@ import numpy as np
 
 from planner.errors import InvalidInputError
 from planner.maps.progress import progress
-from planner.model.files import writable_folder
+from planner.model.files import replace_outputs, writable_folder
 from planner.model.hand import Hand
 from planner.options import SearchOptions
 from planner.trajectory.global_index import visit_weighted_index
 from planner.trajectory.plan import Evaluation, Trajectory, plan
 from planner.trajectory.scaling import toppra_scaling, uniform_scaling
 from planner.trajectory.waypoints import read_waypoints
+
+# every file a run may write into its folder (checked before any work)
+FILES = ("trajectory.csv", "trajectory.parquet", "torques.png", "torque_rates.png",
+         "margins.png", "wbar_along_path.png", "summary.json")
 
 
 def table(traj: Trajectory, ev: Evaluation, w_bar_along=None) -> dict[str, np.ndarray]:
@@ -106,7 +110,7 @@ def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
         raise InvalidInputError("trajectories take point contacts; this hand has soft-finger "
                                 "contacts (add --contact point; API: load_hand(..., "
                                 "contact=\"point\"))")
-    out = writable_folder(out)
+    out = writable_folder(out, "out", FILES)
     wp = waypoints if not isinstance(waypoints, (str, Path)) else read_waypoints(hand, waypoints)
     with progress(n_instants, "trajectory", quiet=quiet, unit="instant") as bar:
         traj = plan(hand, wp, gravity=gravity, duration=duration, n_instants=n_instants,
@@ -166,5 +170,6 @@ def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
         "out": str(out),
     }
     summary = _clean(summary)
+    replace_outputs(out, summary["files"])  # an earlier run's files this one did not write
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from planner.analysis import GraspAnalysis
 from planner.errors import InvalidInputError
-from planner.model.files import writable_folder
+from planner.model.files import writable_file
 from planner.search.result import SolveResult
 
 try:
@@ -95,14 +95,10 @@ class ViewResult:
 
 
 def output_file(path, field: str = "path") -> Path:
-    """Check an output file name before any work: not a folder, its folder writable
-    (created if missing).  Raises :class:`InvalidInputError` naming ``field``."""
-    p = Path(path)
-    if p.is_dir():
-        raise InvalidInputError(f"{field} {p}: is a folder; give a file name such as "
-                                f"{p / 'grasp.html'}")
-    writable_folder(p.parent if str(p.parent) else ".", field)
-    return p
+    """Check an output file name before any work (:func:`planner.model.files.
+    writable_file`: not empty, not a folder, its folder writable, an existing file
+    writable).  Raises :class:`InvalidInputError` naming ``field``."""
+    return writable_file(path, field, example="grasp.html")
 
 
 def view(ga: GraspAnalysis, result: SolveResult, path, *, layers: tuple[str, ...] | None = None,
