@@ -34,6 +34,13 @@ import numpy as np
 
 from planner.capability.oracles import EmptySetError, Support, nearest_point
 from planner.capability.problem import CapabilityProblem
+from planner.errors import PlannerError
+
+# largest inner hull (facets, coplanar ones merged) the support engine goes on from in more
+# than three dimensions: the next pass holds a facets × points matrix (8 B each) and a
+# larger Qhull hull — 6-D hulls of support points grow ~3.5× per pass (TriFinger's full
+# set: 36,753 facets at 338 points, 138,662 at 819, then over 10 GB)
+MAX_HULL_FACETS = 100_000
 
 
 def ball_volume(p: int) -> float:
@@ -115,6 +122,15 @@ class Polytope:
 
 class DegenerateSetError(Exception):
     """The set spans less than its dimension (no interior): no H-representation/volume."""
+
+
+class SetTooLargeError(PlannerError):
+    """The support engine's hull grew beyond :data:`MAX_HULL_FACETS` facets (refused
+    before the allocation of the next pass); ``facets``, ``points``, ``passes``."""
+
+    def __init__(self, message: str, facets: int, points: int, passes: int):
+        super().__init__(message)
+        self.facets, self.points, self.passes = facets, points, passes
 
 
 def unique_facets(A: np.ndarray, b: np.ndarray, scale: float = 1.0
@@ -222,7 +238,8 @@ def _facet_keys(A: np.ndarray, b: np.ndarray, scale: float) -> list[bytes]:
 
 
 def sandwich(oracle, p: int, rel_tol: float = 1e-9, volume_ratio: float | None = None,
-             max_supports: int = 20000, certificates: bool = True) -> Sandwich:
+             max_supports: int = 20000, certificates: bool = True,
+             max_facets: int | None = None) -> Sandwich:
     """Inner and outer polytopes of a set given by its support ``oracle`` (module
     docstring).  ``rel_tol``: a facet is final when h(a) − β ≤ rel_tol × the set's extent;
     ``volume_ratio``: stop once inner/outer volume reaches it (conic oracles; None: only
@@ -244,7 +261,12 @@ def sandwich(oracle, p: int, rel_tol: float = 1e-9, volume_ratio: float | None =
     The stopping rule is unchanged — every facet of the final hull certified within
     tol — so the result is the same exact polytope, with about one LP per vertex instead
     of two to three.  Conic oracles (and ``certificates=False``) run the plain method: one
-    support per facet that is not yet final."""
+    support per facet that is not yet final.
+
+    In more than three dimensions an inner hull of more than ``max_facets`` facets
+    (default :data:`MAX_HULL_FACETS`) stops the method with :class:`SetTooLargeError`,
+    before the next pass's allocations."""
+    max_facets = MAX_HULL_FACETS if max_facets is None else max_facets
     supports = [oracle.support(d) for d in initial_directions(p)]
     pts = [s.point for s in supports]
     owner = list(supports)  # the support that produced each point
@@ -254,12 +276,21 @@ def sandwich(oracle, p: int, rel_tol: float = 1e-9, volume_ratio: float | None =
     gaps: dict[bytes, float] = {}  # facet key → (a bound of) h(a) − β when it was queried
     converged = False
     outer = None
+    passes = 0
     while True:
         P = np.array(pts)
         inner = Polytope.from_points(P)
+        passes += 1
         if p == 1:
             converged = True
             break
+        if p > 3 and len(inner.b) > max_facets:
+            raise SetTooLargeError(
+                f"the {p}-D capability set is too large for the support engine: after "
+                f"{passes} passes the hull of {len(P):,} support points has "
+                f"{len(inner.b):,} facets (limit {max_facets:,}; each further pass "
+                "multiplies them and needs gigabytes)",
+                len(inner.b), len(P), passes)
         keys = _facet_keys(inner.A, inner.b, scale)
         todo = [j for j, k in enumerate(keys) if not (k in gaps and gaps[k] <= tol)]
         best, warm = _certify(oracle, inner, P, owner, todo, tol) if certified else ({}, {})

@@ -37,6 +37,7 @@ from planner.analysis import GraspAnalysis
 from planner.capability.hull import (
     DegenerateSetError,
     Polytope,
+    SetTooLargeError,
     double_description,
     inscribed_ball,
     pycapacity_polytope,
@@ -101,7 +102,12 @@ def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: fl
             raise InvalidInputError(f"engine {engine!r} is for linearized cones and box "
                                     "torques; exact cones use the SOCP engine (engine auto)")
         o = ConicOracle(prob)
-        sw = sandwich(o, p, rel_tol=1e-7, volume_ratio=volume_ratio)
+        try:
+            sw = sandwich(o, p, rel_tol=1e-7, volume_ratio=volume_ratio)
+        except SetTooLargeError as exc:
+            raise SetTooLargeError(f"{exc}; use a 3-D part (part 'translational' or "
+                                   "'rotational', --part) or linear cones", exc.facets,
+                                   exc.points, exc.passes) from None
         taus = np.array([s.tau for s in sw.supports])
         cert = CapabilityCertificate("support-socp", sw.n_supports, sw.max_gap,
                                      float(prob.violation(taus).max(initial=0.0)),
@@ -130,7 +136,14 @@ def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: fl
         cert = CapabilityCertificate("pycapacity", n, gap, None, 1.0, True)
         return SetPolytopes(poly, poly, cert)
     o = LinearOracle(prob)
-    sw = sandwich(o, p, rel_tol=FACET_TOL)
+    try:
+        sw = sandwich(o, p, rel_tol=FACET_TOL)
+    except SetTooLargeError as exc:
+        raise SetTooLargeError(f"{exc}; use a 3-D part (part 'translational' or "
+                               "'rotational', --part) or the double description (engine "
+                               "'double-description', --engine: exact, about a minute for "
+                               "TriFinger's 6-D set)", exc.facets, exc.points,
+                               exc.passes) from None
     taus = np.array([s.tau for s in sw.supports])
     cert = CapabilityCertificate("support-lp", sw.n_supports, sw.max_gap,
                                  float(prob.violation(taus).max(initial=0.0)), 1.0,

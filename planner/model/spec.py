@@ -22,6 +22,7 @@ import numpy as np
 
 from planner.errors import InvalidInputError, ModelFileError
 from planner.model.contacts import POINT, ContactModel, parse_contact
+from planner.model.files import missing_file
 from planner.model.objects import (
     FACES_PLANAR,
     FACES_SPATIAL,
@@ -579,8 +580,8 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
     """
     path = Path(path)
     file = path.name
-    if not path.is_file():
-        raise ModelFileError(f"hand spec {path} does not exist; pass a .toml spec file or a "
+    if why := missing_file(path):
+        raise ModelFileError(f"hand spec {path} {why}; pass a .toml spec file or a "
                              "bundled model name (see `dmgrasp models`)")
     try:
         data = tomllib.loads(path.read_text())
@@ -616,8 +617,8 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
         for i, t in enumerate(parts_raw):
             pr = _Reader(t, f"parts[{i}]", file)
             ppath = resolve_urdf_reference(pr.string("urdf"), path.parent)
-            if not ppath.is_file():
-                raise pr.fail("urdf", f"points to {ppath}, which does not exist")
+            if why := missing_file(ppath):
+                raise pr.fail("urdf", f"points to {ppath}, which {why}; give a URDF file")
             parts.append(URDFPart(ppath, pr.string("prefix", "", empty=True),
                                   pr.vector("xyz", 3, default=[0.0, 0.0, 0.0]),  # type: ignore
                                   tuple(np.radians(pr.vector("rpy_deg", 3,  # type: ignore
@@ -631,8 +632,8 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
         urdf = parts[0].path
     else:
         urdf = resolve_urdf_reference(r.string("urdf"), path.parent)
-        if not urdf.is_file():
-            raise r.fail("urdf", f"points to {urdf}, which does not exist")
+        if why := missing_file(urdf):
+            raise r.fail("urdf", f"points to {urdf}, which {why}; give a URDF file")
     fingers_raw = r.get("fingers")
     if not isinstance(fingers_raw, list) or len(fingers_raw) < 2:
         raise r.fail("fingers", "must list at least two [[fingers]] tables")

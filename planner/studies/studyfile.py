@@ -46,6 +46,7 @@ from typing import Any
 
 from planner.errors import InvalidInputError, ModelFileError
 from planner.model.contacts import parse_contact
+from planner.model.files import missing_file
 from planner.options import (
     GravityName,
     Method,
@@ -312,8 +313,8 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
 def load_study(path: str | Path) -> StudySpec:
     """Read and validate a study file (see :func:`parse_study`)."""
     p = Path(path)
-    if not p.is_file():
-        raise ModelFileError(f"study file {p} does not exist; give the path of a .toml study "
+    if why := missing_file(p):
+        raise ModelFileError(f"study file {p} {why}; give the path of a .toml study "
                              "file (e.g. models/studies/paper_mu_gravity.toml)")
     try:
         text = p.read_text()
