@@ -1,11 +1,9 @@
-"""`dmgrasp capability`: the capability set at one object pose (logic of the command).
+"""``dmgrasp capability``: the exact acceleration capability set at one object pose
+(:func:`planner.capability.capability_set`).
 
     dmgrasp capability --hand paper-2f --object-position -0.02 0.07 --gravity down --json
     dmgrasp capability --hand trifinger --object-position 0 0 0.06 --cones exact
     dmgrasp capability --hand paper-2f --fixed-internal-force 0.25
-
-The front end (:mod:`planner.cli`) parses the pose with the shared options and calls
-:func:`add_arguments` / :func:`run`.
 """
 
 from __future__ import annotations
@@ -15,32 +13,42 @@ import json
 import numpy as np
 
 from planner.capability.problem import Part, TorqueSet
-from planner.capability.sets import Compare, Engine, capability_set
+from planner.capability.sets import Compare, Engine
+from planner.cli import types
+from planner.cli.grasp import analysis
 from planner.options import choices
 
+NAME = "capability"
+HELP = "the exact acceleration capability set at one pose"
+PARENTS = ("hand", "pose", "json")
 
-def add_arguments(s, finite) -> None:
-    """The command's own options (after the shared pose options)."""
+
+def add_arguments(s) -> None:
     s.add_argument("--cones", default="linear", metavar="MODEL",
                    help="friction cones: linear (planar: the exact edges; spatial: 8 "
-                        "inscribed facets), linear:N, or exact (circular, SOCP)")
+                        "inscribed facets), linear:N (N = 3 … 256 facets), or exact "
+                        "(circular, SOCP)")
     s.add_argument("--part", choices=choices(Part), default=None,
                    help="full set (planar default) or the translational (spatial default) / "
                         "rotational part at a fixed other part")
-    s.add_argument("--fixed-other", nargs="+", type=finite, default=None, metavar="A",
+    s.add_argument("--fixed-other", nargs="+", type=types.finite, default=None, metavar="A",
                    help="the other part held fixed [rad/s² or m/s²] (default 0)")
-    s.add_argument("--fixed-internal-force", nargs="+", type=finite, default=None,
+    s.add_argument("--fixed-internal-force", nargs="+", type=types.finite, default=None,
                    metavar="F", help="hold the torque-realized internal force f_I [N] "
                                      "(k numbers) fixed; default: free")
     s.add_argument("--torques", choices=choices(TorqueSet), default="box",
-                   help="box limits |τ_j| ≤ τ_max,j (default) or the paper's 2-norm ball")
-    s.add_argument("--engine", choices=choices(Engine), default="auto")
-    s.add_argument("--volume-ratio", type=finite, default=0.99, metavar="R",
-                   help="exact cones: stop when volume(inner)/volume(outer) ≥ R")
+                   help="box limits |τ_j| ≤ τ_max,j [N·m] (default) or the paper's 2-norm ball")
+    s.add_argument("--engine", choices=choices(Engine), default="auto",
+                   help="linear cones: auto (default: double description for planar hands "
+                        "with up to 8 joints, support LPs otherwise), double-description "
+                        "(pycddlib), support-lp (iterative hull on HiGHS LPs) or pycapacity "
+                        "(the reference)")
+    s.add_argument("--volume-ratio", type=types.finite, default=0.99, metavar="R",
+                   help="exact cones: stop when volume(inner)/volume(outer) ≥ R, in (0, 1) "
+                        "(default 0.99)")
     s.add_argument("--compare", choices=choices(Compare), default="basis",
                    help="the paper's ellipsoid compared: at the basis-search (default) or "
                         "full-search internal force, or none")
-    s.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def _fmt(x, spec=".4g") -> str:
@@ -48,13 +56,13 @@ def _fmt(x, spec=".4g") -> str:
 
 
 def summary(res) -> str:
+    """Human-readable summary of a :class:`~planner.capability.CapabilityResult`."""
     lines = [f"hand {res.hand}   object at {np.round(res.object_position, 5).tolist()} m   "
              f"gravity {res.gravity} m/s²",
              f"part {res.part} {list(res.coordinates)}   cones {res.cones}   torques "
              f"{res.torques}   status {res.status}"]
     if res.status == "infeasible":
         return "\n".join(lines + [res.message])
-    c = res.certificate
     g = res.guaranteed_acceleration
     weak = "n/a" if res.weakest_direction is None else \
         np.round(res.weakest_direction, 3).tolist()
@@ -71,6 +79,7 @@ def summary(res) -> str:
         f"{_fmt(res.ellipsoid_outside_share)}   volume ratio {_fmt(res.ellipsoid_volume_ratio)}"
         + (f"   ({res.ellipsoid_message})" if res.ellipsoid_message else ""),
     ]
+    c = res.certificate
     if c is not None:
         lines.append(f"engine {c.engine}: {c.n_supports} supports, facet gap "
                      f"{_fmt(c.max_facet_gap, '.1e')}, volume ratio {_fmt(c.volume_ratio)}, "
@@ -78,9 +87,12 @@ def summary(res) -> str:
     return "\n".join(lines)
 
 
-def run(ga, args) -> int:
+def run(args) -> int:
     """Compute and print (text or ``--json``); 0 also for an empty set (status says it)."""
-    res = capability_set(ga, cones=args.cones, part=args.part, fixed_other=args.fixed_other,
+    from planner.capability.sets import capability_set
+
+    res = capability_set(analysis(args), cones=args.cones, part=args.part,
+                         fixed_other=args.fixed_other,
                          fixed_internal_force=args.fixed_internal_force,
                          torques=args.torques, engine=args.engine,
                          volume_ratio=args.volume_ratio, compare=args.compare)
