@@ -17,8 +17,11 @@ folder, and is classified as
 
 ``--src DIR`` runs the cases against another source tree (e.g. ``git archive d431a1b``
 unpacked in DIR): it is put first on the children's PYTHONPATH.  The cases are those
-listed in issue 10 (its text names them); the script prints one line per case and the
-counts per class.
+listed in issue 10 (its text names them) and the command-line sweep (K*: negative numbers
+in exponent notation, empty and unwritable output paths, output folders that must hold
+what their summary lists, unbounded angles, pose counts and set sizes, input paths that
+are folders, study status); the script prints one line per case and the counts per
+class.
 """
 
 from __future__ import annotations
@@ -414,6 +417,230 @@ def _(tmp):
     return error_class(p, max_s=20.0)
 
 
+# ---------------------------------------------------------------------- CLI: values and paths
+WAYPOINTS = ROOT / "models" / "trajectories" / "paper-2f_sweep.csv"
+SMALL_MAP = ("--x", "-0.03", "-0.01", "3", "--y", "0.06", "0.08", "3")
+
+
+def _no_files(tmp: Path, keep=()) -> str | None:
+    """None when ``tmp`` holds nothing but ``keep`` (the case's own inputs)."""
+    extra = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*")
+                   if p.relative_to(tmp).parts[0] not in keep)
+    return None if not extra else f"wrote {extra[:4]}"
+
+
+def _refused_cleanly(p, tmp: Path, keep=(), needle: str | None = None, max_s: float = 60.0):
+    """error_class, and nothing written, and the line names ``needle``."""
+    cls, why = error_class(p, max_s)
+    if cls != CLEAR:
+        return cls, why
+    if needle is not None and needle not in why:
+        return WRONG, f"the message does not say {needle!r}: {why}"
+    wrote = _no_files(tmp, keep)
+    return (WRONG, f"refused, but {wrote}") if wrote else (cls, why)
+
+
+@case("K1", "solve --object-position -2e-2 0.07 (a negative number in exponent notation)")
+def _(tmp):
+    return ok_class(cli(tmp, "solve", "--object-position", "-2e-2", "0.07", "--json"),
+                    json_check(extra=lambda d: None if d["object_position"] == [-0.02, 0.07]
+                               else f"object_position {d['object_position']}"))
+
+
+@case("K2", "map --x -3E-2 -1e-2 3 --y 6e-2 8e-2 3 (exponents in every axis)")
+def _(tmp):
+    p = cli(tmp, "map", "--x", "-3E-2", "-1e-2", "3", "--y", "6e-2", "8e-2", "3", "--method",
+            "basis", "--quiet", "--json", "--out", tmp / "m")
+    return ok_class(p, json_check(extra=lambda d: None if d["axes"]["x"] == [-0.03, -0.01, 3]
+                                  else f"axes {d['axes']}"))
+
+
+@case("K3", "compare --direction -.5 and place --angle -5. 5 (no leading or trailing digit)")
+def _(tmp):
+    p = cli(tmp, "compare", "--direction", "-.5", "--json")
+    if p.returncode != 0 or "Traceback" in p.stderr:
+        return ok_class(p, lambda p: None)
+    return ok_class(cli(tmp, "place", "--angle", "-5.", "5", "--coarse", "3", "--starts", "1",
+                        "--json"), json_check())
+
+
+@case("K4", "map --out '' (empty output folder: the current folder?)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "map", *SMALL_MAP, "--method", "basis", "--quiet",
+                                "--out", ""), tmp)
+
+
+@case("K5", "trajectory --out ' ' (blank output folder)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "trajectory", "--waypoints", WAYPOINTS, "--instants",
+                                "11", "--no-toppra", "--no-global-index", "--quiet", "--out",
+                                " "), tmp)
+
+
+@case("K6", "view --out '', place --out '', reproduce --out '', study run --out ''")
+def _(tmp):
+    spec = study_file(tmp)
+    for args in (("view", "--method", "basis"), ("place", "--coarse", "3", "--starts", "1"),
+                 ("reproduce", "--quick", "--quiet"), ("study", "run", spec, "--quiet")):
+        cls, why = _refused_cleanly(cli(tmp, *args, "--out", ""), tmp, keep=(spec.name,))
+        if cls != CLEAR:
+            return cls, f"{args[0]}: {why}"
+    return CLEAR, why
+
+
+@case("K7", "view --out x.html with x.html read-only: refused before the computation")
+def _(tmp):
+    html = tmp / "x.html"
+    html.write_text("old")
+    html.chmod(0o444)
+    p = cli(tmp, "view", "--out", html, prefix=_unprivileged())
+    html.chmod(0o644)
+    cls, why = error_class(p, max_s=30.0)
+    return (WRONG, "x.html changed") if html.read_text() != "old" else (cls, why)
+
+
+@case("K8", "map into a folder with a read-only map.csv: refused before the computation")
+def _(tmp):
+    out = tmp / "m"
+    out.mkdir()
+    (out / "map.csv").write_text("old")
+    (out / "map.csv").chmod(0o444)
+    p = cli(tmp, "map", *SMALL_MAP, "--quiet", "--out", out, prefix=_unprivileged())
+    (out / "map.csv").chmod(0o644)
+    return _refused_cleanly(p, tmp, keep=("m",), needle="map.csv", max_s=30.0)
+
+
+@case("K9", "study resumed into a read-only chunks/ folder: refused at the start")
+def _(tmp):
+    spec = study_file(tmp, ny=6)
+    out = tmp / "out"
+    cli(tmp, "study", "run", spec, "--out", out, "--workers", "1", "--quiet")
+    chunk_files(out)[0].unlink()
+    (out / "chunks").chmod(0o555)
+    p = cli(tmp, "study", "run", spec, "--out", out, "--workers", "1", "--quiet",
+            prefix=_unprivileged())
+    (out / "chunks").chmod(0o755)
+    cls, why = error_class(p, max_s=30.0)
+    return (WRONG, f"not refused at the start: {why}") if cls == CLEAR and \
+        "chunks" not in why else (cls, why)
+
+
+def _listed(out: Path) -> set[str]:
+    d = json.loads((out / "summary.json").read_text())
+    return {*d.get("files", []), *d.get("figures", []), "summary.json"}
+
+
+def _files(out: Path, ignore=()) -> set[str]:
+    return {p.name for p in out.iterdir() if p.is_file() and p.name not in ignore}
+
+
+@case("K10", "a 1-D map into the folder of a 2-D map: only the new map's files remain")
+def _(tmp):
+    out = tmp / "m"
+    for y in (("0.06", "0.08", "3"), ("0.07", "0.07", "1")):
+        p = cli(tmp, "map", "--x", "-0.03", "-0.01", "3", "--y", *y, "--method", "basis",
+                "--quiet", "--out", out)
+        if p.returncode != 0:
+            return ok_class(p, lambda p: None)
+    have, listed = _files(out), _listed(out)
+    return (CORRECT, "folder = summary") if have == listed else \
+        (WRONG, f"not listed by summary.json: {sorted(have - listed)}")
+
+
+@case("K11", "trajectory without the global index into a folder of one with it")
+def _(tmp):
+    out = tmp / "t"
+    base = ("trajectory", "--waypoints", WAYPOINTS, "--instants", "11", "--no-toppra",
+            "--quiet", "--out", out)
+    for extra in ((), ("--no-global-index",)):
+        p = cli(tmp, *base, *extra)
+        if p.returncode != 0:
+            return ok_class(p, lambda p: None)
+    have, listed = _files(out), _listed(out)
+    return (CORRECT, "folder = summary") if have == listed else \
+        (WRONG, f"not listed by summary.json: {sorted(have - listed)}")
+
+
+@case("K12", "place --out: the folder holds what its summary.json lists")
+def _(tmp):
+    out = tmp / "p"
+    p = cli(tmp, "place", "--coarse", "3", "--starts", "1", "--out", out)
+    if p.returncode != 0:
+        return ok_class(p, lambda p: None)
+    have = _files(out)
+    listed = set(json.loads((out / "summary.json").read_text()).get("files", []))
+    return (CORRECT, "folder = summary") if have == listed else \
+        (WRONG, f"summary.json lists {sorted(listed)}, the folder holds {sorted(have)}")
+
+
+@case("K13", "map --rpy 10 0 0 on a planar hand (silently ignored?)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "map", *SMALL_MAP, "--rpy", "10", "0", "0", "--quiet",
+                                "--out", tmp / "m"), tmp, needle="rpy")
+
+
+@case("K14", "map --rpy 1e300 0 0 on a spatial hand")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "map", "--hand", "trifinger", "--x", "-0.01", "0.01", "2",
+                                "--y", "-0.01", "0.01", "2", "--z", "0.06", "0.06", "1",
+                                "--rpy", "1e300", "0", "0", "--quiet", "--out", tmp / "m"),
+                            tmp, needle="3600")
+
+
+@case("K15", "planar --object-angle 1e20 (solve) and place --angle -1e20 1e20")
+def _(tmp):
+    for args in (("solve", "--object-angle", "1e20"),
+                 ("place", "--angle", "-1e20", "1e20", "--coarse", "3", "--starts", "1")):
+        cls, why = _refused_cleanly(cli(tmp, *args), tmp, needle="3600")
+        if cls != CLEAR:
+            return cls, f"{args[0]}: {why}"
+    return CLEAR, why
+
+
+@case("K16", "map --x -0.03 0.01 100000 --y 0.06 0.08 100000 (10^10 poses)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "map", "--x", "-0.03", "0.01", "100000", "--y", "0.06",
+                                "0.08", "100000", "--quiet", "--out", tmp / "m",
+                                prefix=_memory_limit()), tmp, needle="poses", max_s=20.0)
+
+
+@case("K17", "capability --hand trifinger --part full (a 6-D set; under a 4 GiB limit)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "capability", "--hand", "trifinger", "--part", "full",
+                                "--compare", "none", prefix=_memory_limit(), timeout=240),
+                            tmp, needle="--part", max_s=120.0)
+
+
+@case("K18", "spec urdf = \"/etc\" (a folder: 'does not exist'?)")
+def _(tmp):
+    p = spec_solve(tmp, lambda t: t.replace('urdf = "paper_2f.urdf"', 'urdf = "/etc"'))
+    return _refused_cleanly(p, tmp, keep=("hand",), needle="folder")
+
+
+@case("K19", "trajectory --waypoints naming a folder")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "trajectory", "--waypoints", tmp, "--out", tmp / "t"),
+                            tmp, needle="folder")
+
+
+@case("K20", "study status: unreachable poses counted apart from error rows")
+def _(tmp):
+    spec = study_file(tmp, workspace='kind = "box"\nx = [-0.06, 0.06, 3]\ny = [0.03, 0.09, 3]')
+    out = tmp / "out"
+    cli(tmp, "study", "run", spec, "--out", out, "--workers", "1", "--quiet")
+    t = table(out)
+    errs = [e for s, e in zip(t["status"], t["error"], strict=True) if s == "error"]
+    n = sum(e.startswith(("UnreachablePoseError", "JointLimitError")) for e in errs)
+    p = cli(tmp, "study", "status", out)
+    if "Traceback" in p.stderr or p.returncode != 0:
+        return ok_class(p, lambda p: None)
+    if not n:
+        return WRONG, "no unreachable pose to count (pick another box)"
+    want = f"{n} unreachable pose rows, {len(errs) - n} error rows"
+    return (CORRECT, want) if want in p.stdout else \
+        (WRONG, f"{n} of {len(errs)} error rows are unreachable poses: " + p.stdout.split(";")[0])
+
+
 # ---------------------------------------------------------------------- study files
 def _study_input(tmp, **kw):
     spec = study_file(tmp, **kw)
@@ -800,6 +1027,12 @@ def _unprivileged() -> tuple[str, ...]:
     if os.geteuid() != 0 or not shutil.which("setpriv"):
         return ()
     return ("setpriv", "--bounding-set=-dac_override,-dac_read_search", "--")
+
+
+def _memory_limit() -> tuple[str, ...]:
+    """A 4 GiB address-space limit for the child (prlimit): an allocation beyond it is a
+    MemoryError, not a machine out of memory."""
+    return ("prlimit", f"--as={4 * 2**30}", "--") if shutil.which("prlimit") else ()
 
 
 def main() -> None:
