@@ -91,6 +91,12 @@ def _facet_gap(prob: CapabilityProblem, poly: Polytope) -> tuple[float, int]:
     return float(gap), o.calls
 
 
+def _with_fix(exc: SetTooLargeError, other: str) -> SetTooLargeError:
+    """The support engine's refusal with the ways around it: a 3-D part, or ``other``."""
+    return SetTooLargeError(f"{exc}; use a 3-D part (part 'translational' or 'rotational', "
+                            f"--part) or {other}", exc.facets, exc.points, exc.passes)
+
+
 def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: float = 0.99,
               certify: bool = True) -> SetPolytopes:
     """Inner and outer polytopes of a capability set (module docstring).  Raises
@@ -105,9 +111,7 @@ def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: fl
         try:
             sw = sandwich(o, p, rel_tol=1e-7, volume_ratio=volume_ratio)
         except SetTooLargeError as exc:
-            raise SetTooLargeError(f"{exc}; use a 3-D part (part 'translational' or "
-                                   "'rotational', --part) or linear cones", exc.facets,
-                                   exc.points, exc.passes) from None
+            raise _with_fix(exc, "linear cones") from None
         taus = np.array([s.tau for s in sw.supports])
         cert = CapabilityCertificate("support-socp", sw.n_supports, sw.max_gap,
                                      float(prob.violation(taus).max(initial=0.0)),
@@ -139,11 +143,8 @@ def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: fl
     try:
         sw = sandwich(o, p, rel_tol=FACET_TOL)
     except SetTooLargeError as exc:
-        raise SetTooLargeError(f"{exc}; use a 3-D part (part 'translational' or "
-                               "'rotational', --part) or the double description (engine "
-                               "'double-description', --engine: exact, about a minute for "
-                               "TriFinger's 6-D set)", exc.facets, exc.points,
-                               exc.passes) from None
+        raise _with_fix(exc, "the double description (engine 'double-description', "
+                             "--engine: exact, about a minute for TriFinger's 6-D set)") from None
     taus = np.array([s.tau for s in sw.supports])
     cert = CapabilityCertificate("support-lp", sw.n_supports, sw.max_gap,
                                  float(prob.violation(taus).max(initial=0.0)), 1.0,
