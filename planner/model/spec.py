@@ -23,6 +23,7 @@ import numpy as np
 from planner.errors import InvalidInputError, ModelFileError
 from planner.model.contacts import POINT, ContactModel, parse_contact
 from planner.model.coordinates import Coupling
+from planner.model.files import missing_file
 from planner.model.objects import (
     FACES_PLANAR,
     FACES_SPATIAL,
@@ -644,11 +645,8 @@ def load_spec(path: str | Path, contact=None) -> HandSpec:
         If the file is missing, is not valid TOML, or any field is missing or invalid.
     """
     path = Path(path)
-    if path.is_dir():
-        raise ModelFileError(f"hand spec {path} is a folder; pass its hand.toml or a .toml "
-                             "spec file")
-    if not path.is_file():
-        raise ModelFileError(f"hand spec {path} does not exist; pass a .toml spec file or a "
+    if why := missing_file(path):
+        raise ModelFileError(f"hand spec {path} {why}; pass a .toml spec file or a "
                              "bundled model name (see `dmgrasp models`)")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
@@ -755,10 +753,10 @@ def _model_file(r: _Reader, key: str, base: Path, what: str) -> Path:
         p = resolve_model_reference(ref, base)
     except ModelFileError as exc:
         raise r.fail(key, str(exc)) from None
-    if p.is_dir():
+    if p.is_dir() and key == "mjcf":
         raise r.fail(key, f"points to the folder {p}; give {what}")
-    if not p.is_file():
-        raise r.fail(key, f"points to {p}, which does not exist")
+    if why := missing_file(p):
+        raise r.fail(key, f"points to {p}, which {why}; give {what}")
     return p
 
 
