@@ -156,8 +156,51 @@ def _object_spec(model, data, body: int) -> tuple[dict, np.ndarray, np.ndarray]:
     return table, com, R_i
 
 
+def load_scene_state(path, keyframe: str | None = None, qpos=None):
+    """A scene compiled by MuJoCo and one of its states: the keyframe ``keyframe``, or the
+    qpos in the text file ``qpos`` (the model's nq numbers, spaces or commas, ``#``
+    comments; UTF-8).  Returns (model, data), forward-evaluated."""
+    mujoco = _mujoco()
+    from planner.model.mjcf import compile_mjcf
+
+    model = compile_mjcf(Path(path))
+    data = mujoco.MjData(model)
+    if keyframe is not None:
+        k = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+        if k < 0:
+            keys = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_KEY, i) or str(i)
+                    for i in range(model.nkey)]
+            raise InvalidInputError(f"--keyframe {keyframe!r} is not a keyframe of "
+                                    f"{Path(path).name}; keyframes: {', '.join(keys) or 'none'}")
+        mujoco.mj_resetDataKeyframe(model, data, k)
+    else:
+        data.qpos[:] = _qpos_file(Path(qpos), model.nq)
+    mujoco.mj_forward(model, data)
+    return model, data
+
+
+def _qpos_file(path: Path, nq: int) -> np.ndarray:
+    from planner.model.files import missing_file
+    from planner.options import parse_number
+
+    if why := missing_file(path):
+        raise InvalidInputError(f"--qpos {path} {why}; give a text file of {nq} numbers")
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise InvalidInputError(f"--qpos {path.name} is not UTF-8 text; give a text file of "
+                                f"{nq} numbers") from None
+    words = [w for line in text.splitlines() for w in line.split("#")[0].replace(",", " ")
+             .split()]
+    if len(words) != nq:
+        raise InvalidInputError(f"--qpos {path.name} holds {len(words)} numbers; the scene's "
+                                f"qpos has {nq}")
+    return np.array([parse_number(f"--qpos value {i + 1}", w) for i, w in enumerate(words)])
+
+
 def grasp_from_state(model, data, object_body: str, spec=None, fingers=None, *,
-                     gravity=None, shared: str = "lock", name: str = "mujoco-state"):
+                     gravity=None, shared: str = "lock", name: str = "mujoco-state",
+                     contact=None):
     """The :class:`~planner.analysis.GraspAnalysis` of a MuJoCo state (module docstring).
 
     Parameters
@@ -172,6 +215,7 @@ def grasp_from_state(model, data, object_body: str, spec=None, fingers=None, *,
         body touching the object; the hand is every body that is not the object's).
     gravity: None (the model's ``opt.gravity``) or a gravity case / vector [m/s²].
     shared: "lock" (joints shared by several fingers at the state's angles) or "free".
+    contact: every finger's contact model (as ``load_hand``'s; None: the spec's or point).
     """
     mujoco = _mujoco()
     from planner.analysis import GraspAnalysis
@@ -230,7 +274,7 @@ def grasp_from_state(model, data, object_body: str, spec=None, fingers=None, *,
     locked = {j: math.degrees(qpos[j]) for j in _hand_joints(model, root, obj_id)
               if j not in joints_free}
     table["locked_joints"] = locked
-    hand = Hand(_spec(table, base), compiled=model)
+    hand = Hand(_spec(table, base, contact), compiled=model)
     theta = hand.coordinates.theta(np.array([qpos[j] for j in hand.q_joints]))
     pads = np.array([pl.translation for pl in hand.pad_placements(theta)])
     state = GraspState(com, 0.0, theta, np.array(contacts), np.array(normals), pads,
@@ -344,7 +388,8 @@ def _fingers(model, found: dict, obj: int, base: dict, fingers, shared: str):
     return out, free, root
 
 
-def _spec(table: dict, base: dict):
+def _spec(table: dict, base: dict, contact=None):
     from planner.model.spec import spec_from_table
 
-    return spec_from_table(table, base["path"], given_model="mujoco-model", mjcf=True)
+    return spec_from_table(table, base["path"], contact, given_model="mujoco-model",
+                           mjcf=True)

@@ -45,9 +45,7 @@ from planner.validate.settings import MujocoSettings
 
 HANDS = ("paper-2f", "planar-3f", "trifinger", "allegro")
 BUDGET_S = 10.0
-CLI = ("import sys; from planner.validate.cli import add_arguments, run; import argparse; "
-       "p = argparse.ArgumentParser(); add_arguments(p); sys.exit(run(p.parse_args("
-       "sys.argv[1:])))")
+CLI = "import sys; from planner.cli import main; sys.exit(main(['validate', *sys.argv[1:]]))"
 
 
 def wall(argv: list[str]) -> tuple[float, str]:

@@ -396,3 +396,46 @@ def test_hands_and_analyses_print_what_they_are(shadow):
     assert html.count("<tr>") == 4 and "dependent (coupled): robot0:FFJ0" in html
     weak = GraspAnalysis.at(load_hand(WEAK), gravity="down")
     assert "5 of its 6 directions" in repr(weak) and "<table>" in weak._repr_html_()
+
+
+def test_commands_take_a_mujoco_state(tmp_path, capsys):
+    """solve / compare / capability / view read the grasp of a scene's keyframe or of a
+    qpos file: the same optimum as the spec's own pose."""
+    import json
+
+    from planner.cli import main
+
+    scene = ["--mujoco-scene", str(SCENE), "--object-body", "ball", "--spec", str(COUPLED)]
+    assert main(["solve", *scene, "--keyframe", "grasp", "--method", "full", "--json"]) == 0
+    a = json.loads(capsys.readouterr().out)
+    b = full_search(GraspAnalysis.at(load_hand(COUPLED), gravity="down"))
+    assert a["status"] == b.status and a["w_G"] == pytest.approx(b.w_G, rel=1e-6)
+    assert set(a["joints"]) >= {"a_dist", "c_dist"}  # every joint, the coupled one too
+    assert abs(a["joints"]["a_dist"] - a["joints"]["a_mid"]) < 1e-9  # the linkage
+    m, d = _scene_state()
+    (tmp_path / "q.txt").write_text("# the keyframe's qpos\n" + ", ".join(map(str, d.qpos)))
+    assert main(["compare", *scene, "--qpos", str(tmp_path / "q.txt")]) == 0
+    assert "gain in w_G" in capsys.readouterr().out
+    assert main(["capability", *scene, "--keyframe", "grasp", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["status"] == "feasible"
+    assert main(["view", *scene, "--keyframe", "grasp", "--out", str(tmp_path / "v.html")]) == 0
+    assert (tmp_path / "v.html").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("extra,needle", [
+    (["--keyframe", "grasp", "--qpos", "q.txt"], "needs one of --keyframe NAME or --qpos FILE"),
+    ([], "needs one of --keyframe NAME or --qpos FILE"),
+    (["--keyframe", "nope"], "--keyframe 'nope' is not a keyframe of scene.xml; keyframes: grasp"),
+    (["--qpos", "short.txt"], "holds 3 numbers; the scene's qpos has 19"),
+    (["--keyframe", "grasp", "--object-position", "0", "0", "0.01"],
+     "--object-position does not apply to a MuJoCo state"),
+    (["--keyframe", "grasp", "--hand", "trifinger"], "--hand does not apply to a MuJoCo state"),
+])
+def test_bad_state_flags_are_one_line(tmp_path, monkeypatch, capsys, extra, needle):
+    from planner.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "short.txt").write_text("1 2 3\n")
+    rc = main(["solve", "--mujoco-scene", str(SCENE), "--object-body", "ball", *extra])
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1, err

@@ -6,7 +6,6 @@ JSON has exactly its keys."""
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 from pathlib import Path
@@ -17,9 +16,9 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from planner import GraspAnalysis, full_search, load_hand  # noqa: E402
+from planner.cli import main  # noqa: E402
 from planner.dynamics.matrices import direct_solve  # noqa: E402
-from planner.errors import InvalidInputError, SolverError  # noqa: E402
-from planner.validate import cli  # noqa: E402
+from planner.errors import SolverError  # noqa: E402
 from planner.validate.instant import (  # noqa: E402
     SAMPLE_KINDS,
     InstantCheck,
@@ -213,16 +212,9 @@ def test_the_residual_is_the_regularization():
     assert err[0.99] > 1e-2 > err[0.9999]  # 0.99 would miss the 1 % target
 
 
-def _parser():
-    p = argparse.ArgumentParser()
-    cli.add_arguments(p)
-    return p
-
-
 def test_command_json_has_exactly_its_keys(capsys):
-    args = _parser().parse_args(["--hand", "paper-2f", "--samples", "10", "--no-rollout",
-                                 "--json"])
-    assert cli.run(args) == 0
+    assert main(["validate", "--hand", "paper-2f", "--samples", "10", "--no-rollout",
+                 "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"samples", "sticking", "max_accel_error", "max_force_error",
                         "classification_agreement", "rollout", "schema_version", "units",
@@ -234,8 +226,7 @@ def test_command_json_has_exactly_its_keys(capsys):
 
 
 def test_command_text_summary(capsys):
-    args = _parser().parse_args(["--hand", "planar-3f", "--samples", "8", "--no-rollout"])
-    assert cli.run(args) == 0
+    assert main(["validate", "--hand", "planar-3f", "--samples", "8", "--no-rollout"]) == 0
     text = capsys.readouterr().out
     assert "acceleration error" in text and "ok" in text and "MISSED" not in text
 
@@ -248,15 +239,15 @@ def test_command_text_summary(capsys):
 ])
 def test_bad_options_end_in_one_line(argv, message, capsys):
     with pytest.raises(SystemExit) as exc:
-        _parser().parse_args(argv)
+        main(["validate", *argv])
     assert exc.value.code == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
 
 
-def test_bad_gravity_is_refused_before_any_work():
-    args = _parser().parse_args(["--gravity", "sideways"])
-    with pytest.raises(InvalidInputError, match="gravity must be none, down, up"):
-        cli.run(args)
+def test_bad_gravity_is_refused_before_any_work(capsys):
+    assert main(["validate", "--gravity", "sideways"]) == 2
+    assert "gravity must be none, down, up" in capsys.readouterr().err
 
 
 def test_measures_without_samples_are_null():

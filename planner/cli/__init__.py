@@ -1,5 +1,5 @@
 """Command line: ``dmgrasp solve | compare | map | reproduce | study | view | trajectory |
-place | models | capability``.
+place | models | capability | validate``.
 
 One module per command (:mod:`planner.cli.solve`, ...), each with ``NAME``, ``HELP``,
 ``PARENTS`` (the shared flag groups of :mod:`planner.cli.flags` it takes),
@@ -31,6 +31,7 @@ from planner.cli import (
     solve,
     study,
     trajectory,
+    validate,
     view,
 )
 from planner.cli import map as map_command
@@ -39,7 +40,7 @@ from planner.errors import PlannerError, SingularGraspError
 
 # the commands, in the order of ``dmgrasp --help``
 COMMANDS = (solve, compare, map_command, reproduce, study, view, trajectory, place, models,
-            capability)
+            capability, validate)
 
 
 def build_parser() -> Parser:

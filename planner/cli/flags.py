@@ -23,13 +23,15 @@ def _hand(p: argparse.ArgumentParser) -> None:
     p.add_argument("--object", default=None, metavar="NAME",
                    help="one of the spec's alternative objects (see `dmgrasp models`); "
                         "default: the spec's [object]")
-    p.add_argument("--gravity", default="none",
-                   help="none | down | up | gx,gy[,gz] in m/s² (default none)")
+    p.add_argument("--gravity", default=None,
+                   help="none | down | up | gx,gy[,gz] in m/s² (default none; with "
+                        "--mujoco-scene the scene's own gravity)")
     p.add_argument("--contact", type=types.contact, default=None, metavar="MODEL",
                    help=CONTACT_HELP)
 
 
 def _pose(p: argparse.ArgumentParser) -> None:
+    _scene(p)
     p.add_argument("--object-position", nargs="+", type=types.finite, metavar="X",
                    help="object centre [m] (X Y, or X Y Z for spatial hands); default: the "
                         "model's default pose")
@@ -40,6 +42,29 @@ def _pose(p: argparse.ArgumentParser) -> None:
                    metavar="A", help="spatial hands: roll pitch yaw [deg] (3 numbers within "
                                      "±3600) or a quaternion x y z w (4 numbers); default: "
                                      "the spec's")
+
+
+def _scene(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("a grasp from a MuJoCo simulation state (instead of --hand and "
+                             "the pose flags)")
+    g.add_argument("--mujoco-scene", default=None, metavar="FILE",
+                   help="an MJCF scene: the joint angles, contacts and object pose of one of "
+                        "its states are the grasp (no inverse kinematics)")
+    g.add_argument("--keyframe", default=None, metavar="NAME",
+                   help="the scene's keyframe holding the state")
+    g.add_argument("--qpos", default=None, metavar="FILE",
+                   help="a text file with the state's qpos (the model's nq numbers, spaces "
+                        "or commas; # starts a comment)")
+    g.add_argument("--object-body", default=None, metavar="NAME",
+                   help="the scene's body that is the grasped object")
+    g.add_argument("--spec", default=None, metavar="TOML",
+                   help="a hand spec naming the fingers, couplings, locks and torque limits "
+                        "(default: one finger per hand body touching the object)")
+
+
+def gravity(args) -> str:
+    """The gravity flag's value ("none" when not given)."""
+    return "none" if args.gravity is None else args.gravity
 
 
 def _direction(p: argparse.ArgumentParser) -> None:

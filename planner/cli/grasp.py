@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from planner.cli import flags
 from planner.errors import InvalidInputError
 from planner.options import SearchOptions, parse_angle_deg
 
@@ -20,6 +21,12 @@ def analysis(args):
     from planner.analysis import GraspAnalysis
     from planner.model.hand import load_hand
 
+    if getattr(args, "mujoco_scene", None) is not None:
+        return scene_analysis(args)
+    for flag in ("keyframe", "qpos", "object_body", "spec"):
+        if getattr(args, flag, None) is not None:
+            raise InvalidInputError(f"--{flag.replace('_', '-')} reads a MuJoCo state: give "
+                                    "--mujoco-scene FILE with it")
     hand = load_hand(args.hand, args.object, getattr(args, "contact", None))
     planar = hand.spec.planar
     dim = 2 if planar else 3
@@ -39,7 +46,34 @@ def analysis(args):
             raise InvalidInputError("--object-angle is for planar hands; use "
                                     "--object-orientation R P Y (deg) or a quaternion")
         angle = _orientation(args.object_orientation)
-    return GraspAnalysis.at(hand, args.object_position, angle, args.gravity)
+    return GraspAnalysis.at(hand, args.object_position, angle, flags.gravity(args))
+
+
+def scene_analysis(args):
+    """The grasp of a MuJoCo state (--mujoco-scene with --keyframe or --qpos,
+    --object-body, optional --spec): :func:`planner.mujoco.grasp_from_state`.  The pose
+    flags and --hand do not apply; every input is checked before MuJoCo runs."""
+    from planner.model.files import missing_file
+    from planner.mujoco import grasp_from_state, load_scene_state
+
+    for flag in ("object_position", "object_angle", "object_orientation", "object"):
+        if getattr(args, flag, None) is not None:
+            raise InvalidInputError(f"--{flag.replace('_', '-')} does not apply to a MuJoCo "
+                                    "state: the state gives the object's pose")
+    if args.hand != "paper-2f":
+        raise InvalidInputError("--hand does not apply to a MuJoCo state: give the hand's "
+                                "spec as --spec TOML (or none: fingers from the contacts)")
+    if (args.keyframe is None) == (args.qpos is None):
+        raise InvalidInputError("--mujoco-scene needs one of --keyframe NAME or --qpos FILE")
+    if args.object_body is None:
+        raise InvalidInputError("--mujoco-scene needs --object-body NAME (the grasped body)")
+    if why := missing_file(args.mujoco_scene):
+        raise InvalidInputError(f"--mujoco-scene {args.mujoco_scene} {why}; give an MJCF "
+                                "scene file")
+    model, data = load_scene_state(args.mujoco_scene, keyframe=args.keyframe,
+                                   qpos=args.qpos)
+    return grasp_from_state(model, data, args.object_body, spec=args.spec,
+                            gravity=args.gravity, contact=getattr(args, "contact", None))
 
 
 def _orientation(o):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from planner.cli import types
+from planner.cli import flags, types
 from planner.cli.text import fmt
 from planner.errors import InvalidInputError
 
@@ -44,10 +44,10 @@ def run(args) -> int:
     sweep = None if args.sweep is None else (args.sweep[0], *args.sweep[1:])
     grid = PoseGrid.build(hand, args.x, args.y, args.z, args.rpy, sweep)
     methods = ("basis", "full") if args.method == "both" else (args.method,)
-    gravity_vector(hand, args.gravity)  # a bad gravity fails before any work
+    gravity_vector(hand, flags.gravity(args))  # a bad gravity fails before any work
     opts = SearchOptions.parse(objective=args.objective, friction_safety=args.friction_safety,
                                solver=args.solver)
-    res = run_map(hand, grid, args.gravity, methods, opts, args.out, quiet=args.quiet)
+    res = run_map(hand, grid, flags.gravity(args), methods, opts, args.out, quiet=args.quiet)
     if args.json:
         print(json.dumps(res.summary))
         return 0

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from planner.cli import types
+from planner.cli import flags, types
 from planner.cli.text import fmt, fmt_vec
 from planner.errors import InvalidInputError
 from planner.options import parse_angle_deg, parse_number
@@ -104,7 +104,7 @@ def run(args) -> int:
 
         writable_folder(args.out, "--out", FILES)  # before any work
     opts = SearchOptions.parse(objective=args.objective, friction_safety=args.friction_safety)
-    res = place(hand, args.gravity, region, args.objective, opts, args.coarse, args.starts,
+    res = place(hand, flags.gravity(args), region, args.objective, opts, args.coarse, args.starts,
                 math.radians(args.joint_margin), args.min_spacing)
     if args.out is not None:
         write(res, args.out)

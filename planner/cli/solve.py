@@ -7,9 +7,10 @@ import json
 
 from planner.cli import types
 from planner.cli.grasp import analysis, full
-from planner.cli.text import summary
+from planner.cli.text import joint_line, summary
 from planner.errors import InvalidInputError
 from planner.options import FrictionCheck, choices
+from planner.stdio import json_safe
 
 NAME = "solve"
 HELP = "internal force and measures at one object pose"
@@ -63,7 +64,9 @@ def run(args) -> int:
         d = res.to_dict()
         if args.gradient and why:
             d.update(gradient=None, gradient_message=why)
+        d["joints"] = json_safe(ga.hand.joint_angles(res.joint_angles))  # every joint [rad]
         print(json.dumps(d))
     else:
-        print(summary(res) + (f"\n{why}" if why else ""))
+        extra = [x for x in (joint_line(ga.hand, res.joint_angles), why) if x]
+        print("\n".join([summary(res), *extra]))
     return 0

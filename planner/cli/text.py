@@ -40,19 +40,43 @@ def summary(res) -> str:
            f"   ({'omnidirectional' if res.omnidirectional else 'not omnidirectional'})"),
         f"w̄_G                {fmt(res.w_bar)}",
         f"friction margin    {fmt_vec(res.friction_margin, 'N', 4)}   "
-        f"({'feasible' if res.feasible else 'INFEASIBLE'})",
+        f"({_friction_word(res)})",
         f"time               {res.time_s * 1e3:.3f} ms",
     ]
     if res.method == "full":
         kkt = "n/a" if res.kkt_residual is None else f"{res.kkt_residual:.1e}"
         lines.append(f"solver             {res.solver}, {res.iterations} iterations, "
                      f"{res.n_starts} local solves, verified {res.verified}, KKT residual {kkt}")
+    if res.reachable_dim is not None:
+        lines.insert(8, f"reachable          {res.reachable_dim} acceleration directions; "
+                        f"w_G on them {fmt(res.w_G_reachable)}")
+    if res.internal_dim is not None:
+        lines.insert(5, f"internal forces    the torques produce {res.internal_dim} "
+                        "directions (f_I in that basis)")
     lines += _gradient_lines(getattr(res, "gradient", None))
     if any(c != "point" for c in res.contacts):
         lines.append(f"contacts           {', '.join(res.contacts)}  (γ in m)")
     if res.message:
         lines.append(res.message)
     return "\n".join(lines)
+
+
+def _friction_word(res) -> str:
+    if res.feasible or (res.reachable_dim is not None and res.certificate.verified):
+        return "feasible"
+    return "INFEASIBLE"
+
+
+def joint_line(hand, theta) -> str | None:
+    """Every joint of a hand with couplings or locked joints [deg] (the coordinates θ of
+    the summary are its independent joints); None for the paper's hands."""
+    if hand.coordinates.identity and not hand.locked:
+        return None
+    angles = hand.joint_angles(theta)
+    shown = [j for j in hand.q_joints if j in hand.coordinates.dependent]
+    parts = ", ".join(f"{j} {math.degrees(angles[j]):.2f}" for j in shown)
+    locked = f"; {len(hand.locked)} locked" if hand.locked else ""
+    return f"coupled joints     {parts or 'none'} deg{locked}"
 
 
 def _gradient_lines(grad) -> list[str]:

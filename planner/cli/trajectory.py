@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import json
 
-from planner.cli import types
+from planner.cli import flags, types
 from planner.cli.text import fmt
 from planner.model.files import missing_file
+from planner.options import parse_duration
 
 NAME = "trajectory"
 HELP = "torques, torque rates and friction along an object trajectory; time scaling; " \
@@ -19,9 +20,10 @@ def add_arguments(tr) -> None:
     tr.add_argument("--waypoints", required=True, metavar="FILE",
                     help="CSV: t,x,y[,angle_deg] (planar) or t,x,y,z[,roll_deg,pitch_deg,"
                          "yaw_deg] (spatial); s, m, deg")
-    tr.add_argument("--duration", type=types.number("--duration", lo=0.0, lo_open=True,
-                                                    unit="s"),
-                    default=None, metavar="T", help="rescale the waypoint times onto [0, T] [s]")
+    tr.add_argument("--duration", type=types.arg_type(lambda t: parse_duration("--duration",
+                                                                              t)),
+                    default=None, metavar="T",
+                    help="rescale the waypoint times onto [0, T] [s], T in [1e-6, 1e6]")
     tr.add_argument("--instants", type=types.int_in(3, 100000), default=200, metavar="N",
                     help="sampled instants, 3 … 100000 (default 200)")
     tr.add_argument("--degree", type=int, choices=[5, 7], default=5,
@@ -56,7 +58,7 @@ def run(args) -> int:
     hand = load_hand(args.hand, args.object, args.contact)
     rl = args.torque_rate_limit
     s = run_trajectory(hand, args.waypoints, args.out, duration=args.duration,
-                       gravity=args.gravity, n_instants=args.instants, degree=args.degree,
+                       gravity=flags.gravity(args), n_instants=args.instants, degree=args.degree,
                        torque_rate_limits=None if rl is None else (rl[0] if len(rl) == 1
                                                                     else rl),
                        friction_safety=args.friction_safety, toppra=not args.no_toppra,
@@ -70,7 +72,8 @@ def run(args) -> int:
           f"{'feasible' if s['feasible'] else 'NOT feasible'}; binding {b['kind']} at "
           f"{b['where']} (t = {b['time']:.4g} s, margin {b['margin']:.3g})")
     print(f"fastest uniform duration {fmt(s['min_uniform_duration'], '.5g')} s, "
-          f"toppra {fmt(s['toppra_duration'], '.5g')} s, global index "
+          f"toppra {fmt(s['toppra_duration'], '.5g')} s, exact time-optimal (convex) "
+          f"{fmt(s.get('convex_duration'), '.5g')} s, global index "
           f"{fmt(s['global_index'], '.5g')}")
     print(f"→ {s['out']}")
     return 0

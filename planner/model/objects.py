@@ -602,8 +602,8 @@ def check_polygon(vertices, where: str) -> None:
     cross = np.array(cross)
     scale = np.abs(V).max() ** 2
     E = np.roll(V, -1, axis=0) - V
-    turn = np.arctan2(np.cross(E, np.roll(E, -1, axis=0)),
-                      np.einsum("ij,ij->i", E, np.roll(E, -1, axis=0)))
+    F = np.roll(E, -1, axis=0)
+    turn = np.arctan2(E[:, 0] * F[:, 1] - E[:, 1] * F[:, 0], np.einsum("ij,ij->i", E, F))
     winding = abs(float(turn.sum())) / (2 * np.pi)  # 1 for a simple polygon, 2 for a pentagram
     if abs(winding - 1.0) > 1e-6:
         raise ModelFileError(f"{where}.vertices wind {winding:.3g} times around the polygon "

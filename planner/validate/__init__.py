@@ -8,10 +8,10 @@ torque inputs (:mod:`~planner.validate.instant`), and the torques of the traject
 package are rolled out with ``mj_step`` (:mod:`~planner.validate.rollout`).  The entry
 point is :func:`validate`, the result :class:`ValidationResult`
 (:mod:`~planner.validate.result`), the command ``dmgrasp validate``
-(:mod:`~planner.validate.cli`).
+(:mod:`planner.cli.validate`).
 
 Needs MuJoCo (``pip install "dmgrasp[mujoco]"``): the names below are imported on first
-use (PEP 562), so that the command's options (:mod:`~planner.validate.cli`) and the
+use (PEP 562), so that the command's options (:mod:`planner.cli.validate`) and the
 settings load without it.
 """
 

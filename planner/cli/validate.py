@@ -1,12 +1,13 @@
-"""`dmgrasp validate`: dmgrasp's predictions checked in MuJoCo (logic of the command).
+"""``dmgrasp validate``: dmgrasp's predictions checked in MuJoCo
+(:func:`planner.validate.validation.validate`; the extra ``.[mujoco]``).
 
     dmgrasp validate --hand trifinger --samples 100 --json
     dmgrasp validate --hand paper-2f --gravity none --no-rollout
     dmgrasp validate --hand planar-3f --impedance 0.99 --impratio 10
 
-The front end (:mod:`planner.cli`) registers the sub-command with :func:`add_arguments`
-and calls :func:`run`; every value is parsed by :mod:`planner.options` parsers (one line
-naming the option, the value and the fix, before any work).
+Every value is parsed by :mod:`planner.options` parsers (one line naming the option, the
+value and the fix, before any work).  Gravity defaults to "down" here (the analysed case
+of the checks), unlike the other commands.
 """
 
 from __future__ import annotations
@@ -14,8 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from planner.errors import InvalidInputError
-from planner.model.hand import load_hand
+from planner.cli.types import arg_type as _arg
 from planner.options import parse_count, parse_fraction, parse_number
 from planner.validate.settings import (
     DEFAULT_FRICTION_SAFETY,
@@ -24,25 +24,13 @@ from planner.validate.settings import (
     MujocoSettings,
 )
 
-
-def _arg(parse):
-    def conv(text: str):
-        try:
-            return parse(text)
-        except InvalidInputError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
-    return conv
+NAME = "validate"
+HELP = "dmgrasp's predictions checked in MuJoCo (instant accelerations, forces, roll-outs)"
+PARENTS = ("hand", "json")
 
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
-    """The command's options."""
-    s.add_argument("--hand", default="paper-2f",
-                   help="bundled model name or path to a hand spec .toml")
-    s.add_argument("--object", default=None, metavar="NAME",
-                   help="one of the spec's alternative objects")
-    s.add_argument("--gravity", default="down",
-                   help="the analysed case: none | down | up | gx,gy[,gz] in m/s² "
-                        "(default down)")
+    """The command's options (beside --hand, --object, --gravity [default down], --json)."""
     s.add_argument("--samples", type=_arg(lambda t: parse_count(
         "--samples", t, hi=MAX_SAMPLES)), default=100, metavar="N",
         help="torque inputs of the instant check (default 100)")
@@ -66,7 +54,6 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
         "--noslip-iterations", t, lo=0, hi=10000)),
         default=d.noslip_iterations, metavar="N",
         help=f"MuJoCo noslip iterations (default {d.noslip_iterations})")
-    s.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def _fmt(x, spec: str = ".3g") -> str:
@@ -123,15 +110,16 @@ def run(args) -> int:
     """Validate and print (text or ``--json``); 0 whatever the numbers are (the targets
     are in the output).  Takes the namespace of a parser built with
     :func:`add_arguments`."""
-    try:  # MuJoCo is optional (the extra "mujoco")
-        from planner.validate.validation import validate
-    except ImportError as exc:
-        raise InvalidInputError('dmgrasp validate needs MuJoCo: pip install "dmgrasp[mujoco]" '
-                                f"(or pip install mujoco); {exc}") from None
-    hand = load_hand(args.hand, args.object)
+    from planner.model.hand import load_hand
+    from planner.optional import require_optional
+
+    require_optional("mujoco", "dmgrasp validate", "pip install 'dmgrasp[mujoco]'")
+    from planner.validate.validation import validate
+
+    hand = load_hand(args.hand, args.object, getattr(args, "contact", None))
     settings = MujocoSettings(impedance=args.impedance, impratio=args.impratio,
                               noslip_iterations=args.noslip_iterations)
-    res = validate(hand, args.samples, args.gravity, settings=settings,
+    res = validate(hand, args.samples, args.gravity or "down", settings=settings,
                    friction_safety=args.friction_safety, rollout=not args.no_rollout,
                    seed=args.seed)
     print(json.dumps(res.to_dict(), allow_nan=False) if args.json else summary(res))
