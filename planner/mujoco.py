@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import InvalidInputError, PlannerError
+from planner.model.contacts import parse_contact
 from planner.model.rotations import matrix_rpy
 from planner.optional import require_optional
 
@@ -232,6 +233,7 @@ def grasp_from_state(model, data, object_body: str, spec=None, fingers=None, *,
     bodies = _names(model, "body", model.nbody)
     obj_id = bodies.index(object_body)
     base = _base_spec(spec, name)
+    base["contact"] = None if contact is None else parse_contact("contact", contact)
     fingers_t, joints_free, root = _fingers(model, found, obj_id, base, fingers, shared)
     obj_table, com, R = _object_spec(model, data, obj_id)
     contacts, normals, bodies_of = [], [], []
@@ -365,10 +367,13 @@ def _fingers(model, found: dict, obj: int, base: dict, fingers, shared: str):
             touching.append(bodies.index(body))
     hand_bodies = _subtree(model, root) - _subtree(model, obj)
     touching = [b for b in touching if b in hand_bodies]
-    if len(touching) < 2:
-        raise GraspStateError(f"{len(touching)} hand bodies touch the object in this state; a "
-                              "grasp needs at least 3 fingertip contacts (2 with soft "
-                              "contacts)")
+    soft = getattr(base.get("contact"), "soft", False)
+    if len(touching) < (2 if soft else 3):
+        names = ", ".join(bodies[b] for b in touching) or "none"
+        raise GraspStateError(f"{len(touching)} hand bodies touch the object in this state "
+                              f"({names}); a grasp needs at least 3 fingertip contacts (2 "
+                              "with soft contacts): every other finger does not touch the "
+                              "object")
     chains = {b: _chain(model, b, root) for b in touching}
     counts: dict[int, int] = {}
     for c in chains.values():

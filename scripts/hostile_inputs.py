@@ -1035,6 +1035,155 @@ def _memory_limit() -> tuple[str, ...]:
     return ("prlimit", f"--as={4 * 2**30}", "--") if shutil.which("prlimit") else ()
 
 
+# ---------------------------------------------------------------------- issue 22: the API
+EXAMPLES = ROOT / "models" / "examples"
+
+
+def _py_clear(tmp, body: str, needle: str):
+    p = py(tmp, body)
+    cls, why = error_class(p)
+    if cls == CLEAR and needle not in p.stderr:
+        return WRONG, f"message lacks {needle!r}: {why}"
+    return cls, why
+
+
+@case("A1", "GraspAnalysis.at('paper-2f', pos): a hand name where a Hand is expected")
+def _(tmp):
+    return ok_class(py(tmp, "from planner import GraspAnalysis, basis_search\n"
+                       "_run(lambda: basis_search(GraspAnalysis.at('paper-2f', "
+                       "[-0.02, 0.07])).f_hat)"),
+                    lambda p: None if p.stdout.strip().startswith("0.50") else p.stdout)
+
+
+@case("A2", "load_hand(None)")
+def _(tmp):
+    return _py_clear(tmp, "from planner import load_hand\n_run(lambda: load_hand(None))",
+                     "hand must be a bundled model name")
+
+
+@case("A3", "solve_poses(..., directions=[1, 2, 3]) on a hand with k = 1")
+def _(tmp):
+    return _py_clear(tmp, "from planner.maps.poses import solve_poses\n_run(lambda: "
+                     "solve_poses('paper-2f', [[-0.02, 0.07]], directions=[1, 2, 3]))",
+                     "directions must have 1 components")
+
+
+@case("A4", "solve_poses(..., methods='full') (a string, not a list)")
+def _(tmp):
+    return ok_class(py(tmp, "from planner.maps.poses import solve_poses\n_run(lambda: "
+                       "solve_poses('paper-2f', [[-0.02, 0.07]], methods='full')"
+                       ".results['full'][0].status)"),
+                    lambda p: None if "optimal" in p.stdout else p.stdout)
+
+
+@case("A5", "GraspAnalysis.at(hand, pos, 1e300) (a planar angle of 1e300 rad)")
+def _(tmp):
+    return _py_clear(tmp, "from planner import GraspAnalysis\n_run(lambda: "
+                     "GraspAnalysis.at('paper-2f', [-0.02, 0.07], 1e300))", "object angle")
+
+
+@case("A6", "solve_poses with NaN in directions")
+def _(tmp):
+    return _py_clear(tmp, "from planner.maps.poses import solve_poses\n_run(lambda: "
+                     "solve_poses('paper-2f', [[-0.02, 0.07]], directions=[float('nan')]))",
+                     "must be a finite number")
+
+
+@case("A7", "global_index(..., measure=-1)")
+def _(tmp):
+    return _py_clear(tmp, "from planner import load_hand\nfrom planner.maps.global_index "
+                     "import global_index\n_run(lambda: global_index(load_hand('paper-2f'), "
+                     "[[-0.02, 0.07]], measure=-1.0))", "measure must lie in")
+
+
+@case("A8", "a pentagram (vertices 0, 2, 4, 1, 3 of a pentagon) as a polygon object")
+def _(tmp):
+    src = (EXAMPLES / "planar-3f-polygon" / "hand.toml").read_text()
+    import math as _m
+    pent = [(0.03 * _m.cos(2 * _m.pi * i / 5), 0.03 * _m.sin(2 * _m.pi * i / 5))
+            for i in (0, 2, 4, 1, 3)]
+    start = src.index("vertices = [")
+    end = src.index("]]", start) + 2
+    text = src[:start] + "vertices = " + repr([list(v) for v in pent]) + src[end:]
+    text = text.replace('urdf = "', f'urdf = "{EXAMPLES / "planar-3f-polygon"}/')
+    (tmp / "h.toml").write_text(text)
+    return _py_clear(tmp, f"from planner import load_hand\n_run(lambda: load_hand("
+                     f"{str(tmp / 'h.toml')!r}))", "wind")
+
+
+@case("A9", "an explicit box-face contact with a normal 37° off the face normal")
+def _(tmp):
+    src = (ROOT / "models" / "trifinger" / "hand.toml").read_text()
+    text = src.replace('contacts = ["-x", "+y", "-y"]', 'contacts = [{point = [-0.0325, 0.0, '
+                       '0.0], normal = [0.7986355, 0.6018150, 0.0]}, "+y", "-y"]')
+    (tmp / "h.toml").write_text(text)
+    return _py_clear(tmp, f"from planner import load_hand\n_run(lambda: load_hand("
+                     f"{str(tmp / 'h.toml')!r}, object='cube'))", "off the surface")
+
+
+@case("A10", "study run of an empty study file")
+def _(tmp):
+    (tmp / "s.toml").write_text("")
+    return error_class(cli(tmp, "study", "run", tmp / "s.toml", "--out", tmp / "o"))
+
+
+@case("A11", "an MJCF joint range=\"nan 2.79\" (was read as [0°, 0°])")
+def _(tmp):
+    src = EXAMPLES / "paper-2f-mjcf"
+    (tmp / "paper_2f.xml").write_text((src / "paper_2f.xml").read_text().replace(
+        'range="0.349065850399 3.14159265359"', 'range="nan 2.79"'))
+    (tmp / "hand.toml").write_text((src / "hand.toml").read_text())
+    return error_class(cli(tmp, "solve", "--hand", tmp / "hand.toml"))
+
+
+@case("A12", "a URDF joint limit NaN: one line, no urdfdom messages before it")
+def _(tmp):
+    p = spec_solve(tmp, lambda t: t, urdf_edit=lambda u: u.replace(
+        'lower="', 'lower="nan" x="', 1))
+    return error_class(p)
+
+
+# ---------------------------------------------------------------------- issue 23: real hands
+@case("M1", "the Shadow hand of gymnasium-robotics by pkg: (wrist locked, J0–J1 couplings)")
+def _(tmp):
+    return ok_class(cli(tmp, "solve", "--hand", EXAMPLES / "shadow-hand" / "hand.toml",
+                        "--gravity", "down", "--json"),
+                    json_check(extra=lambda d: None if d["status"] == "feasible" else
+                               d["status"]))
+
+
+@case("M2", "mjcf = \"pkg:no-such-dist/x.xml\"")
+def _(tmp):
+    src = (EXAMPLES / "shadow-hand" / "hand.toml").read_text()
+    (tmp / "h.toml").write_text(src.replace("pkg:gymnasium-robotics/", "pkg:no-such-dist/"))
+    return error_class(cli(tmp, "solve", "--hand", tmp / "h.toml"))
+
+
+@case("M3", "--mujoco-scene with a keyframe the scene does not have")
+def _(tmp):
+    return error_class(cli(tmp, "solve", "--mujoco-scene", EXAMPLES / "coupled-3f" /
+                           "scene.xml", "--keyframe", "nope", "--object-body", "ball"))
+
+
+@case("M4", "an under-actuated hand: a status and the reachable measure, no full numbers")
+def _(tmp):
+    return ok_class(cli(tmp, "solve", "--hand", EXAMPLES / "coupled-3f" / "weak.toml",
+                        "--method", "full", "--json"),
+                    json_check(fields_null=("w_G", "eta", "w_bar"), extra=lambda d: None if (
+                        d["status"] == "under-actuated" and d["reachable_dim"] == 5
+                        and d["w_G_reachable"] > 0) else str(d)[:200]))
+
+
+@case("M5", "a MuJoCo state in which a finger does not touch the object")
+def _(tmp):
+    body = ("import mujoco\nfrom planner.mujoco import grasp_from_state\n"
+            f"m = mujoco.MjModel.from_xml_path({str(EXAMPLES / 'coupled-3f' / 'scene.xml')!r})"
+            "\nd = mujoco.MjData(m); mujoco.mj_resetDataKeyframe(m, d, 0)\n"
+            "d.qpos[m.jnt_qposadr[m.joint('c_yaw').id]] += 0.8\n"
+            "_run(lambda: grasp_from_state(m, d, 'ball'))")
+    return _py_clear(tmp, body, "does not touch the object")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--src", default=None, help="source tree to test (first on PYTHONPATH)")
