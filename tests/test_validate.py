@@ -235,7 +235,7 @@ def test_command_text_summary(capsys):
     (["--samples", "0"], "--samples must lie in"),
     (["--samples", "2.5"], "--samples must be an integer"),
     (["--impedance", "1.5"], "--impedance must lie in"),
-    (["--friction-safety", "1"], "--friction-safety must lie in"),
+    (["--rollout-friction-safety", "1"], "--rollout-friction-safety must lie in"),
 ])
 def test_bad_options_end_in_one_line(argv, message, capsys):
     with pytest.raises(SystemExit) as exc:

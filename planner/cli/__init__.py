@@ -16,7 +16,6 @@ parsed by :mod:`planner.options`, the parsers the API and the study files use.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 
@@ -35,6 +34,7 @@ from planner.cli import (
     view,
 )
 from planner.cli import map as map_command
+from planner.cli.output import emit
 from planner.cli.parser import Parser, UsageError
 from planner.errors import PlannerError, SingularGraspError
 
@@ -66,8 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except UsageError as exc:
         if "--json" in argv:
-            print(json.dumps({"status": "error", "error": "UsageError",
-                              "message": exc.message}))
+            emit({"status": "error", "error": "UsageError", "message": exc.message}, "error")
         print(exc.line(), file=sys.stderr)
         raise SystemExit(2) from None
     try:
@@ -76,8 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         status = getattr(exc, "status", None) or \
             ("singular" if isinstance(exc, SingularGraspError) else "error")
         if getattr(args, "json", False):
-            print(json.dumps({"status": status, "error": type(exc).__name__,
-                              "message": str(exc)}))
+            emit({"status": status, "error": type(exc).__name__, "message": str(exc)},
+                 "error")
         print(f"dmgrasp: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader went away (e.g. `| head`): stop quietly

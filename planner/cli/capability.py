@@ -8,14 +8,13 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from planner.capability.problem import Part, TorqueSet
 from planner.capability.sets import Compare, Engine
 from planner.cli import types
 from planner.cli.grasp import analysis
+from planner.cli.output import emit
 from planner.options import choices
 
 NAME = "capability"
@@ -96,5 +95,5 @@ def run(args) -> int:
                          fixed_internal_force=args.fixed_internal_force,
                          torques=args.torques, engine=args.engine,
                          volume_ratio=args.volume_ratio, compare=args.compare)
-    print(json.dumps(res.to_dict(), allow_nan=False) if args.json else summary(res))
+    emit(res.to_dict(), "capability") if args.json else print(summary(res))
     return 0

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import json
-
 from planner.cli.grasp import analysis, full
+from planner.cli.output import emit
 from planner.cli.text import fmt, fmt_vec
 
 NAME = "compare"
@@ -32,7 +31,7 @@ def run(args) -> int:
     best = full(ga, args)
     gains = {"w_bar": gain(best.w_bar, basis.w_bar), "w_G": gain(best.w_G, basis.w_G)}
     if args.json:
-        print(json.dumps({"basis": basis.to_dict(), "full": best.to_dict(), "gain": gains}))
+        emit({"basis": basis.to_dict(), "full": best.to_dict(), "gain": gains}, "compare")
         return 0
     print(f"hand {basis.hand}   object at {fmt_vec(basis.object_position, 'm')}   "
           f"objective {args.objective}   solver {best.solver}")

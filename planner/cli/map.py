@@ -3,9 +3,8 @@ folder (:func:`planner.maps.grid.run_map`)."""
 
 from __future__ import annotations
 
-import json
-
 from planner.cli import flags, types
+from planner.cli.output import emit
 from planner.cli.text import fmt
 from planner.errors import InvalidInputError
 
@@ -49,7 +48,7 @@ def run(args) -> int:
                                solver=args.solver)
     res = run_map(hand, grid, flags.gravity(args), methods, opts, args.out, quiet=args.quiet)
     if args.json:
-        print(json.dumps(res.summary))
+        emit(res.summary, "map")
         return 0
     for mth in methods:
         print(_line(hand.name, mth, res.summary[mth], len(grid.positions)))

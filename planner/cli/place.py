@@ -3,12 +3,12 @@ with exact pose gradients, :func:`planner.place.place`)."""
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 
 from planner.cli import flags, types
+from planner.cli.output import emit
 from planner.cli.text import fmt, fmt_vec
 from planner.errors import InvalidInputError
 from planner.options import parse_angle_deg, parse_number
@@ -109,7 +109,7 @@ def run(args) -> int:
     if args.out is not None:
         write(res, args.out)
     if args.json:
-        print(json.dumps(res.to_dict()))
+        emit(res.to_dict(), "place")
         return 0
     _print(hand, res, args)
     return 0

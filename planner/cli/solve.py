@@ -3,10 +3,9 @@ search or one f̂_I)."""
 
 from __future__ import annotations
 
-import json
-
 from planner.cli import types
 from planner.cli.grasp import analysis, full
+from planner.cli.output import emit
 from planner.cli.text import joint_line, summary
 from planner.errors import InvalidInputError
 from planner.options import FrictionCheck, choices
@@ -65,7 +64,7 @@ def run(args) -> int:
         if args.gradient and why:
             d.update(gradient=None, gradient_message=why)
         d["joints"] = json_safe(ga.hand.joint_angles(res.joint_angles))  # every joint [rad]
-        print(json.dumps(d))
+        emit(d, "solve")
     else:
         extra = [x for x in (joint_line(ga.hand, res.joint_angles), why) if x]
         print("\n".join([summary(res), *extra]))

@@ -3,9 +3,8 @@ time scaling; the global index (:func:`planner.trajectory.run.run_trajectory`)."
 
 from __future__ import annotations
 
-import json
-
 from planner.cli import flags, types
+from planner.cli.output import emit
 from planner.cli.text import fmt
 from planner.model.files import missing_file
 from planner.options import parse_duration
@@ -65,7 +64,7 @@ def run(args) -> int:
                        toppra_grid=args.toppra_grid, global_index=not args.no_global_index,
                        cell=args.cell, quiet=args.quiet or args.json)
     if args.json:
-        print(json.dumps(s))
+        emit(s, "trajectory")
         return 0
     b = s["binding"]
     print(f"{hand.name}: {s['instants']} instants over {s['duration']:.4g} s — "

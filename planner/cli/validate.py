@@ -37,9 +37,9 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--seed", type=_arg(lambda t: parse_count(
         "--seed", t, lo=0, hi=2**32 - 1)), default=0,
         help="seed of the random inputs (default 0)")
-    s.add_argument("--friction-safety", type=_arg(lambda t: parse_fraction(
-        "--friction-safety", t)), default=DEFAULT_FRICTION_SAFETY, metavar="FRAC",
-        help="roll-outs: plan the torques with μ(1 − FRAC) (default "
+    s.add_argument("--rollout-friction-safety", type=_arg(lambda t: parse_fraction(
+        "--rollout-friction-safety", t)), default=DEFAULT_FRICTION_SAFETY, metavar="FRAC",
+        help="roll-outs: plan the torques with μ(1 − FRAC), a fraction in [0, 1) (default "
              f"{DEFAULT_FRICTION_SAFETY})")
     s.add_argument("--no-rollout", action="store_true",
                    help="skip the roll-outs of the bundled trajectories")
@@ -120,7 +120,7 @@ def run(args) -> int:
     settings = MujocoSettings(impedance=args.impedance, impratio=args.impratio,
                               noslip_iterations=args.noslip_iterations)
     res = validate(hand, args.samples, args.gravity or "down", settings=settings,
-                   friction_safety=args.friction_safety, rollout=not args.no_rollout,
+                   friction_safety=args.rollout_friction_safety, rollout=not args.no_rollout,
                    seed=args.seed)
     print(json.dumps(res.to_dict(), allow_nan=False) if args.json else summary(res))
     return 0

@@ -3,10 +3,9 @@
 
 from __future__ import annotations
 
-import json
-
 from planner.cli import types
 from planner.cli.grasp import analysis, full
+from planner.cli.output import emit
 from planner.model.files import writable_file
 
 NAME = "view"
@@ -32,5 +31,5 @@ def run(args) -> int:
     res = full(ga, args) if args.method == "full" else \
         basis_search(ga, friction_safety=args.friction_safety)
     out = view(ga, res, args.out)
-    print(json.dumps(out.to_dict()) if args.json else out.summary())
+    emit(out.to_dict(), "view") if args.json else print(out.summary())
     return 0
