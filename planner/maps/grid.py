@@ -27,6 +27,7 @@ from planner.maps.poses import solve_poses
 from planner.maps.progress import progress
 from planner.model.files import replace_outputs, writable_folder
 from planner.model.hand import Hand
+from planner.optional import require_optional
 from planner.options import SearchOptions, gravity_label, parse_angle_deg, parse_number
 
 AXES = ("x", "y", "z")
@@ -134,6 +135,12 @@ class MapResult:
     time_s: float
     figures: list[str] = field(default_factory=list)
     summary: dict = field(default_factory=dict)
+
+    def to_pandas(self):
+        """The map's table (the columns of map.csv) as a pandas DataFrame."""
+        pd = require_optional("pandas", "MapResult.to_pandas", "pip install "
+                              "'dmgrasp[study]' (or pip install pandas)")
+        return pd.DataFrame(self.rows, columns=list(COLUMNS))
 
 
 def _row(grid: PoseGrid, i: int, g_label: str, method: str, r, err) -> dict:

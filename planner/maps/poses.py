@@ -18,11 +18,15 @@ import numpy as np
 from planner.analysis import analyze
 from planner.errors import InvalidInputError
 from planner.model.hand import Hand, load_hand
+from planner.optional import require_optional
 from planner.options import Method, SearchOptions, parse_choice, parse_vector, show
 from planner.search.basis import basis_results
 from planner.search.full import full_results
 from planner.search.problem import ProblemData
 from planner.search.result import SolveResult
+
+ROW_FIELDS = ("status", "feasible", "f_hat", "w_G", "eta", "w_bar", "omnidirectional",
+              "reachable_dim", "w_G_reachable")
 
 
 @dataclass
@@ -42,6 +46,32 @@ class PoseResults:
 
     def __len__(self) -> int:
         return len(self.errors)
+
+    def rows(self) -> list[dict]:
+        """One row per pose × method: the position [m], the method, the status (the error
+        type's status where the pose could not be analysed) and the result's JSON fields
+        (measures null where not feasible), the reason in ``error``."""
+        from planner.errors import error_status
+
+        out = []
+        dims = "xyz"[:self.positions.shape[1]] if self.positions.ndim == 2 else "xy"
+        for method, results in self.results.items():
+            for i, r in enumerate(results):
+                row = {d: float(self.positions[i][j]) for j, d in enumerate(dims)}
+                row["method"] = method
+                if r is None:
+                    row.update(status=error_status(self.errors[i]), error=self.errors[i])
+                else:
+                    d = r.to_dict()
+                    row.update({k: d[k] for k in ROW_FIELDS}, error=None)
+                out.append(row)
+        return out
+
+    def to_pandas(self):
+        """:meth:`rows` as a pandas DataFrame (``pip install 'dmgrasp[study]'``)."""
+        pd = require_optional("pandas", "PoseResults.to_pandas", "pip install "
+                              "'dmgrasp[study]' (or pip install pandas)")
+        return pd.DataFrame(self.rows())
 
 
 def _directions(hand: Hand, directions, n: int) -> np.ndarray:
