@@ -223,6 +223,13 @@ class Shape:
         sp = self.surface(pl, self.parameters0(pl))
         return sp.point, sp.normal
 
+    def max_radius(self) -> float:
+        """The largest distance from the centre of mass (the frame origin) to the surface
+        [m]: the farthest vertex of a box, polygon or polyhedron, the radius of a disk or
+        sphere, the rim of a cylinder's cap (GraspIt!'s torque scale of the grasp metrics,
+        :mod:`planner.metrics`)."""
+        raise NotImplementedError(f"max_radius of a {self.name}")
+
 
 # ---------------------------------------------------------------------- planar shapes
 class PlanarBox(Shape):
@@ -247,6 +254,9 @@ class PlanarBox(Shape):
         if th[0] != 0.0:
             p = p + th[0] * t
         return SurfacePoint(p, np.asarray(n_loc, dtype=float), t[:, None], np.zeros((2, 1)))
+
+    def max_radius(self) -> float:
+        return float(np.linalg.norm(self.half))
 
     def signed_distance(self, p):
         return _box_sd(p, self.half)
@@ -273,6 +283,9 @@ class Disk(Shape):
         c, s = math.cos(th[0]), math.sin(th[0])
         u, du = np.array([c, s]), np.array([-s, c])
         return SurfacePoint(self.r * u, -u, (self.r * du)[:, None], -du[:, None])
+
+    def max_radius(self) -> float:
+        return self.r
 
     def signed_distance(self, p):
         return float(np.linalg.norm(p)) - self.r
@@ -314,6 +327,9 @@ class Polygon(Shape):
     def _surface(self, pl, th):
         mid, t, n_in, _, _ = self.edges[pl.face]
         return SurfacePoint(mid + th[0] * t, n_in.copy(), t[:, None], np.zeros((2, 1)))
+
+    def max_radius(self) -> float:
+        return float(np.linalg.norm(self.V, axis=1).max())
 
     def signed_distance(self, p):
         return max(float(-n_in @ p) - d for _, _, n_in, _, d in self.edges)
@@ -357,6 +373,9 @@ class Box(Shape):
             p = p + T @ th
         return SurfacePoint(p, -axis, T, np.zeros((3, 2)))
 
+    def max_radius(self) -> float:
+        return float(np.linalg.norm(self.half))
+
     def signed_distance(self, p):
         return _box_sd(p, self.half)
 
@@ -394,6 +413,9 @@ class Sphere(Shape):
         db = -sb * (ca_ * d0 + sa * e1) + cb * e2
         D = np.column_stack([da, db])
         return SurfacePoint(self.r * d, -d, self.r * D, -D)
+
+    def max_radius(self) -> float:
+        return self.r
 
     def signed_distance(self, p):
         return float(np.linalg.norm(p)) - self.r
@@ -450,6 +472,9 @@ class Cylinder(Shape):
         p = np.array([th[0], th[1], sgn * self.h / 2])
         return SurfacePoint(p, np.array([0.0, 0.0, -sgn]), np.eye(3)[:, :2], np.zeros((3, 2)))
 
+    def max_radius(self) -> float:
+        return math.hypot(self.r, self.h / 2)
+
     def signed_distance(self, p):
         q = np.array([np.hypot(p[0], p[1]) - self.r, abs(p[2]) - self.h / 2])
         return float(np.linalg.norm(np.maximum(q, 0)) + min(q.max(), 0.0))
@@ -498,6 +523,9 @@ class Polyhedron(Shape):
         centre, t1, t2, _ = self.frames[pl.face]
         T = np.column_stack([t1, t2])
         return SurfacePoint(centre + T @ th, -self.n_out[pl.face], T, np.zeros((3, 2)))
+
+    def max_radius(self) -> float:
+        return float(max(np.linalg.norm(P, axis=1).max() for P in self.polygons))
 
     def signed_distance(self, p):
         return float(np.max(self.n_out @ p - self.d))

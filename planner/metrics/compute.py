@@ -1,0 +1,206 @@
+"""The classic grasp metrics of many configurations: one batch-first implementation.
+
+:func:`metrics_batch` takes an analysed :class:`~planner.analysis.GraspBatch` (contacts,
+normals and object centre of its grasp states, μ and the contact models of its matrices,
+the torque scale of its object), :func:`grasp_metrics` a
+:class:`~planner.analysis.GraspAnalysis` — a batch of one — and :func:`contact_metrics`
+plain arrays (any model library).  All three run :func:`metrics_of`:
+
+1. the wrench model (:mod:`planner.metrics.wrenches`): generators w_ij of the N-edge
+   cones and the scaled grasp map G;
+2. σ_min, σ_max and rank of G (batched SVD); isotropy σ_min/σ_max;
+3. force closure, exact and linearized, with margins (:mod:`planner.metrics.closure`:
+   one block-diagonal SOCP and one LP for the batch);
+4. ε_L1 and the volume from the hull of the generators (:mod:`planner.metrics.hulls`);
+5. ε_L∞ (:mod:`planner.metrics.minkowski`);
+6. optionally the exact-cone limits N → ∞ with certified brackets
+   (:mod:`planner.metrics.limits`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from planner.errors import InvalidInputError
+from planner.metrics import closure, limits, minkowski
+from planner.metrics.hulls import affine_dims, hull
+from planner.metrics.result import MetricsBatch
+from planner.metrics.wrenches import (
+    ContactWrenches,
+    contact_wrenches,
+    parse_edges,
+    parse_torque_scale,
+    torque_scale_of,
+)
+from planner.model.contacts import CODES
+
+RANK_TOL = 1e-9  # σ/σ_max below which the grasp map loses a rank
+CONTACT_NAMES = {v: k for k, v in CODES.items()}
+
+
+def _contact_names(cw: ContactWrenches) -> tuple[str, ...]:
+    out = []
+    for s, g in zip(cw.sets, cw.gamma[0], strict=True):
+        kind = {"segment": "point", "disc": "point", "prism": "soft-linear",
+                "ball": "soft-elliptic"}[s.kind]
+        out.append(kind if kind == "point" else f"{kind}:{g:g}")
+    return tuple(out)
+
+
+def metrics_of(cw: ContactWrenches, limit: bool = True, linf: bool = True,
+               linf_cap: int = minkowski.SUM_CAP) -> MetricsBatch:
+    """Every metric of the configurations of a wrench model (module docstring).
+
+    limit: also the exact-cone limits (a few ms to a second per spatial configuration);
+    linf: also ε_L∞ (False: None, "not requested"); linf_cap: largest pruned Minkowski sum.
+    """
+    t0 = time.perf_counter()
+    K, m = len(cw), cw.m
+    messages: list[list[str]] = [[] for _ in range(K)]
+    # 2. the grasp map
+    sv = np.linalg.svd(cw.G, compute_uv=False)
+    smax = sv[:, 0]
+    rank = np.sum(sv > RANK_TOL * smax[:, None], axis=1) if sv.shape[1] >= m else \
+        np.zeros(K, dtype=int)
+    full = rank == m
+    smin = np.where(full, sv[:, m - 1] if sv.shape[1] >= m else 0.0, 0.0)
+    iso = np.where(smax > 0, smin / np.where(smax > 0, smax, 1.0), np.nan)
+    # force closure needs the cones' images to span R^m: the rank of [a_i, B_i] (that of
+    # G when μ > 0; frictionless cones are rays, whose normals alone must span)
+    Gc = np.concatenate([np.concatenate([cw.a[:, i, :, None], cw.B[:, i, :, :s.dim]], axis=2)
+                         for i, s in enumerate(cw.sets)], axis=2)
+    svc = np.linalg.svd(Gc, compute_uv=False)
+    reach = np.sum(svc > RANK_TOL * np.maximum(svc[:, :1], 1e-300), axis=1)
+    for k in np.flatnonzero(~full):
+        messages[k].append(f"the grasp map has rank {rank[k]} < {m}: not force closure")
+    for k in np.flatnonzero(full & (reach < m)):
+        messages[k].append(f"the friction cones' wrenches span only {reach[k]} of {m} "
+                           "dimensions: not force closure")
+    full = full & (reach == m)
+    # 3. force closure
+    ex = closure.margins(cw, exact=True)
+    li = ex if cw.planar else closure.margins(cw, exact=False)
+    fc = np.array(closure.force_closure(ex, full), dtype=object)
+    fcl = np.array(closure.force_closure(li, full), dtype=object)
+    for k in np.flatnonzero(~ex.solved):
+        messages[k].append(f"force closure: the SOCP failed ({ex.status[k]})")
+    for k in np.flatnonzero(~li.solved & ex.solved):
+        messages[k].append(f"linearized force closure: the LP failed ({li.status[k]})")
+    # 4. ε_L1 and the volume
+    W = cw.generators()
+    eps1 = np.full(K, np.nan)
+    vol = np.full(K, np.nan)
+    facets = np.full(K, -1, dtype=int)
+    hulls = []
+    dims = affine_dims(W)
+    for k in range(K):
+        h = hull(W[k], int(dims[k]))
+        hulls.append(h)
+        if h.status == "failed":
+            messages[k].append(f"ε_L1 and volume: {h.message}")
+            continue
+        eps1[k], vol[k] = h.epsilon(), h.volume
+        if h.status == "flat":
+            messages[k].append(f"L1 grasp wrench space: {h.message}")
+        else:
+            facets[k] = h.n_facets
+    # 5. ε_L∞
+    epsi = np.full(K, np.nan)
+    linf_res = minkowski.epsilon_linf(cw, linf_cap) if linf else \
+        [minkowski.LinfResult(None, "not requested")] * K
+    for k, r in enumerate(linf_res):
+        if r.value is not None:
+            epsi[k] = r.value
+        else:
+            messages[k].append(r.message or "ε_L∞ not requested")
+    # 6. the exact-cone limits
+    l1_lim: list = [None] * K
+    linf_lim: list = [None] * K
+    if limit:
+        for k in range(K):
+            if np.isfinite(eps1[k]):
+                l1_lim[k] = limits.l1_limit(cw, k, float(eps1[k]), hulls[k].normals)
+            r = linf_res[k]
+            if r.value is None:
+                continue
+            if cw.planar or r.method == "flat":
+                linf_lim[k] = limits.Limit(r.value, r.value, r.value, True,
+                                           "exact: planar cones are their two edges"
+                                           if cw.planar else "exact: the sum is flat "
+                                           "for any cone (rank of the stacked B_i < m)")
+            elif r.method == "product":
+                linf_lim[k] = limits.linf_product(*minkowski.product_limit(cw, k, r.value))
+            else:
+                linf_lim[k] = limits.linf_bracket(cw, k, r.value, r.normals)
+    # certificates in world coordinates
+    start, _ = _starts(cw)
+    d = 2 if cw.planar else 3
+    forces = np.nan_to_num(ex.forces)
+    f_world = np.zeros((K, cw.n_contacts, d))
+    moment = np.zeros((K, cw.n_contacts))
+    for i, s in enumerate(cw.sets):
+        fn = forces[:, start[i]]
+        v = forces[:, start[i] + 1:start[i] + 1 + s.dim]
+        w = cw.a[:, i] * fn[:, None] + np.einsum("kmd,kd->km", cw.B[:, i, :, :s.dim], v)
+        f_world[:, i] = w[:, :d]
+        if s.kind in ("prism", "ball"):
+            moment[:, i] = cw.gamma[:, i] * v[:, 2]
+    return MetricsBatch(
+        force_closure=fc, force_closure_linearized=fcl, epsilon_l1=eps1, epsilon_linf=epsi,
+        volume=vol, sigma_min=smin, isotropy=iso, torque_scale=cw.torque_scale.copy(),
+        edges=cw.edges, margin=ex.margin, margin_linearized=li.margin,
+        internal_force=f_world, internal_moment=moment, residual=ex.residual, rank=rank,
+        epsilon_l1_limit=tuple(l1_lim), epsilon_linf_limit=tuple(linf_lim),
+        hull_facets=facets, contacts=_contact_names(cw),
+        messages=tuple("; ".join(x) for x in messages), time_s=time.perf_counter() - t0)
+
+
+def _starts(cw: ContactWrenches) -> tuple[list[int], int]:
+    start, j = [], 0
+    for s in cw.sets:
+        start.append(j)
+        j += 1 + s.dim
+    return start, j
+
+
+def contact_metrics(points, normals, centre, mu, torque_scale, codes=None, gamma=None,
+                    edges: int = 8, limit: bool = True, linf: bool = True) -> MetricsBatch:
+    """The metrics of contacts given as arrays (see
+    :func:`planner.metrics.wrenches.contact_wrenches` for the arguments)."""
+    return metrics_of(contact_wrenches(points, normals, centre, mu, torque_scale, codes,
+                                       gamma, edges), limit=limit, linf=linf)
+
+
+def batch_wrenches(batch, edges: int = 8, torque_scale=None) -> ContactWrenches:
+    """The wrench model of an analysed :class:`~planner.analysis.GraspBatch`: contacts,
+    normals and centre of its states, μ, contact models and γ of its matrices; the torque
+    scale of its object unless given [m]."""
+    if len(batch) == 0:
+        raise InvalidInputError("the batch has no configuration to evaluate")
+    planar = batch.hand.spec.planar
+    N = 2 if planar else parse_edges(edges)
+    rho = torque_scale_of(batch.hand) if torque_scale is None else \
+        parse_torque_scale(torque_scale)
+    gm = batch.matrices
+    P = np.stack([s.contacts for s in batch.states])
+    Nn = np.stack([s.normals for s in batch.states])
+    C = np.stack([s.position for s in batch.states])
+    return contact_wrenches(P, Nn, C, np.broadcast_to(np.asarray(gm.mu, float), (len(batch),)),
+                            rho, gm.codes, gm.gammas if gm.soft else None, N)
+
+
+def metrics_batch(batch, edges: int = 8, torque_scale=None, limit: bool = True,
+                  linf: bool = True) -> MetricsBatch:
+    """The metrics of every configuration of a :class:`~planner.analysis.GraspBatch`
+    (``edges``: N per contact, spatial; ``torque_scale``: ρ [m], default the object's
+    largest radius; ``limit``: the exact-cone limits; ``linf``: ε_L∞)."""
+    return metrics_of(batch_wrenches(batch, edges, torque_scale), limit=limit, linf=linf)
+
+
+def grasp_metrics(ga, edges: int = 8, torque_scale=None, limit: bool = True,
+                  linf: bool = True):
+    """The metrics of one :class:`~planner.analysis.GraspAnalysis` (a batch of one):
+    a :class:`~planner.metrics.result.GraspMetrics`."""
+    return metrics_batch(ga.batch, edges, torque_scale, limit, linf).at(0)
