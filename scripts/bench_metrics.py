@@ -14,6 +14,9 @@ Rows:
 * a TriFinger metrics map of ``--poses`` random object positions: the analysis
   (planner.analysis.analyze) and the metrics columns (planner.metrics.metrics_columns) of
   the analysed batch, timed separately — target: the columns of 1,000 poses ≤ 2 s.
+
+Wall times are printed with the load average; the map also with its CPU time (on a
+shared machine the CPU time is what an idle one would take, about).
 """
 
 from __future__ import annotations
@@ -133,22 +136,24 @@ def main() -> None:
     pts = np.column_stack([rng.uniform(-0.03, 0.03, args.poses),
                            rng.uniform(-0.03, 0.03, args.poses),
                            rng.uniform(0.04, 0.09, args.poses)])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     an = analyze(hand, pts)
-    t_an = time.perf_counter() - t0
+    t_an, c_an = time.perf_counter() - t0, time.process_time() - c0
     metrics_columns(an.batch.take([0]))  # imports and caches outside the timing
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     cols = metrics_columns(an)
-    t_map = time.perf_counter() - t0
+    t_map, c_map = time.perf_counter() - t0, time.process_time() - c0
     valid = int(len(an.index))
     fc = np.mean([bool(v) for v in cols["force_closure"][an.index]])
     rows["map"] = {"poses": args.poses, "analysed": valid, "analysis_s": t_an,
-                   "metrics_s": t_map, "target_s": MAP_TARGET_S,
+                   "analysis_cpu_s": c_an, "metrics_s": t_map, "metrics_cpu_s": c_map,
+                   "target_s": MAP_TARGET_S, "load_after": os.getloadavg()[0],
                    "force_closure_share": float(fc)}
-    print(f"TriFinger map: {args.poses} poses, {valid} analysed in {t_an:.2f} s; metrics "
-          f"columns (edges 8, ε_L∞ included, no limit) {t_map:.2f} s (target "
-          f"{MAP_TARGET_S:.0f} s, {'ok' if t_map <= MAP_TARGET_S else 'MISSED'}); force "
-          f"closure at {100 * fc:.0f} % of the poses")
+    print(f"TriFinger map: {args.poses} poses, {valid} analysed in {t_an:.2f} s (CPU "
+          f"{c_an:.2f} s); metrics columns (edges 8, ε_L∞ included, no limit) {t_map:.2f} s "
+          f"(CPU {c_map:.2f} s; target {MAP_TARGET_S:.0f} s, "
+          f"{'ok' if t_map <= MAP_TARGET_S else 'MISSED'}); force closure at "
+          f"{100 * fc:.0f} % of the poses; load average {os.getloadavg()[0]:.2f}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)

@@ -200,6 +200,17 @@ def test_antipodal_point_contacts_are_flat_and_not_closure():
     assert r.margin > 0.5  # squeezing is strictly inside both cones: only the rank fails
     assert "rank 5" in r.message and "span only 5" in r.message
     assert r.hull_facets is None
+    assert r.epsilon_l1_limit.exact and r.epsilon_l1_limit.value == 0.0
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_one_contact_is_defined_and_not_closure(d):
+    P = np.eye(d)[:1]
+    r = contact_metrics(P, -P, np.zeros(d), 0.5, 1.0, edges=4).at(0)
+    assert r.rank == (2 if d == 2 else 3) and r.sigma_min == 0.0
+    assert r.force_closure is False and r.force_closure_linearized is False
+    assert r.epsilon_l1 == 0.0 and r.volume == 0.0 and r.epsilon_linf == 0.0
+    assert r.epsilon_l1_limit.value == 0.0 and r.epsilon_l1_limit.exact
 
 
 def test_frictionless_three_contacts_are_not_closure():

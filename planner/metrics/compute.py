@@ -34,19 +34,40 @@ from planner.metrics.wrenches import (
     parse_torque_scale,
     torque_scale_of,
 )
-from planner.model.contacts import CODES
 
 RANK_TOL = 1e-9  # σ/σ_max below which the grasp map loses a rank
-CONTACT_NAMES = {v: k for k, v in CODES.items()}
+MODEL_OF = {"segment": "point", "disc": "point", "prism": "soft-linear",
+            "ball": "soft-elliptic"}  # unit-set kind → contact model
 
 
 def _contact_names(cw: ContactWrenches) -> tuple[str, ...]:
     out = []
     for s, g in zip(cw.sets, cw.gamma[0], strict=True):
-        kind = {"segment": "point", "disc": "point", "prism": "soft-linear",
-                "ball": "soft-elliptic"}[s.kind]
+        kind = MODEL_OF[s.kind]
         out.append(kind if kind == "point" else f"{kind}:{g:g}")
     return tuple(out)
+
+
+def _ranks(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Singular values (K, min) and numerical ranks (K,) of a batch of matrices."""
+    sv = np.linalg.svd(M, compute_uv=False)
+    return sv, np.sum(sv > RANK_TOL * np.maximum(sv[:, :1], 1e-300), axis=1)
+
+
+def grasp_map_measures(cw: ContactWrenches) -> tuple[np.ndarray, ...]:
+    """(σ_min, isotropy, rank G, closable, rank [a_i, B_i]) per configuration: σ_min and
+    σ_min/σ_max of the scaled grasp map (0 when rank G < m); closable: rank G = m and the
+    cones' images [a_i, B_i] span R^m too (the same when μ > 0; frictionless cones are
+    rays, whose normal wrenches alone must span)."""
+    m = cw.m
+    sv, rank = _ranks(cw.G)
+    full = rank == m
+    smin = np.where(full, sv[:, min(m, sv.shape[1]) - 1], 0.0)
+    iso = smin / np.maximum(sv[:, 0], 1e-300)
+    Gc = np.concatenate([np.concatenate([cw.a[:, i, :, None], cw.B[:, i, :, :s.dim]], axis=2)
+                         for i, s in enumerate(cw.sets)], axis=2)
+    _, reach = _ranks(Gc)
+    return smin, iso, rank, full & (reach == m), reach
 
 
 def metrics_of(cw: ContactWrenches, limit: bool = True, linf: bool = True,
@@ -60,25 +81,13 @@ def metrics_of(cw: ContactWrenches, limit: bool = True, linf: bool = True,
     K, m = len(cw), cw.m
     messages: list[list[str]] = [[] for _ in range(K)]
     # 2. the grasp map
-    sv = np.linalg.svd(cw.G, compute_uv=False)
-    smax = sv[:, 0]
-    rank = np.sum(sv > RANK_TOL * smax[:, None], axis=1) if sv.shape[1] >= m else \
-        np.zeros(K, dtype=int)
-    full = rank == m
-    smin = np.where(full, sv[:, m - 1] if sv.shape[1] >= m else 0.0, 0.0)
-    iso = np.where(smax > 0, smin / np.where(smax > 0, smax, 1.0), np.nan)
-    # force closure needs the cones' images to span R^m: the rank of [a_i, B_i] (that of
-    # G when μ > 0; frictionless cones are rays, whose normals alone must span)
-    Gc = np.concatenate([np.concatenate([cw.a[:, i, :, None], cw.B[:, i, :, :s.dim]], axis=2)
-                         for i, s in enumerate(cw.sets)], axis=2)
-    svc = np.linalg.svd(Gc, compute_uv=False)
-    reach = np.sum(svc > RANK_TOL * np.maximum(svc[:, :1], 1e-300), axis=1)
-    for k in np.flatnonzero(~full):
-        messages[k].append(f"the grasp map has rank {rank[k]} < {m}: not force closure")
-    for k in np.flatnonzero(full & (reach < m)):
-        messages[k].append(f"the friction cones' wrenches span only {reach[k]} of {m} "
-                           "dimensions: not force closure")
-    full = full & (reach == m)
+    smin, iso, rank, full, reach = grasp_map_measures(cw)
+    for k in range(K):
+        if rank[k] < m:
+            messages[k].append(f"the grasp map has rank {rank[k]} < {m}: not force closure")
+        elif reach[k] < m:
+            messages[k].append(f"the friction cones' wrenches span only {reach[k]} of {m} "
+                               "dimensions: not force closure")
     # 3. force closure
     ex = closure.margins(cw, exact=True)
     li = ex if cw.planar else closure.margins(cw, exact=False)
@@ -120,7 +129,10 @@ def metrics_of(cw: ContactWrenches, limit: bool = True, linf: bool = True,
     linf_lim: list = [None] * K
     if limit:
         for k in range(K):
-            if np.isfinite(eps1[k]):
+            if hulls[k].status == "flat":  # the exact sets span the same affine hull
+                l1_lim[k] = limits.Limit(0.0, 0.0, 0.0, True, "exact: the wrench set is flat "
+                                         "for any cone (the same affine hull)")
+            elif np.isfinite(eps1[k]):
                 l1_lim[k] = limits.l1_limit(cw, k, float(eps1[k]), hulls[k].normals)
             r = linf_res[k]
             if r.value is None:

@@ -12,11 +12,11 @@ computable (docs/method.md, "Classic grasp metrics"):
 * **planar**: the cones are their two edges — the N-edge values are exact.
 * **bounds at any N**: the N-edge polytopes are inscribed (r C ⊂ P ⊂ C), so
   h_P ≤ h_C ≤ h_P + (1 − r) κ_i with κ_i ≥ max h_C(B_iᵀu) (:meth:`ContactWrenches.curvature`):
-  ε_N ≤ ε ≤ ε_N + max_i (1 − r) κ_i for L1 (Σ_i for L∞); and every unit u gives the upper
+  ε_N ≤ ε ≤ ε_N + max_i (1 − r_i) κ_i for L1 (Σ_i for L∞); every unit u gives the upper
   bound max(0, max_i h_i(u)), so the facet normals of the N-edge hull give a sharper one.
 * **ε_L1, spatial — a bracket** (:func:`l1_limit`): a min over the sphere of a maximum of
   support functions has no closed form, and hulls of many edges are out of reach in six
-  dimensions (3 × 256 edges give 1.6·10⁶ facets; adding exact support points at the
+  dimensions (with 3 × 256 edges Qhull stopped at 1.6·10⁶ facets; adding exact support points at the
   nearest facets, round after round, made 2·10⁴ facets from 130 points without closing
   the bracket, symmetric grasps having many nearest facets).  The lower bound is ε of the
   2N-edge inscribed polytope (when its generators number at most REFINE_POINTS, else the
@@ -25,8 +25,11 @@ computable (docs/method.md, "Classic grasp metrics"):
   nearest facet normals — a direction where the exact support equals it.  The width is
   at most (1 − cos(π/2N)) max_i κ_i = O(N⁻²) and is reported: the value is exact when the
   local minimum is the global one, which the bracket bounds but does not prove.
-* **ε_L∞** of a product-structured sum: exact (:func:`planner.metrics.minkowski.product_limit`);
-  otherwise the bracket [ε_N, min_f max(0, Σ_i h_i(u_f))] over the sum's facet normals.
+* **ε_L∞** of a product-structured sum (three spatial point contacts, e.g. TriFinger):
+  exact — a one-parameter minimization per contact, scanned and refined, its scan
+  certified by a Lipschitz bound (:func:`planner.metrics.minkowski.product_limit`);
+  otherwise the bracket [ε_N, a local minimum of Σ_i h_i(u) from the nearest facet normal
+  of the sum].
 """
 
 from __future__ import annotations
