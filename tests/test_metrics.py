@@ -333,8 +333,9 @@ def test_torque_scale_option_rescales_only_the_torques():
     ({"edges": 2}, "edges"), ({"edges": 1000}, "edges"), ({"edges": 4.5}, "edges"),
     ({"torque_scale": 0.0}, "torque_scale"), ({"torque_scale": -1.0}, "torque_scale"),
     ({"torque_scale": "x"}, "torque_scale")])
-def test_bad_options_name_the_field(kw, field):
-    ga = GraspAnalysis.at(load_hand("trifinger"))
+@pytest.mark.parametrize("hand", ["trifinger", "paper-2f"])
+def test_bad_options_name_the_field(kw, field, hand):
+    ga = GraspAnalysis.at(load_hand(hand))
     with pytest.raises(InvalidInputError, match=field):
         grasp_metrics(ga, limit=False, **kw)
 

@@ -30,7 +30,6 @@ from planner.metrics.result import MetricsBatch
 from planner.metrics.wrenches import (
     ContactWrenches,
     contact_wrenches,
-    parse_edges,
     parse_torque_scale,
     torque_scale_of,
 )
@@ -191,8 +190,6 @@ def batch_wrenches(batch, edges: int = 8, torque_scale=None) -> ContactWrenches:
     scale of its object unless given [m]."""
     if len(batch) == 0:
         raise InvalidInputError("the batch has no configuration to evaluate")
-    planar = batch.hand.spec.planar
-    N = 2 if planar else parse_edges(edges)
     rho = torque_scale_of(batch.hand) if torque_scale is None else \
         parse_torque_scale(torque_scale)
     gm = batch.matrices
@@ -200,7 +197,7 @@ def batch_wrenches(batch, edges: int = 8, torque_scale=None) -> ContactWrenches:
     Nn = np.stack([s.normals for s in batch.states])
     C = np.stack([s.position for s in batch.states])
     return contact_wrenches(P, Nn, C, np.broadcast_to(np.asarray(gm.mu, float), (len(batch),)),
-                            rho, gm.codes, gm.gammas if gm.soft else None, N)
+                            rho, gm.codes, gm.gammas if gm.soft else None, edges)
 
 
 def metrics_batch(batch, edges: int = 8, torque_scale=None, limit: bool = True,

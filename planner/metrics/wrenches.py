@@ -215,7 +215,8 @@ def contact_wrenches(points, normals, centre, mu, torque_scale, codes=None, gamm
     if not np.all(np.isfinite(g)) or np.any(g < 0) or np.any((codes > 0) & (g <= 0)):
         raise InvalidInputError("gamma must be finite, ≥ 0 m, and > 0 for soft contacts; got "
                                 f"{np.asarray(gamma).tolist()}")
-    N = 2 if planar else parse_edges(edges)
+    N = parse_edges(edges)
+    N = 2 if planar else N
     sets = tuple(unit_set(int(c), planar, N) for c in codes)
     r = P - C[:, None]
     T = tangent_frames(P, Nn, C)
