@@ -107,7 +107,7 @@ def test_one_module_per_command_in_the_registry():
     subs = _subparsers(build_parser())
     assert [c.NAME for c in COMMANDS] == list(subs)
     assert set(subs) == {"solve", "compare", "map", "place", "capability", "view",
-                         "trajectory", "reproduce", "study", "models", "validate"}
+                         "trajectory", "reproduce", "study", "models", "metrics", "validate"}
     for c in COMMANDS:
         assert c.__name__ == f"planner.cli.{c.NAME}"
         assert callable(c.add_arguments) and callable(c.run) and c.HELP
@@ -494,7 +494,7 @@ def test_every_json_output_has_a_schema_version_and_units(argv, tmp_path, capsys
 
     main([a.replace("{tmp}", str(tmp_path)) for a in argv] + ["--json"])
     out = _json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert out["schema_version"] == "1" and isinstance(out["units"], dict)
+    assert out["schema_version"] == 1 and isinstance(out["units"], dict)
     if "w_G" in out:
         assert "normalized acceleration volume" in out["units"]["w_G"]
         assert out["units"]["f_I"] == "N" and out["units"]["joint_angles"] == "rad"

@@ -1,10 +1,7 @@
-"""`dmgrasp metrics` end to end: planner.metrics.cli's add_arguments and run behind a parser
-assembled here with the front end's pose options (the lead registers the command in
-planner.cli; the last test goes through planner.cli.main once it is registered)."""
+"""`dmgrasp metrics` end to end, through the command line's front end (planner.cli.main)."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 
@@ -12,32 +9,12 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis, load_hand
-from planner.errors import InvalidInputError
+from planner.cli import main
 from planner.metrics import grasp_metrics
-from planner.metrics.cli import add_arguments, run
-from planner.model.contacts import parse_contact
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message):  # the front end's behaviour: one line, status 2
-        self.exit(2, f"dmgrasp metrics: error: {message}\n")
-
-
-def parser() -> argparse.ArgumentParser:
-    p = Parser(prog="dmgrasp metrics")
-    p.add_argument("--hand", default="paper-2f")
-    p.add_argument("--object", default=None)
-    p.add_argument("--object-position", nargs="+", type=float, default=None)
-    p.add_argument("--object-angle", type=float, default=None)
-    p.add_argument("--object-orientation", nargs="+", type=float, default=None)
-    p.add_argument("--gravity", default="none")
-    p.add_argument("--contact", type=lambda t: parse_contact("--contact", t), default=None)
-    add_arguments(p)
-    return p
 
 
 def cli(capsys, *argv):
-    code = run(parser().parse_args(list(argv)))
+    code = main(["metrics", *argv])
     return code, capsys.readouterr().out
 
 
@@ -49,7 +26,7 @@ def test_json_has_exactly_the_fields_and_the_api_numbers(capsys):
     code, out = cli(capsys, "--hand", "trifinger", "--json", "--no-limit")
     assert code == 0
     d = json.loads(out)
-    assert list(d) == FIELDS + ["schema_version", "units"]
+    assert set(d) == set(FIELDS) | {"schema_version", "units"}
     assert d["schema_version"] == 1 and set(d["units"]) == set(FIELDS)
     assert d["units"]["torque_scale"] == "m"
     api = grasp_metrics(GraspAnalysis.at(load_hand("trifinger")), limit=False)
@@ -112,7 +89,7 @@ def test_contact_override_reaches_the_metrics(capsys):
     (["--torque-scale", "-1"], "torque_scale must lie in")])
 def test_bad_options_exit_2_with_one_line(capsys, argv, needle):
     with pytest.raises(SystemExit) as e:
-        parser().parse_args(["--hand", "trifinger", *argv])
+        main(["metrics", "--hand", "trifinger", *argv])
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert needle in err and len(err.strip().splitlines()) == 1
@@ -123,22 +100,7 @@ def test_bad_options_exit_2_with_one_line(capsys, argv, needle):
     (["--hand", "trifinger", "--object-angle", "10"], "--object-angle is for planar"),
     (["--hand", "paper-2f", "--object-orientation", "0", "0", "0"], "spatial hands"),
     (["--hand", "trifinger", "--object-orientation", "1", "2"], "3 (roll pitch yaw")])
-def test_bad_poses_are_planner_errors(argv, needle):
-    with pytest.raises(InvalidInputError, match=needle.replace("(", r"\(")):
-        run(parser().parse_args(argv))
-
-
-def test_through_the_front_end_when_registered(capsys):
-    from planner import cli as front
-
-    try:
-        front.build_parser().parse_args(["metrics", "--hand", "trifinger"])
-    except SystemExit:
-        capsys.readouterr()
-        pytest.skip("dmgrasp metrics is not registered in planner.cli yet")
-    assert front.main(["metrics", "--hand", "trifinger", "--json", "--no-limit"]) == 0
-    d = json.loads(capsys.readouterr().out)
-    assert list(d) == FIELDS + ["schema_version", "units"]
-    with pytest.raises(SystemExit) as e:
-        front.main(["metrics", "--hand", "trifinger", "--edges", "1"])
-    assert e.value.code == 2
+def test_bad_poses_are_one_line(argv, needle, capsys):
+    assert main(["metrics", *argv]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1

@@ -1,5 +1,5 @@
 """Command line: ``dmgrasp solve | compare | map | reproduce | study | view | trajectory |
-place | models | capability | validate``.
+place | models | capability | metrics | validate``.
 
 One module per command (:mod:`planner.cli.solve`, ...), each with ``NAME``, ``HELP``,
 ``PARENTS`` (the shared flag groups of :mod:`planner.cli.flags` it takes),
@@ -24,6 +24,7 @@ from planner.cli import (
     capability,
     compare,
     flags,
+    metrics,
     models,
     place,
     reproduce,
@@ -40,7 +41,7 @@ from planner.errors import PlannerError, SingularGraspError
 
 # the commands, in the order of ``dmgrasp --help``
 COMMANDS = (solve, compare, map_command, reproduce, study, view, trajectory, place, models,
-            capability, validate)
+            capability, metrics, validate)
 
 
 def build_parser() -> Parser:

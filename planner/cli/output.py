@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = 1
 MEASURE = "normalized acceleration volume (product of semi-axes of W_v̇⁻¹ v̇)"
 
 RESULT_UNITS = {
@@ -36,6 +36,7 @@ COMMAND_UNITS = {
                    "max_abs_tau_dot": "N·m/s", "time_s": "s"},
     "view": {"size_bytes": "bytes"},
     "capability": {},  # its result carries its own units block
+    "metrics": {},  # likewise
     "error": {},
 }
 
