@@ -18,6 +18,7 @@ import numpy as np
 
 from planner.analysis import GraspAnalysis
 from planner.errors import PlannerError
+from planner.gains import RELATIVE_FLOOR, absolute, percent, summarize_gains
 from planner.maps.workspace import WorkspaceMaps, choose_fan_apex, workspace_maps
 from planner.model.files import writable_folder
 from planner.model.hand import load_hand
@@ -167,22 +168,32 @@ def claims(ga: GraspAnalysis, f6: dict, maps: WorkspaceMaps) -> list[Claim]:
 
 
 def full_search_rows(maps: WorkspaceMaps) -> list[dict]:
-    """Where, and by how much, the full search beats the basis search (w̄_G)."""
+    """Where, and by how much, the full search beats the basis search (w̄_G), by the rule
+    of :mod:`planner.gains`: relative gains where the basis w̄_G is at least
+    RELATIVE_FLOOR of the scale (the largest w̄_G of the hand's maps, both searches, every
+    gravity case), absolute differences below; None where no point qualifies."""
+    scale = max([float(np.nanmax(d[g]["w_bar"])) for d in (maps.basis, maps.full)
+                 for g in d if np.isfinite(d[g]["w_bar"]).any()] + [0.0])
     rows = []
     for g in ("none", "down", "up"):
         b, f = maps.basis[g]["w_bar"], maps.full[g]["w_bar"]
         ok = np.isfinite(b) & np.isfinite(f)
-        pos = ok & (b > 0)
-        gain = np.where(pos, f / np.where(pos, b, 1) - 1, np.nan)
+        gs = summarize_gains(f[ok], b[ok], scale)
         only_full = ok & (b <= 0) & (f > 0)
-        g_pos = gain[pos] if pos.any() else np.zeros(1)
-        rows.append({"gravity": g, "points": int(ok.sum()),
-                     "share_gain_gt_1pct": float(np.mean(g_pos > 0.01)) if pos.any() else 0.0,
-                     "median_gain": float(np.median(g_pos)),
-                     "max_gain": float(np.max(g_pos)),
+
+        def value(x: float) -> float | None:
+            return None if np.isnan(x) else x
+
+        rows.append({"gravity": g, "points": int(ok.sum()), "scale": scale,
+                     "share_gain_gt_1pct": value(gs.share_gt_1pct),
+                     "points_relative": gs.relative,
+                     "median_gain": value(gs.median_relative),
+                     "max_gain": value(gs.max_relative),
+                     "points_small_basis": gs.small,
+                     "max_abs_gain_small_basis": value(gs.max_absolute_small),
                      "omni_only_with_full": int(only_full.sum()),
-                     "mean_w_bar_basis": float(np.nanmean(b[ok])) if ok.any() else 0.0,
-                     "mean_w_bar_full": float(np.nanmean(f[ok])) if ok.any() else 0.0})
+                     "mean_w_bar_basis": float(np.nanmean(b[ok])) if ok.any() else None,
+                     "mean_w_bar_full": float(np.nanmean(f[ok])) if ok.any() else None})
     return rows
 
 
@@ -236,17 +247,28 @@ def spatial_section(out: Path, quick: bool, quiet: bool) -> dict:
         by = {m: [r for r in res.rows if r["method"] == m] for m in ("basis", "full")}
         pairs = [(b, f) for b, f in zip(by["basis"], by["full"], strict=True)
                  if b["status"] != "error"]
-        gains = [f["w_bar"] / b["w_bar"] - 1 for b, f in pairs
-                 if b["feasible"] and f["feasible"] and b["w_bar"] and b["w_bar"] > 0]
+        vb = [b["w_bar"] if b["feasible"] and b["w_bar"] is not None else 0.0
+              for b, _ in pairs]
+        vf = [f["w_bar"] if f["feasible"] and f["w_bar"] is not None else 0.0
+              for _, f in pairs]
+        gains = (vf, vb)
         rows.append({
             "gravity": g, "poses": len(grid.positions), "reachable": len(pairs),
             "feasible_basis": sum(b["feasible"] for b, _ in pairs),
             "feasible_full": sum(f["feasible"] for _, f in pairs),
             "omni_basis": sum(bool(b["omnidirectional"]) for b, _ in pairs),
             "omni_full": sum(bool(f["omnidirectional"]) for _, f in pairs),
-            "median_gain": float(np.median(gains)) if gains else None,
-            "time_s": res.time_s})
+            "pairs": gains, "time_s": res.time_s})
         figures[g] = [f"{SPATIAL_HAND}_{g}/{name}" for name in res.figures]
+    # the gain rule of planner.gains, one scale for the three gravity cases
+    scale = max([max(v + [0.0]) for r in rows for v in r["pairs"]] + [0.0])
+    for r in rows:
+        vf, vb = r.pop("pairs")
+        gs = summarize_gains(vf, vb, scale)
+        r |= {"scale": scale, "points_relative": gs.relative,
+              "median_gain": None if np.isnan(gs.median_relative) else gs.median_relative,
+              "max_abs_gain_small_basis": None if np.isnan(gs.max_absolute_small)
+              else gs.max_absolute_small}
     return {"hand": SPATIAL_HAND, "grid": n, "rows": rows, "figures": figures}
 
 
@@ -348,6 +370,31 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     return result
 
 
+GAIN_RULE = (f"Gains (full search over basis search, w̄_G, point by point): relative, "
+             f"full / basis − 1, where the basis w̄_G is at least {100 * RELATIVE_FLOOR:g} % "
+             "of the scale S (the largest w̄_G of the hand's maps, both searches, all gravity "
+             "cases); absolute, Δw̄_G = full − basis in the units of w̄_G, where it is "
+             "below (a relative gain over a near-zero w̄_G says nothing); n/a where no point "
+             "qualifies. \"Gain > 1 %\": Δw̄_G > 1 % of max(basis, "
+             f"{100 * RELATIVE_FLOOR:g} % of S).")
+
+
+def gain_table(rows: list[dict]) -> list[str]:
+    """The markdown table of :func:`full_search_rows`."""
+    out = ["| gravity | points | share with gain > 1 % | median relative gain (points) | "
+           "largest relative gain | largest Δw̄_G, basis below the floor (points) | "
+           "omnidirectional only with the full search | mean w̄_G basis → full |",
+           "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        mean = "n/a" if r["mean_w_bar_basis"] is None else \
+            f"{r['mean_w_bar_basis']:.3f} → {r['mean_w_bar_full']:.3f}"
+        out.append(f"| {r['gravity']} | {r['points']} | {percent(r['share_gain_gt_1pct'])} | "
+                   f"{percent(r['median_gain'], 2)} ({r['points_relative']}) | "
+                   f"{percent(r['max_gain'], 2)} | {absolute(r['max_abs_gain_small_basis'])} "
+                   f"({r['points_small_basis']}) | {r['omni_only_with_full']} | {mean} |")
+    return out
+
+
 def report_markdown(result: dict) -> str:
     fan = result["fan"]
     lines = [
@@ -378,15 +425,10 @@ def report_markdown(result: dict) -> str:
         "the whole space; the full search can only differ where the smallest feasible "
         "f̂_I is not the best feasible one.",
         "",
-        "| gravity | points | share with gain > 1 % | median gain | largest gain | "
-        "omnidirectional only with the full search | mean w̄_G basis → full |",
-        "|---|---|---|---|---|---|---|",
+        GAIN_RULE,
+        "",
+        *gain_table(result["full_search"]),
     ]
-    for r in result["full_search"]:
-        lines.append(f"| {r['gravity']} | {r['points']} | {100 * r['share_gain_gt_1pct']:.1f} % "
-                     f"| {100 * r['median_gain']:.2f} % | {100 * r['max_gain']:.2f} % | "
-                     f"{r['omni_only_with_full']} | {r['mean_w_bar_basis']:.3f} → "
-                     f"{r['mean_w_bar_full']:.3f} |")
     extra = result.get("extra")
     if extra:
         lines += [
@@ -395,15 +437,8 @@ def report_markdown(result: dict) -> str:
             f"[{extra['fan']['apex'][0]:.3f}, {extra['fan']['apex'][1]:.3f}] m, IoU "
             f"{extra['fan']['iou']:.2f}) the basis direction is one of many:",
             "",
-            "| gravity | points | share with gain > 1 % | median gain | largest gain | "
-            "omnidirectional only with the full search | mean w̄_G basis → full |",
-            "|---|---|---|---|---|---|---|",
+            *gain_table(extra["full_search"]),
         ]
-        for r in extra["full_search"]:
-            lines.append(f"| {r['gravity']} | {r['points']} | "
-                         f"{100 * r['share_gain_gt_1pct']:.1f} % | {100 * r['median_gain']:.2f} % "
-                         f"| {100 * r['max_gain']:.2f} % | {r['omni_only_with_full']} | "
-                         f"{r['mean_w_bar_basis']:.3f} → {r['mean_w_bar_full']:.3f} |")
     sp = result.get("spatial")
     if sp:
         lines += [
@@ -416,14 +451,15 @@ def report_markdown(result: dict) -> str:
             "1 --method both`).",
             "",
             "| gravity | reachable | feasible basis / full | omnidirectional basis / full | "
-            "median w̄_G gain (full / basis − 1) |",
-            "|---|---|---|---|---|",
+            "median relative w̄_G gain (points) | largest Δw̄_G, basis below the floor |",
+            "|---|---|---|---|---|---|",
         ]
         for r in sp["rows"]:
-            med = "n/a" if r["median_gain"] is None else f"{100 * r['median_gain']:.1f} %"
             lines.append(f"| {r['gravity']} | {r['reachable']} / {r['poses']} | "
                          f"{r['feasible_basis']} / {r['feasible_full']} | {r['omni_basis']} / "
-                         f"{r['omni_full']} | {med} |")
+                         f"{r['omni_full']} | {percent(r['median_gain'])} "
+                         f"({r['points_relative']}) | "
+                         f"{absolute(r['max_abs_gain_small_basis'])} |")
         lines.append("")
         for g, files in sp["figures"].items():
             for f in files:

@@ -76,7 +76,7 @@ def fig6_capability(ga: GraspAnalysis, f_hats=(0, 0.2, 0.4, 0.6, 0.8, 0.95), ax=
         P = polygon(r.vertices[:, :2])
         ax.plot(P[:, 0], P[:, 1], color=base.COLORS[j % len(base.COLORS)], lw=1.0, ls="--")
     ax.plot([], [], color="0.3", lw=1.0, ls="--", label=r"box torques at the same $f_I$")
-    ax.legend(fontsize=6.5, loc="best", framealpha=0.9)
+    base.outside_legend(ax, fontsize=7.5)
     ax.set_title(ax.get_title() + "\nwith the capability sets (box torques, friction)",
                  fontsize=9)
     return ax
@@ -119,17 +119,24 @@ def spatial_panels(res, ellipsoid=None, axes=None, si: bool = True):
 
 def map_panel(points: np.ndarray, Z: np.ndarray, reachable: np.ndarray, ax=None,
               vmax: float | None = None, title: str = "", label: str = "", levels: int = 14):
-    """Contour map of a measure over the fan (grey: unreachable)."""
+    """Contour map of a measure ≥ 0 over the fan: the colour scale from 0 holds every
+    value (0 … 1, "all zero" in the colour bar's label, when all are 0); grey where the
+    grid has no value (unreachable), named in a legend in the panel's upper-left corner
+    (outside the fan's arc)."""
     ax = base._axes(ax, figsize=(6.0, 4.6))
     plt = base._plt()
     X, Y = points[..., 0], points[..., 1]
-    top = vmax if vmax is not None else float(np.nanmax(Z)) if np.isfinite(Z).any() else 1.0
-    top = top if top > 0 else 1.0
-    cs = ax.contourf(X, Y, np.ma.masked_invalid(Z), levels=np.linspace(0, top, levels + 1),
-                     cmap="viridis", extend="max")
+    _, top, zero = base.measure_range(Z, vmax)
+    ax.contourf(X, Y, np.ones_like(X), levels=[0.5, 1.5], colors=[base.UNREACHABLE_COLOR],
+                zorder=0)  # the grid's area behind the values: grey where none is drawn
+    cs = ax.contourf(X, Y, np.ma.masked_invalid(np.where(reachable, Z, np.nan)),
+                     levels=np.linspace(0, top, levels + 1), cmap="viridis", zorder=1)
+    cb = plt.colorbar(cs, ax=ax, label=label + (f" ({base.ALL_ZERO_NOTE})" if zero else ""),
+                      shrink=0.85)
+    base.nice_colorbar_ticks(cb, 0.0, top)
     if (~reachable).any():
-        ax.contourf(X, Y, (~reachable).astype(float), levels=[0.5, 1.5], colors=["0.82"])
-    plt.colorbar(cs, ax=ax, label=label, shrink=0.85)
+        ax.legend(handles=base.region_handles(True, False), loc="upper left", fontsize=6.5,
+                  frameon=False, borderaxespad=0.2)
     ax.set_aspect("equal")
     ax.set_xlabel("object x [m]")
     ax.set_ylabel("object y [m]")

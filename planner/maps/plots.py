@@ -28,6 +28,12 @@ MEASURE_LABEL = {"w_bar": r"$\bar w_G$ (penalized manipulability)",
 GRAVITY_LABEL = {"none": "no gravity", "down": "gravity down", "up": "inverted gravity"}
 
 
+def pyplot():
+    """matplotlib.pyplot (the Agg backend unless one is chosen); PlannerError with the
+    install hint when matplotlib is missing."""
+    return _plt()
+
+
 def _plt():
     try:
         import matplotlib
@@ -39,6 +45,45 @@ def _plt():
     except ImportError:  # pragma: no cover - depends on the installation
         raise PlannerError("plotting needs matplotlib: pip install \"dmgrasp[plots]\"") from None
     return plt
+
+
+UNREACHABLE_COLOR = "0.82"
+INFEASIBLE_HATCH = "////"
+ALL_ZERO_NOTE = "all zero"
+
+
+def measure_range(values, vmax: float | None = None) -> tuple[float, float, bool]:
+    """Colour range (0, top) of a measure ≥ 0 that holds every finite value (and ``vmax``,
+    a shared top, when given): (0, max, False); (0, 1, True) when every value is 0 or
+    there is none — a colour scale starting at 0 and a note "all zero"."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    top = max(float(v.max()) if v.size else 0.0, 0.0 if vmax is None else float(vmax))
+    if top <= 0:
+        return 0.0, 1.0, True
+    return 0.0, top, False
+
+
+def region_handles(unreachable: bool = True, infeasible: bool = True) -> list:
+    """Legend handles of the map regions without a value: grey (unreachable), hatched (no
+    feasible internal force)."""
+    from matplotlib.patches import Patch
+
+    out = []
+    if unreachable:
+        out.append(Patch(fc=UNREACHABLE_COLOR, ec="0.5", lw=0.5, label="unreachable pose"))
+    if infeasible:
+        out.append(Patch(fc="white", ec="0.3", lw=0.5, hatch=INFEASIBLE_HATCH,
+                         label="no feasible internal force"))
+    return out
+
+
+def nice_colorbar_ticks(cb, low: float, top: float, n: int = 6) -> None:
+    """Round ticks (MaxNLocator) on a contour colour bar instead of its level edges."""
+    from matplotlib.ticker import MaxNLocator
+
+    t = MaxNLocator(n).tick_values(low, top)
+    cb.set_ticks(t[(t >= low - 1e-12 * abs(top - low)) & (t <= top + 1e-12 * abs(top - low))])
 
 
 def _axes(ax, figsize=(5.5, 5.0)):
@@ -72,7 +117,7 @@ def ellipsoids(ga: GraspAnalysis, f_hats=(0, 0.2, 0.4, 0.6, 0.8, 0.95), ax=None,
     acceleration space as seen under gravity and under inverted gravity (−b_g, ±).
     Axes: normalized accelerations W_v̇⁻¹ v̇ (x, y) [√kg·m/s²].
     """
-    ax = _axes(ax)
+    ax = _axes(ax, figsize=(8.4, 5.4))
     ga0 = ga if not np.any(ga.matrices.a_g) else GraspAnalysis.at(
         ga.hand, ga.state.position, ga.state.angle, "none")
     red = ga0.reduction
@@ -101,8 +146,14 @@ def ellipsoids(ga: GraspAnalysis, f_hats=(0, 0.2, 0.4, 0.6, 0.8, 0.95), ax=None,
     ax.set_title(f"Manipulability ellipsoids (x–y projection)\n{_pose_title(ga0)}, "
                  f"$f_{{I\\max}}$ = {f_max:.3f} N", fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7.5, loc="best", framealpha=0.9)
+    outside_legend(ax)
     return ax
+
+
+def outside_legend(ax, fontsize: float = 7.5):
+    """The axes' legend to the right of the axes, where it covers no data."""
+    return ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                     borderaxespad=0.0, frameon=False)
 
 
 def force_ellipsoids(ga: GraspAnalysis, f_hats=(0.4, 0.6, 0.8), axes=None,
@@ -118,7 +169,7 @@ def force_ellipsoids(ga: GraspAnalysis, f_hats=(0.4, 0.6, 0.8), axes=None,
     plt = _plt()
     n = ga.matrices.n_contacts
     if axes is None:
-        _, axes = plt.subplots(1, n, figsize=(4.6 * n, 4.6), constrained_layout=True)
+        _, axes = plt.subplots(1, n, figsize=(4.6 * n, 5.2), constrained_layout=True)
     axes = np.atleast_1d(axes)
     values = list(f_hats)
     labels = [rf"$\hat f_I = {fh:g}$" for fh in values]
@@ -156,7 +207,16 @@ def force_ellipsoids(ga: GraspAnalysis, f_hats=(0.4, 0.6, 0.8), axes=None,
         ax.set_ylabel("fingertip force $f_y$ [N]")
         ax.set_title(f"contact {i + 1} ({ga.hand.spec.fingers[i].name})", fontsize=10)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7.5, loc="lower left", framealpha=0.9)
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [Patch(fc="0.85", alpha=0.6, label=rf"friction cone, $\mu$ = {ga.matrices.mu:g}")]
+    handles += [Line2D([], [], color=COLORS[j % len(COLORS)], lw=1.6, marker=".", label=lab)
+                for j, lab in enumerate(labels)]
+    handles.append(Line2D([], [], color="0.3", lw=1.6, ls=":",
+                          label="dotted: the ellipsoid leaves the cone (slips)"))
+    axes[0].figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8,
+                          frameon=False)
     axes[0].figure.suptitle(f"Fingertip-force ellipsoids, no gravity — {_pose_title(ga)}",
                             fontsize=11)
     return axes
@@ -165,15 +225,21 @@ def force_ellipsoids(ga: GraspAnalysis, f_hats=(0.4, 0.6, 0.8), axes=None,
 def workspace_map(maps: WorkspaceMaps, key: str = "w_bar", gravity: str = "none",
                   method: str = "basis", ax=None, levels: int = 14, vmax: float | None = None,
                   difference: bool = False, cmap: str | None = None, colorbar: bool = True,
-                  title: str | None = None):
+                  title: str | None = None, vmin: float | None = None, legend: bool = True):
     """Fig. 8: contour map of a measure over the fan.
 
     ``method`` "basis" (minimal feasible internal force) or "full" (optimal internal
-    force); ``difference=True`` draws full − basis.  Unreachable positions are grey,
-    reachable ones without a feasible internal force are hatched.  The ContourSet is
-    ``ax.collections[0]`` (for a shared colour bar).
+    force); ``difference=True`` draws full − basis.  The colour scale holds every value
+    drawn: a measure starts at 0 (0 … 1 and "all zero" in the title when every value is 0);
+    a difference runs from its smallest to its largest value (``vmin``, ``vmax``: a shared
+    scale, widened to the data when the data exceed it).  Positions without a value are
+    grey (the fan behind the map; unreachable) and hatched where reachable without a
+    feasible internal force; ``legend`` names both below the axes.  The ContourSet of the
+    values is ``ax.collections[0]`` (for a shared colour bar).
     """
-    ax = _axes(ax, figsize=(6.0, 4.6))
+    from matplotlib.patches import Polygon
+
+    ax = _axes(ax, figsize=(6.0, 5.0))
     plt = _plt()
     X, Y = maps.points[..., 0], maps.points[..., 1]
     if difference:
@@ -184,29 +250,35 @@ def workspace_map(maps: WorkspaceMaps, key: str = "w_bar", gravity: str = "none"
         name = MEASURE_LABEL[key]
     cmap = cmap or "viridis"
     finite = np.isfinite(Z)
-    top = vmax if vmax is not None else (float(np.nanmax(Z)) if finite.any() else 1.0)
-    low = float(np.nanmin(Z)) if difference and finite.any() else 0.0
-    flat = difference and finite.any() and \
-        max(abs(top), abs(low)) <= 1e-6 * max(1.0, float(np.nanmax(np.abs(
-            maps.basis[gravity][key]))))
-    if flat:  # identical everywhere: one level, stated in the title
-        low, top = -1.0, 1.0
+    zero = False
+    if difference:
+        low = min(float(np.nanmin(Z)) if finite.any() else 0.0, np.inf if vmin is None
+                  else vmin)
+        top = max(float(np.nanmax(Z)) if finite.any() else 0.0, -np.inf if vmax is None
+                  else vmax)
+        scale = max(1.0, float(np.nanmax(np.abs(maps.basis[gravity][key])))
+                    if np.isfinite(maps.basis[gravity][key]).any() else 1.0)
+        flat = finite.any() and max(abs(top), abs(low)) <= 1e-6 * scale
+        if flat:  # identical everywhere: one level, stated in the title
+            low, top = -1.0, 1.0
+    else:
+        flat = False
+        low, top, zero = measure_range(Z, vmax)
     if top <= low:
         top = low + 1e-9
-    ax.contourf(X, Y, np.ma.masked_invalid(np.where(flat, 0.0, Z) if flat else Z),
-                levels=np.linspace(low, top, levels + 1), cmap=cmap)
-    unreachable = ~maps.reachable
-    if unreachable.any():
-        ax.contourf(X, Y, unreachable.astype(float), levels=[0.5, 1.5], colors=["0.82"])
+    outline = _fan_outline(maps.fan)
+    ax.add_patch(Polygon(outline, closed=True, fc=UNREACHABLE_COLOR, ec="none", zorder=0))
+    cs = ax.contourf(X, Y, np.ma.masked_invalid(np.where(finite, 0.0, np.nan) if flat else Z),
+                     levels=np.linspace(low, top, levels + 1), cmap=cmap, zorder=1)
     blank = maps.reachable & ~finite
     if blank.any():
         ax.contourf(X, Y, blank.astype(float), levels=[0.5, 1.5], colors="none",
-                    hatches=["////"])
-    outline = _fan_outline(maps.fan)
-    ax.plot(outline[:, 0], outline[:, 1], color="k", lw=1.0)
+                    hatches=[INFEASIBLE_HATCH], zorder=2)
+    ax.plot(outline[:, 0], outline[:, 1], color="k", lw=1.0, zorder=3)
     if colorbar:
-        cb = plt.colorbar(ax.collections[0], ax=ax, shrink=0.85)
-        cb.set_label(name)
+        cb = plt.colorbar(cs, ax=ax, shrink=0.85)
+        cb.set_label(name + (f" ({ALL_ZERO_NOTE})" if zero else ""))
+        nice_colorbar_ticks(cb, low, top)
     ax.set_aspect("equal")
     ax.set_xlabel("object position x [m]")
     ax.set_ylabel("object position y [m]")
@@ -221,28 +293,50 @@ def workspace_map(maps: WorkspaceMaps, key: str = "w_bar", gravity: str = "none"
         if flat:
             amax = float(np.nanmax(np.abs(Z)))
             title += f"\nidentical: max |Δ| = {amax:.1e}"
+        elif zero:
+            title += f"\n{ALL_ZERO_NOTE} (colour scale 0 … 1)"
     ax.set_title(title, fontsize=10)
+    if legend:
+        ax.legend(handles=region_handles(bool((~maps.reachable).any()), bool(blank.any())),
+                  loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8,
+                  frameon=False)
     return ax
 
 
 def map_panels(maps: WorkspaceMaps, key: str, gravities=("none", "down", "up"),
                method: str = "basis", difference: bool = False, vmax: float | None = None,
                suptitle: str = ""):
-    """Several gravity cases side by side with one shared colour bar."""
+    """Several gravity cases side by side with one shared colour bar whose scale holds
+    every panel's values; one legend of the grey and hatched regions."""
     plt = _plt()
-    fig, axs = plt.subplots(1, len(gravities), figsize=(4.6 * len(gravities) + 1.2, 4.0),
+    fig, axs = plt.subplots(1, len(gravities), figsize=(4.6 * len(gravities) + 1.2, 3.9),
                             constrained_layout=True)
     axs = np.atleast_1d(axs)
+    src = maps.full if method == "full" else maps.basis
+    vals = [maps.full[g][key] - maps.basis[g][key] if difference else src[g][key]
+            for g in gravities]
+    finite = np.concatenate([v[np.isfinite(v)] for v in vals])
+    vmin = None
+    zero = False
+    if difference:
+        if finite.size:
+            vmin, vmax = float(finite.min()), float(finite.max())
+    else:
+        _, vmax, zero = measure_range(finite, vmax)
     for a, g in zip(axs, gravities, strict=True):
-        workspace_map(maps, key, g, method, ax=a, vmax=vmax, difference=difference,
-                      colorbar=False)
+        workspace_map(maps, key, g, method, ax=a, vmax=vmax, vmin=vmin, difference=difference,
+                      colorbar=False, legend=False)
     name = MEASURE_LABEL[key] if not difference else \
         f"{MEASURE_LABEL[key].split(' (')[0]}: full − basis"
-    cb = fig.colorbar(axs[0].collections[0], ax=list(axs), shrink=0.9)
-    cb.set_label(name)
+    cs = axs[0].collections[0]
+    cb = fig.colorbar(cs, ax=list(axs), shrink=0.9)
+    cb.set_label(name + (f" ({ALL_ZERO_NOTE})" if zero else ""))
+    nice_colorbar_ticks(cb, float(cs.levels[0]), float(cs.levels[-1]))
+    infeasible = any(bool((maps.reachable & ~np.isfinite(v)).any()) for v in vals)
+    fig.legend(handles=region_handles(bool((~maps.reachable).any()), infeasible),
+               loc="outside lower center", ncol=2, fontsize=9, frameon=False)
     if suptitle:
-        fig.suptitle(suptitle + "  (grey: unreachable; hatched: no feasible internal force)",
-                     fontsize=11)
+        fig.suptitle(suptitle, fontsize=11)
     return fig
 
 
@@ -322,19 +416,21 @@ def grid_map(res, key: str = "w_bar", method: str = "full", max_panels: int = 6)
     nrow = int(np.ceil(len(picks) / ncol))
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.4 * ncol + 1.4, 3.8 * nrow + 0.6),
                              squeeze=False, constrained_layout=True)
-    finite = V[np.isfinite(V)]
-    vmax = float(finite.max()) if finite.size else 1.0
+    _, vmax, zero = measure_range(V[..., picks])
     x, y = grid.axes[a1], grid.axes[a2]
     im = None
+    any_unreachable = any_infeasible = False
     for ax, p, t in zip(axes.ravel(), picks, tv, strict=False):
         Z = V[:, :, p].T
-        ax.pcolormesh(x, y, np.where(Rm[:, :, p].T, np.nan, 1.0), cmap="Greys", vmin=0,
-                      vmax=3, shading="nearest")
+        ax.set_facecolor(UNREACHABLE_COLOR)  # no value drawn: unreachable (or hatched)
         im = ax.pcolormesh(x, y, Z, cmap="viridis", vmin=0, vmax=vmax, shading="nearest")
         infeas = Rm[:, :, p].T & ~np.isfinite(Z)
+        any_unreachable |= bool((~Rm[:, :, p]).any())
+        any_infeasible |= bool(infeas.any())
         if infeas.any():
-            ax.contourf(x, y, infeas.astype(float), levels=[0.5, 1.5], colors="none",
-                        hatches=["////"])
+            ax.pcolor(x, y, np.ma.masked_where(~infeas, np.ones_like(Z)), shading="nearest",
+                      cmap="Greys", vmin=0, vmax=1e9, hatch=INFEASIBLE_HATCH,
+                      edgecolor="0.3", lw=0.0)
         ax.set_xlabel(AXIS_LABEL.get(a1, a1))
         ax.set_ylabel(AXIS_LABEL.get(a2, a2))
         if t is not None:
@@ -343,11 +439,16 @@ def grid_map(res, key: str = "w_bar", method: str = "full", max_panels: int = 6)
     for ax in axes.ravel()[len(picks):]:
         ax.axis("off")
     if im is not None:
-        fig.colorbar(im, ax=axes, shrink=0.85, label=MEASURE_LABEL.get(key, key))
+        fig.colorbar(im, ax=axes, shrink=0.85, label=MEASURE_LABEL.get(key, key)
+                     + (f" ({ALL_ZERO_NOTE})" if zero else ""))
+    if any_unreachable or any_infeasible:
+        fig.legend(handles=region_handles(any_unreachable, any_infeasible),
+                   loc="outside lower center", ncol=2, fontsize=8, frameon=False)
     summ = res.summary.get(method, {})
     share = summ.get("omnidirectional_share")
     fig.suptitle(f"{res.summary.get('hand', '')}: {MEASURE_LABEL.get(key, key)}\n{method} "
                  f"search, gravity {res.summary.get('gravity', '')}"
                  + ("" if share is None else f"; {100 * share:.1f} % of poses "
-                                              "omnidirectional"), fontsize=9.5)
+                                              "omnidirectional")
+                 + (f"; {ALL_ZERO_NOTE} (colour scale 0 … 1)" if zero else ""), fontsize=9.5)
     return fig

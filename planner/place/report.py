@@ -8,8 +8,18 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.gains import gain_text
+from planner.maps.plots import (
+    ALL_ZERO_NOTE,
+    UNREACHABLE_COLOR,
+    measure_range,
+    pyplot,
+    region_handles,
+)
 from planner.model.files import writable_folder
 from planner.place.placement import Placement
+
+PATH_COLOR = "#CC79A7"  # the local solves' iterates: visible on every viridis colour
 
 
 def write(placement: Placement, out) -> Path:
@@ -39,12 +49,10 @@ def figure(placement: Placement):
     """Planar hands with two variables: the coarse map of w̄_G* (η* where no pose is
     omnidirectional) with the local solves' paths, the default pose and the optimum;
     otherwise the value along the iterations of every local solve."""
-    from planner.maps.plots import _plt
-
-    plt = _plt()
+    plt = pyplot()
     P = placement
     two_d = len(P.names) == 2 and P.grid is not None
-    fig, ax = plt.subplots(figsize=(6.2, 5.0), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(6.4, 5.6), constrained_layout=True)
     use_eta = P.value is None
     label = r"$\eta^*$" if use_eta else (r"$\bar w_G^*$" if P.objective == "wbar"
                                          else r"$w_G^*$")
@@ -52,23 +60,43 @@ def figure(placement: Placement):
         g = P.grid
         xs, ys = np.unique(g[:, 0]), np.unique(g[:, 1])
         z = (P.grid_eta if use_eta else P.grid_value).reshape(len(xs), len(ys)).T
-        im = ax.pcolormesh(xs * 1e3, ys * 1e3, z, shading="nearest", cmap="viridis")
-        fig.colorbar(im, ax=ax, label=label + " (coarse map)")
+        # the colour scale holds every value drawn: the coarse map, the iterates, the
+        # default pose and the optimum (the star's value is marked on the colour bar)
+        drawn = [z.ravel(), [P.eta if use_eta else P.value],
+                 [p["eta"] if use_eta else p["value"] for path in P.paths for p in path]]
+        if not use_eta:
+            drawn.append([P.default_value])
+        _, top, zero = measure_range(np.concatenate([np.asarray(
+            [np.nan if v is None else v for v in d], dtype=float) for d in drawn]))
+        ax.set_facecolor(UNREACHABLE_COLOR)
+        im = ax.pcolormesh(xs * 1e3, ys * 1e3, z, shading="nearest", cmap="viridis",
+                           vmin=0.0, vmax=top)
+        cb = fig.colorbar(im, ax=ax, label=label + " (coarse map)"
+                          + (f", {ALL_ZERO_NOTE}" if zero else ""))
+        best = P.eta if use_eta else P.value
+        if best is not None:
+            cb.ax.plot([0.5], [best], "*", ms=11, color="#E69F00", mec="k", clip_on=False)
         for k, path in enumerate(P.paths):
             t = np.array([p["theta"] for p in path])
-            ax.plot(t[:, 0] * 1e3, t[:, 1] * 1e3, "-o", ms=2.5, lw=1.2, color="white",
-                    label="local solves" if k == 0 else None)
+            ax.plot(t[:, 0] * 1e3, t[:, 1] * 1e3, "-o", ms=3, lw=1.3, color=PATH_COLOR,
+                    mec="k", mew=0.4, label="local solves (SQP iterates)" if k == 0 else None)
         if P.default is not None:
             d = P.default.object_position
             ax.plot(d[0] * 1e3, d[1] * 1e3, "s", ms=8, mfc="none", mec="#D55E00", mew=2,
                     label="default pose")
         if P.theta is not None:
             ax.plot(P.theta[0] * 1e3, P.theta[1] * 1e3, "*", ms=16, color="#E69F00",
-                    mec="k", label="optimum")
+                    mec="k", label=f"optimum ({label} = {best:.3g})" if best is not None
+                    else "optimum")
+        handles, _ = ax.get_legend_handles_labels()
+        if np.isnan(z).any():
+            handles += region_handles(True, False)
+            handles[-1].set_label("no value (unreachable or no feasible internal force)")
         ax.set_xlabel(f"{P.names[0]} [mm]")
         ax.set_ylabel(f"{P.names[1]} [mm]")
         ax.set_aspect("equal")
-        ax.legend(loc="best", fontsize=8)
+        fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8,
+                   frameon=False)
     else:
         for k, path in enumerate(P.paths):
             v = [p["eta"] if use_eta else (p["value"] if p["value"] is not None else np.nan)
@@ -79,6 +107,9 @@ def figure(placement: Placement):
         ax.set_xlabel("SQP iteration")
         ax.set_ylabel(label)
         ax.legend(fontsize=8)
-    gain = "" if P.gain is None else f", gain {100 * P.gain:+.1f} % over the default pose"
+    gain = ""
+    if P.value is not None and P.default_value is not None:
+        scale = max(P.value, P.default_value)
+        gain = f", {gain_text(P.value, P.default_value, scale)} over the default pose"
     ax.set_title(f"{P.hand}: place — {P.status}{gain}", fontsize=10)
     return fig

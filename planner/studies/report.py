@@ -3,7 +3,9 @@
 One row per (hand, object, μ, gravity, objective, friction safety): the share of feasible
 and of omnidirectional points with each method, the mean w̄_G (infeasible and unreachable
 points count as 0 — their measures are null in the table, never numbers) and the gain of
-the full search over the basis search point by point.
+the full search over the basis search point by point, stated by the rule of
+:mod:`planner.gains`: relative where the basis w̄_G is at least 5 % of the hand's largest
+w̄_G in the study, absolute below.
 
 A study with the capability columns (:mod:`planner.studies.capability`) gets one more
 table and ``capability_summary.csv``: per group and method, the rows whose capability set
@@ -22,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import PlannerError
+from planner.gains import RELATIVE_FLOOR, absolute, percent, summarize_gains
 from planner.studies.capability import CAPABILITY_COLUMNS
 
 KEYS = ("hand", "object", "mu", "gravity", "objective", "friction_safety")
@@ -52,19 +55,26 @@ def summarize(table) -> list[dict]:
         wb = np.where(feas & ~np.isnan(w_bar[idx]), w_bar[idx], 0.0)
         return len(idx), float(feas.mean()), float(omni.mean()), float(wb.mean()), wb
 
+    scale: dict[str, float] = {}  # the largest w̄_G of each hand in the study (gains.py)
+    for h, w, f in zip(col["hand"], w_bar, feasible, strict=True):
+        if f and np.isfinite(w):
+            scale[h] = max(scale.get(h, 0.0), float(w))
     out = []
     for k, g in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
         nb, fb, ob, mb, vb = stats(np.array(g["basis"], int))
         nf, ff, of, mf, vf = stats(np.array(g["full"], int))
-        share = med = mx = float("nan")
-        if nb and nf and nb == nf and (vb > 0).any():
-            gain = vf[vb > 0] / vb[vb > 0] - 1
-            share, med, mx = float(np.mean(gain > 0.01)), float(np.median(gain)), \
-                float(np.max(gain))
+        s = scale.get(k[0], 0.0)
+        nan = float("nan")
+        gs = summarize_gains(vf, vb, s) if nb and nf and nb == nf else None
         out.append(dict(zip(KEYS, k, strict=True)) | {
             "points": max(nb, nf), "feasible_basis": fb, "feasible_full": ff,
             "omni_basis": ob, "omni_full": of, "mean_wbar_basis": mb, "mean_wbar_full": mf,
-            "share_gain_gt_1pct": share, "median_gain": med, "max_gain": mx})
+            "share_gain_gt_1pct": gs.share_gt_1pct if gs else nan,
+            "median_gain": gs.median_relative if gs else nan,
+            "max_gain": gs.max_relative if gs else nan,
+            "points_relative": gs.relative if gs else 0,
+            "max_abs_gain_small_basis": gs.max_absolute_small if gs else nan,
+            "wbar_scale": s})
     return out
 
 
@@ -132,11 +142,63 @@ def _capability_lines(out: Path, rows: list[dict]) -> list[str]:
 
 
 def _pct(x: float, digits: int = 0) -> str:
-    return "n/a" if np.isnan(x) else f"{100 * x:.{digits}f} %"
+    return percent(x, digits)
 
 
 def _num(x: float) -> str:
     return "n/a" if np.isnan(x) else f"{x:.3f}"
+
+
+GRAVITY_STYLE = {"none": ("o", 0.0), "down": ("v", -1.0), "up": ("^", 1.0)}
+METHOD_STYLE = {"basis": (0, (5, 2.5)), "full": "-"}  # dashed basis, solid full search
+ZOOM_RATIO = 10.0  # a second panel when the curves' tops differ by more than this factor
+
+
+def mu_figure(series: dict[tuple, list], name: str):
+    """Mean w̄_G against μ, one colour and marker per (hand, object, gravity, objective,
+    safety) series, dashed with open markers for the basis search and solid with filled
+    markers for the full search.  Series of different gravity are shifted by ±1 % of
+    the μ range so that curves on the same values (e.g. all 0) stay apart; when some
+    series stay below 1/ZOOM_RATIO of the largest value, a second panel shows them on
+    their own scale.  ``series``: key → [(μ, mean basis, mean full)]."""
+    from planner.maps.plots import _plt
+
+    plt = _plt()
+    keys = sorted(series, key=str)
+    mus = sorted({p[0] for pts in series.values() for p in pts})
+    span = (mus[-1] - mus[0]) if len(mus) > 1 else 1.0
+    tops = {k: np.nanmax([max(p[1], p[2]) for p in series[k]] + [0.0]) for k in keys}
+    top = max(tops.values(), default=0.0)
+    small = [k for k in keys if tops[k] < top / ZOOM_RATIO]
+    panels = [keys] + ([small] if small and len(small) < len(keys) else [])
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels) + 2.6, 4.4),
+                             constrained_layout=True, squeeze=False)
+    for ax, sel in zip(axes[0], panels, strict=True):
+        for j, key in enumerate(keys):
+            if key not in sel:
+                continue
+            pts = sorted(series[key])
+            marker, shift = GRAVITY_STYLE.get(key[2], ("s", 0.0))
+            mu = np.array([p[0] for p in pts]) + 0.01 * span * shift
+            color = f"C{j % 10}"
+            label = ", ".join(str(x) for x in (key[0], key[1] if key[1] != "default" else None,
+                                               f"gravity {key[2]}") if x)
+            for m, col, fill in (("basis", 1, "white"), ("full", 2, color)):
+                ax.plot(mu, [p[col] for p in pts], ls=METHOD_STYLE[m], marker=marker,
+                        color=color, mfc=fill, ms=5, lw=1.5, zorder=3 if m == "full" else 2,
+                        label=f"{label}: {m}")
+        ax.set_xlabel(r"friction coefficient $\mu$ [-]")
+        ax.set_ylabel(r"mean $\bar w_G$ over the workspace (0 where infeasible)")
+        ax.set_ylim(bottom=-0.04 * ax.get_ylim()[1])  # markers on 0 stay whole
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_title(f"{name}: basis (dashed) vs full search (solid)", fontsize=10)
+    if len(panels) > 1:
+        axes[0, 1].set_title(f"the series below {1 / ZOOM_RATIO:g} × the largest value, "
+                             "on their own scale", fontsize=9)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", fontsize=7, handlelength=4.0,
+               title="series: search", title_fontsize=7)
+    return fig
 
 
 def write_report(out: Path, table, info: dict) -> Path:
@@ -152,15 +214,22 @@ def write_report(out: Path, table, info: dict) -> Path:
                      f"({info['rows']} of {info['rows_expected']} rows)"
                      + (f"; {len(info['damaged'])} damaged or foreign chunk files are left out"
                         if info["damaged"] else "") + " — run the study again to finish it.")
+    floor = f"{100 * RELATIVE_FLOOR:g} %"
     lines += ["", "Shares are of all workspace points (unreachable points count as infeasible); "
-              "mean w̄_G counts infeasible points as 0; gains compare the two methods point by "
-              "point where the basis search has w̄_G > 0.", "",
+              "mean w̄_G counts infeasible points as 0. Gains compare the two methods point by "
+              f"point: relative (full / basis − 1) where the basis w̄_G is at least {floor} "
+              "of the scale S (the hand's largest w̄_G in this study, either method), and "
+              "absolute (Δw̄_G = full − basis, in the units of w̄_G) where it is below — a "
+              "relative gain over a near-zero reference says nothing. \"gain > 1 %\": "
+              f"Δw̄_G > 1 % of max(basis, {floor} of S).", "",
               "| hand | object | μ | gravity | objective | safety | points | feasible "
               "basis/full | omnidirectional basis/full | mean w̄_G basis → full | gain > 1 % "
-              "| median gain | largest gain |", "|" + "---|" * 13]
+              f"| median relative gain (points) | largest relative gain | largest Δw̄_G, basis "
+              f"< {floor} of S |", "|" + "---|" * 14]
     csv = ["hand,object,mu,gravity,objective,friction_safety,points,feasible_basis,"
            "feasible_full,omni_basis,omni_full,mean_wbar_basis,mean_wbar_full,"
-           "share_gain_gt_1pct,median_gain,max_gain"]
+           "share_gain_gt_1pct,median_gain,max_gain,points_relative,"
+           "max_abs_gain_small_basis,wbar_scale"]
     series: dict[tuple, list] = {}
     for r in rows:
         lines.append(
@@ -168,8 +237,9 @@ def write_report(out: Path, table, info: dict) -> Path:
             f"| {r['friction_safety']:g} | {r['points']} | {_pct(r['feasible_basis'])} / "
             f"{_pct(r['feasible_full'])} | {_pct(r['omni_basis'])} / {_pct(r['omni_full'])} | "
             f"{_num(r['mean_wbar_basis'])} → {_num(r['mean_wbar_full'])} | "
-            f"{_pct(r['share_gain_gt_1pct'])} | {_pct(r['median_gain'], 1)} | "
-            f"{_pct(r['max_gain'], 1)} |")
+            f"{_pct(r['share_gain_gt_1pct'])} | {_pct(r['median_gain'], 1)} "
+            f"({r['points_relative']}) | {_pct(r['max_gain'], 1)} | "
+            f"{absolute(r['max_abs_gain_small_basis'])} |")
         csv.append(",".join("" if isinstance(v, float) and np.isnan(v) else str(v)
                             for v in r.values()))
         series.setdefault((r["hand"], r["object"], r["gravity"], r["objective"],
@@ -180,20 +250,7 @@ def write_report(out: Path, table, info: dict) -> Path:
         from planner.maps.plots import _plt
 
         plt = _plt()
-        fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
-        for j, (key, pts) in enumerate(sorted(series.items(), key=lambda kv: str(kv[0]))):
-            pts = sorted(pts)
-            mu = [p[0] for p in pts]
-            color = f"C{j % 10}"
-            ax.plot(mu, [p[1] for p in pts], "--o", color=color, ms=4,
-                    label=f"{key[0]}, {key[2]}: basis")
-            ax.plot(mu, [p[2] for p in pts], "-s", color=color, ms=4,
-                    label=f"{key[0]}, {key[2]}: full")
-        ax.set_xlabel(r"friction coefficient $\mu$ [-]")
-        ax.set_ylabel(r"mean $\bar w_G$ over the workspace (0 where infeasible)")
-        ax.set_title(f"{name}: basis vs full search", fontsize=10)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        fig = mu_figure(series, name)
         fig.savefig(out / "wbar_vs_mu.png", dpi=200)
         plt.close(fig)
         lines += ["", "![mean w̄_G vs μ](wbar_vs_mu.png)"]

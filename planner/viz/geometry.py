@@ -84,6 +84,46 @@ class HandGeometry:
             out.append(v @ M.rotation.T + M.translation)
         return out
 
+    def extent_points(self, hand: Hand, q: np.ndarray, per_object: int = 400,
+                      seed: int = 0) -> np.ndarray:
+        """Points on the outer surface of every geometry object at joint angles q, world
+        frame (n, 3) [m]: what the camera must hold for nothing of the hand to be cut.
+
+        Meshes: the vertices of :meth:`points`; capsules and spheres: their axis points
+        (centre) offset by the radius along ±x, ±y, ±z and the 8 diagonals of their own
+        frame (within 1 − 1/√3 of the radius of the silhouette in every view); boxes: the
+        8 corners; cylinders: 16 points on each rim.
+        """
+        dirs = np.vstack([np.eye(3), -np.eye(3),
+                          np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1)
+                                    for c in (-1, 1)]) / np.sqrt(3)])
+        rng = np.random.default_rng(seed)
+        out = []
+        for go, M in zip(self.model.geometryObjects, self.placements(hand, q), strict=True):
+            g = go.geometry
+            if isinstance(g, coal.BVHModelBase):
+                v = np.asarray(g.vertices(), dtype=float) * np.asarray(go.meshScale)
+                if len(v) > per_object:
+                    v = v[rng.choice(len(v), per_object, replace=False)]
+            elif isinstance(g, coal.Capsule):
+                t = np.linspace(-g.halfLength, g.halfLength, 9)
+                axis = np.column_stack([np.zeros_like(t), np.zeros_like(t), t])
+                v = (axis[:, None, :] + g.radius * dirs[None]).reshape(-1, 3)
+            elif isinstance(g, coal.Sphere):
+                v = g.radius * dirs
+            elif isinstance(g, coal.Box):
+                h = np.asarray(g.halfSide, dtype=float)
+                v = dirs[6:] * np.sqrt(3) * h
+            elif isinstance(g, coal.Cylinder):
+                a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+                rim = np.column_stack([g.radius * np.cos(a), g.radius * np.sin(a)])
+                v = np.vstack([np.column_stack([rim, np.full(16, z)])
+                               for z in (-g.halfLength, g.halfLength)])
+            else:
+                v = np.zeros((1, 3))
+            out.append(v @ M.rotation.T + M.translation)
+        return np.vstack(out)
+
 
 def hand_urdf_text(hand: Hand) -> str | None:
     """The URDF text the hand's model was built from, or None when it is a single file

@@ -241,6 +241,11 @@ def screenshot(html_path: str | Path, png_path: str | Path, width: int = 1200,
 
 
 # ---------------------------------------------------------------------- matplotlib
+ACC_COLOR, B_COLOR, OBJECT_COLOR, CONE_COLOR, SAFETY_COLOR = (
+    "#7a3fb8", "#e8590c", "#3b7dd8", "0.5", "#16a3a3")
+PICTURE_MARGIN = 0.06  # blank border around the drawn elements / their extent
+
+
 def _ellipsoid_lines(ax, centre, axes, color, n: int = 24) -> None:
     t = np.linspace(0, 2 * np.pi, n)
     for a, b in ((0, 1), (1, 2), (0, 2)):
@@ -248,60 +253,163 @@ def _ellipsoid_lines(ax, centre, axes, color, n: int = 24) -> None:
         ax.plot(*pts.T, color=color, lw=1.0)
 
 
+def _capsule_outline(p0: np.ndarray, p1: np.ndarray, r: float, n: int = 16) -> np.ndarray:
+    """Closed outline (2n + 1, 2) of the planar capsule of radius r around p0 → p1 [m]."""
+    d = p1 - p0
+    a0 = np.arctan2(d[1], d[0]) if np.linalg.norm(d) > 0 else 0.0
+    half = np.linspace(-np.pi / 2, np.pi / 2, n)
+    arc = [p1 + r * np.column_stack([np.cos(a0 + half), np.sin(a0 + half)]),
+           p0 + r * np.column_stack([np.cos(a0 + np.pi + half), np.sin(a0 + np.pi + half)])]
+    out = np.vstack(arc)
+    return np.vstack([out, out[:1]])
+
+
+def _planar_hand(ax, scene: GraspScene) -> None:
+    """A planar hand face on: its capsules and pads as filled outlines (x–y plane)."""
+    import coal
+    from matplotlib.patches import Circle, Polygon
+
+    for go, M in zip(scene.geometry.model.geometryObjects,
+                     scene.geometry.placements(scene.hand, scene.q), strict=True):
+        g, rgb = go.geometry, tuple(np.asarray(go.meshColor, dtype=float)[:3])
+        c = np.asarray(M.translation)[:2]
+        if isinstance(g, coal.Capsule):
+            axis = np.asarray(M.rotation)[:2, 2] * g.halfLength
+            ax.add_patch(Polygon(_capsule_outline(c - axis, c + axis, g.radius), closed=True,
+                                 fc=rgb, ec="0.25", lw=0.6, zorder=1))
+        elif isinstance(g, coal.Sphere):
+            ax.add_patch(Circle(c, g.radius, fc=rgb, ec="0.2", lw=0.6, zorder=1))
+
+
+def _limits(points: np.ndarray, dims, square: bool) -> list[tuple[float, float]]:
+    lo, hi = points[:, dims].min(0), points[:, dims].max(0)
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    if square:
+        half = np.full_like(half, half.max())
+    half = half * (1 + PICTURE_MARGIN) + 1e-9
+    return [(float(m - h), float(m + h)) for m, h in zip(mid, half, strict=True)]
+
+
 def matplotlib_picture(scene: GraspScene, png_path: str | Path, width: int = 1200,
                        height: int = 800) -> Path:
-    """The scene as a matplotlib 3-D picture (the fallback without a browser)."""
+    """The scene as a matplotlib picture (the fallback without a browser), see
+    :func:`picture_figure`; written to ``png_path``."""
+    import matplotlib.pyplot as plt
+
+    fig = picture_figure(scene, width, height)
+    fig.savefig(png_path)
+    plt.close(fig)
+    return Path(png_path)
+
+
+def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
+    """The matplotlib figure of a scene: planar hands face on in the x–y plane (capsules
+    and pads filled, every element in true size), spatial hands on 3-D axes seen from the
+    scene camera's direction.  The axes hold every drawn element
+    (:meth:`GraspScene.drawn_points`) with a margin; a legend names them."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
+    planar = scene.planar
     fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
-    ax = fig.add_subplot(projection="3d")
-    for pts in scene.hand_points:
-        ax.scatter(*pts.T, s=1, color="0.45")
+    # the caption takes the bottom strip of the picture; the axes the rest
+    ax = fig.add_axes((0.07, 0.17, 0.66, 0.78), **({} if planar else {"projection": "3d"}))
+    dims = [0, 1] if planar else [0, 1, 2]
+    if planar:
+        _planar_hand(ax, scene)
+    else:
+        for pts in scene.hand_points:
+            ax.scatter(*pts.T, s=1, color="0.45")
     obj = scene.object
     if obj.shape == "sphere":
         u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
         r = obj.size[0]
         ax.plot_wireframe(obj.position[0] + r * np.cos(u) * np.sin(v),
                           obj.position[1] + r * np.sin(u) * np.sin(v),
-                          obj.position[2] + r * np.cos(v), color="#3b7dd8", lw=0.4)
+                          obj.position[2] + r * np.cos(v), color=OBJECT_COLOR, lw=0.4)
     else:
         c = obj.extremes()  # the mesh vertices in the hand frame
         for i, j in obj.edges:
-            ax.plot(*np.vstack([c[i], c[j]]).T, color="#3b7dd8", lw=1.0)
-    ax.scatter(*scene.contacts.T, s=20, color="k")
-    for cones, color in ((scene.cones, "0.5"), (scene.safety_cones, "#16a3a3")):
+            ax.plot(*np.vstack([c[i], c[j]])[:, dims].T, color=OBJECT_COLOR, lw=1.2, zorder=2)
+    ax.scatter(*scene.contacts[:, dims].T, s=20, color="k", zorder=4)
+    for cones, color in ((scene.cones, CONE_COLOR), (scene.safety_cones, SAFETY_COLOR)):
         for cone in cones:
+            if planar:
+                edge = [cone.apex + cone.height * cone.axis + s * cone.radius * cone.tangent
+                        for s in (-1, 1)]
+                tri = np.vstack([cone.apex, *edge, cone.apex])[:, :2]
+                ax.fill(*tri.T, color=color, alpha=0.35, lw=0.8, zorder=3)
+                continue
             rim = cone.rim(24)
             ax.plot(*np.vstack([rim, rim[:1]]).T, color=color, lw=0.8)
             for p in rim[::6]:
                 ax.plot(*np.vstack([cone.apex, p]).T, color=color, lw=0.8)
     for fv in scene.forces:
-        _ellipsoid_lines(ax, fv.ellipsoid.centre, fv.ellipsoid.axes, fv.rgb)
+        if planar:
+            ax.plot(*_ellipse_2d(fv.ellipsoid).T, color=fv.rgb, lw=1.4, zorder=5)
+        else:
+            _ellipsoid_lines(ax, fv.ellipsoid.centre, fv.ellipsoid.axes, fv.rgb)
     acc = scene.acceleration
     if acc is not None:
-        _ellipsoid_lines(ax, acc.ellipsoid.centre, acc.ellipsoid.axes, "#7a3fb8")
-        ax.scatter(*acc.origin, s=25, color="k")
-        ax.scatter(*acc.b_point, s=25, color="#e8590c")
-    f, _, _ = scene.camera.axes
-    up = scene.camera.up / np.linalg.norm(scene.camera.up)
-    d = -f
-    elev = np.degrees(np.arcsin(np.clip(d @ up, -1, 1)))
-    azim = np.degrees(np.arctan2(d[1], d[0]))
-    ax.view_init(elev=elev, azim=azim, vertical_axis="z" if abs(up[2]) > 0.5 else "y")
-    pts = np.vstack([*scene.hand_points, obj.extremes()])
-    mid, half = 0.5 * (pts.min(0) + pts.max(0)), 0.5 * np.max(pts.max(0) - pts.min(0))
-    for setter, m in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, strict=True):
-        setter(m - half, m + half)
-    ax.set_box_aspect((1, 1, 1))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+        if planar:
+            ax.fill(*_ellipse_2d(acc.ellipsoid).T, color=ACC_COLOR, alpha=0.45, lw=0, zorder=2)
+        else:
+            _ellipsoid_lines(ax, acc.ellipsoid.centre, acc.ellipsoid.axes, ACC_COLOR)
+        ax.plot(*np.vstack([acc.origin, acc.b_point])[:, dims].T, color=B_COLOR, lw=1.0,
+                zorder=5)
+        ax.scatter(*acc.origin[dims], s=25, color="k", zorder=6)
+        ax.scatter(*acc.b_point[dims], s=25, color=B_COLOR, zorder=6)
+    every = scene.drawn_points()
+    lims = _limits(every, dims, square=not planar)
+    if planar:
+        ax.set_xlim(*lims[0])
+        ax.set_ylim(*lims[1])
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.25)
+        ax.set_title(f"{scene.hand_name}: the grasp, seen face on", fontsize=11)
+    else:
+        f, _, _ = scene.camera.axes
+        up = scene.camera.up / np.linalg.norm(scene.camera.up)
+        vertical = int(np.argmax(np.abs(up)))
+        d = np.roll(-f, 2 - vertical)  # matplotlib's view angles with that axis vertical
+        elev = float(np.degrees(np.arcsin(np.clip(d[2], -1, 1))))
+        azim = float(np.degrees(np.arctan2(d[1], d[0])))
+        ax.view_init(elev=elev, azim=azim, roll=0.0 if up[vertical] > 0 else 180.0,
+                     vertical_axis="xyz"[vertical])
+        for setter, lim in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), lims, strict=True):
+            setter(*lim)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_zlabel("z [m]", labelpad=8)
+        ax.tick_params(labelsize=7)
+    ax.set_xlabel("x [m]", labelpad=8 if not planar else 4)
+    ax.set_ylabel("y [m]", labelpad=8 if not planar else 4)
+    handles = [Patch(fc=OBJECT_COLOR, alpha=0.5, label="object"),
+               Line2D([], [], ls="none", marker="o", color="k", label="contacts"),
+               Patch(fc=CONE_COLOR, alpha=0.5, label=f"friction cone, {scene.caption.mu}")]
+    if scene.safety_cones:
+        handles.append(Patch(fc=SAFETY_COLOR, alpha=0.5, label="cone with the safety factor"))
+    for fv in scene.forces:
+        handles.append(Line2D([], [], color=fv.rgb, lw=1.4,
+                              label=f"forces {fv.finger} (margin {fv.margin:.2g} N)"))
+    if acc is not None:
+        handles += [Patch(fc=ACC_COLOR, alpha=0.45, label="acceleration set (normalized)"),
+                    Line2D([], [], ls="none", marker="o", color=B_COLOR, label="its centre b"),
+                    Line2D([], [], ls="none", marker="o", color="k",
+                           label="zero acceleration")]
+    fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.74, 0.95), fontsize=8,
+               frameon=False)
     c = scene.caption
     fig.text(0.01, 0.01, f"{c.hand}: {c.pose}; gravity {c.gravity}\n{c.method}, {c.status}: "
              f"w_G {c.w_G}, η {c.eta}, w̄_G {c.w_bar}; {c.mu}\n{c.scales}", fontsize=9)
-    fig.savefig(png_path)
-    plt.close(fig)
-    return Path(png_path)
+    return fig
+
+
+def _ellipse_2d(e, n: int = 97) -> np.ndarray:
+    """The x–y boundary (n, 2) of a planar scene ellipse (third semi-axis along z)."""
+    t = np.linspace(0, 2 * np.pi, n)
+    A = e.axes[:2, :2]
+    return e.centre[:2] + np.column_stack([np.cos(t), np.sin(t)]) @ A.T

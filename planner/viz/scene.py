@@ -39,11 +39,12 @@ from planner.viz.geometry import HandGeometry, hand_geometry
 FOV_DEG = 75.0  # vertical field of view of meshcat's default PerspectiveCamera
 WIDTH, HEIGHT = 1200, 800  # the frame the camera is fitted to (pictures, the test)
 # Part of the frame (normalized device coordinates x, y ∈ [−1, 1]) the scene is fitted
-# into: the caption strip takes the bottom of the page.
-FIT_WINDOW = (-0.92, 0.92, -0.62, 0.90)
+# into: the caption strip takes the bottom of the page (112 of 800 px, y < −0.72), and a
+# margin of 5 % of the frame's half width and height keeps every drawn element off the edges.
+FIT_WINDOW = (-0.90, 0.90, -0.60, 0.88)
 PLANAR_DEPTH = 0.25  # drawn depth of a planar object / its smaller side
 PLANAR_THICKNESS = 0.02  # planar cones and ellipses: out-of-plane size / in-plane size
-FOCUS = 4.0  # the camera frames the hand within FOCUS × the object's half size
+FOCUS = 4.0  # hand points within FOCUS × the object's half size can hide the object
 INSET = 0.45  # radius of the acceleration inset / radius of the framed grasp
 PREFERRED_VIEW = (-50.0, 25.0)  # spatial (azimuth, elevation) [deg] when views tie
 VIEW_AZIMUTHS = tuple(range(-180, 180, 15))  # candidate spatial views [deg]
@@ -119,6 +120,15 @@ class Ellipsoid:
     def extremes(self) -> np.ndarray:
         """The 6 end points of the semi-axes (6, 3) [m]."""
         return np.vstack([self.centre + self.axes.T, self.centre - self.axes.T])
+
+    def surface(self, n: int = 12) -> np.ndarray:
+        """Points on the surface (n · (n//2 + 1), 3) [m], a latitude-longitude grid of the
+        unit sphere mapped by ``axes`` (the camera fit holds them all)."""
+        lon = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        lat = np.linspace(-np.pi / 2, np.pi / 2, n // 2 + 1)
+        u = np.stack([np.outer(np.cos(lat), np.cos(lon)), np.outer(np.cos(lat), np.sin(lon)),
+                      np.outer(np.sin(lat), np.ones_like(lon))], -1).reshape(-1, 3)
+        return self.centre + u @ self.axes.T
 
 
 @dataclass(frozen=True, eq=False)
@@ -322,6 +332,20 @@ class GraspScene:
     def hand_name(self) -> str:
         return self.hand.name
 
+    def drawn_points(self) -> np.ndarray:
+        """Points bounding every drawn element (n, 3) [m]: the hand's surface
+        (:meth:`HandGeometry.extent_points`), the object, the cones' apexes and rims, the
+        force ellipsoids' and the acceleration set's surfaces, the origin's marks and b."""
+        parts = [self.geometry.extent_points(self.hand, self.q), self.object.extremes()]
+        for c in self.cones + self.safety_cones:
+            parts += [c.rim(24), c.apex[None]]
+        parts += [fv.ellipsoid.surface() for fv in self.forces]
+        acc = self.acceleration
+        if acc is not None:
+            parts += [acc.ellipsoid.surface(), acc.b_point[None],
+                      origin_marks(acc.origin, acc.ellipsoid, self.object.half_size)]
+        return np.vstack(parts)
+
 
 # ---------------------------------------------------------------------- helpers
 def nice_floor(x: float) -> float:
@@ -450,14 +474,25 @@ def _occluders(points: np.ndarray, eye: np.ndarray, centre: np.ndarray, radius: 
     return int(np.count_nonzero((along > 0) & (along < dist - radius) & (off < radius)))
 
 
-def _layout(main, near, far, obj: ObjectView, inset, up, planar: bool, az: float, el: float,
-            width: int, height: int) -> _Layout:
-    """The camera along (az, el), the acceleration inset to the right of the grasp, and a
-    score: hand points that would hide the object or the inset, far hand points (outside
-    the framed part) drawn in front of the object, and framed ones much closer to the
-    camera than the object (they would fill the picture)."""
+def origin_marks(origin: np.ndarray, ellipsoid: Ellipsoid, half_size: float) -> np.ndarray:
+    """The acceleration origin's marks as the page draws them (:mod:`planner.viz.html`): a
+    dot of radius 0.12 × the object's half size and a triad of length 0.5 × the set's
+    largest radius + 2 dots along the hand's axes; (7, 3) points [m] bounding them."""
+    dot = 0.12 * half_size
+    length = 0.5 * float(ellipsoid.radii.max()) + 2 * dot
+    return np.vstack([origin, origin + length * np.eye(3), origin - dot * np.eye(3)])
+
+
+def _layout(main, frame, near, far, obj: ObjectView, inset, up, planar: bool, az: float,
+            el: float, width: int, height: int) -> _Layout:
+    """The camera along (az, el), the acceleration inset to the right of the grasp
+    (``main``: object, cones, force ellipsoids and the hand near the object), and a score:
+    hand points that would hide the object or the inset, and near ones much closer to the
+    camera than the object (they would fill the picture).  The camera holds ``main``,
+    ``frame`` (the whole hand's surface) and the inset's surface and marks inside
+    FIT_WINDOW."""
     direction = view_direction(up, planar, az, el)
-    pts, origin = main, None
+    pts, origin = np.vstack([main, frame]), None
     if inset is not None:
         b, gram, scale, radius = inset
         f = -direction
@@ -466,21 +501,16 @@ def _layout(main, near, far, obj: ObjectView, inset, up, planar: bool, az: float
         c0 = 0.5 * (main.min(axis=0) + main.max(axis=0))
         origin = c0 + (float(np.max((main - c0) @ r)) + 1.3 * radius) * r
         e = ellipsoid_from_gram(origin + scale * _embed(b), gram, scale)
-        pts = np.vstack([main, e.extremes(), origin[None]])
+        pts = np.vstack([pts, e.surface(), origin_marks(origin, e, obj.half_size)])
     cam = fit_camera(pts, direction, up, width, height)
-    score = _occluders(near, cam.eye, obj.position, 1.2 * obj.half_size)
+    every = np.vstack([near, far])
+    score = _occluders(every, cam.eye, obj.position, 1.2 * obj.half_size)
     if inset is not None:
-        score += _occluders(np.vstack([near, far]), cam.eye, origin, inset[3])
+        score += _occluders(every, cam.eye, origin, inset[3])
     fwd, _, _ = cam.axes
     depth_obj = float((obj.position - cam.eye) @ fwd)
-    for group, limit in ((far, 1.0), (near, NEAR_CAMERA)):
-        if not len(group):
-            continue
-        px = cam.project(group)
-        inside = ((px[:, 0] >= 0) & (px[:, 0] <= width) & (px[:, 1] >= 0)
-                  & (px[:, 1] <= height))
-        closer = (group - cam.eye) @ fwd < limit * depth_obj
-        score += int(np.count_nonzero(inside & closer))
+    if len(near):
+        score += int(np.count_nonzero((near - cam.eye) @ fwd < NEAR_CAMERA * depth_obj))
     return _Layout(cam, origin, score)
 
 def _check_pair(ga: GraspAnalysis, result: SolveResult) -> None:
@@ -581,7 +611,9 @@ def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry |
     cone_h = 0.6 * L
     pts = np.vstack(hand_points)
     near = pts[np.linalg.norm(pts - obj.position, axis=1) <= FOCUS * L]
-    anchor_pts = [near if len(near) else pts, obj.extremes()]
+    near = near if len(near) else pts
+    frame = geometry.extent_points(hand, q)  # the whole hand is framed, radii included
+    anchor_pts = [near, obj.extremes()]
     if result.f_I is not None:
         ell = ga.ellipsoids(result.f_I)
         # soft-finger contacts (padded (n, 4) layout: force, then the moment about the
@@ -604,10 +636,10 @@ def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry |
     safety = _cones(contacts, normals, planar, cone_h, mu_eff) if mu_eff is not None else ()
     if safety:
         drawn.append("safety cones")
-    for c in cones:
-        anchor_pts.append(c.rim())
+    for c in cones + safety:
+        anchor_pts += [c.rim(24), c.apex[None]]
     for fv in forces:
-        anchor_pts.append(fv.ellipsoid.extremes())
+        anchor_pts.append(fv.ellipsoid.surface())
     main = np.vstack(anchor_pts)
     up = np.asarray(hand.spec.up, dtype=float)
     inset = None
@@ -634,7 +666,7 @@ def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry |
     far = pts[np.linalg.norm(pts - obj.position, axis=1) > FOCUS * L]
     best = None
     for az, el in candidates:
-        lay = _layout(main, anchor_pts[0], far, obj, inset, up, planar, az, el, width, height)
+        lay = _layout(main, frame, near, far, obj, inset, up, planar, az, el, width, height)
         key = (lay.score, abs((az - PREFERRED_VIEW[0] + 180) % 360 - 180)
                + abs(el - PREFERRED_VIEW[1]))
         if best is None or key < best[0]:
