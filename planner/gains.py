@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 RELATIVE_FLOOR = 0.05  # relative gains only where the reference is ≥ 5 % of the scale
+TIE = 1e-9  # |value − reference| ≤ TIE × scale: a tie (the two searches' round-off)
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,8 @@ def gain_text(value: float | None, reference: float | None, scale: float, unit: 
 
 def summarize_gains(value, reference, scale: float | None = None) -> GainSummary:
     """Gains of ``value`` over ``reference`` (arrays of paired points; NaN: no value, the
-    pair is left out).  ``scale``: S (default the largest finite value of either)."""
+    pair is left out).  ``scale``: S (default the largest finite value of either).
+    Differences within TIE × S are round-off and count as none."""
     v, r = np.asarray(value, dtype=float).ravel(), np.asarray(reference, dtype=float).ravel()
     ok = np.isfinite(v) & np.isfinite(r)
     v, r = v[ok], r[ok]
@@ -75,6 +77,7 @@ def summarize_gains(value, reference, scale: float | None = None) -> GainSummary
         scale = float(max(np.max(v, initial=0.0), np.max(r, initial=0.0)))
     floor = RELATIVE_FLOOR * scale
     rel = (r >= floor) & (r > 0) if scale > 0 else np.zeros(len(r), bool)
+    v = np.where(np.abs(v - r) <= TIE * scale, r, v)  # round-off differences are ties
     g = v[rel] / r[rel] - 1
     d = v[~rel] - r[~rel]
     nan = float("nan")

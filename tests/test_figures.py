@@ -199,7 +199,7 @@ def test_fig6_fig7_and_capability_legends_do_not_cover_the_data():
 def test_mu_figure_legend_matches_lines_and_coincident_curves_stay_apart():
     mus = [0.4, 0.6, 0.8, 1.0]
     series = {("planar-3f", "default", "none", "wbar", 0.0): [(m, m - 0.3, m) for m in mus],
-              ("planar-3f", "default", "down", "wbar", 0.0): [(m, 0.0, 0.0) for m in mus],
+              ("planar-3f", "default", "down", "wbar", 0.0): [(m, 0.0, 0.01 * m) for m in mus],
               ("planar-3f", "default", "up", "wbar", 0.0): [(m, 0.0, 0.0) for m in mus]}
     fig = mu_figure(series, "t")
     ax = fig.axes[0]
@@ -210,14 +210,20 @@ def test_mu_figure_legend_matches_lines_and_coincident_curves_stay_apart():
         assert h.get_linestyle() == ln.get_linestyle(), t.get_text()
         assert h.get_marker() == ln.get_marker() and h.get_color() == ln.get_color()
     assert {ln.get_linestyle() for ln in ax.get_lines()} == {"--", "-"}
-    down = lines["planar-3f, gravity down: full"]
-    up = lines["planar-3f, gravity up: full"]
+    down = lines["planar-3f, gravity down: basis"]
+    up = lines["planar-3f, gravity up: basis"]
     # the same values (all 0), drawn apart: other markers and shifted abscissae
     assert down.get_marker() != up.get_marker()
     assert np.min(np.abs(np.asarray(down.get_xdata()) - up.get_xdata())) > 0.005
     assert ax.get_ylim()[0] < 0 < ax.get_ylim()[1]  # the markers on 0 are whole
-    # the series near 0 get their own panel
+    # basis drawn over the full search with larger open markers: both seen where equal
+    full = lines["planar-3f, gravity up: full"]
+    assert up.get_zorder() > full.get_zorder() and up.get_markersize() > full.get_markersize()
+    assert up.get_markerfacecolor() == "none"
+    # the series near 0 get their own panel, unless they are all 0
     assert len([a for a in fig.axes if a.get_lines()]) == 2
+    series.pop(("planar-3f", "default", "down", "wbar", 0.0))
+    assert len([a for a in mu_figure(series, "t").axes if a.get_lines()]) == 1
 
 
 # ---------------------------------------------------------------------- the gain rule

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import InvalidInputError
+from planner.gains import gain_text
 from planner.maps.global_index import GlobalIndex, box_grid, global_index
 from planner.maps.progress import progress
 from planner.model.files import writable_folder
@@ -168,7 +169,7 @@ def _write(folder: Path, rows, best, paper, rho_L, rho_tau, gravity, grid, regio
     except ImportError:  # matplotlib not installed: the tables still hold everything
         pass
     rank = 1 + sum(r["mean"] > paper["mean"] for r in rows)
-    gain = best["mean"] / paper["mean"] - 1 if paper["mean"] > 0 else None
+    gain = gain_text(best["mean"], paper["mean"], max(r["mean"] for r in rows))
     lines = [
         f"# Design study: {BASE} link-length and torque ratios",
         "",
@@ -187,7 +188,7 @@ def _write(folder: Path, rows, best, paper, rho_L, rho_tau, gravity, grid, regio
         f"- The best design: l2/l1 = {best['rho_L']:.4g}, τ2/τ1 = {best['rho_tau']:.4g} "
         f"(l1 = {1e3 * best['l1']:.1f} mm, l2 = {1e3 * best['l2']:.1f} mm, τ1 = "
         f"{best['tau1']:.4g} N·m, τ2 = {best['tau2']:.4g} N·m): mean w̄_G* = {best['mean']:.5g}"
-        + ("" if gain is None else f" ({100 * gain:+.1f} % over the bundled design)")
+        + ("" if gain == "n/a" else f" ({gain} over the bundled design)")
         + f", reachable {100 * best['reachable']:.1f} %.",
         "",
         "The mean trades reach (a pose out of reach scores 0) against the manipulability of "
@@ -202,16 +203,20 @@ def _write(folder: Path, rows, best, paper, rho_L, rho_tau, gravity, grid, regio
 def figure(rows, rho_L, rho_tau, best, paper):
     """Mean w̄_G* over (ρ_L, ρ_τ), with the bundled and the best design marked; beside it the
     reachable share."""
-    from planner.maps.plots import _plt
+    from planner.maps.plots import ALL_ZERO_NOTE, measure_range, pyplot
 
-    plt = _plt()
+    plt = pyplot()
     grid = {(r["rho_L"], r["rho_tau"]): r for r in rows}
     M = np.array([[grid[(a, b)]["mean"] for a in rho_L] for b in rho_tau])
     Rch = np.array([[grid[(a, b)]["reachable"] for a in rho_L] for b in rho_tau])
-    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.3), constrained_layout=True)
-    for ax, Z, lab in ((axes[0], M, r"mean $\bar w_G^*$ over the region"),
-                       (axes[1], 100 * Rch, "reachable poses [%]")):
-        im = ax.pcolormesh(rho_L, rho_tau, Z, shading="nearest", cmap="viridis")
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.7), constrained_layout=True)
+    _, top, zero = measure_range(M)
+    for ax, Z, lab, hi in ((axes[0], M, r"mean $\bar w_G^*$ over the region"
+                            + (f" ({ALL_ZERO_NOTE})" if zero else ""), top),
+                           (axes[1], 100 * Rch, "reachable poses [%]", 100.0)):
+        # colour scales from 0 (a mean of a measure ≥ 0; a share) holding every value
+        im = ax.pcolormesh(rho_L, rho_tau, Z, shading="nearest", cmap="viridis", vmin=0.0,
+                           vmax=hi)
         fig.colorbar(im, ax=ax, label=lab)
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -221,9 +226,11 @@ def figure(rows, rho_L, rho_tau, best, paper):
                 label="best mean")
         ax.set_xlabel(r"link-length ratio $l_2/l_1$")
         ax.set_ylabel(r"torque ratio $\tau_2/\tau_1$")
-        ax.set_xticks(rho_L, [f"{v:.2g}" for v in rho_L], fontsize=7)
-        ax.set_yticks(rho_tau, [f"{v:.2g}" for v in rho_tau], fontsize=7)
+        ax.set_xticks(rho_L, [f"{v:.2g}" for v in rho_L], fontsize=8)
+        ax.set_yticks(rho_tau, [f"{v:.2g}" for v in rho_tau], fontsize=8)
         ax.minorticks_off()
-    axes[0].legend(fontsize=8, loc="best")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=9,
+               frameon=False)
     fig.suptitle(f"{BASE}: global index over the link-length and torque ratios", fontsize=11)
     return fig

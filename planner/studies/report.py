@@ -156,8 +156,9 @@ ZOOM_RATIO = 10.0  # a second panel when the curves' tops differ by more than th
 
 def mu_figure(series: dict[tuple, list], name: str):
     """Mean w̄_G against μ, one colour and marker per (hand, object, gravity, objective,
-    safety) series, dashed with open markers for the basis search and solid with filled
-    markers for the full search.  Series of different gravity are shifted by ±1 % of
+    safety) series: thin, dashed, with large open markers for the basis search, drawn over
+    thick, solid, with small filled markers for the full search (both visible where they
+    coincide).  Series of different gravity are shifted by ±1 % of
     the μ range so that curves on the same values (e.g. all 0) stay apart; when some
     series stay below 1/ZOOM_RATIO of the largest value, a second panel shows them on
     their own scale.  ``series``: key → [(μ, mean basis, mean full)]."""
@@ -170,6 +171,8 @@ def mu_figure(series: dict[tuple, list], name: str):
     tops = {k: np.nanmax([max(p[1], p[2]) for p in series[k]] + [0.0]) for k in keys}
     top = max(tops.values(), default=0.0)
     small = [k for k in keys if tops[k] < top / ZOOM_RATIO]
+    if not any(tops[k] > 0 for k in small):
+        small = []  # nothing to see on a scale of its own (all 0)
     panels = [keys] + ([small] if small and len(small) < len(keys) else [])
     fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels) + 2.6, 4.4),
                              constrained_layout=True, squeeze=False)
@@ -183,10 +186,13 @@ def mu_figure(series: dict[tuple, list], name: str):
             color = f"C{j % 10}"
             label = ", ".join(str(x) for x in (key[0], key[1] if key[1] != "default" else None,
                                                f"gravity {key[2]}") if x)
-            for m, col, fill in (("basis", 1, "white"), ("full", 2, color)):
-                ax.plot(mu, [p[col] for p in pts], ls=METHOD_STYLE[m], marker=marker,
-                        color=color, mfc=fill, ms=5, lw=1.5, zorder=3 if m == "full" else 2,
-                        label=f"{label}: {m}")
+            # full: thick, filled small markers, below; basis: thin dashed, open larger
+            # markers, on top — where the two coincide both stay visible
+            ax.plot(mu, [p[1] for p in pts], ls=METHOD_STYLE["basis"], marker=marker,
+                    color=color, mfc="none", ms=7.5, mew=1.2, lw=1.2, zorder=3,
+                    label=f"{label}: basis")
+            ax.plot(mu, [p[2] for p in pts], ls=METHOD_STYLE["full"], marker=marker,
+                    color=color, ms=4, lw=2.6, alpha=0.55, zorder=2, label=f"{label}: full")
         ax.set_xlabel(r"friction coefficient $\mu$ [-]")
         ax.set_ylabel(r"mean $\bar w_G$ over the workspace (0 where infeasible)")
         ax.set_ylim(bottom=-0.04 * ax.get_ylim()[1])  # markers on 0 stay whole
