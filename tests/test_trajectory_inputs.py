@@ -84,7 +84,11 @@ def test_cli_bad_times_and_durations_exit_2_before_any_output(tmp_path, capsys):
                          (["--waypoints", sweep, "--duration", "1e300"], "duration must lie"),
                          (["--waypoints", sweep, "--duration", "1e-300"], "duration must lie")):
         out = tmp_path / "out"
-        code = main(["trajectory", *args, "--out", str(out), "--quiet", "--no-global-index"])
+        try:  # refused by the parser (usage error) or by the run: exit status 2 either way
+            code = main(["trajectory", *args, "--out", str(out), "--quiet",
+                         "--no-global-index"])
+        except SystemExit as exc:
+            code = exc.code
         err = capsys.readouterr().err
         assert code == 2 and needle in err and "Traceback" not in err
         assert len(err.strip().splitlines()) == 1
