@@ -37,6 +37,13 @@ def test_every_model_file_is_package_data():
     assert not missing, f"add to package-data: {missing}"
 
 
+def test_the_package_is_typed():
+    """PEP 561: planner/py.typed marks the inline type hints as the package's own, and it
+    is package data (installed with the package)."""
+    assert (ROOT / "planner" / "py.typed").is_file()
+    assert "py.typed" in _setuptools()["package-data"]["planner"]
+
+
 def test_models_root_from_a_source_checkout():
     from planner.model.hand import models_root
 
