@@ -7,8 +7,6 @@ and both agree — the smallest feasible f̂_I is the optimum there, f̂_I = 0.5
 f_Imax = 0.362 N as in the paper; on planar-3f (k = 3) the full search goes further.
 """
 
-import sys
-
 from planner import GraspAnalysis, basis_search, full_search, load_hand
 
 for name, position in (("paper-2f", [-0.02, 0.07]), ("planar-3f", None)):
@@ -23,4 +21,3 @@ for name, position in (("paper-2f", [-0.02, 0.07]), ("planar-3f", None)):
     print(f"{name} full f_I [N]: {' '.join(f'{x:.9f}' for x in full.f_I)}")
     print(f"{name} full KKT residual: {full.certificate.kkt_residual:.1e}")
     print(f"{name} gain [%]: {100 * (full.w_bar / basis.w_bar - 1):.2f}")
-sys.stdout.flush()
