@@ -17,8 +17,11 @@ folder, and is classified as
 
 ``--src DIR`` runs the cases against another source tree (e.g. ``git archive d431a1b``
 unpacked in DIR): it is put first on the children's PYTHONPATH.  The cases are those
-listed in issue 10 (its text names them); the script prints one line per case and the
-counts per class.
+listed in issue 10 (its text names them) and the command-line sweep (K*: negative numbers
+in exponent notation, empty and unwritable output paths, output folders that must hold
+what their summary lists, unbounded angles, pose counts and set sizes, input paths that
+are folders, study status); the script prints one line per case and the counts per
+class.
 """
 
 from __future__ import annotations
@@ -414,6 +417,230 @@ def _(tmp):
     return error_class(p, max_s=20.0)
 
 
+# ---------------------------------------------------------------------- CLI: values and paths
+WAYPOINTS = ROOT / "models" / "trajectories" / "paper-2f_sweep.csv"
+SMALL_MAP = ("--x", "-0.03", "-0.01", "3", "--y", "0.06", "0.08", "3")
+
+
+def _no_files(tmp: Path, keep=()) -> str | None:
+    """None when ``tmp`` holds nothing but ``keep`` (the case's own inputs)."""
+    extra = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*")
+                   if p.relative_to(tmp).parts[0] not in keep)
+    return None if not extra else f"wrote {extra[:4]}"
+
+
+def _refused_cleanly(p, tmp: Path, keep=(), needle: str | None = None, max_s: float = 60.0):
+    """error_class, and nothing written, and the line names ``needle``."""
+    cls, why = error_class(p, max_s)
+    if cls != CLEAR:
+        return cls, why
+    if needle is not None and needle not in why:
+        return WRONG, f"the message does not say {needle!r}: {why}"
+    wrote = _no_files(tmp, keep)
+    return (WRONG, f"refused, but {wrote}") if wrote else (cls, why)
+
+
+@case("K1", "solve --object-position -2e-2 0.07 (a negative number in exponent notation)")
+def _(tmp):
+    return ok_class(cli(tmp, "solve", "--object-position", "-2e-2", "0.07", "--json"),
+                    json_check(extra=lambda d: None if d["object_position"] == [-0.02, 0.07]
+                               else f"object_position {d['object_position']}"))
+
+
+@case("K2", "map --x -3E-2 -1e-2 3 --y 6e-2 8e-2 3 (exponents in every axis)")
+def _(tmp):
+    p = cli(tmp, "map", "--x", "-3E-2", "-1e-2", "3", "--y", "6e-2", "8e-2", "3", "--method",
+            "basis", "--quiet", "--json", "--out", tmp / "m")
+    return ok_class(p, json_check(extra=lambda d: None if d["axes"]["x"] == [-0.03, -0.01, 3]
+                                  else f"axes {d['axes']}"))
+
+
+@case("K3", "compare --direction -.5 and place --angle -5. 5 (no leading or trailing digit)")
+def _(tmp):
+    p = cli(tmp, "compare", "--direction", "-.5", "--json")
+    if p.returncode != 0 or "Traceback" in p.stderr:
+        return ok_class(p, lambda p: None)
+    return ok_class(cli(tmp, "place", "--angle", "-5.", "5", "--coarse", "3", "--starts", "1",
+                        "--json"), json_check())
+
+
+@case("K4", "map --out '' (empty output folder: the current folder?)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "map", *SMALL_MAP, "--method", "basis", "--quiet",
+                                "--out", ""), tmp)
+
+
+@case("K5", "trajectory --out ' ' (blank output folder)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "trajectory", "--waypoints", WAYPOINTS, "--instants",
+                                "11", "--no-toppra", "--no-global-index", "--quiet", "--out",
+                                " "), tmp)
+
+
+@case("K6", "view --out '', place --out '', reproduce --out '', study run --out ''")
+def _(tmp):
+    spec = study_file(tmp)
+    for args in (("view", "--method", "basis"), ("place", "--coarse", "3", "--starts", "1"),
+                 ("reproduce", "--quick", "--quiet"), ("study", "run", spec, "--quiet")):
+        cls, why = _refused_cleanly(cli(tmp, *args, "--out", ""), tmp, keep=(spec.name,))
+        if cls != CLEAR:
+            return cls, f"{args[0]}: {why}"
+    return CLEAR, why
+
+
+@case("K7", "view --out x.html with x.html read-only: refused before the computation")
+def _(tmp):
+    html = tmp / "x.html"
+    html.write_text("old")
+    html.chmod(0o444)
+    p = cli(tmp, "view", "--out", html, prefix=_unprivileged())
+    html.chmod(0o644)
+    cls, why = error_class(p, max_s=30.0)
+    return (WRONG, "x.html changed") if html.read_text() != "old" else (cls, why)
+
+
+@case("K8", "map into a folder with a read-only map.csv: refused before the computation")
+def _(tmp):
+    out = tmp / "m"
+    out.mkdir()
+    (out / "map.csv").write_text("old")
+    (out / "map.csv").chmod(0o444)
+    p = cli(tmp, "map", *SMALL_MAP, "--quiet", "--out", out, prefix=_unprivileged())
+    (out / "map.csv").chmod(0o644)
+    return _refused_cleanly(p, tmp, keep=("m",), needle="map.csv", max_s=30.0)
+
+
+@case("K9", "study resumed into a read-only chunks/ folder: refused at the start")
+def _(tmp):
+    spec = study_file(tmp, ny=6)
+    out = tmp / "out"
+    cli(tmp, "study", "run", spec, "--out", out, "--workers", "1", "--quiet")
+    chunk_files(out)[0].unlink()
+    (out / "chunks").chmod(0o555)
+    p = cli(tmp, "study", "run", spec, "--out", out, "--workers", "1", "--quiet",
+            prefix=_unprivileged())
+    (out / "chunks").chmod(0o755)
+    cls, why = error_class(p, max_s=30.0)
+    return (WRONG, f"not refused at the start: {why}") if cls == CLEAR and \
+        "chunks" not in why else (cls, why)
+
+
+def _listed(out: Path) -> set[str]:
+    d = json.loads((out / "summary.json").read_text())
+    return {*d.get("files", []), *d.get("figures", []), "summary.json"}
+
+
+def _files(out: Path, ignore=()) -> set[str]:
+    return {p.name for p in out.iterdir() if p.is_file() and p.name not in ignore}
+
+
+@case("K10", "a 1-D map into the folder of a 2-D map: only the new map's files remain")
+def _(tmp):
+    out = tmp / "m"
+    for y in (("0.06", "0.08", "3"), ("0.07", "0.07", "1")):
+        p = cli(tmp, "map", "--x", "-0.03", "-0.01", "3", "--y", *y, "--method", "basis",
+                "--quiet", "--out", out)
+        if p.returncode != 0:
+            return ok_class(p, lambda p: None)
+    have, listed = _files(out), _listed(out)
+    return (CORRECT, "folder = summary") if have == listed else \
+        (WRONG, f"not listed by summary.json: {sorted(have - listed)}")
+
+
+@case("K11", "trajectory without the global index into a folder of one with it")
+def _(tmp):
+    out = tmp / "t"
+    base = ("trajectory", "--waypoints", WAYPOINTS, "--instants", "11", "--no-toppra",
+            "--quiet", "--out", out)
+    for extra in ((), ("--no-global-index",)):
+        p = cli(tmp, *base, *extra)
+        if p.returncode != 0:
+            return ok_class(p, lambda p: None)
+    have, listed = _files(out), _listed(out)
+    return (CORRECT, "folder = summary") if have == listed else \
+        (WRONG, f"not listed by summary.json: {sorted(have - listed)}")
+
+
+@case("K12", "place --out: the folder holds what its summary.json lists")
+def _(tmp):
+    out = tmp / "p"
+    p = cli(tmp, "place", "--coarse", "3", "--starts", "1", "--out", out)
+    if p.returncode != 0:
+        return ok_class(p, lambda p: None)
+    have = _files(out)
+    listed = set(json.loads((out / "summary.json").read_text()).get("files", []))
+    return (CORRECT, "folder = summary") if have == listed else \
+        (WRONG, f"summary.json lists {sorted(listed)}, the folder holds {sorted(have)}")
+
+
+@case("K13", "map --rpy 10 0 0 on a planar hand (silently ignored?)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "map", *SMALL_MAP, "--rpy", "10", "0", "0", "--quiet",
+                                "--out", tmp / "m"), tmp, needle="rpy")
+
+
+@case("K14", "map --rpy 1e300 0 0 on a spatial hand")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "map", "--hand", "trifinger", "--x", "-0.01", "0.01", "2",
+                                "--y", "-0.01", "0.01", "2", "--z", "0.06", "0.06", "1",
+                                "--rpy", "1e300", "0", "0", "--quiet", "--out", tmp / "m"),
+                            tmp, needle="3600")
+
+
+@case("K15", "planar --object-angle 1e20 (solve) and place --angle -1e20 1e20")
+def _(tmp):
+    for args in (("solve", "--object-angle", "1e20"),
+                 ("place", "--angle", "-1e20", "1e20", "--coarse", "3", "--starts", "1")):
+        cls, why = _refused_cleanly(cli(tmp, *args), tmp, needle="3600")
+        if cls != CLEAR:
+            return cls, f"{args[0]}: {why}"
+    return CLEAR, why
+
+
+@case("K16", "map --x -0.03 0.01 100000 --y 0.06 0.08 100000 (10^10 poses)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "map", "--x", "-0.03", "0.01", "100000", "--y", "0.06",
+                                "0.08", "100000", "--quiet", "--out", tmp / "m",
+                                prefix=_memory_limit()), tmp, needle="poses", max_s=20.0)
+
+
+@case("K17", "capability --hand trifinger --part full (a 6-D set; under a 4 GiB limit)")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "capability", "--hand", "trifinger", "--part", "full",
+                                "--compare", "none", prefix=_memory_limit(), timeout=240),
+                            tmp, needle="--part", max_s=120.0)
+
+
+@case("K18", "spec urdf = \"/etc\" (a folder: 'does not exist'?)")
+def _(tmp):
+    p = spec_solve(tmp, lambda t: t.replace('urdf = "paper_2f.urdf"', 'urdf = "/etc"'))
+    return _refused_cleanly(p, tmp, keep=("hand",), needle="folder")
+
+
+@case("K19", "trajectory --waypoints naming a folder")
+def _(tmp):
+    return _refused_cleanly(cli(tmp, "trajectory", "--waypoints", tmp, "--out", tmp / "t"),
+                            tmp, needle="folder")
+
+
+@case("K20", "study status: unreachable poses counted apart from error rows")
+def _(tmp):
+    spec = study_file(tmp, workspace='kind = "box"\nx = [-0.06, 0.06, 3]\ny = [0.03, 0.09, 3]')
+    out = tmp / "out"
+    cli(tmp, "study", "run", spec, "--out", out, "--workers", "1", "--quiet")
+    t = table(out)
+    errs = [e for s, e in zip(t["status"], t["error"], strict=True) if s == "error"]
+    n = sum(e.startswith(("UnreachablePoseError", "JointLimitError")) for e in errs)
+    p = cli(tmp, "study", "status", out)
+    if "Traceback" in p.stderr or p.returncode != 0:
+        return ok_class(p, lambda p: None)
+    if not n:
+        return WRONG, "no unreachable pose to count (pick another box)"
+    want = f"{n} unreachable pose rows, {len(errs) - n} error rows"
+    return (CORRECT, want) if want in p.stdout else \
+        (WRONG, f"{n} of {len(errs)} error rows are unreachable poses: " + p.stdout.split(";")[0])
+
+
 # ---------------------------------------------------------------------- study files
 def _study_input(tmp, **kw):
     spec = study_file(tmp, **kw)
@@ -800,6 +1027,161 @@ def _unprivileged() -> tuple[str, ...]:
     if os.geteuid() != 0 or not shutil.which("setpriv"):
         return ()
     return ("setpriv", "--bounding-set=-dac_override,-dac_read_search", "--")
+
+
+def _memory_limit() -> tuple[str, ...]:
+    """A 4 GiB address-space limit for the child (prlimit): an allocation beyond it is a
+    MemoryError, not a machine out of memory."""
+    return ("prlimit", f"--as={4 * 2**30}", "--") if shutil.which("prlimit") else ()
+
+
+# ---------------------------------------------------------------------- issue 22: the API
+EXAMPLES = ROOT / "models" / "examples"
+
+
+def _py_clear(tmp, body: str, needle: str):
+    p = py(tmp, body)
+    cls, why = error_class(p)
+    if cls == CLEAR and needle not in p.stderr:
+        return WRONG, f"message lacks {needle!r}: {why}"
+    return cls, why
+
+
+@case("A1", "GraspAnalysis.at('paper-2f', pos): a hand name where a Hand is expected")
+def _(tmp):
+    return ok_class(py(tmp, "from planner import GraspAnalysis, basis_search\n"
+                       "_run(lambda: basis_search(GraspAnalysis.at('paper-2f', "
+                       "[-0.02, 0.07])).f_hat)"),
+                    lambda p: None if p.stdout.strip().startswith("0.50") else p.stdout)
+
+
+@case("A2", "load_hand(None)")
+def _(tmp):
+    return _py_clear(tmp, "from planner import load_hand\n_run(lambda: load_hand(None))",
+                     "hand must be a bundled model name")
+
+
+@case("A3", "solve_poses(..., directions=[1, 2, 3]) on a hand with k = 1")
+def _(tmp):
+    return _py_clear(tmp, "from planner.maps.poses import solve_poses\n_run(lambda: "
+                     "solve_poses('paper-2f', [[-0.02, 0.07]], directions=[1, 2, 3]))",
+                     "directions must have 1 components")
+
+
+@case("A4", "solve_poses(..., methods='full') (a string, not a list)")
+def _(tmp):
+    return ok_class(py(tmp, "from planner.maps.poses import solve_poses\n_run(lambda: "
+                       "solve_poses('paper-2f', [[-0.02, 0.07]], methods='full')"
+                       ".results['full'][0].status)"),
+                    lambda p: None if "optimal" in p.stdout else p.stdout)
+
+
+@case("A5", "GraspAnalysis.at(hand, pos, 1e300) (a planar angle of 1e300 rad)")
+def _(tmp):
+    return _py_clear(tmp, "from planner import GraspAnalysis\n_run(lambda: "
+                     "GraspAnalysis.at('paper-2f', [-0.02, 0.07], 1e300))", "object angle")
+
+
+@case("A6", "solve_poses with NaN in directions")
+def _(tmp):
+    return _py_clear(tmp, "from planner.maps.poses import solve_poses\n_run(lambda: "
+                     "solve_poses('paper-2f', [[-0.02, 0.07]], directions=[float('nan')]))",
+                     "must be a finite number")
+
+
+@case("A7", "global_index(..., measure=-1)")
+def _(tmp):
+    return _py_clear(tmp, "from planner import load_hand\nfrom planner.maps.global_index "
+                     "import global_index\n_run(lambda: global_index(load_hand('paper-2f'), "
+                     "[[-0.02, 0.07]], measure=-1.0))", "measure must lie in")
+
+
+@case("A8", "a pentagram (vertices 0, 2, 4, 1, 3 of a pentagon) as a polygon object")
+def _(tmp):
+    src = (EXAMPLES / "planar-3f-polygon" / "hand.toml").read_text()
+    import math as _m
+    pent = [(0.03 * _m.cos(2 * _m.pi * i / 5), 0.03 * _m.sin(2 * _m.pi * i / 5))
+            for i in (0, 2, 4, 1, 3)]
+    start = src.index("vertices = [")
+    end = src.index("]]", start) + 2
+    text = src[:start] + "vertices = " + repr([list(v) for v in pent]) + src[end:]
+    text = text.replace('urdf = "', f'urdf = "{EXAMPLES / "planar-3f-polygon"}/')
+    (tmp / "h.toml").write_text(text)
+    return _py_clear(tmp, f"from planner import load_hand\n_run(lambda: load_hand("
+                     f"{str(tmp / 'h.toml')!r}))", "wind")
+
+
+@case("A9", "an explicit box-face contact with a normal 37° off the face normal")
+def _(tmp):
+    src = (ROOT / "models" / "trifinger" / "hand.toml").read_text()
+    text = src.replace('contacts = ["-x", "+y", "-y"]', 'contacts = [{point = [-0.0325, 0.0, '
+                       '0.0], normal = [0.7986355, 0.6018150, 0.0]}, "+y", "-y"]')
+    (tmp / "h.toml").write_text(text)
+    return _py_clear(tmp, f"from planner import load_hand\n_run(lambda: load_hand("
+                     f"{str(tmp / 'h.toml')!r}, object='cube'))", "off the surface")
+
+
+@case("A10", "study run of an empty study file")
+def _(tmp):
+    (tmp / "s.toml").write_text("")
+    return error_class(cli(tmp, "study", "run", tmp / "s.toml", "--out", tmp / "o"))
+
+
+@case("A11", "an MJCF joint range=\"nan 2.79\" (was read as [0°, 0°])")
+def _(tmp):
+    src = EXAMPLES / "paper-2f-mjcf"
+    (tmp / "paper_2f.xml").write_text((src / "paper_2f.xml").read_text().replace(
+        'range="0.349065850399 3.14159265359"', 'range="nan 2.79"'))
+    (tmp / "hand.toml").write_text((src / "hand.toml").read_text())
+    return error_class(cli(tmp, "solve", "--hand", tmp / "hand.toml"))
+
+
+@case("A12", "a URDF joint limit NaN: one line, no urdfdom messages before it")
+def _(tmp):
+    p = spec_solve(tmp, lambda t: t, urdf_edit=lambda u: u.replace(
+        'lower="', 'lower="nan" x="', 1))
+    return error_class(p)
+
+
+# ---------------------------------------------------------------------- issue 23: real hands
+@case("M1", "the Shadow hand of gymnasium-robotics by pkg: (wrist locked, J0–J1 couplings)")
+def _(tmp):
+    return ok_class(cli(tmp, "solve", "--hand", EXAMPLES / "shadow-hand" / "hand.toml",
+                        "--gravity", "down", "--json"),
+                    json_check(extra=lambda d: None if d["status"] == "feasible" else
+                               d["status"]))
+
+
+@case("M2", "mjcf = \"pkg:no-such-dist/x.xml\"")
+def _(tmp):
+    src = (EXAMPLES / "shadow-hand" / "hand.toml").read_text()
+    (tmp / "h.toml").write_text(src.replace("pkg:gymnasium-robotics/", "pkg:no-such-dist/"))
+    return error_class(cli(tmp, "solve", "--hand", tmp / "h.toml"))
+
+
+@case("M3", "--mujoco-scene with a keyframe the scene does not have")
+def _(tmp):
+    return error_class(cli(tmp, "solve", "--mujoco-scene", EXAMPLES / "coupled-3f" /
+                           "scene.xml", "--keyframe", "nope", "--object-body", "ball"))
+
+
+@case("M4", "an under-actuated hand: a status and the reachable measure, no full numbers")
+def _(tmp):
+    return ok_class(cli(tmp, "solve", "--hand", EXAMPLES / "coupled-3f" / "weak.toml",
+                        "--method", "full", "--json"),
+                    json_check(fields_null=("w_G", "eta", "w_bar"), extra=lambda d: None if (
+                        d["status"] == "under-actuated" and d["reachable_dim"] == 5
+                        and d["w_G_reachable"] > 0) else str(d)[:200]))
+
+
+@case("M5", "a MuJoCo state in which a finger does not touch the object")
+def _(tmp):
+    body = ("import mujoco\nfrom planner.mujoco import grasp_from_state\n"
+            f"m = mujoco.MjModel.from_xml_path({str(EXAMPLES / 'coupled-3f' / 'scene.xml')!r})"
+            "\nd = mujoco.MjData(m); mujoco.mj_resetDataKeyframe(m, d, 0)\n"
+            "d.qpos[m.jnt_qposadr[m.joint('c_yaw').id]] += 0.8\n"
+            "_run(lambda: grasp_from_state(m, d, 'ball'))")
+    return _py_clear(tmp, body, "does not touch the object")
 
 
 def main() -> None:

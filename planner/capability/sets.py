@@ -37,6 +37,7 @@ from planner.analysis import GraspAnalysis
 from planner.capability.hull import (
     DegenerateSetError,
     Polytope,
+    SetTooLargeError,
     double_description,
     inscribed_ball,
     pycapacity_polytope,
@@ -90,6 +91,12 @@ def _facet_gap(prob: CapabilityProblem, poly: Polytope) -> tuple[float, int]:
     return float(gap), o.calls
 
 
+def _with_fix(exc: SetTooLargeError, other: str) -> SetTooLargeError:
+    """The support engine's refusal with the ways around it: a 3-D part, or ``other``."""
+    return SetTooLargeError(f"{exc}; use a 3-D part (part 'translational' or 'rotational', "
+                            f"--part) or {other}", exc.facets, exc.points, exc.passes)
+
+
 def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: float = 0.99,
               certify: bool = True) -> SetPolytopes:
     """Inner and outer polytopes of a capability set (module docstring).  Raises
@@ -101,7 +108,10 @@ def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: fl
             raise InvalidInputError(f"engine {engine!r} is for linearized cones and box "
                                     "torques; exact cones use the SOCP engine (engine auto)")
         o = ConicOracle(prob)
-        sw = sandwich(o, p, rel_tol=1e-7, volume_ratio=volume_ratio)
+        try:
+            sw = sandwich(o, p, rel_tol=1e-7, volume_ratio=volume_ratio)
+        except SetTooLargeError as exc:
+            raise _with_fix(exc, "linear cones") from None
         taus = np.array([s.tau for s in sw.supports])
         cert = CapabilityCertificate("support-socp", sw.n_supports, sw.max_gap,
                                      float(prob.violation(taus).max(initial=0.0)),
@@ -130,7 +140,11 @@ def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: fl
         cert = CapabilityCertificate("pycapacity", n, gap, None, 1.0, True)
         return SetPolytopes(poly, poly, cert)
     o = LinearOracle(prob)
-    sw = sandwich(o, p, rel_tol=FACET_TOL)
+    try:
+        sw = sandwich(o, p, rel_tol=FACET_TOL)
+    except SetTooLargeError as exc:
+        raise _with_fix(exc, "the double description (engine 'double-description', "
+                             "--engine: exact, about a minute for TriFinger's 6-D set)") from None
     taus = np.array([s.tau for s in sw.supports])
     cert = CapabilityCertificate("support-lp", sw.n_supports, sw.max_gap,
                                  float(prob.violation(taus).max(initial=0.0)), 1.0,

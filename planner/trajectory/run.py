@@ -20,7 +20,7 @@ import numpy as np
 
 from planner.errors import InvalidInputError
 from planner.maps.progress import progress
-from planner.model.files import writable_folder
+from planner.model.files import replace_outputs, writable_folder
 from planner.model.hand import Hand
 from planner.options import SearchOptions, parse_duration
 from planner.trajectory.convex_profile import convex_scaling
@@ -29,6 +29,10 @@ from planner.trajectory.plan import Evaluation, Trajectory, plan
 from planner.trajectory.scaling import uniform_scaling
 from planner.trajectory.toppra_profile import toppra_scaling
 from planner.trajectory.waypoints import DURATION_MAX, DURATION_MIN, read_waypoints
+
+# every file a run may write into its folder (checked before any work)
+FILES = ("trajectory.csv", "trajectory.parquet", "torques.png", "torque_rates.png",
+         "margins.png", "wbar_along_path.png", "summary.json")
 
 
 def table(traj: Trajectory, ev: Evaluation, w_bar_along=None) -> dict[str, np.ndarray]:
@@ -116,7 +120,7 @@ def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
     if duration is not None:  # bad inputs before any output
         duration = parse_duration("duration", duration, lo=DURATION_MIN, hi=DURATION_MAX)
     wp = waypoints if not isinstance(waypoints, (str, Path)) else read_waypoints(hand, waypoints)
-    out = writable_folder(out)
+    out = writable_folder(out, "out", FILES)
     with progress(n_instants, "trajectory", quiet=quiet, unit="instant") as bar:
         traj = plan(hand, wp, gravity=gravity, duration=duration, n_instants=n_instants,
                     degree=degree, friction_safety=friction_safety,
@@ -180,5 +184,6 @@ def run_trajectory(hand: Hand, waypoints, out, *, duration=None, gravity="none",
         "out": str(out),
     }
     summary = _clean(summary)
+    replace_outputs(out, summary["files"])  # an earlier run's files this one did not write
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
