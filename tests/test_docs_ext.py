@@ -97,21 +97,32 @@ def test_plain_text_conventions():
     assert out[7] == "    |a| stays"  # literal
     assert out[10] == "a     |b|"  # table cells keep their columns
     assert out[13:] == ["- a list item", "  continued"]
+    wrapped = ["the forces (:func:`~planner.trajectory.forces.", "    forces_along`) at f_I"]
+    assert docs.plain_text(wrapped) == [  # a role wrapped after a dot is one target again
+        "the forces (:func:`~planner.trajectory.forces.forces_along`) at f_I"]
 
 
-def test_field_sections_become_numpy_style():
-    lines = ["Summary.", "", "Attributes", "----------",
-             "status, method: see the module docstring;",
-             "    method is basis or full.",
-             "vertices (V, p), halfspaces_A (F, p): A x ≤ b,",
-             "unit rows.",
-             "",
-             "A paragraph after the section.",
-             "", "Raises", "------", "InvalidInputError", "    For a bad number."]
-    out = docs.numpy_sections(lines)
-    assert out[4:9] == ["status, method", "    see the module docstring;",
-                        "    method is basis or full.", "vertices (V, p), halfspaces_A (F, p)",
-                        "    A x ≤ b,"]
-    assert out[9] == "    unit rows."
-    assert out[10:13] == ["", "", "A paragraph after the section."]  # two blanks end it
-    assert out[-3:] == ["------", "InvalidInputError", "    For a bad number."]
+def test_field_sections_are_read_as_written():
+    one_name = ["Summary.", "", "Parameters", "----------",
+                'objective: "wbar" or "wG".',
+                'solver: "auto" (default: the interior point;',
+                "    sqpmethod without a C compiler).",
+                "", "A paragraph after the section."]
+    out = docs.numpy_sections(one_name)
+    assert out[2:9] == ["Parameters", "----------", "objective", '    "wbar" or "wG".',
+                        "solver", '    "auto" (default: the interior point;',
+                        "    sqpmethod without a C compiler)."]
+    assert out[-3:] == ["", "", "A paragraph after the section."]  # two blanks end it
+    several = ["Attributes", "----------",
+               "status, method: see the module docstring;",
+               "    method is basis or full.",
+               "vertices (V, p), halfspaces_A (F, p): A x ≤ b,",
+               "unit rows.",
+               "", "Raises", "------", "InvalidInputError", "    For a bad number."]
+    out = docs.numpy_sections(several)
+    assert out[:6] == [".. rubric:: Attributes", "",
+                       "- **status, method** — see the module docstring;",
+                       "  method is basis or full.",
+                       "- **vertices (V, p), halfspaces_A (F, p)** — A x ≤ b,",
+                       "  unit rows."]
+    assert out[-4:] == ["Raises", "------", "InvalidInputError", "    For a bad number."]

@@ -511,6 +511,22 @@ def _kind(stripped: str) -> str:
     return "text"
 
 
+_SPLIT_ROLE = re.compile(r":[\w:]+:`[~.]?[\w.]*\.$")
+
+
+def _join_split_roles(lines: list[str]) -> list[str]:
+    """A role whose dotted target is wrapped after a dot (``:mod:`planner.dynamics.`` and
+    ``reach`` on the next line) is one target again: the next line joins it."""
+    out = list(lines)
+    k = 0
+    while k < len(out) - 1:
+        if _SPLIT_ROLE.search(out[k].rstrip()) and out[k + 1].strip():
+            out[k] = out[k].rstrip() + out.pop(k + 1).strip()
+        else:
+            k += 1
+    return out
+
+
 def plain_text(lines: list[str]) -> list[str]:
     """dmgrasp's docstrings are plain text with Sphinx roles; read them as written:
 
@@ -521,6 +537,7 @@ def plain_text(lines: list[str]) -> list[str]:
     Literal blocks (after ``::``), simple tables, directives, field and bullet lists keep
     their layout.
     """
+    lines = _join_split_roles(lines)
     out: list[str] = []
     literal: int | None = None  # indentation of the paragraph that opened a literal block
     para: int | None = None  # indentation of the current text paragraph
@@ -586,43 +603,83 @@ def _entry(line: str) -> tuple[str, str] | None:
     return None
 
 
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip())
+
+
+def _is_header(lines: list[str], i: int) -> bool:
+    nxt = lines[i + 1].strip() if i + 1 < len(lines) else ""
+    return bool(lines[i].strip()) and len(nxt) >= 3 and set(nxt) == {"-"}
+
+
+def _section(lines: list[str], i: int, base: int):
+    """The entries of a field section from line i: [names, type or None, text lines]."""
+    entries: list[list] = []
+    while i < len(lines):
+        line, stripped = lines[i], lines[i].strip()
+        if not stripped:
+            j = next((k for k in range(i + 1, len(lines)) if lines[k].strip()), None)
+            if j is None or _indent(lines[j]) < base or _is_header(lines, j) or (
+                    _indent(lines[j]) == base and _entry(lines[j].strip()) is None):
+                break  # the section ends (a paragraph after it, or the next section)
+            if entries:
+                entries[-1][2].append("")
+            i += 1
+            continue
+        if _indent(line) < base or _is_header(lines, i):
+            break
+        entry = _entry(stripped) if _indent(line) == base else None
+        deeper = i + 1 < len(lines) and _indent(lines[i + 1]) > base and lines[i + 1].strip()
+        if entry is not None:
+            entries.append([entry[0], None, [entry[1]]])
+        elif _indent(line) == base and (" : " in stripped or not entries) and (
+                deeper or " : " in stripped):  # numpy's own "name : type" / "name" line
+            names, _, kind = stripped.partition(" : ")
+            entries.append([names.strip(), kind.strip() or None, []])
+        elif entries:
+            entries[-1][2].append(stripped)  # the entry's text goes on
+        else:
+            break
+        i += 1
+    return entries, i
+
+
+_PLAIN = re.compile(r"[A-Za-z_]\w*")
+
+
 def numpy_sections(lines: list[str]) -> list[str]:
     """The docstrings' field sections ("Parameters", "Attributes" under a dashed line) are
-    written ``name: text`` with hanging indents; numpy style (what napoleon reads) is
-    ``name`` with the text indented below it.  Rewrites them so; lines of an entry's text
-    at the entry's own indentation are its continuation."""
+    written ``name: text`` with hanging indents, often several names in one entry with
+    shapes and units (``vertices (V, p), halfspaces_A (F, p): …``).  Sections whose entries
+    each name one identifier become numpy style (napoleon's fields); the others a rubric
+    and a list that shows the names as written (napoleon's fields would read
+    ``status, method`` as a type and a name)."""
     out: list[str] = []
-    base: int | None = None  # indentation of the current field section's entries
     i = 0
     while i < len(lines):
         line = lines[i]
-        stripped = line.strip()
-        nxt = lines[i + 1].strip() if i + 1 < len(lines) else ""
-        if nxt and set(nxt) == {"-"} and len(nxt) >= 3:  # a section header
-            base = (len(line) - len(line.lstrip())) if stripped.lower() in _FIELD_SECTIONS \
-                else None
-            out += [line, lines[i + 1]]
-            i += 2
+        if not (_is_header(lines, i) and line.strip().lower() in _FIELD_SECTIONS):
+            out.append(line)
+            i += 1
             continue
-        if base is not None and stripped:
-            indent = len(line) - len(line.lstrip())
-            if indent < base:
-                base = None
-            elif indent == base:
-                entry = _entry(stripped)
-                pad = " " * base
-                if entry is not None:
-                    out += [pad + entry[0], pad + "    " + entry[1]]
-                elif out and not out[-1].strip():
-                    out.append("")  # a paragraph after the section: two blank lines end it
-                    out.append(line)
-                    base = None
-                else:
-                    out.append(pad + "    " + stripped)
-                i += 1
-                continue
-        out.append(line)
-        i += 1
+        base, title = _indent(line), line.strip()
+        entries, i = _section(lines, i + 2, base)
+        pad = " " * base
+        if entries and all(_PLAIN.fullmatch(e[0]) for e in entries):
+            out += [pad + title, pad + "-" * len(title)]
+            for names, kind, text in entries:
+                out.append(pad + names + (f" : {kind}" if kind else ""))
+                out += [pad + "    " + t if t else "" for t in text]
+            out += ["", ""]  # two blank lines end napoleon's section
+        else:
+            out += [pad + f".. rubric:: {title}", ""]
+            for names, kind, text in entries:
+                head = f"**{names}**" + (f" ({kind})" if kind else "")
+                first = next((t for t in text if t), "")
+                out.append(pad + f"- {head} — {first}" if first else pad + f"- {head}")
+                rest = text[text.index(first) + 1:] if first else []
+                out += [pad + "  " + t if t else "" for t in rest]
+            out.append("")
     return out
 
 
