@@ -16,8 +16,7 @@ from planner.model.hand import resolve_hand_path
 from planner.model.rotations import rotation_from
 from planner.search.full import full_search
 from planner.search.problem import EPS_NORM
-
-from .helpers import face_data
+from tests.helpers import face_data
 
 CENTRES = {"trifinger": (np.array([0.0, 0.0, 0.06]), 0.03, 0.25),
            "allegro": (np.array([0.09, 0.0, 0.01]), 0.008, 0.1)}
@@ -192,7 +191,7 @@ def test_inverse_kinematics(spatial):
 def _grid_bounds(ga, objective, n_dir=1500, n_s=200, top=150):
     """Dense 3-D grid over the norm ellipsoid: best value under the faces (upper bound up
     to resolution) and best exactly feasible value among the top candidates."""
-    from .test_planar3f import _fibonacci_sphere
+    from tests.search.test_planar3f import _fibonacci_sphere
 
     fd = face_data(ga)
     L = np.linalg.cholesky(fd.R)

@@ -9,8 +9,7 @@ import pytest
 
 from planner import GraspAnalysis
 from planner.dynamics.matrices import direct_solve
-
-from .helpers import random_gravity, random_positions
+from tests.helpers import random_gravity, random_positions
 
 N_CONFIGS = 60
 

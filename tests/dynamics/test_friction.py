@@ -7,8 +7,7 @@ import pytest
 
 from planner import GraspAnalysis
 from planner.dynamics.friction import cone_edge_normals, planar_margins, scan_margins
-
-from .helpers import PAPER_POSITION, random_positions
+from tests.helpers import PAPER_POSITION, random_positions
 
 
 def _sampled_margin(c, L, n, mu, n_samples=20_000, rng=None):

@@ -10,8 +10,7 @@ import pytest
 
 from planner import GraspAnalysis, basis_search, load_hand
 from planner.dynamics.matrices import direct_solve
-
-from .helpers import PAPER_POSITION, random_positions
+from tests.helpers import PAPER_POSITION, random_positions
 
 N_SAMPLES = 10_000
 

@@ -19,10 +19,9 @@ from planner.model.contacts import POINT, ContactModel, parse_contact
 from planner.options import SearchOptions
 from planner.search.problem import EPS_NORM, ProblemData
 from planner.studies.studyfile import parse_study
+from tests.helpers import direct_solve_error, monte_carlo, point_margins, sampled_margins
 
-from .helpers import direct_solve_error, monte_carlo, point_margins, sampled_margins
-
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CYLINDER = ROOT / "models" / "examples" / "allegro-cylinder" / "hand.toml"
 PINCH = ROOT / "models" / "examples" / "soft-pinch" / "hand.toml"
 SOFT = ("soft-linear:0.01", "soft-elliptic:0.01")

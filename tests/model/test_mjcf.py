@@ -14,7 +14,7 @@ from planner import GraspAnalysis, basis_search, full_search, load_hand
 from planner.errors import ModelFileError
 from planner.model import mjcf
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EX = ROOT / "models" / "examples"
 PAPER_MJCF = EX / "paper-2f-mjcf" / "hand.toml"
 PINCH = EX / "soft-pinch" / "hand.toml"

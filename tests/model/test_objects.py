@@ -17,11 +17,10 @@ from planner.errors import InvalidInputError, ModelFileError
 from planner.model import objects as ob
 from planner.model.grasp import contact_limits, contact_parameters, contact_surface
 from planner.model.hand import resolve_hand_path
+from tests.helpers import direct_solve_error, monte_carlo, sampled_margins
+from tests.search.test_planar3f import _grid_best, _value
 
-from .helpers import direct_solve_error, monte_carlo, sampled_margins
-from .test_planar3f import _grid_best, _value
-
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EX = ROOT / "models" / "examples"
 DISK = EX / "disk-3f" / "hand.toml"
 POLY = EX / "planar-3f-polygon" / "hand.toml"

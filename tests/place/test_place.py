@@ -168,7 +168,7 @@ def test_region_polyhedron_faces_give_linear_constraints(tmp_path):
     """A contact on a polyhedron face moves within the face polygon: A θ ≤ b rows, which
     the outer problem keeps as constraints b − A θ ≥ 0 with a constant Jacobian."""
     from planner.model.hand import resolve_hand_path
-    from tests.test_objects import _spec
+    from tests.model.test_objects import _spec
 
     h = 0.0325
     poly = (f"\n[objects.poly]\nshape = \"polyhedron\"\nfaces = [[1, 0, 0, {h}], [-1, 0, 0, "

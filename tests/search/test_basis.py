@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis, basis_search, evaluate
-
-from .helpers import PAPER_POSITION, random_positions
+from tests.helpers import PAPER_POSITION, random_positions
 
 
 def test_calibrated_paper_numbers(paper_hand):

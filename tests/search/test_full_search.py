@@ -12,8 +12,7 @@ from planner import GraspAnalysis, SingularGraspError, basis_search, load_hand
 from planner.cli import main
 from planner.search.full import full_search
 from planner.search.problem import EPS_NORM
-
-from .helpers import PAPER_POSITION, face_data, random_positions
+from tests.helpers import PAPER_POSITION, face_data, random_positions
 
 TOL = 1e-7
 
@@ -90,7 +89,7 @@ def test_eta_minimized_when_never_omnidirectional(paper_hand):
 
 
 def test_infeasible_when_friction_cannot_hold(tmp_path):
-    from .test_inputs import _spec_copy
+    from tests.cli.test_inputs import _spec_copy
     path = _spec_copy(tmp_path, lambda t: t.replace("mu = 0.8", "mu = 0.05"))
     ga = GraspAnalysis.at(load_hand(path), PAPER_POSITION)
     r = full_search(ga)

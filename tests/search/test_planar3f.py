@@ -7,8 +7,7 @@ import pytest
 
 from planner import GraspAnalysis, basis_search, load_hand
 from planner.search.full import full_search
-
-from .helpers import face_data, random_positions
+from tests.helpers import face_data, random_positions
 
 
 @pytest.fixture(scope="module")

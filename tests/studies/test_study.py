@@ -169,7 +169,7 @@ def test_resume_after_kill_gives_the_same_table(spec_file, serial, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "planner.cli", "study", "run", str(spec_file), "--out",
            str(out), "--workers", "1", "--quiet"]
-    proc = subprocess.Popen(cmd, cwd=Path(__file__).resolve().parents[1])
+    proc = subprocess.Popen(cmd, cwd=Path(__file__).resolve().parents[2])
     deadline = time.time() + 120
     while time.time() < deadline:
         done = list((out / "chunks").glob("chunk-*.parquet")) if (out / "chunks").exists() else []

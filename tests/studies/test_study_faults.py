@@ -27,7 +27,7 @@ from planner.studies import folder as fs
 from planner.studies import study
 from planner.studies.folder import StudyFolderError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 TINY = """
 name = "{name}"
