@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
+import re
+import shutil
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
 from planner import GraspAnalysis, PlannerError
+from planner.model.hand import resolve_hand_path
 from planner.options import SearchOptions
 from planner.search.problem import ProblemData
 
+ROOT = Path(__file__).resolve().parents[1]  # the repository
 PAPER_POSITION = (-0.02, 0.07)
+PAPER_SPEC = resolve_hand_path("paper-2f")
 
 
 def random_positions(hand, n: int, seed: int = 0, gravity="none"):
@@ -156,3 +162,65 @@ def sampled_margins(ga, f_I, rng, n: int = 20000) -> np.ndarray:
         out.append(point_margins(X, gm.normals[i], float(gm.mu), float(gm.gammas[i]),
                                  code).min())
     return np.array(out)
+
+
+# ---------------------------------------------------------------------- spec files
+def paper_spec_copy(tmp_path: Path, edit) -> Path:
+    """The paper-2f spec edited by ``edit(text)`` in tmp_path, beside a copy of its URDF."""
+    shutil.copy(PAPER_SPEC.parent / "paper_2f.urdf", tmp_path / "paper_2f.urdf")
+    text = edit(PAPER_SPEC.read_text())
+    (tmp_path / "hand.toml").write_text(text)
+    return tmp_path / "hand.toml"
+
+
+def edited_spec(tmp_path, src: Path, edit) -> Path:
+    """The spec ``src`` edited by ``edit(text)`` in tmp_path, its URDF paths made absolute."""
+    text = src.read_text()
+    text = re.sub(r'^urdf = "(?!erd:)([^"]+)"', lambda m: f'urdf = "{(src.parent / m.group(1)).resolve()}"',
+                  text, flags=re.M)
+    (tmp_path / "hand.toml").write_text(edit(text))
+    return tmp_path / "hand.toml"
+
+
+# ---------------------------------------------------------------------- grids
+# Allegro at this pose without gravity: the sampled first pass of the η solve stalls
+ALLEGRO_CYCLING_POSE = ((0.09304465027258266, -0.003275237960940267, 0.004974935349601939),
+                        (-0.06217074004038667, -0.011256735598241085, 0.19422022115866505))
+
+
+def fibonacci_sphere(n: int) -> np.ndarray:
+    """n nearly uniform unit vectors in 3-D (the Fibonacci lattice)."""
+    i = np.arange(n) + 0.5
+    z = 1 - 2 * i / n
+    phi = np.pi * (1 + 5**0.5) * i
+    r = np.sqrt(1 - z**2)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def grid_best_3d(ga, objective, n_dir=6000, n_s=160):
+    """Dense grid over the norm ellipsoid of a 3-D internal-force space (k = 3), radii
+    dense near its shell (uniform in s), exactly tested with the closed-form faces:
+    (best value, its f_I, the feasible points, face data)."""
+    fd = face_data(ga)
+    L = np.linalg.cholesky(fd.R)  # fᵀRf = ‖Lᵀ f‖²
+    dirs = fibonacci_sphere(n_dir)
+    s = np.linspace(1e-3, 1.0, n_s)
+    r = np.sqrt(1 - s**2)
+    Y = (r[:, None, None] * dirs[None]).reshape(-1, 3)
+    F = np.linalg.solve(L.T, Y.T).T
+    s2 = 1 - np.einsum("ni,ij,nj->n", F, fd.R, F)
+    g = fd.alpha + F @ fd.beta.T - fd.kappa * np.sqrt(np.clip(s2, 0, None))[:, None]
+    feas = g.min(axis=1) >= 0
+    b = fd.b_g + F @ fd.B.T
+    eta = np.einsum("ni,ij,nj->n", b, fd.Q0inv, b) / s2
+    w_G = fd.w_G0 * s2 ** 1.5
+    val = np.where(eta <= 1, (1 - eta) * w_G, 0.0) if objective == "wbar" else w_G
+    val = np.where(feas, val, -np.inf)
+    j = int(np.argmax(val))
+    return val[j], F[j], F[feas], fd
+
+
+def objective_value(fd, f, objective):
+    """w̄_G or w_G at f from face data (closed forms)."""
+    w_bar, w_G, _ = fd.w_bar_w_G_eta(f)
+    return w_bar if objective == "wbar" else w_G

@@ -16,6 +16,7 @@ from planner.maps.poses import solve_poses
 from planner.options import SearchOptions
 from planner.place import Region, place
 from planner.place.placement import _Problem
+from tests.helpers import edited_spec
 
 
 def _grid_best(hand, region: Region, gravity, n: int, centre=None, half=None):
@@ -168,14 +169,13 @@ def test_region_polyhedron_faces_give_linear_constraints(tmp_path):
     """A contact on a polyhedron face moves within the face polygon: A θ ≤ b rows, which
     the outer problem keeps as constraints b − A θ ≥ 0 with a constant Jacobian."""
     from planner.model.hand import resolve_hand_path
-    from tests.model.test_objects import _spec
 
     h = 0.0325
     poly = (f"\n[objects.poly]\nshape = \"polyhedron\"\nfaces = [[1, 0, 0, {h}], [-1, 0, 0, "
             f"{h}], [0, 1, 0, {h}], [0, -1, 0, {h}], [0, 0, 1, {h}], [0, 0, -1, {h}], "
             f"[1, 1, 0, {1.2 * h}]]\nmass = 0.094\ninertia = [6.62e-5, 6.62e-5, 6.62e-5]\n"
             "mu = 0.8\ncontacts = [1, 2, 3]\n")
-    path = _spec(tmp_path, resolve_hand_path("trifinger"), lambda t: t + poly)
+    path = edited_spec(tmp_path, resolve_hand_path("trifinger"), lambda t: t + poly)
     hand = load_hand(path, "poly")
     r = Region.build(hand, contacts=True, rotation=0, contact_range=(0.05, 0.5))
     assert r.contact_A is not None and r.contact_A.shape[1] == r.dim

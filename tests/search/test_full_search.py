@@ -12,7 +12,13 @@ from planner import GraspAnalysis, SingularGraspError, basis_search, load_hand
 from planner.cli import main
 from planner.search.full import full_search
 from planner.search.problem import EPS_NORM
-from tests.helpers import PAPER_POSITION, face_data, random_positions
+from tests.helpers import (
+    ALLEGRO_CYCLING_POSE,
+    PAPER_POSITION,
+    face_data,
+    paper_spec_copy,
+    random_positions,
+)
 
 TOL = 1e-7
 
@@ -89,8 +95,7 @@ def test_eta_minimized_when_never_omnidirectional(paper_hand):
 
 
 def test_infeasible_when_friction_cannot_hold(tmp_path):
-    from tests.cli.test_inputs import _spec_copy
-    path = _spec_copy(tmp_path, lambda t: t.replace("mu = 0.8", "mu = 0.05"))
+    path = paper_spec_copy(tmp_path, lambda t: t.replace("mu = 0.8", "mu = 0.05"))
     ga = GraspAnalysis.at(load_hand(path), PAPER_POSITION)
     r = full_search(ga)
     assert r.status == "infeasible" and not r.feasible
@@ -156,8 +161,6 @@ def test_cli_full_and_compare(capsys):
 
 
 # one of the benchmark's Allegro poses (scripts/bench_search.py, seed 0, pose 416)
-ALLEGRO_CYCLING_POSE = ((0.09304465027258266, -0.003275237960940267, 0.004974935349601939),
-                        (-0.06217074004038667, -0.011256735598241085, 0.19422022115866505))
 
 
 def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeypatch):

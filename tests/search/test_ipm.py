@@ -13,7 +13,7 @@ from planner.search.nlp import kkt_residual, nlp
 from planner.search.problem import ProblemData
 from planner.search.solvers.ipm import slack
 from planner.search.solvers.ipm import solve as ipm_solve
-from tests.helpers import random_positions
+from tests.helpers import ALLEGRO_CYCLING_POSE, random_positions
 
 
 def _interior_starts(prob, data, rng, count=3, tries=400):
@@ -346,7 +346,6 @@ def test_stalled_barrier_problems_stop_in_both_loops(monkeypatch):
     the same point to rounding); without it the same start runs to the iteration cap."""
     from planner.search.full import full_search
     from planner.search.solvers import ipm
-    from tests.search.test_full_search import ALLEGRO_CYCLING_POSE
 
     ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
     seen = []
