@@ -183,7 +183,8 @@ def edited_spec(tmp_path, src: Path, edit) -> Path:
 
 
 # ---------------------------------------------------------------------- grids
-# Allegro at this pose without gravity: the sampled first pass of the η solve stalls
+# one of the benchmark's Allegro poses (scripts/bench_search.py, seed 0, pose 416): without
+# gravity the sampled first pass of the η solve stalls there
 ALLEGRO_CYCLING_POSE = ((0.09304465027258266, -0.003275237960940267, 0.004974935349601939),
                         (-0.06217074004038667, -0.011256735598241085, 0.19422022115866505))
 

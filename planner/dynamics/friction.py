@@ -201,7 +201,7 @@ CONE_SOURCE = Path(__file__).with_name("cone.c")
 
 
 @cache
-def _cone_library():
+def cone_library():
     """``cone.c`` compiled (once per machine, :func:`planner.kernels.c_library`), or None."""
     return c_library([], CONE_SOURCE.read_text(), "cone_test", init="dmgrasp_cone_init",
                      signatures={"dmgrasp_spatial_margins": "LPPPPP",
@@ -227,7 +227,7 @@ def exact_spatial_margins(centres, grams, normals, mu) -> np.ndarray:
     checks.  The two agree to ~1e-13 N, to ~1e-8 N where an ellipsoid vanishes; without a C
     compiler this is :func:`spatial_margins`.  Results are verified by
     :func:`spatial_margins` itself (:func:`planner.search.result.build_results`)."""
-    lib = _cone_library()
+    lib = cone_library()
     if lib is None or np.size(centres) == 0:
         return spatial_margins(centres, grams, normals, mu)
     shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
@@ -247,7 +247,7 @@ def exact_smallest_margins(centres, grams, normals, mu) -> np.ndarray:
     if c.ndim < 2:
         raise ValueError(f"exact_smallest_margins: centres of shape {c.shape}; give them as "
                          "(..., n, 3), the contacts on the axis before the components")
-    lib = _cone_library()
+    lib = cone_library()
     n = c.shape[-2]
     if lib is None or c.size == 0 or n > 64:
         return exact_spatial_margins(centres, grams, normals, mu).min(axis=-1)
@@ -261,7 +261,7 @@ def exact_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndar
     """:func:`tangent_angles` computed by ``cone.c`` (the candidates of
     :func:`exact_spatial_margins`), (..., count) [rad]; without a C compiler, or for more
     than 8 angles, :func:`tangent_angles`."""
-    lib = _cone_library()
+    lib = cone_library()
     if lib is None or np.size(centres) == 0 or count > 8:
         return tangent_angles(centres, grams, normals, mu, count)
     shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
@@ -277,7 +277,7 @@ def sampled_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.nd
     Not a test (a dip between samples is missed): the interior-point first passes' cheap
     refresh, whose points the exact test checks afterwards.  Compiled (``cone.c``) or numpy,
     the same comparisons."""
-    lib = _cone_library()
+    lib = cone_library()
     if lib is not None and np.size(centres) and count <= 8:
         shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
         out = np.empty((len(keep[0]), count))

@@ -384,7 +384,7 @@ class _Point:
     data: ProblemData
 
 
-class _Problem:
+class PlacementProblem:
     """Evaluations of the outer problem (one hand, gravity, options, region)."""
 
     def __init__(self, hand: Hand, region: Region, a_g, options: SearchOptions,
@@ -569,7 +569,7 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
                                opts.n_starts, opts.n_random_directions)
     a_g = gravity_vector(hand, gravity)
     n_coarse = (11 if region.planar else 3) if n_coarse is None else int(n_coarse)
-    prob = _Problem(hand, region, a_g, opts, joint_margin, min_spacing)
+    prob = PlacementProblem(hand, region, a_g, opts, joint_margin, min_spacing)
     # 1. coarse map
     grid = region.grid(n_coarse)
     poses = [region.pose(t) for t in grid]
@@ -679,7 +679,7 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
                      contacts_object=contacts_object)
 
 
-def _grid_contacts(prob: _Problem, theta) -> np.ndarray:
+def _grid_contacts(prob: PlacementProblem, theta) -> np.ndarray:
     """World contacts at a grid pose θ (no inverse kinematics: the contacts follow the
     object)."""
     from planner.model.grasp import object_contacts, spatial_contacts
@@ -705,7 +705,7 @@ def _default(hand: Hand, a_g, opts: SearchOptions) -> SolveResult | None:
     return pr.results["full"][0]
 
 
-def _local(prob: _Problem, theta0, objective: str, max_iter: int) -> dict:
+def _local(prob: PlacementProblem, theta0, objective: str, max_iter: int) -> dict:
     """SQP from θ0: stage "eta" while no internal force is omnidirectional, then "wbar"."""
     region = prob.region
     lb, ub = np.zeros(region.dim), np.ones(region.dim)

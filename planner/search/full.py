@@ -23,7 +23,7 @@ batch of one (:func:`full_search`).  Per configuration:
    and stops a start whose barrier problem stalls (:data:`~planner.search.solvers.ipm.
    N_STALL`); a solver point that still violates a tangency point the NLP did not track
    is solved again with the exact cone test on every trial point and the tracked points
-   following the lowest exact minima (:func:`_tangency_hooks`).
+   following the lowest exact minima (:func:`tangency_hooks`).
 4. **Certificates**: every solver point's KKT residual from its multipliers
    (:func:`planner.search.nlp.kkt_residual`) and its exact friction margins and norm.  A
    configuration whose best value no certified solver point confirms is solved again from
@@ -98,7 +98,7 @@ def _directions(k: int, n_random: int) -> np.ndarray:
     return out
 
 
-def _line_starts(data: ProblemData, d0: np.ndarray, n_random: int
+def line_starts(data: ProblemData, d0: np.ndarray, n_random: int
                  ) -> tuple[np.ndarray, np.ndarray]:
     """Midpoints and left ends of the feasible intervals on lines through 0 (N, C, k),
     NaN where a slot holds no point, and their smallest face margins (N, C) [N].  They are
@@ -280,7 +280,7 @@ def _centre_point(data: ProblemData, solver: str, d0: np.ndarray) -> np.ndarray:
 
 
 @cache
-def _tangency_hooks(st):
+def tangency_hooks(st):
     """The interior-point hooks of spatial problems (:func:`planner.search.solvers.ipm.
     solve`): ``accept`` — every trial point passes the exact cone test (all local minima of
     the margin function, not only the tracked ones) with the rows' guard; ``refresh`` —
@@ -320,7 +320,7 @@ def _tangency_hooks(st):
     return accept, refresh, (layout, GUARD), track
 
 
-def _track_accept(prob, track):
+def track_accept(prob, track):
     """The numpy twin of the C loop's sampled hooks' test of a trial point: with the
     tracked tangency points moved by ``track``, every row of g strictly inside its bounds."""
     lo, hi = prob.lbg, prob.ubg
@@ -337,13 +337,13 @@ def _track_accept(prob, track):
 
 def _exact_passes(data: ProblemData, solver: str, n_problems: int) -> bool:
     """Whether local solves of ``solver`` on ``data`` are interior-point passes with the
-    tangency hooks of spatial point contacts (:func:`_tangency_hooks`)."""
+    tangency hooks of spatial point contacts (:func:`tangency_hooks`)."""
     st = data.structure
     return bool(st.spatial and not st.soft and
                 resolve_solver(solver, n_problems, st.spatial) == "ipm")
 
 
-def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
+def solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
                  solver: str, anchors: np.ndarray, form: str = "lifted",
                  exact: bool = False):
     """Local solves of ``objective`` from F0 (M, k) for configurations cfg (M,):
@@ -384,12 +384,12 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
             # slower), the second tests every trial point exactly
             from planner.search.solvers.ipm import solve as ipm_solve
 
-            accept, refresh, cone, track = _tangency_hooks(data.structure)
+            accept, refresh, cone, track = tangency_hooks(data.structure)
             if hooks:
                 sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh,
                                 cone=cone)
             else:
-                sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=_track_accept(prob, track),
+                sol = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=track_accept(prob, track),
                                 refresh=track, cone=cone, sampled=True, stall=True)
         else:
             sol = solvers.solve(solver, prob, X0, sub.P, lbx, ubx)
@@ -421,7 +421,7 @@ def _solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndar
 def _verified(data: ProblemData, cfg: np.ndarray, F: np.ndarray,
               known: np.ndarray | None = None) -> np.ndarray:
     """:func:`_feasible` of points F (M, k) of configurations cfg (M,), computed only
-    where ``known`` (M,) is NaN (the flags :func:`_solve_group` returns)."""
+    where ``known`` (M,) is NaN (the flags :func:`solve_group` returns)."""
     if known is None:
         known = np.full(len(cfg), np.nan)
     out = known == 1.0
@@ -439,19 +439,19 @@ def _local(data: ProblemData, cfg: np.ndarray, F0: np.ndarray, solver: str, obje
     if objective == "wbar":
         eta0 = data.take(cfg).measures(F0[:, None])["eta"][:, 0]
         omni = eta0 < 1.0
-        F1, k1, i1, v1 = _solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
+        F1, k1, i1, v1 = solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
         ce = cfg[~omni]
-        Fe, ke, ie, ve = _solve_group(data, "eta", ce, F0[~omni], solver, A[~omni])
+        Fe, ke, ie, ve = solve_group(data, "eta", ce, F0[~omni], solver, A[~omni])
         reach = np.zeros(len(Fe), bool)
         if len(Fe):
             ok = _verified(data, ce, Fe, ve)
             ve = ok.astype(float)
             reach = ok & (data.take(ce).measures(Fe[:, None])["eta"][:, 0] < 1.0)
-        F2, k2, i2, v2 = _solve_group(data, "wbar", ce[reach], Fe[reach], solver, Fe[reach])
+        F2, k2, i2, v2 = solve_group(data, "wbar", ce[reach], Fe[reach], solver, Fe[reach])
         out += [(cfg[omni], F1, k1, i1, v1, "wbar"), (ce, Fe, ke, ie, ve, "eta"),
                 (ce[reach], F2, k2, i2, v2, "wbar")]
     else:
-        F1, k1, i1, v1 = _solve_group(data, objective, cfg, F0, solver, A)
+        F1, k1, i1, v1 = solve_group(data, objective, cfg, F0, solver, A)
         out.append((cfg, F1, k1, i1, v1, objective))
     return out
 
@@ -501,7 +501,7 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
         head.append(np.asarray(warm, dtype=float).reshape(N, 1, k))
     head = np.concatenate(head, axis=1)
     head_ok, head_m = _feasible(data, head, with_margin=True)
-    lines, lines_m = _line_starts(data, d0, opts.n_random_directions)
+    lines, lines_m = line_starts(data, d0, opts.n_random_directions)
     lines_ok = np.isfinite(lines_m) & (lines_m >= 0)
     # without a start strictly inside (none at all, or only boundary points such as the
     # basis point of a thin feasible set): the convex centre problem's point, then where
@@ -564,7 +564,7 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
             sel = rows[best["use_eta"][rows] == use_eta]
             obj = "eta" if use_eta else objective
             if len(sel):
-                F1, k1, i1, v1 = _solve_group(data, obj, sel, best["F"][sel], opts.solver,
+                F1, k1, i1, v1 = solve_group(data, obj, sel, best["F"][sel], opts.solver,
                                               anchors[sel], form="tangency")
                 groups.append({"cfg": sel, "F": F1, "kkt": k1, "it": i1, "verified": v1,
                                "objective": obj, "solver": opts.solver})
@@ -584,7 +584,7 @@ def full_points(data: ProblemData, directions=None, warm=None, neighbours: bool 
                 sel = redo[best["use_eta"][redo] == use_eta]
                 if len(sel):
                     obj = "eta" if use_eta else objective
-                    F1, k1, i1, v1 = _solve_group(data, obj, sel, best["F"][sel], solver,
+                    F1, k1, i1, v1 = solve_group(data, obj, sel, best["F"][sel], solver,
                                                   anchors[sel], exact=exact)
                     groups.append({"cfg": sel, "F": F1, "kkt": k1, "it": i1,
                                    "verified": v1, "objective": obj, "solver": solver})

@@ -33,6 +33,17 @@ def _pairs(rng, K):
     return c, G, n, mu
 
 
+def _h(phi, c, G, n, mu):
+    """The semi-infinite form at angles phi (K, S) of K pairs, times √(1+μ²):
+    a(φ)ᵀc − (a(φ)ᵀ G a(φ))^½ with a(φ) = μ n − cos φ t₁ − sin φ t₂ (the test's own
+    evaluation; t₁, t₂ from tangent_basis)."""
+    t1, t2 = tangent_basis(n)
+    a = (np.asarray(mu, float)[..., None, None] * n[:, None] - np.cos(phi)[..., None] * t1[:, None]
+         - np.sin(phi)[..., None] * t2[:, None])
+    return (np.einsum("ksi,ki->ks", a, c)
+            - np.sqrt(np.clip(np.einsum("ksi,kij,ksj->ks", a, G, a), 0, None)))
+
+
 def _dense(c, G, n, mu, S=200_000):
     t1, t2 = tangent_basis(n)
     phi = np.linspace(0, 2 * np.pi, S, endpoint=False)
@@ -92,7 +103,7 @@ def test_compiled_test_equals_the_numpy_test():
     them): margins to 1e-12 N, the same tangency points to 1e-8 rad."""
     if compiler() is None:
         pytest.skip("no C compiler on this machine")
-    assert friction._cone_library() is not None  # with a compiler cone.c must build
+    assert friction.cone_library() is not None  # with a compiler cone.c must build
     rng = np.random.default_rng(7)
     c, G, n, mu = _pairs(rng, 20000)
     G[:2000] *= 0.0  # vanished ellipsoids: the stationarity polynomial degenerates
@@ -101,7 +112,7 @@ def test_compiled_test_equals_the_numpy_test():
     scale = 1 + np.abs(c).max()
     assert np.max(np.abs(got - ref)) <= 1e-12 * scale
     a, b = tangent_angles(c, G, n, mu, 2), exact_tangent_angles(c, G, n, mu, 2)
-    h = lambda ang: friction._h(ang, *friction._local_frame(c, G, n), mu)  # noqa: E731
+    h = lambda ang: _h(ang, c, G, n, mu)  # noqa: E731
     same = np.abs(np.angle(np.exp(1j * (a - b)))) <= 1e-8
     # where the angles differ, h ties there (two equal minima, picked in another order)
     assert np.all(same | (np.abs(h(a) - h(b)) <= 1e-12 * scale))
@@ -153,8 +164,7 @@ def test_sampled_tangent_angles(monkeypatch):
     got = friction.sampled_tangent_angles(c, G, n, mu, 2)
     step = 2 * np.pi / 24
     np.testing.assert_allclose(got / step, np.round(got / step), atol=1e-12)
-    h = friction._h(friction._PHI_FIXED[None].repeat(300, 0), *friction._local_frame(c, G, n),
-                    mu)
+    h = _h(np.arange(24)[None].repeat(300, 0) * step, c, G, n, mu)
     np.testing.assert_array_equal(np.round(got[:, 0] / step).astype(int) % 24,
                                   np.argmin(h, axis=1))
     for i in range(60):
@@ -163,8 +173,8 @@ def test_sampled_tangent_angles(monkeypatch):
         d = np.abs(np.angle(np.exp(1j * (phi[loc][:, None] - got[i][None]))))
         assert d.min(axis=0).max() <= step + 1e-9
     if compiler() is not None:
-        assert friction._cone_library() is not None
-        monkeypatch.setattr(friction, "_cone_library", lambda: None)
+        assert friction.cone_library() is not None
+        monkeypatch.setattr(friction, "cone_library", lambda: None)
         np.testing.assert_array_equal(friction.sampled_tangent_angles(c, G, n, mu, 2), got)
 
 

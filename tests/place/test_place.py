@@ -15,7 +15,7 @@ from planner import load_hand
 from planner.maps.poses import solve_poses
 from planner.options import SearchOptions
 from planner.place import Region, place
-from planner.place.placement import _Problem
+from planner.place.placement import PlacementProblem
 from tests.helpers import edited_spec
 
 
@@ -96,7 +96,7 @@ def test_outer_gradient_chain_rule(name, free):
     else:
         region = Region.build(hand)
         theta = np.array([0.002, -0.001, 0.061, 0.05, -0.08, 0.12])
-    prob = _Problem(hand, region, np.zeros(3), SearchOptions(), math.radians(1), 0.005)
+    prob = PlacementProblem(hand, region, np.zeros(3), SearchOptions(), math.radians(1), 0.005)
     pt = prob.solve(theta)
     prob.anchor = pt
     u = region.scale(theta)
@@ -181,7 +181,7 @@ def test_region_polyhedron_faces_give_linear_constraints(tmp_path):
     assert r.contact_A is not None and r.contact_A.shape[1] == r.dim
     theta = r.grid(3)[13]
     assert np.all(r.contact_A @ theta <= r.contact_b + 1e-12)  # the spec's contacts
-    prob = _Problem(hand, r, np.array([0, 0, -9.81]), SearchOptions(), 0.0, 0.005)
+    prob = PlacementProblem(hand, r, np.array([0, 0, -9.81]), SearchOptions(), 0.0, 0.005)
     ev = prob.evaluate(r.scale(theta), "eta")  # the first stage where η* ≥ 1
     assert ev.ok, ev.message
     # the face rows and their Jacobian

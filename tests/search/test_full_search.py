@@ -160,9 +160,6 @@ def test_cli_full_and_compare(capsys):
     assert "basis (paper)" in text and "gain in w̄_G" in text
 
 
-# one of the benchmark's Allegro poses (scripts/bench_search.py, seed 0, pose 416)
-
-
 def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeypatch):
     """Allegro at this pose, without gravity: the sampled first pass of the η solve stops
     unconverged (its barrier problem is not solved: a tracked tangency point trades places
@@ -172,7 +169,7 @@ def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeyp
 
     ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
     calls = []
-    real = full._solve_group
+    real = full.solve_group
 
     def spy(data, objective, cfg, F0, solver, anchors, form="lifted", exact=False):
         out = real(data, objective, cfg, F0, solver, anchors, form=form, exact=exact)
@@ -180,7 +177,7 @@ def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeyp
             np.nan_to_num(out[0])[:, None])["eta"][:, 0]))
         return out
 
-    monkeypatch.setattr(full, "_solve_group", spy)
+    monkeypatch.setattr(full, "solve_group", spy)
     r = full_search(ga)
     first = [c for c in calls if c[0] == "eta" and not c[2]]
     rescue = [c for c in calls if c[2]]

@@ -90,12 +90,12 @@ def _spatial_data(name: str, n: int, gravity: str = "down", seed: int = 3):
 
 def _compiled_or_skip(prob):
     from planner.kernels import compiler
-    from planner.search.solvers.ipm import _compiled_loop
+    from planner.search.solvers.ipm import compiled_loop
 
     if compiler() is None:
         pytest.skip("no C compiler on this machine")
     # with a compiler the C loop must build: a silent fallback would hide a broken ipm.c
-    assert _compiled_loop(prob) is not None
+    assert compiled_loop(prob) is not None
 
 
 def _starts(prob, data, rng, per: int):
@@ -158,13 +158,13 @@ def test_c_cone_test_equals_the_exact_test(name):
     test: to 1e-12 N (σ units) inside the norm ellipsoid, to 1e-7 at its shell where the
     ellipsoids vanish (the stationarity polynomial degenerates)."""
     from planner.dynamics import friction
-    from planner.search.full import _tangency_hooks
+    from planner.search.full import tangency_hooks
     from planner.search.solvers.ipm import cone_margins
 
     data = _spatial_data(name, 40)
     prob = nlp(data.structure, "wbar")
     _compiled_or_skip(prob)
-    _, _, (layout, _), _ = _tangency_hooks(data.structure)
+    _, _, (layout, _), _ = tangency_hooks(data.structure)
     v = data.table.unpack(data.P)
     rng = np.random.default_rng(8)
     k = data.structure.k
@@ -185,12 +185,12 @@ def _line_start_problems(data, accept=None):
     own starts — feasible intervals on lines — strictly inside (and passing ``accept``):
     (problem, X0, data with the tracked angles at X0, lbx, ubx)."""
     from planner.search.basis import basis_points
-    from planner.search.full import _line_starts
+    from planner.search.full import line_starts
 
     prob = nlp(data.structure, "eta")
     _compiled_or_skip(prob)
     d0 = basis_points(data)[2]
-    F, m = _line_starts(data, d0, 4)
+    F, m = line_starts(data, d0, 4)
     rows, slot = np.nonzero(m > 1e-6)
     rows, slot = rows[::3], slot[::3]
     X0 = F[rows, slot]
@@ -208,10 +208,10 @@ def test_c_hooks_keep_every_iterate_exactly_feasible():
     """The hooked C loop (every trial point passes cone.c's exact test, the tracked points
     follow the lowest minima): its points pass friction.py's exact test, and where both
     loops converge they reach the same objective."""
-    from planner.search.full import _tangency_hooks
+    from planner.search.full import tangency_hooks
 
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
-    accept, refresh, cone, _ = _tangency_hooks(data.structure)
+    accept, refresh, cone, _ = tangency_hooks(data.structure)
     prob, X0, sub, lbx, ubx = _line_start_problems(data, accept)
     a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, loop="numpy")
     b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, cone=cone,
@@ -230,12 +230,12 @@ def test_sampled_tracking_loops_agree_and_stay_inside_their_rows():
     minima at every trial point, no exact test): the C loop and its numpy twin take the
     same iterations, every end point is strictly inside its rows with the moved points,
     and the tracked angles it returns are sample angles (multiples of 2π/24)."""
-    from planner.search.full import _tangency_hooks, _track_accept
+    from planner.search.full import tangency_hooks, track_accept
 
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
-    _, _, cone, track = _tangency_hooks(data.structure)
+    _, _, cone, track = tangency_hooks(data.structure)
     prob, X0, sub, lbx, ubx = _line_start_problems(data)
-    accept = _track_accept(prob, track)
+    accept = track_accept(prob, track)
     a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, loop="numpy")
     b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, cone=cone,
                   loop="c", sampled=True)
@@ -278,17 +278,20 @@ def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypat
                                      sol.iterations, sol.solver, sol.p)
 
     monkeypatch.setattr(ipm, "solve", no_multipliers)
-    starts = []
-    real_run = full._run_local
+    ipopt_rows = []  # the parameter rows of every IPOPT solve
+    real_solve = solvers.solve
 
-    def run_local(d, cfg, F0, solver, objective, anchors):
-        if solver == "ipopt":
-            starts.append(len(cfg))
-        return real_run(d, cfg, F0, solver, objective, anchors)
+    def solve(name, problem, X0, P, lbx, ubx):
+        if name == "ipopt":
+            ipopt_rows.append(np.array(P))
+        return real_solve(name, problem, X0, P, lbx, ubx)
 
-    monkeypatch.setattr(full, "_run_local", run_local)
+    monkeypatch.setattr(solvers, "solve", solve)
     got = full.full_results(data)
-    assert starts == []  # the polish from the best point confirmed every configuration
+    # the polish from the best point confirmed every configuration: IPOPT solved each
+    # configuration once (its parameter row once), never again from all the starts
+    rows = np.concatenate(ipopt_rows)
+    assert 0 < len(rows) <= len(data) and len(np.unique(rows, axis=0)) == len(rows)
     for r, g in zip(ref, got, strict=True):
         assert g.status == r.status and g.solver == "ipopt"
         assert g.certificate.kkt_residual is not None and g.certificate.kkt_residual <= 1e-6

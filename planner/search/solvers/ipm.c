@@ -8,7 +8,7 @@
  * and defines FG, FG_WORK, DER, DER_WORK to their names.  Dense linear algebra: cyclic
  * Jacobi for the eigenvalues of the condensed matrix (inertia correction), Gaussian
  * elimination with partial pivoting for the step (LAPACK's gesv does the same).  The
- * tangency hooks of spatial point contacts (planner/search/full.py's _tangency_hooks) come
+ * tangency hooks of spatial point contacts (planner/search/full.py's tangency_hooks) come
  * from cone.c, which Python places before this file (with math.h and the type ll).
  */
 

@@ -147,7 +147,7 @@ def slack(problem, X: np.ndarray, P: np.ndarray, lbx, ubx) -> np.ndarray:
 
 
 @cache
-def _compiled_loop(problem):
+def compiled_loop(problem):
     """The C library of this problem: ``planner/dynamics/cone.c`` and ``ipm.c`` after the
     generated code of its two kernels; None without a C compiler."""
     fg, der = problem.fg.f, problem.derivatives.f
@@ -163,7 +163,7 @@ def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> n
     """The exact cone margins (N, n) [σ units] that the C loop's tangency hooks apply at
     points X (N, nx) with parameter rows P (``cone.c``; ``layout`` as for :func:`solve`),
     for tests against :mod:`planner.dynamics.friction`; None without a C compiler."""
-    lib = _compiled_loop(problem)
+    lib = compiled_loop(problem)
     if lib is None:
         return None
     X = np.ascontiguousarray(X, dtype=float)
@@ -252,7 +252,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         raise ValueError("ipm.solve: the C loop takes its hooks as `cone`, not as Python "
                          "functions")
     if loop != "numpy" and (not hooked or cone is not None):
-        lib = _compiled_loop(problem)
+        lib = compiled_loop(problem)
         if lib is not None:
             return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
                                    n_backtrack, cone, sampled, n_stall)
