@@ -7,9 +7,9 @@ internal-force space is 2n′ − 3 = 3 dimensional.  Run:  python scripts/make_
 
 from pathlib import Path
 
+from planner.model.paper_hand import LENGTHS, MASSES
+from planner.model.paper_hand import geometry as paper_geometry
 from planner.model.urdf import PlanarFingerGeometry, deg, planar_hand_urdf
-from scripts.make_paper_hand import LENGTHS, MASSES
-from scripts.make_paper_hand import geometry as paper_geometry
 
 THIRD = PlanarFingerGeometry("f3", (0.0, -0.045), (0.050, 0.045), (0.030, 0.050),
                              (deg(20), deg(-150)), (deg(160), deg(0)))

@@ -83,8 +83,8 @@ def test_constrained_ellipsoids_inside_unconstrained(paper_hand):
 
 def _write_hand(tmp: Path, scale: float = 1.0, rotate: float = 0.0, weight_scale=None) -> Path:
     """The paper hand written in other units (lengths × scale) or rotated by `rotate` rad."""
+    from planner.model.paper_hand import LENGTHS, MASSES, geometry
     from planner.model.urdf import PlanarFingerGeometry, planar_hand_urdf
-    from scripts.make_paper_hand import LENGTHS, MASSES, geometry
 
     base = load_hand("paper-2f").spec
     R = np.array([[math.cos(rotate), -math.sin(rotate)], [math.sin(rotate), math.cos(rotate)]])

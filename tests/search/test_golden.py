@@ -1,9 +1,9 @@
 """Nothing that was right may change: the searches against the golden table recorded before
-the restructuring (tests/data/golden; the full table: scripts/golden_compare.py).
+the restructuring (tests/data/golden, tests/golden.py; the full table: scripts/golden_compare.py).
 
 CI runs a subset (every hand, the first rows of its table); DMGRASP_GOLDEN=all runs every
 row.  Rules: basis statuses equal, feasible f̂_I equal to 1e-9 relative and the measures at
-that f̂_I too (Allegro 5e-8, see scripts/golden_compare.py); every full result verified and
+that f̂_I too (Allegro 5e-8, see tests/golden.py); every full result verified and
 never below the golden value by more than 1e-7 relative, except where the golden point
 itself fails the exact friction test (the old spatial test sampled the tangent angle).
 """
@@ -14,7 +14,7 @@ import os
 
 import pytest
 
-from scripts.golden_compare import compare, load_rows
+from tests.golden import compare, load_rows
 
 SUBSET = {"paper-2f": 80, "planar-3f": 80, "trifinger": 30, "allegro": 24}
 
