@@ -28,11 +28,17 @@ import shutil
 import subprocess
 import tempfile
 import threading
+from contextlib import contextmanager
 from functools import cache, cached_property
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: builds rely on the atomic rename alone
+    fcntl = None
 
 _DRIVER = r"""
 int {name}_batch(long long n, const double** in, const long long* in_sz, double** out,
@@ -84,6 +90,27 @@ def compiler() -> str | None:
     return None
 
 
+@contextmanager
+def _build_lock(path: Path):
+    """An exclusive advisory lock (``fcntl.flock``) on ``path`` while the block runs; no lock
+    where there is no fcntl or the file cannot be opened (the rename keeps builds safe)."""
+    if fcntl is None:  # pragma: no cover - not POSIX
+        yield
+        return
+    try:
+        f = open(path, "a")  # noqa: SIM115 - closed below
+    except OSError:
+        yield
+        return
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        yield
+    finally:
+        # unlocked explicitly: a process forked meanwhile shares the open file
+        fcntl.flock(f, fcntl.LOCK_UN)
+        f.close()
+
+
 def _build(code: str, name: str, source=None) -> Path | None:
     """Compile ``code`` into a cached shared library keyed by its hash; None if compiling
     is impossible.  ``source()``: the C text to compile instead, made only when the library
@@ -101,18 +128,30 @@ def _build(code: str, name: str, source=None) -> Path | None:
     so = folder / f"{name}-{digest}.so"
     if so.exists():
         return so
-    with tempfile.TemporaryDirectory() as td:
-        src = Path(td) / f"{name}.c"
-        src.write_text(code if source is None else source())
-        out = Path(td) / f"{name}.so"
-        try:
-            subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
-                           check=True, capture_output=True, timeout=600)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        tmp = folder / f".{so.name}.{os.getpid()}.tmp"
-        shutil.copyfile(out, tmp)
-        os.replace(tmp, so)  # atomic: concurrent builders write the same bytes
+    # one builder per kernel: other processes (pytest-xdist workers, study workers) and
+    # threads that need the same kernel wait for it instead of compiling it again
+    with _build_lock(folder / f".{name}-{digest}.lock"):
+        if so.exists():
+            return so
+        with tempfile.TemporaryDirectory() as td:
+            src = Path(td) / f"{name}.c"
+            src.write_text(code if source is None else source())
+            out = Path(td) / f"{name}.so"
+            try:
+                subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+                               check=True, capture_output=True, timeout=600)
+            except (OSError, subprocess.SubprocessError):
+                return None
+            # a file of its own in the cache folder, then renamed over the library: a
+            # reader sees the whole library or none
+            fd, tmp = tempfile.mkstemp(prefix=f".{so.name}.", suffix=".tmp", dir=folder)
+            try:
+                with os.fdopen(fd, "wb") as f, open(out, "rb") as g:
+                    shutil.copyfileobj(g, f)
+                os.replace(tmp, so)
+            except BaseException:
+                Path(tmp).unlink(missing_ok=True)
+                raise
     return so
 
 

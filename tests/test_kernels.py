@@ -79,3 +79,56 @@ def test_param_table_packs_what_the_symbols_unpack():
             want = np.swapaxes(want, -1, -2).reshape(-1) if len(shape) >= 2 else \
                 want.reshape(-1)
             np.testing.assert_array_equal(got, want)
+
+
+_CONCURRENT = r"""
+import sys, threading
+import planner.kernels as K
+code, name = sys.argv[1], sys.argv[2]
+libs = []
+def build():
+    libs.append(K.c_library([], code, name, signatures={"dmgrasp_probe": "P"}))
+threads = [threading.Thread(target=build) for _ in range(3)]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+import ctypes
+out = ctypes.c_double()
+for lib in libs:
+    assert lib is not None and lib.dmgrasp_probe(ctypes.byref(out)) == 0
+print(out.value)
+"""
+
+
+def test_concurrent_builds_share_one_library(tmp_path):
+    """Two processes of three threads each need the same kernel at once in an empty cache
+    (pytest-xdist workers, study workers): every one loads a whole library that computes
+    the right value, one compiler run builds it, and no temporary file is left behind."""
+    import os
+    import subprocess
+    import sys
+    import uuid
+
+    if K.compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    token = uuid.uuid4().hex  # a kernel no cache holds yet
+    code = (f"/* {token} */\nint dmgrasp_probe(double* x) {{ volatile double s = 0;\n"
+            "  for (long i = 1; i <= 20000000; ++i) s += 1.0 / ((double)i * i);\n"
+            "  *x = s; return 0; }\n")
+    cache = tmp_path / "cache"
+    log = tmp_path / "cc.log"
+    cc = tmp_path / "cc"  # the compiler, counting its runs
+    cc.write_text(f"#!/bin/sh\necho run >> '{log}'\nexec '{K.compiler()}' \"$@\"\n")
+    cc.chmod(0o755)
+    env = {**os.environ, "DMGRASP_CACHE": str(cache), "CC": str(cc)}
+    procs = [subprocess.Popen([sys.executable, "-c", _CONCURRENT, code, "probe"], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    for p, (out, err) in zip(procs, outs, strict=True):
+        assert p.returncode == 0, err
+        assert abs(float(out) - np.pi**2 / 6) < 1e-7
+    assert len(list(cache.glob("probe-*.so"))) == 1
+    assert log.read_text().splitlines() == ["run"]
+    assert not list(cache.glob("*.tmp"))
