@@ -1,4 +1,5 @@
-"""Shared test helpers: random configurations and the closed-form face data of a grasp."""
+"""Shared test helpers: sizes of the default and the slow run, random configurations, the
+closed-form face data of a grasp, oracles, edited spec files, dense grids."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from planner import GraspAnalysis, PlannerError
 from planner.model.hand import resolve_hand_path
@@ -17,6 +19,15 @@ from planner.search.problem import ProblemData
 ROOT = Path(__file__).resolve().parents[1]  # the repository
 PAPER_POSITION = (-0.02, 0.07)
 PAPER_SPEC = resolve_hand_path("paper-2f")
+CYLINDER = ROOT / "models" / "examples" / "allegro-cylinder" / "hand.toml"
+PINCH = ROOT / "models" / "examples" / "soft-pinch" / "hand.toml"
+SOFT = ("soft-linear:0.01", "soft-elliptic:0.01")
+
+
+def sizes(fast, full):
+    """Parameter values of a sample size: ``fast`` in the default run, ``full`` (the size the
+    test was written with) marked ``slow`` — the same assertions at both (ids fast / full)."""
+    return [pytest.param(fast, id="fast"), pytest.param(full, id="full", marks=pytest.mark.slow)]
 
 
 def random_positions(hand, n: int, seed: int = 0, gravity="none"):
