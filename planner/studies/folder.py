@@ -9,7 +9,7 @@ Layout of ``OUT``::
     chunks/chunk-NNNNNN.parquet     one committed chunk (atomic rename of a unique temp)
     chunks/quarantine/   damaged or foreign chunk files moved aside, reasons.txt says why
 
-Rules that keep a folder from being corrupted (each tested in tests/test_study_faults.py):
+Rules that keep a folder from being corrupted (each tested in tests/studies/test_study_faults.py):
 
 * One writer: ``study run`` holds an exclusive ``flock`` on ``.lock`` for its whole run; a
   second run into the folder is refused with the holder's pid and host, or waits

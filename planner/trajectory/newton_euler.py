@@ -36,7 +36,7 @@ separate angular and linear 3-vectors.
 Reference: C. Guarino Lo Bianco, "Evaluation of Generalized Force Derivatives by Means of
 a Recursive Newton–Euler Approach", IEEE Trans. Robotics 25(4):954–959, 2009.
 
-Checked (tests/test_trajectory.py): τ against ``pinocchio.rnea``; τ̇ against pinocchio's
+Checked (tests/trajectory/test_trajectory.py): τ against ``pinocchio.rnea``; τ̇ against pinocchio's
 RNEA derivatives chained along the motion, ∂τ/∂q q̇ + ∂τ/∂q̇ q̈ + M q⃛, and against
 central differences of τ(t) along a trajectory.
 """

@@ -2,7 +2,7 @@
 measures of infeasible rows, validation of study files and of what needs the hands.
 
 The fault-injection suite (concurrent runs, damaged folders, killed processes) is
-tests/test_study_faults.py.
+tests/studies/test_study_faults.py.
 """
 
 from __future__ import annotations
