@@ -66,3 +66,23 @@ def test_public_names_whatever_was_imported_first():
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              check=True).stdout.strip()
         assert out == expected, code
+
+
+def test_one_version_everywhere():
+    """``dmgrasp --version``, ``planner.__version__`` and the installed metadata agree (the
+    version has one source: pyproject reads planner.__version__)."""
+    import shutil
+    import subprocess
+    import sys
+    from importlib.metadata import version
+
+    import planner
+
+    assert tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dynamic"] == [
+        "version"]
+    exe = Path(sys.executable).with_name("dmgrasp")
+    exe = str(exe) if exe.exists() else shutil.which("dmgrasp")
+    assert exe, "the dmgrasp command is not installed"
+    out = subprocess.run([exe, "--version"], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == f"dmgrasp {planner.__version__}"
+    assert version("dmgrasp") == planner.__version__
