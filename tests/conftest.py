@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+import planner.kernels
 from planner import GraspAnalysis, load_hand
 from tests.helpers import CYLINDER, SOFT
 
@@ -13,14 +14,37 @@ def paper_hand():
     return load_hand("paper-2f")
 
 
+def _no_compiler():
+    return None
+
+
+@pytest.fixture
+def casadi_kernels(monkeypatch):
+    """CasADi's virtual machine instead of compiled kernels for the graphs this test builds
+    (planner.kernels.compiler → None), for hands of their own structure: the soft Allegro
+    graphs take minutes of gcc with an empty kernel cache and seconds in the virtual
+    machine, with the same numbers (tests/test_kernels.py; the numpy twins of the C loops:
+    tests/search/test_fallback.py, tests/search/test_ipm.py).  Graphs built before stay
+    compiled."""
+    monkeypatch.setattr(planner.kernels, "compiler", _no_compiler)
+
+
 @pytest.fixture(scope="session")
-def soft_cylinder():
-    """The Allegro cylinder with soft fingers (both models, γ = 10 mm) at three poses."""
-    out = {}
-    for contact in SOFT:
-        hand = load_hand(CYLINDER, contact=contact)
-        out[contact] = [GraspAnalysis.at(hand, p, o, gravity=g) for p, o, g in (
-            ((0.09, 0.005, 0.01), None, "down"),
-            ((0.092, 0.008, 0.012), (1.62, 0.05, 0.08), "none"),
-            ((0.089, 0.003, 0.009), (1.55, -0.04, 0.1), (3.0, -2.0, -9.0)))]
+def _soft_cylinder():
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(planner.kernels, "compiler", _no_compiler)
+        out = {}
+        for contact in SOFT:
+            hand = load_hand(CYLINDER, contact=contact)
+            out[contact] = [GraspAnalysis.at(hand, p, o, gravity=g) for p, o, g in (
+                ((0.09, 0.005, 0.01), None, "down"),
+                ((0.092, 0.008, 0.012), (1.62, 0.05, 0.08), "none"),
+                ((0.089, 0.003, 0.009), (1.55, -0.04, 0.1), (3.0, -2.0, -9.0)))]
     return out
+
+
+@pytest.fixture
+def soft_cylinder(_soft_cylinder, casadi_kernels):
+    """The Allegro cylinder with soft fingers (both models, γ = 10 mm) at three poses,
+    analysed once per session; its graphs in CasADi's virtual machine (casadi_kernels)."""
+    return _soft_cylinder

@@ -76,7 +76,7 @@ def test_closed_forms_match_the_direct_solve_with_moment_rows(soft_cylinder):
                 np.testing.assert_allclose(gm.D_B[r, 3:], gm.normals[i], atol=0)
 
 
-def test_mixed_contacts_have_3_np_plus_4_ns_minus_6_internal_forces(tmp_path):
+def test_mixed_contacts_have_3_np_plus_4_ns_minus_6_internal_forces(tmp_path, casadi_kernels):
     """A soft thumb and three point fingers: k = 3·3 + 4 − 6 = 7, D_B 13 rows."""
     text = CYLINDER.read_text()
     text = text.replace('seed = [1.2, 0.6, 0.6, 0.6]',
@@ -130,7 +130,7 @@ def test_allegro_on_its_symmetry_plane_is_over_constrained_at_that_pose():
 
 
 # ---------------------------------------------------------------------- boundaries
-def test_cli_contact_override(capsys):
+def test_cli_contact_override(capsys, casadi_kernels):
     args = ["--hand", str(CYLINDER), "--contact", "soft-linear:0.01", "--json"]
     assert main(["solve", "--method", "full", *args]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -189,7 +189,7 @@ def test_study_contact_field():
         plan(parse_study("contact = 'soft-linear:0.01'\n[grid]\nhand = ['paper-2f']\n"))
 
 
-def test_reproduction_section_on_soft_fingers(tmp_path):
+def test_reproduction_section_on_soft_fingers(tmp_path, casadi_kernels):
     from planner.soft_fingers import soft_finger_section
 
     md = soft_finger_section(tmp_path, quick=True)
