@@ -16,7 +16,7 @@ from planner.model.hand import resolve_hand_path
 from planner.model.rotations import rotation_from
 from planner.search.full import full_search
 from planner.search.problem import EPS_NORM
-from tests.helpers import face_data, fibonacci_sphere
+from tests.helpers import face_data, fibonacci_sphere, sizes
 
 CENTRES = {"trifinger": (np.array([0.0, 0.0, 0.06]), 0.03, 0.25),
            "allegro": (np.array([0.09, 0.0, 0.01]), 0.008, 0.1)}
@@ -210,11 +210,15 @@ def _grid_bounds(ga, objective, n_dir=1500, n_s=200, top=150):
     return float(val[order[0]]), (max(exact) if exact else -np.inf), F[np.isfinite(val)], fd
 
 
-def test_trifinger_full_search_vs_basis_and_grid():
+@pytest.mark.parametrize("n", sizes(6, 20))
+def test_trifinger_full_search_vs_basis_and_grid(n):
+    """n random TriFinger grasps (6; the slow run 20): the full search is verified, never
+    below the basis search nor an exact grid point, above the grid only by its
+    resolution."""
     hand = load_hand("trifinger")
     rng = np.random.default_rng(8)
     checked = 0
-    while checked < 20:
+    while checked < n:
         p = CENTRES["trifinger"][0] + rng.uniform(-0.02, 0.02, 3)
         try:
             ga = GraspAnalysis.at(hand, p, rng.uniform(-0.2, 0.2, 3), gravity="down")

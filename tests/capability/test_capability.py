@@ -205,7 +205,8 @@ def _linear_problem(key):
     return build_problem(ga, "linear:8", "full" if ga.matrices.c == 2 else "translational")
 
 
-@pytest.mark.parametrize("key", ["p3f-down", TRIFINGER, "allegro"])
+@pytest.mark.parametrize("key", ["p3f-down", TRIFINGER,
+                                 pytest.param("allegro", marks=pytest.mark.slow)])
 def test_dual_certificates_bound_the_support_function(key):
     """The LP oracle's dual certificates: from a vertex found in one direction, an upper
     bound of h in every direction (≥ an independent interior-point LP, by weak duality),

@@ -162,9 +162,23 @@ def solve_argv(draw):
     return argv
 
 
-@settings(max_examples=200, **SETTINGS)
+@settings(max_examples=50, **SETTINGS)
 @given(solve_argv())
 def test_cli_never_tracebacks_and_json_agrees_with_status(argv):
+    """50 command lines (the slow run: 200, the _full twin)."""
+    check_cli_never_tracebacks(argv)
+
+
+@pytest.mark.slow
+@settings(max_examples=200, **SETTINGS)
+@given(solve_argv())
+def test_cli_never_tracebacks_and_json_agrees_with_status_full(argv):
+    check_cli_never_tracebacks(argv)
+
+
+def check_cli_never_tracebacks(argv):
+    """Exit 0 or 2, one line on stderr for 2, strict JSON whose fields agree with the
+    status."""
     rc, out, err = run_cli(argv)
     event(f"exit {rc}")
     assert rc in (0, 2), (argv, rc, err)

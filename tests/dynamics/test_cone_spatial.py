@@ -17,6 +17,7 @@ from planner.dynamics.friction import (
     tangent_basis,
 )
 from planner.kernels import compiler
+from tests.helpers import sizes
 
 TESTS = [pytest.param((spatial_margins, tangent_angles), id="numpy"),
          pytest.param((exact_spatial_margins, exact_tangent_angles), id="cone.c")]
@@ -52,13 +53,16 @@ def _dense(c, G, n, mu, S=200_000):
     return h / np.sqrt(1 + mu**2), phi, h
 
 
+@pytest.mark.parametrize("K", sizes(40, 300))
 @pytest.mark.parametrize("impl", TESTS)
-def test_exact_margin_against_200000_samples_on_300_pairs(impl):
+def test_exact_margin_against_200000_samples_on_random_pairs(impl, K):
+    """K random pairs (40; the slow run 300): the exact margin is never above
+    the minimum of 200,000 samples of the semi-infinite form and within their resolution."""
     rng = np.random.default_rng(0)
-    c, G, n, mu = _pairs(rng, 300)
+    c, G, n, mu = _pairs(rng, K)
     m = impl[0](c, G, n, mu)
     worst_over = worst_gap = 0.0
-    for i in range(300):
+    for i in range(K):
         hs, _, _ = _dense(c[i], G[i], n[i], mu[i])
         d = hs.min() - m[i]
         worst_over = min(worst_over, d)

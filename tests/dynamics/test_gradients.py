@@ -1,7 +1,7 @@
 """Exact pose derivatives vs central finite differences (issue 12, part 1).
 
-At 50 random grasps of every bundled hand (half of them under gravity in a random
-direction): the finger dynamics derivatives (∂M_F/∂q from RNEA derivatives vs differences
+At random grasps of every bundled hand (16 per hand; the slow run 50 — half of them
+under gravity in a random direction): the finger dynamics derivatives (∂M_F/∂q from RNEA derivatives vs differences
 of crba, ∂g_F/∂q, the pad Jacobians), the grasp tangents (joint angles through the
 implicit-function theorem, contacts, every matrix, the reduction, the NLP parameters) and
 the gradient of the optimal measure of the full search (envelope theorem).  Errors are
@@ -29,7 +29,6 @@ from planner.search.full import full_results, full_search
 from planner.search.problem import ProblemData
 
 HANDS = ("paper-2f", "planar-3f", "trifinger", "allegro")
-N = 50
 TOL = 1e-6
 # Allegro's Γ_F is evaluated with ~1e-9 relative rounding noise (‖Γ_F‖ ≈ 4·10³ from
 # near-cancelling terms): finite differences of it and of what is built on it reach only
@@ -38,19 +37,25 @@ TOL = 1e-6
 NOISY = {"allegro": ("reduction Gamma_F", "data R", "data B", "data Cf")}
 
 
-@pytest.fixture(scope="module", params=HANDS)
+@pytest.fixture(scope="module", params=[
+    pytest.param((name, n), id=f"{name}-{size}", marks=marks)
+    for size, n, marks in (("fast", 16, ()), ("full", 50, pytest.mark.slow))
+    for name in HANDS])
 def grasps(request):
-    hand = load_hand(request.param)
-    states, gravities = gradcheck.random_grasps(hand, N, seed=7)
+    """(name, hand, states, gravities, problem data) of n random grasps (seed 7)."""
+    name, n = request.param
+    hand = load_hand(name)
+    states, gravities = gradcheck.random_grasps(hand, n, seed=7)
     gms = [grasp_matrices(hand, s, g) for s, g in zip(states, gravities, strict=True)]
     gm = GraspMatrices.stack(gms)
     batch = GraspBatch(hand, tuple(states), gm, evaluate(gm))
     data = ProblemData(batch, SearchOptions.parse())
-    return request.param, hand, states, gravities, data
+    return name, hand, states, gravities, data
 
 
 def test_random_grasps_cover_both_gravity_cases(grasps):
-    name, _, states, gravities, _ = grasps
+    name, _, states, gravities, data = grasps
+    N = len(data)
     assert len(states) == N
     g = np.array(gravities)
     assert (np.linalg.norm(g, axis=1) == 0).sum() == N // 2
@@ -73,7 +78,7 @@ def test_grasp_tangents_match_differences(grasps):
     """Joint angles, contacts, pads, every matrix, reduction and NLP parameters."""
     name, hand, states, _, data = grasps
     worst: dict[str, float] = {}
-    for j in range(N):
+    for j in range(len(data)):
         for k, v in gradcheck.check_tangents(data, j).items():
             worst[k] = max(worst.get(k, 0.0), v)
     print(name, {k: f"{v:.1e}" for k, v in worst.items()})
@@ -88,7 +93,7 @@ def test_grasp_tangents_match_differences(grasps):
 def test_reduction_ad_matches_matrix_calculus(grasps):
     """The CasADi AD of (20)–(36) vs a numpy matrix-calculus implementation."""
     name, _, _, _, data = grasps
-    worst = max(max(gradcheck.check_reduction_ad(data, j).values()) for j in range(N))
+    worst = max(max(gradcheck.check_reduction_ad(data, j).values()) for j in range(len(data)))
     print(name, f"{worst:.1e}")
     assert worst <= 1e-7
 
@@ -109,7 +114,7 @@ def test_optimal_value_gradient_matches_differences(grasps):
             errs.append(c["error"])
             assert c["value"] == pytest.approx(r.eta if obj == "eta" else r.w_bar, rel=1e-6)
     print(name, f"{len(errs)}/{optima} checked, worst {max(errs):.1e}")
-    assert optima >= 0.9 * N
+    assert optima >= 0.9 * len(data)
     assert len(errs) >= 0.9 * optima
     assert max(errs) <= TOL
 

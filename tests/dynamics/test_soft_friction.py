@@ -9,7 +9,7 @@ import pytest
 
 from planner import GraspAnalysis, full_search, load_hand
 from planner.dynamics import friction
-from tests.helpers import PINCH, monte_carlo, point_margins, sampled_margins
+from tests.helpers import PINCH, monte_carlo, point_margins, sampled_margins, sizes
 
 
 def test_moment_free_ellipsoids_see_the_circular_cone():
@@ -41,9 +41,10 @@ def _random_pairs(rng, N):
     return n, c, G, mu
 
 
+@pytest.mark.parametrize("N", sizes(24, 300))
 @pytest.mark.parametrize("code", [1, 2])
-def test_exact_soft_cone_tests_against_dense_sampling(code):
-    """300 random ellipsoid / 4-D cone pairs: 100,000 points on each ellipsoid never
+def test_exact_soft_cone_tests_against_dense_sampling(code, N):
+    """N random ellipsoid / 4-D cone pairs (24; the slow run 300): 100,000 points on each ellipsoid never
     undercut the exact margin, come within 2·10⁻³ of its size, and local minimizations
     from the five best samples never undercut it either (elliptic: they reach it, to 10⁻⁷
     of the size); the feasibility sign agrees wherever the margin is not within the
@@ -51,7 +52,6 @@ def test_exact_soft_cone_tests_against_dense_sampling(code):
     from scipy.optimize import minimize
 
     rng = np.random.default_rng(7 + code)
-    N = 300
     n, c, G, mu = _random_pairs(rng, N)
     gam = rng.uniform(0.002, 0.05, N)
     exact = friction.soft_margins(c[:, None], G[:, None], n[:, None], mu[:, None],
@@ -76,7 +76,7 @@ def test_exact_soft_cone_tests_against_dense_sampling(code):
         if abs(exact[i]) > 2e-3 * size:
             decided += 1
             agree += (vals.min() > 0) == (exact[i] > 0)
-    assert decided > 150 and agree == decided
+    assert decided > N // 2 and agree == decided
 
 
 def test_elliptic_translation_is_the_s_lemma_boundary_and_the_semi_infinite_minimum():
@@ -119,9 +119,11 @@ def test_monte_carlo_and_sampled_friction_with_soft_contacts(soft_cylinder):
         assert np.all(sampled >= exact - 1e-10) and np.all(sampled - exact <= 3e-3 * size)
 
 
-def test_larger_gamma_never_shrinks_the_feasible_set():
+@pytest.mark.parametrize("n", sizes(100, 400))
+def test_larger_gamma_never_shrinks_the_feasible_set(n):
     """Same soft dynamics (the rows do not depend on γ > 0), wider cones: every margin at
-    sampled internal forces and the optimum never decrease with γ."""
+    n sampled internal forces (100; the slow run 400) and the optimum never decrease
+    with γ."""
     hand = {g: load_hand(PINCH, contact=f"soft-elliptic:{g}") for g in (0.002, 0.004, 0.02)}
     lin = {g: load_hand(PINCH, contact=f"soft-linear:{g}") for g in (0.002, 0.004, 0.02)}
     rng = np.random.default_rng(8)
@@ -131,7 +133,7 @@ def test_larger_gamma_never_shrinks_the_feasible_set():
         for ga in gas.values():
             np.testing.assert_array_equal(ga.matrices.D_B, ref.matrices.D_B)
             np.testing.assert_array_equal(ga.matrices.J_CF, ref.matrices.J_CF)
-        F = rng.normal(size=(400, 2)) * ref.f_I_max()
+        F = rng.normal(size=(n, 2)) * ref.f_I_max()
         margins = {g: np.array([ga.friction_margins(f) for f in F]) for g, ga in gas.items()}
         gs = sorted(gas)
         for a, b in zip(gs, gs[1:], strict=False):

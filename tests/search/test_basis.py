@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planner import GraspAnalysis, basis_search, evaluate
-from tests.helpers import PAPER_POSITION, random_positions
+from tests.helpers import PAPER_POSITION, random_positions, sizes
 
 
 def test_calibrated_paper_numbers(paper_hand):
@@ -17,11 +17,13 @@ def test_calibrated_paper_numbers(paper_hand):
     assert res.f_hat == pytest.approx(0.509, abs=0.01)
 
 
-def test_threshold_is_the_smallest_feasible_value(paper_hand):
-    """Feasible at f̂*, infeasible at f̂* − 1e-6, on random configurations and gravities."""
+@pytest.mark.parametrize("n", sizes(5, 15))
+def test_threshold_is_the_smallest_feasible_value(paper_hand, n):
+    """Feasible at f̂*, infeasible at f̂* − 1e-6, on n random configurations per gravity
+    (5; the slow run 15); at least 4 in 9 of them feasible."""
     checked = 0
     for gravity in ("none", "down", "up"):
-        for ga in random_positions(paper_hand, 15, seed=41, gravity=gravity):
+        for ga in random_positions(paper_hand, n, seed=41, gravity=gravity):
             res = basis_search(ga)
             if res.status != "feasible":
                 # the line search found none: a dense scan finds none either
@@ -36,7 +38,7 @@ def test_threshold_is_the_smallest_feasible_value(paper_hand):
                 # and no feasible value hides below it (dense scan)
                 grid = np.linspace(0, res.f_hat - 1e-6, 400)
                 assert not any(evaluate(ga, f).feasible for f in grid)
-    assert checked >= 20
+    assert checked >= 4 * (3 * n) / 9  # 20 of 45 in the slow run
 
 
 def test_scan_check_gives_nearly_the_same_threshold(paper_hand):

@@ -18,6 +18,7 @@ from tests.helpers import (
     face_data,
     paper_spec_copy,
     random_positions,
+    sizes,
 )
 
 TOL = 1e-7
@@ -66,10 +67,13 @@ def _grid_optimum(ga, objective, n=40001):
     return vals[j], jump, grid[1] - grid[0]
 
 
+@pytest.mark.parametrize("n", sizes(3, 6))
 @pytest.mark.parametrize("gravity", ["none", "down", "up"])
 @pytest.mark.parametrize("objective", ["wbar", "wG"])
-def test_full_search_matches_dense_grid_in_1d(paper_hand, gravity, objective):
-    for ga in random_positions(paper_hand, 6, seed=202, gravity=gravity):
+def test_full_search_matches_dense_grid_in_1d(paper_hand, gravity, objective, n):
+    """n random paper-2f grasps (3; the slow run 6): the full search equals the dense-grid
+    optimum of the 1-D internal-force space, up to the grid's resolution."""
+    for ga in random_positions(paper_hand, n, seed=202, gravity=gravity):
         best, jump, _ = _grid_optimum(ga, objective)
         r = full_search(ga, objective=objective)
         if best is None:

@@ -9,7 +9,7 @@ import pytest
 from planner import GraspAnalysis, basis_search, full_search, load_hand
 from planner.options import SearchOptions
 from planner.search.problem import EPS_NORM, ProblemData
-from tests.helpers import PINCH
+from tests.helpers import PINCH, sizes
 
 
 # ---------------------------------------------------------------------- the full search
@@ -28,15 +28,16 @@ def _grid(ga, n_dir=360, n_s=120):
     return F, ok, data.measures(F[None]), data
 
 
+@pytest.mark.parametrize("grid", sizes((120, 40), (360, 120)))
 @pytest.mark.parametrize("contact", ["soft-linear:0.004", "soft-elliptic:0.004"])
 @pytest.mark.parametrize("gravity", ["none", "0,0,-2"])
-def test_full_search_matches_a_dense_grid_in_the_soft_pinch(contact, gravity):
+def test_full_search_matches_a_dense_grid_in_the_soft_pinch(contact, gravity, grid):
     """k = 2 (a squeeze and a twist): the full search is never below the best exactly
-    feasible grid point and above it only by the grid's resolution; every result passes
-    the exact test."""
+    feasible grid point and above it only by the grid's resolution (directions × radii:
+    120 × 40; the slow run 360 × 120); every result passes the exact test."""
     ga = GraspAnalysis.at(load_hand(PINCH, contact=contact), gravity=gravity)
     assert ga.k == 2
-    F, ok, meas, data = _grid(ga)
+    F, ok, meas, data = _grid(ga, *grid)
     feasible = F[ok]
     for objective in ("wG", "wbar"):
         r = full_search(ga, objective=objective)
