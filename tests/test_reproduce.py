@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from planner import GraspAnalysis, basis_search, load_hand
+import planner.kernels
+from planner import GraspAnalysis, basis_search, load_hand, soft_fingers
 from planner.analysis import analyze
 from planner.cli import main
 from planner.options import SearchOptions
@@ -17,8 +18,20 @@ from planner.search.problem import ProblemData
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
+    """``dmgrasp reproduce --quick``; its soft-finger section (the soft Allegro graphs) in
+    CasADi's virtual machine, as the soft-finger tests (conftest.casadi_kernels): minutes
+    of gcc with an empty kernel cache, the same numbers."""
     out = tmp_path_factory.mktemp("repro")
-    assert main(["reproduce", "--out", str(out), "--quick", "--quiet"]) == 0
+    real = soft_fingers.soft_finger_section
+
+    def in_the_vm(*args, **kwargs):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(planner.kernels, "compiler", lambda: None)
+            return real(*args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(soft_fingers, "soft_finger_section", in_the_vm)
+        assert main(["reproduce", "--out", str(out), "--quick", "--quiet"]) == 0
     return out, json.loads((out / "claims.json").read_text())
 
 
