@@ -120,10 +120,12 @@ def test_monte_carlo_and_sampled_friction_with_soft_contacts(soft_cylinder):
 
 
 @pytest.mark.parametrize("n", sizes(100, 400))
-def test_larger_gamma_never_shrinks_the_feasible_set(n):
+def test_larger_gamma_never_shrinks_the_feasible_set(n, request):
     """Same soft dynamics (the rows do not depend on γ > 0), wider cones: every margin at
-    n sampled internal forces (100; the slow run 400) and the optimum never decrease
-    with γ."""
+    n sampled internal forces (100; the slow run 400, with compiled kernels) and the
+    optimum never decrease with γ."""
+    if n < 400:  # the default run: CasADi's virtual machine (conftest.casadi_kernels)
+        request.getfixturevalue("casadi_kernels")
     hand = {g: load_hand(PINCH, contact=f"soft-elliptic:{g}") for g in (0.002, 0.004, 0.02)}
     lin = {g: load_hand(PINCH, contact=f"soft-linear:{g}") for g in (0.002, 0.004, 0.02)}
     rng = np.random.default_rng(8)

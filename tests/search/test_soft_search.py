@@ -31,10 +31,13 @@ def _grid(ga, n_dir=360, n_s=120):
 @pytest.mark.parametrize("grid", sizes((120, 40), (360, 120)))
 @pytest.mark.parametrize("contact", ["soft-linear:0.004", "soft-elliptic:0.004"])
 @pytest.mark.parametrize("gravity", ["none", "0,0,-2"])
-def test_full_search_matches_a_dense_grid_in_the_soft_pinch(contact, gravity, grid):
+def test_full_search_matches_a_dense_grid_in_the_soft_pinch(contact, gravity, grid, request):
     """k = 2 (a squeeze and a twist): the full search is never below the best exactly
     feasible grid point and above it only by the grid's resolution (directions × radii:
-    120 × 40; the slow run 360 × 120); every result passes the exact test."""
+    120 × 40; the slow run 360 × 120, with compiled kernels); every result passes the exact
+    test."""
+    if grid[0] < 360:  # the default run: CasADi's virtual machine (conftest.casadi_kernels)
+        request.getfixturevalue("casadi_kernels")
     ga = GraspAnalysis.at(load_hand(PINCH, contact=contact), gravity=gravity)
     assert ga.k == 2
     F, ok, meas, data = _grid(ga, *grid)
