@@ -17,6 +17,7 @@ from planner.dynamics.friction import (
     tangent_basis,
 )
 from planner.kernels import compiler
+from tests.helpers import sizes
 
 TESTS = [pytest.param((spatial_margins, tangent_angles), id="numpy"),
          pytest.param((exact_spatial_margins, exact_tangent_angles), id="cone.c")]
@@ -33,6 +34,17 @@ def _pairs(rng, K):
     return c, G, n, mu
 
 
+def _h(phi, c, G, n, mu):
+    """The semi-infinite form at angles phi (K, S) of K pairs, times √(1+μ²):
+    a(φ)ᵀc − (a(φ)ᵀ G a(φ))^½ with a(φ) = μ n − cos φ t₁ − sin φ t₂ (the test's own
+    evaluation; t₁, t₂ from tangent_basis)."""
+    t1, t2 = tangent_basis(n)
+    a = (np.asarray(mu, float)[..., None, None] * n[:, None] - np.cos(phi)[..., None] * t1[:, None]
+         - np.sin(phi)[..., None] * t2[:, None])
+    return (np.einsum("ksi,ki->ks", a, c)
+            - np.sqrt(np.clip(np.einsum("ksi,kij,ksj->ks", a, G, a), 0, None)))
+
+
 def _dense(c, G, n, mu, S=200_000):
     t1, t2 = tangent_basis(n)
     phi = np.linspace(0, 2 * np.pi, S, endpoint=False)
@@ -41,13 +53,16 @@ def _dense(c, G, n, mu, S=200_000):
     return h / np.sqrt(1 + mu**2), phi, h
 
 
+@pytest.mark.parametrize("K", sizes(40, 300))
 @pytest.mark.parametrize("impl", TESTS)
-def test_exact_margin_against_200000_samples_on_300_pairs(impl):
+def test_exact_margin_against_200000_samples_on_random_pairs(impl, K):
+    """K random pairs (40; the slow run 300): the exact margin is never above
+    the minimum of 200,000 samples of the semi-infinite form and within their resolution."""
     rng = np.random.default_rng(0)
-    c, G, n, mu = _pairs(rng, 300)
+    c, G, n, mu = _pairs(rng, K)
     m = impl[0](c, G, n, mu)
     worst_over = worst_gap = 0.0
-    for i in range(300):
+    for i in range(K):
         hs, _, _ = _dense(c[i], G[i], n[i], mu[i])
         d = hs.min() - m[i]
         worst_over = min(worst_over, d)
@@ -92,7 +107,7 @@ def test_compiled_test_equals_the_numpy_test():
     them): margins to 1e-12 N, the same tangency points to 1e-8 rad."""
     if compiler() is None:
         pytest.skip("no C compiler on this machine")
-    assert friction._cone_library() is not None  # with a compiler cone.c must build
+    assert friction.cone_library() is not None  # with a compiler cone.c must build
     rng = np.random.default_rng(7)
     c, G, n, mu = _pairs(rng, 20000)
     G[:2000] *= 0.0  # vanished ellipsoids: the stationarity polynomial degenerates
@@ -101,7 +116,7 @@ def test_compiled_test_equals_the_numpy_test():
     scale = 1 + np.abs(c).max()
     assert np.max(np.abs(got - ref)) <= 1e-12 * scale
     a, b = tangent_angles(c, G, n, mu, 2), exact_tangent_angles(c, G, n, mu, 2)
-    h = lambda ang: friction._h(ang, *friction._local_frame(c, G, n), mu)  # noqa: E731
+    h = lambda ang: _h(ang, c, G, n, mu)  # noqa: E731
     same = np.abs(np.angle(np.exp(1j * (a - b)))) <= 1e-8
     # where the angles differ, h ties there (two equal minima, picked in another order)
     assert np.all(same | (np.abs(h(a) - h(b)) <= 1e-12 * scale))
@@ -153,8 +168,7 @@ def test_sampled_tangent_angles(monkeypatch):
     got = friction.sampled_tangent_angles(c, G, n, mu, 2)
     step = 2 * np.pi / 24
     np.testing.assert_allclose(got / step, np.round(got / step), atol=1e-12)
-    h = friction._h(friction._PHI_FIXED[None].repeat(300, 0), *friction._local_frame(c, G, n),
-                    mu)
+    h = _h(np.arange(24)[None].repeat(300, 0) * step, c, G, n, mu)
     np.testing.assert_array_equal(np.round(got[:, 0] / step).astype(int) % 24,
                                   np.argmin(h, axis=1))
     for i in range(60):
@@ -163,8 +177,8 @@ def test_sampled_tangent_angles(monkeypatch):
         d = np.abs(np.angle(np.exp(1j * (phi[loc][:, None] - got[i][None]))))
         assert d.min(axis=0).max() <= step + 1e-9
     if compiler() is not None:
-        assert friction._cone_library() is not None
-        monkeypatch.setattr(friction, "_cone_library", lambda: None)
+        assert friction.cone_library() is not None
+        monkeypatch.setattr(friction, "cone_library", lambda: None)
         np.testing.assert_array_equal(friction.sampled_tangent_angles(c, G, n, mu, 2), got)
 
 

@@ -12,8 +12,14 @@ from planner import GraspAnalysis, SingularGraspError, basis_search, load_hand
 from planner.cli import main
 from planner.search.full import full_search
 from planner.search.problem import EPS_NORM
-
-from .helpers import PAPER_POSITION, face_data, random_positions
+from tests.helpers import (
+    ALLEGRO_CYCLING_POSE,
+    PAPER_POSITION,
+    face_data,
+    paper_spec_copy,
+    random_positions,
+    sizes,
+)
 
 TOL = 1e-7
 
@@ -61,10 +67,13 @@ def _grid_optimum(ga, objective, n=40001):
     return vals[j], jump, grid[1] - grid[0]
 
 
+@pytest.mark.parametrize("n", sizes(3, 6))
 @pytest.mark.parametrize("gravity", ["none", "down", "up"])
 @pytest.mark.parametrize("objective", ["wbar", "wG"])
-def test_full_search_matches_dense_grid_in_1d(paper_hand, gravity, objective):
-    for ga in random_positions(paper_hand, 6, seed=202, gravity=gravity):
+def test_full_search_matches_dense_grid_in_1d(paper_hand, gravity, objective, n):
+    """n random paper-2f grasps (3; the slow run 6): the full search equals the dense-grid
+    optimum of the 1-D internal-force space, up to the grid's resolution."""
+    for ga in random_positions(paper_hand, n, seed=202, gravity=gravity):
         best, jump, _ = _grid_optimum(ga, objective)
         r = full_search(ga, objective=objective)
         if best is None:
@@ -90,8 +99,7 @@ def test_eta_minimized_when_never_omnidirectional(paper_hand):
 
 
 def test_infeasible_when_friction_cannot_hold(tmp_path):
-    from .test_inputs import _spec_copy
-    path = _spec_copy(tmp_path, lambda t: t.replace("mu = 0.8", "mu = 0.05"))
+    path = paper_spec_copy(tmp_path, lambda t: t.replace("mu = 0.8", "mu = 0.05"))
     ga = GraspAnalysis.at(load_hand(path), PAPER_POSITION)
     r = full_search(ga)
     assert r.status == "infeasible" and not r.feasible
@@ -156,11 +164,6 @@ def test_cli_full_and_compare(capsys):
     assert "basis (paper)" in text and "gain in w̄_G" in text
 
 
-# one of the benchmark's Allegro poses (scripts/bench_search.py, seed 0, pose 416)
-ALLEGRO_CYCLING_POSE = ((0.09304465027258266, -0.003275237960940267, 0.004974935349601939),
-                        (-0.06217074004038667, -0.011256735598241085, 0.19422022115866505))
-
-
 def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeypatch):
     """Allegro at this pose, without gravity: the sampled first pass of the η solve stops
     unconverged (its barrier problem is not solved: a tracked tangency point trades places
@@ -170,7 +173,7 @@ def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeyp
 
     ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
     calls = []
-    real = full._solve_group
+    real = full.solve_group
 
     def spy(data, objective, cfg, F0, solver, anchors, form="lifted", exact=False):
         out = real(data, objective, cfg, F0, solver, anchors, form=form, exact=exact)
@@ -178,7 +181,7 @@ def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeyp
             np.nan_to_num(out[0])[:, None])["eta"][:, 0]))
         return out
 
-    monkeypatch.setattr(full, "_solve_group", spy)
+    monkeypatch.setattr(full, "solve_group", spy)
     r = full_search(ga)
     first = [c for c in calls if c[0] == "eta" and not c[2]]
     rescue = [c for c in calls if c[2]]
