@@ -1,7 +1,7 @@
 <!-- The MJCF twin of models/paper-2f/paper_2f.urdf: the same links, joints, limits and
      inertias, with the drive (gear 100, reflected rotor inertia 9.4e-10 x 100^2 as the
      joint armature, motor torque limits 0.06197 / 0.04564 N m after the gear) in MuJoCo's
-     own elements.  dmgrasp reads it with pinocchio's MJCF parser (tests/test_mjcf.py). -->
+     own elements.  dmgrasp compiles it with MuJoCo (tests/model/test_mjcf.py). -->
 <mujoco model="paper_2f">
   <compiler angle="radian"/>
   <default>

@@ -32,7 +32,7 @@ from planner.model.files import (
 )
 from planner.model.hand import load_hand, resolve_hand_path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 WAYPOINTS = ROOT / "models" / "trajectories" / "paper-2f_sweep.csv"
 STUDY = """
 name = "reach"

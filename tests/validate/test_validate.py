@@ -68,7 +68,7 @@ def test_mujoco_mass_matrix_and_gravity_equal_pinocchio(name):
 def test_a_placed_base_is_placed_alike(spec, tmp_path):
     """soft-pinch (URDF with a root link named "world", and its MJCF twin) moved by
     base_xyz / base_rpy_deg: MuJoCo's composed model has pinocchio's dynamics."""
-    src = Path(__file__).resolve().parents[1] / "models" / "examples" / "soft-pinch"
+    src = Path(__file__).resolve().parents[2] / "models" / "examples" / "soft-pinch"
     for f in ("soft_pinch.urdf", "soft_pinch.xml"):
         (tmp_path / f).write_text((src / f).read_text())
     text = (src / spec).read_text().replace(

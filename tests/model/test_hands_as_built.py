@@ -25,7 +25,7 @@ from planner.model.spec import resolve_model_reference
 
 mujoco = pytest.importorskip("mujoco")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EX = ROOT / "models" / "examples"
 SHADOW = EX / "shadow-hand" / "hand.toml"
 COUPLED = EX / "coupled-3f" / "hand.toml"

@@ -66,7 +66,7 @@ from planner.metrics.wrenches import contact_wrenches, torque_scale_of
 from planner.model.objects import shape_of
 
 MU = (0.3, 0.5, 0.8, 1.0)
-PINCH = str(Path(__file__).resolve().parents[1] / "models" / "examples" / "soft-pinch" /
+PINCH = str(Path(__file__).resolve().parents[2] / "models" / "examples" / "soft-pinch" /
             "hand.toml")
 
 

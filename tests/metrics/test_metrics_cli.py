@@ -71,7 +71,7 @@ def test_contact_override_reaches_the_metrics(capsys):
     soft-linear:0.004: ε_L1 = min(γ/ρ, μ_N/√(2 + μ_N²)) (tests/test_metrics.py)."""
     from pathlib import Path
 
-    pinch = Path(__file__).resolve().parents[1] / "models" / "examples" / "soft-pinch"
+    pinch = Path(__file__).resolve().parents[2] / "models" / "examples" / "soft-pinch"
     code, out = cli(capsys, "--hand", str(pinch / "hand.toml"), "--contact",
                     "soft-linear:0.004", "--json", "--certificates", "--no-limit")
     d = json.loads(out)
