@@ -84,14 +84,19 @@ def compiler() -> str | None:
     return None
 
 
-def _build(code: str, name: str, source=None) -> Path | None:
-    """Compile ``code`` into a cached shared library keyed by its hash; None if compiling
-    is impossible.  ``source()``: the C text to compile instead, made only when the library
-    is not cached yet (the same functions, simplified)."""
+def _build(code: str, name: str, source=None, units: tuple[Path, ...] = (),
+           headers: tuple[Path, ...] = ()) -> Path | None:
+    """Compile ``code`` (and the translation units ``units``, with the ``headers`` they and
+    ``code`` include by file name) into a cached shared library keyed by the hash of all of
+    them; None if compiling is impossible.  ``source()``: the C text to compile instead of
+    ``code``, made only when the library is not cached yet (the same functions,
+    simplified)."""
     cc = compiler()
     if cc is None:
         return None
-    digest = hashlib.sha256((" ".join(CFLAGS) + "\n" + code).encode()).hexdigest()[:24]
+    files = [(f.name, f.read_text()) for f in (*headers, *units)]
+    key = "\n".join([" ".join(CFLAGS), code] + [f"// {nm}\n{text}" for nm, text in files])
+    digest = hashlib.sha256(key.encode()).hexdigest()[:24]
     folder = cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -104,9 +109,12 @@ def _build(code: str, name: str, source=None) -> Path | None:
     with tempfile.TemporaryDirectory() as td:
         src = Path(td) / f"{name}.c"
         src.write_text(code if source is None else source())
+        for nm, text in files:
+            (Path(td) / nm).write_text(text)
         out = Path(td) / f"{name}.so"
         try:
-            subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+            subprocess.run([cc, *CFLAGS, f"-I{td}", str(src),
+                            *(str(Path(td) / f.name) for f in units), "-o", str(out), "-lm"],
                            check=True, capture_output=True, timeout=600)
         except (OSError, subprocess.SubprocessError):
             return None
@@ -137,7 +145,8 @@ _CTYPES = {"L": ctypes.c_longlong, "P": ctypes.c_void_p, "D": ctypes.c_double}
 
 
 def c_library(functions, extra: str, name: str, signatures: dict[str, str] | None = None,
-              init: str | None = None) -> ctypes.CDLL | None:
+              init: str | None = None, units: tuple[Path, ...] = (),
+              headers: tuple[Path, ...] = ()) -> ctypes.CDLL | None:
     """CasADi's generated C code of ``functions`` followed by the C code ``extra``, compiled
     once per machine into a cached shared library and loaded; None without a compiler or
     when compiling fails (callers then use CasADi's virtual machine or numpy).  The library
@@ -146,11 +155,15 @@ def c_library(functions, extra: str, name: str, signatures: dict[str, str] | Non
 
     ``signatures``: exported functions of ``extra`` → their argument types, one letter each
     (L long long, P pointer, D double); they return int.  ``init``: an exported function
-    without arguments called once after loading (e.g. to fill constant tables)."""
+    without arguments called once after loading (e.g. to fill constant tables).
+    ``units``: further C files compiled as their own translation units into the same
+    library (their exported functions declared in one of ``headers``, which ``extra`` and
+    the units include by file name: ``#include "cone.h"``)."""
     if compiler() is None:
         return None
     so = _build(_generated(functions, name) + extra, name,
-                lambda: _generated([_simplified(f) for f in functions], name) + extra)
+                lambda: _generated([_simplified(f) for f in functions], name) + extra,
+                tuple(units), tuple(headers))
     if so is None:
         return None
     lib = ctypes.CDLL(str(so))

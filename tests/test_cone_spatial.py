@@ -1,6 +1,7 @@
-"""The exact spatial ellipsoid-in-cone test (METHOD.md): against dense sampling of the
-semi-infinite form, against the S-lemma form, and its tangency points — for friction.py's
-numpy test and for its compiled twin (cone.c, the searches' own checks)."""
+"""The exact spatial ellipsoid-in-cone test (docs/method.md): against dense sampling of the
+semi-infinite form, against the S-lemma form, and its tangency points — for
+planner.dynamics.friction.spatial's numpy test and for its compiled twin (cone.c, the
+searches' own checks)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from planner.dynamics.friction import (
     exact_spatial_margins,
     exact_tangent_angles,
     s_lemma,
+    spatial,
     spatial_margins,
     tangent_angles,
     tangent_basis,
@@ -88,11 +90,11 @@ def test_tangent_angles_are_the_local_minima(impl):
 
 
 def test_compiled_test_equals_the_numpy_test():
-    """cone.c against friction.py on 20,000 pairs (flat and vanishing ellipsoids among
+    """cone.c against the numpy test on 20,000 pairs (flat and vanishing ellipsoids among
     them): margins to 1e-12 N, the same tangency points to 1e-8 rad."""
     if compiler() is None:
         pytest.skip("no C compiler on this machine")
-    assert friction._cone_library() is not None  # with a compiler cone.c must build
+    assert spatial.cone_library() is not None  # with a compiler cone.c must build
     rng = np.random.default_rng(7)
     c, G, n, mu = _pairs(rng, 20000)
     G[:2000] *= 0.0  # vanished ellipsoids: the stationarity polynomial degenerates
@@ -101,12 +103,12 @@ def test_compiled_test_equals_the_numpy_test():
     scale = 1 + np.abs(c).max()
     assert np.max(np.abs(got - ref)) <= 1e-12 * scale
     a, b = tangent_angles(c, G, n, mu, 2), exact_tangent_angles(c, G, n, mu, 2)
-    h = lambda ang: friction._h(ang, *friction._local_frame(c, G, n), mu)  # noqa: E731
+    h = lambda ang: spatial.margin_function(ang, *spatial.local_frame(c, G, n), mu)  # noqa: E731
     same = np.abs(np.angle(np.exp(1j * (a - b)))) <= 1e-8
     # where the angles differ, h ties there (two equal minima, picked in another order)
     assert np.all(same | (np.abs(h(a) - h(b)) <= 1e-12 * scale))
     assert same[4000:].mean() > 0.99  # ties aside (vanished ellipsoids tie often)
-    # batch shapes and broadcasting like friction.py's
+    # batch shapes and broadcasting like the numpy test's
     sh = exact_spatial_margins(c[:12].reshape(3, 4, 3), G[:12].reshape(3, 4, 3, 3),
                                n[:12].reshape(3, 4, 3), 0.5)
     np.testing.assert_allclose(sh, spatial_margins(c[:12].reshape(3, 4, 3),
@@ -153,8 +155,8 @@ def test_sampled_tangent_angles(monkeypatch):
     got = friction.sampled_tangent_angles(c, G, n, mu, 2)
     step = 2 * np.pi / 24
     np.testing.assert_allclose(got / step, np.round(got / step), atol=1e-12)
-    h = friction._h(friction._PHI_FIXED[None].repeat(300, 0), *friction._local_frame(c, G, n),
-                    mu)
+    h = spatial.margin_function(spatial.FIXED_ANGLES[None].repeat(300, 0),
+                                *spatial.local_frame(c, G, n), mu)
     np.testing.assert_array_equal(np.round(got[:, 0] / step).astype(int) % 24,
                                   np.argmin(h, axis=1))
     for i in range(60):
@@ -163,8 +165,8 @@ def test_sampled_tangent_angles(monkeypatch):
         d = np.abs(np.angle(np.exp(1j * (phi[loc][:, None] - got[i][None]))))
         assert d.min(axis=0).max() <= step + 1e-9
     if compiler() is not None:
-        assert friction._cone_library() is not None
-        monkeypatch.setattr(friction, "_cone_library", lambda: None)
+        assert spatial.cone_library() is not None
+        monkeypatch.setattr(spatial, "cone_library", lambda: None)
         np.testing.assert_array_equal(friction.sampled_tangent_angles(c, G, n, mu, 2), got)
 
 

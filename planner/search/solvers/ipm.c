@@ -8,12 +8,15 @@
  * and defines FG, FG_WORK, DER, DER_WORK to their names.  Dense linear algebra: cyclic
  * Jacobi for the eigenvalues of the condensed matrix (inertia correction), Gaussian
  * elimination with partial pivoting for the step (LAPACK's gesv does the same).  The
- * tangency hooks of spatial point contacts (planner/search/full.py's _tangency_hooks) come
- * from cone.c, which Python places before this file (with math.h and the type ll).
+ * tangency hooks of spatial point contacts (planner/search/tangency.py) are the exact cone
+ * test of planner/dynamics/friction/cone.c, its own translation unit, declared in cone.h.
  */
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "cone.h"
 
 typedef struct {
   ll nx, ng, np, nc;

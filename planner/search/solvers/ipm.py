@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.dynamics.friction import CONE_SOURCE
+from planner.dynamics.friction import CONE_HEADER, CONE_SOURCE
 from planner.kernels import address, c_library
 from planner.search.solvers import LocalSolution
 
@@ -148,15 +148,17 @@ def slack(problem, X: np.ndarray, P: np.ndarray, lbx, ubx) -> np.ndarray:
 
 @cache
 def _compiled_loop(problem):
-    """The C library of this problem: ``planner/dynamics/cone.c`` and ``ipm.c`` after the
-    generated code of its two kernels; None without a C compiler."""
+    """The C library of this problem: ``ipm.c`` after the generated code of its two kernels,
+    linked with the exact cone test ``planner/dynamics/friction/cone.c`` (its own
+    translation unit, declared in ``cone.h``); None without a C compiler."""
     fg, der = problem.fg.f, problem.derivatives.f
     head = (f"\n#define FG {fg.name()}\n#define FG_WORK {fg.name()}_work\n"
             f"#define DER {der.name()}\n#define DER_WORK {der.name()}_work\n")
-    code = head + CONE_SOURCE.read_text() + Path(__file__).with_name("ipm.c").read_text()
+    code = head + Path(__file__).with_name("ipm.c").read_text()
     return c_library([fg, der], code, problem.name + "_ipm", init="dmgrasp_cone_init",
                      signatures={"dmgrasp_ipm": "L" + "P" * 13,
-                                 "dmgrasp_cone_margins": "LLLPDPPP"})
+                                 "dmgrasp_cone_margins": "LLLPDPPP"},
+                     units=(CONE_SOURCE,), headers=(CONE_HEADER,))
 
 
 def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> np.ndarray | None:

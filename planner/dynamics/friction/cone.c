@@ -1,7 +1,8 @@
 /* The exact test of a force ellipsoid in a circular friction cone, in C: the semi-infinite
- * form of planner/dynamics/friction.py (``_stationary``, ``tangent_angles``) for the
- * searches' own checks (``exact_spatial_margins``) and for the tangency hooks of the
- * interior-point loop (planner/search/solvers/ipm.c, which Python places after this file).
+ * form of planner/dynamics/friction/spatial.py (``_stationary``, ``tangent_angles``) for
+ * the searches' own checks (``exact_spatial_margins``) and for the tangency hooks of the
+ * interior-point loop (planner/search/solvers/ipm.c).  Its own translation unit: what other
+ * C code calls is declared in cone.h.
  *
  * In the local frame (n, t1, t2) of a contact, with c the ellipsoid centre and G its Gram
  * matrix, h(phi) sqrt(1 + mu^2) = mu c_n - c_1 cos(phi) - c_2 sin(phi) - sqrt(Q(phi)).  Its
@@ -10,18 +11,17 @@
  * polynomial of degree 8.  The candidates are its real roots and those of its derivative
  * (near-double roots), with |t| <= 1 directly and |t| > 1 through the reversed polynomial,
  * each isolated in the Bernstein basis (Descartes' rule: no sign change, no root; one, one
- * root, polished by safeguarded Newton steps) — then the 24 fixed angles of friction.py
+ * root, polished by safeguarded Newton steps) — then the 24 fixed angles of spatial.py
  * and the direction of the centre's tangential part; the margin is the smallest h over
- * them.  friction.py takes the real parts of all eigenvalues of the companion matrix
+ * them.  spatial.py takes the real parts of all eigenvalues of the companion matrix
  * instead; the two agree to ~1e-13 N and to ~1e-8 N where the ellipsoids vanish at the
  * shell of (45) (the polynomial degenerates) — tests/test_friction.py — and every point
- * the searches return is verified by friction.py itself.
+ * the searches return is verified by spatial.py itself.
  */
 
 #include <math.h>
-#include <stddef.h> /* NULL: ipm.c follows this file */
 
-typedef long long ll;
+#include "cone.h"
 
 #define CONE_DEG 8
 #define CONE_ROOTS (3 * CONE_DEG) /* candidates of one polynomial on [-1, 1] */
@@ -34,7 +34,7 @@ static double binom[CONE_DEG + 1][CONE_DEG + 1];
 static int cone_T_ready = 0;
 
 /* (1 + t^2)^4 e^{ik phi} = (1 + it)^{4+k} (1 - it)^{4-k}, k = -4..4, ascending powers */
-static void cone_init(void) {
+void cone_init(void) {
   if (cone_T_ready) return;
   for (int row = 0; row < 9; ++row) {
     int k = row - 4;
@@ -256,15 +256,6 @@ static int cone_candidates(const double *cl, const double *Gl, double mu, double
   return nc;
 }
 
-/* Where the tracked-tangency rows live in a parameter row (planner.search.problem's
- * ParamTable; matrices column-major): R (k x k), c0 (n x 3), Cf (n x 3 x k), G0
- * (n x 3 x 3), nrm (n x 3), mu (n), phi0 (n x nb). */
-typedef struct {
-  ll on, k, nb, oR, oc0, oCf, oG0, onrm, omu, ophi;
-  double guard;
-  int sampled; /* the interior-point hooks: 0 exact test + exact refresh, 1 sampled refresh */
-} cone_layout;
-
 /* centre c (3) and Gram matrix G (3x3, row-major) in the frame (n, t1, t2) of the unit
  * normal nv, t1, t2 from friction.tangent_basis (the axis of the smallest |n_i|) */
 static void cone_local(const double *c, const double *G, const double *nv, double *cl,
@@ -328,7 +319,7 @@ static double cone_frame(const cone_layout *L, const double *x, const double *p,
 }
 
 /* every contact's exact margin (sigma units) above the guard */
-static int cone_accept(const cone_layout *L, const double *x, const double *p) {
+int cone_accept(const cone_layout *L, const double *x, const double *p) {
   double cl[3], Gl[9];
   for (ll i = 0; i < L->on; ++i) {
     double mu = cone_frame(L, x, p, i, cl, Gl);
@@ -402,7 +393,7 @@ static void cone_sampled_minima(const double *cl, const double *Gl, double mu, l
 /* the tracked tangent angles phi0 of p moved to the nb lowest local minima of h at x:
  * exact (cone_minima) or, with `sampled`, among 24 samples (cone_sampled_minima, cheap);
  * returns whether an angle changed */
-static int cone_refresh(const cone_layout *L, const double *x, double *p, int sampled) {
+int cone_refresh(const cone_layout *L, const double *x, double *p, int sampled) {
   double cl[3], Gl[9], angles[8];
   ll n = L->on, nb = L->nb < 8 ? L->nb : 8;
   int moved = 0;
