@@ -167,18 +167,20 @@ def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeyp
     between two minima); the re-solve from the best verified point with the exact test of
     every trial point certifies the optimum — IPOPT is not called — and improves on it."""
     import planner.search.full as full
+    import planner.search.local as local
 
     ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
     calls = []
-    real = full._solve_group
+    real = local.solve_group
 
     def spy(data, objective, cfg, F0, solver, anchors, form="lifted", exact=False):
         out = real(data, objective, cfg, F0, solver, anchors, form=form, exact=exact)
-        calls.append((objective, solver, exact, out[1].copy(), data.take(cfg).measures(
-            np.nan_to_num(out[0])[:, None])["eta"][:, 0]))
+        calls.append((objective, solver, exact, out.kkt.copy(), data.take(cfg).measures(
+            np.nan_to_num(out.F)[:, None])["eta"][:, 0]))
         return out
 
-    monkeypatch.setattr(full, "_solve_group", spy)
+    for module in (full, local):  # the local solves and the re-solves from the best point
+        monkeypatch.setattr(module, "solve_group", spy)
     r = full_search(ga)
     first = [c for c in calls if c[0] == "eta" and not c[2]]
     rescue = [c for c in calls if c[2]]

@@ -3,6 +3,8 @@ certificate that every solver point must pass."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from planner.options import SearchOptions
 from planner.search import solvers
 from planner.search.nlp import kkt_residual, nlp
 from planner.search.problem import ProblemData
+from planner.search.solvers import SolverHooks
 from planner.search.solvers.ipm import slack
 from planner.search.solvers.ipm import solve as ipm_solve
 
@@ -91,12 +94,12 @@ def _spatial_data(name: str, n: int, gravity: str = "down", seed: int = 3):
 
 def _compiled_or_skip(prob):
     from planner.kernels import compiler
-    from planner.search.solvers.ipm import _compiled_loop
+    from planner.search.solvers.ipm import compiled_loop
 
     if compiler() is None:
         pytest.skip("no C compiler on this machine")
     # with a compiler the C loop must build: a silent fallback would hide a broken ipm.c
-    assert _compiled_loop(prob) is not None
+    assert compiled_loop(prob) is not None
 
 
 def _starts(prob, data, rng, per: int):
@@ -159,13 +162,13 @@ def test_c_cone_test_equals_the_exact_test(name):
     test: to 1e-12 N (σ units) inside the norm ellipsoid, to 1e-7 at its shell where the
     ellipsoids vanish (the stationarity polynomial degenerates)."""
     from planner.dynamics import friction
-    from planner.search.full import _tangency_hooks
     from planner.search.solvers.ipm import cone_margins
+    from planner.search.tangency import exact_hooks
 
     data = _spatial_data(name, 40)
     prob = nlp(data.structure, "wbar")
     _compiled_or_skip(prob)
-    _, _, (layout, _), _ = _tangency_hooks(data.structure)
+    layout = exact_hooks(data.structure).layout
     v = data.table.unpack(data.P)
     rng = np.random.default_rng(8)
     k = data.structure.k
@@ -186,12 +189,12 @@ def _line_start_problems(data, accept=None):
     own starts — feasible intervals on lines — strictly inside (and passing ``accept``):
     (problem, X0, data with the tracked angles at X0, lbx, ubx)."""
     from planner.search.basis import basis_points
-    from planner.search.full import _line_starts
+    from planner.search.starts import line_starts
 
     prob = nlp(data.structure, "eta")
     _compiled_or_skip(prob)
     d0 = basis_points(data)[2]
-    F, m = _line_starts(data, d0, 4)
+    F, m = line_starts(data, d0, 4)
     rows, slot = np.nonzero(m > 1e-6)
     rows, slot = rows[::3], slot[::3]
     X0 = F[rows, slot]
@@ -209,14 +212,16 @@ def test_c_hooks_keep_every_iterate_exactly_feasible():
     """The hooked C loop (every trial point passes cone.c's exact test, the tracked points
     follow the lowest minima): its points pass friction.py's exact test, and where both
     loops converge they reach the same objective."""
-    from planner.search.full import _tangency_hooks
+    from planner.search.tangency import exact_hooks
 
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
-    accept, refresh, cone, _ = _tangency_hooks(data.structure)
-    prob, X0, sub, lbx, ubx = _line_start_problems(data, accept)
-    a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, loop="numpy")
-    b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, cone=cone,
-                  loop="c")
+    hooks = exact_hooks(data.structure)
+    prob, X0, sub, lbx, ubx = _line_start_problems(data, hooks.accept)
+    python = SolverHooks(accept=hooks.accept, refresh=hooks.refresh)
+    a = ipm_solve(prob, X0, sub.P, lbx, ubx, python, loop="numpy")
+    b = ipm_solve(prob, X0, sub.P, lbx, ubx, hooks, loop="c")
+    with pytest.raises(ValueError, match="C loop takes its hooks"):
+        ipm_solve(prob, X0, sub.P, lbx, ubx, python, loop="c")
     assert b.p is not None
     margins = sub.exact_margins(b.x[:, None, :data.structure.k])[:, 0].min(axis=-1)
     assert np.all(margins >= 0)
@@ -231,15 +236,14 @@ def test_sampled_tracking_loops_agree_and_stay_inside_their_rows():
     minima at every trial point, no exact test): the C loop and its numpy twin take the
     same iterations, every end point is strictly inside its rows with the moved points,
     and the tracked angles it returns are sample angles (multiples of 2π/24)."""
-    from planner.search.full import _tangency_hooks, _track_accept
+    from planner.search.tangency import sampled_hooks
 
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
-    _, _, cone, track = _tangency_hooks(data.structure)
     prob, X0, sub, lbx, ubx = _line_start_problems(data)
-    accept = _track_accept(prob, track)
-    a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, loop="numpy")
-    b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, cone=cone,
-                  loop="c", sampled=True)
+    hooks = sampled_hooks(data.structure, prob)
+    a = ipm_solve(prob, X0, sub.P, lbx, ubx,
+                  SolverHooks(accept=hooks.accept, refresh=hooks.refresh), loop="numpy")
+    b = ipm_solve(prob, X0, sub.P, lbx, ubx, replace(hooks, stall=False), loop="c")
     both = a.converged & b.converged
     assert both.sum() >= 0.5 * len(X0)
     np.testing.assert_array_equal(a.iterations[both], b.iterations[both])
@@ -251,7 +255,7 @@ def test_sampled_tracking_loops_agree_and_stay_inside_their_rows():
     steps = phi[moved] / (2 * np.pi / 24)
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-12)
     with pytest.raises(ValueError, match="sampled"):
-        ipm_solve(prob, X0, sub.P, lbx, ubx, loop="c", sampled=True)
+        SolverHooks(sampled=True)
 
 
 def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypatch):
@@ -261,7 +265,6 @@ def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypat
     results are the certified optima of the normal search."""
     import planner.search.full as full
     from planner.analysis import analyze
-    from planner.search.solvers import ipm
 
     hand = load_hand("planar-3f")
     rng = np.random.default_rng(5)
@@ -270,24 +273,31 @@ def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypat
     assert an.batch is not None and len(an.index) >= 4
     data = ProblemData(an.batch, SearchOptions())
     ref = full.full_results(data)
-    real = ipm.solve
+    real = solvers.backend("ipm")
 
-    def no_multipliers(*args, **kw):
-        sol = real(*args, **kw)
-        return solvers.LocalSolution(sol.x, np.zeros_like(sol.lam_g),
-                                     np.zeros_like(sol.lam_x), sol.converged,
-                                     sol.iterations, sol.solver, sol.p)
+    @dataclass(frozen=True)
+    class NoMultipliers:  # the interior point, its multipliers dropped
+        name: str = "ipm"
+        interior: bool = True
+        takes_hooks: bool = True
 
-    monkeypatch.setattr(ipm, "solve", no_multipliers)
+        def solve(self, *args, **kw):
+            sol = real.solve(*args, **kw)
+            return replace(sol, lam_g=np.zeros_like(sol.lam_g), lam_x=np.zeros_like(sol.lam_x))
+
+        def interior_starts(self, *args):
+            return real.interior_starts(*args)
+
+    monkeypatch.setitem(solvers.BACKENDS, "ipm", NoMultipliers())
     starts = []
-    real_run = full._run_local
+    real_run = full.local_solves
 
     def run_local(d, cfg, F0, solver, objective, anchors):
         if solver == "ipopt":
             starts.append(len(cfg))
         return real_run(d, cfg, F0, solver, objective, anchors)
 
-    monkeypatch.setattr(full, "_run_local", run_local)
+    monkeypatch.setattr(full, "local_solves", run_local)
     got = full.full_results(data)
     assert starts == []  # the polish from the best point confirmed every configuration
     for r, g in zip(ref, got, strict=True):
@@ -352,21 +362,30 @@ def test_stalled_barrier_problems_stop_in_both_loops(monkeypatch):
 
     ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
     seen = []
-    real = ipm.solve
+    real = solvers.backend("ipm")
 
-    def record(problem, X0, P, lbx, ubx, **kw):
-        seen.append((problem, X0, P, lbx, ubx, kw))
-        return real(problem, X0, P, lbx, ubx, **kw)
+    @dataclass(frozen=True)
+    class Recorded:  # the interior point, its calls recorded
+        name: str = "ipm"
+        interior: bool = True
+        takes_hooks: bool = True
 
-    monkeypatch.setattr(ipm, "solve", record)
+        def solve(self, problem, X0, P, lbx, ubx, hooks=None):
+            seen.append((problem, X0, P, lbx, ubx, hooks))
+            return real.solve(problem, X0, P, lbx, ubx, hooks)
+
+        def interior_starts(self, *args):
+            return real.interior_starts(*args)
+
+    monkeypatch.setitem(solvers.BACKENDS, "ipm", Recorded())
     full_search(ga)
-    monkeypatch.setattr(ipm, "solve", real)
-    prob, X0, P, lbx, ubx, kw = next(c for c in seen if c[5].get("stall"))
+    monkeypatch.setitem(solvers.BACKENDS, "ipm", real)
+    prob, X0, P, lbx, ubx, hooks = next(c for c in seen if c[5] is not None and c[5].stall)
     _compiled_or_skip(prob)
-    a = real(prob, X0, P, lbx, ubx, **kw)
-    numpy_kw = {key: kw[key] for key in ("accept", "refresh")}
-    b = real(prob, X0, P, lbx, ubx, loop="numpy", stall=True, **numpy_kw)
-    c = real(prob, X0, P, lbx, ubx, **dict(kw, stall=False))
+    a = ipm_solve(prob, X0, P, lbx, ubx, hooks)
+    numpy_hooks = SolverHooks(accept=hooks.accept, refresh=hooks.refresh, stall=True)
+    b = ipm_solve(prob, X0, P, lbx, ubx, numpy_hooks, loop="numpy")
+    c = ipm_solve(prob, X0, P, lbx, ubx, replace(hooks, stall=False))
     stalled = ~a.converged & (a.iterations < ipm.MAX_ITER)
     assert stalled.any()
     assert np.all(a.iterations[stalled] >= ipm.N_STALL - 1)  # steps 0 … N_STALL − 1

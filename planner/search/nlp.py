@@ -27,7 +27,7 @@ Constraints g, in this order:
   The searches verify every solver point with the exact test, which considers every
   local minimum; where an untracked one is violated they solve again with the
   interior-point method's hooks (every trial point passes the exact test, the tracked
-  points follow the lowest minima: :func:`planner.search.full._tangency_hooks`);
+  points follow the lowest minima: :func:`planner.search.tangency.exact_hooks`);
   Soft-finger contacts (:mod:`planner.search.problem`): point and soft-linear contacts
   keep the tangency rows of their force part; then five S-lemma rows per soft-elliptic
   contact (:func:`elliptic_rows`) whose multiplier λ̂_e ≥ 0 and slacks z_e ≥ 0 are

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
 import numpy as np
 
-from planner.search.solvers import LocalSolution
+from planner.search.solvers.interface import LocalSolution, SolverHooks
 from planner.stdio import quiet_stdout
 
 IPOPT_OPTIONS = {
@@ -83,9 +84,20 @@ def _nlpsol(problem, plugin: str) -> ca.Function:
         return ca.nlpsol(f"{problem.name}_{plugin}", plugin, nlp, opts)
 
 
-def solver_for(plugin: str):
-    def solve(problem, X0, P, lbx, ubx) -> LocalSolution:
-        S = _nlpsol(problem, plugin)
+@dataclass(frozen=True)
+class NlpSol:
+    """``casadi.nlpsol`` with ``plugin`` as a :class:`~planner.search.solvers.interface.
+    LocalSolver`: any start, no hooks."""
+
+    name: str
+    interior: bool = False
+    takes_hooks: bool = False
+
+    def solve(self, problem, X0, P, lbx, ubx, hooks: SolverHooks | None = None
+              ) -> LocalSolution:
+        if hooks is not None:  # a programming error: the caller asks takes_hooks
+            raise ValueError(f"{self.name} takes no solver hooks")
+        S = _nlpsol(problem, self.name)
         N = len(X0)
         X = np.empty_like(X0)
         LG = np.empty((N, problem.ng))
@@ -101,6 +113,11 @@ def solver_for(plugin: str):
             LX[j] = np.array(sol["lam_x"]).reshape(-1)
             conv[j] = st.get("return_status", "") in SUCCESS or bool(st.get("success", False))
             iters[j] = int(st.get("iter_count", 0))
-        return LocalSolution(X, LG, LX, conv, iters, plugin)
+        return LocalSolution(x=X, lam_g=LG, lam_x=LX, converged=conv, iterations=iters,
+                             solver=self.name)
 
-    return solve
+    def interior_starts(self, problem, X0, P, lbx, ubx, anchors) -> np.ndarray:
+        return X0
+
+
+BACKENDS = (NlpSol("ipopt"), NlpSol("sqpmethod"))

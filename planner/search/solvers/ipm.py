@@ -37,6 +37,7 @@ A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barri
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cache, cached_property
 from pathlib import Path
 
@@ -44,7 +45,7 @@ import numpy as np
 
 from planner.dynamics.friction import CONE_HEADER, CONE_SOURCE
 from planner.kernels import address, c_library
-from planner.search.solvers import LocalSolution
+from planner.search.solvers.interface import LocalSolution, SolverHooks
 
 MU0 = 1e-3
 TOL = 1e-10
@@ -147,7 +148,7 @@ def slack(problem, X: np.ndarray, P: np.ndarray, lbx, ubx) -> np.ndarray:
 
 
 @cache
-def _compiled_loop(problem):
+def compiled_loop(problem):
     """The C library of this problem: ``ipm.c`` after the generated code of its two kernels,
     linked with the exact cone test ``planner/dynamics/friction/cone.c`` (its own
     translation unit, declared in ``cone.h``); None without a C compiler."""
@@ -165,7 +166,7 @@ def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> n
     """The exact cone margins (N, n) [σ units] that the C loop's tangency hooks apply at
     points X (N, nx) with parameter rows P (``cone.c``; ``layout`` as for :func:`solve`),
     for tests against :mod:`planner.dynamics.friction`; None without a C compiler."""
-    lib = _compiled_loop(problem)
+    lib = compiled_loop(problem)
     if lib is None:
         return None
     X = np.ascontiguousarray(X, dtype=float)
@@ -178,7 +179,7 @@ def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> n
 
 
 def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
-                    cone, sampled: bool, n_stall: int) -> LocalSolution:
+                    hooks: SolverHooks | None, n_stall: int) -> LocalSolution:
     rows = _Rows(problem, lbx, ubx)
     N = X0.shape[0]
     X = np.array(X0, dtype=float, order="C")
@@ -192,9 +193,11 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     idx = np.concatenate([rows.ilo, rows.iup, rows.jlo, rows.jup, [0]]).astype(np.int64)
     lbg = np.ascontiguousarray(problem.lbg, dtype=float)
     ubg = np.ascontiguousarray(problem.ubg, dtype=float)
-    guard = 0.0 if cone is None else float(cone[1])
-    consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard, TINY, float(sampled)])
-    lay = None if cone is None else np.ascontiguousarray(cone[0], dtype=np.int64)
+    cone = hooks is not None and hooks.layout is not None
+    guard = float(hooks.guard) if cone else 0.0
+    sampled = float(hooks.sampled) if cone else 0.0
+    consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard, TINY, sampled])
+    lay = np.ascontiguousarray(hooks.layout, dtype=np.int64) if cone else None
     Z = np.zeros((N, max(nc, 1)))
     conv = np.zeros(N, dtype=np.int64)
     iters = np.zeros(N, dtype=np.int64)
@@ -206,172 +209,252 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     if rc != 0:  # pragma: no cover - the kernels are built with 2 and 3 arguments
         raise RuntimeError(f"{problem.name}: a kernel takes more arguments than ipm.c holds")
     Z = Z[:, :nc]
-    return LocalSolution(X, rows.lam_g(Z), rows.lam_x(Z), conv.astype(bool),
-                         iters.astype(int), "ipm", None if cone is None else P)
+    return LocalSolution(x=X, lam_g=rows.lam_g(Z), lam_x=rows.lam_x(Z),
+                         converged=conv.astype(bool), iterations=iters.astype(int),
+                         solver="ipm", p=P if cone else None)
 
 
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
-          mu0: float = MU0, tol: float = TOL, max_iter: int = MAX_ITER,
-          accept=None, refresh=None, cone=None, loop: str = "auto",
-          sampled: bool = False, stall: bool = False) -> LocalSolution:
+          hooks: SolverHooks | None = None, *, loop: str = "auto", mu0: float = MU0,
+          tol: float = TOL, max_iter: int = MAX_ITER) -> LocalSolution:
     """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
     strictly inside are returned unchanged and not converged.
 
-    ``accept(X, P) -> bool (n,)``: a further condition on every trial point (e.g. the
-    exact friction test where the NLP's rows are a local reduction of it): a trial it
-    rejects backtracks like one outside c > 0, so every iterate satisfies it.
-    ``refresh(X, P) -> P``: new parameter rows after every accepted step (e.g. the
-    tracked tangency points moved to the lowest minima at the new iterate).
-    ``cone``: (layout, guard) — the same two hooks for spatial point contacts as the C loop
-    applies them (``cone.c``): layout = (n, k, branches, and the offsets of R, c0, Cf, G0,
-    nrm, mu, phi0 in a parameter row); the C loop then ignores ``accept``/``refresh``.
-    ``sampled`` (with ``cone``): the C loop moves the tracked tangency points to the
-    lowest *sampled* minima (:func:`planner.dynamics.friction.sampled_tangent_angles`) at
-    every trial point, which must stay strictly inside with them — no exact test, a cheap
-    first pass whose points the caller tests; ``refresh`` and ``accept`` are its numpy
-    twins.
-    ``stall``: problems whose barrier parameter has not decreased for :data:`N_STALL`
-    iterations in a row stop unconverged (for first passes that other solves back up).
+    ``hooks``: :class:`~planner.search.solvers.interface.SolverHooks` — a further test of
+    every trial point, an update of the parameter rows after every step (as Python
+    functions and, with ``layout``, as the C loop's exact cone test ``cone.c``; the C loop
+    then ignores the Python ones), ``sampled`` first passes and the ``stall`` rule.
 
     ``loop``: "c" — the same iterations in C, each problem to its end with the compiled
-    kernels (``ipm.c``); "numpy" — the batched numpy loop below (the only one for other
-    hooks, and on machines without a C compiler); "auto" — C where it can serve.  The two
-    differ only on rows that have failed already: where K is singular or H not finite,
-    numpy raises for the batch and C stops the row; a NaN dual becomes its lower clip in
-    C (``fmax``) and stays NaN in numpy."""
-    N, nx, ng = X0.shape[0], problem.nx, problem.ng
-    n_stall = N_STALL if stall else max_iter + 1
+    kernels (``ipm.c``); "numpy" — the batched numpy loop (the only one for hooks given
+    only as Python functions, and on machines without a C compiler); "auto" — C where it
+    can serve.  The two differ only on rows that have failed already: where K is singular
+    or H not finite, numpy raises for the batch and C stops the row; a NaN dual becomes
+    its lower clip in C (``fmax``) and stays NaN in numpy."""
+    n_stall = N_STALL if hooks is not None and hooks.stall else max_iter + 1
     st = getattr(problem, "structure", None)
     n_backtrack = MAX_BACKTRACK_PLANAR if st is not None and not st.spatial else MAX_BACKTRACK
-    hooked = accept is not None or refresh is not None
-    if cone is not None and not hooked:
-        raise ValueError("ipm.solve: `cone` needs the same hooks as Python functions "
-                         "(`accept`, `refresh`) for the numpy loop")
-    if sampled and (cone is None or refresh is None):
-        raise ValueError("ipm.solve: `sampled` takes `cone` and the numpy twins `refresh`, "
-                         "`accept`")
-    if loop == "c" and hooked and cone is None:
-        raise ValueError("ipm.solve: the C loop takes its hooks as `cone`, not as Python "
+    python_only = hooks is not None and hooks.python and hooks.layout is None
+    if loop == "c" and python_only:
+        raise ValueError("ipm.solve: the C loop takes its hooks as a `layout`, not as Python "
                          "functions")
-    if loop != "numpy" and (not hooked or cone is not None):
-        lib = _compiled_loop(problem)
+    if loop != "numpy" and not python_only:
+        lib = compiled_loop(problem)
         if lib is not None:
             return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
-                                   n_backtrack, cone, sampled, n_stall)
+                                   n_backtrack, hooks, n_stall)
         if loop == "c":
             raise RuntimeError("the C loop of the interior-point method needs a C compiler")
+    return _solve_numpy(problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
+                        hooks or SolverHooks(), n_stall)
+
+
+# ---------------------------------------------------------------------- the numpy loop
+@dataclass
+class _Iterates:
+    """The numpy loop's state of every problem of the batch (rows of X0)."""
+
+    X: np.ndarray  # (N, nx) primal iterates
+    Z: np.ndarray  # (N, nc) duals of c(x) ≥ 0
+    P: np.ndarray  # (N, n_p) parameter rows (a copy: ``refresh`` updates it)
+    mu: np.ndarray  # (N,) barrier parameters (NaN: stopped)
+    conv: np.ndarray  # (N,) converged
+    iters: np.ndarray  # (N,) iterations taken
+    n_tiny: np.ndarray  # (N,) consecutive steps below TINY of the boundary step
+    n_same: np.ndarray  # (N,) consecutive iterations without a barrier update
+
+
+@dataclass
+class _Active:
+    """The unfinished problems of one iteration: their rows ``a`` and, at their iterates,
+    J, ∇J, the Lagrangian Hessian H, c(x), A = ∂c/∂x, the duals Z and barrier μ."""
+
+    a: np.ndarray
+    X: np.ndarray
+    Z: np.ndarray
+    mu: np.ndarray
+    P: np.ndarray
+    J: np.ndarray
+    dJ: np.ndarray
+    H: np.ndarray
+    A: np.ndarray
+    c: np.ndarray
+
+    def take(self, keep: np.ndarray) -> _Active:
+        return _Active(*(getattr(self, f)[keep] for f in
+                         ("a", "X", "Z", "mu", "P", "J", "dJ", "H", "A", "c")))
+
+
+@dataclass
+class _Step:
+    """The Newton step (dx, dz), the fraction-to-the-boundary step lengths of the duals
+    (ad) and of the linearized c (ap), and ∇φ_μ at the iterate."""
+
+    dx: np.ndarray
+    dz: np.ndarray
+    ad: np.ndarray
+    ap: np.ndarray
+    grad_phi: np.ndarray
+
+
+def _start(problem, rows: _Rows, X0, P, mu0) -> tuple[_Iterates, np.ndarray]:
+    """The loop's state at the starts, and the rows strictly inside (the active ones)."""
+    N, ng = X0.shape[0], problem.ng
     P = np.array(P, dtype=float)
-    rows = _Rows(problem, lbx, ubx)
     X = np.array(X0, dtype=float)
     _, g0 = problem.fg(X, P)
     c0 = rows.c(X, g0.reshape(N, ng), np.arange(N))
-    nc = c0.shape[1]
     inside = np.all(c0 > 0, axis=1) & np.all(np.isfinite(c0), axis=1)
     mu = np.full(N, float(mu0))
     Z = np.where(inside[:, None], mu[:, None] / np.where(c0 > 0, c0, 1.0), 0.0)
-    conv = np.zeros(N, bool)
-    iters = np.zeros(N, int)
-    n_tiny = np.zeros(N, int)  # consecutive steps below TINY of the boundary step
-    n_same = np.zeros(N, int)  # consecutive iterations without a barrier update
-    active = np.flatnonzero(inside)
-    eye = np.eye(nx)
+    state = _Iterates(X=X, Z=Z, P=P, mu=mu, conv=np.zeros(N, bool), iters=np.zeros(N, int),
+                      n_tiny=np.zeros(N, int), n_same=np.zeros(N, int))
+    return state, np.flatnonzero(inside)
+
+
+def _evaluate(problem, rows: _Rows, s: _Iterates, a: np.ndarray, it: int, tol: float
+              ) -> tuple[_Active, np.ndarray]:
+    """Derivatives at the active iterates, their scaled KKT errors (convergence and
+    iteration counts recorded in ``s``) and the barrier updates while the barrier problem
+    is solved to 10 μ.  Returns the active problems and which may go on (finite error,
+    not converged)."""
+    nx, ng = problem.nx, problem.ng
+    Xa, Za, mua, Pa = s.X[a], s.Z[a], s.mu[a], s.P[a]
+    n_a = len(a)
+    J, g, dJ, Jg, H = problem.derivatives(Xa, Pa, rows.lam_g(Za))
+    J, g, dJ = J.reshape(n_a), g.reshape(n_a, ng), dJ.reshape(n_a, nx)
+    Jg, H = Jg.reshape(n_a, ng, nx), H.reshape(n_a, nx, nx)
+    c = rows.c(Xa, g, a)
+    A = rows.A(Jg)
+    nc = c.shape[1]
+    rd = dJ - np.einsum("nci,nc->ni", A, Za)
+    sd = np.maximum(100.0, np.abs(Za).sum(1) / max(nc, 1)) / 100.0
+    err_d = np.abs(rd).max(1) / sd
+    cz = c * Za
+    err0 = np.maximum(err_d, np.abs(cz).max(1) / sd)
+    ok = np.isfinite(err0)
+    done = ok & (err0 <= tol)
+    s.conv[a] = done
+    s.iters[a] = it
+    for _ in range(8):  # barrier updates while the barrier problem is solved
+        err_mu = np.maximum(err_d, np.abs(cz - mua[:, None]).max(1) / sd)
+        dec = (err_mu <= 10.0 * mua) & (mua > tol / 10)
+        if not dec.any():
+            break
+        mua = np.where(dec, np.maximum(tol / 10, np.minimum(0.2 * mua, mua ** 1.5)), mua)
+    act = _Active(a=a, X=Xa, Z=Za, mu=mua, P=Pa, J=J, dJ=dJ, H=H, A=A, c=c)
+    return act, ok & ~done
+
+
+def _newton_step(act: _Active, eye: np.ndarray) -> _Step:
+    """The condensed Newton step (module docstring) with the inertia correction, and the
+    fraction-to-the-boundary step lengths."""
+    A, c, Za, mua = act.A, act.c, act.Z, act.mu
+    Sig = Za / c
+    K = act.H + np.einsum("nci,nc,ncj->nij", A, Sig, A)
+    K = 0.5 * (K + np.swapaxes(K, 1, 2))
+    ev = np.linalg.eigvalsh(K)
+    # shift only what makes K positive definite: the condensed matrix of an interior
+    # point method spans many decades (z/c grows near active constraints), so a shift
+    # relative to its largest eigenvalue would swamp the small-curvature directions
+    scale = np.maximum(1.0, np.abs(ev).max(axis=1))
+    shift = np.where(ev[:, 0] < 1e-13 * scale, -ev[:, 0] + 1e-12 * scale, 0.0)
+    K = K + shift[:, None, None] * eye
+    grad_phi = act.dJ - np.einsum("nci,nc->ni", A, mua[:, None] / c)
+    dx = np.linalg.solve(K, -grad_phi[..., None])[..., 0]
+    dz = mua[:, None] / c - Za - Sig * np.einsum("nci,ni->nc", A, dx)
+    tau = np.maximum(0.99, 1.0 - mua)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ad = np.minimum(1.0, np.where(dz < 0, -tau * Za / dz, np.inf).min(1))
+        # a first step that keeps the linearized c inside (fraction to the boundary)
+        dc = np.einsum("nci,ni->nc", A, dx)
+        ap = np.minimum(1.0, np.where(dc < 0, -tau * c / dc, np.inf).min(1))
+    return _Step(dx=dx, dz=dz, ad=ad, ap=ap, grad_phi=grad_phi)
+
+
+def _line_search(problem, rows: _Rows, act: _Active, step: _Step, n_backtrack: int,
+                 accept) -> tuple[np.ndarray, np.ndarray]:
+    """Backtracking (Armijo on φ_μ, keeping c > 0 and ``accept``) from the boundary step:
+    the step lengths (0 where no trial was accepted) and which were accepted."""
+    ng = problem.ng
+    a, Xa, Pa, mua, dx = act.a, act.X, act.P, act.mu, step.dx
+    phi0 = act.J - mua * np.log(act.c).sum(1)
+    slope = np.einsum("ni,ni->n", step.grad_phi, dx)  # < 0: descent
+    alpha = step.ap.copy()
+    accepted = np.zeros(len(a), bool)
+    for _ls in range(n_backtrack):
+        todo = np.flatnonzero(~accepted)
+        if len(todo) == 0:
+            break
+        Xt = Xa[todo] + alpha[todo, None] * dx[todo]
+        Jt, gt = problem.fg(Xt, Pa[todo])
+        ct = rows.c(Xt, gt.reshape(len(todo), ng), a[todo])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            phit = Jt.reshape(-1) - mua[todo] * np.log(ct).sum(1)
+        good = np.all(ct > 0, axis=1) & np.isfinite(phit) & \
+            (phit <= phi0[todo] + 1e-4 * alpha[todo] * np.minimum(slope[todo], 0.0)
+             + 1e-14 * np.maximum(1.0, np.abs(phi0[todo])))
+        if accept is not None and good.any():
+            g_idx = np.flatnonzero(good)
+            good[g_idx[~accept(Xt[g_idx], Pa[todo[g_idx]])]] = False
+        accepted[todo[good]] = True
+        alpha[todo[~good]] *= 0.5
+    return np.where(accepted, alpha, 0.0), accepted
+
+
+def _advance(problem, rows: _Rows, s: _Iterates, act: _Active, step: _Step,
+             alpha: np.ndarray, accepted: np.ndarray, refresh) -> np.ndarray:
+    """Take the steps: the new iterates, parameter rows (``refresh``) and duals (restarted
+    at μ/c after a strongly backtracked step, kept within κ_Σ of the central path) in
+    ``s``; problems without a step, or crawling, stop.  Returns the rows still active."""
+    a, Pa, mua = act.a, act.P, act.mu
+    Xn = act.X + alpha[:, None] * step.dx
+    s.X[a] = Xn
+    if refresh is not None and accepted.any():
+        acc = np.flatnonzero(accepted)
+        s.P[a[acc]] = Pa[acc] = refresh(Xn[acc], Pa[acc])
+    _, gn = problem.fg(Xn, Pa)
+    cn = rows.c(Xn, gn.reshape(len(a), problem.ng), a)
+    lost = ~np.all(cn > 0, axis=1)  # a guard: the accepted trial had c > 0
+    cn = np.where(cn > 0, cn, 1.0)
+    Zn = act.Z + step.ad[:, None] * step.dz
+    # a strongly backtracked step leaves the dual direction stale: restart z = μ/c
+    Zn = np.where((alpha < RESET_BELOW * step.ap)[:, None], mua[:, None] / cn, Zn)
+    s.Z[a] = np.clip(Zn, mua[:, None] / (KAPPA_SIGMA * cn), KAPPA_SIGMA * mua[:, None] / cn)
+    s.n_tiny[a] = np.where(alpha < TINY * step.ap, s.n_tiny[a] + 1, 0)
+    stuck = ~accepted | lost | (s.n_tiny[a] >= N_TINY)  # no step, or crawling
+    if stuck.any():  # stop these (not converged)
+        s.mu[a[stuck]] = np.nan
+    return a[~stuck]
+
+
+def _solve_numpy(problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
+                 hooks: SolverHooks, n_stall: int) -> LocalSolution:
+    """The batched numpy loop: every iteration evaluates the derivatives of all unfinished
+    problems in one call (:func:`_evaluate`), takes the Newton step (:func:`_newton_step`)
+    and backtracks on it (:func:`_line_search`, :func:`_advance`)."""
+    rows = _Rows(problem, lbx, ubx)
+    s, active = _start(problem, rows, X0, P, mu0)
+    eye = np.eye(problem.nx)
     for it in range(max_iter + 1):
         if len(active) == 0:
             break
-        a = active
-        Xa, Za, mua, Pa = X[a], Z[a], mu[a], P[a]
-        n_a = len(a)
-        J, g, dJ, Jg, H = problem.derivatives(Xa, Pa, rows.lam_g(Za))
-        J, g, dJ = J.reshape(n_a), g.reshape(n_a, ng), dJ.reshape(n_a, nx)
-        Jg, H = Jg.reshape(n_a, ng, nx), H.reshape(n_a, nx, nx)
-        c = rows.c(Xa, g, a)
-        A = rows.A(Jg)
-        rd = dJ - np.einsum("nci,nc->ni", A, Za)
-        sd = np.maximum(100.0, np.abs(Za).sum(1) / max(nc, 1)) / 100.0
-        err_d = np.abs(rd).max(1) / sd
-        cz = c * Za
-        err0 = np.maximum(err_d, np.abs(cz).max(1) / sd)
-        ok = np.isfinite(err0)
-        done = ok & (err0 <= tol)
-        conv[a] = done
-        iters[a] = it
-        for _ in range(8):  # barrier updates while the barrier problem is solved
-            err_mu = np.maximum(err_d, np.abs(cz - mua[:, None]).max(1) / sd)
-            dec = (err_mu <= 10.0 * mua) & (mua > tol / 10)
-            if not dec.any():
-                break
-            mua = np.where(dec, np.maximum(tol / 10, np.minimum(0.2 * mua, mua ** 1.5)), mua)
-        keep = ok & ~done
+        act, keep = _evaluate(problem, rows, s, active, it, tol)
         if it == max_iter or not keep.any():
             break
-        n_same[a] = np.where(mua == mu[a], n_same[a] + 1, 0)
-        keep &= n_same[a] < n_stall  # the barrier problem is not solved: stop these
+        a = act.a
+        s.n_same[a] = np.where(act.mu == s.mu[a], s.n_same[a] + 1, 0)
+        keep &= s.n_same[a] < n_stall  # the barrier problem is not solved: stop these
         if not keep.any():
             break
-        a, Xa, Za, mua, Pa = a[keep], Xa[keep], Za[keep], mua[keep], Pa[keep]
-        J, dJ, H, A, c = J[keep], dJ[keep], H[keep], A[keep], c[keep]
-        mu[a] = mua
-        Sig = Za / c
-        K = H + np.einsum("nci,nc,ncj->nij", A, Sig, A)
-        K = 0.5 * (K + np.swapaxes(K, 1, 2))
-        ev = np.linalg.eigvalsh(K)
-        # shift only what makes K positive definite: the condensed matrix of an interior
-        # point method spans many decades (z/c grows near active constraints), so a shift
-        # relative to its largest eigenvalue would swamp the small-curvature directions
-        scale = np.maximum(1.0, np.abs(ev).max(axis=1))
-        shift = np.where(ev[:, 0] < 1e-13 * scale, -ev[:, 0] + 1e-12 * scale, 0.0)
-        K = K + shift[:, None, None] * eye
-        grad_phi = dJ - np.einsum("nci,nc->ni", A, mua[:, None] / c)
-        dx = np.linalg.solve(K, -grad_phi[..., None])[..., 0]
-        dz = mua[:, None] / c - Za - Sig * np.einsum("nci,ni->nc", A, dx)
-        tau = np.maximum(0.99, 1.0 - mua)[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ad = np.minimum(1.0, np.where(dz < 0, -tau * Za / dz, np.inf).min(1))
-            # a first step that keeps the linearized c inside (fraction to the boundary)
-            dc = np.einsum("nci,ni->nc", A, dx)
-            ap = np.minimum(1.0, np.where(dc < 0, -tau * c / dc, np.inf).min(1))
-        phi0 = J - mua * np.log(c).sum(1)
-        slope = np.einsum("ni,ni->n", grad_phi, dx)  # < 0: descent
-        alpha = ap.copy()
-        accepted = np.zeros(len(a), bool)
-        for _ls in range(n_backtrack):
-            todo = np.flatnonzero(~accepted)
-            if len(todo) == 0:
-                break
-            Xt = Xa[todo] + alpha[todo, None] * dx[todo]
-            Jt, gt = problem.fg(Xt, Pa[todo])
-            ct = rows.c(Xt, gt.reshape(len(todo), ng), a[todo])
-            with np.errstate(invalid="ignore", divide="ignore"):
-                phit = Jt.reshape(-1) - mua[todo] * np.log(ct).sum(1)
-            good = np.all(ct > 0, axis=1) & np.isfinite(phit) & \
-                (phit <= phi0[todo] + 1e-4 * alpha[todo] * np.minimum(slope[todo], 0.0)
-                 + 1e-14 * np.maximum(1.0, np.abs(phi0[todo])))
-            if accept is not None and good.any():
-                g_idx = np.flatnonzero(good)
-                good[g_idx[~accept(Xt[g_idx], Pa[todo[g_idx]])]] = False
-            accepted[todo[good]] = True
-            alpha[todo[~good]] *= 0.5
-        alpha = np.where(accepted, alpha, 0.0)
-        Xn = Xa + alpha[:, None] * dx
-        X[a] = Xn
-        if refresh is not None and accepted.any():
-            acc = np.flatnonzero(accepted)
-            P[a[acc]] = Pa[acc] = refresh(Xn[acc], Pa[acc])
-        _, gn = problem.fg(Xn, Pa)
-        cn = rows.c(Xn, gn.reshape(len(a), ng), a)
-        lost = ~np.all(cn > 0, axis=1)  # a guard: the accepted trial had c > 0
-        cn = np.where(cn > 0, cn, 1.0)
-        Zn = Za + ad[:, None] * dz
-        # a strongly backtracked step leaves the dual direction stale: restart z = μ/c
-        Zn = np.where((alpha < RESET_BELOW * ap)[:, None], mua[:, None] / cn, Zn)
-        Z[a] = np.clip(Zn, mua[:, None] / (KAPPA_SIGMA * cn), KAPPA_SIGMA * mua[:, None] / cn)
-        n_tiny[a] = np.where(alpha < TINY * ap, n_tiny[a] + 1, 0)
-        stuck = ~accepted | lost | (n_tiny[a] >= N_TINY)  # no step, or crawling
-        if stuck.any():  # stop these (not converged)
-            mu[a[stuck]] = np.nan
-        active = a[~stuck]
-    return LocalSolution(X, rows.lam_g(Z), rows.lam_x(Z), conv, iters, "ipm",
-                         P if refresh is not None else None)
+        act = act.take(keep)
+        s.mu[act.a] = act.mu
+        step = _newton_step(act, eye)
+        alpha, accepted = _line_search(problem, rows, act, step, n_backtrack, hooks.accept)
+        active = _advance(problem, rows, s, act, step, alpha, accepted, hooks.refresh)
+    return LocalSolution(x=s.X, lam_g=rows.lam_g(s.Z), lam_x=rows.lam_x(s.Z),
+                         converged=s.conv, iterations=s.iters, solver="ipm",
+                         p=s.P if hooks.refresh is not None else None)
 
 
 THETAS = (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 0.1, 0.3, 1.0)  # steps of interior_starts
@@ -408,3 +491,26 @@ def interior_starts(problem, X0: np.ndarray, P: np.ndarray, lbx, ubx,
         ok[idx[good]] = True
         idx = idx[~good]
     return X, ok
+
+
+@dataclass(frozen=True)
+class InteriorPoint:
+    """This method as a :class:`~planner.search.solvers.interface.LocalSolver`: ``loop``
+    "auto" (registry name "ipm": C where it can serve), "c" ("ipm-c") or "numpy"
+    ("ipm-numpy")."""
+
+    name: str
+    loop: str = "auto"
+    interior: bool = True
+    takes_hooks: bool = True
+
+    def solve(self, problem, X0, P, lbx, ubx, hooks: SolverHooks | None = None
+              ) -> LocalSolution:
+        return solve(problem, X0, P, lbx, ubx, hooks, loop=self.loop)
+
+    def interior_starts(self, problem, X0, P, lbx, ubx, anchors) -> np.ndarray:
+        return interior_starts(problem, X0, P, lbx, ubx, anchors)[0]
+
+
+BACKENDS = (InteriorPoint("ipm"), InteriorPoint("ipm-c", "c"),
+            InteriorPoint("ipm-numpy", "numpy"))

@@ -1,0 +1,198 @@
+"""The candidate points of the full search and the choice among them.
+
+Every stage of the full search (:mod:`planner.search.full`) adds points to one typed set,
+:class:`Candidates`: feasible starts and the end points of local solves, each with its
+configuration, the stage that produced it (its objective, or "start"), the solver, the KKT
+residual of its multipliers and its exact verification.  :func:`choose` picks per
+configuration the best verified candidate under the objective — with the η fallback where
+w̄_G = 0 on all of them — and whether a certified solver point confirms its value
+(:class:`Choice`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from planner.search.problem import EPS_NORM, ProblemData
+from planner.search.result import VERIFY_TOL
+
+KKT_TOL = 1e-6  # ‖∇L‖∞ of a certified solver point
+TIE = 1e-7  # relative: a certified point within this of the best value confirms it
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Candidates:
+    """M candidate points of a batch of configurations.
+
+    cfg (M,): configuration index; F (M, k): the internal force [N]; stage (M,): "start"
+    or the objective of the local solve that ended there ("wbar", "wG", "eta"); solver
+    (M,): its backend ("" for starts); kkt (M,): ‖∇L‖∞ of its multipliers (∞ for starts);
+    iterations (M,); verified (M,): the exact test of :func:`feasible` — 1.0 passed, 0.0
+    failed, NaN not yet computed (:meth:`with_verification` completes it).
+    """
+
+    cfg: np.ndarray
+    F: np.ndarray
+    stage: np.ndarray
+    solver: np.ndarray
+    kkt: np.ndarray
+    iterations: np.ndarray
+    verified: np.ndarray
+
+    @classmethod
+    def of_solves(cls, cfg: np.ndarray, F: np.ndarray, *, stage: str, solver: str,
+                  kkt: np.ndarray, iterations: np.ndarray, verified: np.ndarray
+                  ) -> Candidates:
+        """The end points of local solves of one objective (``stage``) by one solver."""
+        m = len(cfg)
+        return cls(cfg=np.asarray(cfg, dtype=int), F=F,
+                   stage=np.full(m, stage, object), solver=np.full(m, solver, object),
+                   kkt=kkt, iterations=iterations, verified=verified)
+
+    @classmethod
+    def starts(cls, cfg: np.ndarray, F: np.ndarray) -> Candidates:
+        """Feasible starts (verified by construction: every start passed the exact test
+        or lies in the inner polyhedral cones)."""
+        m = len(cfg)
+        return cls.of_solves(cfg, F, stage="start", solver="", kkt=np.full(m, np.inf),
+                             iterations=np.zeros(m, int), verified=np.ones(m))
+
+    @classmethod
+    def concat(cls, parts: list[Candidates]) -> Candidates:
+        """One set of the points of ``parts``, in their order."""
+        return cls(cfg=np.concatenate([p.cfg for p in parts]).astype(int),
+                   F=np.concatenate([p.F for p in parts]),
+                   stage=np.concatenate([p.stage for p in parts]),
+                   solver=np.concatenate([p.solver for p in parts]),
+                   kkt=np.concatenate([p.kkt for p in parts]),
+                   iterations=np.concatenate([p.iterations for p in parts]),
+                   verified=np.concatenate([p.verified for p in parts]))
+
+    def __len__(self) -> int:
+        return len(self.cfg)
+
+    def with_verification(self, data: ProblemData) -> Candidates:
+        """These candidates with the exact test computed where it was not yet."""
+        if not np.isnan(self.verified).any():
+            return self
+        ok = verified(data, self.cfg, self.F, self.verified)
+        return replace(self, verified=ok.astype(float))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Choice:
+    """The best verified candidate of every configuration (N rows).
+
+    F (N, k): its point (NaN where none is feasible); value (N,): its score under the
+    objective (w̄_G or w_G; −η where ``use_eta``); eta (N,); feasible (N,): some candidate
+    passed the exact test; confirmed (N,): a certified solver point (KKT ≤ KKT_TOL, the
+    chosen objective) reaches the best value within TIE; kkt (N,): the smallest KKT
+    residual among the confirming points (NaN where none); use_eta (N,): w̄_G = 0 on every
+    verified candidate, so η is minimized; iterations, n_solves (N,): solver iterations and
+    solver points; solver (N,): the backend of the confirming point ("" where none).
+    """
+
+    F: np.ndarray
+    value: np.ndarray
+    eta: np.ndarray
+    feasible: np.ndarray
+    confirmed: np.ndarray
+    kkt: np.ndarray
+    use_eta: np.ndarray
+    iterations: np.ndarray
+    n_solves: np.ndarray
+    solver: np.ndarray
+
+
+def feasible(data: ProblemData, F: np.ndarray, with_margin: bool = False):
+    """Exact feasibility (N, T) of candidate points F (N, T, k) (NaN rows: False), and
+    with ``with_margin`` the smallest exact margin (−∞ where not a point)."""
+    fin = np.isfinite(F).all(axis=-1)
+    if fin.all():
+        n2 = data.norm2(F)
+        m = data.smallest_margins(F, n2)
+    else:  # only the points there are (the exact cone test costs ~4 µs per contact)
+        m = np.full(fin.shape, -np.inf)
+        n2 = np.full(fin.shape, np.inf)
+        rows, cols = np.nonzero(fin)
+        if len(rows):
+            sub, Fs = data.take(rows), F[rows, cols][:, None]
+            n2s = sub.norm2(Fs)
+            m[rows, cols] = sub.smallest_margins(Fs, n2s)[:, 0]
+            n2[rows, cols] = n2s[:, 0]
+    ok = fin & (m >= data.options.min_margin - VERIFY_TOL) & (n2 <= 1 - EPS_NORM + VERIFY_TOL)
+    if with_margin:
+        return ok, np.where(fin, m, -np.inf)
+    return ok
+
+
+def verified(data: ProblemData, cfg: np.ndarray, F: np.ndarray,
+             known: np.ndarray | None = None) -> np.ndarray:
+    """:func:`feasible` of points F (M, k) of configurations cfg (M,), computed only
+    where ``known`` (M,) is NaN."""
+    if known is None:
+        known = np.full(len(cfg), np.nan)
+    out = known == 1.0
+    todo = np.flatnonzero(np.isnan(known))
+    if len(todo):
+        out[todo] = feasible(data.take(cfg[todo]), F[todo][:, None])[:, 0]
+    return out
+
+
+def choose(data: ProblemData, pool: Candidates, objective: str
+           ) -> tuple[Candidates, Choice]:
+    """The best verified candidate per configuration under the objective (η fallback when
+    w̄_G = 0 on all of them), and whether a certified solver point confirms it.  Returns
+    the pool with its verification completed (each point is verified once) and the
+    choice."""
+    N, k = len(data), data.structure.k
+    cfg, F, kkt, tag = pool.cfg, pool.F, pool.kkt, pool.stage
+    its = np.bincount(cfg, weights=pool.iterations, minlength=N).astype(int)
+    n_solves = np.bincount(cfg[tag != "start"], minlength=N)
+    M = len(cfg)
+    okF = np.zeros(M, bool)
+    meas = {"w_bar": np.zeros(M), "w_G": np.zeros(M), "eta": np.full(M, np.inf)}
+    if M:
+        pool = pool.with_verification(data)
+        okF = pool.verified == 1.0
+        mz = data.take(cfg).measures(np.nan_to_num(F)[:, None])
+        meas = {key: mz[key][:, 0] for key in meas}
+    val = np.where(okF, {"wbar": meas["w_bar"], "wG": meas["w_G"]}[objective], -np.inf)
+    eta = np.where(okF, meas["eta"], np.inf)
+    best_val = np.full(N, -np.inf)
+    np.maximum.at(best_val, cfg, val)
+    use_eta = (objective == "wbar") & ~(best_val > 0.0)
+    score = np.where(use_eta[cfg], -eta, val)
+    best_score = np.full(N, -np.inf)
+    np.maximum.at(best_score, cfg, score)
+    chosen_obj = np.where(use_eta, "eta", objective)
+    pick = np.full(N, -1)
+    cand = np.flatnonzero(okF)  # per configuration the best verified point, ties: the first
+    order = cand[np.lexsort((cand, -score[cand], cfg[cand]))]
+    first = np.ones(len(order), bool)
+    first[1:] = cfg[order[1:]] != cfg[order[:-1]]
+    pick[cfg[order[first]]] = order[first]
+    certified = (tag != "start") & (kkt <= KKT_TOL) & okF & (tag == chosen_obj[cfg])
+    tie = TIE * np.maximum(1.0, np.abs(best_score[cfg]))
+    confirm = certified & (score >= best_score[cfg] - tie)
+    confirmed = np.zeros(N, bool)
+    confirmed[cfg[confirm]] = True
+    kk = np.full(N, np.inf)
+    np.minimum.at(kk, cfg[confirm], kkt[confirm])
+    by = np.full(N, "", object)
+    last = np.flatnonzero(confirm & (kkt == kk[cfg]))[::-1]  # the last such point wins
+    _, at = np.unique(cfg[last], return_index=True)
+    by[cfg[last[at]]] = pool.solver[last[at]]
+    ok = pick >= 0
+    Fb = np.full((N, k), np.nan)
+    Fb[ok] = F[pick[ok]]
+    eta_b = np.full(N, np.inf)
+    eta_b[ok] = eta[pick[ok]]
+    return pool, Choice(F=Fb, value=best_score, eta=eta_b, feasible=ok, confirmed=confirmed,
+                        kkt=np.where(confirmed, kk, np.nan), use_eta=use_eta,
+                        iterations=its, n_solves=n_solves, solver=by)
+
+
+__all__ = ["Candidates", "Choice", "KKT_TOL", "TIE", "choose", "feasible", "verified"]

@@ -1,0 +1,123 @@
+"""Local solves of the full search: one objective from given starts, and the staged η → w̄_G.
+
+:func:`solve_group` runs one local-solver backend (:mod:`planner.search.solvers`) from a
+set of starts and certifies the end points (KKT residual from the multipliers); spatial
+point contacts solve with the tangency hooks (:mod:`planner.search.tangency`) — a sampled
+first pass, then, for end points that violate a tangency point the NLP did not track, a
+pass with the exact test of every trial point; soft contacts track the lowest minima at
+the solver point and solve again.  :func:`local_solves` is the staging of the w̄_G
+objective: starts with η ≥ 1 first minimize η, then maximize w̄_G from the points that
+reached η < 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.search import solvers, tangency
+from planner.search.candidates import Candidates, feasible
+from planner.search.nlp import kkt_residual, nlp
+from planner.search.problem import ProblemData
+
+MAX_PASSES = 3  # spatial soft contacts: solves with refreshed tangency points (untracked one)
+
+
+def exact_passes(data: ProblemData, solver: str, n_problems: int) -> bool:
+    """Whether local solves of ``solver`` on ``data`` are interior-point passes with the
+    tangency hooks of spatial point contacts (:func:`planner.search.tangency.exact_hooks`)."""
+    st = data.structure
+    name = solvers.resolve(solver, n_problems, st.spatial)
+    return bool(st.spatial and not st.soft and solvers.backend(name).takes_hooks)
+
+
+def solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
+                solver: str, anchors: np.ndarray, form: str = "lifted",
+                exact: bool = False) -> Candidates:
+    """Local solves of ``objective`` from F0 (M, k) for configurations cfg (M,): the end
+    points as candidates of that stage.  A solver that needs interior starts moves boundary
+    starts toward ``anchors`` (M, k).  ``form``: the NLP form of soft-elliptic contacts
+    (:func:`planner.search.nlp.nlp`).  ``exact`` (spatial point contacts, a solver with
+    hooks): one pass with the exact test of every trial point from the start
+    (:func:`exact_passes`), not the sampled first pass.  The verification is
+    :func:`~planner.search.candidates.feasible` of the end points where this function
+    computed it (spatial hands, to find violated untracked tangency points), else NaN."""
+    st = data.structure
+    k = st.k
+    name = solvers.resolve(solver, len(cfg), st.spatial)
+    if len(cfg) == 0:
+        return Candidates.of_solves(cfg, np.zeros((0, k)), stage=objective, solver=solver,
+                                    kkt=np.zeros(0), iterations=np.zeros(0, int),
+                                    verified=np.zeros(0))
+    prob = nlp(st, objective, form=form)
+    lifted = prob.n_multipliers > 0
+    backend = solvers.backend(name)
+    base = data.take(cfg)
+    F = np.array(F0, dtype=float)
+    kkt = np.full(len(cfg), np.inf)
+    its = np.zeros(len(cfg), int)
+    todo = np.arange(len(cfg))
+    ver = np.full(len(cfg), np.nan)
+    hooked = exact and exact_passes(data, name, len(cfg))
+    angles_at = F0
+    # point contacts: the first pass tracks the lowest sampled minima (Allegro's first
+    # passes left 88 % of the starts to the hooked pass without it: 3–4× slower), the
+    # second tests every trial point exactly
+    point = st.spatial and not st.soft and prob.phi is not None and backend.takes_hooks
+    for _pass in range(MAX_PASSES):
+        sub = base.take(todo).with_angles(angles_at[todo], sampled=point and not hooked)
+        X0 = sub.start_vector(F0[todo], lifted)
+        lbx, ubx = prob.bounds_x(sub)
+        X0 = backend.interior_starts(prob, X0, sub.P, lbx, ubx,
+                                     sub.start_vector(anchors[todo], lifted))
+        hooks = None
+        if point:
+            hooks = tangency.exact_hooks(st) if hooked else tangency.sampled_hooks(st, prob)
+        sol = backend.solve(prob, X0, sub.P, lbx, ubx, hooks)
+        F[todo] = sol.x[:, :k]
+        P_end = sub.P if sol.p is None else sol.p
+        kkt[todo] = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, P_end, lbx, ubx)
+        its[todo] += sol.iterations
+        if not st.spatial or (not st.soft and (not backend.takes_hooks or hooked)):
+            break
+        # a tangency point the rows did not track may be violated at the solver point:
+        # point contacts solve those again with the exact test on every trial point and the
+        # tracked points following the lowest minima (the interior-point hooks); soft
+        # contacts track the lowest minima found at the solver point and solve again
+        ok = feasible(sub, F[todo][:, None])[:, 0]
+        ver[todo] = ok
+        bad = ~ok & np.isfinite(F[todo]).all(axis=1)
+        if not bad.any() or _pass == MAX_PASSES - 1:
+            break
+        if st.soft:
+            angles_at = F.copy()
+        else:
+            hooked = True
+        todo = todo[bad]
+        ver[todo] = np.nan  # solved again below
+    return Candidates.of_solves(cfg, F, stage=objective, solver=solver, kkt=kkt,
+                                iterations=its, verified=ver)
+
+
+def local_solves(data: ProblemData, cfg: np.ndarray, F0: np.ndarray, solver: str,
+                 objective: str, anchors: np.ndarray) -> list[Candidates]:
+    """The staged local solves of one objective from the starts F0 (M, k) of
+    configurations cfg (M,) (module docstring), the candidates of each stage in order."""
+    A = anchors[cfg]
+    if objective != "wbar":
+        return [solve_group(data, objective, cfg, F0, solver, A)]
+    eta0 = data.take(cfg).measures(F0[:, None])["eta"][:, 0]
+    omni = eta0 < 1.0
+    first = solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
+    ce = cfg[~omni]
+    on_eta = solve_group(data, "eta", ce, F0[~omni], solver, A[~omni])
+    reach = np.zeros(len(ce), bool)
+    if len(ce):
+        on_eta = on_eta.with_verification(data)
+        reach = (on_eta.verified == 1.0) & \
+            (data.take(ce).measures(on_eta.F[:, None])["eta"][:, 0] < 1.0)
+    Fe = on_eta.F
+    then = solve_group(data, "wbar", ce[reach], Fe[reach], solver, Fe[reach])
+    return [first, on_eta, then]
+
+
+__all__ = ["MAX_PASSES", "exact_passes", "local_solves", "solve_group"]

@@ -1,0 +1,335 @@
+"""Feasible starts of the full search, and the interior anchors of the interior-point solver.
+
+Per configuration (:func:`feasible_starts`):
+
+* the basis-search point (exact) and a warm start if given;
+* the midpoints and left ends of every feasible interval on lines through the
+  internal-force space (the basis direction, the coordinate axes, ``n_random_directions``
+  fixed pseudo-random directions), found in closed form with the exact planar faces or,
+  for spatial hands, the inner polyhedral cones (feasible for them ⇒ exactly feasible):
+  :func:`line_starts`;
+* without a start strictly inside (none at all, or only boundary points such as the basis
+  point of a thin feasible set): the convex centre problem's point (:func:`centre_point`),
+  then where that is not inside either, phase 1 (:func:`phase1`, the largest common
+  margin) — the interior-point solver needs an interior anchor;
+* the ``n_starts`` best distinct of them (:func:`choose_starts`); where none exists a
+  conservative point of a convex QP (:func:`qp_start`: OSQP through qpsolvers — with s ≤ 1
+  the polyhedron α + βf ≥ κ lies inside the feasible set), else phase 1 from the best
+  sampled points; no feasible point → the best point phase 1 reached, the diagnosis of an
+  ``infeasible`` result.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from planner.search import solvers
+from planner.search.basis import basis_points
+from planner.search.candidates import feasible
+from planner.search.lines import Lines, chunked
+from planner.search.nlp import nlp
+from planner.search.problem import EPS_NORM, ProblemData
+
+START_BISECT = 24  # bisection steps polishing the interval ends of the line starts
+N_PHASE1_STARTS = 3
+THIN = 2e-8  # [N] a start with a smaller margin is not strictly inside for the solvers
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Starts:
+    """The feasible starts of a batch of N configurations.
+
+    cfg (M,), F (M, k): the starts and their configurations (every one exactly feasible);
+    anchors (N, k): per configuration the candidate of largest smallest margin, toward
+    which the interior-point solver moves boundary starts; has_start (N,); diagnosis
+    (N, k): where phase 1 ran, the best point it reached (NaN elsewhere).
+    """
+
+    cfg: np.ndarray
+    F: np.ndarray
+    anchors: np.ndarray
+    has_start: np.ndarray
+    diagnosis: np.ndarray
+
+
+def feasible_starts(data: ProblemData, directions=None, warm=None) -> Starts:
+    """The starts of every configuration of ``data`` (module docstring); ``directions``
+    (N, k): the basis directions, ``warm`` (N, k): further starts to try."""
+    opts = data.options
+    N, k = len(data), data.structure.k
+    f_basis_hat, f_basis, d0, _ = basis_points(data, directions)
+    head = [np.where(np.isnan(f_basis_hat)[:, None], np.nan, f_basis)[:, None]]
+    if warm is not None:
+        head.append(np.asarray(warm, dtype=float).reshape(N, 1, k))
+    head = np.concatenate(head, axis=1)
+    head_ok, head_m = feasible(data, head, with_margin=True)
+    lines, lines_m = line_starts(data, d0, opts.n_random_directions)
+    lines_ok = np.isfinite(lines_m) & (lines_m >= 0)
+    inner_m = np.max(np.concatenate([np.where(head_ok, head_m, -np.inf),
+                                     np.where(lines_ok, lines_m, -np.inf)], axis=1), axis=1)
+    centre, centre_ok, centre_m = _interior_points(data, d0, inner_m)
+    cands = np.concatenate([head, centre, lines], axis=1)
+    ok = np.concatenate([head_ok, centre_ok, lines_ok], axis=1)
+    margin = np.concatenate([head_m, centre_m, lines_m], axis=1)
+    cfg, F0, anchors = choose_starts(data, cands, ok, margin, opts.n_starts, opts.objective)
+    return _completed(data, d0, ok, cfg, F0, anchors)
+
+
+def _interior_points(data: ProblemData, d0: np.ndarray, inner_m: np.ndarray):
+    """Where no start lies strictly inside (smallest margin ``inner_m`` < THIN): the centre
+    problem's point and, where that is not inside either, phase 1's — (N, 2, k) candidates
+    (NaN elsewhere), their exact feasibility and margins."""
+    opts = data.options
+    N, k = len(data), data.structure.k
+    centre = np.full((N, 2, k), np.nan)
+    need = np.flatnonzero(~(inner_m >= THIN))
+    if not len(need):  # no centre point anywhere
+        return centre, np.zeros((N, 2), bool), np.full((N, 2), -np.inf)
+    centre[need, 0] = centre_point(data.take(need), d0[need])
+    c_ok, c_m = feasible(data.take(need), centre[need, :1], with_margin=True)
+    thin = need[~(c_ok[:, 0] & (c_m[:, 0] >= THIN)) & np.isfinite(inner_m[need])]
+    if len(thin):
+        centre[thin, 1] = phase1(data, thin, d0, opts.n_random_directions)
+    centre_ok, centre_m = feasible(data, centre, with_margin=True)
+    return centre, centre_ok, centre_m
+
+
+def _completed(data: ProblemData, d0: np.ndarray, ok: np.ndarray, cfg: np.ndarray,
+               F0: np.ndarray, anchors: np.ndarray) -> Starts:
+    """The chosen starts completed where configurations have none (ok (N, C): the
+    feasibility of their candidates): a QP point, then phase 1 (soft-finger contacts,
+    whose feasible sets are thin: phase 1 also where fewer than n_starts were found)."""
+    opts = data.options
+    N, k = len(data), data.structure.k
+    none = np.flatnonzero(~ok.any(axis=1))
+    extra_F = np.full((N, k), np.nan)
+    for j in none:
+        f = qp_start(data, int(j))
+        if f is not None and feasible(data.take([j]), f[None, None])[0, 0]:
+            extra_F[j] = f
+    p1 = np.array([j for j in none if not np.isfinite(extra_F[j]).all()], dtype=int)
+    if data.structure.soft:
+        p1 = np.union1d(p1, np.flatnonzero(ok.sum(axis=1) < opts.n_starts)).astype(int)
+    diagnosis = np.full((N, k), np.nan)
+    if len(p1):
+        ph = phase1(data, p1, d0, opts.n_random_directions)
+        feas = feasible(data.take(p1), ph[:, None])[:, 0]
+        extra_F[p1[feas]] = ph[feas]
+        diagnosis[p1] = ph
+    got = np.flatnonzero(np.isfinite(extra_F).all(axis=1))
+    if len(got):
+        cfg = np.concatenate([cfg, got])
+        F0 = np.concatenate([F0, extra_F[got]])
+        fresh = got[~ok[got].any(axis=1)]
+        anchors[fresh] = extra_F[fresh]
+    has_start = np.zeros(N, bool)
+    has_start[cfg] = True
+    # every start is exactly feasible: the head and centre candidates and the QP and
+    # phase-1 points passed the exact test, the line starts are feasible for the inner
+    # polyhedral cones (planar: the exact faces) by construction
+    return Starts(cfg=cfg, F=F0, anchors=anchors, has_start=has_start, diagnosis=diagnosis)
+
+
+@cache
+def directions(k: int, n_random: int) -> np.ndarray:
+    """The start lines' directions (read-only): the coordinate axes, then n_random fixed
+    pseudo-random unit vectors."""
+    dirs = [np.eye(k)[i] for i in range(k)]
+    rng = np.random.default_rng(12345)  # fixed: results are repeatable
+    for _ in range(n_random if k > 1 else 0):
+        v = rng.normal(size=k)
+        dirs.append(v / np.linalg.norm(v))
+    out = np.array(dirs).reshape(-1, k)
+    out.flags.writeable = False
+    return out
+
+
+def _lines_through_zero(d0: np.ndarray, n_random: int) -> np.ndarray:
+    """The directions (N, L, k) of the start lines of every configuration: its basis
+    direction d0 (N, k), then :func:`directions`."""
+    N, k = d0.shape
+    return np.concatenate([d0[:, None, :],
+                           np.broadcast_to(directions(k, n_random),
+                                           (N, k + (n_random if k > 1 else 0), k))], axis=1)
+
+
+def line_starts(data: ProblemData, d0: np.ndarray, n_random: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoints and left ends of the feasible intervals on lines through 0 (N, C, k),
+    NaN where a slot holds no point, and their smallest face margins (N, C) [N].  They are
+    feasible by construction (exact planar faces; inner cones for spatial hands).  Per
+    configuration the points come in the order line by line, midpoints before left ends,
+    packed to the front (C: the most any configuration has)."""
+    N, k = len(data), data.structure.k
+    dirs = _lines_through_zero(d0, n_random)
+    L = dirs.shape[1]
+    alpha, beta, kappa = data.polyhedral_faces(inner=True)
+    R = data.values["R"]
+    out, marg = [], []
+    for sl in chunked(N, L, alpha.shape[1]):
+        Rs = R[sl]
+        v = dirs[sl]
+        t_max = np.sqrt((1 - EPS_NORM) / np.einsum("nli,nij,nlj->nl", v, Rs, v))
+        ln = Lines(alpha[sl], beta[sl], kappa[sl], Rs, np.zeros_like(v), v)
+        left, right, valid = ln.intervals(-t_max, t_max, bisect_steps=START_BISECT)
+        mid = 0.5 * (left + right)
+        t = np.concatenate([np.where(valid, mid, np.nan), np.where(valid, left, np.nan)], 2)
+        n_sl = sl.stop - sl.start
+        t = t.reshape(n_sl, -1)
+        has = np.isfinite(t)
+        n_i, slot = np.nonzero(has)  # row-major: the order of the slots is kept
+        line = slot // (t.shape[1] // L)
+        tt = t[n_i, slot]
+        m = ln.margin_at(n_i, line, tt)
+        pts = v[n_i, line] * tt[:, None]  # the lines pass through 0
+        col = np.cumsum(has, axis=1)[n_i, slot] - 1
+        width = max(1, int(has.sum(axis=1).max(initial=0)))
+        P = np.full((n_sl, width, k), np.nan)
+        M = np.full((n_sl, width), -np.inf)
+        P[n_i, col], M[n_i, col] = pts, m
+        out.append(P)
+        marg.append(M)
+    if len(out) == 1:
+        return out[0], marg[0]
+    width = max(o.shape[1] for o in out)
+    out = [np.pad(o, ((0, 0), (0, width - o.shape[1]), (0, 0)), constant_values=np.nan)
+           for o in out]
+    marg = [np.pad(m, ((0, 0), (0, width - m.shape[1])), constant_values=-np.inf)
+            for m in marg]
+    return np.concatenate(out, axis=0), np.concatenate(marg, axis=0)
+
+
+def qp_start(data: ProblemData, j: int) -> np.ndarray | None:
+    """Conservative feasible point of configuration j: min fᵀRf s.t. α + βf ≥ κ (s ≤ 1)."""
+    # imported here: qpsolvers loads every QP backend it finds (1.8–2.3 s measured on this
+    # machine) and few configurations ever need this point
+    from qpsolvers import solve_qp
+
+    alpha, beta, kappa = (x[j] for x in data.polyhedral_faces(inner=True))
+    R = data.values["R"][j]
+    try:
+        with warnings.catch_warnings():  # an infeasible QP is an expected outcome here
+            warnings.simplefilter("ignore")
+            f = solve_qp(2 * R, np.zeros(len(R)), -beta, alpha - kappa - 1e-9, solver="osqp",
+                         eps_abs=1e-10, eps_rel=1e-10, max_iter=20000)
+    except Exception:  # noqa: BLE001 - OSQP failures are caught by the verification
+        return None
+    if f is None or not np.all(np.isfinite(f)):
+        return None
+    return np.asarray(f, dtype=float)
+
+
+def phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int) -> np.ndarray:
+    """Phase 1 for configurations ``rows``: the point of the largest common margin (the
+    margin t is a variable, so every start is strictly inside) by the interior-point
+    method, from the N_PHASE1_STARTS best sampled points of the start lines and the centre
+    point.  Returns the best point reached (N_rows, k), starts included."""
+    st = data.structure
+    prob = nlp(st, "wG", phase1=True)
+    base = data.take(rows)
+    k = st.k
+    dirs = _lines_through_zero(d0[rows], n_random)
+    alpha, beta, kappa = base.polyhedral_faces(inner=False)
+    R = base.values["R"]
+    t_max = np.sqrt((1 - EPS_NORM) / np.einsum("nli,nij,nlj->nl", dirs, R, dirs))
+    ln = Lines(alpha, beta, kappa, R, np.zeros_like(dirs), dirs)
+    grid = np.linspace(-0.995, 0.995, 201)[None, None, :] * t_max[..., None]
+    m = ln.margin(grid).reshape(len(rows), -1)
+    pts = ln.points(grid).reshape(len(rows), -1, k)
+    order = np.argsort(-m, axis=1)[:, :N_PHASE1_STARTS]
+    M = order.shape[1]
+    cfg = np.repeat(np.arange(len(rows)), M)
+    F0 = pts[cfg, order.reshape(-1)]
+    # the convex centre problem's solution, and the same scaled toward the shell
+    fc = centre_point(base, d0[rows])
+    fc_shell = fc * np.sqrt((1 - 1e-4) / np.maximum(base.norm2(fc[:, None])[:, 0], 1e-300)
+                            )[:, None]
+    cfg = np.concatenate([cfg, np.arange(len(rows)), np.arange(len(rows))])
+    F0 = np.concatenate([F0, fc, fc_shell])
+    sub = base.take(cfg).with_angles(F0)
+    X0 = np.concatenate([sub.start_vector(F0), np.zeros((len(cfg), 1))], axis=1)
+    _, g0 = prob.fg(X0, sub.P)
+    X0[:, -1] = np.min(g0[:, :prob.n_friction], axis=1) - 1e-3
+    lbx, ubx = prob.bounds_x(sub)
+    # the feasible interior-point method (see centre_point): every start is inside
+    X = solvers.solve("ipm", prob, X0, sub.P, lbx, ubx).x
+    # the starts stay candidates, and each result scaled onto the shell of (45): the
+    # largest common margin often lies there (the ellipsoids vanish), where an interior
+    # method only approaches it
+    Fx = X[:, :k]
+    on_shell = Fx * np.sqrt((1 - EPS_NORM - 1e-12) /
+                            np.maximum(sub.norm2(Fx[:, None])[:, 0], 1e-300))[:, None]
+    cfg = np.concatenate([cfg, cfg, cfg])
+    F = np.concatenate([Fx, on_shell, F0])
+    sub = base.take(cfg)
+    n2 = sub.norm2(F[:, None])[:, 0]
+    shrink = n2 > 1 - EPS_NORM  # the shell attracts phase 1 (the ellipsoids vanish)
+    F[shrink] *= np.sqrt((1 - EPS_NORM - 1e-9) / n2[shrink])[:, None]
+    mm = np.where(np.all(np.isfinite(F), 1),
+                  sub.smallest_margins(np.nan_to_num(F)[:, None])[:, 0], -np.inf)
+    best = np.full((len(rows), k), np.nan)
+    best_m = np.full(len(rows), -np.inf)
+    for i in range(len(cfg)):
+        if mm[i] > best_m[cfg[i]]:
+            best_m[cfg[i]], best[cfg[i]] = mm[i], F[i]
+    return best
+
+
+def centre_point(data: ProblemData, d0: np.ndarray) -> np.ndarray:
+    """The internal force (N, k) maximizing the smallest cone margin of the fingertip
+    ellipsoids' centres within (45) — a convex problem (the ``centre`` NLP), started half
+    way to the shell along the basis directions d0 (N, k)."""
+    st = data.structure
+    prob = nlp(st, "centre", phase1=True)
+    N, k = len(data), st.k
+    X0 = np.zeros((N, k + 1))
+    X0[:, :k] = 0.5 * d0 / np.sqrt(np.einsum("ni,nij,nj->n", d0, data.values["R"], d0))[:, None]
+    _, g0 = prob.fg(X0, data.P)
+    X0[:, -1] = np.min(g0[:, :-1], axis=1) - 1.0
+    lbx, ubx = prob.bounds_x(data)
+    # the feasible interior-point method: the problem is LP-like (a linear objective and
+    # almost no curvature), where infeasible-start Newton methods (IPOPT, SQP) take huge
+    # steps out of the norm ellipsoid
+    return solvers.solve("ipm", prob, X0, data.P, lbx, ubx).x[:, :k]
+
+
+def choose_starts(data: ProblemData, cands: np.ndarray, ok: np.ndarray, margin: np.ndarray,
+                  n_starts: int, objective: str):
+    """Up to n_starts distinct best feasible candidates per configuration (closed-form
+    values; ties: smaller η first) → (cfg, F0), and per configuration the anchor of the
+    interior-point solver: the candidate of largest smallest margin."""
+    N, C, k = cands.shape
+    mz = data.measures(np.where(ok[..., None], cands, 0.0))  # closed forms, (N, C)
+    val = np.where(ok, {"wbar": mz["w_bar"], "wG": mz["w_G"]}[objective], -np.inf)
+    eta = np.where(ok, mz["eta"], np.inf)
+    ja = np.argmax(np.where(ok, margin, -np.inf), axis=1)
+    anchors = cands[np.arange(N), ja]
+    order = np.lexsort((eta, -val), axis=1)
+    # the first n_starts distinct feasible candidates in that order (duplicates: within
+    # 1e-9 in every component of an earlier chosen one), vectorized over configurations
+    K = max(1, int(ok.sum(axis=1).max(initial=0)))  # past the feasible ones: nothing
+    top = order[:, :K]
+    rows_n = np.arange(N)[:, None]
+    Ft = cands[rows_n, top]  # (N, K, k)
+    okt = ok[rows_n, top]
+    okt &= np.cumprod(okt, axis=1).astype(bool)  # the order stops at the first infeasible
+    same = np.abs(Ft[:, :, None, :] - Ft[:, None, :, :]).max(axis=-1) <= 1e-9
+    chosen = np.zeros((N, K), bool)
+    count = np.zeros(N, int)
+    for c in range(K):
+        dup = (same[:, c, :c] & chosen[:, :c]).any(axis=1) if c else np.zeros(N, bool)
+        take = okt[:, c] & ~dup & (count < n_starts)
+        chosen[:, c] = take
+        count += take
+    cfg_idx, slot = np.nonzero(chosen)
+    starts = Ft[cfg_idx, slot]
+    return cfg_idx.astype(int), np.asarray(starts).reshape(-1, k), anchors
+
+
+__all__ = ["N_PHASE1_STARTS", "START_BISECT", "THIN", "Starts", "centre_point",
+           "choose_starts", "directions", "feasible_starts", "line_starts", "phase1",
+           "qp_start"]
