@@ -13,12 +13,10 @@ Layers: :mod:`planner.model` (spec, URDF, hand, grasp), :mod:`planner.dynamics`
 batched), :mod:`planner.search` (problem data, NLP, solvers, basis and full search,
 results), :mod:`planner.capability` (the exact acceleration capability set: box torques,
 friction cones; ``capability_set(ga)``), :mod:`planner.maps` (maps, the global index),
-:mod:`planner.place` (grasp placement: ``place(hand, gravity)``), :mod:`planner.viz`,
+:mod:`planner.placement` (grasp placement: ``place(hand, gravity)``), :mod:`planner.viz`,
 :mod:`planner.trajectory`, :mod:`planner.studies`.
 """
 
-import sys
-import types
 from importlib import import_module
 
 from planner.analysis import GraspAnalysis, GraspBatch, analyze
@@ -32,12 +30,12 @@ from planner.errors import (
     SolverError,
     UnreachablePoseError,
 )
-from planner.maps.global_index import GlobalIndex, global_index
+from planner.maps.global_index import RegionIndex, global_index
 from planner.model.hand import Hand, bundled_models, load_hand
 from planner.options import SearchOptions
 from planner.search.basis import basis_search, evaluate
 from planner.search.full import full_search
-from planner.search.result import Certificate, SolveResult
+from planner.search.result import Certificate, SolveResult, Status
 
 __version__ = "0.2.0"
 
@@ -46,7 +44,8 @@ __version__ = "0.2.0"
 _LAZY = {name: "planner.capability" for name in (
     "CapabilityCertificate", "CapabilityResult", "Guaranteed", "capability_set",
     "guaranteed_acceleration", "inscribed_radius_6d")}
-_LAZY.update(Placement="planner.place", Region="planner.place")
+_LAZY.update({name: "planner.placement" for name in (
+    "PlaceCertificate", "PlaceStatus", "Placement", "Region", "place")})
 
 
 def __getattr__(name: str):
@@ -61,32 +60,8 @@ def __getattr__(name: str):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY) | {"capability", "place"})
+    return sorted(set(globals()) | set(_LAZY) | {"capability"})
 
-
-class _Package(types.ModuleType):
-    """This package's module: ``planner.place`` is the placement function, imported on
-    first use.  The subpackage of the same name stays importable (``planner.place.*``);
-    the import system's binding of it to this attribute is not kept (as when the function
-    was imported eagerly, after the subpackage), other assignments are (e.g. a test's
-    monkeypatch)."""
-
-    @property
-    def place(self):
-        fn = self.__dict__.get("_place")
-        if fn is None:
-            from planner.place.placement import place as fn
-
-            self.__dict__["_place"] = fn
-        return fn
-
-    @place.setter
-    def place(self, value):
-        if not isinstance(value, types.ModuleType):
-            self.__dict__["_place"] = value
-
-
-sys.modules[__name__].__class__ = _Package
 
 __all__ = [
     "GraspAnalysis", "GraspBatch", "analyze", "Hand", "SolveResult", "Certificate",
@@ -94,6 +69,7 @@ __all__ = [
     "PlannerError", "ModelFileError", "InvalidInputError", "UnreachablePoseError",
     "JointLimitError", "SingularGraspError", "InfeasibleFrictionError", "SolverError",
     "CapabilityResult", "CapabilityCertificate", "Guaranteed", "capability_set",
-    "guaranteed_acceleration", "inscribed_radius_6d", "GlobalIndex", "global_index",
-    "Placement", "Region", "place", "__version__",
+    "guaranteed_acceleration", "inscribed_radius_6d", "RegionIndex", "global_index",
+    "PlaceCertificate", "PlaceStatus", "Placement", "Region", "place", "Status",
+    "__version__",
 ]

@@ -25,6 +25,11 @@ from planner.errors import InvalidInputError
 
 Objective = Literal["wbar", "wG"]
 SolverName = Literal["auto", "ipm", "ipopt", "sqpmethod"]
+# inside the searches (not user input): what an NLP maximizes or minimizes (η; the centre
+# problem's common margin), the NLP form of soft-elliptic contacts, the interior-point loop
+NLPObjective = Literal["wbar", "wG", "eta", "centre"]
+NLPForm = Literal["lifted", "tangency"]
+IPMLoop = Literal["auto", "c", "numpy"]
 Method = Literal["basis", "full"]
 FrictionCheck = Literal["exact", "scan"]
 GravityName = Literal["none", "down", "up"]

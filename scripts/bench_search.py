@@ -77,7 +77,7 @@ def slsqp_peer(ga):
     x0 = b.f_I if b.feasible else np.zeros(ga.k)
     obj = "wbar" if b.feasible and b.omnidirectional else "eta"
     prob = nlp(data.structure, obj)
-    P = data.with_angles(x0[None]).P
+    P = data.with_angles(x0[None]).params
     lo, hi = prob.lbg, prob.ubg
 
     def J(x):
@@ -124,10 +124,10 @@ def bench_hand(name: str, n: int, n_single: int, peers: bool) -> dict:
         prob = nlp(data.structure, "wbar")
         X = np.zeros((len(data), prob.nx))
         lam = np.zeros((len(data), prob.ng))
-        prob.derivatives(X, data.P, lam)
+        prob.derivatives(X, data.params, lam)
         t0 = time.perf_counter()
         for _ in range(10):
-            prob.derivatives(X, data.P, lam)
+            prob.derivatives(X, data.params, lam)
         row["kernel_eval_us"] = 1e6 * (time.perf_counter() - t0) / 10 / len(data)
         row["batched_full_in_evals"] = row["batched_full_us"] / row["kernel_eval_us"]
         # single configurations

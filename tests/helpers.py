@@ -1,16 +1,26 @@
-"""Shared test helpers: random configurations and the closed-form face data of a grasp."""
+"""Shared test helpers: random configurations, the closed-form face data of a grasp, dense
+grids of the planar three-finger internal-force space, and edited copies of hand files."""
 
 from __future__ import annotations
 
+import re
+import shutil
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 
 from planner import GraspAnalysis, PlannerError
+from planner.dynamics.friction.common import fibonacci_sphere
+from planner.model.hand import resolve_hand_path
 from planner.options import SearchOptions
 from planner.search.problem import ProblemData
 
 PAPER_POSITION = (-0.02, 0.07)
+# one of the benchmark's Allegro poses (scripts/bench_search.py, seed 0, pose 416): its
+# sampled first pass of the η solve cycles (tests/test_full_search.py, tests/test_ipm.py)
+ALLEGRO_CYCLING_POSE = ((0.09304465027258266, -0.003275237960940267, 0.004974935349601939),
+                        (-0.06217074004038667, -0.011256735598241085, 0.19422022115866505))
 
 
 def random_positions(hand, n: int, seed: int = 0, gravity="none"):
@@ -156,3 +166,49 @@ def sampled_margins(ga, f_I, rng, n: int = 20000) -> np.ndarray:
         out.append(point_margins(X, gm.normals[i], float(gm.mu), float(gm.gammas[i]),
                                  code).min())
     return np.array(out)
+
+
+def planar_grid_best(ga, objective, n_dir=6000, n_s=160):
+    """Dense grid over the norm ellipsoid of a 3-D internal-force space, radii dense near
+    its shell (uniform in s): (best value, its point, the feasible points, face data)."""
+    fd = face_data(ga)
+    L = np.linalg.cholesky(fd.R)  # fᵀRf = ‖Lᵀ f‖²
+    dirs = fibonacci_sphere(n_dir)
+    s = np.linspace(1e-3, 1.0, n_s)
+    r = np.sqrt(1 - s**2)
+    Y = (r[:, None, None] * dirs[None]).reshape(-1, 3)
+    F = np.linalg.solve(L.T, Y.T).T
+    s2 = 1 - np.einsum("ni,ij,nj->n", F, fd.R, F)
+    g = fd.alpha + F @ fd.beta.T - fd.kappa * np.sqrt(np.clip(s2, 0, None))[:, None]
+    feas = g.min(axis=1) >= 0
+    b = fd.b_g + F @ fd.B.T
+    eta = np.einsum("ni,ij,nj->n", b, fd.Q0inv, b) / s2
+    w_G = fd.w_G0 * s2 ** 1.5
+    val = np.where(eta <= 1, (1 - eta) * w_G, 0.0) if objective == "wbar" else w_G
+    val = np.where(feas, val, -np.inf)
+    j = int(np.argmax(val))
+    return val[j], F[j], F[feas], fd
+
+
+def face_value(fd, f, objective):
+    """w̄_G (or w_G) of face data ``fd`` at f."""
+    w_bar, w_G, _ = fd.w_bar_w_G_eta(f)
+    return w_bar if objective == "wbar" else w_G
+
+
+def spec_copy(tmp_path: Path, edit) -> Path:
+    """The paper-2f hand file edited by ``edit(text)``, with its URDF, in tmp_path."""
+    spec = resolve_hand_path("paper-2f")
+    shutil.copy(spec.parent / "paper_2f.urdf", tmp_path / "paper_2f.urdf")
+    (tmp_path / "hand.toml").write_text(edit(spec.read_text()))
+    return tmp_path / "hand.toml"
+
+
+def spec_with(tmp_path: Path, src: Path, edit) -> Path:
+    """The hand file ``src`` edited by ``edit(text)`` in tmp_path, its URDF path made
+    absolute."""
+    text = src.read_text()
+    text = re.sub(r'^urdf = "(?!erd:)([^"]+)"', lambda m: f'urdf = "{(src.parent / m.group(1)).resolve()}"',
+                  text, flags=re.M)
+    (tmp_path / "hand.toml").write_text(edit(text))
+    return tmp_path / "hand.toml"

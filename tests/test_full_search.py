@@ -13,7 +13,13 @@ from planner.cli import main
 from planner.search.full import full_search
 from planner.search.problem import EPS_NORM
 
-from .helpers import PAPER_POSITION, face_data, random_positions
+from .helpers import (
+    ALLEGRO_CYCLING_POSE,
+    PAPER_POSITION,
+    face_data,
+    random_positions,
+    spec_copy,
+)
 
 TOL = 1e-7
 
@@ -90,8 +96,7 @@ def test_eta_minimized_when_never_omnidirectional(paper_hand):
 
 
 def test_infeasible_when_friction_cannot_hold(tmp_path):
-    from .test_inputs import _spec_copy
-    path = _spec_copy(tmp_path, lambda t: t.replace("mu = 0.8", "mu = 0.05"))
+    path = spec_copy(tmp_path, lambda t: t.replace("mu = 0.8", "mu = 0.05"))
     ga = GraspAnalysis.at(load_hand(path), PAPER_POSITION)
     r = full_search(ga)
     assert r.status == "infeasible" and not r.feasible
@@ -154,11 +159,6 @@ def test_cli_full_and_compare(capsys):
     assert main(["compare", "--object-position", "0.01", "0.09"]) == 0
     text = capsys.readouterr().out
     assert "basis (paper)" in text and "gain in w̄_G" in text
-
-
-# one of the benchmark's Allegro poses (scripts/bench_search.py, seed 0, pose 416)
-ALLEGRO_CYCLING_POSE = ((0.09304465027258266, -0.003275237960940267, 0.004974935349601939),
-                        (-0.06217074004038667, -0.011256735598241085, 0.19422022115866505))
 
 
 def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeypatch):

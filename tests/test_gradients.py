@@ -205,7 +205,7 @@ def test_soft_finger_hands_refuse_pose_gradients_in_one_line():
     refusal from the API, `solve --gradient` and `place` — never a traceback or a number."""
     from planner.errors import InvalidInputError
     from planner.model.hand import models_root
-    from planner.place import place
+    from planner.placement import place
 
     pinch = models_root() / "examples" / "soft-pinch" / "hand.toml"
     hand = load_hand(pinch)

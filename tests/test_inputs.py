@@ -24,14 +24,9 @@ from planner import (
 from planner.cli import main
 from planner.model.hand import resolve_hand_path
 
+from .helpers import spec_copy
+
 SPEC = resolve_hand_path("paper-2f")
-
-
-def _spec_copy(tmp_path: Path, edit) -> Path:
-    shutil.copy(SPEC.parent / "paper_2f.urdf", tmp_path / "paper_2f.urdf")
-    text = edit(SPEC.read_text())
-    (tmp_path / "hand.toml").write_text(text)
-    return tmp_path / "hand.toml"
 
 
 @pytest.mark.parametrize("edit,needle", [
@@ -71,7 +66,7 @@ def _spec_copy(tmp_path: Path, edit) -> Path:
     (lambda t: t.replace('contact_face = "right"', 'contact_face = "left"'), "same face"),
 ])
 def test_malformed_specs_name_the_field(tmp_path, edit, needle):
-    path = _spec_copy(tmp_path, edit)
+    path = spec_copy(tmp_path, edit)
     with pytest.raises(ModelFileError) as err:
         load_hand(path)
     assert needle in str(err.value)
@@ -91,7 +86,7 @@ def _with_parts(text: str) -> str:
 ])
 def test_documented_defaults_are_accepted(tmp_path, edit, paper_hand):
     """What the README gives a default for may be left out or empty; the hand is the same."""
-    hand = load_hand(_spec_copy(tmp_path, edit))
+    hand = load_hand(spec_copy(tmp_path, edit))
     ga = GraspAnalysis.at(hand, (-0.02, 0.07), gravity="down")
     ref = GraspAnalysis.at(paper_hand, (-0.02, 0.07), gravity="down")
     import numpy as np
@@ -105,7 +100,7 @@ def test_parts_need_distinct_prefixes(tmp_path):
         t = _with_parts(t)
         return t.replace("[object]", '[[parts]]\nurdf = "paper_2f.urdf"\n\n[object]', 1)
     with pytest.raises(ModelFileError, match="prefixes must differ"):
-        load_hand(_spec_copy(tmp_path, edit))
+        load_hand(spec_copy(tmp_path, edit))
 
 
 @pytest.mark.parametrize("urdf_edit,needle", [
@@ -119,7 +114,7 @@ def test_parts_need_distinct_prefixes(tmp_path):
 def test_bad_urdf_inertials_are_model_errors(tmp_path, urdf_edit, needle):
     """A negative or absurd link mass is a model error at load time (not a singular grasp
     at every pose)."""
-    path = _spec_copy(tmp_path, lambda t: t)
+    path = spec_copy(tmp_path, lambda t: t)
     urdf = tmp_path / "paper_2f.urdf"
     urdf.write_text(urdf_edit(urdf.read_text()))
     with pytest.raises(ModelFileError) as err:
@@ -128,7 +123,7 @@ def test_bad_urdf_inertials_are_model_errors(tmp_path, urdf_edit, needle):
 
 
 def test_massless_finger_is_a_model_error(tmp_path):
-    path = _spec_copy(tmp_path, lambda t: t.replace("rotor_inertia = [9.4e-10, 9.4e-10]",
+    path = spec_copy(tmp_path, lambda t: t.replace("rotor_inertia = [9.4e-10, 9.4e-10]",
                                                     "rotor_inertia = [0.0, 0.0]"))
     urdf = tmp_path / "paper_2f.urdf"
     text = re.sub(r'<mass value="[^"]*"', '<mass value="0"', urdf.read_text())
@@ -321,7 +316,7 @@ def test_spatial_json_echoes_the_orientation(capsys):
 
 def test_planar_gravity_follows_up_in_the_plane(tmp_path):
     """A planar hand with up = [1, 0, 0]: "down" is −9.81 m/s² along x, in its plane."""
-    hand = load_hand(_spec_copy(tmp_path, lambda t: t.replace("up = [0.0, 1.0, 0.0]",
+    hand = load_hand(spec_copy(tmp_path, lambda t: t.replace("up = [0.0, 1.0, 0.0]",
                                                              "up = [1.0, 0.0, 0.0]")))
     ga = GraspAnalysis.at(hand, (-0.02, 0.07), gravity="down")
     assert ga.matrices.a_g.tolist() == [-9.81, 0.0, 0.0]

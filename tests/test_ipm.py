@@ -3,6 +3,7 @@ certificate that every solver point must pass."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -14,10 +15,22 @@ from planner.search import solvers
 from planner.search.nlp import kkt_residual, nlp
 from planner.search.problem import ProblemData
 from planner.search.solvers import SolverHooks
-from planner.search.solvers.ipm import slack
+from planner.search.solvers.ipm import InteriorPoint, slack
 from planner.search.solvers.ipm import solve as ipm_solve
 
-from .helpers import random_positions
+from .helpers import ALLEGRO_CYCLING_POSE, random_positions
+
+
+@dataclass(frozen=True)
+class _Spy(InteriorPoint):
+    """The interior point whose solutions pass through ``after(problem, X0, P, lbx, ubx,
+    hooks, sol=...)`` (registered in place of "ipm" to watch or alter the searches)."""
+
+    after: Callable | None = None
+
+    def solve(self, problem, X0, P, lbx, ubx, hooks=None):
+        sol = super().solve(problem, X0, P, lbx, ubx, hooks)
+        return self.after(problem, X0, P, lbx, ubx, hooks, sol=sol)
 
 
 def _interior_starts(prob, data, rng, count=3, tries=400):
@@ -28,7 +41,7 @@ def _interior_starts(prob, data, rng, count=3, tries=400):
     v = rng.normal(size=(tries, k))
     v /= np.sqrt(np.einsum("ni,ij,nj->n", v, R, v))[:, None]
     X = v * np.sqrt(rng.uniform(0.5, 0.999, (tries, 1)))
-    P = np.repeat(data.P, tries, axis=0)
+    P = np.repeat(data.params, tries, axis=0)
     lbx, ubx = prob.bounds_x(data.take(np.zeros(tries, int)))
     ok = slack(prob, X, P, lbx, ubx) > 0
     return X[ok][:count]
@@ -46,18 +59,18 @@ def test_ipm_matches_ipopt_and_is_certified():
                 lbx, ubx = prob.bounds_x(data)
                 for x0 in _interior_starts(prob, data, rng):
                     X0 = x0[None]
-                    a = solvers.solve("ipm", prob, X0, data.P, lbx, ubx)
-                    b = solvers.solve("ipopt", prob, X0, data.P, lbx, ubx)
-                    ka = kkt_residual(prob, a.x, a.lam_g, a.lam_x, data.P, lbx, ubx)[0]
-                    kb = kkt_residual(prob, b.x, b.lam_g, b.lam_x, data.P, lbx, ubx)[0]
+                    a = solvers.solve("ipm", prob, X0, data.params, lbx, ubx)
+                    b = solvers.solve("ipopt", prob, X0, data.params, lbx, ubx)
+                    ka = kkt_residual(prob, a.x, a.lam_g, a.lam_x, data.params, lbx, ubx)[0]
+                    kb = kkt_residual(prob, b.x, b.lam_g, b.lam_x, data.params, lbx, ubx)[0]
                     assert a.converged[0] == (ka <= 1e-6) or ka <= 1e-6
                     if ka <= 1e-6 and kb <= 1e-6:
                         total += 1
-                        Ja = prob.fg(a.x, data.P)[0][0]
-                        Jb = prob.fg(b.x, data.P)[0][0]
+                        Ja = prob.fg(a.x, data.params)[0][0]
+                        Jb = prob.fg(b.x, data.params)[0][0]
                         agree += abs(Ja - Jb) <= 1e-8 * max(1.0, abs(Jb))
                     # an interior-point solution is strictly feasible
-                    _, g = prob.fg(a.x, data.P)
+                    _, g = prob.fg(a.x, data.params)
                     assert np.all(g[0] >= prob.lbg) and np.all(g[0] <= prob.ubg)
     assert total >= 30
     assert agree >= 0.8 * total  # a different local optimum from the same start is allowed
@@ -69,13 +82,13 @@ def test_certificate_rejects_a_non_stationary_point():
     prob = nlp(data.structure, "wG")
     lbx, ubx = prob.bounds_x(data)
     b = basis_search(ga)
-    sol = solvers.solve("ipopt", prob, b.f_I[None], data.P, lbx, ubx)
-    k = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, data.P, lbx, ubx)[0]
+    sol = solvers.solve("ipopt", prob, b.f_I[None], data.params, lbx, ubx)
+    k = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, data.params, lbx, ubx)[0]
     assert k <= 1e-6
     moved = sol.x + 1e-3  # off the optimum, with the optimum's multipliers
-    assert kkt_residual(prob, moved, sol.lam_g, sol.lam_x, data.P, lbx, ubx)[0] > 1e-6
+    assert kkt_residual(prob, moved, sol.lam_g, sol.lam_x, data.params, lbx, ubx)[0] > 1e-6
     wrong_sign = -np.abs(sol.lam_g) - 1.0  # every multiplier claims an active lower bound
-    assert not np.isfinite(kkt_residual(prob, sol.x, wrong_sign, sol.lam_x, data.P, lbx,
+    assert not np.isfinite(kkt_residual(prob, sol.x, wrong_sign, sol.lam_x, data.params, lbx,
                                         ubx)[0])
 
 
@@ -130,15 +143,15 @@ def test_c_loop_takes_the_numpy_loops_iterations(name):
             continue
         sub = data.take(rows)
         lbx, ubx = prob.bounds_x(sub)
-        a = ipm_solve(prob, X0, sub.P, lbx, ubx, loop="numpy")
-        b = ipm_solve(prob, X0, sub.P, lbx, ubx, loop="c")
+        a = ipm_solve(prob, X0, sub.params, lbx, ubx, loop="numpy")
+        b = ipm_solve(prob, X0, sub.params, lbx, ubx, loop="c")
         assert np.array_equal(a.converged, b.converged)
         total += len(rows)
         same_its += int(np.sum(a.iterations == b.iterations))
         both = a.converged & b.converged
-        Ja, Jb = prob.fg(a.x, sub.P)[0], prob.fg(b.x, sub.P)[0]
+        Ja, Jb = prob.fg(a.x, sub.params)[0], prob.fg(b.x, sub.params)[0]
         assert np.all(np.abs(Ja - Jb)[both] <= 1e-10 * np.maximum(1.0, np.abs(Ja[both])))
-        ka = kkt_residual(prob, b.x, b.lam_g, b.lam_x, sub.P, lbx, ubx)
+        ka = kkt_residual(prob, b.x, b.lam_g, b.lam_x, sub.params, lbx, ubx)
         assert np.all(ka[b.converged] <= 1e-6)
     assert total >= 10
     assert same_its >= 0.95 * total
@@ -151,7 +164,7 @@ def test_c_loop_leaves_outside_starts_unchanged():
     _compiled_or_skip(prob)
     lbx, ubx = prob.bounds_x(data)
     X0 = np.full((1, prob.nx), 50.0)  # far outside the norm ellipsoid (45)
-    sol = ipm_solve(prob, X0, data.P, lbx, ubx, loop="c")
+    sol = ipm_solve(prob, X0, data.params, lbx, ubx, loop="c")
     assert not sol.converged[0] and sol.iterations[0] == 0
     assert np.array_equal(sol.x, X0)
 
@@ -169,7 +182,7 @@ def test_c_cone_test_equals_the_exact_test(name):
     prob = nlp(data.structure, "wbar")
     _compiled_or_skip(prob)
     layout = exact_hooks(data.structure).layout
-    v = data.table.unpack(data.P)
+    v = data.table.unpack(data.params)
     rng = np.random.default_rng(8)
     k = data.structure.k
     dirs = rng.normal(size=(len(data), k))
@@ -180,7 +193,7 @@ def test_c_cone_test_equals_the_exact_test(name):
         c = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], X)
         G = s2[:, None, None, None] * v["G0"]
         ref = friction.spatial_margins(c, G, v["nrm"], v["mu"])
-        got = cone_margins(prob, X, data.P, layout)
+        got = cone_margins(prob, X, data.params, layout)
         assert np.max(np.abs(got - ref)) <= tol * max(1.0, np.abs(ref).max())
 
 
@@ -200,9 +213,9 @@ def _line_start_problems(data, accept=None):
     X0 = F[rows, slot]
     sub = data.take(rows).with_angles(X0)
     lbx, ubx = prob.bounds_x(sub)
-    keep = slack(prob, X0, sub.P, lbx, ubx) > 0
+    keep = slack(prob, X0, sub.params, lbx, ubx) > 0
     if accept is not None:
-        keep &= accept(X0, sub.P)
+        keep &= accept(X0, sub.params)
     X0, sub, lbx, ubx = X0[keep], sub.take(np.flatnonzero(keep)), lbx[keep], ubx[keep]
     assert len(X0) >= 4
     return prob, X0, sub, lbx, ubx
@@ -218,10 +231,10 @@ def test_c_hooks_keep_every_iterate_exactly_feasible():
     hooks = exact_hooks(data.structure)
     prob, X0, sub, lbx, ubx = _line_start_problems(data, hooks.accept)
     python = SolverHooks(accept=hooks.accept, refresh=hooks.refresh)
-    a = ipm_solve(prob, X0, sub.P, lbx, ubx, python, loop="numpy")
-    b = ipm_solve(prob, X0, sub.P, lbx, ubx, hooks, loop="c")
+    a = ipm_solve(prob, X0, sub.params, lbx, ubx, python, loop="numpy")
+    b = ipm_solve(prob, X0, sub.params, lbx, ubx, hooks, loop="c")
     with pytest.raises(ValueError, match="C loop takes its hooks"):
-        ipm_solve(prob, X0, sub.P, lbx, ubx, python, loop="c")
+        ipm_solve(prob, X0, sub.params, lbx, ubx, python, loop="c")
     assert b.p is not None
     margins = sub.exact_margins(b.x[:, None, :data.structure.k])[:, 0].min(axis=-1)
     assert np.all(margins >= 0)
@@ -241,16 +254,16 @@ def test_sampled_tracking_loops_agree_and_stay_inside_their_rows():
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
     prob, X0, sub, lbx, ubx = _line_start_problems(data)
     hooks = sampled_hooks(data.structure, prob)
-    a = ipm_solve(prob, X0, sub.P, lbx, ubx,
+    a = ipm_solve(prob, X0, sub.params, lbx, ubx,
                   SolverHooks(accept=hooks.accept, refresh=hooks.refresh), loop="numpy")
-    b = ipm_solve(prob, X0, sub.P, lbx, ubx, replace(hooks, stall=False), loop="c")
+    b = ipm_solve(prob, X0, sub.params, lbx, ubx, replace(hooks, stall=False), loop="c")
     both = a.converged & b.converged
     assert both.sum() >= 0.5 * len(X0)
     np.testing.assert_array_equal(a.iterations[both], b.iterations[both])
     np.testing.assert_allclose(a.x[both], b.x[both], rtol=0, atol=1e-9)
     assert slack(prob, b.x, b.p, lbx, ubx).min() > 0
     phi = data.table.unpack(b.p)["phi0"]
-    moved = phi != data.table.unpack(sub.P)["phi0"]
+    moved = phi != data.table.unpack(sub.params)["phi0"]
     assert moved.any()
     steps = phi[moved] / (2 * np.pi / 24)
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-12)
@@ -273,22 +286,9 @@ def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypat
     assert an.batch is not None and len(an.index) >= 4
     data = ProblemData(an.batch, SearchOptions())
     ref = full.full_results(data)
-    real = solvers.backend("ipm")
-
-    @dataclass(frozen=True)
-    class NoMultipliers:  # the interior point, its multipliers dropped
-        name: str = "ipm"
-        interior: bool = True
-        takes_hooks: bool = True
-
-        def solve(self, *args, **kw):
-            sol = real.solve(*args, **kw)
-            return replace(sol, lam_g=np.zeros_like(sol.lam_g), lam_x=np.zeros_like(sol.lam_x))
-
-        def interior_starts(self, *args):
-            return real.interior_starts(*args)
-
-    monkeypatch.setitem(solvers.BACKENDS, "ipm", NoMultipliers())
+    no_multipliers = _Spy("ipm", after=lambda *_, sol: replace(
+        sol, lam_g=np.zeros_like(sol.lam_g), lam_x=np.zeros_like(sol.lam_x)))
+    monkeypatch.setitem(solvers.BACKENDS, "ipm", no_multipliers)
     starts = []
     real_run = full.local_solves
 
@@ -325,11 +325,11 @@ def test_ipopt_with_the_kernels_derivatives_finds_the_symbolic_optimum(name):
                            SearchOptions())
         prob = nlp(data.structure, "eta")
         starts = _interior_starts(prob, data, np.random.default_rng(4), count=4)
-        P = np.repeat(data.P, len(starts), axis=0)
+        P = np.repeat(data.params, len(starts), axis=0)
     else:
         data = _spatial_data("trifinger", 8, gravity="up", seed=11)
         prob, starts, sub, _, _ = _line_start_problems(data)
-        starts, P = starts[:4], sub.P[:4]
+        starts, P = starts[:4], sub.params[:4]
     lbx, ubx = prob.bounds_x(data.take(np.zeros(len(starts), int)))
     ours = solvers.solve("ipopt", prob, starts, P, lbx, ubx)
     if prob.fg.backend == "compiled":
@@ -358,26 +358,15 @@ def test_stalled_barrier_problems_stop_in_both_loops(monkeypatch):
     from planner.search.full import full_search
     from planner.search.solvers import ipm
 
-    from .test_full_search import ALLEGRO_CYCLING_POSE
-
     ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
     seen = []
     real = solvers.backend("ipm")
 
-    @dataclass(frozen=True)
-    class Recorded:  # the interior point, its calls recorded
-        name: str = "ipm"
-        interior: bool = True
-        takes_hooks: bool = True
+    def record(*args, sol):
+        seen.append(args)
+        return sol
 
-        def solve(self, problem, X0, P, lbx, ubx, hooks=None):
-            seen.append((problem, X0, P, lbx, ubx, hooks))
-            return real.solve(problem, X0, P, lbx, ubx, hooks)
-
-        def interior_starts(self, *args):
-            return real.interior_starts(*args)
-
-    monkeypatch.setitem(solvers.BACKENDS, "ipm", Recorded())
+    monkeypatch.setitem(solvers.BACKENDS, "ipm", _Spy("ipm", after=record))
     full_search(ga)
     monkeypatch.setitem(solvers.BACKENDS, "ipm", real)
     prob, X0, P, lbx, ubx, hooks = next(c for c in seen if c[5] is not None and c[5].stall)

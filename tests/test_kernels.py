@@ -27,8 +27,8 @@ def _casadi_reference(f: ca.Function, args):
 @pytest.mark.parametrize("make", [
     lambda: reduction_function(4, 3, 4, 1),
     lambda: measures_function(6, 9, 3),
-    lambda: nlp(Structure(3, 3, 3, 2, 6), "wbar").derivatives.f,
-    lambda: nlp(Structure(6, 3, 3, 3, 9), "eta").derivatives.f,
+    lambda: nlp(Structure(m=3, k=3, n=3, c=2, nq=6), "wbar").derivatives.f,
+    lambda: nlp(Structure(m=6, k=3, n=3, c=3, nq=9), "eta").derivatives.f,
 ])
 def test_compiled_equals_casadi(make, monkeypatch):
     f = make()
@@ -58,7 +58,7 @@ def test_compiled_equals_casadi(make, monkeypatch):
 def test_param_table_packs_what_the_symbols_unpack():
     """One name → shape table drives both sides: a packed numeric vector, unpacked
     symbolically in CasADi, gives back every entry."""
-    for st in (Structure(3, 3, 3, 2, 6), Structure(6, 6, 4, 3, 16)):
+    for st in (Structure(m=3, k=3, n=3, c=2, nq=6), Structure(m=6, k=6, n=4, c=3, nq=16)):
         table = param_table(st)
         rng = np.random.default_rng(1)
         vals = {name: rng.normal(size=(2,) + shape) for name, shape in table.entries}

@@ -65,7 +65,7 @@ def test_compiled_margin_is_the_numpy_margin(monkeypatch, F):
 
     if compiler() is None:
         pytest.skip("no C compiler on this machine")
-    assert lines._library() is not None
+    assert lines.lines_library() is not None
     rng = np.random.default_rng(3)
     N, L, T = 40, 5, 25
     A = rng.normal(size=(N, 3, 3))
@@ -79,7 +79,7 @@ def test_compiled_margin_is_the_numpy_margin(monkeypatch, F):
     signs = ln.feasible(t)
     lo, hi = -np.ones((N, L)), np.ones((N, L))
     ends = ln.intervals(lo, hi), ln.smallest_feasible(lo, hi)
-    monkeypatch.setattr(lines, "_library", lambda: None)
+    monkeypatch.setattr(lines, "lines_library", lambda: None)
     np.testing.assert_array_equal(compiled, ln.margin(t))
     # the compiled sign test (first failing face) is the numpy margin's sign
     np.testing.assert_array_equal(signs, ln.margin(t) >= 0)

@@ -6,7 +6,6 @@ explicit contacts, and bad shapes / contacts as one clear error line."""
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +17,14 @@ from planner.model import objects as ob
 from planner.model.grasp import contact_limits, contact_parameters, contact_surface
 from planner.model.hand import resolve_hand_path
 
-from .helpers import direct_solve_error, monte_carlo, sampled_margins
-from .test_planar3f import _grid_best, _value
+from .helpers import (
+    direct_solve_error,
+    face_value,
+    monte_carlo,
+    planar_grid_best,
+    sampled_margins,
+    spec_with,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 EX = ROOT / "models" / "examples"
@@ -100,20 +105,12 @@ def test_box_written_as_a_polygon_is_the_box():
         assert basis_search(b).f_hat == pytest.approx(basis_search(a).f_hat, rel=1e-9)
 
 
-def _spec(tmp_path, src: Path, edit) -> Path:
-    text = src.read_text()
-    text = re.sub(r'^urdf = "(?!erd:)([^"]+)"', lambda m: f'urdf = "{(src.parent / m.group(1)).resolve()}"',
-                  text, flags=re.M)
-    (tmp_path / "hand.toml").write_text(edit(text))
-    return tmp_path / "hand.toml"
-
-
 def test_box_written_as_a_polyhedron_is_the_cube(tmp_path):
     h = 0.0325
     cube = (f"\n[objects.poly]\nshape = \"polyhedron\"\nfaces = [[1, 0, 0, {h}], [-1, 0, 0, {h}], "
             f"[0, 1, 0, {h}], [0, -1, 0, {h}], [0, 0, 1, {h}], [0, 0, -1, {h}]]\n"
             "mass = 0.094\ninertia = [6.62e-5, 6.62e-5, 6.62e-5]\nmu = 0.8\ncontacts = [1, 2, 3]\n")
-    path = _spec(tmp_path, resolve_hand_path("trifinger"), lambda t: t + cube)
+    path = spec_with(tmp_path, resolve_hand_path("trifinger"), lambda t: t + cube)
     a = GraspAnalysis.at(load_hand("trifinger", "cube"), (0, 0, 0.06), (0, 0, 0.2), "down")
     b = GraspAnalysis.at(load_hand(path, "poly"), (0, 0, 0.06), (0, 0, 0.2), "down")
     for f in ("D_B", "J_CF", "M_F", "g_F", "E"):
@@ -129,7 +126,7 @@ def test_explicit_contacts_equal_the_face_placements(tmp_path):
         for f, (p, n) in faces.items():
             t = t.replace(f'contact_face = "{f}"', f"contact_point = {p}\ncontact_normal = {n}")
         return t
-    path = _spec(tmp_path, resolve_hand_path("planar-3f"), edit)
+    path = spec_with(tmp_path, resolve_hand_path("planar-3f"), edit)
     a = GraspAnalysis.at(load_hand("planar-3f"), None, gravity="down")
     b = GraspAnalysis.at(load_hand(path), None, gravity="down")
     np.testing.assert_allclose(b.matrices.J_CF, a.matrices.J_CF, atol=1e-15)
@@ -155,7 +152,7 @@ def _planar_oracles(hand, poses, gravity):
         if b.feasible:
             assert r.w_bar >= b.w_bar - 1e-7 * max(1.0, b.w_bar)
         for objective in ("wbar", "wG"):
-            best, _, feasible, fd = _grid_best(ga, objective, n_dir=3000, n_s=120)
+            best, _, feasible, fd = planar_grid_best(ga, objective, n_dir=3000, n_s=120)
             r = full_search(ga, objective=objective)
             value = r.w_bar if objective == "wbar" else r.w_G
             if not np.isfinite(best) or best <= 0:
@@ -163,8 +160,8 @@ def _planar_oracles(hand, poses, gravity):
             assert value >= best - 1e-7 * max(1.0, best)
             d = np.linalg.norm(feasible - r.f_I, axis=1).min()
             h = 1e-7
-            grad = np.array([(_value(fd, r.f_I + h * e, objective) -
-                              _value(fd, r.f_I - h * e, objective)) / (2 * h)
+            grad = np.array([(face_value(fd, r.f_I + h * e, objective) -
+                              face_value(fd, r.f_I - h * e, objective)) / (2 * h)
                              for e in np.eye(3)])
             assert value - best <= 2 * np.linalg.norm(grad) * d + 1e-9
 
@@ -193,7 +190,7 @@ def test_planar_shapes_invariant_under_a_rotation_of_the_scene(tmp_path):
     R = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
     for src, pos, angle in ((DISK, np.array([0.003, -0.002]), 0.1),
                             (POLY, np.array([-0.01, 0.075]), 0.0)):
-        path = _spec(tmp_path, src, lambda t: "base_rpy_deg = [0.0, 0.0, 35.0]\n" + t)
+        path = spec_with(tmp_path, src, lambda t: "base_rpy_deg = [0.0, 0.0, 35.0]\n" + t)
         a = GraspAnalysis.at(load_hand(src), pos, angle, gravity=(0.0, -9.81, 0.0))
         g = np.append(R @ np.array([0.0, -9.81]), 0.0)
         b = GraspAnalysis.at(load_hand(path), R @ pos, angle + th, gravity=g)
@@ -236,7 +233,7 @@ def test_cylinder_in_the_allegro_hand_passes_the_oracles(tmp_path):
     from planner.model.rotations import rotation_from
 
     Rr = rotation_from(rpy)
-    path = _spec(tmp_path, CYL, lambda t: f"base_rpy_deg = {[float(x) for x in np.degrees(rpy)]}\n" + t)
+    path = spec_with(tmp_path, CYL, lambda t: f"base_rpy_deg = {[float(x) for x in np.degrees(rpy)]}\n" + t)
     a = GraspAnalysis.at(hand, poses[0][0], gravity="down")
     b = GraspAnalysis.at(load_hand(path), Rr @ np.array(poses[0][0]),
                          Rr @ rotation_from(np.radians([90.0, 0.0, 0.0])),
@@ -267,7 +264,7 @@ PLANAR_BAD = [
 @pytest.mark.parametrize("edit,needle", PLANAR_BAD)
 def test_bad_disk_specs_are_one_clear_line(tmp_path, edit, needle):
     with pytest.raises(ModelFileError) as err:
-        load_hand(_spec(tmp_path, DISK, edit))
+        load_hand(spec_with(tmp_path, DISK, edit))
     assert needle in str(err.value), str(err.value)
     assert len(str(err.value).splitlines()) == 1 and str(err.value).startswith("hand.toml: ")
 
@@ -284,7 +281,7 @@ POLY_BAD = [
 @pytest.mark.parametrize("edit,needle", POLY_BAD)
 def test_bad_polygon_specs_are_one_clear_line(tmp_path, edit, needle):
     with pytest.raises(ModelFileError) as err:
-        load_hand(_spec(tmp_path, POLY, edit))
+        load_hand(spec_with(tmp_path, POLY, edit))
     assert needle in str(err.value), str(err.value)
     assert len(str(err.value).splitlines()) == 1
 
@@ -301,7 +298,7 @@ CYL_BAD = [
 @pytest.mark.parametrize("edit,needle", CYL_BAD)
 def test_bad_cylinder_specs_are_one_clear_line(tmp_path, edit, needle):
     with pytest.raises(ModelFileError) as err:
-        load_hand(_spec(tmp_path, CYL, edit))
+        load_hand(spec_with(tmp_path, CYL, edit))
     assert needle in str(err.value), str(err.value)
     assert len(str(err.value).splitlines()) == 1
 
@@ -316,7 +313,7 @@ def test_bad_polyhedra_are_one_clear_line(tmp_path, faces, needle):
     obj = (f"\n[objects.poly]\nshape = \"polyhedron\"\nfaces = {faces}\nmass = 0.094\n"
            "inertia = [6.62e-5, 6.62e-5, 6.62e-5]\nmu = 0.8\ncontacts = [1, 2, 3]\n")
     with pytest.raises(ModelFileError) as err:
-        load_hand(_spec(tmp_path, resolve_hand_path("trifinger"), lambda t: t + obj))
+        load_hand(spec_with(tmp_path, resolve_hand_path("trifinger"), lambda t: t + obj))
     assert needle in str(err.value), str(err.value)
     assert len(str(err.value).splitlines()) == 1
 

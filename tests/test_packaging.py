@@ -45,22 +45,26 @@ def test_models_root_from_a_source_checkout():
 
 def test_public_names_whatever_was_imported_first():
     """The names imported on first use (capability sets, placement) are the same objects
-    whatever was imported before: ``planner.place`` stays the function after its
-    subpackage is imported, ``from planner import *`` gives every public name, and the
-    layers are attributes of ``planner`` (fresh interpreters: import order matters)."""
+    whatever was imported before: ``planner.place`` is the function (the subpackage is
+    ``planner.placement``), ``from planner import *`` gives every public name, an
+    assignment to ``planner.place`` is kept, and the layers are attributes of ``planner``
+    (fresh interpreters: import order matters)."""
     import subprocess
     import sys
 
     checks = {
-        "import planner.place; import planner; print(callable(planner.place))": "True",
+        "import planner.placement; import planner; print(callable(planner.place))": "True",
         "import planner; planner.Region; print(callable(planner.place))": "True",
         "from planner import Placement, place; print(callable(place))": "True",
+        "import planner, planner.placement as p; print(planner.place is p.place)": "True",
         "from planner import *; print(callable(place), callable(capability_set))":
             "True True",
         "import planner; print(sorted(set(planner.__all__) - set(dir(planner))))": "[]",
         "import planner; print(planner.maps.global_index.global_index.__name__, "
         "planner.capability.capability_set.__name__)": "global_index capability_set",
-        "import planner; planner.place = 5; import planner.place; print(planner.place)": "5",
+        "import planner; planner.place = 5; import planner.placement; print(planner.place)":
+            "5",
+        "import planner; print(type(planner).__name__)": "module",
     }
     for code, expected in checks.items():
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -14,8 +14,10 @@ import pytest
 from planner import load_hand
 from planner.maps.poses import solve_poses
 from planner.options import SearchOptions
-from planner.place import Region, place
-from planner.place.placement import _Problem
+from planner.placement import Region, place
+from planner.placement.outer import OuterProblem
+
+from .helpers import spec_with
 
 
 def _grid_best(hand, region: Region, gravity, n: int, centre=None, half=None):
@@ -95,7 +97,7 @@ def test_outer_gradient_chain_rule(name, free):
     else:
         region = Region.build(hand)
         theta = np.array([0.002, -0.001, 0.061, 0.05, -0.08, 0.12])
-    prob = _Problem(hand, region, np.zeros(3), SearchOptions(), math.radians(1), 0.005)
+    prob = OuterProblem(hand, region, np.zeros(3), SearchOptions(), math.radians(1), 0.005)
     pt = prob.solve(theta)
     prob.anchor = pt
     u = region.scale(theta)
@@ -168,20 +170,19 @@ def test_region_polyhedron_faces_give_linear_constraints(tmp_path):
     """A contact on a polyhedron face moves within the face polygon: A θ ≤ b rows, which
     the outer problem keeps as constraints b − A θ ≥ 0 with a constant Jacobian."""
     from planner.model.hand import resolve_hand_path
-    from tests.test_objects import _spec
 
     h = 0.0325
     poly = (f"\n[objects.poly]\nshape = \"polyhedron\"\nfaces = [[1, 0, 0, {h}], [-1, 0, 0, "
             f"{h}], [0, 1, 0, {h}], [0, -1, 0, {h}], [0, 0, 1, {h}], [0, 0, -1, {h}], "
             f"[1, 1, 0, {1.2 * h}]]\nmass = 0.094\ninertia = [6.62e-5, 6.62e-5, 6.62e-5]\n"
             "mu = 0.8\ncontacts = [1, 2, 3]\n")
-    path = _spec(tmp_path, resolve_hand_path("trifinger"), lambda t: t + poly)
+    path = spec_with(tmp_path, resolve_hand_path("trifinger"), lambda t: t + poly)
     hand = load_hand(path, "poly")
     r = Region.build(hand, contacts=True, rotation=0, contact_range=(0.05, 0.5))
     assert r.contact_A is not None and r.contact_A.shape[1] == r.dim
     theta = r.grid(3)[13]
     assert np.all(r.contact_A @ theta <= r.contact_b + 1e-12)  # the spec's contacts
-    prob = _Problem(hand, r, np.array([0, 0, -9.81]), SearchOptions(), 0.0, 0.005)
+    prob = OuterProblem(hand, r, np.array([0, 0, -9.81]), SearchOptions(), 0.0, 0.005)
     ev = prob.evaluate(r.scale(theta), "eta")  # the first stage where η* ≥ 1
     assert ev.ok, ev.message
     # the face rows and their Jacobian

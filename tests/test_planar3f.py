@@ -8,7 +8,7 @@ import pytest
 from planner import GraspAnalysis, basis_search, load_hand
 from planner.search.full import full_search
 
-from .helpers import face_data, random_positions
+from .helpers import face_value, planar_grid_best, random_positions
 
 
 @pytest.fixture(scope="module")
@@ -16,46 +16,12 @@ def hand3():
     return load_hand("planar-3f")
 
 
-def _fibonacci_sphere(n: int) -> np.ndarray:
-    i = np.arange(n) + 0.5
-    z = 1 - 2 * i / n
-    phi = np.pi * (1 + 5**0.5) * i
-    r = np.sqrt(1 - z**2)
-    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-
-
-def _grid_best(ga, objective, n_dir=6000, n_s=160):
-    """Dense grid over the norm ellipsoid, radii dense near its shell (uniform in s)."""
-    fd = face_data(ga)
-    L = np.linalg.cholesky(fd.R)  # fᵀRf = ‖Lᵀ f‖²
-    dirs = _fibonacci_sphere(n_dir)
-    s = np.linspace(1e-3, 1.0, n_s)
-    r = np.sqrt(1 - s**2)
-    Y = (r[:, None, None] * dirs[None]).reshape(-1, 3)
-    F = np.linalg.solve(L.T, Y.T).T
-    s2 = 1 - np.einsum("ni,ij,nj->n", F, fd.R, F)
-    g = fd.alpha + F @ fd.beta.T - fd.kappa * np.sqrt(np.clip(s2, 0, None))[:, None]
-    feas = g.min(axis=1) >= 0
-    b = fd.b_g + F @ fd.B.T
-    eta = np.einsum("ni,ij,nj->n", b, fd.Q0inv, b) / s2
-    w_G = fd.w_G0 * s2 ** 1.5
-    val = np.where(eta <= 1, (1 - eta) * w_G, 0.0) if objective == "wbar" else w_G
-    val = np.where(feas, val, -np.inf)
-    j = int(np.argmax(val))
-    return val[j], F[j], F[feas], fd
-
-
-def _value(fd, f, objective):
-    w_bar, w_G, _ = fd.w_bar_w_G_eta(f)
-    return w_bar if objective == "wbar" else w_G
-
-
 @pytest.mark.parametrize("objective", ["wbar", "wG"])
 @pytest.mark.parametrize("gravity", ["none", "up"])
 def test_full_search_matches_dense_3d_grid(hand3, objective, gravity):
     for ga in random_positions(hand3, 4, seed=9, gravity=gravity):
         assert ga.k == 3
-        best, f_best, feasible, fd = _grid_best(ga, objective)
+        best, f_best, feasible, fd = planar_grid_best(ga, objective)
         r = full_search(ga, objective=objective)
         value = r.w_bar if objective == "wbar" else r.w_G
         if not np.isfinite(best) or best <= 0:
@@ -68,11 +34,11 @@ def test_full_search_matches_dense_3d_grid(hand3, objective, gravity):
         d = np.linalg.norm(feasible - r.f_I, axis=1)
         near = feasible[int(np.argmin(d))]
         h = 1e-7
-        grad = np.array([(_value(fd, r.f_I + h * e, objective) -
-                          _value(fd, r.f_I - h * e, objective)) / (2 * h) for e in np.eye(3)])
+        grad = np.array([(face_value(fd, r.f_I + h * e, objective) -
+                          face_value(fd, r.f_I - h * e, objective)) / (2 * h) for e in np.eye(3)])
         allowed = 2 * np.linalg.norm(grad) * d.min() + 1e-9
         assert value - best <= allowed, (value, best, allowed)
-        assert value - _value(fd, near, objective) <= allowed
+        assert value - face_value(fd, near, objective) <= allowed
 
 
 def test_full_search_beats_basis_in_3d(hand3):

@@ -17,7 +17,7 @@ from planner.model.rotations import rotation_from
 from planner.search.full import full_search
 from planner.search.problem import EPS_NORM
 
-from .helpers import face_data
+from .helpers import face_data, fibonacci_sphere
 
 CENTRES = {"trifinger": (np.array([0.0, 0.0, 0.06]), 0.03, 0.25),
            "allegro": (np.array([0.09, 0.0, 0.01]), 0.008, 0.1)}
@@ -192,12 +192,11 @@ def test_inverse_kinematics(spatial):
 def _grid_bounds(ga, objective, n_dir=1500, n_s=200, top=150):
     """Dense 3-D grid over the norm ellipsoid: best value under the faces (upper bound up
     to resolution) and best exactly feasible value among the top candidates."""
-    from .test_planar3f import _fibonacci_sphere
 
     fd = face_data(ga)
     L = np.linalg.cholesky(fd.R)
     s = np.linspace(1e-3, 1.0, n_s)
-    Y = (np.sqrt(1 - s**2)[:, None, None] * _fibonacci_sphere(n_dir)[None]).reshape(-1, 3)
+    Y = (np.sqrt(1 - s**2)[:, None, None] * fibonacci_sphere(n_dir)[None]).reshape(-1, 3)
     F = np.linalg.solve(L.T, Y.T).T
     s2 = 1 - np.einsum("ni,ij,nj->n", F, fd.R, F)
     g = fd.alpha + F @ fd.beta.T - fd.kappa * np.sqrt(np.clip(s2, 0, None))[:, None]

@@ -31,7 +31,7 @@ from planner.stdio import json_safe
 
 
 @dataclass(frozen=True)
-class GlobalIndex:
+class RegionIndex:
     """The global index over a set of poses (module docstring).
 
     mean, worst: the design scores; mean_reachable: Σ w V / Σ w over reachable poses
@@ -65,7 +65,7 @@ class GlobalIndex:
 
 def global_index(hand: Hand, positions, orientations=None, gravity="none", weights=None,
                  objective: str = "wbar", options: SearchOptions | None = None,
-                 measure: float | None = None) -> GlobalIndex:
+                 measure: float | None = None) -> RegionIndex:
     """The global index of ``hand`` over the poses (module docstring).
 
     positions (N, 2|3) [m]; orientations as for :func:`planner.maps.poses.solve_poses`;
@@ -104,7 +104,7 @@ def global_index(hand: Hand, positions, orientations=None, gravity="none", weigh
             omni[i] = bool(r.omnidirectional)
     mean = float(w @ V)
     wr = w[reach].sum()
-    return GlobalIndex(objective, mean, float(V[w > 0].min()),
+    return RegionIndex(objective, mean, float(V[w > 0].min()),
                        float(w[reach] @ V[reach] / wr) if wr > 0 else None,
                        float(wr), float(w[feas].sum()), float(w[omni].sum()),
                        None if measure is None else mean * float(measure), V, w,

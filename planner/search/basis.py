@@ -39,7 +39,7 @@ from planner.options import (
 )
 from planner.search.lines import Lines, chunked
 from planner.search.problem import ProblemData
-from planner.search.result import SolveResult, build_results
+from planner.search.result import SolveResult, Status, build_results
 
 N_FACES_BASIS = 16
 N_DIAGNOSTIC = 1001
@@ -195,7 +195,7 @@ def basis_results(data: ProblemData, directions=None, check: FrictionCheck = "ex
     """:class:`SolveResult` of the basis search at every configuration of ``data``."""
     t0 = time.perf_counter()
     f_hat, F, d, _ = basis_points(data, directions, check, n_points)
-    statuses = ["infeasible" if np.isnan(x) else "feasible" for x in f_hat]
+    statuses = [Status.INFEASIBLE if np.isnan(x) else Status.FEASIBLE for x in f_hat]
     which = "this direction" if explicit_direction else \
         "the default direction (equal tension on every edge)"
     msgs = [f"no f̂_I in [0, 1] along {which} satisfies friction; friction_margin is the "
@@ -230,7 +230,7 @@ def evaluate(ga, f_hat: float, direction=None, check: FrictionCheck = "exact",
     d = ga.direction(direction)
     data = ProblemData(ga.batch, opts)
     F = (f_hat * ga.f_I_max(d) * d - ga.reduction.f_Ig)[None]
-    res = build_results(data, F, ["evaluated"], "fixed", directions=d[None],
+    res = build_results(data, F, [Status.EVALUATED], "fixed", directions=d[None],
                         friction_check=check, n_points=n_points,
                         time_s=time.perf_counter() - t0)[0]
     if not res.feasible:

@@ -44,7 +44,7 @@ from planner.options import SearchOptions, parse_vector
 from planner.search.candidates import KKT_TOL, TIE, Candidates, Choice, choose, feasible
 from planner.search.local import exact_passes, local_solves, solve_group
 from planner.search.problem import EPS_NORM, ProblemData
-from planner.search.result import SolveResult, build_results
+from planner.search.result import SolveResult, Status, build_results
 from planner.search.starts import Starts, feasible_starts
 
 
@@ -56,7 +56,7 @@ class FullPoints:
     n_starts, kkt_residual) and a message."""
 
     F: np.ndarray
-    statuses: list[str]
+    statuses: list[Status]
     extras: list[dict]
     messages: list[str]
 
@@ -180,11 +180,11 @@ def outcomes(data: ProblemData, best: Choice, has_start: np.ndarray,
               "solver": best.solver[j] or data.options.solver}
         if not best.feasible[j]:
             if has_start[j]:
-                statuses.append("solver-failed")
+                statuses.append(Status.SOLVER_FAILED)
                 messages.append("feasible starts existed but no candidate passed the "
                                 "verification")
             else:
-                statuses.append("infeasible")
+                statuses.append(Status.INFEASIBLE)
                 margin = np.nan
                 if np.all(np.isfinite(diagnosis[j])):
                     F[j] = diagnosis[j]
@@ -197,11 +197,11 @@ def outcomes(data: ProblemData, best: Choice, has_start: np.ndarray,
             extras.append(ex)
             continue
         if best.use_eta[j] and best.eta[j] >= 1.0:
-            status = "omnidirectional-unreachable" if best.confirmed[j] else "fallback"
+            status = Status.OMNIDIRECTIONAL_UNREACHABLE if best.confirmed[j] else Status.FALLBACK
         else:
-            status = "optimal" if best.confirmed[j] else "fallback"
+            status = Status.OPTIMAL if best.confirmed[j] else Status.FALLBACK
         statuses.append(status)
-        messages.append("" if status != "fallback" else
+        messages.append("" if status != Status.FALLBACK else
                         "no certified solver point confirms this value; the best verified "
                         "candidate is returned")
         ex["kkt_residual"] = best.kkt[j] if best.confirmed[j] else None
@@ -234,8 +234,9 @@ def with_gradients(data: ProblemData, results: list[SolveResult]) -> list[SolveR
 
     out = []
     for j, r in enumerate(results):
-        if r.status in ("optimal", "omnidirectional-unreachable"):
-            obj = "eta" if r.status == "omnidirectional-unreachable" else data.options.objective
+        if r.status in (Status.OPTIMAL, Status.OMNIDIRECTIONAL_UNREACHABLE):
+            obj = "eta" if r.status == Status.OMNIDIRECTIONAL_UNREACHABLE else \
+                data.options.objective
             r = replace(r, gradient=value_gradient(data, j, r.f_I, obj))
         out.append(r)
     return out

@@ -191,7 +191,7 @@ def check_value_gradient(data: ProblemData, j: int, f_I: np.ndarray, objective: 
     G = value_gradient(data, j, f_I, objective, dirs)
     prob = nlp(data.structure, objective)
     one = data.take([j]).with_angles(np.asarray(f_I, dtype=float)[None])
-    base = polish(prob, np.asarray(f_I, dtype=float), one.P[0])
+    base = polish(prob, np.asarray(f_I, dtype=float), one.params[0])
     best = {"error": np.inf, "gradient": G.values, "fd": None, "checked": False,
             "value": G.value}
     if not (G.polished and not G.caveat):
@@ -220,8 +220,8 @@ def _value_differences(data, j, f_I, objective, prob, base, dirs, h):
             d2 = _perturbed(data, j, dirs, step)[3]
             if data.structure.spatial:  # track the base optimum's tangency points
                 d2.values["phi0"] = phi0
-                d2.P = d2.table.pack(d2.values)
-            pol = polish(prob, base.x, d2.P[0], active=base.active, max_move=0.1)
+                d2.params = d2.table.pack(d2.values)
+            pol = polish(prob, base.x, d2.params[0], active=base.active, max_move=0.1)
             if not pol.accepted:
                 return fd, False
             w0 = float(d2.values["w_G0"][0])

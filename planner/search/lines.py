@@ -52,7 +52,7 @@ class Lines:
         face by face (no (N, L, T, F) temporary: memory, not arithmetic, bounds this on
         large batches)."""
         t = np.asarray(t, dtype=float)
-        lib = _library()
+        lib = lines_library()
         if lib is not None and t.size:
             return _margin_compiled(lib, self, t)
         s2 = self.s2(t)
@@ -70,7 +70,7 @@ class Lines:
         """margin(t) ≥ 0 (N, L, T) bool; compiled: each point stops at its first negative
         face (``lines.c``)."""
         t = np.asarray(t, dtype=float)
-        lib = _library()
+        lib = lines_library()
         if lib is not None and t.size:
             return _margin_compiled(lib, self, t, sign_only=True) > 0
         return self.margin(t) >= 0
@@ -117,7 +117,7 @@ class Lines:
         keeps a bracket (m(bad) < 0 ≤ m(good)); at most ``steps`` evaluations.  Compiled
         (``lines.c``: the same iterations row by row), else batched numpy."""
         bad, good = np.array(bad, dtype=float), np.array(good, dtype=float)
-        lib = _library()
+        lib = lines_library()
         if lib is not None and len(bad):
             arrays = [np.ascontiguousarray(a, dtype=float) for a in
                       (self.a0[n, l], self.a1[n, l], self.kappa[n, l], self.r00[n, l],
@@ -154,7 +154,7 @@ class Lines:
         polished (``bisect_steps`` halvings, only on the feasible segments) and always
         feasible.  Adjacent feasible segments are kept separate.  Compiled (``lines.c``:
         the same operations line by line), else batched numpy."""
-        lib = _library()
+        lib = lines_library()
         if lib is not None and self.a0.size:
             return _intervals_compiled(lib, self, lo, hi, bisect_steps)
         cands = self.breakpoints(lo, hi)
@@ -180,7 +180,7 @@ class Lines:
     def smallest_feasible(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Smallest feasible parameter in [lo, hi] per line (N, L); NaN where none.
         Compiled (``lines.c``), else batched numpy."""
-        lib = _library()
+        lib = lines_library()
         if lib is not None and self.a0.size:
             return _smallest_compiled(lib, self, lo, hi)
         cands = self.breakpoints(lo, hi)
@@ -208,7 +208,7 @@ class Lines:
 
 
 @cache
-def _library():
+def lines_library():
     """``lines.c`` compiled (:func:`planner.kernels.c_library`), or None."""
     return c_library([], Path(__file__).with_name("lines.c").read_text(), "lines_margin",
                      signatures={"dmgrasp_lines_margin": "LLLL" + "P" * 8,

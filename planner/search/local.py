@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from planner.options import NLPForm, NLPObjective, Objective
 from planner.search import solvers, tangency
 from planner.search.candidates import Candidates, feasible
 from planner.search.nlp import kkt_residual, nlp
@@ -30,8 +31,8 @@ def exact_passes(data: ProblemData, solver: str, n_problems: int) -> bool:
     return bool(st.spatial and not st.soft and solvers.backend(name).takes_hooks)
 
 
-def solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarray,
-                solver: str, anchors: np.ndarray, form: str = "lifted",
+def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0: np.ndarray,
+                solver: str, anchors: np.ndarray, form: NLPForm = "lifted",
                 exact: bool = False) -> Candidates:
     """Local solves of ``objective`` from F0 (M, k) for configurations cfg (M,): the end
     points as candidates of that stage.  A solver that needs interior starts moves boundary
@@ -67,14 +68,14 @@ def solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarr
         sub = base.take(todo).with_angles(angles_at[todo], sampled=point and not hooked)
         X0 = sub.start_vector(F0[todo], lifted)
         lbx, ubx = prob.bounds_x(sub)
-        X0 = backend.interior_starts(prob, X0, sub.P, lbx, ubx,
+        X0 = backend.interior_starts(prob, X0, sub.params, lbx, ubx,
                                      sub.start_vector(anchors[todo], lifted))
         hooks = None
         if point:
             hooks = tangency.exact_hooks(st) if hooked else tangency.sampled_hooks(st, prob)
-        sol = backend.solve(prob, X0, sub.P, lbx, ubx, hooks)
+        sol = backend.solve(prob, X0, sub.params, lbx, ubx, hooks)
         F[todo] = sol.x[:, :k]
-        P_end = sub.P if sol.p is None else sol.p
+        P_end = sub.params if sol.p is None else sol.p
         kkt[todo] = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, P_end, lbx, ubx)
         its[todo] += sol.iterations
         if not st.spatial or (not st.soft and (not backend.takes_hooks or hooked)):
@@ -99,7 +100,7 @@ def solve_group(data: ProblemData, objective: str, cfg: np.ndarray, F0: np.ndarr
 
 
 def local_solves(data: ProblemData, cfg: np.ndarray, F0: np.ndarray, solver: str,
-                 objective: str, anchors: np.ndarray) -> list[Candidates]:
+                 objective: Objective, anchors: np.ndarray) -> list[Candidates]:
     """The staged local solves of one objective from the starts F0 (M, k) of
     configurations cfg (M,) (module docstring), the candidates of each stage in order."""
     A = anchors[cfg]

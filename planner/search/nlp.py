@@ -52,6 +52,7 @@ import casadi as ca
 import numpy as np
 
 from planner.kernels import BatchFunction
+from planner.options import NLPForm, NLPObjective
 from planner.search.problem import EPS_NORM, N_BRANCHES, ProblemData, Structure, param_table
 
 GUARD = 2e-9
@@ -65,7 +66,7 @@ N_NEWTON = 5
 OBJECTIVES = ("wbar", "wG", "eta", "centre")
 
 
-@dataclass(frozen=True, eq=False)  # hashed by identity (one object per structure)
+@dataclass(frozen=True, eq=False, kw_only=True)  # hashed by identity (one per structure)
 class NLP:
     """One nonlinear program of a structure: symbols, bounds, compiled kernels.
 
@@ -379,7 +380,8 @@ def _expressions(st: Structure, objective: str, phase1: bool, form: str = "lifte
 
 
 @cache
-def nlp(st: Structure, objective: str, phase1: bool = False, form: str = "lifted") -> NLP:
+def nlp(st: Structure, objective: NLPObjective, phase1: bool = False,
+        form: NLPForm = "lifted") -> NLP:
     """The NLP of a structure and objective (phase 1: the largest common margin).
 
     ``form`` (structures with soft-elliptic contacts): "lifted" — the S-lemma multipliers
@@ -390,10 +392,12 @@ def nlp(st: Structure, objective: str, phase1: bool = False, form: str = "lifted
     x, p, J, g_phi, lbg, ubg, phi, phi_star, groups = _expressions(st, objective, phase1,
                                                                   form)
     if phi is None:
-        return NLP(st, objective, phase1, x, p, J, g_phi, lbg, ubg, form=form)
+        return NLP(structure=st, objective=objective, phase1=phase1, x=x, p=p, J=J, g=g_phi,
+                   lbg=lbg, ubg=ubg, form=form)
     g = ca.substitute(g_phi, phi, phi_star)
-    return NLP(st, objective, phase1, x, p, J, g, lbg, ubg, phi, phi_star, g_phi, form,
-               groups if st.soft else ())
+    return NLP(structure=st, objective=objective, phase1=phase1, x=x, p=p, J=J, g=g, lbg=lbg,
+               ubg=ubg, phi=phi, phi_star=phi_star, g_phi=g_phi, form=form,
+               tracked=groups if st.soft else ())
 
 
 def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarray,

@@ -16,7 +16,7 @@ Entries (per configuration; P = Γ_F⁺, N = I − Γ_F⁺Γ_F, S_i = (H_F W_τ 
 * planar friction, two exact faces per contact (unit inward a_j of the cone edges for
   the effective μ): the margin (44) g_j = α_j + β_jᵀ f_I − κ_j s with α_j = a_jᵀ f_Cg,i − δ,
   β_j = P ᵀ(H_F W_τ)_iᵀ a_j, κ_j = (a_jᵀ S_i a_j)^½ (δ: the minimum margin).
-* spatial friction, exact (METHOD.md's semi-infinite form): with the ellipsoid centre
+* spatial friction, exact (the semi-infinite form of docs/method.md): with the ellipsoid centre
   c_i(f) = c0_i + Cf_i f (f_Cg,i shifted by −δ' n_i, δ' = δ √(1+μ²)/μ, so that the margin is
   ≥ δ), its Gram matrix s² G0_i, the normal n_i, a tangent basis (t1, t2) and μ_eff, all
   scaled by σ_i = √tr S_i + ‖c0_i‖ (forces in units of σ_i): E_i ⊂ K_i iff
@@ -66,7 +66,7 @@ EPS_NORM = 1e-6  # ε of the norm constraint ‖Γ_F⁺ f_I‖² ≤ 1 − ε
 N_BRANCHES = 2  # tracked local minima (tangency points) per spatial contact
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Structure:
     """Dimensions of a problem: m object coordinates, k internal-force components,
     n contacts, c force components per contact (2 planar, 3 spatial; 4 — the padded
@@ -93,7 +93,7 @@ class Structure:
     @property
     def point(self) -> Structure:
         """The structure of the force rows alone (c = 3, no soft models)."""
-        return Structure(self.m, self.k, self.n, 3, self.nq) if self.soft else self
+        return Structure(m=self.m, k=self.k, n=self.n, c=3, nq=self.nq) if self.soft else self
 
     @property
     def n_linear(self) -> int:
@@ -369,8 +369,11 @@ class _TakenRows(Mapping):
 class ProblemData:
     """Numeric problem data of a batch of configurations for given search options.
 
-    Owns the parameter vectors ``P`` (N, n_p) of the NLP, the effective friction
-    coefficient ``mu_eff`` (N,) and the closed forms the searches use between solver calls.
+    Owns the packed parameter rows ``params`` (N, n_p) of the NLP (one per configuration,
+    :func:`param_table`), the effective friction coefficient ``mu_eff`` (N,) and the closed
+    forms the searches use between solver calls; N = ``len(data)`` configurations.  The
+    projectors of the closed forms are :attr:`Gamma_F_pinv` (P = Γ_F⁺) and
+    :attr:`null_projector` (N = I − Γ_F⁺Γ_F).
     """
 
     def __init__(self, batch, options: SearchOptions):
@@ -381,7 +384,7 @@ class ProblemData:
         gm, red = batch.matrices, batch.reduction
         self.mu_eff = np.asarray(gm.mu, dtype=float) * (1.0 - options.friction_safety)
         T = lambda A: np.swapaxes(A, -1, -2)  # noqa: E731
-        P, Nm = batch.projections  # the SVD projectors of the closed forms below
+        pinv, null = batch.projections  # P = Γ_F⁺ and N = I − Γ_F⁺Γ_F, from the SVD
         n, c = st.n, st.c
         f_Cg, HFW = red.f_Cg, red.HFW
         if st.soft:  # the padded (n, 4) layout of the friction tests
@@ -390,32 +393,33 @@ class ProblemData:
             HFW = friction.pad_contact_rows(HFW, idx, axis=-2)
         self.arrays = {  # per-configuration closed-form inputs, sliced by take()
             "f_Cg": f_Cg.reshape(len(batch), n, c),
-            "grams": contact_blocks(HFW @ Nm @ T(HFW), n, c),
-            "centre_maps": (HFW @ P).reshape(len(batch), n, c, st.k),
-            "normals": gm.normals, "HFW": HFW, "P": P, "N": Nm, "mu_eff": self.mu_eff}
+            "grams": contact_blocks(HFW @ null @ T(HFW), n, c),
+            "centre_maps": (HFW @ pinv).reshape(len(batch), n, c, st.k),
+            "normals": gm.normals, "HFW": HFW, "Gamma_F_pinv": pinv, "null_projector": null,
+            "mu_eff": self.mu_eff}
         if st.soft:
             self.arrays["gamma"] = np.broadcast_to(gm.gammas, (len(batch), n))
-        N = len(batch)
-        axis = tangent_axes(gm.normals) if st.spatial else np.zeros((N, n, 3))
+        n_cfg = len(batch)
+        axis = tangent_axes(gm.normals) if st.spatial else np.zeros((n_cfg, n, 3))
         sp = st.point
         if st.soft:  # the point entries from the force rows
             force = gm.row_index[:, :3].reshape(-1)
             f_Cg, HFW = red.f_Cg[:, force], red.HFW[:, force]
         else:
             f_Cg, HFW = red.f_Cg, red.HFW
-        outs = _data_kernel(sp)(red.Gamma_B, P, Nm, red.b_g, f_Cg, HFW,
-                                gm.normals, np.broadcast_to(self.mu_eff[:, None], (N, n)),
-                                np.full(N, options.min_margin), axis)
+        outs = _data_kernel(sp)(red.Gamma_B, pinv, null, red.b_g, f_Cg, HFW,
+                                gm.normals, np.broadcast_to(self.mu_eff[:, None], (n_cfg, n)),
+                                np.full(n_cfg, options.min_margin), axis)
         vals = dict(zip(_data_names(sp), outs, strict=True))
         if st.spatial:
             self.sigma = vals.pop("sigma")
             for name, shape in (("Cf", (n, 3, st.k)), ("G0", (n, 3, 3))):
-                vals[name] = vals[name].reshape((N,) + shape)
-            vals["phi0"] = np.zeros((N, n, N_BRANCHES))
+                vals[name] = vals[name].reshape((n_cfg,) + shape)
+            vals["phi0"] = np.zeros((n_cfg, n, N_BRANCHES))
         if st.soft:
             vals.update(self._soft_values(gm))
         self.values = vals
-        self.P = self.table.pack(vals)
+        self.params = self.table.pack(vals)
 
     def _soft_values(self, gm) -> dict[str, np.ndarray]:
         """The soft-finger entries of the parameter table (module docstring), σ units,
@@ -506,21 +510,22 @@ class ProblemData:
         if st.n_elliptic:  # the tangency points of every elliptic cone at F
             ch = v["e_c0"] + np.einsum("neik,nk->nei", v["e_Cf"], F)
             out.values["e_chart"] = _charts(ch, s2[:, None, None, None] * v["e_G0"])
-        out.P = self.table.pack(out.values)
+        out.params = self.table.pack(out.values)
         return out
 
     def __len__(self) -> int:
-        return self.P.shape[0]
+        return self.params.shape[0]
 
     @property
-    def P_pinv(self) -> np.ndarray:
-        """The projector P of the closed forms (N, k, ·) (:attr:`GraspBatch.projections`)."""
-        return self.arrays["P"]
+    def Gamma_F_pinv(self) -> np.ndarray:
+        """P = Γ_F⁺ (N, n_q, k) of the closed forms (38) (:attr:`GraspBatch.projections`)."""
+        return self.arrays["Gamma_F_pinv"]
 
     @property
-    def N_proj(self) -> np.ndarray:
-        """The projector N of the closed forms (:attr:`GraspBatch.projections`)."""
-        return self.arrays["N"]
+    def null_projector(self) -> np.ndarray:
+        """N = I − Γ_F⁺Γ_F (N, n_q, n_q) of the closed forms (41)
+        (:attr:`GraspBatch.projections`)."""
+        return self.arrays["null_projector"]
 
     @property
     def batch(self):
@@ -542,7 +547,7 @@ class ProblemData:
         out.arrays = _TakenRows(self.arrays, idx)
         out.mu_eff = out.arrays["mu_eff"]
         out.values = _TakenRows(self.values, idx)
-        out.P = self.P[idx]
+        out.params = self.params[idx]
         if hasattr(self, "sigma"):
             out.sigma = self.sigma[idx]
         return out
@@ -555,8 +560,8 @@ class ProblemData:
     def measures(self, F: np.ndarray) -> dict[str, np.ndarray]:
         """(w̄_G, w_G, η) at F (N, ..., k) from the closed forms (∞ / 0 outside (45))."""
         v = self.values
-        N, k = F.shape[0], F.shape[-1]
-        G = F.reshape(N, math.prod(F.shape[1:-1]), k)  # (N, T, k)
+        n_cfg, k = F.shape[0], F.shape[-1]
+        G = F.reshape(n_cfg, math.prod(F.shape[1:-1]), k)  # (N, T, k)
         s2 = 1.0 - np.einsum("nti,nti->nt", G @ v["R"], G)  # quadratic_form, inline
         b = v["b_g"][:, None, :] + G @ v["B"].transpose(0, 2, 1)
         q = np.einsum("nti,nti->nt", b @ v["Q0inv"], b)
@@ -599,7 +604,8 @@ class ProblemData:
         else:
             faces = friction.polyhedral_faces(a["normals"], mu, inner, n_dirs)
         f_Cg = a["f_Cg"].reshape(len(self), -1) - shift.reshape(len(self), -1)
-        return face_coefficients(f_Cg, a["HFW"], self.P_pinv, self.N_proj, faces)
+        return face_coefficients(f_Cg, a["HFW"], self.Gamma_F_pinv, self.null_projector,
+                                 faces)
 
     @property
     def contact_grams(self) -> np.ndarray:
@@ -619,7 +625,7 @@ class ProblemData:
         :func:`planner.dynamics.friction.exact_spatial_margins` (compiled); every result
         is verified again by the analysis' own test (:func:`~planner.search.result.
         build_results`)."""
-        N, T, _ = F.shape
+        n_cfg, T, _ = F.shape
         st = self.structure
         s2 = 1.0 - (self.norm2(F) if norm2 is None else norm2)
         if not st.spatial:  # the exact faces: min over both edges of α + δ + βᵀf − κ s
@@ -627,11 +633,11 @@ class ProblemData:
             s = np.sqrt(np.maximum(s2, 0.0))
             g = (alpha + self.options.min_margin)[:, None, :] + F @ np.swapaxes(beta, 1, 2) \
                 - kappa[:, None, :] * s[..., None]
-            m = g.reshape(N, T, st.n, 2).min(axis=-1)
+            m = g.reshape(n_cfg, T, st.n, 2).min(axis=-1)
             return np.where((s2 < 0)[..., None], -np.inf, m)
         centres, grams, normals, mu = self._ellipsoids(F, s2)
         if st.soft:
-            gam = np.broadcast_to(self.arrays["gamma"][:, None], (N, T, st.n))
+            gam = np.broadcast_to(self.arrays["gamma"][:, None], (n_cfg, T, st.n))
             m = friction.margins(friction.ForceEllipsoids(centres, grams), normals, mu, gam,
                                  np.array(st.soft))
         else:
@@ -653,13 +659,14 @@ class ProblemData:
         """The fingertip-force ellipsoids (44) at internal forces F (N, T, k) with s² = 1 −
         ‖·‖² (N, T): centres (N, T, n, 3), Gram matrices (N, T, n, 3, 3), and per contact
         the normals (N, T, n, 3) and the effective μ (N, T, n)."""
-        N, T, _ = F.shape
+        n_cfg, T, _ = F.shape
         n, c = self.structure.n, self.structure.c
         centres = self.arrays["f_Cg"][:, None] + np.einsum("nick,ntk->ntic",
                                                            self.contact_centre_maps, F)
         grams = np.maximum(s2, 0.0)[..., None, None, None] * self.contact_grams[:, None]
-        normals = np.broadcast_to(self.arrays["normals"][:, None], (N, T, n, min(c, 3)))
-        return centres, grams, normals, np.broadcast_to(self.mu_eff[:, None, None], (N, T, n))
+        normals = np.broadcast_to(self.arrays["normals"][:, None], (n_cfg, T, n, min(c, 3)))
+        return centres, grams, normals, np.broadcast_to(self.mu_eff[:, None, None],
+                                                        (n_cfg, T, n))
 
     def start_vector(self, F: np.ndarray, multipliers: bool = True) -> np.ndarray:
         """NLP variables at internal forces F (N, k): F and, for soft-elliptic contacts in

@@ -12,8 +12,9 @@ not feasible carries no measure that looks like a value (``w_G``, ``eta``, ``w_b
 ``friction_margin`` then holds the best margins reached, negative, as the diagnosis);
 :meth:`SolveResult.to_dict` gives numbers or null, never NaN or ∞.
 
-Statuses: basis search "feasible" | "infeasible"; fixed f̂_I "evaluated" | "infeasible";
-full search "optimal" (a certified solver point confirms the value), "fallback" (no
+Statuses (:class:`Status`, a ``str`` Enum: it compares equal to, prints as and serializes
+as its string): basis search "feasible" | "infeasible"; fixed f̂_I "evaluated" |
+"infeasible"; full search "optimal" (a certified solver point confirms the value), "fallback" (no
 solver point confirmed it; the best verified candidate), "omnidirectional-unreachable"
 (η ≥ 1 on the feasible set: η minimized, w̄_G = 0), "infeasible", "solver-failed"
 (feasible starts existed, none verified).  Any method: "under-actuated" — a hand whose
@@ -26,6 +27,7 @@ measure of the reachable subspace is ``w_G_reachable`` on ``reachable_dim`` dime
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -34,12 +36,33 @@ from planner.search.problem import EPS_NORM, ProblemData
 from planner.stdio import json_safe
 
 VERIFY_TOL = 1e-9  # [N] violation of the independent check tolerated in a verified point
-FEASIBLE_STATUSES = ("feasible", "evaluated", "optimal", "fallback",
-                     "omnidirectional-unreachable")
-STATUSES = FEASIBLE_STATUSES + ("infeasible", "solver-failed", "under-actuated")
 
 
-@dataclass(frozen=True)
+class Status(StrEnum):
+    """The status of a :class:`SolveResult` (module docstring).  A ``str`` Enum: it
+    compares equal to its string, and prints and serializes as it."""
+
+    FEASIBLE = "feasible"
+    EVALUATED = "evaluated"
+    OPTIMAL = "optimal"
+    FALLBACK = "fallback"
+    OMNIDIRECTIONAL_UNREACHABLE = "omnidirectional-unreachable"
+    INFEASIBLE = "infeasible"
+    SOLVER_FAILED = "solver-failed"
+    UNDER_ACTUATED = "under-actuated"
+
+    @property
+    def feasible(self) -> bool:
+        """Whether a result of this status carries a feasible, verified point."""
+        return self in FEASIBLE_STATUSES
+
+
+FEASIBLE_STATUSES = (Status.FEASIBLE, Status.EVALUATED, Status.OPTIMAL, Status.FALLBACK,
+                     Status.OMNIDIRECTIONAL_UNREACHABLE)
+STATUSES = tuple(Status)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Certificate:
     """What was checked about a result's point.
 
@@ -56,7 +79,7 @@ class Certificate:
     kkt_residual: float | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SolveResult:
     """Internal force and measures chosen by a method at one configuration.
 
@@ -85,7 +108,7 @@ class SolveResult:
         components, in the restricted basis; None otherwise.
     """
 
-    status: str
+    status: Status
     method: str
     feasible: bool
     f_I: np.ndarray | None
@@ -144,6 +167,7 @@ class SolveResult:
         """JSON-ready dict: arrays → lists, numbers or null (never NaN/∞)."""
         d = {name: getattr(self, name) for name in self.__dataclass_fields__
              if name not in ("certificate", "gradient")}
+        d["status"] = self.status.value
         d["verified"] = self.certificate.verified
         d["kkt_residual"] = self.certificate.kkt_residual
         d["max_violation"] = self.certificate.max_violation
@@ -156,7 +180,7 @@ class SolveResult:
         return json_safe(d)
 
 
-def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method: str, *,
+def build_results(data: ProblemData, F: np.ndarray, statuses: list[Status], method: str, *,
                   directions: np.ndarray | None = None, messages: list[str] | None = None,
                   extras: list[dict] | None = None, friction_check: str = "exact",
                   n_points: int = 360, norm_eps: float = 0.0, time_s: float = 0.0
@@ -211,25 +235,25 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
     pos_l = [st.position.tolist() for st in batch.states]
     for j in range(N):
         st = batch.states[j]
-        status = statuses[j]
+        status = Status(statuses[j])
         msg = messages[j] if messages else ""
         ex = extras[j] if extras else {}
-        if status in FEASIBLE_STATUSES and not ver_l[j]:
+        if status.feasible and not ver_l[j]:
             msg = (f"the chosen point failed the independent check (violation "
                    f"{viol_l[j]:.2e} N); not reported as feasible. " + msg).strip()
-            status = "solver-failed" if method == "full" else "infeasible"
-        feas = status in FEASIBLE_STATUSES
+            status = Status.SOLVER_FAILED if method == "full" else Status.INFEASIBLE
+        feas = status.feasible
         if not feas and not msg:
             msg = "no internal force found that keeps every contact in its friction cone"
         kkt = ex.get("kkt_residual")
-        cert = Certificate(bool(ver_l[j]) if feas else False,
-                           viol_l[j] if fin_l[j] else float("inf"),
-                           float(kkt) if kkt is not None and feas and np.isfinite(kkt)
-                           else None)
+        cert = Certificate(verified=bool(ver_l[j]) if feas else False,
+                           max_violation=viol_l[j] if fin_l[j] else float("inf"),
+                           kkt_residual=float(kkt) if kkt is not None and feas and
+                           np.isfinite(kkt) else None)
         row_reach = _reach_fields(batch.reaches[j] if batch.reaches else None,
                                   status, ver_l[j], wG_l[j])
         if row_reach.get("reachable_dim") is not None:
-            status, feas = "under-actuated", False
+            status, feas = Status.UNDER_ACTUATED, False
             msg = (f"under-actuated: the actuation reaches {row_reach['reachable_dim']} of "
                    f"the object's {batch.matrices.m} acceleration directions here; "
                    "w_G_reachable is the measure on them. " + msg).strip()
@@ -253,13 +277,12 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[str], method:
     return out
 
 
-def _reach_fields(r, status: str, verified: bool, w_G) -> dict:
+def _reach_fields(r, status: Status, verified: bool, w_G) -> dict:
     """The reach fields of one result (module docstring): an under-actuated configuration
     whose point is feasible and verified reports its measure only as w_G_reachable."""
     out = {"reachable_dim": None, "w_G_reachable": None,
            "internal_dim": None if r is None or r.k_reached == r.k else r.k_reached}
-    if r is not None and not r.accelerates_everywhere and status in FEASIBLE_STATUSES \
-            and verified:
+    if r is not None and not r.accelerates_everywhere and status.feasible and verified:
         out.update(reachable_dim=r.m_reached, w_G_reachable=w_G)
     return out
 
@@ -268,5 +291,5 @@ def _rpy(R) -> tuple[float, float, float]:
     return matrix_rpy(np.asarray(R))
 
 
-__all__ = ["Certificate", "SolveResult", "build_results", "EPS_NORM", "VERIFY_TOL",
+__all__ = ["Certificate", "SolveResult", "Status", "build_results", "EPS_NORM", "VERIFY_TOL",
            "STATUSES", "FEASIBLE_STATUSES"]

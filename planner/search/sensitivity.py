@@ -52,7 +52,7 @@ WEAK = 1e-9  # |λ| below which an active row is weakly active (a possible kink)
 MEASURE = {"wbar": "w_bar", "wG": "w_G", "eta": "eta"}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Gradient:
     """∂V*/∂θ of an optimal measure V* (w̄_G, w_G or η) of a full search.
 
@@ -161,7 +161,7 @@ def data_tangents(data: ProblemData, j: int, tangents: GraspTangents) -> dict[st
     ins = [getattr(gm, name) for name in RED_INPUTS]
     seeds = [getattr(dm, name) for name in RED_INPUTS]
     d_red = dict(zip(RED_OUTPUTS, forward_ad(f_red, ins, seeds), strict=True))
-    P, Nm = data.arrays["P"][j], data.arrays["N"][j]
+    P, Nm = data.Gamma_F_pinv[j], data.null_projector[j]
     dP, dN = projector_tangents(P, Nm, red.Gamma_F, d_red["Gamma_F"])
     f_data = data_function(st)
     n = st.n
@@ -219,7 +219,7 @@ def constraint_names(prob: NLP) -> list[str]:
     return names
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Polished:
     """A KKT point of an active set: x, the full multiplier vector (CasADi convention),
     the active rows, the stationarity residual and whether the polish was accepted."""
@@ -297,7 +297,8 @@ def polish(prob: NLP, x0: np.ndarray, p: np.ndarray, max_iter: int = 12,
     lam = np.zeros(ng)
     lam[active] = lam_A
     res0 = float(np.abs(dJ + Jg.T @ lam).max())
-    fallback = Polished(x0, lam, np.array(active, int), res0, False, J0)
+    fallback = Polished(x=x0, lam=lam, active=np.array(active, int), stationarity=res0,
+                        accepted=False, J=J0)
     x = x0.copy()
     bound = np.where(lower, prob.lbg, prob.ubg)
     for _ in range(max_iter):
@@ -324,7 +325,8 @@ def polish(prob: NLP, x0: np.ndarray, p: np.ndarray, max_iter: int = 12,
         np.abs(x - x0).max() <= max_move * (1 + np.abs(x0).max())
     if not ok:
         return fallback
-    return Polished(x, lam, np.array(active, int), res, True, J)
+    return Polished(x=x, lam=lam, active=np.array(active, int), stationarity=res, accepted=True,
+                    J=J)
 
 
 def _caveat(prob: NLP, pol: Polished, Jg: np.ndarray) -> str:
@@ -354,7 +356,7 @@ def value_gradient(data: ProblemData, j: int, f_I: np.ndarray, objective: str,
     hand = batch.hand
     one = data.take([j]).with_angles(np.asarray(f_I, dtype=float)[None])
     prob = nlp(data.structure, objective)
-    p = one.P[0]
+    p = one.params[0]
     pol = polish(prob, np.asarray(f_I, dtype=float), p)
     if tangents is None:
         tangents = grasp_tangents(hand, batch.states[j], batch.matrices.at(j), directions)
@@ -382,10 +384,12 @@ def value_gradient(data: ProblemData, j: int, f_I: np.ndarray, objective: str,
     sign = np.where(np.isfinite(prob.lbg), -1.0, 1.0)
     act = [int(a) for a in pol.active]
     dirs = tangents.directions
-    return Gradient(MEASURE[objective], float(value), dirs.names, dirs.units,
-                    np.asarray(grad, dtype=float), tuple(names[a] for a in act),
-                    np.array([sign[a] * pol.lam[a] for a in act]), pol.stationarity,
-                    pol.accepted, _caveat(prob, pol, Jg))
+    return Gradient(of=MEASURE[objective], value=float(value), names=dirs.names,
+                    units=dirs.units, values=np.asarray(grad, dtype=float),
+                    active=tuple(names[a] for a in act),
+                    multipliers=np.array([sign[a] * pol.lam[a] for a in act]),
+                    stationarity=pol.stationarity, polished=pol.accepted,
+                    caveat=_caveat(prob, pol, Jg))
 
 
 __all__ = ["Gradient", "value_gradient", "polish", "data_tangents", "forward_ad",

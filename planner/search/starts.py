@@ -252,11 +252,11 @@ def phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int) -
     F0 = np.concatenate([F0, fc, fc_shell])
     sub = base.take(cfg).with_angles(F0)
     X0 = np.concatenate([sub.start_vector(F0), np.zeros((len(cfg), 1))], axis=1)
-    _, g0 = prob.fg(X0, sub.P)
+    _, g0 = prob.fg(X0, sub.params)
     X0[:, -1] = np.min(g0[:, :prob.n_friction], axis=1) - 1e-3
     lbx, ubx = prob.bounds_x(sub)
     # the feasible interior-point method (see centre_point): every start is inside
-    X = solvers.solve("ipm", prob, X0, sub.P, lbx, ubx).x
+    X = solvers.solve("ipm", prob, X0, sub.params, lbx, ubx).x
     # the starts stay candidates, and each result scaled onto the shell of (45): the
     # largest common margin often lies there (the ellipsoids vanish), where an interior
     # method only approaches it
@@ -288,13 +288,13 @@ def centre_point(data: ProblemData, d0: np.ndarray) -> np.ndarray:
     N, k = len(data), st.k
     X0 = np.zeros((N, k + 1))
     X0[:, :k] = 0.5 * d0 / np.sqrt(np.einsum("ni,nij,nj->n", d0, data.values["R"], d0))[:, None]
-    _, g0 = prob.fg(X0, data.P)
+    _, g0 = prob.fg(X0, data.params)
     X0[:, -1] = np.min(g0[:, :-1], axis=1) - 1.0
     lbx, ubx = prob.bounds_x(data)
     # the feasible interior-point method: the problem is LP-like (a linear objective and
     # almost no curvature), where infeasible-start Newton methods (IPOPT, SQP) take huge
     # steps out of the norm ellipsoid
-    return solvers.solve("ipm", prob, X0, data.P, lbx, ubx).x[:, :k]
+    return solvers.solve("ipm", prob, X0, data.params, lbx, ubx).x[:, :k]
 
 
 def choose_starts(data: ProblemData, cands: np.ndarray, ok: np.ndarray, margin: np.ndarray,

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.errors import InvalidInputError
-from planner.maps.global_index import GlobalIndex, box_grid, global_index
+from planner.maps.global_index import RegionIndex, box_grid, global_index
 from planner.maps.progress import progress
 from planner.model.files import writable_folder
 from planner.model.hand import Hand, load_hand
@@ -136,7 +136,7 @@ def run_design_study(out, rho_L=None, rho_tau=None, gravity="none", grid=GRID,
     with progress(len(designs), "designs", quiet, unit="design") as bar:
         for a, b in designs:
             hand = variant(base, a, b, vfolder)
-            gi: GlobalIndex = global_index(hand, positions, None, gravity, options=opts,
+            gi: RegionIndex = global_index(hand, positions, None, gravity, options=opts,
                                            measure=area)
             rows.append({"rho_L": a, "rho_tau": b, "l1": hand.planar_chains[0].lengths[0],
                          "l2": hand.planar_chains[0].lengths[1],

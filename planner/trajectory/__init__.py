@@ -23,14 +23,14 @@ from planner.trajectory.convex_profile import (
     convex_scaling,
     solve_time_optimal,
 )
-from planner.trajectory.global_index import GlobalIndex, visit_weighted_index
+from planner.trajectory.global_index import VisitIndex, visit_weighted_index
 from planner.trajectory.plan import Binding, Evaluation, Trajectory, plan
 from planner.trajectory.run import run_trajectory
 from planner.trajectory.scaling import UniformScaling, UniformStatus, uniform_scaling
 from planner.trajectory.toppra_profile import ToppraScaling, toppra_scaling
 from planner.trajectory.waypoints import WaypointError, Waypoints, from_arrays, read_waypoints
 
-__all__ = ["Binding", "ConvexScaling", "ConvexStatus", "Evaluation", "GlobalIndex",
+__all__ = ["Binding", "ConvexScaling", "ConvexStatus", "Evaluation", "VisitIndex",
            "GridConstraints", "GridSolution", "ToppraScaling", "Trajectory", "UniformScaling",
            "UniformStatus", "WaypointError", "Waypoints", "convex_scaling", "from_arrays",
            "plan", "read_waypoints", "run_trajectory", "solve_time_optimal",

@@ -33,7 +33,7 @@ from planner.trajectory.plan import Trajectory
 
 
 @dataclass(frozen=True, kw_only=True)
-class GlobalIndex:
+class VisitIndex:
     """Visit-weighted index (module docstring).
 
     value: G; share: (B,) T_b / T; w_bar: (B,) w̄_G* per cell (0 where infeasible);
@@ -77,7 +77,7 @@ def _time_weights(t: np.ndarray) -> np.ndarray:
 
 def visit_weighted_index(trajectories, gravity="none", cell: float = 0.005,
                          angle_cell: float = 5.0, options: SearchOptions | None = None,
-                         origin=None) -> GlobalIndex:
+                         origin=None) -> VisitIndex:
     """G over one trajectory or a list of trajectories of the same hand.
 
     ``origin``: a pose vector at a cell corner (default: the componentwise minimum of the
@@ -120,6 +120,6 @@ def visit_weighted_index(trajectories, gravity="none", cell: float = 0.005,
     for pz in poses:
         along.append(wbar[inv[start:start + len(pz)]])
         start += len(pz)
-    return GlobalIndex(value=value, share=share, w_bar=wbar, feasible=feas, poses=R,
+    return VisitIndex(value=value, share=share, w_bar=wbar, feasible=feas, poses=R,
                        along=tuple(along), n_infeasible=int((~feas).sum()), errors=gi.errors,
                        time_s=time.perf_counter() - t0)

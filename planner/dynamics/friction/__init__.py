@@ -13,6 +13,7 @@ force components (:mod:`~planner.dynamics.friction.exact`).
 from planner.dynamics.friction.common import (
     FEAS_TOL,
     ForceEllipsoids,
+    fibonacci_sphere,
     force_ellipsoids,
     pad_contact_rows,
     sym_sqrt,
@@ -46,8 +47,8 @@ from planner.dynamics.friction.spatial import (
 )
 
 __all__ = [
-    "FEAS_TOL", "ForceEllipsoids", "force_ellipsoids", "pad_contact_rows", "sym_sqrt",
-    "tangent_basis", "margins",
+    "FEAS_TOL", "ForceEllipsoids", "fibonacci_sphere", "force_ellipsoids", "pad_contact_rows",
+    "sym_sqrt", "tangent_basis", "margins",
     "J_LORENTZ", "SPHERE_COVER", "SPHERE_DIRECTIONS", "elliptic_translation", "lorentz_data",
     "lorentz_frame", "lorentz_margin", "lorentz_tangent_directions", "psi_max",
     "cone_edge_normals", "planar_margins", "scan_margins",

@@ -87,3 +87,12 @@ def tangent_basis(normals) -> tuple[np.ndarray, np.ndarray]:
     t1 = np.cross(n, axis)
     t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
     return t1, np.cross(n, t1)
+
+
+def fibonacci_sphere(n: int) -> np.ndarray:
+    """n nearly uniform unit vectors (n, 3) on the sphere: the Fibonacci lattice."""
+    i = np.arange(n) + 0.5
+    z = 1 - 2 * i / n
+    phi = np.pi * (1 + 5**0.5) * i
+    r = np.sqrt(1 - z**2)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)

@@ -423,7 +423,7 @@ int dmgrasp_sampled_angles(ll m, const double *C, const double *G, const double 
 }
 
 /* for Python: the margins (m x n, sigma units) the loop's hooks apply at points X (m x nx)
- * with parameter rows P (m x np) — for its tests against friction.py */
+ * with parameter rows P (m x np) — for its tests against spatial.py */
 int dmgrasp_cone_margins(ll m, ll nx, ll np_, const ll *lay, double guard, const double *X,
                          const double *P, double *out) {
   cone_layout L = {lay[0], lay[1], lay[2], lay[3], lay[4], lay[5], lay[6], lay[7], lay[8],

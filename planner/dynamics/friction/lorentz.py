@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.dynamics.friction.common import sym_sqrt, tangent_basis
+from planner.dynamics.friction.common import fibonacci_sphere, sym_sqrt, tangent_basis
 
 J_LORENTZ = np.array([1.0, -1.0, -1.0, -1.0])
 
@@ -163,15 +163,7 @@ def lorentz_margin(W, ch, Gh):
     return lin - np.sqrt(np.maximum(quad, 0.0))
 
 
-def _fibonacci(n: int) -> np.ndarray:
-    i = np.arange(n) + 0.5
-    z = 1 - 2 * i / n
-    phi = np.pi * (1 + 5**0.5) * i
-    r = np.sqrt(1 - z**2)
-    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-
-
-_W_SEARCH = _fibonacci(240)
+_W_SEARCH = fibonacci_sphere(240)
 
 
 def lorentz_tangent_directions(ch, Gh, count: int = 2, candidates: int = 6,

@@ -45,6 +45,7 @@ import numpy as np
 
 from planner.dynamics.friction import CONE_HEADER, CONE_SOURCE
 from planner.kernels import address, c_library
+from planner.options import IPMLoop
 from planner.search.solvers.interface import LocalSolution, SolverHooks
 
 MU0 = 1e-3
@@ -215,7 +216,7 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
 
 
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
-          hooks: SolverHooks | None = None, *, loop: str = "auto", mu0: float = MU0,
+          hooks: SolverHooks | None = None, *, loop: IPMLoop = "auto", mu0: float = MU0,
           tol: float = TOL, max_iter: int = MAX_ITER) -> LocalSolution:
     """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
     strictly inside are returned unchanged and not converged.
@@ -500,7 +501,7 @@ class InteriorPoint:
     ("ipm-numpy")."""
 
     name: str
-    loop: str = "auto"
+    loop: IPMLoop = "auto"
     interior: bool = True
     takes_hooks: bool = True
 

@@ -29,7 +29,7 @@ import numpy as np
 from planner.stdio import quiet_stdout
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class Evaluation:
     """One evaluation of the outer problem at u: ok (False: the point cannot be
     evaluated, ``message`` says why), f, grad (n,), c (m,), Jc (m, n), info (any)."""
@@ -43,7 +43,7 @@ class Evaluation:
     message: str = ""
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class SQPResult:
     """The last accepted point and its evaluation; path: accepted (u, f) per iteration;
     kkt: first-order residual at the end; active: indices of active constraints;
@@ -62,6 +62,7 @@ class SQPResult:
 
 def _qp(B, g, c, Jc, lo, hi):
     """The SQP subproblem (module docstring): (d, μ, ν) or None."""
+    # imported here: qpsolvers loads every QP backend it finds (~2 s on this machine)
     from qpsolvers import Problem, solve_problem
 
     arrays = [B, g, lo, hi] + ([c, Jc] if len(c) else [])
@@ -132,7 +133,8 @@ def sqp(fun: Callable[[np.ndarray], Evaluation], u0, lb, ub, *, first: Evaluatio
     ev = fun(u) if first is None else first
     n_eval = 1 if first is None else 0
     if not ev.ok:
-        return SQPResult(u, ev, [], np.inf, "failed-start", 0, n_eval)
+        return SQPResult(u=u, ev=ev, path=[], kkt=np.inf, status="failed-start", iterations=0,
+                         evaluations=n_eval)
     n = len(u)
     scale = max(1e-8, float(np.abs(ev.grad).max()))
     B = np.eye(n) * scale  # the first step moves about 1/scale·|∇f| ≈ one unit, trust-cut
@@ -204,4 +206,5 @@ def sqp(fun: Callable[[np.ndarray], Evaluation], u0, lb, ub, *, first: Evaluatio
         mu, nu = sol[1], sol[2]
     kkt = kkt_residual(ev, u, lb, ub, mu, nu)
     active = [int(i) for i in np.flatnonzero(ev.c <= 1e-9)] if len(ev.c) else []
-    return SQPResult(u, ev, path, kkt, status, it, n_eval, active, mu)
+    return SQPResult(u=u, ev=ev, path=path, kkt=kkt, status=status, iterations=it,
+                     evaluations=n_eval, active=active, multipliers=mu)
