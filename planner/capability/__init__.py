@@ -1,7 +1,7 @@
 """The acceleration capability set of a grasp — beyond the paper's ellipsoid.
 
 A = { W_v̇⁻¹ v̇_B : joint torques within their box limits, every contact force in its
-friction cone (19) } (METHOD.md, "Beyond the paper — Capability set"): its H- and
+friction cone (19) } (docs/method.md, "Beyond the paper — Capability set"): its H- and
 V-representation, volume, the largest ball about the origin, the guaranteed linear and
 angular accelerations, and how the paper's ellipsoid sits in it.  Modules:
 :mod:`~planner.capability.problem` (the set as a convex program in the torques),

@@ -1,7 +1,7 @@
 """The capability set of a grasp as a convex set of normalized joint torques, mapped.
 
 From the direct solve of (19) the object acceleration and the contact forces are affine in
-the normalized torque τ̂ = W_τ⁻¹ τ (METHOD.md, "Beyond the paper — Capability set"):
+the normalized torque τ̂ = W_τ⁻¹ τ (docs/method.md, "Beyond the paper — Capability set"):
 
     x = W_v̇⁻¹ v̇_B = b_g + Γ_B τ̂            (b_g = W_v̇⁻¹ v̇_Bg, (33)–(34))
     f_C = f_Cg + H_F W_τ τ̂                 ((22), (35))

@@ -6,7 +6,7 @@ force f_I that the torques realize, with P = Γ_F⁺, N = I − Γ_F⁺Γ_F:
 * s = (1 − ‖P f_I‖²)^(1/2)                                                (38)–(39)
 * Γ_G = s Γ_B N                                                            (41)
 * w_G = sqrt(det(Γ_G Γ_Gᵀ)) = s^m sqrt(det Q₀),  Q₀ = Γ_B N Γ_Bᵀ            (43)
-* b = b_g + Γ_B P f_I, the centre of {b + Γ_G u : ‖u‖ ≤ 1}; METHOD.md: the paper's
+* b = b_g + Γ_B P f_I, the centre of {b + Γ_G u : ‖u‖ ≤ 1}; docs/method.md: the paper's
   b_g = −W_v̇⁻¹ v̇_Bg (49) has the wrong sign, the direct simulation confirms +W_v̇⁻¹ v̇_Bg
 * η = bᵀ (Γ_G⁺)ᵀ Γ_G⁺ b = bᵀ Q₀⁻¹ b / s²                                    (53)
 * ξ = 1 − η if η ≤ 1 else 0,  w̄_G = ξ w_G                                  (54)–(55)

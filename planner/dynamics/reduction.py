@@ -1,4 +1,4 @@
-"""Dynamics reduction (20)–(36) as a symbolic CasADi graph, with the signs of METHOD.md.
+"""Dynamics reduction (20)–(36) as a symbolic CasADi graph, with the signs of docs/method.md.
 
 The graph takes the numbers of :class:`~planner.dynamics.matrices.GraspMatrices` and returns
 

@@ -4,9 +4,9 @@ soft-finger models (spatial hands).
 A **point contact** transmits a force f (3 components) in the circular friction cone
 ‖f_t‖ ≤ μ f_n.  A **soft-finger contact** transmits f and a moment m about the contact
 normal n, and — because the patch sticks — also constrains the relative rotation about n:
-D_B gains the row [0, nᵀ] and J_CF the row nᵀ J_ω of the distal link (METHOD.md, "Beyond
-the paper").  Its friction cone, with the torsional friction coefficient γ [m] (e.g. a
-fraction of the contact patch radius):
+D_B gains the row [0, nᵀ] and J_CF the row nᵀ J_ω of the distal link (docs/method.md,
+"Beyond the paper — Soft-finger contacts").  Its friction cone, with the torsional
+friction coefficient γ [m] (e.g. a fraction of the contact patch radius):
 
 * ``soft-linear``:   ‖f_t‖ ≤ μ f_n  and  |m| ≤ γ f_n  (the intersection of a circular cone
   and a wedge);

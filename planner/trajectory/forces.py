@@ -1,6 +1,6 @@
 """Contact forces, joint torques and their rates along a trajectory.
 
-Equations of motion (signs of METHOD.md, checked against
+Equations of motion (signs of docs/method.md, checked against
 :func:`planner.dynamics.matrices.direct_solve`; f_C is the force the fingertips apply to
 the object, world frame):
 
