@@ -9,10 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.model.files import writable_folder
-from planner.optional import has_optional, require_optional
 from planner.placement.result import Placement
-
-PLOTS_HINT = 'pip install "dmgrasp[plots]"'
 
 
 def write(placement: Placement, out) -> Path:
@@ -29,7 +26,9 @@ def write(placement: Placement, out) -> Path:
                 w.writerow([s, it, *(f"{v:.12g}" for v in p["theta"]),
                             "" if p["value"] is None else f"{p['value']:.12g}",
                             "" if p["eta"] is None else f"{p['eta']:.12g}", p["stage"]])
-    if not has_optional("matplotlib"):  # the tables still hold everything
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
         return folder
     figure(placement).savefig(folder / "place.png", dpi=160)
     figure(placement).savefig(folder / "place.svg")
@@ -40,7 +39,9 @@ def figure(placement: Placement):
     """Planar hands with two variables: the coarse map of w̄_G* (η* where no pose is
     omnidirectional) with the local solves' paths, the default pose and the optimum;
     otherwise the value along the iterations of every local solve."""
-    plt = _pyplot()
+    from planner.maps.plots import _plt
+
+    plt = _plt()
     P = placement
     two_d = len(P.names) == 2 and P.grid is not None
     fig, ax = plt.subplots(figsize=(6.2, 5.0), constrained_layout=True)
@@ -81,11 +82,3 @@ def figure(placement: Placement):
     gain = "" if P.gain is None else f", gain {100 * P.gain:+.1f} % over the default pose"
     ax.set_title(f"{P.hand}: place — {P.status}{gain}", fontsize=10)
     return fig
-
-
-def _pyplot():
-    """matplotlib's pyplot, drawing to files unless an interactive backend is in use."""
-    mpl = require_optional("matplotlib", "the figure of dmgrasp place", PLOTS_HINT)
-    if mpl.get_backend().lower() not in ("agg", "svg", "pdf") and not mpl.is_interactive():
-        mpl.use("Agg")
-    return require_optional("matplotlib.pyplot", "the figure of dmgrasp place", PLOTS_HINT)

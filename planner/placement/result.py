@@ -84,7 +84,8 @@ class Placement:
         """JSON-ready dict (numbers or null; the status as its string)."""
         r = self.result
         return json_safe({
-            "status": self.status.value, "objective": self.objective, "hand": self.hand,
+            "status": PlaceStatus(self.status).value, "objective": self.objective,
+            "hand": self.hand,
             "variables": dict(zip(self.names, self.units, strict=True)),
             "theta": None if self.theta is None else dict(zip(self.names, self.theta,
                                                                strict=True)),

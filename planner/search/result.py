@@ -167,7 +167,7 @@ class SolveResult:
         """JSON-ready dict: arrays → lists, numbers or null (never NaN/∞)."""
         d = {name: getattr(self, name) for name in self.__dataclass_fields__
              if name not in ("certificate", "gradient")}
-        d["status"] = self.status.value
+        d["status"] = Status(self.status).value
         d["verified"] = self.certificate.verified
         d["kkt_residual"] = self.certificate.kkt_residual
         d["max_violation"] = self.certificate.max_violation
