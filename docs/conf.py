@@ -74,7 +74,7 @@ html_extra_path = ["_generated/extra"]
 # warnings are reported, not fatal, until the lead has merged them — see dmgrasp_docs.
 # TEMPORARY: remove this list (and the filter in dmgrasp_docs.setup) after the merge.
 dmgrasp_lenient_modules = [
-    "planner.search", "planner.dynamics.friction", "planner.place", "planner.placement",
+    "planner.search", "planner.dynamics.friction", "planner.placement",
     "planner.cli", "planner.metrics", "planner.__init__",
 ]
 

@@ -27,8 +27,8 @@ from planner import GraspAnalysis, load_hand  # noqa: E402
 from planner.gains import RELATIVE_FLOOR, gain_text, summarize_gains  # noqa: E402
 from planner.maps import plots  # noqa: E402
 from planner.maps.workspace import Fan, WorkspaceMaps  # noqa: E402
-from planner.place.placement import Placement  # noqa: E402
-from planner.place.report import figure as place_figure  # noqa: E402
+from planner.placement.report import figure as place_figure  # noqa: E402
+from planner.placement.result import Placement  # noqa: E402
 from planner.reproduce import full_search_rows, gain_table  # noqa: E402
 from planner.search.full import full_search  # noqa: E402
 from planner.studies.report import mu_figure, summarize  # noqa: E402
@@ -78,11 +78,12 @@ def _placement(value=0.224, grid_top=0.146, default_value=0.0) -> Placement:
     vals[:3] = np.nan  # unreachable coarse poses
     path = [{"theta": np.array([-0.01, 0.07]), "value": 0.05, "eta": 0.9, "stage": "sqp"},
             {"theta": np.array([0.0, 0.085]), "value": value, "eta": 0.8, "stage": "sqp"}]
-    return Placement("optimal", "wbar", "planar-3f", ("x", "y"), ("m", "m"),
-                     np.array([0.0, 0.085]), value, 0.8, None,
-                     SimpleNamespace(object_position=np.array([-0.01, 0.075])), default_value,
-                     None, None, paths=[path], grid=grid, grid_value=vals,
-                     grid_eta=np.full(len(grid), 0.9))
+    return Placement(status="optimal", objective="wbar", hand="planar-3f", names=("x", "y"),
+                     units=("m", "m"), theta=np.array([0.0, 0.085]), value=value, eta=0.8,
+                     result=None,
+                     default=SimpleNamespace(object_position=np.array([-0.01, 0.075])),
+                     default_value=default_value, gain=None, certificate=None, paths=[path],
+                     grid=grid, grid_value=vals, grid_eta=np.full(len(grid), 0.9))
 
 
 def test_place_legend_visible_and_colour_scale_holds_the_optimum():

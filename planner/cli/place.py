@@ -1,5 +1,5 @@
 """``dmgrasp place``: the object pose maximizing the optimal w̄_G (grasp placement by SQP
-with exact pose gradients, :func:`planner.place.place`)."""
+with exact pose gradients,   :func:`planner.placement.place`)."""
 
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ def add_arguments(pl) -> None:
 
 def _region(hand, args):
     """The search region of the flags (checked against the hand)."""
-    from planner.place import Region
+    from planner.placement import Region
 
     planar = hand.spec.planar
     if planar and (args.z is not None or args.rotation is not None):
@@ -90,8 +90,8 @@ def _region(hand, args):
 def run(args) -> int:
     from planner.model.hand import load_hand
     from planner.options import SearchOptions
-    from planner.place import place
-    from planner.place.report import FILES, write
+    from planner.placement import place
+    from planner.placement.report import FILES, write
 
     if args.contact is not None and args.contact.soft:
         raise InvalidInputError(f"--contact {args.contact}: placement needs point contacts "

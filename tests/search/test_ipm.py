@@ -3,6 +3,9 @@ certificate that every solver point must pass."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
 import numpy as np
 import pytest
 
@@ -11,9 +14,22 @@ from planner.options import SearchOptions
 from planner.search import solvers
 from planner.search.nlp import kkt_residual, nlp
 from planner.search.problem import ProblemData
-from planner.search.solvers.ipm import slack
+from planner.search.solvers import SolverHooks
+from planner.search.solvers.ipm import InteriorPoint, slack
 from planner.search.solvers.ipm import solve as ipm_solve
 from tests.helpers import ALLEGRO_CYCLING_POSE, random_positions
+
+
+@dataclass(frozen=True)
+class _Spy(InteriorPoint):
+    """The interior point whose solutions pass through ``after(problem, X0, P, lbx, ubx,
+    hooks, sol=...)`` (registered in place of "ipm" to watch or alter the searches)."""
+
+    after: Callable | None = None
+
+    def solve(self, problem, X0, P, lbx, ubx, hooks=None):
+        sol = super().solve(problem, X0, P, lbx, ubx, hooks)
+        return self.after(problem, X0, P, lbx, ubx, hooks, sol=sol)
 
 
 def _interior_starts(prob, data, rng, count=3, tries=400):
@@ -24,7 +40,7 @@ def _interior_starts(prob, data, rng, count=3, tries=400):
     v = rng.normal(size=(tries, k))
     v /= np.sqrt(np.einsum("ni,ij,nj->n", v, R, v))[:, None]
     X = v * np.sqrt(rng.uniform(0.5, 0.999, (tries, 1)))
-    P = np.repeat(data.P, tries, axis=0)
+    P = np.repeat(data.params, tries, axis=0)
     lbx, ubx = prob.bounds_x(data.take(np.zeros(tries, int)))
     ok = slack(prob, X, P, lbx, ubx) > 0
     return X[ok][:count]
@@ -42,18 +58,18 @@ def test_ipm_matches_ipopt_and_is_certified():
                 lbx, ubx = prob.bounds_x(data)
                 for x0 in _interior_starts(prob, data, rng):
                     X0 = x0[None]
-                    a = solvers.solve("ipm", prob, X0, data.P, lbx, ubx)
-                    b = solvers.solve("ipopt", prob, X0, data.P, lbx, ubx)
-                    ka = kkt_residual(prob, a.x, a.lam_g, a.lam_x, data.P, lbx, ubx)[0]
-                    kb = kkt_residual(prob, b.x, b.lam_g, b.lam_x, data.P, lbx, ubx)[0]
+                    a = solvers.solve("ipm", prob, X0, data.params, lbx, ubx)
+                    b = solvers.solve("ipopt", prob, X0, data.params, lbx, ubx)
+                    ka = kkt_residual(prob, a.x, a.lam_g, a.lam_x, data.params, lbx, ubx)[0]
+                    kb = kkt_residual(prob, b.x, b.lam_g, b.lam_x, data.params, lbx, ubx)[0]
                     assert a.converged[0] == (ka <= 1e-6) or ka <= 1e-6
                     if ka <= 1e-6 and kb <= 1e-6:
                         total += 1
-                        Ja = prob.fg(a.x, data.P)[0][0]
-                        Jb = prob.fg(b.x, data.P)[0][0]
+                        Ja = prob.fg(a.x, data.params)[0][0]
+                        Jb = prob.fg(b.x, data.params)[0][0]
                         agree += abs(Ja - Jb) <= 1e-8 * max(1.0, abs(Jb))
                     # an interior-point solution is strictly feasible
-                    _, g = prob.fg(a.x, data.P)
+                    _, g = prob.fg(a.x, data.params)
                     assert np.all(g[0] >= prob.lbg) and np.all(g[0] <= prob.ubg)
     assert total >= 30
     assert agree >= 0.8 * total  # a different local optimum from the same start is allowed
@@ -65,13 +81,13 @@ def test_certificate_rejects_a_non_stationary_point():
     prob = nlp(data.structure, "wG")
     lbx, ubx = prob.bounds_x(data)
     b = basis_search(ga)
-    sol = solvers.solve("ipopt", prob, b.f_I[None], data.P, lbx, ubx)
-    k = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, data.P, lbx, ubx)[0]
+    sol = solvers.solve("ipopt", prob, b.f_I[None], data.params, lbx, ubx)
+    k = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, data.params, lbx, ubx)[0]
     assert k <= 1e-6
     moved = sol.x + 1e-3  # off the optimum, with the optimum's multipliers
-    assert kkt_residual(prob, moved, sol.lam_g, sol.lam_x, data.P, lbx, ubx)[0] > 1e-6
+    assert kkt_residual(prob, moved, sol.lam_g, sol.lam_x, data.params, lbx, ubx)[0] > 1e-6
     wrong_sign = -np.abs(sol.lam_g) - 1.0  # every multiplier claims an active lower bound
-    assert not np.isfinite(kkt_residual(prob, sol.x, wrong_sign, sol.lam_x, data.P, lbx,
+    assert not np.isfinite(kkt_residual(prob, sol.x, wrong_sign, sol.lam_x, data.params, lbx,
                                         ubx)[0])
 
 
@@ -126,15 +142,15 @@ def test_c_loop_takes_the_numpy_loops_iterations(name):
             continue
         sub = data.take(rows)
         lbx, ubx = prob.bounds_x(sub)
-        a = ipm_solve(prob, X0, sub.P, lbx, ubx, loop="numpy")
-        b = ipm_solve(prob, X0, sub.P, lbx, ubx, loop="c")
+        a = ipm_solve(prob, X0, sub.params, lbx, ubx, loop="numpy")
+        b = ipm_solve(prob, X0, sub.params, lbx, ubx, loop="c")
         assert np.array_equal(a.converged, b.converged)
         total += len(rows)
         same_its += int(np.sum(a.iterations == b.iterations))
         both = a.converged & b.converged
-        Ja, Jb = prob.fg(a.x, sub.P)[0], prob.fg(b.x, sub.P)[0]
+        Ja, Jb = prob.fg(a.x, sub.params)[0], prob.fg(b.x, sub.params)[0]
         assert np.all(np.abs(Ja - Jb)[both] <= 1e-10 * np.maximum(1.0, np.abs(Ja[both])))
-        ka = kkt_residual(prob, b.x, b.lam_g, b.lam_x, sub.P, lbx, ubx)
+        ka = kkt_residual(prob, b.x, b.lam_g, b.lam_x, sub.params, lbx, ubx)
         assert np.all(ka[b.converged] <= 1e-6)
     assert total >= 10
     assert same_its >= 0.95 * total
@@ -147,7 +163,7 @@ def test_c_loop_leaves_outside_starts_unchanged():
     _compiled_or_skip(prob)
     lbx, ubx = prob.bounds_x(data)
     X0 = np.full((1, prob.nx), 50.0)  # far outside the norm ellipsoid (45)
-    sol = ipm_solve(prob, X0, data.P, lbx, ubx, loop="c")
+    sol = ipm_solve(prob, X0, data.params, lbx, ubx, loop="c")
     assert not sol.converged[0] and sol.iterations[0] == 0
     assert np.array_equal(sol.x, X0)
 
@@ -158,14 +174,14 @@ def test_c_cone_test_equals_the_exact_test(name):
     test: to 1e-12 N (σ units) inside the norm ellipsoid, to 1e-7 at its shell where the
     ellipsoids vanish (the stationarity polynomial degenerates)."""
     from planner.dynamics import friction
-    from planner.search.full import tangency_hooks
     from planner.search.solvers.ipm import cone_margins
+    from planner.search.tangency import exact_hooks
 
     data = _spatial_data(name, 40)
     prob = nlp(data.structure, "wbar")
     _compiled_or_skip(prob)
-    _, _, (layout, _), _ = tangency_hooks(data.structure)
-    v = data.table.unpack(data.P)
+    layout = exact_hooks(data.structure).layout
+    v = data.table.unpack(data.params)
     rng = np.random.default_rng(8)
     k = data.structure.k
     dirs = rng.normal(size=(len(data), k))
@@ -176,7 +192,7 @@ def test_c_cone_test_equals_the_exact_test(name):
         c = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], X)
         G = s2[:, None, None, None] * v["G0"]
         ref = friction.spatial_margins(c, G, v["nrm"], v["mu"])
-        got = cone_margins(prob, X, data.P, layout)
+        got = cone_margins(prob, X, data.params, layout)
         assert np.max(np.abs(got - ref)) <= tol * max(1.0, np.abs(ref).max())
 
 
@@ -185,7 +201,7 @@ def _line_start_problems(data, accept=None):
     own starts — feasible intervals on lines — strictly inside (and passing ``accept``):
     (problem, X0, data with the tracked angles at X0, lbx, ubx)."""
     from planner.search.basis import basis_points
-    from planner.search.full import line_starts
+    from planner.search.starts import line_starts
 
     prob = nlp(data.structure, "eta")
     _compiled_or_skip(prob)
@@ -196,9 +212,9 @@ def _line_start_problems(data, accept=None):
     X0 = F[rows, slot]
     sub = data.take(rows).with_angles(X0)
     lbx, ubx = prob.bounds_x(sub)
-    keep = slack(prob, X0, sub.P, lbx, ubx) > 0
+    keep = slack(prob, X0, sub.params, lbx, ubx) > 0
     if accept is not None:
-        keep &= accept(X0, sub.P)
+        keep &= accept(X0, sub.params)
     X0, sub, lbx, ubx = X0[keep], sub.take(np.flatnonzero(keep)), lbx[keep], ubx[keep]
     assert len(X0) >= 4
     return prob, X0, sub, lbx, ubx
@@ -208,14 +224,16 @@ def test_c_hooks_keep_every_iterate_exactly_feasible():
     """The hooked C loop (every trial point passes cone.c's exact test, the tracked points
     follow the lowest minima): its points pass friction.py's exact test, and where both
     loops converge they reach the same objective."""
-    from planner.search.full import tangency_hooks
+    from planner.search.tangency import exact_hooks
 
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
-    accept, refresh, cone, _ = tangency_hooks(data.structure)
-    prob, X0, sub, lbx, ubx = _line_start_problems(data, accept)
-    a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, loop="numpy")
-    b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=refresh, cone=cone,
-                  loop="c")
+    hooks = exact_hooks(data.structure)
+    prob, X0, sub, lbx, ubx = _line_start_problems(data, hooks.accept)
+    python = SolverHooks(accept=hooks.accept, refresh=hooks.refresh)
+    a = ipm_solve(prob, X0, sub.params, lbx, ubx, python, loop="numpy")
+    b = ipm_solve(prob, X0, sub.params, lbx, ubx, hooks, loop="c")
+    with pytest.raises(ValueError, match="C loop takes its hooks"):
+        ipm_solve(prob, X0, sub.params, lbx, ubx, python, loop="c")
     assert b.p is not None
     margins = sub.exact_margins(b.x[:, None, :data.structure.k])[:, 0].min(axis=-1)
     assert np.all(margins >= 0)
@@ -230,27 +248,26 @@ def test_sampled_tracking_loops_agree_and_stay_inside_their_rows():
     minima at every trial point, no exact test): the C loop and its numpy twin take the
     same iterations, every end point is strictly inside its rows with the moved points,
     and the tracked angles it returns are sample angles (multiples of 2π/24)."""
-    from planner.search.full import tangency_hooks, track_accept
+    from planner.search.tangency import sampled_hooks
 
     data = _spatial_data("trifinger", 8, gravity="up", seed=11)
-    _, _, cone, track = tangency_hooks(data.structure)
     prob, X0, sub, lbx, ubx = _line_start_problems(data)
-    accept = track_accept(prob, track)
-    a = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, loop="numpy")
-    b = ipm_solve(prob, X0, sub.P, lbx, ubx, accept=accept, refresh=track, cone=cone,
-                  loop="c", sampled=True)
+    hooks = sampled_hooks(data.structure, prob)
+    a = ipm_solve(prob, X0, sub.params, lbx, ubx,
+                  SolverHooks(accept=hooks.accept, refresh=hooks.refresh), loop="numpy")
+    b = ipm_solve(prob, X0, sub.params, lbx, ubx, replace(hooks, stall=False), loop="c")
     both = a.converged & b.converged
     assert both.sum() >= 0.5 * len(X0)
     np.testing.assert_array_equal(a.iterations[both], b.iterations[both])
     np.testing.assert_allclose(a.x[both], b.x[both], rtol=0, atol=1e-9)
     assert slack(prob, b.x, b.p, lbx, ubx).min() > 0
     phi = data.table.unpack(b.p)["phi0"]
-    moved = phi != data.table.unpack(sub.P)["phi0"]
+    moved = phi != data.table.unpack(sub.params)["phi0"]
     assert moved.any()
     steps = phi[moved] / (2 * np.pi / 24)
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-12)
     with pytest.raises(ValueError, match="sampled"):
-        ipm_solve(prob, X0, sub.P, lbx, ubx, loop="c", sampled=True)
+        SolverHooks(sampled=True)
 
 
 def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypatch):
@@ -260,7 +277,6 @@ def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypat
     results are the certified optima of the normal search."""
     import planner.search.full as full
     from planner.analysis import analyze
-    from planner.search.solvers import ipm
 
     hand = load_hand("planar-3f")
     rng = np.random.default_rng(5)
@@ -269,29 +285,20 @@ def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypat
     assert an.batch is not None and len(an.index) >= 4
     data = ProblemData(an.batch, SearchOptions())
     ref = full.full_results(data)
-    real = ipm.solve
+    no_multipliers = _Spy("ipm", after=lambda *_, sol: replace(
+        sol, lam_g=np.zeros_like(sol.lam_g), lam_x=np.zeros_like(sol.lam_x)))
+    monkeypatch.setitem(solvers.BACKENDS, "ipm", no_multipliers)
+    starts = []
+    real_run = full.local_solves
 
-    def no_multipliers(*args, **kw):
-        sol = real(*args, **kw)
-        return solvers.LocalSolution(sol.x, np.zeros_like(sol.lam_g),
-                                     np.zeros_like(sol.lam_x), sol.converged,
-                                     sol.iterations, sol.solver, sol.p)
+    def run_local(d, cfg, F0, solver, objective, anchors):
+        if solver == "ipopt":
+            starts.append(len(cfg))
+        return real_run(d, cfg, F0, solver, objective, anchors)
 
-    monkeypatch.setattr(ipm, "solve", no_multipliers)
-    ipopt_rows = []  # the parameter rows of every IPOPT solve
-    real_solve = solvers.solve
-
-    def solve(name, problem, X0, P, lbx, ubx):
-        if name == "ipopt":
-            ipopt_rows.append(np.array(P))
-        return real_solve(name, problem, X0, P, lbx, ubx)
-
-    monkeypatch.setattr(solvers, "solve", solve)
+    monkeypatch.setattr(full, "local_solves", run_local)
     got = full.full_results(data)
-    # the polish from the best point confirmed every configuration: IPOPT solved each
-    # configuration once (its parameter row once), never again from all the starts
-    rows = np.concatenate(ipopt_rows)
-    assert 0 < len(rows) <= len(data) and len(np.unique(rows, axis=0)) == len(rows)
+    assert starts == []  # the polish from the best point confirmed every configuration
     for r, g in zip(ref, got, strict=True):
         assert g.status == r.status and g.solver == "ipopt"
         assert g.certificate.kkt_residual is not None and g.certificate.kkt_residual <= 1e-6
@@ -317,11 +324,11 @@ def test_ipopt_with_the_kernels_derivatives_finds_the_symbolic_optimum(name):
                            SearchOptions())
         prob = nlp(data.structure, "eta")
         starts = _interior_starts(prob, data, np.random.default_rng(4), count=4)
-        P = np.repeat(data.P, len(starts), axis=0)
+        P = np.repeat(data.params, len(starts), axis=0)
     else:
         data = _spatial_data("trifinger", 8, gravity="up", seed=11)
         prob, starts, sub, _, _ = _line_start_problems(data)
-        starts, P = starts[:4], sub.P[:4]
+        starts, P = starts[:4], sub.params[:4]
     lbx, ubx = prob.bounds_x(data.take(np.zeros(len(starts), int)))
     ours = solvers.solve("ipopt", prob, starts, P, lbx, ubx)
     if prob.fg.backend == "compiled":
@@ -352,21 +359,21 @@ def test_stalled_barrier_problems_stop_in_both_loops(monkeypatch):
 
     ga = GraspAnalysis.at(load_hand("allegro"), *ALLEGRO_CYCLING_POSE, gravity="none")
     seen = []
-    real = ipm.solve
+    real = solvers.backend("ipm")
 
-    def record(problem, X0, P, lbx, ubx, **kw):
-        seen.append((problem, X0, P, lbx, ubx, kw))
-        return real(problem, X0, P, lbx, ubx, **kw)
+    def record(*args, sol):
+        seen.append(args)
+        return sol
 
-    monkeypatch.setattr(ipm, "solve", record)
+    monkeypatch.setitem(solvers.BACKENDS, "ipm", _Spy("ipm", after=record))
     full_search(ga)
-    monkeypatch.setattr(ipm, "solve", real)
-    prob, X0, P, lbx, ubx, kw = next(c for c in seen if c[5].get("stall"))
+    monkeypatch.setitem(solvers.BACKENDS, "ipm", real)
+    prob, X0, P, lbx, ubx, hooks = next(c for c in seen if c[5] is not None and c[5].stall)
     _compiled_or_skip(prob)
-    a = real(prob, X0, P, lbx, ubx, **kw)
-    numpy_kw = {key: kw[key] for key in ("accept", "refresh")}
-    b = real(prob, X0, P, lbx, ubx, loop="numpy", stall=True, **numpy_kw)
-    c = real(prob, X0, P, lbx, ubx, **dict(kw, stall=False))
+    a = ipm_solve(prob, X0, P, lbx, ubx, hooks)
+    numpy_hooks = SolverHooks(accept=hooks.accept, refresh=hooks.refresh, stall=True)
+    b = ipm_solve(prob, X0, P, lbx, ubx, numpy_hooks, loop="numpy")
+    c = ipm_solve(prob, X0, P, lbx, ubx, replace(hooks, stall=False))
     stalled = ~a.converged & (a.iterations < ipm.MAX_ITER)
     assert stalled.any()
     assert np.all(a.iterations[stalled] >= ipm.N_STALL - 1)  # steps 0 … N_STALL − 1

@@ -17,7 +17,8 @@ from planner.maps.plots import (
     region_handles,
 )
 from planner.model.files import replace_outputs, writable_folder
-from planner.place.placement import Placement
+from planner.optional import has_optional
+from planner.placement.result import Placement
 
 FILES = ("summary.json", "path.csv", "place.png", "place.svg")  # what write() may write
 PATH_COLOR = "#CC79A7"  # the local solves' iterates: visible on every viridis colour
@@ -39,11 +40,7 @@ def write(placement: Placement, out) -> Path:
                 w.writerow([s, it, *(f"{v:.12g}" for v in p["theta"]),
                             "" if p["value"] is None else f"{p['value']:.12g}",
                             "" if p["eta"] is None else f"{p['eta']:.12g}", p["stage"]])
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        pass
-    else:
+    if has_optional("matplotlib"):
         figure(placement).savefig(folder / "place.png", dpi=160)
         figure(placement).savefig(folder / "place.svg")
         files += ["place.png", "place.svg"]
