@@ -1,12 +1,16 @@
 """``dmgrasp map``: w̄_G and w_G over a grid of object poses (any hand), written to a
-folder (:func:`planner.maps.grid.run_map`)."""
+folder (:func:`planner.maps.grid.run_map`); ``--metrics`` adds the classic grasp metrics of
+every pose (the numbers of ``dmgrasp metrics`` there, with the same ``--edges`` and
+``--torque-scale``)."""
 
 from __future__ import annotations
 
 from planner.cli import flags, types
 from planner.cli.output import emit
 from planner.cli.text import fmt
+from planner.cli.types import arg_type as _arg
 from planner.errors import InvalidInputError
+from planner.metrics.wrenches import parse_edges, parse_torque_scale
 
 NAME = "map"
 HELP = "w̄_G and w_G over a grid of object poses (any hand)"
@@ -25,6 +29,17 @@ def add_arguments(m) -> None:
     m.add_argument("--method", choices=["basis", "full", "both"], default="full",
                    help="basis: the paper's search, full: the whole internal-force space "
                         "(default), both: each, side by side")
+    m.add_argument("--metrics", action="store_true",
+                   help="add the classic grasp metrics of every pose (ε_L1, ε_L∞, force "
+                        "closure, wrench-space volume, σ_min, isotropy; GraspIt!'s "
+                        "conventions, as `dmgrasp metrics`) to the table, the summary and "
+                        "an ε_L1 figure")
+    m.add_argument("--edges", type=_arg(parse_edges), default=None, metavar="N",
+                   help="with --metrics: edges of the linearized friction cone per contact, "
+                        "3–256 (spatial hands; default 8; planar cones are their two edges)")
+    m.add_argument("--torque-scale", type=_arg(parse_torque_scale), default=None,
+                   metavar="M", help="with --metrics: divide torques by this length [m] "
+                                     "(default: the object's largest radius)")
     m.add_argument("--out", type=types.out_path, required=True,
                    help="output folder (map.csv/.parquet, summary.json, figures); the files "
                         "an earlier summary.json there lists are replaced")
@@ -37,6 +52,9 @@ def run(args) -> int:
     from planner.options import SearchOptions
 
     hand = load_hand(args.hand, args.object, args.contact)
+    if not args.metrics and (args.edges is not None or args.torque_scale is not None):
+        raise InvalidInputError("--edges and --torque-scale set the metrics' conventions: "
+                                "add --metrics (or leave them out)")
     if args.x is None or args.y is None:
         raise InvalidInputError("map needs --x LOW HIGH COUNT and --y LOW HIGH COUNT (and --z "
                                 "for spatial hands)")
@@ -46,14 +64,26 @@ def run(args) -> int:
     gravity_vector(hand, flags.gravity(args))  # a bad gravity fails before any work
     opts = SearchOptions.parse(objective=args.objective, friction_safety=args.friction_safety,
                                solver=args.solver)
-    res = run_map(hand, grid, flags.gravity(args), methods, opts, args.out, quiet=args.quiet)
+    res = run_map(hand, grid, flags.gravity(args), methods, opts, args.out, quiet=args.quiet,
+                  metrics=args.metrics, edges=8 if args.edges is None else args.edges,
+                  torque_scale=args.torque_scale)
     if args.json:
         emit(res.summary, "map")
         return 0
     for mth in methods:
         print(_line(hand.name, mth, res.summary[mth], len(grid.positions)))
+    if args.metrics:
+        print(_metrics_line(hand.name, res.summary["metrics"]))
     print(f"→ {res.out} ({res.time_s:.1f} s)")
     return 0
+
+
+def _metrics_line(hand: str, s: dict) -> str:
+    rho = ", ".join(f"{m} {fmt(v['eps_l1'])}" for m, v in s["rho_w_bar"].items())
+    return (f"{hand} metrics ({s['edges']} edges, torques / {s['torque_scale_m']:.4g} m): "
+            f"force closure at {s['force_closure']}/{s['analysed']} analysed poses, max ε_L1 "
+            f"{fmt(s['eps_l1_max'])}, max ε_L∞ {fmt(s['eps_linf_max'])}; Spearman ρ(w̄_G*, "
+            f"ε_L1): {rho} ({s['time_per_pose_ms']:.2f} ms per pose)")
 
 
 def _line(hand: str, method: str, s: dict, n: int) -> str:

@@ -9,6 +9,20 @@ figures of w̄_G and w_G over the first two varying axes, one panel per value of
 The summary lists the files (``files``, ``figures``); a map into a folder used before
 removes what the earlier summary listed and this map did not write again.  A grid holds at
 most :data:`MAX_POSES` poses.
+
+With ``metrics=True`` (``dmgrasp map --metrics``) every row also carries the classic grasp
+metrics of its pose, :data:`planner.metrics.columns.METRICS_COLUMNS` (ε_L1, ε_L∞, force
+closure exact and linearized, the L1 wrench-space volume, σ_min, isotropy, the closure
+margin, ``metrics_message``), computed by :func:`planner.metrics.columns.metrics_columns`
+once per pose — not per method: a pose's basis and full rows carry the same numbers, those
+of ``dmgrasp metrics`` at that pose with the same ``edges`` and ``torque_scale`` (GraspIt!'s
+conventions: unit normal force per contact, torques over ρ, by default the object's largest
+radius [m]).  The metrics do not depend on the search: a pose without a feasible internal
+force keeps its metrics; a pose that cannot be analysed has null metrics and its reason.
+Undefined values are null (never NaN) in the rows.  The summary's ``metrics`` block gives
+the counts, the largest values, Spearman's ρ of w̄_G* against ε_L1, ε_L∞ and force closure
+per method (:func:`planner.metrics.correlation.rank_correlation`) and the time; the figure
+``map_eps_l1.png`` draws ε_L1.
 """
 
 from __future__ import annotations
@@ -22,9 +36,13 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.analysis import analyze
 from planner.errors import InvalidInputError, error_status
 from planner.maps.poses import solve_poses
 from planner.maps.progress import progress
+from planner.metrics.columns import METRICS_COLUMNS, METRICS_TYPES, metrics_columns
+from planner.metrics.correlation import as_values, rank_correlation
+from planner.metrics.wrenches import parse_edges, parse_torque_scale, torque_scale_of
 from planner.model.files import replace_outputs, writable_folder
 from planner.model.hand import Hand
 from planner.optional import require_optional
@@ -37,6 +55,14 @@ UNANALYSED = ("error", "over-constrained")  # statuses of poses that could not b
 COLUMNS = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg", "angle_deg", "gravity",
            "method", "status", "feasible", "error", "f_hat", "w_G", "eta", "w_bar",
            "omnidirectional", "margin_min", "solver", "kkt_residual")
+METRICS_INSTALL = 'pip install "dmgrasp[metrics]"'
+METRICS_FIGURE = "map_eps_l1.png"
+TIE_TOLERANCE = 1e-9  # metric values this close (relative to the column's largest) tie
+
+
+def columns(metrics: bool = False) -> tuple[str, ...]:
+    """The columns of a map table (with the metrics columns when they are on)."""
+    return COLUMNS + (METRICS_COLUMNS if metrics else ())
 
 
 def axis_values(name: str, spec) -> np.ndarray:
@@ -135,12 +161,28 @@ class MapResult:
     time_s: float
     figures: list[str] = field(default_factory=list)
     summary: dict = field(default_factory=dict)
+    columns: tuple[str, ...] = COLUMNS
 
     def to_pandas(self):
         """The map's table (the columns of map.csv) as a pandas DataFrame."""
         pd = require_optional("pandas", "MapResult.to_pandas", "pip install "
                               "'dmgrasp[study]' (or pip install pandas)")
-        return pd.DataFrame(self.rows, columns=list(COLUMNS))
+        return pd.DataFrame(self.rows, columns=list(self.columns))
+
+
+def _metric_cells(cols: dict[str, np.ndarray], j: int) -> dict:
+    """Row j of the metrics columns as row cells: floats, True/False, str; None where a
+    value is undefined (NaN in the arrays)."""
+    out = {}
+    for c in METRICS_COLUMNS:
+        v = cols[c][j]
+        if METRICS_TYPES[c] == "float64":
+            out[c] = float(v) if np.isfinite(v) else None
+        elif METRICS_TYPES[c] == "bool":
+            out[c] = None if v is None else bool(v)
+        else:
+            out[c] = "" if v is None else str(v)
+    return out
 
 
 def _row(grid: PoseGrid, i: int, g_label: str, method: str, r, err) -> dict:
@@ -167,23 +209,47 @@ def _row(grid: PoseGrid, i: int, g_label: str, method: str, r, err) -> dict:
 
 def run_map(hand: Hand, grid: PoseGrid, gravity="none", methods=("full",),
             options: SearchOptions | None = None, out: str | Path | None = None,
-            chunk: int = 512, quiet: bool = False, figures: bool = True) -> MapResult:
-    """Solve every pose of ``grid`` and write the table, summary and figures to ``out``."""
+            chunk: int = 512, quiet: bool = False, figures: bool = True,
+            metrics: bool = False, edges: int = 8, torque_scale=None) -> MapResult:
+    """Solve every pose of ``grid`` and write the table, summary and figures to ``out``.
+
+    metrics: add the classic grasp metrics of every pose (module docstring); edges: N of
+    the linearized cones (3–256, spatial hands; planar cones are their two edges);
+    torque_scale: ρ [m] (default the object's largest radius).  Checked, with the
+    metrics' libraries, before any work.
+    """
     t0 = time.perf_counter()
-    out_dir = writable_folder(out, "--out", _files(methods)) if out is not None else None
+    if metrics:
+        edges = parse_edges(edges)
+        rho = torque_scale_of(hand) if torque_scale is None else \
+            parse_torque_scale(torque_scale)
+        for module in ("scipy", "clarabel"):
+            require_optional(module, "dmgrasp map --metrics", METRICS_INSTALL)
+    out_dir = writable_folder(out, "--out", _files(methods, metrics)) \
+        if out is not None else None
     g_label = gravity_label(gravity)
     rows: list[dict] = []
     n = len(grid.positions)
+    t_metrics = 0.0
     with progress(n, f"map {hand.name}", quiet=quiet) as bar:
         for start in range(0, n, chunk):
             sl = slice(start, min(n, start + chunk))
             ori = None if grid.orientations is None else list(grid.orientations[sl])
             res = solve_poses(hand, grid.positions[sl], ori, gravity, methods, options,
                               neighbours=True)
+            cells = None
+            if metrics:  # once per pose: the same analysis as the searches', again
+                t1 = time.perf_counter()
+                cols = metrics_columns(analyze(hand, grid.positions[sl], ori, gravity),
+                                       edges, rho)
+                cells = [_metric_cells(cols, j) for j in range(sl.stop - sl.start)]
+                t_metrics += time.perf_counter() - t1
             for j in range(sl.stop - sl.start):
                 for m in methods:
-                    rows.append(_row(grid, start + j, g_label, m, res.results[m][j],
-                                     res.errors[j]))
+                    row = _row(grid, start + j, g_label, m, res.results[m][j], res.errors[j])
+                    if cells is not None:
+                        row.update(cells[j])
+                    rows.append(row)
             bar.update(sl.stop - sl.start)
     summary = {"hand": hand.name, "poses": n, "gravity": g_label,
                "axes": {k: [float(v[0]), float(v[-1]), len(v)] for k, v in grid.axes.items()},
@@ -205,23 +271,123 @@ def run_map(hand: Hand, grid: PoseGrid, gravity="none", methods=("full",),
             "statuses": {s: sum(r["status"] == s for r in rs)
                          for s in sorted({r["status"] for r in rs})},
         }
-    result = MapResult(rows, grid, out_dir, time.perf_counter() - t0, summary=summary)
+    if metrics:
+        summary["metrics"] = metrics_summary(rows, methods, edges, rho, hand.spec.planar,
+                                             t_metrics)
+    result = MapResult(rows, grid, out_dir, time.perf_counter() - t0, summary=summary,
+                       columns=columns(metrics))
     summary["time_s"] = result.time_s
     if out_dir is not None:
         _write(result, methods, figures)
     return result
 
 
-def _files(methods) -> list[str]:
+def snap_ties(values, rel: float = TIE_TOLERANCE) -> np.ndarray:
+    """A column as float64 whose values within ``rel`` × its largest magnitude of each
+    other are made equal (the smallest of each cluster; NaN stays): rounding noise is not
+    a ranking.  A grasp whose contacts are fixed on the object has the same metrics at
+    every pose up to ~1e-16, and Spearman's ρ would rank that noise."""
+    v = as_values("column", values)
+    ok = np.flatnonzero(np.isfinite(v))
+    if len(ok) < 2:
+        return v
+    tol = rel * max(float(np.abs(v[ok]).max()), 1e-300)
+    order = ok[np.argsort(v[ok], kind="stable")]
+    out = v.copy()
+    start = v[order[0]]
+    for i in order:
+        if v[i] - start > tol:  # a gap beyond the tolerance from the cluster's first value
+            start = v[i]
+        out[i] = start
+    return out
+
+
+def metrics_summary(rows: list[dict], methods, edges: int, rho: float, planar: bool,
+                    time_s: float) -> dict:
+    """The summary's ``metrics`` block: the conventions, counts over the analysed poses,
+    largest and median ε, Spearman's ρ of each method's w̄_G* (infeasible poses count as
+    0, the study reports' convention) against ε_L1, ε_L∞ and force closure over the
+    analysed poses (values within :data:`TIE_TOLERANCE` of each other tie, :func:`snap_ties`;
+    null for a constant column), and the time of the metrics (their re-analysis
+    included)."""
+    first = [r for r in rows if r["method"] == methods[0]]
+    ok = [r for r in first if r["status"] not in UNANALYSED]
+
+    def values(key):
+        return [r[key] for r in ok if r[key] is not None]
+
+    def top(key, f):
+        v = values(key)
+        return float(f(v)) if v else None
+
+    rho_by = {}
+    for m in methods:
+        rs = [r for r in rows if r["method"] == m and r["status"] not in UNANALYSED]
+        cols = {"w_bar": [(r["w_bar"] if r["w_bar"] is not None else 0.0) if r["feasible"]
+                          else 0.0 for r in rs]}
+        cols |= {c: snap_ties([r[c] for r in rs]) for c in ("eps_l1", "eps_linf",
+                                                             "force_closure")}
+        corr = rank_correlation(cols, dynamic=("w_bar",),
+                                static=("eps_l1", "eps_linf", "force_closure"), top=0) \
+            if len(rs) >= 3 else None
+        rho_by[m] = {c: None if corr is None else corr.get("w_bar", c)
+                     for c in ("eps_l1", "eps_linf", "force_closure")}
+    return {"columns": list(METRICS_COLUMNS), "edges": 2 if planar else edges,
+            "torque_scale_m": rho, "analysed": len(ok),
+            "force_closure": sum(r["force_closure"] is True for r in ok),
+            "force_closure_linearized": sum(r["force_closure_linearized"] is True for r in ok),
+            "eps_l1_max": top("eps_l1", max), "eps_l1_median": top("eps_l1", np.median),
+            "eps_linf_max": top("eps_linf", max),
+            "undefined_eps_l1": sum(r["eps_l1"] is None for r in ok),
+            "rho_w_bar": rho_by, "time_s": time_s,
+            "time_per_pose_ms": 1e3 * time_s / len(first) if first else None,
+            "units": {"eps_l1": "N/N (wrench per unit normal force; torques / torque_scale)",
+                      "eps_linf": "N/N", "torque_scale_m": "m", "rho_w_bar": "1 (Spearman)",
+                      "time_s": "s", "time_per_pose_ms": "ms"}}
+
+
+def _files(methods, metrics: bool = False) -> list[str]:
     """Every file a map may write (checked before any work)."""
     return ["map.csv", "map.parquet", "summary.json"] + [
-        f"map_{m}_{key}.png" for m in methods for key in ("w_bar", "w_G")]
+        f"map_{m}_{key}.png" for m in methods for key in ("w_bar", "w_G")] + (
+        [METRICS_FIGURE] if metrics else [])
+
+
+def metrics_figure(res: MapResult):
+    """ε_L1 over the map (:func:`planner.maps.plots.grid_map` on the pose rows, titled and
+    labelled for a static metric): grey where the pose is unreachable, hatched where it
+    was analysed but ε_L1 is undefined (its reason in ``metrics_message``)."""
+    from planner.maps import plots
+
+    method = res.rows[0]["method"]
+    rows = [{"method": "metrics", "status": r["status"], "eps_l1": r["eps_l1"],
+             "feasible": r["eps_l1"] is not None} for r in res.rows if r["method"] == method]
+    proxy = MapResult(rows, res.grid, None, 0.0,
+                      summary={"hand": res.summary.get("hand", "")})
+    fig = plots.grid_map(proxy, "eps_l1", "metrics")
+    label = r"$\varepsilon_{L1}$ (Ferrari–Canny, per unit normal force)"
+    for ax in fig.axes:
+        if ax.get_ylabel().startswith("eps_l1"):
+            ax.set_ylabel(ax.get_ylabel().replace("eps_l1", label))
+    for legend in fig.legends:
+        for t in legend.get_texts():
+            if t.get_text() == "no feasible internal force":
+                t.set_text("ε_L1 undefined (see metrics_message)")
+    m = res.summary["metrics"]
+    eps = [r["eps_l1"] for r in rows if r["eps_l1"] is not None]
+    span = "" if not eps else (f"; ε_L1 {min(eps):.4g} at every analysed pose"
+                               if max(eps) - min(eps) <= TIE_TOLERANCE * max(eps) else
+                               f"; ε_L1 from {min(eps):.4g} to {max(eps):.4g}")
+    fig.suptitle(f"{res.summary.get('hand', '')}: ε_L1 ({m['edges']} edges per contact, "
+                 f"torques / {m['torque_scale_m']:.4g} m)\nforce closure at "
+                 f"{m['force_closure']} of {m['analysed']} analysed poses{span}", fontsize=9)
+    return fig
 
 
 def _write(res: MapResult, methods, figures: bool) -> None:
     out = res.out
     with open(out / "map.csv", "w", newline="") as fh:
-        wr = csv.DictWriter(fh, fieldnames=list(COLUMNS))
+        wr = csv.DictWriter(fh, fieldnames=list(res.columns))
         wr.writeheader()
         for r in res.rows:
             wr.writerow({k: ("" if v is None else v) for k, v in r.items()})
@@ -243,6 +409,11 @@ def _write(res: MapResult, methods, figures: bool) -> None:
                 fig.savefig(out / name, dpi=160)
                 plots.close(fig)
                 res.figures.append(name)
+        if "metrics" in res.summary:
+            fig = metrics_figure(res)
+            fig.savefig(out / METRICS_FIGURE, dpi=160)
+            plots.close(fig)
+            res.figures.append(METRICS_FIGURE)
     res.summary["figures"] = res.figures
     replace_outputs(out, res.summary["files"] + res.figures)  # an earlier run's, not rewritten
     (out / "summary.json").write_text(json.dumps(res.summary, indent=2))
