@@ -15,7 +15,9 @@ feasible carries null measures (``f_hat``, ``w_G``, ``eta``, ``w_bar``,
 SolveResult` already holds None there, and the rows copy it.  ``z`` is null for planar
 hands.  A study with the capability option (:mod:`planner.studies.capability`) has the
 columns :data:`CAPABILITY_COLUMNS` too (:func:`columns`, :func:`schema`), null unless the
-row is feasible.
+row is feasible; one with the metrics option (:mod:`planner.studies.metrics`) has the
+metrics columns of every row's pose after them (float64, bool and string), null where the
+pose could not be analysed.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ import numpy as np
 from planner.errors import PlannerError, error_status
 from planner.options import SearchOptions
 from planner.studies.capability import CAPABILITY_COLUMNS, CAPABILITY_TYPES, chunk_capability
+from planner.studies.metrics import MetricsOption, chunk_metrics, null_cells
+from planner.studies.metrics import types as metrics_types
 from planner.studies.studyfile import gravity_label
 
 COLUMNS = ("config_id", "chunk", "hand", "object", "mu", "object_mass", "torque_scale",
@@ -39,9 +43,12 @@ COLUMNS = ("config_id", "chunk", "hand", "object", "mu", "object_mass", "torque_
 MEASURES = ("f_hat", "w_G", "eta", "w_bar", "omnidirectional", "f_I")  # null unless feasible
 
 
-def columns(capability: str | None = None) -> tuple[str, ...]:
-    """The columns of a study table (with the capability columns when the option is on)."""
-    return COLUMNS + (CAPABILITY_COLUMNS if capability else ())
+def columns(capability: str | None = None, metrics: MetricsOption | None = None
+            ) -> tuple[str, ...]:
+    """The columns of a study table (with the capability and the metrics columns when
+    those options are on)."""
+    return COLUMNS + (CAPABILITY_COLUMNS if capability else ()) + (
+        metrics.columns if metrics is not None else ())
 
 
 @dataclass(frozen=True)
@@ -51,7 +58,8 @@ class Chunk:
     variant: the grid values (hand, object, mu, object_mass, torque_scale), None = the
     spec's own; mu_used [-], mass_used [kg]: the values the rows are computed with.
     first_config: config_id of its first row; the chunk has :attr:`n_rows` rows.
-    capability: cones of the capability columns, or None (the study has none).
+    capability: cones of the capability columns, or None (the study has none);
+    metrics: the metrics columns' option, or None.
     """
 
     index: int
@@ -66,6 +74,7 @@ class Chunk:
     mass_used: float = float("nan")
     capability: str | None = None
     contact: str = "spec"  # the study's contact model override (studyfile)
+    metrics: MetricsOption | None = None
 
     @property
     def n_rows(self) -> int:
@@ -104,6 +113,7 @@ def run_chunk(chunk: Chunk) -> dict:
     results: dict[tuple, list] = {}
     errors: list = [None] * len(pts)
     capability: dict = {}
+    metrics: list | None = None
     try:
         hand = variant_hand(*chunk.variant, chunk.contact)
         for safety in chunk.safeties:
@@ -122,23 +132,28 @@ def run_chunk(chunk: Chunk) -> dict:
                     results[(safety, "full", objective)] = out.results["full"]
         if chunk.capability:
             capability = chunk_capability(hand, pts, gravity, results, chunk.capability)
+        if chunk.metrics is not None:
+            metrics = chunk_metrics(hand, pts, gravity, chunk.metrics)
     except PlannerError as exc:  # the whole variant is invalid
         errors = [f"{type(exc).__name__}: {exc}"] * len(pts)
-        results, capability = {}, {}
+        results, capability, metrics = {}, {}, None
     except Exception as exc:  # noqa: BLE001 - recorded, never dropped
         errors = [f"internal error: {type(exc).__name__}: {exc}"] * len(pts)
-        results, capability = {}, {}
-    return rows(chunk, results, errors, time.perf_counter() - t0, capability)
+        results, capability, metrics = {}, {}, None
+    return rows(chunk, results, errors, time.perf_counter() - t0, capability, metrics)
 
 
 def rows(chunk: Chunk, results: dict, errors: list, elapsed: float,
-         capability: dict | None = None) -> dict:
+         capability: dict | None = None, metrics: list | None = None) -> dict:
     """The table rows of a chunk from its per-method results (None → an error row) and,
     with the capability option, the capability columns of its feasible rows (key →
-    {point index → CapabilityColumns}, :func:`planner.studies.capability.chunk_capability`).
+    {point index → CapabilityColumns}, :func:`planner.studies.capability.chunk_capability`);
+    with the metrics option the metrics cells of every point (one dict per point,
+    :func:`planner.studies.metrics.chunk_metrics`; None: null, the row's error as the
+    reason).
     """
     hand_name, obj, _mu, _mass, tscale = chunk.variant
-    out: dict[str, list] = {c: [] for c in columns(chunk.capability)}
+    out: dict[str, list] = {c: [] for c in columns(chunk.capability, chunk.metrics)}
     capability = capability or {}
     pts = np.asarray(chunk.points, dtype=float)
     g_label = gravity_label(chunk.gravity)
@@ -178,6 +193,7 @@ def rows(chunk: Chunk, results: dict, errors: list, elapsed: float,
                         out["solver"].append("")
                         out["time_s"].append(elapsed / max(1, len(pts)))
                         _capability_cells(out, chunk, None)
+                        _metrics_cells(out, chunk, metrics, i, err or "no result")
                         continue
                     # a result that is not feasible has no measures: nulls, not numbers
                     feasible = bool(r.feasible)
@@ -201,7 +217,18 @@ def rows(chunk: Chunk, results: dict, errors: list, elapsed: float,
                     out["time_s"].append(elapsed / max(1, len(pts)))
                     _capability_cells(out, chunk, capability.get(key, {}).get(i)
                                       if feasible else None)
+                    _metrics_cells(out, chunk, metrics, i, "metrics not computed")
     return out
+
+
+def _metrics_cells(out: dict, chunk: Chunk, metrics: list | None, i: int, why: str) -> None:
+    """Append one row's metrics cells (those of point i; null with ``why`` without
+    them)."""
+    if chunk.metrics is None:
+        return
+    cells = metrics[i] if metrics is not None else null_cells(chunk.metrics, why)
+    for c, v in cells.items():
+        out[c].append(v)
 
 
 def _capability_cells(out: dict, chunk: Chunk, cols) -> None:
@@ -230,9 +257,9 @@ def _pa():
     return pa, pq
 
 
-def schema(capability: str | None = None):
+def schema(capability: str | None = None, metrics: MetricsOption | None = None):
     """The Arrow schema of a study table (identical for every chunk of a study; with the
-    capability columns when the option is on)."""
+    capability and the metrics columns when those options are on)."""
     pa, _ = _pa()
     f64, s, b, i64 = pa.float64(), pa.string(), pa.bool_(), pa.int64()
     types = {"config_id": i64, "chunk": i64, "hand": s, "object": s, "mu": f64,
@@ -241,25 +268,27 @@ def schema(capability: str | None = None):
              "status": s, "error": s, "f_hat": f64, "f_I_max": f64, "w_G": f64, "eta": f64,
              "w_bar": f64, "omnidirectional": b, "feasible": b, "margin_min": f64,
              "f_I": pa.list_(f64), "margins": pa.list_(f64), "iterations": i64, "solver": s,
-             "time_s": f64} | {c: pa.type_for_alias(t) for c, t in CAPABILITY_TYPES.items()}
-    return pa.schema([(c, types[c]) for c in columns(capability)])
+             "time_s": f64} | {c: pa.type_for_alias(t) for c, t in CAPABILITY_TYPES.items()} \
+        | {c: pa.type_for_alias(t) for c, t in metrics_types(metrics).items()}
+    return pa.schema([(c, types[c]) for c in columns(capability, metrics)])
 
 
 def run_chunk_arrow(chunk: Chunk) -> bytes:
     """:func:`run_chunk` serialized as an Arrow IPC stream: what workers send back (a few
     buffers instead of millions of Python objects — cheap to pickle across processes)."""
     pa, _ = _pa()
-    table = pa.table(run_chunk(chunk), schema=schema(chunk.capability))
+    table = pa.table(run_chunk(chunk), schema=schema(chunk.capability, chunk.metrics))
     sink = pa.BufferOutputStream()
     with pa.ipc.new_stream(sink, table.schema) as writer:
         writer.write_table(table)
     return sink.getvalue().to_pybytes()
 
 
-def to_table(rows_or_bytes, capability: str | None = None):
+def to_table(rows_or_bytes, capability: str | None = None,
+             metrics: MetricsOption | None = None):
     """A chunk's rows (dict of lists, or Arrow IPC bytes from a worker) → pyarrow.Table
-    (``capability``: the chunk's option, for the schema of a dict)."""
+    (``capability``, ``metrics``: the chunk's options, for the schema of a dict)."""
     pa, _ = _pa()
     if isinstance(rows_or_bytes, (bytes, bytearray)):
         return pa.ipc.open_stream(rows_or_bytes).read_all()
-    return pa.table(rows_or_bytes, schema=schema(capability))
+    return pa.table(rows_or_bytes, schema=schema(capability, metrics))

@@ -3,7 +3,7 @@
 Layout of ``OUT``::
 
     manifest.json        name, digest, hand-file digests, chunk ranges, format, capability
-                         option (atomic)
+                         and metrics options (atomic)
     study.toml           the study file, as given
     .lock                advisory lock (flock) of the run writing here + who holds it
     chunks/chunk-NNNNNN.parquet     one committed chunk (atomic rename of a unique temp)
@@ -41,6 +41,7 @@ from pathlib import Path
 
 from planner.errors import PlannerError
 from planner.studies.chunks import _pa, schema
+from planner.studies.metrics import MetricsOption
 from planner.studies.studyfile import FORMAT, parse_study
 
 MANIFEST = "manifest.json"
@@ -267,11 +268,20 @@ def read_manifest(out: Path) -> dict | None:
 
 def manifest_of(plan) -> dict:
     """The manifest of a new folder; ``capability`` (the cones of the capability columns,
-    null: none) sets the columns every chunk must have."""
+    null: none) and ``metrics`` (the metrics option, null: none) set the columns every
+    chunk must have."""
+    m = plan.spec.metrics
     return {"format": FORMAT, "name": plan.spec.name, "digest": plan.digest,
             "hands": plan.hands, "chunks": len(plan.chunks), "rows": plan.rows,
             "ranges": plan.ranges, "capability": plan.spec.capability,
+            "metrics": None if m is None else m.to_dict(),
             "created": time.strftime("%Y-%m-%dT%H:%M:%S")}
+
+
+def manifest_metrics(manifest: dict) -> MetricsOption | None:
+    """The metrics option a manifest records (None: none, also for folders written
+    before the option existed)."""
+    return MetricsOption.from_dict(manifest.get("metrics"))
 
 
 # ---------------------------------------------------------------------- chunks
@@ -366,7 +376,8 @@ def read_chunk(path: Path, manifest: dict, full: bool = True):
         table = pq.read_table(path, page_checksum_verification=True)
     except Exception as exc:  # noqa: BLE001
         return None, BadChunk(path, "damaged", f"data unreadable ({_short(exc)})")
-    if not table.schema.remove_metadata().equals(schema(manifest.get("capability"))):
+    if not table.schema.remove_metadata().equals(schema(manifest.get("capability"),
+                                                        manifest_metrics(manifest))):
         return None, BadChunk(path, "damaged", "its columns are not those of a study table")
     ids = table.column("config_id").to_pylist()
     if ids != list(range(first, first + n)) or \
@@ -437,6 +448,34 @@ def capability_changed(out: Path, old_capability, old_digest: str, plan) -> str 
             f"file asks for {new}: {fix} set cones = \"{old_capability}\" to resume it")
 
 
+def _metrics_text(option: MetricsOption | None) -> str:
+    if option is None:
+        return "no metrics option"
+    rho = "the object's radius" if option.torque_scale is None else \
+        f"torque_scale {option.torque_scale:g} m"
+    return f"metrics edges {option.edges}, {rho}, limit {str(option.limit).lower()}"
+
+
+def metrics_changed(out: Path, old_metrics: MetricsOption | None, old_digest: str, plan
+                    ) -> str | None:
+    """The refusal when ``out`` holds this very study but with the metrics option set
+    otherwise (the digests agree once the option is swapped), else None: the chunks of one
+    folder all have the same columns."""
+    new = plan.spec.metrics
+    if old_metrics == new or replace(plan.spec, metrics=old_metrics).digest != old_digest:
+        return None
+    fix = "run into a new --out, or"
+    if old_metrics is None:
+        return (f"{out} holds this study without the metrics columns, but the study file "
+                f"asks for them ({_metrics_text(new)}): {fix} remove metrics from the study "
+                "file to resume it")
+    if new is None:
+        return (f"{out} holds this study with the metrics columns ({_metrics_text(old_metrics)}"
+                f"), but the study file has no metrics option: {fix} put it back to resume it")
+    return (f"{out} holds this study with {_metrics_text(old_metrics)}, but the study file "
+            f"asks for {_metrics_text(new)}: {fix} set the old values to resume it")
+
+
 def open_folder(out: Path, plan, token: str) -> dict:
     """Identify ``out`` for ``plan`` (holding its lock) and return its manifest.
 
@@ -449,7 +488,8 @@ def open_folder(out: Path, plan, token: str) -> dict:
     old = read_manifest(out)
     rerun = "resume it with its own study file, or choose another --out"
     if old is not None:
-        changed = capability_changed(out, old.get("capability"), old["digest"], plan)
+        changed = capability_changed(out, old.get("capability"), old["digest"], plan) or \
+            metrics_changed(out, manifest_metrics(old), old["digest"], plan)
         if changed:
             raise StudyFolderError(changed)
         if old["digest"] != plan.digest:
@@ -475,6 +515,7 @@ def open_folder(out: Path, plan, token: str) -> dict:
         if other is not None and other.digest != plan.digest:
             raise StudyFolderError(
                 capability_changed(out, other.capability, other.digest, plan) or
+                metrics_changed(out, other.metrics, other.digest, plan) or
                 f"{out} holds another study (its {STUDY_COPY} has digest {other.digest}; this "
                 f"one is {plan.digest}) and no {MANIFEST}: {rerun}")
     foreign = sorted({d for f in (out / CHUNKS).glob("chunk-*.parquet")

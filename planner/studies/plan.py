@@ -3,7 +3,8 @@
 :func:`plan` is the last validation before any work: everything that needs the hands —
 the hand and object names exist, a planar hand takes gravity in its x–y plane, the
 workspace points have the hand's dimension, a fan needs a planar hand, the scaled masses
-and torques stay in their physical ranges, the capability columns have their libraries —
+and torques stay in their physical ranges, the capability and metrics columns have their
+libraries —
 fails here with one line naming the study
 file's field.  The chunking is deterministic: the same study file gives the same chunks,
 configuration ids and therefore the same table.
@@ -25,6 +26,7 @@ from planner.errors import InvalidInputError, ModelFileError, PlannerError
 from planner.options import parse_gravity, parse_inertia, parse_si
 from planner.studies.capability import check_available
 from planner.studies.chunks import Chunk, variant_hand
+from planner.studies.metrics import check_available as check_metrics_available
 from planner.studies.studyfile import VARIANT_KEYS, StudySpec
 
 
@@ -146,6 +148,8 @@ def plan(spec: StudySpec) -> Plan:
     g = spec.grid
     if spec.capability:
         check_available(spec.file)
+    if spec.metrics is not None:
+        check_metrics_available(spec.file)
     hands, points, digests = {}, {}, {}
     for i, name in enumerate(g["hand"]):
         try:
@@ -195,6 +199,6 @@ def plan(spec: StudySpec) -> Plan:
                                     tuple(g["method"]), tuple(g["objective"]),
                                     tuple(g["friction_safety"]), mu_used, mass_used,
                                     capability=spec.capability,
-                                    contact=spec.contact))
+                                    contact=spec.contact, metrics=spec.metrics))
                 config += len(block) * per_point
     return Plan(spec, tuple(chunks), digests, config)

@@ -15,6 +15,14 @@ no set: they are left out, not counted as 0), the feasible rows without a value 
 reason is in their ``error``), and Spearman's rank correlation between w̄_G and the
 guaranteed linear acceleration (scipy; does the paper's measure rank the grasps like the
 capability set at the same internal force does?).
+
+A study with the metrics columns (:mod:`planner.studies.metrics`) gets a table and
+``metrics_summary.csv``: per group and method, the rows whose pose has metrics (the
+analysed ones), the share in force closure, the mean and the range of ε_L1, the mean
+ε_L∞, and Spearman's ρ of w̄_G (infeasible rows as 0, as above) against ε_L1 and against
+force closure over those rows — values within 10⁻⁹ of each other tie
+(:func:`planner.maps.grid.snap_ties`), so a column that is constant up to rounding (the
+metrics of contacts fixed on the object are the same at every pose) has no ρ (n/a).
 """
 
 from __future__ import annotations
@@ -25,6 +33,8 @@ import numpy as np
 
 from planner.errors import PlannerError
 from planner.gains import RELATIVE_FLOOR, absolute, percent, summarize_gains
+from planner.maps.grid import snap_ties
+from planner.metrics.correlation import spearman
 from planner.studies.capability import CAPABILITY_COLUMNS
 
 KEYS = ("hand", "object", "mu", "gravity", "objective", "friction_safety")
@@ -115,6 +125,70 @@ def summarize_capability(table) -> list[dict]:
                                  int(np.sum(feasible[idx] & ~has)), *means, rho),
             strict=True)))
     return out
+
+
+METRICS_SUMMARY = ("rows", "with_metrics", "force_closure_share", "mean_eps_l1", "min_eps_l1",
+                   "max_eps_l1", "mean_eps_linf", "rho_wbar_eps_l1", "rho_wbar_force_closure")
+
+
+def summarize_metrics(table) -> list[dict]:
+    """One metrics summary per group of :data:`KEYS` and method (module docstring); []
+    when the table has no metrics columns."""
+    if "eps_l1" not in table.column_names:
+        return []
+    col = {c: table.column(c).to_pylist() for c in (*KEYS, "method", "feasible",
+                                                    "force_closure")}
+    val = {c: _floats(table.column(c).to_pylist()) for c in ("eps_l1", "eps_linf", "w_bar")}
+    fc = np.array([np.nan if v is None else float(v) for v in col["force_closure"]])
+    feasible = np.array([bool(v) for v in col["feasible"]])
+    w_bar = np.where(feasible & np.isfinite(val["w_bar"]), val["w_bar"], 0.0)
+    groups: dict[tuple, list[int]] = {}
+    for i in range(table.num_rows):
+        groups.setdefault(tuple(col[c][i] for c in (*KEYS, "method")), []).append(i)
+    out = []
+    nan = float("nan")
+    for k, idx in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        idx = np.array(idx, int)
+        sel = idx[np.isfinite(val["eps_l1"][idx])]
+        eps = val["eps_l1"][sel]
+        rho_e = spearman(snap_ties(w_bar[sel]), snap_ties(eps))[0] if len(sel) else nan
+        rho_f = spearman(snap_ties(w_bar[sel]), snap_ties(fc[sel]))[0] if len(sel) else nan
+        out.append(dict(zip((*KEYS, "method"), k, strict=True)) | dict(zip(
+            METRICS_SUMMARY, (len(idx), len(sel),
+                              float(np.nanmean(fc[sel])) if len(sel) else nan,
+                              float(eps.mean()) if len(sel) else nan,
+                              float(eps.min()) if len(sel) else nan,
+                              float(eps.max()) if len(sel) else nan,
+                              float(np.nanmean(val["eps_linf"][sel]))
+                              if np.isfinite(val["eps_linf"][sel]).any() else nan,
+                              rho_e, rho_f), strict=True)))
+    return out
+
+
+def _metrics_lines(out: Path, rows: list[dict]) -> list[str]:
+    """The report's metrics table; writes metrics_summary.csv."""
+    head = (*KEYS, "method", *METRICS_SUMMARY)
+    csv = [",".join(head)] + [",".join("" if isinstance(r[h], float) and np.isnan(r[h])
+                                       else str(r[h]) for h in head) for r in rows]
+    (out / "metrics_summary.csv").write_text("\n".join(csv) + "\n")
+    lines = ["", "## Classic grasp metrics of each row's pose", "",
+             "GraspIt!'s conventions (unit normal force per contact edge, torques over the "
+             "torque scale); over the rows whose pose could be analysed. ρ: Spearman's rank "
+             "correlation of w̄_G (infeasible rows as 0) with ε_L1 and with force closure "
+             "(1/0); values within 10⁻⁹ of each other tie, and n/a means a constant column — "
+             "e.g. contacts fixed on the object give the same metrics at every pose.", "",
+             "| hand | object | μ | gravity | objective | safety | method | rows with metrics "
+             "| force closure | ε_L1 mean (min … max) | ε_L∞ mean | ρ(w̄_G, ε_L1) | "
+             "ρ(w̄_G, force closure) |", "|" + "---|" * 13]
+    for r in rows:
+        lines.append(
+            f"| {r['hand']} | {r['object']} | {r['mu']:g} | {r['gravity']} | {r['objective']} "
+            f"| {r['friction_safety']:g} | {r['method']} | {r['with_metrics']} of {r['rows']} "
+            f"| {_pct(r['force_closure_share'])} | {_num(r['mean_eps_l1'])} "
+            f"({_num(r['min_eps_l1'])} … {_num(r['max_eps_l1'])}) | "
+            f"{_num(r['mean_eps_linf'])} | {_num(r['rho_wbar_eps_l1'])} | "
+            f"{_num(r['rho_wbar_force_closure'])} |")
+    return lines + ["", "Data: `metrics_summary.csv`."]
 
 
 def _capability_lines(out: Path, rows: list[dict]) -> list[str]:
@@ -208,8 +282,8 @@ def mu_figure(series: dict[tuple, list], name: str):
 
 
 def write_report(out: Path, table, info: dict) -> Path:
-    """report.md, summary.csv and wbar_vs_mu.png (and capability_summary.csv) in ``out``;
-    returns report.md's path."""
+    """report.md, summary.csv and wbar_vs_mu.png (and capability_summary.csv,
+    metrics_summary.csv) in ``out``; returns report.md's path."""
     rows = summarize(table)
     name = info["name"]
     lines = [f"# Study report: {name}", "",
@@ -265,6 +339,9 @@ def write_report(out: Path, table, info: dict) -> Path:
     cap = summarize_capability(table)
     if cap:
         lines += _capability_lines(out, cap)
+    met = summarize_metrics(table)
+    if met:
+        lines += _metrics_lines(out, met)
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -20,7 +20,8 @@ Python::
 
 Grid keys: hand, object, mu, object_mass, torque_scale, gravity, method, objective,
 friction_safety.  ``capability = true`` adds the capability columns
-(:mod:`planner.studies.capability`).
+(:mod:`planner.studies.capability`), ``metrics = true`` the classic grasp metrics
+(:mod:`planner.studies.metrics`).
 """
 
 from __future__ import annotations
@@ -102,7 +103,8 @@ def run(spec: str | Path | StudySpec, out: str | Path, workers: int | None = Non
         missing = [c for c in p.chunks if c.index not in found.ok]
 
         def write(c: Chunk, rows) -> None:
-            fs.write_chunk(out, c.index, to_table(rows, c.capability), manifest, token)
+            fs.write_chunk(out, c.index, to_table(rows, c.capability, c.metrics), manifest,
+                           token)
 
         t0 = time.perf_counter()
         with progress(sum(len(c.points) for c in missing), f"study {spec.name}",
@@ -194,8 +196,8 @@ def status(out: str | Path) -> dict:
 
 def report(out: str | Path) -> Path:
     """Summary table and plots of a (finished or partial) study: report.md, summary.csv,
-    wbar_vs_mu.png (and capability_summary.csv) in ``out``; a partial study says so in
-    its first lines."""
+    wbar_vs_mu.png (and capability_summary.csv, metrics_summary.csv) in ``out``; a partial
+    study says so in its first lines."""
     out = Path(out)
     m, found = _tables(out)
     table = _concat(out, found)

@@ -20,7 +20,9 @@ A top-level ``contact = "soft-linear:0.005"`` (before the tables) sets every fin
 contact model for every hand of the study.
 
 An optional top-level ``capability = true`` (or a ``[capability]`` table with ``cones``)
-adds the capability columns to every row (:mod:`planner.studies.capability`).
+adds the capability columns to every row (:mod:`planner.studies.capability`); likewise
+``metrics = true`` (or a ``[metrics]`` table with ``edges``, ``torque_scale``, ``limit``)
+the classic grasp metrics of every row's pose (:mod:`planner.studies.metrics`).
 
 Every value goes through the parsers of :mod:`planner.options` (the ones the CLI and the
 API use) with the field's dotted name, e.g. ``s.toml: grid.gravity[1][0] must be a finite
@@ -29,10 +31,10 @@ planar hand takes gravity in its plane, list points of its dimension, a fan need
 hand — is checked by :func:`planner.studies.plan.plan` before anything is computed.
 
 The study's *digest* identifies it in its results folder: a hash of the normalized grid,
-workspace, chunking, when on, the capability option (comments, key order and the name
-do not change it), and the optional top-level ``contact`` ("point", "soft-linear:GAMMA",
-"soft-elliptic:GAMMA", GAMMA in m): every finger's contact model for every hand of the
-study, like the CLI's ``--contact`` (default "spec": each finger's own).
+workspace, chunking, when on, the capability and the metrics options (comments, key order
+and the name do not change it), and the optional top-level ``contact`` ("point",
+"soft-linear:GAMMA", "soft-elliptic:GAMMA", GAMMA in m): every finger's contact model for
+every hand of the study, like the CLI's ``--contact`` (default "spec": each finger's own).
 """
 
 from __future__ import annotations
@@ -63,6 +65,7 @@ from planner.options import (
     show,
 )
 from planner.studies import capability as cap
+from planner.studies import metrics as met
 
 FORMAT = 2  # results-folder format (chunks carry the digest and their configuration range)
 
@@ -96,6 +99,7 @@ class StudySpec:
     file: str = "study"
     capability: str | None = None  # cones of the capability columns, None: no columns
     contact: str = "spec"  # "spec" (each finger's own) or a contact model for every finger
+    metrics: met.MetricsOption | None = None  # the metrics columns, None: no columns
 
     @property
     def digest(self) -> str:
@@ -106,6 +110,8 @@ class StudySpec:
             canon[cap.KEY] = self.capability
         if self.contact != "spec":  # studies without the field keep their digest
             canon["contact"] = self.contact
+        if self.metrics is not None:  # studies without the columns keep their digest
+            canon[met.KEY] = self.metrics.to_dict()
         text = json.dumps(canon, sort_keys=True, default=list)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -266,11 +272,12 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
         raise _fail(file, "grid", "is missing: a study file needs a [grid] (or [workspace]) "
                     "table naming what to vary (an empty file is not a study)")
     unknown = sorted(set(data) - {"name", "description", "grid", "workspace", "run", cap.KEY,
-                                  "contact"})
+                                  met.KEY, "contact"})
     if unknown:
         raise _fail(file, ", ".join(unknown), "unknown top-level key(s); expected name, "
-                    "description, grid, workspace, run, capability, contact")
+                    "description, grid, workspace, run, capability, metrics, contact")
     capability = cap.parse_option(file, data)
+    metrics = met.parse_option(file, data)
     contact = "spec"
     if "contact" in data:
         value = data["contact"]
@@ -310,7 +317,7 @@ def parse_study(text: str, file: str = "study") -> StudySpec:
     if not isinstance(description, str):
         raise _fail(file, "description", f"must be a string, got {show(description)}")
     return StudySpec(name.strip(), grid, workspace, chunk, text, description, file,
-                     capability, contact)
+                     capability, contact, metrics)
 
 
 def load_study(path: str | Path) -> StudySpec:
