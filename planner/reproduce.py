@@ -2,8 +2,11 @@
 
 Regenerates Figures 6–8, places the paper's numbers and claims beside ours in a table
 computed from the data (``claims.json`` / ``report.md``), and adds the full search's maps
-and gains.  Everything is written to one folder: PNG and SVG figures, ``maps.npz`` and
-``maps.csv`` (every workspace point), ``fig6.csv``, ``claims.json`` and ``report.md``;
+and gains; then the sections beyond the paper: TriFinger's maps, the capability sets, soft
+fingertips, the classic grasp metrics beside w̄_G* (:mod:`planner.metrics_section`), the
+checks in MuJoCo (:mod:`planner.simulation_section`) and the grasps in 3-D.  Everything
+is written to one folder: PNG and SVG figures, ``maps.npz`` and ``maps.csv`` (every
+workspace point), ``fig6.csv``, ``claims.json`` and ``report.md``;
 ``claims.json`` lists every file the run wrote (``files``), and a run into a folder used
 before removes the files the earlier ``claims.json`` listed that it did not write again.
 """
@@ -239,10 +242,12 @@ def _save(fig, out: Path, name: str) -> list[str]:
 SPATIAL_HAND = "trifinger"
 
 
-def spatial_section(out: Path, quick: bool, quiet: bool) -> dict:
+def spatial_section(out: Path, quick: bool, quiet: bool) -> tuple[dict, dict]:
     """Beyond the paper's planar hand: w̄_G and w_G of TriFinger over a horizontal plane of
     object positions (z = 0.06 m, the default orientation), basis and full search, three
-    gravity cases (:func:`planner.maps.grid.run_map`).  Figures and tables in ``out``."""
+    gravity cases (:func:`planner.maps.grid.run_map`; the gravity-free map with the
+    classic metrics columns, which do not depend on gravity).  Figures and tables in
+    ``out``; returns the section's data and the map results (gravity → MapResult)."""
     from planner.maps.grid import PoseGrid, run_map
 
     hand = load_hand(SPATIAL_HAND)
@@ -250,9 +255,11 @@ def spatial_section(out: Path, quick: bool, quiet: bool) -> dict:
     grid = PoseGrid.build(hand, (-0.02, 0.02, n), (-0.02, 0.02, n), (0.06, 0.06, 1))
     rows = []
     figures = {}
+    results = {}
     for g in ("none", "down", "up"):
         res = run_map(hand, grid, g, ("basis", "full"), out=out / f"{SPATIAL_HAND}_{g}",
-                      quiet=quiet)
+                      quiet=quiet, metrics=g == "none")
+        results[g] = res
         by = {m: [r for r in res.rows if r["method"] == m] for m in ("basis", "full")}
         pairs = [(b, f) for b, f in zip(by["basis"], by["full"], strict=True)
                  if b["status"] != "error"]
@@ -278,7 +285,7 @@ def spatial_section(out: Path, quick: bool, quiet: bool) -> dict:
               "median_gain": None if np.isnan(gs.median_relative) else gs.median_relative,
               "max_abs_gain_small_basis": None if np.isnan(gs.max_absolute_small)
               else gs.max_absolute_small}
-    return {"hand": SPATIAL_HAND, "grid": n, "rows": rows, "figures": figures}
+    return {"hand": SPATIAL_HAND, "grid": n, "rows": rows, "figures": figures}, results
 
 
 def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81,
@@ -317,7 +324,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     figures["fig8c_wG_three_gravities"] = _save(fig, out, "fig8c_wG_three_gravities")
     _full_search_panels(plots, maps, hand_name, out, figures, "full_search_wbar",
                         "full_search_gain", with_basis=False)
-    spatial = spatial_section(out, quick, quiet)
+    spatial, spatial_maps = spatial_section(out, quick, quiet)
     extra = None
     if extra_hand:
         hand3 = load_hand(extra_hand)
@@ -365,12 +372,23 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     from planner.capability.maps import capability_section
     from planner.viz.report import spatial_section as view_section
 
-    sections = [capability_section(out, quick=quick, maps={hand_name: maps,
-                                                           **({extra_hand: maps3}
-                                                              if extra_hand else {})})]
+    fans = {hand_name: maps, **({extra_hand: maps3} if extra_hand else {})}
+    sections = [capability_section(out, quick=quick, maps=fans)]
     from planner.soft_fingers import soft_finger_section  # soft fingertips (issue 13)
 
     sections.append(soft_finger_section(out, quick=quick))
+    # the classic grasp metrics beside the dynamic measures, and MuJoCo's check (issue 25;
+    # the metrics, capability and MuJoCo libraries are optional extras)
+    from planner.metrics_section import metrics_section
+    from planner.simulation_section import simulation_section
+
+    t1 = time.perf_counter()
+    sections.append(metrics_section(out, fans, spatial_maps, quick=quick,
+                                    capability_npz=out / "capability_maps.npz"))
+    t2 = time.perf_counter()
+    sections.append(simulation_section(out, quick=quick))
+    result["time_metrics_section_s"] = t2 - t1
+    result["time_simulation_section_s"] = time.perf_counter() - t2
     try:
         sections.append(view_section(out).markdown)
     except PlannerError as exc:  # no browser and no matplotlib 3-D: say so, keep the rest

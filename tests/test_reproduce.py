@@ -67,3 +67,106 @@ def test_csv_matches_npz(quick_run):
     first = dict(zip(header, rows[1].split(","), strict=True))
     assert first["gravity"] == "none"
     assert float(first["x_m"]) == pytest.approx(data["points"].reshape(-1, 2)[0, 0], abs=1e-6)
+
+
+# ------------------------------------------------------------------ issue 25's sections
+def _section(report: str, title: str) -> str:
+    start = report.index(title)
+    end = report.find("\n## ", start + len(title))
+    return report[start:] if end < 0 else report[start:end]
+
+
+def test_metrics_section_is_written_and_listed(quick_run):
+    out, res = quick_run
+    report = (out / "report.md").read_text()
+    text = _section(report, "## Classic metrics beside w̄_G*")
+    data = json.loads((out / "metrics_section.json").read_text())
+    for key, files in data["figures"].items():
+        for f in files:
+            assert (out / f).stat().st_size > 1000 and f in res["files"], f
+        assert f"![{key}]" in text
+    assert {w["hand"] for w in data["workspaces"]} == {"paper-2f", "planar-3f", "trifinger"}
+    assert "quick: 5 × 5 contact grids" in text and "every 4th pose" in text
+
+
+def test_workspace_metrics_are_the_api_and_constant(quick_run):
+    """The static metrics over a workspace of fixed contacts are those of `dmgrasp
+    metrics` at the paper's pose, at every pose: no Spearman ρ against them."""
+    from planner.metrics import grasp_metrics
+
+    out, _ = quick_run
+    data = json.loads((out / "metrics_section.json").read_text())
+    one = grasp_metrics(GraspAnalysis.at(load_hand("paper-2f"), (-0.02, 0.07)), limit=False)
+    for w in data["workspaces"]:
+        for r in w["rows"]:
+            assert r["eps_l1_max"] - r["eps_l1_min"] <= 1e-12 * r["eps_l1_max"]
+            assert r["force_closure"] == r["poses"]
+            assert r["rho"]["w_bar~eps_l1"] is None and r["rho"]["w_bar~force_closure"] is None
+            if w["hand"] == "paper-2f":
+                assert r["eps_l1_min"] == pytest.approx(one.epsilon_l1, rel=1e-12)
+    # the force-closure poses with w̄_G* = 0 of TriFinger under inverted gravity, counted
+    # again from the spatial section's own map
+    import csv
+
+    with open(out / "trifinger_up" / "map.csv") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["method"] == "full" and r["status"] != "error"]
+    zero = sum(r["feasible"] != "True" or float(r["w_bar"]) <= 0 for r in rows)
+    tri = next(w for w in data["workspaces"] if w["hand"] == "trifinger")
+    assert next(r for r in tri["rows"] if r["gravity"] == "up")["rejected"] == zero
+
+
+def test_contact_sweep_correlation_and_a_configuration_recomputed(quick_run):
+    """ρ of the sweep is scipy's over its table (ties for values equal to rounding); the
+    first disagreement is the largest percentile gap; one configuration recomputed from
+    scratch."""
+    from scipy.stats import rankdata, spearmanr
+
+    from planner.metrics import grasp_metrics
+    from planner.model.grasp import contact_parameters0, with_contact_parameters
+    from planner.search.full import full_search
+
+    out, _ = quick_run
+    data = json.loads((out / "metrics_section.json").read_text())
+    sw = next(s for s in data["sweeps"] if s["hand"] == "paper-2f")
+    t = sw["table"]
+    ok = [i for i, (w, e) in enumerate(zip(t["w_bar"], t["eps_l1"], strict=True))
+          if w is not None and e is not None]
+    # values equal to rounding (mirror-image placements) tie: rounded to 1e-12
+    w = np.round([t["w_bar"][i] for i in ok], 12)
+    e = np.round([t["eps_l1"][i] for i in ok], 12)
+    assert len(set(e)) < len(e)  # there are such ties
+    assert sw["rho"]["w_bar~eps_l1"] == pytest.approx(spearmanr(w, e).statistic, rel=1e-9)
+    gap = (rankdata(w) - rankdata(e)) / (len(ok) - 1)
+    first = sw["disagreements"][0]
+    assert abs(first["gap"]) == pytest.approx(np.abs(gap).max(), rel=1e-12)
+    # that configuration, from scratch
+    hand = load_hand("paper-2f")
+    th = [t0.astype(float).copy() for t0 in contact_parameters0(hand)]
+    th[0][0] += first["pose"][0]
+    th[1][0] += first["pose"][1]
+    ga = GraspAnalysis.at(with_contact_parameters(hand, th))
+    r = full_search(ga)
+    assert first["dynamic_value"] == pytest.approx(r.w_bar if r.feasible else 0.0, abs=1e-9)
+    assert first["static_value"] == pytest.approx(grasp_metrics(ga, limit=False).epsilon_l1,
+                                                  rel=1e-9)
+
+
+def test_simulation_section_quick(quick_run):
+    pytest.importorskip("mujoco")
+    from planner.validate import validate
+
+    out, _ = quick_run
+    text = _section((out / "report.md").read_text(), "## Checked by simulation")
+    data = json.loads((out / "validation.json").read_text())
+    assert data["quick"] and data["samples"] == 20
+    assert [h["hand"] for h in data["hands"]] == ["paper-2f", "planar-3f", "trifinger",
+                                                  "allegro"]
+    assert "Quick run" in text and "no roll-outs" in text and "Roll-outs of" not in text
+    assert all(h["rollout"] == {} for h in data["hands"])
+    paper = data["hands"][0]
+    assert paper["max_accel_error"] <= data["targets"]["max_accel_error"]  # MuJoCo agrees
+    again = validate(load_hand("paper-2f"), 20, "down", rollout=False)  # seeded: the same
+    assert paper["max_accel_error"] == pytest.approx(again.max_accel_error, rel=1e-9)
+    assert f"{paper['max_accel_error']:.2e}" in text
+    allegro = data["hands"][3]
+    assert allegro["inertia_repairs"] and "**allegro**: MuJoCo needs physical link" in text
