@@ -68,7 +68,7 @@ DYNAMIC = ("w_bar", "guaranteed_linear")
 STATIC = ("eps_l1", "force_closure")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Workspace:
     """One hand's workspace: poses (N, d) [m], reachable (N,), per gravity w̄_G* (NaN
     unreachable, 0 without a feasible internal force), feasible (N,), guaranteed linear
@@ -230,7 +230,7 @@ def workspace_rows(ws: Workspace) -> list[dict]:
 
 
 # ------------------------------------------------------------------ contact sweeps
-@dataclass
+@dataclass(frozen=True)
 class Sweep:
     """A grid of contact placements at the default pose: the two parameters' values, per
     configuration (n × n, row-major over the first parameter) the columns (NaN where the

@@ -36,7 +36,6 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.analysis import analyze
 from planner.errors import InvalidInputError, error_status
 from planner.maps.poses import solve_poses
 from planner.maps.progress import progress
@@ -170,11 +169,11 @@ class MapResult:
         return pd.DataFrame(self.rows, columns=list(self.columns))
 
 
-def _metric_cells(cols: dict[str, np.ndarray], j: int) -> dict:
-    """Row j of the metrics columns as row cells: floats, True/False, str; None where a
-    value is undefined (NaN in the arrays)."""
+def metric_cells(cols: dict[str, np.ndarray], j: int, names=METRICS_COLUMNS) -> dict:
+    """Row j of the metrics columns ``names`` as table cells: floats, True/False, str;
+    None where a value is undefined (NaN in the arrays)."""
     out = {}
-    for c in METRICS_COLUMNS:
+    for c in names:
         v = cols[c][j]
         if METRICS_TYPES[c] == "float64":
             out[c] = float(v) if np.isfinite(v) else None
@@ -238,11 +237,10 @@ def run_map(hand: Hand, grid: PoseGrid, gravity="none", methods=("full",),
             res = solve_poses(hand, grid.positions[sl], ori, gravity, methods, options,
                               neighbours=True)
             cells = None
-            if metrics:  # once per pose: the same analysis as the searches', again
+            if metrics:  # once per pose, on the batch the searches ran on
                 t1 = time.perf_counter()
-                cols = metrics_columns(analyze(hand, grid.positions[sl], ori, gravity),
-                                       edges, rho)
-                cells = [_metric_cells(cols, j) for j in range(sl.stop - sl.start)]
+                cols = metrics_columns(res.analysed, edges, rho)
+                cells = [metric_cells(cols, j) for j in range(sl.stop - sl.start)]
                 t_metrics += time.perf_counter() - t1
             for j in range(sl.stop - sl.start):
                 for m in methods:
@@ -308,8 +306,7 @@ def metrics_summary(rows: list[dict], methods, edges: int, rho: float, planar: b
     largest and median ε, Spearman's ρ of each method's w̄_G* (infeasible poses count as
     0, the study reports' convention) against ε_L1, ε_L∞ and force closure over the
     analysed poses (values within :data:`TIE_TOLERANCE` of each other tie, :func:`snap_ties`;
-    null for a constant column), and the time of the metrics (their re-analysis
-    included)."""
+    null for a constant column), and the time of the metrics."""
     first = [r for r in rows if r["method"] == methods[0]]
     ok = [r for r in first if r["status"] not in UNANALYSED]
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner.analysis import analyze
+from planner.analysis import Analyzed, analyze
 from planner.errors import InvalidInputError
 from planner.model.hand import Hand, load_hand
 from planner.optional import require_optional
@@ -34,7 +34,9 @@ class PoseResults:
     """Results of many poses of one hand.
 
     results[method][i]: the :class:`SolveResult` of pose i, or None where the pose could not
-    be analysed — then errors[i] says why ("ErrorType: message").
+    be analysed — then errors[i] says why ("ErrorType: message"); analysed: the
+    :class:`~planner.analysis.Analyzed` poses the searches ran on (for more measures of the
+    same batch, e.g. the classic metrics of a map).
     """
 
     hand: Hand
@@ -43,6 +45,7 @@ class PoseResults:
     results: dict[str, list[SolveResult | None]] = field(default_factory=dict)
     time_analysis_s: float = 0.0
     time_search_s: dict[str, float] = field(default_factory=dict)
+    analysed: Analyzed | None = None
 
     def __len__(self) -> int:
         return len(self.errors)
@@ -126,7 +129,7 @@ def solve_poses(hand: Hand, positions, orientations=None, gravity="none",
     an = analyze(hand, positions, orientations, gravity)
     n = len(an.errors)
     out = PoseResults(hand, np.asarray(positions, dtype=float), list(an.errors),
-                      time_analysis_s=an.time_s)
+                      time_analysis_s=an.time_s, analysed=an)
     for m in methods:
         out.results[m] = [None] * n
     if an.batch is None:

@@ -114,13 +114,14 @@ def run_chunk(chunk: Chunk) -> dict:
     errors: list = [None] * len(pts)
     capability: dict = {}
     metrics: list | None = None
+    analysed = None  # the chunk's poses, as the searches analysed them
     try:
         hand = variant_hand(*chunk.variant, chunk.contact)
         for safety in chunk.safeties:
             if "basis" in chunk.methods:
                 out = solve_poses(hand, pts, gravity=gravity, methods=("basis",),
                                   options=SearchOptions.parse(friction_safety=safety))
-                errors = out.errors
+                errors, analysed = out.errors, out.analysed
                 results[(safety, "basis")] = out.results["basis"]
             if "full" in chunk.methods:
                 for objective in chunk.objectives:
@@ -128,12 +129,12 @@ def run_chunk(chunk: Chunk) -> dict:
                                       options=SearchOptions.parse(objective=objective,
                                                                   friction_safety=safety),
                                       neighbours=True)
-                    errors = out.errors
+                    errors, analysed = out.errors, out.analysed
                     results[(safety, "full", objective)] = out.results["full"]
         if chunk.capability:
             capability = chunk_capability(hand, pts, gravity, results, chunk.capability)
         if chunk.metrics is not None:
-            metrics = chunk_metrics(hand, pts, gravity, chunk.metrics)
+            metrics = chunk_metrics(hand, pts, gravity, chunk.metrics, analysed)
     except PlannerError as exc:  # the whole variant is invalid
         errors = [f"{type(exc).__name__}: {exc}"] * len(pts)
         results, capability, metrics = {}, {}, None

@@ -140,13 +140,15 @@ def check_available(file: str) -> None:
                              "study file)")
 
 
-def chunk_metrics(hand, points: np.ndarray, gravity, option: MetricsOption
-                  ) -> list[dict]:
+def chunk_metrics(hand, points: np.ndarray, gravity, option: MetricsOption,
+                  analysed=None) -> list[dict]:
     """The metrics cells of every point of a chunk (column → value; floats, True / False,
-    str; None where undefined).  Never raises: a failure is null metrics and the reason."""
+    str; None where undefined); ``analysed``: the chunk's poses as the searches analysed
+    them (:attr:`planner.maps.poses.PoseResults.analysed`; analysed here when None).
+    Never raises: a failure is null metrics and the reason."""
     try:
-        cols = metrics_columns(analyze(hand, points, gravity=gravity), option.edges,
-                               option.torque_scale, limit=option.limit)
+        an = analyze(hand, points, gravity=gravity) if analysed is None else analysed
+        cols = metrics_columns(an, option.edges, option.torque_scale, limit=option.limit)
     except Exception as exc:  # noqa: BLE001 - e.g. Qhull or a solver: recorded in the rows
         return [null_cells(option, f"internal error: {type(exc).__name__}: {exc}")
                 for _ in range(len(points))]
