@@ -27,7 +27,12 @@ from functools import cached_property
 import numpy as np
 
 from planner.dynamics import friction
-from planner.dynamics.matrices import GraspMatrices, check_mobility, grasp_matrices
+from planner.dynamics.matrices import (
+    GraspMatrices,
+    check_mobility,
+    grasp_matrices,
+    grasp_matrices_batch,
+)
 from planner.dynamics.measures import Measures, measures_batch
 from planner.dynamics.reach import Reach, reach, reduce_reached
 from planner.dynamics.reduction import Reduction, evaluate, reduce, singularities
@@ -414,25 +419,48 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
     if orientations is not None and len(orientations) != n:
         raise InvalidInputError(f"orientations: {len(orientations)} for {n} positions")
     errors: list[str | None] = [None] * n
-    states, mats, valid = [], [], []
-    seed = None
-    for i in range(n):
-        try:
-            check_mobility(hand)
-            st = grasp_state(hand, pos[i], None if orientations is None else orientations[i],
-                             seed=seed if warm_ik else None)
-            gm = grasp_matrices(hand, st, gravities[i])
-        except PlannerError as exc:
-            errors[i] = f"{type(exc).__name__}: {exc}"
-            continue
-        seed = st.q
-        states.append(st)
-        mats.append(gm)
-        valid.append(i)
+    states, valid = [], []
+    gm = None
+    todo = range(n)
+    try:
+        check_mobility(hand)  # the hand's, whatever the pose
+    except PlannerError as exc:
+        errors = [f"{type(exc).__name__}: {exc}"] * n
+        todo = range(0)
+    if warm_ik:  # each pose's matrices before the next pose's seed
+        seed, mats = None, []
+        for i in todo:
+            try:
+                st = grasp_state(hand, pos[i], None if orientations is None else
+                                 orientations[i], seed=seed)
+                mats.append(grasp_matrices(hand, st, gravities[i]))
+            except PlannerError as exc:
+                errors[i] = f"{type(exc).__name__}: {exc}"
+                continue
+            seed = st.q
+            states.append(st)
+            valid.append(i)
+        gm = GraspMatrices.stack(mats) if mats else None
+    else:  # the grasp states, then the matrices of all at once
+        solved = []
+        for i in todo:
+            try:
+                states.append(grasp_state(hand, pos[i], None if orientations is None else
+                                          orientations[i]))
+            except PlannerError as exc:
+                errors[i] = f"{type(exc).__name__}: {exc}"
+                continue
+            solved.append(i)
+        if solved:
+            gm, errs = grasp_matrices_batch(hand, states, [gravities[i] for i in solved])
+            for i, e in zip(solved, errs, strict=True):
+                if e is not None:
+                    errors[i] = f"{type(e).__name__}: {e}"
+            states = [st for st, e in zip(states, errs, strict=True) if e is None]
+            valid = [i for i, e in zip(solved, errs, strict=True) if e is None]
     batch = None
     index = np.array(valid, dtype=int)
     if valid:
-        gm = GraspMatrices.stack(mats)
         errs = singularities(gm)
         keep = [j for j, e in enumerate(errs) if e is None]
         for j, e in enumerate(errs):

@@ -21,11 +21,12 @@ algebra with the closed forms of :mod:`planner.reduction` and serves as their or
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from planner.errors import OverconstrainedGraspError, SingularGraspError
+from planner.errors import OverconstrainedGraspError, PlannerError, SingularGraspError
 from planner.model.grasp import GraspState
 from planner.model.hand import Hand
 
@@ -181,6 +182,21 @@ def _point_basis(contacts: np.ndarray) -> np.ndarray:
     m = 3 if c == 2 else 6
     k = c * n - m
     pairs = list(itertools.combinations(range(n), 2))
+    if len(pairs) == k:  # every edge is needed (2–3 planar, 3–4 spatial contacts)
+        E = np.zeros((c * n, k))
+        for col, (i, j) in enumerate(pairs):
+            e = contacts[j] - contacts[i]
+            length = math.sqrt(e.dot(e))  # np.linalg.norm(e), bit for bit
+            if length < 1e-12:
+                raise SingularGraspError(f"contacts {i + 1} and {j + 1} coincide", "E")
+            u = e / length
+            E[c * i:c * i + c, col] = u
+            E[c * j:c * j + c, col] = -u
+        if _rank(E) < k:
+            raise SingularGraspError(
+                f"the contacts span fewer than {k} internal-force directions "
+                "(collinear contacts)", "E")
+        return E
     cols: list[np.ndarray] = []
     for i, j in pairs:
         e = contacts[j] - contacts[i]
@@ -190,20 +206,22 @@ def _point_basis(contacts: np.ndarray) -> np.ndarray:
         col = np.zeros(c * n)
         col[c * i:c * i + c] = e / length
         col[c * j:c * j + c] = -e / length
-        if len(pairs) == k:  # every edge is needed (2–3 planar, 3–4 spatial contacts)
-            cols.append(col)
-            continue
         trial = np.column_stack(cols + [col])
-        if np.linalg.matrix_rank(trial, tol=1e-9) == len(cols) + 1:
+        if _rank(trial) == len(cols) + 1:
             cols.append(col)
         if len(cols) == k:
             break
     E = np.column_stack(cols) if cols else np.zeros((c * n, 0))
-    if len(cols) < k or (len(pairs) == k and np.linalg.matrix_rank(E, tol=1e-9) < k):
+    if len(cols) < k:
         raise SingularGraspError(
             f"the contacts span fewer than {k} internal-force directions "
             "(collinear contacts)", "E")
     return E
+
+
+def _rank(A: np.ndarray) -> int:
+    """Numerical rank: singular values above 1e-9 (np.linalg.matrix_rank(A, tol=1e-9))."""
+    return int(np.count_nonzero(np.linalg.svd(A, compute_uv=False) > 1e-9))
 
 
 def internal_force_basis(contacts: np.ndarray, D_B: np.ndarray | None = None,
@@ -249,7 +267,7 @@ def internal_force_basis(contacts: np.ndarray, D_B: np.ndarray | None = None,
     cols: list[np.ndarray] = []
     for col in cands:
         trial = np.column_stack(cols + [col])
-        if np.linalg.matrix_rank(trial, tol=1e-9) == len(cols) + 1:
+        if _rank(trial) == len(cols) + 1:
             cols.append(col)
         if len(cols) == k:
             break
@@ -348,54 +366,200 @@ def skew(v) -> np.ndarray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def _spatial_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMatrices:
-    """Spatial grasp: m = 6 (v, ω of the object), 3 rows per point contact, 4 per soft."""
-    spec, obj = hand.spec, hand.spec.object
-    n = hand.n_fingers
-    r = state.contacts - state.position
+def _skews(v: np.ndarray) -> np.ndarray:
+    """[v×] of every row of v (N, 3) → (N, 3, 3) (:func:`skew`, entry for entry)."""
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    out[..., 0, 1], out[..., 0, 2] = -z, y
+    out[..., 1, 0], out[..., 1, 2] = z, -x
+    out[..., 2, 0], out[..., 2, 1] = -y, x
+    return out
+
+
+def _point_bases(contacts: np.ndarray) -> tuple[np.ndarray, list[SingularGraspError | None]]:
+    """E (30) of point contacts at N configurations, contacts (N, n, c): the edges of
+    :func:`_point_basis` when every edge is needed (2–3 planar, 3–4 spatial contacts),
+    else :func:`_point_basis` one configuration at a time; per configuration the error
+    that function raises, or None."""
+    N, n, c = contacts.shape
+    k = c * n - (3 if c == 2 else 6)
+    pairs = list(itertools.combinations(range(n), 2))
+    errors: list[SingularGraspError | None] = [None] * N
+    if len(pairs) != k:
+        E = np.zeros((N, c * n, k))
+        for j in range(N):
+            try:
+                E[j] = _point_basis(contacts[j])
+            except SingularGraspError as exc:
+                errors[j] = exc
+        return E, errors
+    E = np.zeros((N, c * n, k))
+    for col, (i, j) in enumerate(pairs):
+        e = contacts[:, j] - contacts[:, i]
+        length = np.sqrt(np.einsum("nc,nc->n", e, e))
+        for bad in np.flatnonzero(length < 1e-12):
+            if errors[bad] is None:
+                errors[bad] = SingularGraspError(f"contacts {i + 1} and {j + 1} coincide", "E")
+        u = e / np.where(length < 1e-12, 1.0, length)[:, None]
+        E[:, c * i:c * i + c, col] = u
+        E[:, c * j:c * j + c, col] = -u
+    rank = np.count_nonzero(np.linalg.svd(E, compute_uv=False) > 1e-9, axis=-1)
+    for bad in np.flatnonzero(rank < k):
+        if errors[bad] is None:
+            errors[bad] = SingularGraspError(
+                f"the contacts span fewer than {k} internal-force directions "
+                "(collinear contacts)", "E")
+    return E, errors
+
+
+def _finger_numbers(hand: Hand, states: list[GraspState], a_g: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pad Jacobians (N, n, 6, n_θ), M_F (N, n_θ, n_θ) and g_F (N, n_θ) from pinocchio,
+    one configuration at a time (a_g (N, 3))."""
+    jacs = np.array([hand.pad_jacobians(st.q) for st in states])
+    M_F = np.array([hand.mass_matrix(st.q) for st in states])
+    g_F = np.array([hand.gravity_torque(st.q, g) for st, g in zip(states, a_g, strict=True)])
+    return jacs, M_F, g_F
+
+
+def _spatial_batch(hand: Hand, states: list[GraspState], a_g: np.ndarray
+                   ) -> tuple[dict, list[PlannerError | None]]:
+    """Spatial grasps: m = 6 (v, ω of the object), 3 rows per point contact, 4 per soft."""
+    obj = hand.spec.object
+    N, n = len(states), hand.n_fingers
     models = hand.contact_models
     soft = any(c.soft for c in models)
     R = sum(c.rows for c in models)
-    D_B = np.zeros((R, 6))
-    J_CF = np.zeros((R, hand.n_joints))
-    jacs = hand.pad_jacobians(state.q)
+    position = np.array([st.position for st in states])
+    contacts = np.array([st.contacts for st in states])
+    normals = np.array([st.normals for st in states])
+    r = contacts - position[:, None]
+    rho = contacts - np.array([st.pad_centers for st in states])
+    jacs, M_F, g_F = _finger_numbers(hand, states, a_g)
+    D_B = np.zeros((N, R, 6))
+    J_CF = np.zeros((N, R, hand.n_joints))
     row = 0
     for i in range(n):
         sl = slice(row, row + 3)
-        D_B[sl, :3] = np.eye(3)
-        D_B[sl, 3:] = -skew(r[i])  # (2): [I, −[(p_C − p_B)×]]
-        rho = state.contacts[i] - state.pad_centers[i]
-        J_CF[sl] = jacs[i][:3] - skew(rho) @ jacs[i][3:]  # v_C = v + ω × ρ
+        D_B[:, sl, :3] = np.eye(3)
+        D_B[:, sl, 3:] = -_skews(r[:, i])  # (2): [I, −[(p_C − p_B)×]]
+        J_CF[:, sl] = jacs[:, i, :3] - _skews(rho[:, i]) @ jacs[:, i, 3:]  # v + ω × ρ
         row += 3
         if models[i].soft:  # the rotation about the normal sticks
-            n_i = state.normals[i]
-            D_B[row, 3:] = n_i
-            J_CF[row] = n_i @ jacs[i][3:]
+            D_B[:, row, 3:] = normals[:, i]
+            J_CF[:, row] = (normals[:, i, None, :] @ jacs[:, i, 3:])[:, 0]
             row += 1
-    R_B = state.rotation
-    I_B = R_B @ np.diag(obj.inertia) @ R_B.T  # about the centre of mass, world frame
-    M_B = np.zeros((6, 6))
-    M_B[:3, :3] = obj.mass * np.eye(3)
-    M_B[3:, 3:] = I_B
-    g_B = np.concatenate([-obj.mass * np.asarray(a_g, dtype=float), np.zeros(3)])
+    R_B = np.array([st.rotation for st in states])
+    inertia = np.asarray(obj.inertia, dtype=float)
+    M_B = np.zeros((N, 6, 6))
+    M_B[:, :3, :3] = obj.mass * np.eye(3)
+    M_B[:, 3:, 3:] = (R_B * inertia) @ np.swapaxes(R_B, -1, -2)  # R diag(I) Rᵀ, world
+    if obj.acceleration_weight == "inertia":  # W_v̇⁻¹ = M_B^(1/2)
+        Wv_inv = np.zeros((N, 6, 6))
+        Wv_inv[:, :3, :3] = math.sqrt(obj.mass) * np.eye(3)
+        Wv_inv[:, 3:, 3:] = (R_B * np.sqrt(inertia)) @ np.swapaxes(R_B, -1, -2)
+    else:
+        Wv_inv = np.broadcast_to(np.diag(1.0 / np.asarray(obj.acceleration_weight)),
+                                 (N, 6, 6))
+    g_B = np.concatenate([-obj.mass * a_g, np.zeros((N, 3))], axis=1)
+    codes = np.array([c.code for c in models], dtype=int)
+    errors: list[PlannerError | None] = [None] * N
+    for j in range(N):
+        try:
+            if soft:
+                _check_soft_fingers(hand, J_CF[j])
+            check_pose_mobility(hand, D_B[j], J_CF[j])
+        except OverconstrainedGraspError as exc:
+            errors[j] = exc
+    if soft:
+        E = np.zeros((N, R, R - 6))
+        for j in range(N):
+            if errors[j] is None:
+                try:
+                    E[j] = internal_force_basis(contacts[j], D_B[j], codes)
+                except SingularGraspError as exc:
+                    errors[j] = exc
+    else:
+        E, basis_errors = _point_bases(contacts)
+        errors = [e if e is not None else b for e, b in zip(errors, basis_errors, strict=True)]
+    return dict(D_B=D_B, J_CF=J_CF, M_B=M_B, M_F=M_F, g_B=g_B, g_F=g_F, E=E,
+                Wv_inv=Wv_inv, normals=normals, codes=codes,
+                gamma=np.array([c.gamma for c in models], dtype=float)), errors
+
+
+def _planar_batch(hand: Hand, states: list[GraspState], a_g: np.ndarray
+                  ) -> tuple[dict, list[PlannerError | None]]:
+    """Planar grasps: m = 3 (x, y, rotation about z), 2 rows per contact."""
+    obj = hand.spec.object
+    N, n = len(states), hand.n_fingers
+    contacts = np.array([st.contacts for st in states])
+    r = contacts - np.array([st.position for st in states])[:, None]  # p_Ci − p_B
+    rho = contacts - np.array([st.pad_centers for st in states])
+    jacs, M_F, g_F = _finger_numbers(hand, states, a_g)
+    D_B = np.zeros((N, 2 * n, 3))
+    J_CF = np.zeros((N, 2 * n, hand.n_joints))
+    for i in range(n):
+        D_B[:, 2 * i:2 * i + 2, :2] = np.eye(2)
+        D_B[:, 2 * i, 2], D_B[:, 2 * i + 1, 2] = -r[:, i, 1], r[:, i, 0]
+        # velocity of the contact point as a point of the distal link:
+        # v_C = v_pad + ω × (p_C − p_pad); planar: ω z × ρ = ω (−ρ_y, ρ_x)
+        J = jacs[:, i]
+        J_CF[:, 2 * i] = J[:, 0] - rho[:, i, 1, None] * J[:, 5]
+        J_CF[:, 2 * i + 1] = J[:, 1] + rho[:, i, 0, None] * J[:, 5]
+    M_B = np.diag([obj.mass, obj.mass, obj.inertia])
+    g_B = np.stack([-obj.mass * a_g[:, 0], -obj.mass * a_g[:, 1], np.zeros(N)], axis=1)
     if obj.acceleration_weight == "inertia":
-        w, V = np.linalg.eigh(M_B)
-        Wv_inv = (V * np.sqrt(w)) @ V.T  # M_B^(1/2)
+        Wv_inv = np.sqrt(M_B)  # W_v̇ = M_B^(-1/2) (diagonal)
     else:
         Wv_inv = np.diag(1.0 / np.asarray(obj.acceleration_weight))
-    codes = np.array([c.code for c in models], dtype=int)
-    if soft:
-        _check_soft_fingers(hand, J_CF)
-    check_pose_mobility(hand, D_B, J_CF)
-    E = (internal_force_basis(state.contacts, D_B, codes) if soft else
-         internal_force_basis(state.contacts))
-    return GraspMatrices(
-        D_B=D_B, J_CF=J_CF, M_B=M_B, M_F=hand.mass_matrix(state.q), g_B=g_B,
-        g_F=hand.gravity_torque(state.q, a_g), E=E,
-        w_tau=hand.w_tau.copy(), Wv_inv=Wv_inv, normals=state.normals.copy(),
-        mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float), contact_model=codes,
-        gamma=np.array([c.gamma for c in models], dtype=float),
-        B=None if hand.transmission is None else hand.transmission.copy())
+    E, errors = _point_bases(contacts)
+    return dict(D_B=D_B, J_CF=J_CF, M_B=np.broadcast_to(M_B, (N, 3, 3)), M_F=M_F, g_B=g_B,
+                g_F=g_F, E=E, Wv_inv=np.broadcast_to(Wv_inv, (N, 3, 3)),
+                normals=np.array([st.normals for st in states]),
+                codes=np.zeros(n, dtype=int), gamma=np.zeros(n)), list(errors)
+
+
+def grasp_matrices_batch(hand: Hand, states, a_g) -> tuple[GraspMatrices | None,
+                                                           list[PlannerError | None]]:
+    """Every input of the reduction at N grasp states, assembled for all of them at
+    once (the pinocchio terms one state at a time).
+
+    ``a_g``: one gravity vector [m/s²] (3,) for all, or one per state (N, 3).  Returns
+    the batch of the states that can be analysed (None if none) and, per state, the
+    error that keeps it out (:class:`OverconstrainedGraspError` at this pose,
+    :class:`SingularGraspError` of the internal-force basis) or None.
+
+    Raises
+    ------
+    OverconstrainedGraspError
+        When the contacts leave the object fewer than m degrees of freedom whatever the
+        pose (:func:`check_mobility`).
+    """
+    states = list(states)
+    if not states:
+        return None, []
+    if not hand.spec.planar:
+        check_mobility(hand)
+    N = len(states)
+    a_g = np.array(np.broadcast_to(np.asarray(a_g, dtype=float), (N, 3)))
+    parts, errors = (_planar_batch if hand.spec.planar else _spatial_batch)(hand, states, a_g)
+    keep = [j for j, e in enumerate(errors) if e is None]
+    if not keep:
+        return None, errors
+    idx = np.array(keep, dtype=int)
+    n = hand.n_fingers
+    K = len(keep)
+    T = hand.transmission
+    gm = GraspMatrices(
+        D_B=parts["D_B"][idx], J_CF=parts["J_CF"][idx], M_B=parts["M_B"][idx],
+        M_F=parts["M_F"][idx], g_B=parts["g_B"][idx], g_F=parts["g_F"][idx],
+        E=parts["E"][idx], w_tau=np.array(np.broadcast_to(hand.w_tau, (K, len(hand.w_tau)))),
+        Wv_inv=parts["Wv_inv"][idx], normals=parts["normals"][idx],
+        mu=np.full(K, float(hand.spec.object.mu)), a_g=a_g[idx],
+        contact_model=np.array(np.broadcast_to(parts["codes"], (K, n))),
+        gamma=np.array(np.broadcast_to(parts["gamma"], (K, n))),
+        B=None if T is None else np.array(np.broadcast_to(T, (K,) + T.shape)))
+    return gm, errors
 
 
 RCOND_FINGER = 1e-10  # σ_min/σ_max of a soft finger's J_CF block below which it is locked
@@ -426,46 +590,22 @@ def _check_soft_fingers(hand: Hand, J_CF: np.ndarray) -> None:
 
 
 def grasp_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMatrices:
-    """Assemble every input of the reduction at a grasp state.
+    """Assemble every input of the reduction at a grasp state (a batch of one of
+    :func:`grasp_matrices_batch`).
 
     Raises
     ------
     OverconstrainedGraspError
         When the contacts leave the object fewer than m degrees of freedom
-        (:func:`check_mobility`).
+        (:func:`check_mobility`, :func:`check_pose_mobility`).
+    SingularGraspError
+        When the contacts span too few internal-force directions (coincident or
+        collinear contacts).
     """
-    if not hand.spec.planar:
-        check_mobility(hand)
-        return _spatial_matrices(hand, state, a_g)
-    spec, obj = hand.spec, hand.spec.object
-    n = hand.n_fingers
-    r = state.contacts - state.position  # p_Ci − p_B
-    D_B = np.zeros((2 * n, 3))
-    J_CF = np.zeros((2 * n, hand.n_joints))
-    jacs = hand.pad_jacobians(state.q)
-    for i in range(n):
-        D_B[2 * i:2 * i + 2, :2] = np.eye(2)
-        D_B[2 * i:2 * i + 2, 2] = (-r[i, 1], r[i, 0])
-        # velocity of the contact point as a point of the distal link:
-        # v_C = v_pad + ω × (p_C − p_pad); planar: ω z × ρ = ω (−ρ_y, ρ_x)
-        rho = state.contacts[i] - state.pad_centers[i]
-        J = jacs[i]
-        J_CF[2 * i, :] = J[0] - rho[1] * J[5]
-        J_CF[2 * i + 1, :] = J[1] + rho[0] * J[5]
-    M_B = np.diag([obj.mass, obj.mass, obj.inertia])
-    g_B = np.array([-obj.mass * a_g[0], -obj.mass * a_g[1], 0.0])
-    if obj.acceleration_weight == "inertia":
-        Wv_inv = np.sqrt(M_B)  # W_v̇ = M_B^(-1/2) (diagonal)
-    else:
-        Wv_inv = np.diag(1.0 / np.asarray(obj.acceleration_weight))
-    return GraspMatrices(
-        D_B=D_B, J_CF=J_CF, M_B=M_B, M_F=hand.mass_matrix(state.q),
-        g_B=g_B, g_F=hand.gravity_torque(state.q, a_g),
-        E=internal_force_basis(state.contacts), w_tau=hand.w_tau.copy(), Wv_inv=Wv_inv,
-        normals=state.normals.copy(), mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float),
-        contact_model=np.zeros(n, dtype=int), gamma=np.zeros(n),
-        B=None if hand.transmission is None else hand.transmission.copy(),
-    )
+    gm, errors = grasp_matrices_batch(hand, [state], a_g)
+    if errors[0] is not None:
+        raise errors[0]
+    return gm.at(0)
 
 
 def direct_solve(gm: GraspMatrices, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -29,6 +29,7 @@ frame as a smooth function of its contact parameters θ_i, with the derivatives
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,9 +123,17 @@ def object_contacts(hand: Hand, position, angle: float | None = None):
 
 
 def object_frame_contacts(hand: Hand) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Every finger's spec contact (point [m], inward unit normal) in the object frame."""
-    shape = shape_of(hand.spec.object, hand.spec.planar)
-    return [shape.place(f.placement) for f in hand.spec.fingers]
+    """Every finger's spec contact (point [m], inward unit normal) in the object frame
+    (computed once per spec and kept with the hand; read-only arrays)."""
+    entry = _pose_free(hand)
+    if entry.contacts is None:
+        shape = shape_of(hand.spec.object, hand.spec.planar)
+        contacts = [tuple(np.array(a, dtype=float) for a in shape.place(f.placement))
+                    for f in hand.spec.fingers]
+        for point, normal in contacts:
+            point.flags.writeable = normal.flags.writeable = False
+        entry.contacts = contacts
+    return list(entry.contacts)
 
 
 def contact_parameters(hand: Hand) -> list[tuple[ContactParameter, ...]]:
@@ -300,53 +309,162 @@ def spatial_contacts(hand: Hand, position, orientation=None):
     return np.array(contacts), np.array(normals), R
 
 
+@dataclass(frozen=True)
+class _FingerIK:
+    """What one finger's inverse kinematics takes from the hand whatever the pose: its
+    θ slice, its joint limits (±π where a limit is infinite) [rad] and its seeds after the
+    caller's — the spec's seed, the mid-range posture and the pseudo-random postures
+    (generator 1000 + finger, drawn in this order), all within the limits."""
+
+    sl: slice
+    lo: np.ndarray
+    hi: np.ndarray
+    seeds: tuple[np.ndarray, ...]
+
+
+@dataclass
+class _PoseFree:
+    """A hand's numbers that no pose changes, kept while the hand keeps its spec and
+    limits: every finger's :class:`_FingerIK` and the contacts in the object frame."""
+
+    spec: object
+    lower: np.ndarray
+    upper: np.ndarray
+    fingers: dict
+    contacts: list | None = None
+
+
+_POSE_FREE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _pose_free(hand: Hand) -> _PoseFree:
+    entry = _POSE_FREE.get(hand)
+    if entry is None or entry.spec is not hand.spec or entry.lower is not hand.lower or \
+            entry.upper is not hand.upper:
+        entry = _PoseFree(hand.spec, hand.lower, hand.upper, {})
+        _POSE_FREE[hand] = entry
+    return entry
+
+
+def _finger_ik(hand: Hand, finger: int) -> _FingerIK:
+    cache = _pose_free(hand).fingers
+    if finger not in cache:
+        f = hand.spec.fingers[finger]
+        sl = hand.finger_slices[finger]
+        lo, hi = hand.lower[sl], hand.upper[sl]
+        lo_f = np.where(np.isfinite(lo), lo, -np.pi)
+        hi_f = np.where(np.isfinite(hi), hi, np.pi)
+        seeds = []
+        if f.seed is not None:
+            seeds.append(np.clip(hand.finger_seed(finger), lo_f, hi_f))
+        seeds.append(0.5 * (lo_f + hi_f))
+        rng = np.random.default_rng(1000 + finger)
+        while len(seeds) < hand.spec.ik_seeds:
+            seeds.append(rng.uniform(lo_f, hi_f))
+        for a in (lo_f, hi_f, *seeds):
+            a.flags.writeable = False
+        cache[finger] = _FingerIK(sl, lo_f, hi_f, tuple(seeds))
+    return cache[finger]
+
+
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
                tol: float = 1e-11, max_iter: int = 100, seed=None) -> tuple[np.ndarray, float]:
     """Joint angles of one finger placing its pad centre at ``target`` [m].
 
     Damped least squares (Levenberg–Marquardt) on the pad position with the joint
-    limits enforced by projection, from several deterministic seeds (the spec's seed, the
-    mid-range posture, then pseudo-random postures within the limits).  Returns the first
-    solution with residual below ``tol`` (closest to the seed list order), else raises.
+    limits enforced by projection, from several deterministic seeds (the caller's
+    ``seed``, the spec's seed, the mid-range posture, then pseudo-random postures within
+    the limits).  Returns the first solution with residual below ``tol`` (closest to the
+    seed list order), else raises.
+
+    One step from θ_i with the pad error e (3,) and J (3 × n_θi), λ the damping:
+    θ_i ← clip(θ_i − Jᵀ (J Jᵀ + λ I)⁻¹ e) within the limits; λ × 0.3 after a step that
+    lowered ‖e‖, else × 10 up to 1.  Each step evaluates only this finger's pad
+    (:meth:`Hand.finger_pad`) and solves the 3 × 3 system in closed form (LDLᵀ on Python
+    floats: J Jᵀ + λ I is symmetric positive definite); where rounding leaves it without a
+    positive pivot, numpy's LU solve takes that step, and a seed whose system is singular
+    there (λ below the rounding of J Jᵀ at a singular posture) ends unconverged.
     """
-    f = hand.spec.fingers[finger]
-    sl = hand.finger_slices[finger]
-    lo, hi = hand.lower[sl], hand.upper[sl]
-    lo_f = np.where(np.isfinite(lo), lo, -np.pi)
-    hi_f = np.where(np.isfinite(hi), hi, np.pi)
-    seeds = []
-    if seed is not None:
-        seeds.append(np.clip(np.asarray(seed, dtype=float), lo_f, hi_f))
-    if f.seed is not None:
-        seeds.append(np.clip(hand.finger_seed(finger), lo_f, hi_f))
-    seeds.append(0.5 * (lo_f + hi_f))
-    rng = np.random.default_rng(1000 + finger)
-    while len(seeds) < hand.spec.ik_seeds + (seed is not None):
-        seeds.append(rng.uniform(lo_f, hi_f))
+    ik = _finger_ik(hand, finger)
+    sl, lo_f, hi_f = ik.sl, ik.lo, ik.hi
+    seeds = ik.seeds if seed is None else \
+        (np.clip(np.asarray(seed, dtype=float), lo_f, hi_f),) + ik.seeds
+    t0, t1, t2 = np.asarray(target, dtype=float).tolist()
+    bounds = list(zip(lo_f.tolist(), hi_f.tolist(), strict=True))
     q = q_other.copy()
-    best = (np.inf, None)
-    for seed in seeds:
-        q[sl] = seed
+    pad = hand.finger_pad
+    sqrt = math.sqrt
+    best = err = math.inf
+    for start in seeds:
+        q[sl] = start
         lam = 1e-4
-        err_prev = np.inf
+        err_prev = math.inf
         for _ in range(max_iter):
-            pads, jacs = hand.pad_kinematics(q)
-            e = pads[finger] - target
-            err = float(np.linalg.norm(e))
+            p, J = pad(finger, q)
+            p0, p1, p2 = p.tolist()
+            e0, e1, e2 = p0 - t0, p1 - t1, p2 - t2
+            err = sqrt(e0 * e0 + e1 * e1 + e2 * e2)
             if err < tol:
                 break
-            J = jacs[finger][:3, sl]
             lam = lam * 0.3 if err < err_prev else min(lam * 10, 1.0)
             err_prev = err
-            dq = -J.T @ np.linalg.solve(J @ J.T + lam * np.eye(3), e)
-            q[sl] = np.clip(q[sl] + dq, lo_f, hi_f)
-        if err < best[0]:
-            best = (err, q[sl].copy())
+            rows = J.tolist()
+            w = _damped_solve(rows, lam, e0, e1, e2)
+            if w is None:  # no positive pivot: the LU solve of the same system
+                try:
+                    dq = J.T @ np.linalg.solve(J @ J.T + lam * _EYE3, np.array([e0, e1, e2]))
+                except np.linalg.LinAlgError:
+                    break
+                w_dq = dq.tolist()
+            else:
+                w0, w1, w2 = w
+                w_dq = [x * w0 + y * w1 + z * w2 for x, y, z in zip(*rows, strict=True)]
+            q[sl] = [min(max(v - d, lo), hi)
+                     for v, d, (lo, hi) in zip(q[sl].tolist(), w_dq, bounds, strict=True)]
+        if err < best:
+            best = err
         if err < tol:
             return q[sl].copy(), err
+    f = hand.spec.fingers[finger]
     raise UnreachablePoseError(
         f"finger {f.name!r} cannot reach its contact within the joint limits: best pad-centre "
-        f"error {best[0] * 1000:.3g} mm over {len(seeds)} seeds; move or turn the object")
+        f"error {best * 1000:.3g} mm over {len(seeds)} seeds; move or turn the object")
+
+
+def _damped_solve(rows: list[list[float]], lam: float, e0: float, e1: float, e2: float
+                  ) -> tuple[float, float, float] | None:
+    """w = (J Jᵀ + λ I)⁻¹ e for J given by its three rows, by LDLᵀ; None when a pivot is
+    not positive (the matrix is numerically singular)."""
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    for x, y, z in zip(*rows, strict=True):
+        a00 += x * x
+        a01 += x * y
+        a02 += x * z
+        a11 += y * y
+        a12 += y * z
+        a22 += z * z
+    a00 += lam
+    a11 += lam
+    a22 += lam
+    if not a00 > 0.0:
+        return None
+    l10, l20 = a01 / a00, a02 / a00
+    d1 = a11 - l10 * a01
+    if not d1 > 0.0:
+        return None
+    b12 = a12 - l20 * a01
+    l21 = b12 / d1
+    d2 = a22 - l20 * a02 - l21 * b12
+    if not d2 > 0.0:
+        return None
+    y1 = e1 - l10 * e0
+    w2 = (e2 - l20 * e0 - l21 * y1) / d2
+    w1 = y1 / d1 - l21 * w2
+    return e0 / a00 - l10 * w1 - l20 * w2, w1, w2
 
 
 def spatial_grasp_state(hand: Hand, position, orientation=None, seed=None) -> GraspState:

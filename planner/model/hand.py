@@ -169,6 +169,17 @@ def check_urdf_inertials(path: Path) -> None:
 
 
 @dataclass(frozen=True)
+class _Kinematics:
+    """Fixed parts of a hand's evaluation methods: the neutral configuration of the
+    model, the indices of the strict lower triangle of an n_v × n_v matrix, and whether
+    the joints have springs."""
+
+    neutral: np.ndarray
+    lower: tuple[np.ndarray, np.ndarray]
+    springs: bool
+
+
+@dataclass(frozen=True)
 class PlanarChain:
     """Geometry of a planar two-link finger extracted from the URDF at q = 0.
 
@@ -403,10 +414,16 @@ class Hand:
         return out
 
     def q_model(self, q: np.ndarray) -> np.ndarray:
-        """Coordinates θ → pinocchio configuration vector."""
-        qm = pin.neutral(self.model)
+        """Coordinates θ → pinocchio configuration vector (a new array)."""
+        qm = self._kinematics.neutral.copy()
         qm[self.q_idx] = self.coordinates.q(q)
         return qm
+
+    @cached_property
+    def _kinematics(self) -> _Kinematics:
+        """What the evaluation methods below reuse at every call (fixed by the model)."""
+        return _Kinematics(pin.neutral(self.model), np.tril_indices(self.model.nv, -1),
+                           self.actuation.has_springs)
 
     def _check_mass_matrix(self) -> None:
         """M_θ (with armature) must be positive definite: every coordinate moves some
@@ -482,22 +499,37 @@ class Hand:
     def pad_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
         """Pad-centre positions (n, 3) [m] and their Jacobians in θ, from one kinematics
         pass (J_q S with couplings)."""
-        qm = self.q_model(q)
-        pin.computeJointJacobians(self.model, self.data, qm)  # includes forward kinematics
-        pin.updateFramePlacements(self.model, self.data)
-        pos = np.array([self.data.oMf[f].translation for f in self.pad_frames])
-        S = None if self.coordinates.identity else self.coordinates.S
-        out = []
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, self.q_model(q))  # and forward kinematics
+        out, pos = [], []
         for f in self.pad_frames:
-            jac = pin.getFrameJacobian(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)
-            jac = jac if self._identity_order else jac[:, self.v_idx]
-            out.append(jac if S is None else jac @ S)
-        return pos, out
+            # getFrameJacobian places the frame first: data.oMf[f] = oMi[parent] · placement
+            out.append(self._theta_columns(pin.getFrameJacobian(model, data, f,
+                                                                pin.LOCAL_WORLD_ALIGNED)))
+            pos.append(data.oMf[f].translation)
+        return np.array(pos), out
+
+    def finger_pad(self, finger: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pad centre (3,) [m] of finger ``finger`` and the linear rows of its frame
+        Jacobian in that finger's own coordinates θ_i (3 × n_θi) [m/rad], at coordinates θ
+        = q: the numbers of :meth:`pad_kinematics` for that finger, bit for bit, without
+        the other pads (the inverse kinematics' step)."""
+        model, data, f = self.model, self.data, self.pad_frames[finger]
+        pin.computeJointJacobians(model, data, self.q_model(q))
+        jac = self._theta_columns(pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED))
+        placement = pin.updateFramePlacement(model, data, f)  # a copy: oMi[parent] · placement
+        return placement.translation.copy(), jac[:3, self.finger_slices[finger]]
+
+    def _theta_columns(self, jac: np.ndarray) -> np.ndarray:
+        """A 6 × n_v frame Jacobian of the model → its columns in θ (J_q S)."""
+        jac = jac if self._identity_order else jac[:, self.v_idx]
+        return jac if self.coordinates.identity else jac @ self.coordinates.S
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M_F(θ) of (11) incl. armature [kg·m²] in θ (Sᵀ M_F S with couplings)."""
-        M = pin.crba(self.model, self.data, self.q_model(q))
-        M = np.triu(M) + np.triu(M, 1).T  # pinocchio guarantees the upper triangle only
+        M = pin.crba(self.model, self.data, self.q_model(q)).copy()
+        lower = self._kinematics.lower
+        M[lower] = M.T[lower]  # pinocchio guarantees the upper triangle only
         M = M if self._identity_order else M[np.ix_(self.v_idx, self.v_idx)]
         if self.coordinates.identity:
             return M
@@ -510,8 +542,8 @@ class Hand:
         to the left-hand side like gravity)."""
         self.model.gravity.linear = np.asarray(a_g, dtype=float)
         g = pin.computeGeneralizedGravity(self.model, self.data, self.q_model(q))
-        g = g[self.v_idx].copy()
-        if self.actuation.has_springs:
+        g = g[self.v_idx]  # a copy (fancy indexing)
+        if self._kinematics.springs:
             g = g - self.actuation.spring_torque(self.coordinates.q(q))
         return g if self.coordinates.identity else self.coordinates.S.T @ g
 
