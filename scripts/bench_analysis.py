@@ -2,7 +2,7 @@
 matrices → reduction) per pose and per hand, side by side with a reference tree.
 
     python scripts/bench_analysis.py [--hands trifinger allegro ...] [--n 1000]
-                                     [--repeats 5] [--against DIR] [--src DIR]
+                                     [--repeats 5] [--against DIR [--also DIR]] [--src DIR]
                                      [--check DIR [--check-n 1000]] [--out report.json]
 
 Poses: a map of ``--n`` object positions on a grid around the spec's default position
@@ -17,7 +17,9 @@ map) are left out of both trees' maps and listed.
 older commit).  ``--against DIR``: one worker process per tree (this one and DIR), each
 loading every hand once; the two are timed alternately, hand by hand, ``--repeats`` times,
 so that both see the same machine load; the medians and the load average (``uptime``) are
-reported.  ``--check DIR``: on ``--check-n`` random poses per hand (positions around the
+reported.  ``--also DIR``: a third tree in the same rotation (e.g. a variant).
+``--single``: time ``GraspAnalysis.at`` pose by pose over the same map instead.
+``--check DIR``: on ``--check-n`` random poses per hand (positions around the
 default, and random orientations for spatial hands) the joint angles of both trees must
 agree (largest difference reported), the errors must be the same, and so must the numbers
 of the grasp matrices and the reduction (largest relative difference reported).
@@ -71,7 +73,7 @@ def random_poses(hand, n: int, seed: int = 7):
 def worker() -> None:
     """Commands on stdin, one JSON line each; answers one JSON line each on stdout."""
     import planner
-    from planner import load_hand
+    from planner import GraspAnalysis, PlannerError, load_hand
     from planner.analysis import analyze
 
     hands = {}
@@ -97,6 +99,19 @@ def worker() -> None:
             w1, c1 = time.perf_counter(), time.process_time()
             ans = {"wall_ms": 1e3 * (w1 - w0) / len(pos), "cpu_ms": 1e3 * (c1 - c0) / len(pos),
                    "valid": int(len(an.index)), "n": len(pos)}
+        elif cmd["op"] == "single":  # GraspAnalysis.at, one pose at a time
+            pos = np.delete(map_poses(hand, cmd["n"]), cmd.get("skip", []), axis=0)
+            w0, c0 = time.perf_counter(), time.process_time()
+            valid = 0
+            for p in pos:
+                try:
+                    GraspAnalysis.at(hand, p)
+                    valid += 1
+                except PlannerError:
+                    pass
+            w1, c1 = time.perf_counter(), time.process_time()
+            ans = {"wall_ms": 1e3 * (w1 - w0) / len(pos), "cpu_ms": 1e3 * (c1 - c0) / len(pos),
+                   "valid": valid, "n": len(pos)}
         elif cmd["op"] == "ik":
             ans = check_ik(hand, cmd["n"], cmd["path"])
         else:
@@ -247,8 +262,11 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--src", type=Path, help="time the planner of this tree instead")
     ap.add_argument("--against", type=Path, help="reference tree, timed alternately")
+    ap.add_argument("--also", type=Path, help="a third tree, timed alternately too ('alt')")
     ap.add_argument("--check", type=Path, help="reference tree: compare joint angles, numbers")
     ap.add_argument("--check-n", type=int, default=1000)
+    ap.add_argument("--single", action="store_true",
+                    help="time GraspAnalysis.at pose by pose instead of analyze")
     ap.add_argument("--out", type=Path)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -262,6 +280,8 @@ def main(argv=None) -> None:
     trees = {"new": Worker(args.src)}
     if args.against is not None or args.check is not None:
         trees = {"ref": Worker((args.against or args.check).resolve()), **trees}
+    if args.also is not None and args.check is None:
+        trees["alt"] = Worker(args.also.resolve())
     print(f"# load average {report['load_before']}; trees: "
           + ", ".join(f"{k} = {Path(w.planner).parents[1]}" for k, w in trees.items()),
           flush=True)
@@ -280,7 +300,8 @@ def main(argv=None) -> None:
                                         for w in trees.values())))
             for _ in range(args.repeats):
                 for k, w in trees.items():
-                    rows[k].append(w.ask(op="time", hand=h, n=args.n, skip=skip))
+                    rows[k].append(w.ask(op="single" if args.single else "time", hand=h,
+                                         n=args.n, skip=skip))
                 loads.append(os.getloadavg()[0])
             entry = {"poses": args.n - len(skip), "valid": rows["new"][0]["valid"],
                      "crash_poses_left_out": skip,
@@ -290,8 +311,10 @@ def main(argv=None) -> None:
                             for key in ("wall_ms", "cpu_ms")}
                 entry[k]["wall_ms_all"] = [round(r["wall_ms"], 3) for r in rs]
             if "ref" in rows:
-                entry["speedup_wall"] = entry["ref"]["wall_ms"] / entry["new"]["wall_ms"]
-                entry["speedup_cpu"] = entry["ref"]["cpu_ms"] / entry["new"]["cpu_ms"]
+                for k in rows:
+                    if k != "ref":
+                        entry[k]["speedup_wall"] = entry["ref"]["wall_ms"] / entry[k]["wall_ms"]
+                        entry[k]["speedup_cpu"] = entry["ref"]["cpu_ms"] / entry[k]["cpu_ms"]
             report["hands"][h] = entry
             line = "  ".join(f"{k}: {entry[k]['wall_ms']:.3f} ms wall, {entry[k]['cpu_ms']:.3f} "
                              "ms cpu" for k in rows)

@@ -93,8 +93,8 @@ def _reference_ik(hand, finger, target, tol=1e-11, max_iter=100):
 
 
 def test_ik_takes_the_reference_iterations_path(spatial):
-    """Same seeds, same steps, same acceptance: the same joint angles (Allegro's fingers
-    are redundant, so another path would land elsewhere)."""
+    """Same seeds, same steps, same acceptance: the same joint angles, bit for bit
+    (Allegro's fingers are redundant, so another path would land elsewhere)."""
     rng = np.random.default_rng(8)
     compared = 0
     for _ in range(12):
@@ -108,7 +108,7 @@ def test_ik_takes_the_reference_iterations_path(spatial):
                 continue
             q, err = spatial_ik(spatial, i, pads[i], np.zeros(spatial.n_joints))
             assert err < 1e-11
-            assert np.abs(q - ref).max() <= 1e-9
+            assert np.array_equal(q, ref)
             compared += 1
     assert compared >= 10
 
@@ -150,9 +150,8 @@ def test_matrices_of_many_poses_are_each_poses(name):
     for j, (st, g) in enumerate(zip(states, gravities, strict=True)):
         one = grasp_matrices(hand, st, g).as_batch()
         for f in ("D_B", "J_CF", "M_B", "M_F", "g_B", "g_F", "E", "w_tau", "Wv_inv",
-                  "normals", "a_g", "gamma"):
-            a, b = getattr(gm, f)[j], getattr(one, f)[0]
-            assert np.abs(a - b).max() <= 1e-15 * max(1.0, np.abs(b).max()), f
+                  "normals", "a_g", "gamma", "contact_model", "mu"):
+            assert np.array_equal(getattr(gm, f)[j], getattr(one, f)[0]), f
         W = gm.Wv_inv[j]
         assert np.abs(W - W.T).max() < 1e-15
         assert np.abs(W @ W - gm.M_B[j]).max() < 1e-14 * np.abs(gm.M_B[j]).max()

@@ -396,7 +396,7 @@ def _point_bases(contacts: np.ndarray) -> tuple[np.ndarray, list[SingularGraspEr
     E = np.zeros((N, c * n, k))
     for col, (i, j) in enumerate(pairs):
         e = contacts[:, j] - contacts[:, i]
-        length = np.sqrt(np.einsum("nc,nc->n", e, e))
+        length = np.array([math.sqrt(v.dot(v)) for v in e])  # np.linalg.norm, bit for bit
         for bad in np.flatnonzero(length < 1e-12):
             if errors[bad] is None:
                 errors[bad] = SingularGraspError(f"contacts {i + 1} and {j + 1} coincide", "E")
@@ -455,9 +455,8 @@ def _spatial_batch(hand: Hand, states: list[GraspState], a_g: np.ndarray
     M_B[:, :3, :3] = obj.mass * np.eye(3)
     M_B[:, 3:, 3:] = (R_B * inertia) @ np.swapaxes(R_B, -1, -2)  # R diag(I) Rᵀ, world
     if obj.acceleration_weight == "inertia":  # W_v̇⁻¹ = M_B^(1/2)
-        Wv_inv = np.zeros((N, 6, 6))
-        Wv_inv[:, :3, :3] = math.sqrt(obj.mass) * np.eye(3)
-        Wv_inv[:, 3:, 3:] = (R_B * np.sqrt(inertia)) @ np.swapaxes(R_B, -1, -2)
+        w, V = np.linalg.eigh(M_B)
+        Wv_inv = (V * np.sqrt(w)[:, None, :]) @ np.swapaxes(V, -1, -2)
     else:
         Wv_inv = np.broadcast_to(np.diag(1.0 / np.asarray(obj.acceleration_weight)),
                                  (N, 6, 6))

@@ -384,20 +384,18 @@ def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
     One step from θ_i with the pad error e (3,) and J (3 × n_θi), λ the damping:
     θ_i ← clip(θ_i − Jᵀ (J Jᵀ + λ I)⁻¹ e) within the limits; λ × 0.3 after a step that
     lowered ‖e‖, else × 10 up to 1.  Each step evaluates only this finger's pad
-    (:meth:`Hand.finger_pad`) and solves the 3 × 3 system in closed form (LDLᵀ on Python
-    floats: J Jᵀ + λ I is symmetric positive definite); where rounding leaves it without a
-    positive pivot, numpy's LU solve takes that step, and a seed whose system is singular
-    there (λ below the rounding of J Jᵀ at a singular posture) ends unconverged.
+    (:meth:`Hand.finger_pad`, the same numbers as every pad's kinematics); the seeds and
+    limits are kept with the hand.  A seed whose system is singular (λ below the rounding
+    of J Jᵀ at a singular posture: numpy's LU meets a zero pivot) ends unconverged.
     """
     ik = _finger_ik(hand, finger)
     sl, lo_f, hi_f = ik.sl, ik.lo, ik.hi
     seeds = ik.seeds if seed is None else \
         (np.clip(np.asarray(seed, dtype=float), lo_f, hi_f),) + ik.seeds
-    t0, t1, t2 = np.asarray(target, dtype=float).tolist()
-    bounds = list(zip(lo_f.tolist(), hi_f.tolist(), strict=True))
+    target = np.asarray(target, dtype=float)
     q = q_other.copy()
     pad = hand.finger_pad
-    sqrt = math.sqrt
+    sqrt, solve, minimum, maximum = math.sqrt, np.linalg.solve, np.minimum, np.maximum
     best = err = math.inf
     for start in seeds:
         q[sl] = start
@@ -405,26 +403,17 @@ def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
         err_prev = math.inf
         for _ in range(max_iter):
             p, J = pad(finger, q)
-            p0, p1, p2 = p.tolist()
-            e0, e1, e2 = p0 - t0, p1 - t1, p2 - t2
-            err = sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            e = p - target
+            err = sqrt(e.dot(e))  # np.linalg.norm(e), bit for bit
             if err < tol:
                 break
             lam = lam * 0.3 if err < err_prev else min(lam * 10, 1.0)
             err_prev = err
-            rows = J.tolist()
-            w = _damped_solve(rows, lam, e0, e1, e2)
-            if w is None:  # no positive pivot: the LU solve of the same system
-                try:
-                    dq = J.T @ np.linalg.solve(J @ J.T + lam * _EYE3, np.array([e0, e1, e2]))
-                except np.linalg.LinAlgError:
-                    break
-                w_dq = dq.tolist()
-            else:
-                w0, w1, w2 = w
-                w_dq = [x * w0 + y * w1 + z * w2 for x, y, z in zip(*rows, strict=True)]
-            q[sl] = [min(max(v - d, lo), hi)
-                     for v, d, (lo, hi) in zip(q[sl].tolist(), w_dq, bounds, strict=True)]
+            try:
+                dq = -J.T @ solve(J @ J.T + lam * _EYE3, e)
+            except np.linalg.LinAlgError:
+                break
+            q[sl] = minimum(maximum(q[sl] + dq, lo_f), hi_f)  # np.clip, bit for bit
         if err < best:
             best = err
         if err < tol:
@@ -433,38 +422,6 @@ def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
     raise UnreachablePoseError(
         f"finger {f.name!r} cannot reach its contact within the joint limits: best pad-centre "
         f"error {best * 1000:.3g} mm over {len(seeds)} seeds; move or turn the object")
-
-
-def _damped_solve(rows: list[list[float]], lam: float, e0: float, e1: float, e2: float
-                  ) -> tuple[float, float, float] | None:
-    """w = (J Jᵀ + λ I)⁻¹ e for J given by its three rows, by LDLᵀ; None when a pivot is
-    not positive (the matrix is numerically singular)."""
-    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
-    for x, y, z in zip(*rows, strict=True):
-        a00 += x * x
-        a01 += x * y
-        a02 += x * z
-        a11 += y * y
-        a12 += y * z
-        a22 += z * z
-    a00 += lam
-    a11 += lam
-    a22 += lam
-    if not a00 > 0.0:
-        return None
-    l10, l20 = a01 / a00, a02 / a00
-    d1 = a11 - l10 * a01
-    if not d1 > 0.0:
-        return None
-    b12 = a12 - l20 * a01
-    l21 = b12 / d1
-    d2 = a22 - l20 * a02 - l21 * b12
-    if not d2 > 0.0:
-        return None
-    y1 = e1 - l10 * e0
-    w2 = (e2 - l20 * e0 - l21 * y1) / d2
-    w1 = y1 / d1 - l21 * w2
-    return e0 / a00 - l10 * w1 - l20 * w2, w1, w2
 
 
 def spatial_grasp_state(hand: Hand, position, orientation=None, seed=None) -> GraspState:
