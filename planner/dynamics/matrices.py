@@ -178,27 +178,19 @@ def _point_basis(contacts: np.ndarray) -> np.ndarray:
     the column is [e; −e] with e the unit vector from contact 1 to contact 2, so f_I > 0
     squeezes the object.
     """
+    E, errors = _point_bases(np.asarray(contacts, dtype=float)[None])
+    if errors[0] is not None:
+        raise errors[0]
+    return E[0]
+
+
+def _greedy_basis(contacts: np.ndarray) -> np.ndarray:
+    """:func:`_point_basis` of more contacts than edges needed: the edges in order, each
+    kept when it raises the rank, until k columns."""
     n, c = contacts.shape
-    m = 3 if c == 2 else 6
-    k = c * n - m
-    pairs = list(itertools.combinations(range(n), 2))
-    if len(pairs) == k:  # every edge is needed (2–3 planar, 3–4 spatial contacts)
-        E = np.zeros((c * n, k))
-        for col, (i, j) in enumerate(pairs):
-            e = contacts[j] - contacts[i]
-            length = math.sqrt(e.dot(e))  # np.linalg.norm(e), bit for bit
-            if length < 1e-12:
-                raise SingularGraspError(f"contacts {i + 1} and {j + 1} coincide", "E")
-            u = e / length
-            E[c * i:c * i + c, col] = u
-            E[c * j:c * j + c, col] = -u
-        if _rank(E) < k:
-            raise SingularGraspError(
-                f"the contacts span fewer than {k} internal-force directions "
-                "(collinear contacts)", "E")
-        return E
+    k = c * n - (3 if c == 2 else 6)
     cols: list[np.ndarray] = []
-    for i, j in pairs:
+    for i, j in itertools.combinations(range(n), 2):
         e = contacts[j] - contacts[i]
         length = np.linalg.norm(e)
         if length < 1e-12:
@@ -211,12 +203,11 @@ def _point_basis(contacts: np.ndarray) -> np.ndarray:
             cols.append(col)
         if len(cols) == k:
             break
-    E = np.column_stack(cols) if cols else np.zeros((c * n, 0))
     if len(cols) < k:
         raise SingularGraspError(
             f"the contacts span fewer than {k} internal-force directions "
             "(collinear contacts)", "E")
-    return E
+    return np.column_stack(cols) if cols else np.zeros((c * n, 0))
 
 
 def _rank(A: np.ndarray) -> int:
@@ -377,22 +368,24 @@ def _skews(v: np.ndarray) -> np.ndarray:
 
 
 def _point_bases(contacts: np.ndarray) -> tuple[np.ndarray, list[SingularGraspError | None]]:
-    """E (30) of point contacts at N configurations, contacts (N, n, c): the edges of
-    :func:`_point_basis` when every edge is needed (2–3 planar, 3–4 spatial contacts),
-    else :func:`_point_basis` one configuration at a time; per configuration the error
-    that function raises, or None."""
+    """E (30) of point contacts at N configurations, contacts (N, n, c) (see
+    :func:`_point_basis`): every edge at once when every edge is needed (2–3 planar, 3–4
+    spatial contacts), else :func:`_greedy_basis` one configuration at a time; per
+    configuration the error :func:`_point_basis` raises there, or None."""
     N, n, c = contacts.shape
     k = c * n - (3 if c == 2 else 6)
     pairs = list(itertools.combinations(range(n), 2))
     errors: list[SingularGraspError | None] = [None] * N
     if len(pairs) != k:
-        E = np.zeros((N, c * n, k))
+        bases: list[np.ndarray | None] = [None] * N
         for j in range(N):
             try:
-                E[j] = _point_basis(contacts[j])
+                bases[j] = _greedy_basis(contacts[j])
             except SingularGraspError as exc:
                 errors[j] = exc
-        return E, errors
+        width = next((b.shape[1] for b in bases if b is not None), max(k, 0))
+        return np.array([np.zeros((c * n, width)) if b is None else b for b in bases]
+                        ).reshape(N, c * n, width), errors
     E = np.zeros((N, c * n, k))
     for col, (i, j) in enumerate(pairs):
         e = contacts[:, j] - contacts[:, i]
