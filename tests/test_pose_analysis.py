@@ -128,10 +128,10 @@ def test_singular_damped_system_ends_the_seed_not_the_analysis():
     assert an.errors[0].startswith("UnreachablePoseError")
 
 
-@pytest.mark.parametrize("name", ["trifinger", "paper-2f"])
+@pytest.mark.parametrize("name", ["trifinger", "allegro", "paper-2f", "planar-3f", "soft-pinch"])
 def test_matrices_of_many_poses_are_each_poses(name):
-    """The batch assembly at N poses equals the batch of one at each pose, and the inertia
-    weight is the square root of M_B."""
+    """The assembly of N poses at once gives each pose's matrices of the one-pose
+    assembly, bit for bit, and the inertia weight is the square root of M_B."""
     hand = load_hand(name)
     rng = np.random.default_rng(11)
     c = np.asarray(hand.spec.default_object_position, dtype=float)
@@ -149,6 +149,7 @@ def test_matrices_of_many_poses_are_each_poses(name):
     assert errors == [None] * len(states)
     for j, (st, g) in enumerate(zip(states, gravities, strict=True)):
         one = grasp_matrices(hand, st, g).as_batch()
+        assert one.soft == hand.soft
         for f in ("D_B", "J_CF", "M_B", "M_F", "g_B", "g_F", "E", "w_tau", "Wv_inv",
                   "normals", "a_g", "gamma", "contact_model", "mu"):
             assert np.array_equal(getattr(gm, f)[j], getattr(one, f)[0]), f

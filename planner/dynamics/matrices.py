@@ -1,6 +1,7 @@
 """Numerical inputs of the grasp dynamics, (1)–(19), and the direct solve of (19).
 
-:func:`grasp_matrices` gathers, at one grasp state, every matrix the reduction needs:
+:func:`grasp_matrices` gathers, at one grasp state, every matrix the reduction needs
+(:func:`grasp_matrices_batch` the same numbers at many states at once):
 D_B (2), J_CF (5), M_B, g_B (13), M_F, g_F (11) from pinocchio, the internal-force basis E
 (30), and the weights W_τ, W_v̇ (28).  Planar hands use m = 3 object coordinates
 (x, y, rotation about z) and c = 2 force components per contact.
@@ -178,19 +179,12 @@ def _point_basis(contacts: np.ndarray) -> np.ndarray:
     the column is [e; −e] with e the unit vector from contact 1 to contact 2, so f_I > 0
     squeezes the object.
     """
-    E, errors = _point_bases(np.asarray(contacts, dtype=float)[None])
-    if errors[0] is not None:
-        raise errors[0]
-    return E[0]
-
-
-def _greedy_basis(contacts: np.ndarray) -> np.ndarray:
-    """:func:`_point_basis` of more contacts than edges needed: the edges in order, each
-    kept when it raises the rank, until k columns."""
     n, c = contacts.shape
-    k = c * n - (3 if c == 2 else 6)
+    m = 3 if c == 2 else 6
+    k = c * n - m
+    pairs = list(itertools.combinations(range(n), 2))
     cols: list[np.ndarray] = []
-    for i, j in itertools.combinations(range(n), 2):
+    for i, j in pairs:
         e = contacts[j] - contacts[i]
         length = np.linalg.norm(e)
         if length < 1e-12:
@@ -198,16 +192,20 @@ def _greedy_basis(contacts: np.ndarray) -> np.ndarray:
         col = np.zeros(c * n)
         col[c * i:c * i + c] = e / length
         col[c * j:c * j + c] = -e / length
+        if len(pairs) == k:  # every edge is needed (2–3 planar, 3–4 spatial contacts)
+            cols.append(col)
+            continue
         trial = np.column_stack(cols + [col])
         if _rank(trial) == len(cols) + 1:
             cols.append(col)
         if len(cols) == k:
             break
-    if len(cols) < k:
+    E = np.column_stack(cols) if cols else np.zeros((c * n, 0))
+    if len(cols) < k or (len(pairs) == k and _rank(E) < k):
         raise SingularGraspError(
             f"the contacts span fewer than {k} internal-force directions "
             "(collinear contacts)", "E")
-    return np.column_stack(cols) if cols else np.zeros((c * n, 0))
+    return E
 
 
 def _rank(A: np.ndarray) -> int:
@@ -368,9 +366,9 @@ def _skews(v: np.ndarray) -> np.ndarray:
 
 
 def _point_bases(contacts: np.ndarray) -> tuple[np.ndarray, list[SingularGraspError | None]]:
-    """E (30) of point contacts at N configurations, contacts (N, n, c) (see
-    :func:`_point_basis`): every edge at once when every edge is needed (2–3 planar, 3–4
-    spatial contacts), else :func:`_greedy_basis` one configuration at a time; per
+    """E (30) of point contacts at N configurations, contacts (N, n, c): the numbers and
+    errors of :func:`_point_basis` at each, every edge at once when every edge is needed
+    (2–3 planar, 3–4 spatial contacts), else one configuration at a time; per
     configuration the error :func:`_point_basis` raises there, or None."""
     N, n, c = contacts.shape
     k = c * n - (3 if c == 2 else 6)
@@ -380,7 +378,7 @@ def _point_bases(contacts: np.ndarray) -> tuple[np.ndarray, list[SingularGraspEr
         bases: list[np.ndarray | None] = [None] * N
         for j in range(N):
             try:
-                bases[j] = _greedy_basis(contacts[j])
+                bases[j] = _point_basis(contacts[j])
             except SingularGraspError as exc:
                 errors[j] = exc
         width = next((b.shape[1] for b in bases if b is not None), max(k, 0))
@@ -514,7 +512,9 @@ def _planar_batch(hand: Hand, states: list[GraspState], a_g: np.ndarray
 def grasp_matrices_batch(hand: Hand, states, a_g) -> tuple[GraspMatrices | None,
                                                            list[PlannerError | None]]:
     """Every input of the reduction at N grasp states, assembled for all of them at
-    once (the pinocchio terms one state at a time).
+    once (the pinocchio terms one state at a time): the numbers :func:`grasp_matrices`
+    gives at each state, bit for bit, and its errors — without its cost per state
+    (a map's poses, :func:`planner.analysis.analyze`).
 
     ``a_g``: one gravity vector [m/s²] (3,) for all, or one per state (N, 3).  Returns
     the batch of the states that can be analysed (None if none) and, per state, the
@@ -581,23 +581,98 @@ def _check_soft_fingers(hand: Hand, J_CF: np.ndarray) -> None:
             "object, or use point contacts", 6 - lost)
 
 
+def _spatial_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMatrices:
+    """Spatial grasp: m = 6 (v, ω of the object), 3 rows per point contact, 4 per soft."""
+    spec, obj = hand.spec, hand.spec.object
+    n = hand.n_fingers
+    r = state.contacts - state.position
+    models = hand.contact_models
+    soft = any(c.soft for c in models)
+    R = sum(c.rows for c in models)
+    D_B = np.zeros((R, 6))
+    J_CF = np.zeros((R, hand.n_joints))
+    jacs = hand.pad_jacobians(state.q)
+    row = 0
+    for i in range(n):
+        sl = slice(row, row + 3)
+        D_B[sl, :3] = np.eye(3)
+        D_B[sl, 3:] = -skew(r[i])  # (2): [I, −[(p_C − p_B)×]]
+        rho = state.contacts[i] - state.pad_centers[i]
+        J_CF[sl] = jacs[i][:3] - skew(rho) @ jacs[i][3:]  # v_C = v + ω × ρ
+        row += 3
+        if models[i].soft:  # the rotation about the normal sticks
+            n_i = state.normals[i]
+            D_B[row, 3:] = n_i
+            J_CF[row] = n_i @ jacs[i][3:]
+            row += 1
+    R_B = state.rotation
+    I_B = R_B @ np.diag(obj.inertia) @ R_B.T  # about the centre of mass, world frame
+    M_B = np.zeros((6, 6))
+    M_B[:3, :3] = obj.mass * np.eye(3)
+    M_B[3:, 3:] = I_B
+    g_B = np.concatenate([-obj.mass * np.asarray(a_g, dtype=float), np.zeros(3)])
+    if obj.acceleration_weight == "inertia":
+        w, V = np.linalg.eigh(M_B)
+        Wv_inv = (V * np.sqrt(w)) @ V.T  # M_B^(1/2)
+    else:
+        Wv_inv = np.diag(1.0 / np.asarray(obj.acceleration_weight))
+    codes = np.array([c.code for c in models], dtype=int)
+    if soft:
+        _check_soft_fingers(hand, J_CF)
+    check_pose_mobility(hand, D_B, J_CF)
+    E = (internal_force_basis(state.contacts, D_B, codes) if soft else
+         internal_force_basis(state.contacts))
+    return GraspMatrices(
+        D_B=D_B, J_CF=J_CF, M_B=M_B, M_F=hand.mass_matrix(state.q), g_B=g_B,
+        g_F=hand.gravity_torque(state.q, a_g), E=E,
+        w_tau=hand.w_tau.copy(), Wv_inv=Wv_inv, normals=state.normals.copy(),
+        mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float), contact_model=codes,
+        gamma=np.array([c.gamma for c in models], dtype=float),
+        B=None if hand.transmission is None else hand.transmission.copy())
+
+
 def grasp_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMatrices:
-    """Assemble every input of the reduction at a grasp state (a batch of one of
+    """Assemble every input of the reduction at a grasp state (many states at once:
     :func:`grasp_matrices_batch`).
 
     Raises
     ------
     OverconstrainedGraspError
         When the contacts leave the object fewer than m degrees of freedom
-        (:func:`check_mobility`, :func:`check_pose_mobility`).
-    SingularGraspError
-        When the contacts span too few internal-force directions (coincident or
-        collinear contacts).
+        (:func:`check_mobility`).
     """
-    gm, errors = grasp_matrices_batch(hand, [state], a_g)
-    if errors[0] is not None:
-        raise errors[0]
-    return gm.at(0)
+    if not hand.spec.planar:
+        check_mobility(hand)
+        return _spatial_matrices(hand, state, a_g)
+    spec, obj = hand.spec, hand.spec.object
+    n = hand.n_fingers
+    r = state.contacts - state.position  # p_Ci − p_B
+    D_B = np.zeros((2 * n, 3))
+    J_CF = np.zeros((2 * n, hand.n_joints))
+    jacs = hand.pad_jacobians(state.q)
+    for i in range(n):
+        D_B[2 * i:2 * i + 2, :2] = np.eye(2)
+        D_B[2 * i:2 * i + 2, 2] = (-r[i, 1], r[i, 0])
+        # velocity of the contact point as a point of the distal link:
+        # v_C = v_pad + ω × (p_C − p_pad); planar: ω z × ρ = ω (−ρ_y, ρ_x)
+        rho = state.contacts[i] - state.pad_centers[i]
+        J = jacs[i]
+        J_CF[2 * i, :] = J[0] - rho[1] * J[5]
+        J_CF[2 * i + 1, :] = J[1] + rho[0] * J[5]
+    M_B = np.diag([obj.mass, obj.mass, obj.inertia])
+    g_B = np.array([-obj.mass * a_g[0], -obj.mass * a_g[1], 0.0])
+    if obj.acceleration_weight == "inertia":
+        Wv_inv = np.sqrt(M_B)  # W_v̇ = M_B^(-1/2) (diagonal)
+    else:
+        Wv_inv = np.diag(1.0 / np.asarray(obj.acceleration_weight))
+    return GraspMatrices(
+        D_B=D_B, J_CF=J_CF, M_B=M_B, M_F=hand.mass_matrix(state.q),
+        g_B=g_B, g_F=hand.gravity_torque(state.q, a_g),
+        E=internal_force_basis(state.contacts), w_tau=hand.w_tau.copy(), Wv_inv=Wv_inv,
+        normals=state.normals.copy(), mu=spec.object.mu, a_g=np.asarray(a_g, dtype=float),
+        contact_model=np.zeros(n, dtype=int), gamma=np.zeros(n),
+        B=None if hand.transmission is None else hand.transmission.copy(),
+    )
 
 
 def direct_solve(gm: GraspMatrices, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
