@@ -29,6 +29,7 @@ frame as a smooth function of its contact parameters θ_i, with the derivatives
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,9 +123,17 @@ def object_contacts(hand: Hand, position, angle: float | None = None):
 
 
 def object_frame_contacts(hand: Hand) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Every finger's spec contact (point [m], inward unit normal) in the object frame."""
-    shape = shape_of(hand.spec.object, hand.spec.planar)
-    return [shape.place(f.placement) for f in hand.spec.fingers]
+    """Every finger's spec contact (point [m], inward unit normal) in the object frame
+    (computed once per spec and kept with the hand; read-only arrays)."""
+    entry = _pose_free(hand)
+    if entry.contacts is None:
+        shape = shape_of(hand.spec.object, hand.spec.planar)
+        contacts = [tuple(np.array(a, dtype=float) for a in shape.place(f.placement))
+                    for f in hand.spec.fingers]
+        for point, normal in contacts:
+            point.flags.writeable = normal.flags.writeable = False
+        entry.contacts = contacts
+    return list(entry.contacts)
 
 
 def contact_parameters(hand: Hand) -> list[tuple[ContactParameter, ...]]:
@@ -300,53 +309,119 @@ def spatial_contacts(hand: Hand, position, orientation=None):
     return np.array(contacts), np.array(normals), R
 
 
+@dataclass(frozen=True)
+class _FingerIK:
+    """What one finger's inverse kinematics takes from the hand whatever the pose: its
+    θ slice, its joint limits (±π where a limit is infinite) [rad] and its seeds after the
+    caller's — the spec's seed, the mid-range posture and the pseudo-random postures
+    (generator 1000 + finger, drawn in this order), all within the limits."""
+
+    sl: slice
+    lo: np.ndarray
+    hi: np.ndarray
+    seeds: tuple[np.ndarray, ...]
+
+
+@dataclass
+class _PoseFree:
+    """A hand's numbers that no pose changes, kept while the hand keeps its spec and
+    limits: every finger's :class:`_FingerIK` and the contacts in the object frame."""
+
+    spec: object
+    lower: np.ndarray
+    upper: np.ndarray
+    fingers: dict
+    contacts: list | None = None
+
+
+_POSE_FREE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _pose_free(hand: Hand) -> _PoseFree:
+    entry = _POSE_FREE.get(hand)
+    if entry is None or entry.spec is not hand.spec or entry.lower is not hand.lower or \
+            entry.upper is not hand.upper:
+        entry = _PoseFree(hand.spec, hand.lower, hand.upper, {})
+        _POSE_FREE[hand] = entry
+    return entry
+
+
+def _finger_ik(hand: Hand, finger: int) -> _FingerIK:
+    cache = _pose_free(hand).fingers
+    if finger not in cache:
+        f = hand.spec.fingers[finger]
+        sl = hand.finger_slices[finger]
+        lo, hi = hand.lower[sl], hand.upper[sl]
+        lo_f = np.where(np.isfinite(lo), lo, -np.pi)
+        hi_f = np.where(np.isfinite(hi), hi, np.pi)
+        seeds = []
+        if f.seed is not None:
+            seeds.append(np.clip(hand.finger_seed(finger), lo_f, hi_f))
+        seeds.append(0.5 * (lo_f + hi_f))
+        rng = np.random.default_rng(1000 + finger)
+        while len(seeds) < hand.spec.ik_seeds:
+            seeds.append(rng.uniform(lo_f, hi_f))
+        for a in (lo_f, hi_f, *seeds):
+            a.flags.writeable = False
+        cache[finger] = _FingerIK(sl, lo_f, hi_f, tuple(seeds))
+    return cache[finger]
+
+
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 def spatial_ik(hand: Hand, finger: int, target: np.ndarray, q_other: np.ndarray,
                tol: float = 1e-11, max_iter: int = 100, seed=None) -> tuple[np.ndarray, float]:
     """Joint angles of one finger placing its pad centre at ``target`` [m].
 
     Damped least squares (Levenberg–Marquardt) on the pad position with the joint
-    limits enforced by projection, from several deterministic seeds (the spec's seed, the
-    mid-range posture, then pseudo-random postures within the limits).  Returns the first
-    solution with residual below ``tol`` (closest to the seed list order), else raises.
+    limits enforced by projection, from several deterministic seeds (the caller's
+    ``seed``, the spec's seed, the mid-range posture, then pseudo-random postures within
+    the limits).  Returns the first solution with residual below ``tol`` (closest to the
+    seed list order), else raises.
+
+    One step from θ_i with the pad error e (3,) and J (3 × n_θi), λ the damping:
+    θ_i ← clip(θ_i − Jᵀ (J Jᵀ + λ I)⁻¹ e) within the limits; λ × 0.3 after a step that
+    lowered ‖e‖, else × 10 up to 1.  Each step evaluates only this finger's pad
+    (:meth:`Hand.finger_pad`, the same numbers as every pad's kinematics); the seeds and
+    limits are kept with the hand.  A seed whose system is singular (λ below the rounding
+    of J Jᵀ at a singular posture: numpy's LU meets a zero pivot) ends unconverged.
     """
-    f = hand.spec.fingers[finger]
-    sl = hand.finger_slices[finger]
-    lo, hi = hand.lower[sl], hand.upper[sl]
-    lo_f = np.where(np.isfinite(lo), lo, -np.pi)
-    hi_f = np.where(np.isfinite(hi), hi, np.pi)
-    seeds = []
-    if seed is not None:
-        seeds.append(np.clip(np.asarray(seed, dtype=float), lo_f, hi_f))
-    if f.seed is not None:
-        seeds.append(np.clip(hand.finger_seed(finger), lo_f, hi_f))
-    seeds.append(0.5 * (lo_f + hi_f))
-    rng = np.random.default_rng(1000 + finger)
-    while len(seeds) < hand.spec.ik_seeds + (seed is not None):
-        seeds.append(rng.uniform(lo_f, hi_f))
+    ik = _finger_ik(hand, finger)
+    sl, lo_f, hi_f = ik.sl, ik.lo, ik.hi
+    seeds = ik.seeds if seed is None else \
+        (np.clip(np.asarray(seed, dtype=float), lo_f, hi_f),) + ik.seeds
+    target = np.asarray(target, dtype=float)
     q = q_other.copy()
-    best = (np.inf, None)
-    for seed in seeds:
-        q[sl] = seed
+    pad = hand.finger_pad
+    sqrt, solve, minimum, maximum = math.sqrt, np.linalg.solve, np.minimum, np.maximum
+    best = err = math.inf
+    for start in seeds:
+        q[sl] = start
         lam = 1e-4
-        err_prev = np.inf
+        err_prev = math.inf
         for _ in range(max_iter):
-            pads, jacs = hand.pad_kinematics(q)
-            e = pads[finger] - target
-            err = float(np.linalg.norm(e))
+            p, J = pad(finger, q)
+            e = p - target
+            err = sqrt(e.dot(e))  # np.linalg.norm(e), bit for bit
             if err < tol:
                 break
-            J = jacs[finger][:3, sl]
             lam = lam * 0.3 if err < err_prev else min(lam * 10, 1.0)
             err_prev = err
-            dq = -J.T @ np.linalg.solve(J @ J.T + lam * np.eye(3), e)
-            q[sl] = np.clip(q[sl] + dq, lo_f, hi_f)
-        if err < best[0]:
-            best = (err, q[sl].copy())
+            try:
+                dq = -J.T @ solve(J @ J.T + lam * _EYE3, e)
+            except np.linalg.LinAlgError:
+                break
+            q[sl] = minimum(maximum(q[sl] + dq, lo_f), hi_f)  # np.clip, bit for bit
+        if err < best:
+            best = err
         if err < tol:
             return q[sl].copy(), err
+    f = hand.spec.fingers[finger]
     raise UnreachablePoseError(
         f"finger {f.name!r} cannot reach its contact within the joint limits: best pad-centre "
-        f"error {best[0] * 1000:.3g} mm over {len(seeds)} seeds; move or turn the object")
+        f"error {best * 1000:.3g} mm over {len(seeds)} seeds; move or turn the object")
 
 
 def spatial_grasp_state(hand: Hand, position, orientation=None, seed=None) -> GraspState:
