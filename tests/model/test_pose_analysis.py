@@ -14,7 +14,7 @@ from planner.analysis import analyze
 from planner.dynamics.matrices import grasp_matrices, grasp_matrices_batch
 from planner.model.grasp import grasp_state, spatial_ik
 
-EX = Path(__file__).resolve().parents[1] / "models" / "examples"
+EX = Path(__file__).resolve().parents[2] / "models" / "examples"
 
 
 @pytest.fixture(scope="module", params=["trifinger", "allegro"])
