@@ -70,15 +70,3 @@ html_static_path: list[str] = []
 (DOCS / "_generated" / "extra").mkdir(parents=True, exist_ok=True)
 html_extra_path = ["_generated/extra"]
 
-# the modules that other sessions are rewriting right now (issue 26): their docstring
-# warnings are reported, not fatal, until the lead has merged them — see dmgrasp_docs.
-# TEMPORARY: remove this list (and the filter in dmgrasp_docs.setup) after the merge.
-dmgrasp_lenient_modules = [
-    "planner.search", "planner.dynamics.friction", "planner.placement",
-    "planner.cli", "planner.metrics", "planner.__init__",
-]
-
-# docs/method.md (the Method page) is written by another session; until it is merged the
-# toctree's ``method`` entry and the links to it are unresolved. TEMPORARY (issue 26): the
-# extension reports it and keeps only those two warnings out of -W while the file is absent.
-dmgrasp_method_page = "method"

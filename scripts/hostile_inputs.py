@@ -1143,6 +1143,20 @@ def _(tmp):
     return error_class(p)
 
 
+@case("A13", "place(..., n_starts=0) (answered 'no pose of the grid has a feasible force')")
+def _(tmp):
+    return _py_clear(tmp, "from planner.placement import place\n_run(lambda: place("
+                     "'paper-2f', n_starts=0))", "n_starts must lie in")
+
+
+@case("A14", "place's optimum on the region's bound: the status says so and names it")
+def _(tmp):
+    return ok_class(cli(tmp, "place", "--hand", "planar-3f", "--gravity", "down", "--json",
+                        "--out", tmp / "p"),
+                    json_check(extra=lambda d: None if d["status"] == "bound-stationary" and
+                               "x upper" in d["message"] else f"{d['status']}: {d['message']}"))
+
+
 # ---------------------------------------------------------------------- issue 23: real hands
 @case("M1", "the Shadow hand of gymnasium-robotics by pkg: (wrist locked, J0–J1 couplings)")
 def _(tmp):

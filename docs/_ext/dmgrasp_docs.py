@@ -25,7 +25,6 @@ import hashlib
 import importlib
 import inspect
 import json
-import logging
 import os
 import pkgutil
 import re
@@ -707,83 +706,6 @@ def _process_docstring(app, what, name, obj, options, lines) -> None:
     lines[:] = plain_text(lines)
 
 
-# ------------------------------------------------------------------ warnings
-class _Lenient(logging.Filter):
-    """TEMPORARY (issue 26): warnings from modules other sessions are rewriting, and the
-    Method page while docs/method.md is not merged, are printed but not counted by -W.
-    ``dmgrasp_lenient_modules`` and ``dmgrasp_method_page`` in conf.py drive it."""
-
-    def __init__(self, app, modules: list[str], method: str | None):
-        super().__init__()
-        self.app = app
-        self.paths = [str(ROOT / m.replace(".", "/")) for m in modules]
-        self.docnames = [f"_generated/api/{m}" for m in modules]
-        self.method = method
-        self.held: list[str] = []
-
-    def _lenient(self, record) -> bool:
-        loc = getattr(record, "location", None)
-        text = record.getMessage()
-        if self.method and re.search(rf"['\"]{re.escape(self.method)}['\"]", text) and (
-                "nonexisting document" in text or "unknown document" in text
-                or "target not found" in text):
-            return True
-        where = ""
-        if isinstance(loc, tuple):
-            where = str(loc[0] or "")
-            if any(where == d or where.startswith(d + ".") for d in self.docnames):
-                return True
-        elif loc is not None:
-            where = str(sphinx_logging.get_node_location(loc) if hasattr(loc, "source")
-                        else loc)
-        for p in self.paths:
-            if p in where or p + ".py" in where or p in text:
-                return True
-        for m in self.modules_names():  # the generated page of such a module
-            if re.search(rf"_generated/api/{re.escape(m)}(\.[\w.]+)?\.rst", where):
-                return True
-        return bool(re.search(r"docstring of (" + "|".join(
-            re.escape(m) for m in self.modules_names()) + r")\b", text + where))
-
-    def modules_names(self) -> list[str]:
-        return [d.removeprefix("_generated/api/") for d in self.docnames]
-
-    def filter(self, record) -> bool:
-        if record.levelno < logging.WARNING or not self._lenient(record):
-            return True
-        loc = getattr(record, "location", None)
-        if hasattr(loc, "source"):
-            loc = sphinx_logging.get_node_location(loc)
-        self.held.append(f"{loc}: {record.getMessage()}" if loc else record.getMessage())
-        return False
-
-
-def _install_filter(app, config) -> None:
-    method = config.dmgrasp_method_page
-    if method and (Path(app.srcdir) / f"{method}.md").exists():
-        method = None  # the page is there: its warnings count like any other
-    elif method:
-        LOG.info("dmgrasp_docs: docs/%s.md is not in this tree: the toctree entry and the "
-                 "links to it are unresolved (TEMPORARY; not counted by -W)", method)
-    filt = _Lenient(app, list(config.dmgrasp_lenient_modules), method)
-    app._dmgrasp_lenient = filt
-    handler = next(h for h in logging.getLogger("sphinx").handlers
-                   if h.__class__.__name__ == "WarningStreamHandler")
-    handler.filters.insert(0, filt)  # before -W's counting (WarningSuppressor)
-
-
-def _report(app, exception) -> None:
-    filt = getattr(app, "_dmgrasp_lenient", None)
-    if filt is None or not filt.held:
-        return
-    path = Path(app.outdir).parent / "lenient-warnings.txt"
-    path.write_text("\n".join(filt.held) + "\n")
-    LOG.info("dmgrasp_docs: %d warning(s) from modules being rewritten elsewhere (not "
-             "counted by -W, TEMPORARY): %s", len(filt.held), path)
-    for line in filt.held:
-        LOG.info("  lenient: %s", line)
-
-
 # ------------------------------------------------------------------ the build step
 def generate(app) -> None:
     src = Path(app.srcdir)
@@ -807,12 +729,8 @@ def generate(app) -> None:
 
 
 def setup(app):
-    app.add_config_value("dmgrasp_lenient_modules", [], "env")
-    app.add_config_value("dmgrasp_method_page", "method", "env")
-    app.connect("config-inited", _install_filter)
     app.connect("builder-inited", generate)
     app.connect("autodoc-process-docstring", _process_numpy, priority=400)  # before napoleon
     app.connect("autodoc-process-docstring", _process_docstring, priority=600)  # after it
     app.connect("missing-reference", _resolve_alias)
-    app.connect("build-finished", _report)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

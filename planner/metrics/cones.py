@@ -6,14 +6,14 @@ contact frame, :mod:`planner.metrics.wrenches`) and, for a soft-finger contact, 
 moment about the normal m = γ v_3.  The friction cone is then {(f_n, v) : v ∈ f_n C}
 with C the *unit set* of the contact model (docs/method.md, "Classic grasp metrics"):
 
-============== ============ ================================ ===========================
-contact        unit set C   exact gauge g_C(v)               inscribed polytope P_N
-============== ============ ================================ ===========================
-planar point   segment      |v|                              its two ends (exact)
-spatial point  disc         ‖v‖                              regular N-gon
-soft-linear    disc × [−1,1] max(‖v₁₂‖, |v₃|)                N-gon × {±1} (2N vertices)
-soft-elliptic  ball         ‖v‖                              N-gon latitude rings + poles
-============== ============ ================================ ===========================
+============== ============== =================== =============================
+contact        unit set C     exact gauge g_C(v)  inscribed polytope P_N
+============== ============== =================== =============================
+planar point   segment        |v|                 its two ends (exact)
+spatial point  disc           ‖v‖                 regular N-gon
+soft-linear    disc × [−1,1]  max(‖v₁₂‖, |v₃|)    N-gon × {±1} (2N vertices)
+soft-elliptic  ball           ‖v‖                 N-gon latitude rings + poles
+============== ============== =================== =============================
 
 The soft-linear model is the one of :mod:`planner.model.contacts` (‖f_t‖ ≤ μ f_n and
 |m| ≤ γ f_n): at unit normal force its moment edges are ±γ, so each tangential edge of the

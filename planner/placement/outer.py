@@ -42,7 +42,7 @@ from planner.analysis import GraspBatch, gravity_vector
 from planner.dynamics import derivatives as der
 from planner.dynamics.matrices import grasp_matrices
 from planner.dynamics.reduction import reduce
-from planner.errors import PlannerError
+from planner.errors import InvalidInputError, PlannerError
 from planner.maps.poses import solve_poses
 from planner.model.grasp import (
     GraspState,
@@ -52,8 +52,8 @@ from planner.model.grasp import (
     spatial_contacts,
     with_contact_parameters,
 )
-from planner.model.hand import Hand
-from planner.options import SearchOptions
+from planner.model.hand import Hand, load_hand
+from planner.options import SearchOptions, parse_count, parse_number, show
 from planner.placement.region import Region
 from planner.placement.result import KKT_OK, PlaceCertificate, Placement, PlaceStatus
 from planner.placement.sqp import Evaluation, first_order_residual, sqp
@@ -259,8 +259,20 @@ def place(hand: Hand, gravity="none", region: Region | None = None, objective: s
     [rad]; min_spacing [m]; max_iter: SQP iterations per start.
     """
     t0 = time.perf_counter()
+    if not isinstance(hand, Hand):
+        hand = load_hand(hand)
     require_point_contacts(hand, "place")
     region = Region.build(hand) if region is None else region
+    if not isinstance(region, Region):
+        raise InvalidInputError(f"region must be a planner.placement.Region, got {show(region)}")
+    if options is not None and not isinstance(options, SearchOptions):
+        raise InvalidInputError(f"options must be a SearchOptions, got {show(options)}")
+    n_coarse = None if n_coarse is None else int(parse_count("n_coarse", n_coarse, lo=2,
+                                                             hi=101))
+    n_starts = int(parse_count("n_starts", n_starts, lo=1, hi=20))
+    max_iter = int(parse_count("max_iter", max_iter, lo=1, hi=1000))
+    joint_margin = parse_number("joint_margin", joint_margin, lo=0.0, hi=math.pi, unit="rad")
+    min_spacing = parse_number("min_spacing", min_spacing, lo=0.0, hi=1.0, unit="m")
     opts = options or SearchOptions()
     opts = SearchOptions.parse(objective, opts.friction_safety, opts.min_margin, opts.solver,
                                opts.n_starts, opts.n_random_directions)
@@ -392,12 +404,8 @@ def _certified(prob: OuterProblem, best: _Point, runs: list[_Run], common: dict,
     cert = PlaceCertificate(verified=bool(r.verified), kkt=kkt, active=tuple(act),
                             gradient=grad, sqp_status=sqp_status)
     if stage == "wbar":
-        status = PlaceStatus.OPTIMAL if kkt is not None and kkt <= KKT_OK else \
-            PlaceStatus.STATIONARY
-        msg = "" if status == PlaceStatus.OPTIMAL else (
-            "the local solve stopped without a first-order certificate (a kink of w̄_G* "
-            "where the inner active set changes, or the iteration limit); the best "
-            "verified pose is returned")
+        status, msg = _wbar_status(kkt, [a for a in act if a.endswith(("lower", "upper"))
+                                         and a.split()[0] in region.names])
     else:
         status = PlaceStatus.OMNIDIRECTIONAL_UNREACHABLE
         msg = (f"no pose of the region reached an omnidirectional internal force: the "
@@ -413,6 +421,22 @@ def _certified(prob: OuterProblem, best: _Point, runs: list[_Run], common: dict,
                      gain=gain, certificate=cert, paths=paths, evaluations=prob.n_eval,
                      time_s=time.perf_counter() - t0, message=msg,
                      contacts_object=contacts_object, **common)
+
+
+def _wbar_status(kkt: float | None, bounds: list[str]) -> tuple[PlaceStatus, str]:
+    """What is known of a verified pose with w̄_G* > 0: a first-order point inside the
+    region ("optimal"), one on the region's bounds ("bound-stationary": the optimum may lie
+    beyond them), or no certificate ("stationary")."""
+    if kkt is None or kkt > KKT_OK:
+        return PlaceStatus.STATIONARY, (
+            "the local solve stopped without a first-order certificate (a kink of w̄_G* "
+            "where the inner active set changes, or the iteration limit); the best "
+            "verified pose is returned")
+    if bounds:
+        return PlaceStatus.BOUND_STATIONARY, (
+            f"a first-order stationary point on the region's bound ({', '.join(bounds)}): "
+            "w̄_G* still grows beyond it — widen the region there to look further")
+    return PlaceStatus.OPTIMAL, ""
 
 
 def _grid_contacts(prob: OuterProblem, theta) -> np.ndarray:

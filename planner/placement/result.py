@@ -1,7 +1,9 @@
 """The result of grasp placement: the chosen pose, its value and its certificates.
 
 Statuses (:class:`PlaceStatus`): "optimal" (a verified optimum with w̄_G* > 0 and a
-first-order certificate ≤ KKT_OK), "stationary" (verified, the SQP stopped without the
+first-order certificate ≤ KKT_OK, inside the region), "bound-stationary" (the same on the
+region's bounds, named in the message and ``certificate.active``: the optimum may lie
+beyond them), "stationary" (verified, the SQP stopped without the
 certificate: a kink of V* where the inner active set changes, or the iteration limit),
 "omnidirectional-unreachable" (no pose reached η* < 1: the closest η* is reported),
 "no-feasible-pose" (no grid point had a feasible internal force that keeps the outer
@@ -26,6 +28,7 @@ class PlaceStatus(StrEnum):
     to its string, and prints as it."""
 
     OPTIMAL = "optimal"
+    BOUND_STATIONARY = "bound-stationary"
     STATIONARY = "stationary"
     OMNIDIRECTIONAL_UNREACHABLE = "omnidirectional-unreachable"
     NO_FEASIBLE_POSE = "no-feasible-pose"

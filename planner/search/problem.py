@@ -140,7 +140,7 @@ class ParamTable:
         self.size = i
 
     def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
-        """Numeric values (each (N, *shape)) → P (N, size)."""
+        """Numeric values (each ``(N, *shape)``) → P (N, size)."""
         cols = []
         for name, shape in self.entries:
             a = np.asarray(values[name], dtype=float)
@@ -151,7 +151,7 @@ class ParamTable:
         return np.concatenate(cols, axis=1)
 
     def unpack(self, P: np.ndarray) -> dict[str, np.ndarray]:
-        """P (N, size) → numeric values (each (N, *shape))."""
+        """P (N, size) → numeric values (each ``(N, *shape)``)."""
         out = {}
         n = P.shape[0]
         for name, shape in self.entries:

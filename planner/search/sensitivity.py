@@ -117,7 +117,7 @@ def _forward(f: ca.Function, n: int) -> ca.Function:
 
 def forward_ad(f: ca.Function, inputs: list, seeds: list) -> list[np.ndarray]:
     """Directional derivatives of a CasADi function: inputs (numeric, one configuration)
-    and seeds ((n_d, *shape) per input, None for zero) → (n_d, *shape) per output."""
+    and seeds (``(n_d, *shape)`` per input, None for zero) → ``(n_d, *shape)`` per output."""
     n_d = next(len(s) for s in seeds if s is not None)
     fwd = _forward(f, n_d)
     args = [ca.DM(np.asarray(x, dtype=float).reshape(f.size_in(i), order="F"))
@@ -150,7 +150,7 @@ def projector_tangents(P: np.ndarray, Nm: np.ndarray, Gamma_F: np.ndarray,
 
 
 def data_tangents(data: ProblemData, j: int, tangents: GraspTangents) -> dict[str, np.ndarray]:
-    """Tangents (n_d, *shape) of every parameter entry of configuration j of ``data``
+    """Tangents ``(n_d, *shape)`` of every parameter entry of configuration j of ``data``
     (and of σ for spatial hands), from the grasp tangents (module docstring, steps 2–4)."""
     batch = data.batch
     gm, red = batch.matrices.at(j), batch.reduction.at(j)

@@ -42,7 +42,12 @@ def test_place_matches_a_dense_grid(name, gravity):
     hand = load_hand(name)
     region = Region.build(hand)
     P = place(hand, gravity, region)
-    assert P.status == "optimal", P.message
+    # a first-order point of the region's problem; on the region's bound the status says so
+    # and names the bound (both bundled cases end on one: x upper / the region's edge)
+    assert P.status in ("optimal", "bound-stationary"), P.message
+    bounds = [a for a in P.certificate.active if a.endswith(("lower", "upper"))]
+    assert (P.status == "bound-stationary") == bool(bounds)
+    assert all(b in P.message for b in bounds)
     assert P.result.verified and P.result.status == "optimal"
     assert P.certificate.kkt is not None and P.certificate.kkt <= 1e-5
     best, at = _grid_best(hand, region, gravity, 61)
@@ -60,7 +65,7 @@ def test_place_matches_a_dense_grid(name, gravity):
 def test_place_trifinger_beats_its_starts_and_is_verified():
     hand = load_hand("trifinger")
     P = place(hand, "down")
-    assert P.status == "optimal", P.message
+    assert P.status in ("optimal", "bound-stationary"), P.message  # TriFinger: z, wz upper
     assert P.result.verified
     assert P.value >= max(s["value"] for s in P.starts) * (1 - 1e-12)
     assert P.value > P.default_value  # the default pose is not the optimum
@@ -76,7 +81,7 @@ def test_place_allegro_reports_the_closest_eta():
     """Allegro under gravity: either a pose with w̄_G* > 0 or the closest η* and why."""
     hand = load_hand("allegro")
     P = place(hand, "down", n_coarse=2, n_starts=1, max_iter=4)
-    assert P.status in ("optimal", "stationary", "omnidirectional-unreachable")
+    assert P.status in ("optimal", "bound-stationary", "stationary", "omnidirectional-unreachable")
     if P.status == "omnidirectional-unreachable":
         assert P.value is None and P.eta >= 1.0 and "closest" in P.message
         assert P.eta <= min(s["eta"] for s in P.starts) + 1e-12
@@ -129,7 +134,8 @@ def test_cli_place(tmp_path):
     out = subprocess.run(run + ["--json", "--out", str(tmp_path / "p")], capture_output=True,
                          text=True, check=True)
     d = json.loads(out.stdout)
-    assert d["status"] == "optimal" and d["value"] > d["default_value"] > 0
+    assert d["status"] in ("optimal", "bound-stationary")
+    assert d["value"] > d["default_value"] > 0
     assert set(d["theta"]) == {"x", "y"} and d["certificate"]["verified"]
     files = {p.name for p in (tmp_path / "p").iterdir()}
     assert {"summary.json", "path.csv", "place.png", "place.svg"} <= files
@@ -204,7 +210,7 @@ def test_place_with_moving_contacts_beats_the_fixed_contacts():
     hand = load_hand("paper-2f")
     fixed = place(hand, "none", Region.build(hand))
     free = place(hand, "none", Region.build(hand, contacts=True))
-    assert free.status in ("optimal", "stationary") and free.result.verified
+    assert free.status in ("optimal", "bound-stationary", "stationary") and free.result.verified
     assert free.value >= fixed.value * (1 - 1e-9), (free.value, fixed.value)
     assert free.value > 1.05 * fixed.value  # moving the contacts pays here (measured +13 %)
     params = Region.build(hand, contacts=True).contact_params(free.theta)
@@ -241,7 +247,7 @@ def test_place_with_a_fixed_contact_rule_and_impossible_constraints():
     hand = load_hand("disk-3f")
     region = Region.build(hand, x=(0.004, 0.006), y=(0.004, 0.006))
     P = place(hand, "none", region, n_coarse=3, n_starts=1)
-    assert P.status in ("optimal", "stationary") and P.certificate.kkt is not None
+    assert P.status in ("optimal", "bound-stationary", "stationary") and P.certificate.kkt is not None
     assert np.isfinite(P.certificate.kkt)
     pos, _ = region.pose(P.theta)
     g = full_search(GraspAnalysis.at(hand, pos), gradient=True).gradient
@@ -284,3 +290,21 @@ def test_place_refuses_a_soft_contact_override_naming_it(tmp_path):
                            str(tmp_path / "t")], capture_output=True, text=True)
     assert traj.returncode == 2 and "trajectories take point contacts" in traj.stderr
     assert not (tmp_path / "t").exists()  # refused before any output
+
+
+@pytest.mark.parametrize("kw,needle", [
+    (dict(n_starts=0), "n_starts must lie in [1, 20]"),
+    (dict(n_coarse=1), "n_coarse must lie in [2, 101]"),
+    (dict(max_iter=0), "max_iter must lie in"),
+    (dict(joint_margin=-1.0), "joint_margin must lie in"),
+    (dict(min_spacing=float("nan")), "min_spacing must be a finite number"),
+    (dict(region="box"), "region must be a planner.placement.Region"),
+])
+def test_place_arguments_are_checked_before_any_work(kw, needle):
+    """The API refuses what the CLI refuses (issue 22: n_starts=0 used to answer "no pose of
+    the grid has a feasible internal force")."""
+    from planner.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError) as err:
+        place("paper-2f", **kw)
+    assert needle in str(err.value)

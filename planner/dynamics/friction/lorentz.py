@@ -16,6 +16,7 @@ import numpy as np
 from planner.dynamics.friction.common import fibonacci_sphere, sym_sqrt, tangent_basis
 
 J_LORENTZ = np.array([1.0, -1.0, -1.0, -1.0])
+"""The Lorentz metric diag(1, −1, −1, −1) of the soft-elliptic cones' 4-D coordinates."""
 
 
 
@@ -56,6 +57,8 @@ def _geodesic_directions() -> tuple[np.ndarray, float]:
 
 
 SPHERE_DIRECTIONS, SPHERE_COVER = _geodesic_directions()
+"""Unit directions of a geodesic sphere (the polyhedral cones' edges) and the largest angle
+[rad] from any unit vector to its nearest direction (:func:`_geodesic_directions`)."""
 
 
 def lorentz_frame(normals, mu, gamma):
