@@ -700,7 +700,8 @@ def _process_docstring(app, what, name, obj, options, lines) -> None:
         lines[:] = kept
     if what in ("data", "attribute") and lines:
         inherited = inspect.getdoc(type(obj)) or ""
-        if "\n".join(lines).strip() == inherited.strip():
+        if type(obj).__module__.startswith("numpy") or \
+                "\n".join(lines).strip() == inherited.strip():
             lines[:] = []  # a constant shows its type's docstring (dict, tuple): none
             return
     lines[:] = plain_text(lines)

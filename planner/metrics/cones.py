@@ -9,9 +9,9 @@ with C the *unit set* of the contact model (docs/method.md, "Classic grasp metri
 ============== ============== =================== =============================
 contact        unit set C     exact gauge g_C(v)  inscribed polytope P_N
 ============== ============== =================== =============================
-planar point   segment        |v|                 its two ends (exact)
+planar point   segment        abs(v)              its two ends (exact)
 spatial point  disc           ‖v‖                 regular N-gon
-soft-linear    disc × [−1,1]  max(‖v₁₂‖, |v₃|)    N-gon × {±1} (2N vertices)
+soft-linear    disc × [−1,1]  max(‖v₁₂‖, abs(v₃)) N-gon × {±1} (2N vertices)
 soft-elliptic  ball           ‖v‖                 N-gon latitude rings + poles
 ============== ============== =================== =============================
 
