@@ -220,6 +220,9 @@ def gravity_label(value) -> str:
     return ",".join(f"{float(x):g}" for x in np.asarray(value, dtype=float).reshape(-1))
 
 
+_PARSED: dict = {}  # SearchOptions.parse by its arguments (with their types)
+
+
 @dataclass(frozen=True)
 class SearchOptions:
     """Validated options of the searches (build with :meth:`parse`).
@@ -245,6 +248,22 @@ class SearchOptions:
     @classmethod
     def parse(cls, objective="wbar", friction_safety=0.0, min_margin=0.0, solver="auto",
               n_starts=3, n_random_directions=4) -> SearchOptions:
+        args = (objective, friction_safety, min_margin, solver, n_starts, n_random_directions)
+        key = tuple((type(a), a) for a in args)  # 1 and True hash alike; their types do not
+        try:
+            return _PARSED[key]
+        except TypeError:  # an unhashable value: parsed (and rejected) below
+            return cls._parse(*args)
+        except KeyError:
+            out = cls._parse(*args)  # what fails to parse raises: never kept
+            if len(_PARSED) >= 256:
+                _PARSED.clear()
+            _PARSED[key] = out
+            return out
+
+    @classmethod
+    def _parse(cls, objective, friction_safety, min_margin, solver, n_starts,
+               n_random_directions) -> SearchOptions:
         return cls(
             objective=parse_choice("objective", objective, Objective),  # type: ignore[arg-type]
             friction_safety=parse_fraction("friction_safety", friction_safety),

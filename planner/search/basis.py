@@ -45,6 +45,7 @@ N_FACES_BASIS = 16
 N_DIAGNOSTIC = 1001
 N_REFINE_TIGHT = 9  # exact samples between the outer and the inner bound
 N_REFINE_OPEN = 33  # exact samples up to f̂ = 1 when the inner cones are never feasible
+_FRACTIONS = {True: np.linspace(0, 1, N_REFINE_TIGHT), False: np.linspace(0, 1, N_REFINE_OPEN)}
 
 
 def _scan_kappa(data: ProblemData, n_points: int) -> np.ndarray:
@@ -108,7 +109,8 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
 
     def feas(rows, t):  # exact margin − δ at t (rows, T)
         F = origin[rows, None, :] + t[..., None] * step[rows, None, :]
-        return data.take(rows).smallest_margins(F) - min_margin
+        sub = data if len(rows) == N else data.take(rows)  # rows: sorted, distinct
+        return sub.smallest_margins(F) - min_margin
 
     for tight in (True, False):
         rows = todo[np.isfinite(t_in[todo]) == tight]
@@ -116,7 +118,7 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
             continue
         lo = t_lo[rows]
         hi = t_in[rows] if tight else np.ones(len(rows))
-        frac = np.linspace(0, 1, N_REFINE_TIGHT if tight else N_REFINE_OPEN)
+        frac = _FRACTIONS[tight]
         ts = lo[:, None] + (hi - lo)[:, None] * frac
         if tight:
             ts[:, -1] = hi  # feasible by the inner cones

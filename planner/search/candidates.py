@@ -157,7 +157,8 @@ def choose(data: ProblemData, pool: Candidates, objective: str
     if M:
         pool = pool.with_verification(data)
         okF = pool.verified == 1.0
-        mz = data.take(cfg).measures(np.nan_to_num(F)[:, None])
+        # (the measures of points that are not finite are never read: they are unverified)
+        mz = data.take(cfg).measures(np.where(np.isfinite(F), F, 0.0)[:, None])
         meas = {key: mz[key][:, 0] for key in meas}
     val = np.where(okF, {"wbar": meas["w_bar"], "wG": meas["w_G"]}[objective], -np.inf)
     eta = np.where(okF, meas["eta"], np.inf)

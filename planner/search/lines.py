@@ -34,7 +34,7 @@ class Lines:
         o, v = np.asarray(origin, float), np.asarray(step, float)
         self.a0 = alpha[:, None, :] + np.einsum("nfk,nlk->nlf", beta, o)
         self.a1 = np.einsum("nfk,nlk->nlf", beta, v)
-        self.kappa = np.broadcast_to(kappa[:, None, :], self.a0.shape)
+        self.kappa = np.repeat(kappa[:, None, :], self.a0.shape[1], axis=1)
         self.r11 = np.einsum("nli,nij,nlj->nl", v, R, v)
         self.r01 = np.einsum("nli,nij,nlj->nl", o, R, v)
         self.r00 = np.einsum("nli,nij,nlj->nl", o, R, o)
@@ -220,7 +220,8 @@ def lines_library():
 def _line_arrays(ln: Lines, lo, hi) -> list[np.ndarray]:
     """The per-line inputs of ``lines.c``, contiguous, lines = (configuration, line)."""
     N, L = ln.a0.shape[:2]
-    return [np.ascontiguousarray(np.broadcast_to(a, shape), dtype=float) for a, shape in
+    return [np.ascontiguousarray(a if np.shape(a) == shape else np.broadcast_to(a, shape),
+                                 dtype=float) for a, shape in
             ((ln.a0, ln.a0.shape), (ln.a1, ln.a0.shape), (ln.kappa, ln.a0.shape),
              (ln.r00, (N, L)), (ln.r01, (N, L)), (ln.r11, (N, L)), (lo, (N, L)),
              (hi, (N, L)))]

@@ -430,10 +430,9 @@ def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarr
             (compl.max(axis=1, initial=0.0) <= compl_tol)
 
     # one check of the rows and the variables side by side
-    ok = check(np.concatenate([g, X], axis=1), np.concatenate([LAM_G, LAM_X], axis=1),
-               np.concatenate([np.broadcast_to(problem.lbg, g.shape),
-                               np.broadcast_to(lbx, X.shape)], axis=1),
-               np.concatenate([np.broadcast_to(problem.ubg, g.shape),
-                               np.broadcast_to(ubx, X.shape)], axis=1))
+    ng = problem.ng
+    lo, hi = np.empty((N, ng + problem.nx)), np.empty((N, ng + problem.nx))
+    lo[:, :ng], lo[:, ng:], hi[:, :ng], hi[:, ng:] = problem.lbg, lbx, problem.ubg, ubx
+    ok = check(np.concatenate([g, X], axis=1), np.concatenate([LAM_G, LAM_X], axis=1), lo, hi)
     res = np.abs(grad).max(axis=1)
     return np.where(ok & np.isfinite(res), res, np.inf)

@@ -48,19 +48,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from planner.dynamics.friction.common import cross
 from planner.errors import ModelFileError
 from planner.model.hand import Hand
 
 
 # ---------------------------------------------------------------------- spatial algebra
-def cross(a, b):
-    """Batched 3-D cross product over the last axis (broadcasting; faster than np.cross
-    on small arrays)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
 def motion_cross(v, m):
     """v × m for motion vectors [lin; ang] (..., 6)."""
     w, u = v[..., 3:], v[..., :3]

@@ -80,13 +80,26 @@ def pad_contact_rows(x: np.ndarray, index: np.ndarray, axis: int = -1) -> np.nda
     return np.moveaxis(out, -1, axis)
 
 
+def cross(a, b) -> np.ndarray:
+    """Batched 3-D cross product a × b over the last axis (broadcasting): ``np.cross``'s
+    products and differences in its order (the same numbers) without its axis handling
+    (~15 µs a call on small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(np.shape(a), np.shape(b)))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
 def tangent_basis(normals) -> tuple[np.ndarray, np.ndarray]:
     """A deterministic orthonormal basis (t₁, t₂) of the planes orthogonal to ``normals``."""
     n = np.asarray(normals, dtype=float)
     axis = np.eye(3)[np.argmin(np.abs(n), axis=-1)]
-    t1 = np.cross(n, axis)
+    t1 = cross(n, axis)
     t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
-    return t1, np.cross(n, t1)
+    return t1, cross(n, t1)
 
 
 def fibonacci_sphere(n: int) -> np.ndarray:
