@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 import planner.kernels
 from planner import GraspAnalysis, load_hand
 from tests.helpers import CYLINDER, SOFT
+
+# kernels compile in the test process (and its subprocesses), as the tests of the compiled
+# path need; the background builds have a test of their own (tests/test_kernels.py)
+os.environ.setdefault("DMGRASP_KERNEL_BUILD", "wait")
 
 
 @pytest.fixture(scope="session")

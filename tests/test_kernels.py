@@ -132,3 +132,44 @@ def test_concurrent_builds_share_one_library(tmp_path):
     assert len(list(cache.glob("probe-*.so"))) == 1
     assert log.read_text().splitlines() == ["run"]
     assert not list(cache.glob("*.tmp"))
+
+
+def test_first_use_answers_in_the_virtual_machine_then_switches(tmp_path, monkeypatch):
+    """With an empty cache a graph answers at once in CasADi's virtual machine while the
+    detached build process compiles it; the interior-point C loop calls it through the
+    virtual machine's callbacks; once compiled, the function switches to its library — and
+    every number is the same (bit for bit) on both sides, and as the compiled kernels'."""
+    from planner import GraspAnalysis, load_hand
+    from planner.options import SearchOptions
+    from planner.search.problem import ProblemData
+    from planner.search.solvers.ipm import interior_starts, loop_library
+    from planner.search.solvers.ipm import solve as ipm_solve
+    from planner.search.starts import feasible_starts
+
+    if K.compiler() is None or loop_library() is None:
+        pytest.skip("no C compiler on this machine")
+    ga = GraspAnalysis.at(load_hand("planar-3f"), (0.0, 0.08), gravity="down")
+    data = ProblemData(ga.batch, SearchOptions())
+    warm = nlp(data.structure, "eta")  # compiled in the shared cache
+    monkeypatch.setenv("DMGRASP_CACHE", str(tmp_path))
+    monkeypatch.delenv("DMGRASP_KERNEL_BUILD", raising=False)
+    cold = nlp.__wrapped__(data.structure, "eta")  # the same graphs, new kernels
+    assert cold.fg.backend == "casadi" and cold.fg.compiling
+    assert cold.derivatives.compiling
+    starts = feasible_starts(data)  # the search's own starts
+    P = data.params[starts.cfg]
+    lbx, ubx = cold.bounds_x(data.take(starts.cfg))
+    X0 = interior_starts(warm, starts.F, P, lbx, ubx, starts.anchors[starts.cfg])[0]
+    a = ipm_solve(cold, X0, P, lbx, ubx, loop="c")  # the C loop on VM callbacks
+    b = ipm_solve(warm, X0, P, lbx, ubx, loop="c")
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.iterations, b.iterations)
+    assert a.converged.any()
+    vm = cold.derivatives(X0, P, a.lam_g)
+    assert cold.derivatives.wait_compiled(timeout=600)
+    assert cold.derivatives.backend == "compiled" and not cold.derivatives.compiling
+    compiled = cold.derivatives(X0, P, a.lam_g)
+    for x, y, z in zip(vm, compiled, warm.derivatives(X0, P, a.lam_g), strict=True):
+        np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(y, z)
+    assert list(tmp_path.glob("nlp_eta_*_der-*.so"))

@@ -51,6 +51,7 @@ The effective friction coefficient μ_eff = μ (1 − safety) is applied here, o
 from __future__ import annotations
 
 import math
+from collections import ChainMap
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache, cached_property
@@ -59,8 +60,10 @@ import casadi as ca
 import numpy as np
 
 from planner.dynamics import friction
-from planner.kernels import BatchFunction
+from planner.kernels import BatchFunction, prefetch
 from planner.options import SearchOptions
+from planner.search.lines import lines_library
+from planner.search.solvers.ipm import loop_library
 
 EPS_NORM = 1e-6  # ε of the norm constraint ‖Γ_F⁺ f_I‖² ≤ 1 − ε
 N_BRANCHES = 2  # tracked local minima (tangency points) per spatial contact
@@ -139,16 +142,28 @@ class ParamTable:
             i += size
         self.size = i
 
+    @staticmethod
+    def _columns(a, shape: tuple[int, ...]) -> np.ndarray:
+        """One entry's values (N, *shape) as its columns of P (N, size)."""
+        a = np.asarray(a, dtype=float)
+        if len(shape) >= 2:
+            a = a.swapaxes(-1, -2)  # column-major per matrix
+        return a.reshape(a.shape[0], math.prod(shape))
+
     def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
         """Numeric values (each (N, *shape)) → P (N, size)."""
-        cols = []
-        for name, shape in self.entries:
-            a = np.asarray(values[name], dtype=float)
-            n = a.shape[0]
-            if len(shape) >= 2:
-                a = np.swapaxes(a, -1, -2)  # column-major per matrix
-            cols.append(a.reshape(n, -1))
-        return np.concatenate(cols, axis=1)
+        return np.concatenate([self._columns(values[name], shape)
+                               for name, shape in self.entries], axis=1)
+
+    def replace(self, P: np.ndarray, values: dict[str, np.ndarray]) -> np.ndarray:
+        """A copy of P (N, size) with the entries in ``values`` set to them (the same rows
+        as :meth:`pack` of all values would give)."""
+        out = np.array(P, dtype=float)
+        shapes = dict(self.entries)
+        for name, a in values.items():
+            lo, hi = self.offsets[name]
+            out[:, lo:hi] = self._columns(a, shapes[name])
+        return out
 
     def unpack(self, P: np.ndarray) -> dict[str, np.ndarray]:
         """P (N, size) → numeric values (each (N, *shape))."""
@@ -218,20 +233,18 @@ def contact_blocks(S: np.ndarray, n: int, c: int) -> np.ndarray:
     N = S.shape[0]
     B = S.reshape(N, n, c, n, c)
     idx = np.arange(n)
-    return np.moveaxis(B[:, idx, :, idx, :], 0, 1)
+    return B[:, idx, :, idx, :].transpose(1, 0, 2, 3)  # the contact axis first, then N
 
 
-def face_coefficients(f_Cg, HFW, P, Nm, faces) -> tuple[np.ndarray, ...]:
+def face_coefficients(c0, Cf, S, faces) -> tuple[np.ndarray, ...]:
     """Closed-form margins of polyhedral cone faces: α, β, κ with
     margin_j(f) = α_j + β_jᵀ f − κ_j s (shapes (N, n·d), (N, n·d, k), (N, n·d)).
 
-    f_Cg (N, c n), HFW (N, c n, n_q), P (N, n_q, k), Nm (N, n_q, n_q), faces (N, n, d, c)
-    unit inward face normals.
+    c0 (N, n, c) the ellipsoid centres at f = 0, Cf (N, n, c, k) the centre maps
+    (H_F W_τ Γ_F⁺)_i, S (N, n, c, c) the Gram matrices at s = 1, faces (N, n, d, c) unit
+    inward face normals.
     """
     N, n, d, c = faces.shape
-    Cf = (HFW @ P).reshape(N, n, c, -1)  # (N, n, c, k)
-    c0 = f_Cg.reshape(N, n, c)
-    S = contact_blocks(HFW @ Nm @ np.swapaxes(HFW, -1, -2), n, c)
     alpha = np.einsum("nidc,nic->nid", faces, c0)
     beta = np.einsum("nidc,nick->nidk", faces, Cf)
     kappa = np.sqrt(np.maximum(np.einsum("nidc,nice,nide->nid", faces, S, faces), 0.0))
@@ -379,7 +392,10 @@ class ProblemData:
     def __init__(self, batch, options: SearchOptions):
         self._batch, self._idx = batch, None
         self.options = options
+        self._faces: dict = {}  # polyhedral_faces by (inner, n_dirs)
         self.structure = st = Structure.of(batch)
+        # the C of the loops the searches run (compiled side by side, once per machine)
+        prefetch(lines_library, loop_library, *((friction.cone_library,) if st.spatial else ()))
         self.table = param_table(st)
         gm, red = batch.matrices, batch.reduction
         self.mu_eff = np.asarray(gm.mu, dtype=float) * (1.0 - options.friction_safety)
@@ -506,11 +522,13 @@ class ProblemData:
         phi = angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
         out = object.__new__(ProblemData)
         out.__dict__.update(self.__dict__)
-        out.values = dict(v, phi0=phi.reshape(len(F), st.n, N_BRANCHES))
+        new = {"phi0": phi.reshape(len(F), st.n, N_BRANCHES)}
         if st.n_elliptic:  # the tangency points of every elliptic cone at F
             ch = v["e_c0"] + np.einsum("neik,nk->nei", v["e_Cf"], F)
-            out.values["e_chart"] = _charts(ch, s2[:, None, None, None] * v["e_G0"])
-        out.params = self.table.pack(out.values)
+            new["e_chart"] = _charts(ch, s2[:, None, None, None] * v["e_G0"])
+        # the other entries read through (taken rows stay untaken until they are read)
+        out.values = ChainMap(new, v)
+        out.params = self.table.replace(self.params, new)
         return out
 
     def __len__(self) -> int:
@@ -544,6 +562,7 @@ class ProblemData:
         else:
             out._batch, out._idx = self._batch, self._idx[idx]
         out.options, out.structure, out.table = self.options, self.structure, self.table
+        out._faces = {}
         out.arrays = _TakenRows(self.arrays, idx)
         out.mu_eff = out.arrays["mu_eff"]
         out.values = _TakenRows(self.values, idx)
@@ -593,6 +612,10 @@ class ProblemData:
         polyhedral_faces`).  The minimum margin δ shifts the centres like the NLP's."""
         if not self.structure.spatial:
             return self.planar_faces
+        key = (inner, n_dirs)
+        cached = self._faces.get(key)
+        if cached is not None:
+            return cached
         a = self.arrays
         delta = self.options.min_margin
         mu = self.mu_eff[:, None]
@@ -603,9 +626,9 @@ class ProblemData:
             shift = np.concatenate([shift, np.zeros(shift.shape[:-1] + (1,))], axis=-1)
         else:
             faces = friction.polyhedral_faces(a["normals"], mu, inner, n_dirs)
-        f_Cg = a["f_Cg"].reshape(len(self), -1) - shift.reshape(len(self), -1)
-        return face_coefficients(f_Cg, a["HFW"], self.Gamma_F_pinv, self.null_projector,
-                                 faces)
+        out = self._faces[key] = face_coefficients(a["f_Cg"] - shift, self.contact_centre_maps,
+                                                   self.contact_grams, faces)
+        return out
 
     @property
     def contact_grams(self) -> np.ndarray:
@@ -664,9 +687,10 @@ class ProblemData:
         centres = self.arrays["f_Cg"][:, None] + np.einsum("nick,ntk->ntic",
                                                            self.contact_centre_maps, F)
         grams = np.maximum(s2, 0.0)[..., None, None, None] * self.contact_grams[:, None]
-        normals = np.broadcast_to(self.arrays["normals"][:, None], (n_cfg, T, n, min(c, 3)))
-        return centres, grams, normals, np.broadcast_to(self.mu_eff[:, None, None],
-                                                        (n_cfg, T, n))
+        normals, mu = self.arrays["normals"][:, None], self.mu_eff[:, None, None]
+        if T > 1:  # (a single point per configuration has the shapes already)
+            normals = np.broadcast_to(normals, (n_cfg, T, n, min(c, 3)))
+        return centres, grams, normals, np.broadcast_to(mu, (n_cfg, T, n))
 
     def start_vector(self, F: np.ndarray, multipliers: bool = True) -> np.ndarray:
         """NLP variables at internal forces F (N, k): F and, for soft-elliptic contacts in

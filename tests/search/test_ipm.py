@@ -106,12 +106,12 @@ def _spatial_data(name: str, n: int, gravity: str = "down", seed: int = 3):
 
 def _compiled_or_skip(prob):
     from planner.kernels import compiler
-    from planner.search.solvers.ipm import compiled_loop
+    from planner.search.solvers.ipm import loop_library
 
     if compiler() is None:
         pytest.skip("no C compiler on this machine")
     # with a compiler the C loop must build: a silent fallback would hide a broken ipm.c
-    assert compiled_loop(prob) is not None
+    assert loop_library() is not None
 
 
 def _starts(prob, data, rng, per: int):
@@ -192,7 +192,7 @@ def test_c_cone_test_equals_the_exact_test(name):
         c = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], X)
         G = s2[:, None, None, None] * v["G0"]
         ref = friction.spatial_margins(c, G, v["nrm"], v["mu"])
-        got = cone_margins(prob, X, data.params, layout)
+        got = cone_margins(X, data.params, layout)
         assert np.max(np.abs(got - ref)) <= tol * max(1.0, np.abs(ref).max())
 
 

@@ -85,22 +85,33 @@ CONE_HEADER = CONE_SOURCE.with_name("cone.h")  # what other C code calls (ipm.c)
 
 @cache
 def cone_library():
-    """``cone.c`` compiled (once per machine, :func:`planner.kernels.c_library`), or None."""
+    """``cone.c`` compiled (once per machine, :func:`planner.kernels.c_library`), or None;
+    the interior-point loop calls its tangency hooks (``cone.h``) through pointers into
+    it (:mod:`planner.search.solvers.ipm`)."""
     return c_library([], CONE_SOURCE.read_text(), "cone_test", init="dmgrasp_cone_init",
                      headers=(CONE_HEADER,),
-                     signatures={"dmgrasp_spatial_margins": "LPPPPP",
+                     signatures={"dmgrasp_cone_margins": "LLLPDPPP",
+                                 "dmgrasp_spatial_margins": "LPPPPP",
                                  "dmgrasp_smallest_margins": "LLPPPPP",
                                  "dmgrasp_tangent_angles": "LPPPPLP",
                                  "dmgrasp_sampled_angles": "LPPPPLP"})
 
 
+def _broadcast(a, shape) -> np.ndarray:
+    """a as a C-contiguous float array of ``shape`` (broadcast where it is not)."""
+    a = np.asarray(a, dtype=float)
+    if a.shape != shape:
+        a = np.broadcast_to(a, shape)
+    return np.ascontiguousarray(a)
+
+
 def _cone_inputs(centres, grams, normals, mu):
     c = np.asarray(centres, dtype=float)
     shape = c.shape[:-1]
-    C = np.ascontiguousarray(c.reshape(-1, 3))
-    G = np.ascontiguousarray(np.broadcast_to(grams, shape + (3, 3)), dtype=float).reshape(-1, 9)
-    Nr = np.ascontiguousarray(np.broadcast_to(normals, shape + (3,)), dtype=float).reshape(-1, 3)
-    M = np.ascontiguousarray(np.broadcast_to(np.asarray(mu, dtype=float), shape)).reshape(-1)
+    C = np.ascontiguousarray(c).reshape(-1, 3)
+    G = _broadcast(grams, shape + (3, 3)).reshape(-1, 9)
+    Nr = _broadcast(normals, shape + (3,)).reshape(-1, 3)
+    M = _broadcast(mu, shape).reshape(-1)
     return shape, [address(a) for a in (C, G, Nr, M)], (C, G, Nr, M)
 
 

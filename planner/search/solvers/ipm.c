@@ -3,13 +3,16 @@
  * The same algorithm, step for step, as the numpy loop there (its module docstring gives
  * the method; the constants come from Python): the numpy loop vectorizes over the
  * problems of a batch, this loop runs each problem to its end with the CasADi-generated
- * kernels FG (x, p -> J, g) and DER (x, p, lam -> J, g, dJ, Jg, H) called directly — no
- * numpy temporaries per iteration.  Python prepends the generated code of both kernels
- * and defines FG, FG_WORK, DER, DER_WORK to their names.  Dense linear algebra: cyclic
+ * kernels FG (x, p -> J, g) and DER (x, p, lam -> J, g, dJ, Jg, H) called through the
+ * pointers Python passes — no numpy temporaries per iteration.  They follow CasADi's
+ * calling convention of generated code (the functions of the kernels' own compiled
+ * libraries, or Python callbacks into CasADi's virtual machine while those compile), so
+ * this library is one for every problem structure.  Dense linear algebra: cyclic
  * Jacobi for the eigenvalues of the condensed matrix (inertia correction), Gaussian
  * elimination with partial pivoting for the step (LAPACK's gesv does the same).  The
  * tangency hooks of spatial point contacts (planner/search/tangency.py) are the exact cone
- * test of planner/dynamics/friction/cone.c, its own translation unit, declared in cone.h.
+ * test of planner/dynamics/friction/cone.c (declared in cone.h), called through pointers
+ * into its own library too: this loop compiles alone, in about a second.
  */
 
 #include <math.h>
@@ -28,11 +31,21 @@ typedef struct {
   double tiny;
 } ipm_problem;
 
+/* CasADi's generated function f(arg, res, iw, w, mem) and its f_work(sz_arg, sz_res,
+ * sz_iw, sz_w) */
+typedef int (*kernel_fn)(const double **arg, double **res, ll *iw, double *w, int mem);
+typedef int (*work_fn)(ll *sz_arg, ll *sz_res, ll *sz_iw, ll *sz_w);
+
+/* the hooks of cone.h, from the library of cone.c */
+static int (*cone_accept_fn)(const cone_layout *, const double *, const double *);
+static int (*cone_refresh_fn)(const cone_layout *, const double *, double *, int);
+
 typedef struct {
   const double *arg[8];
   double *res[8];
   ll *iw;
   double *w;
+  kernel_fn fn;
 } kernel_mem;
 
 /* c(x) >= 0: [g[ilo] - lbg, ubg - g[iup], x[jlo] - lbx, ubx - x[jup]] */
@@ -164,7 +177,7 @@ static int lu_solve(double *M, double *b, ll n) {
 static void call_fg(kernel_mem *m, const double *x, const double *p, double *J, double *g) {
   m->arg[0] = x; m->arg[1] = p;
   m->res[0] = J; m->res[1] = g;
-  FG(m->arg, m->res, m->iw, m->w, 0);
+  m->fn(m->arg, m->res, m->iw, m->w, 0);
 }
 
 static double barrier(double J, double mu, const double *c, ll nc) {
@@ -198,7 +211,7 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
     lam_of_z(q, z, lam);
     md->arg[0] = x; md->arg[1] = p; md->arg[2] = lam;
     md->res[0] = &J; md->res[1] = g; md->res[2] = dJ; md->res[3] = Jg; md->res[4] = H;
-    DER(md->arg, md->res, md->iw, md->w, 0);
+    md->fn(md->arg, md->res, md->iw, md->w, 0);
     rows_c(q, x, g, lbx, ubx, c);
     rows_A(q, Jg, A);
     double zs = 0.0, err_d = 0.0, ecz = 0.0;
@@ -303,13 +316,13 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
              * point moved it is that already, and positive) */
             memcpy(pt, p, sizeof(double) * q->np);
             accepted = 1;
-            if (cone_refresh(hooks, xt, pt, 1)) {
+            if (cone_refresh_fn(hooks, xt, pt, 1)) {
               call_fg(mf, xt, pt, &Jt, g);
               rows_c(q, xt, g, lbx, ubx, ct);
               accepted = all_positive(ct, nc);
             }
           } else {
-            accepted = cone_accept(hooks, xt, p);
+            accepted = cone_accept_fn(hooks, xt, p);
           }
           if (accepted) break;
         }
@@ -320,7 +333,7 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
     for (ll j = 0; j < nx; ++j) x[j] += alpha * dx[j];
     if (hooks != NULL && accepted) {
       if (hooks->sampled) memcpy(p, pt, sizeof(double) * q->np);
-      else cone_refresh(hooks, x, p, 0);
+      else cone_refresh_fn(hooks, x, p, 0);
     }
     /* else ct is already c at the new point (the sampled hooks: with the moved points) */
     if (!accepted || (hooks != NULL && !hooks->sampled)) {
@@ -342,12 +355,12 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
 }
 
 /* work memory of a kernel: 0, 1 (no memory) or 2 (more arguments than kernel_mem has) */
-static int alloc_mem(kernel_mem *m, int fg) {
+static int alloc_mem(kernel_mem *m, kernel_fn fn, work_fn work) {
   ll sz_arg, sz_res, sz_iw, sz_w;
   m->iw = NULL;
   m->w = NULL;
-  if (fg) FG_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  else DER_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  m->fn = fn;
+  work(&sz_arg, &sz_res, &sz_iw, &sz_w);
   if (sz_arg > 8 || sz_res > 8) return 2;
   m->iw = (ll *)malloc(sizeof(ll) * (sz_iw > 0 ? sz_iw : 1));
   m->w = (double *)malloc(sizeof(double) * (sz_w > 0 ? sz_w : 1));
@@ -359,11 +372,14 @@ static int alloc_mem(kernel_mem *m, int fg) {
  * tangency hooks (every trial point passes the exact cone test, the tracked tangency
  * points follow the lowest minima after every step; consts[6] != 0: the tracked points
  * move to the lowest sampled minima at every trial point, which must stay strictly inside
- * with them — no exact test).  Returns 0; 1 when memory could not be had;
- * 2 when a kernel takes more arguments than kernel_mem holds. */
+ * with them — no exact test); kern: the kernels FG, FG_WORK, DER, DER_WORK and cone.c's
+ * cone_init, cone_accept, cone_refresh (NULL without a layout).  Returns 0;
+ * 1 when memory could not be had; 2 when a kernel takes more arguments than kernel_mem
+ * holds. */
 int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const double *ubg,
                 const double *consts, double *X, double *P, const double *LBX,
-                const double *UBX, double *Z, ll *conv, ll *iters, const ll *lay) {
+                const double *UBX, double *Z, ll *conv, ll *iters, const ll *lay,
+                void *const *kern) {
   ipm_problem q;
   q.nx = dims[0]; q.ng = dims[1]; q.np = dims[2];
   q.n_lo = dims[3]; q.n_up = dims[4]; q.n_xlo = dims[5]; q.n_xup = dims[6];
@@ -380,15 +396,17 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
                      lay[8], lay[9], consts[4], consts[6] != 0};
     hooks = h;
     hp = &hooks;
-    cone_init();
+    ((void (*)(void))kern[4])();
+    cone_accept_fn = (int (*)(const cone_layout *, const double *, const double *))kern[5];
+    cone_refresh_fn = (int (*)(const cone_layout *, const double *, double *, int))kern[6];
   }
   kernel_mem mf = {0}, md = {0};
   ll nx = q.nx, ng = q.ng, nc = q.nc;
   /* what solve_one carves from buf: g, lam (ng); dJ, rd, gphi, dx, xt (nx); Jg (ng nx);
    * H, K, Kw (nx^2); A (nc nx); c, dz, dc, ct, Sig (nc); pt (np) */
   ll nbuf = 2 * ng + 5 * nx + ng * nx + 3 * nx * nx + nc * nx + 5 * nc + q.np;
-  int rc = alloc_mem(&mf, 1);
-  if (rc == 0) rc = alloc_mem(&md, 0);
+  int rc = alloc_mem(&mf, (kernel_fn)kern[0], (work_fn)kern[1]);
+  if (rc == 0) rc = alloc_mem(&md, (kernel_fn)kern[2], (work_fn)kern[3]);
   double *buf = rc == 0 ? (double *)malloc(sizeof(double) * (nbuf > 0 ? nbuf : 1)) : NULL;
   if (rc == 0 && buf == NULL) rc = 1;
   if (rc == 0)

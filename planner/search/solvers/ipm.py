@@ -37,13 +37,14 @@ A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barri
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 from functools import cache, cached_property
 from pathlib import Path
 
 import numpy as np
 
-from planner.dynamics.friction import CONE_HEADER, CONE_SOURCE
+from planner.dynamics.friction import CONE_HEADER, cone_library
 from planner.kernels import address, c_library
 from planner.options import IPMLoop
 from planner.search.solvers.interface import LocalSolution, SolverHooks
@@ -87,24 +88,31 @@ RESET_BELOW = 0.01  # a step backtracked below this share of the boundary step r
 
 
 @cache
-def _finite_rows(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The constraint rows with a finite lower / upper bound and those bounds."""
+def _layout(problem, lo_finite: bytes, up_finite: bytes) -> dict:
+    """What the rows of c(x) ≥ 0 are for ``problem`` with variable bounds finite where the
+    masks say (``np.bool_`` bytes, nx each): the constraint rows with a finite lower /
+    upper bound and those bounds, the bounded variables, and the index vector of ``ipm.c``
+    (one per problem and bound pattern)."""
     ilo = np.flatnonzero(np.isfinite(problem.lbg))
     iup = np.flatnonzero(np.isfinite(problem.ubg))
-    return ilo, iup, problem.lbg[ilo], problem.ubg[iup]
+    jlo = np.flatnonzero(np.frombuffer(lo_finite, dtype=bool))
+    jup = np.flatnonzero(np.frombuffer(up_finite, dtype=bool))
+    return {"ng": problem.ng, "nx": problem.nx, "lbg": problem.lbg, "ubg": problem.ubg,
+            "ilo": ilo, "iup": iup, "lbg_lo": problem.lbg[ilo], "ubg_up": problem.ubg[iup],
+            "jlo": jlo, "jup": jup, "n_lo": len(ilo), "n_up": len(iup),
+            "n_c": len(ilo) + len(iup) + len(jlo) + len(jup),
+            "idx": np.concatenate([ilo, iup, jlo, jup, [0]]).astype(np.int64),
+            "lbg_c": np.ascontiguousarray(problem.lbg, dtype=float),
+            "ubg_c": np.ascontiguousarray(problem.ubg, dtype=float)}
 
 
 class _Rows:
-    """The finite sides of the bounds as rows of c(x) ≥ 0."""
+    """The finite sides of the bounds as rows of c(x) ≥ 0 (their layout: :func:`_layout`)."""
 
     def __init__(self, problem, lbx, ubx):
-        self.ng, self.nx = problem.ng, problem.nx
-        self.lbg, self.ubg = problem.lbg, problem.ubg
-        self.ilo, self.iup, self.lbg_lo, self.ubg_up = _finite_rows(problem)
-        self.jlo = np.flatnonzero(np.isfinite(lbx).any(axis=0))
-        self.jup = np.flatnonzero(np.isfinite(ubx).any(axis=0))
+        self.__dict__.update(_layout(problem, np.isfinite(lbx).any(axis=0).tobytes(),
+                                     np.isfinite(ubx).any(axis=0).tobytes()))
         self.lbx, self.ubx = lbx, ubx
-        self.n_lo, self.n_up = len(self.ilo), len(self.iup)
 
     @cached_property
     def E(self) -> np.ndarray:
@@ -149,25 +157,31 @@ def slack(problem, X: np.ndarray, P: np.ndarray, lbx, ubx) -> np.ndarray:
 
 
 @cache
-def compiled_loop(problem):
-    """The C library of this problem: ``ipm.c`` after the generated code of its two kernels,
-    linked with the exact cone test ``planner/dynamics/friction/cone.c`` (its own
-    translation unit, declared in ``cone.h``); None without a C compiler."""
-    fg, der = problem.fg.f, problem.derivatives.f
-    head = (f"\n#define FG {fg.name()}\n#define FG_WORK {fg.name()}_work\n"
-            f"#define DER {der.name()}\n#define DER_WORK {der.name()}_work\n")
-    code = head + Path(__file__).with_name("ipm.c").read_text()
-    return c_library([fg, der], code, problem.name + "_ipm", init="dmgrasp_cone_init",
-                     signatures={"dmgrasp_ipm": "L" + "P" * 13,
-                                 "dmgrasp_cone_margins": "LLLPDPPP"},
-                     units=(CONE_SOURCE,), headers=(CONE_HEADER,))
+def loop_library():
+    """The C library of the loop, one for every problem structure: ``ipm.c``, which calls
+    the kernels of a problem and the exact cone test of its tangency hooks
+    (``planner/dynamics/friction/cone.c``, declared in ``cone.h``) through the pointers it
+    is given (:meth:`planner.kernels.BatchFunction.c_function`, :func:`_cone_functions`);
+    None without a C compiler."""
+    return c_library([], Path(__file__).with_name("ipm.c").read_text(), "ipm_loop",
+                     signatures={"dmgrasp_ipm": "L" + "P" * 14}, headers=(CONE_HEADER,))
 
 
-def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> np.ndarray | None:
+def _cone_functions(hooked: bool) -> list[int]:
+    """The addresses of cone_init, cone_accept, cone_refresh in cone.c's library where the
+    loop applies the tangency hooks (else zeros)."""
+    lib = cone_library() if hooked else None
+    if lib is None:
+        return [0, 0, 0]
+    return [ctypes.cast(getattr(lib, nm), ctypes.c_void_p).value
+            for nm in ("cone_init", "cone_accept", "cone_refresh")]
+
+
+def cone_margins(X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> np.ndarray | None:
     """The exact cone margins (N, n) [σ units] that the C loop's tangency hooks apply at
     points X (N, nx) with parameter rows P (``cone.c``; ``layout`` as for :func:`solve`),
     for tests against :mod:`planner.dynamics.friction`; None without a C compiler."""
-    lib = compiled_loop(problem)
+    lib = cone_library()
     if lib is None:
         return None
     X = np.ascontiguousarray(X, dtype=float)
@@ -179,21 +193,36 @@ def cone_margins(problem, X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> n
     return out
 
 
+VM_CALLBACKS = 64  # problems up to which the C loop calls kernels still compiling (VM)
+
+
+def _kernels_for_c(problem, n: int) -> bool:
+    """Whether the C loop can run on the kernels of ``problem``: compiled, or compiling
+    (the C loop then calls them in CasADi's virtual machine — the same numbers — for up to
+    VM_CALLBACKS problems, and waits for the compiler for more).  Kernels that will not be
+    compiled (no compiler, or the build failed) leave the numpy loop."""
+    out = True
+    for kern in (problem.fg, problem.derivatives):
+        if kern.compiling and n > VM_CALLBACKS:
+            kern.wait_compiled()
+        out &= kern.backend == "compiled" or kern.compiling
+    return out
+
+
 def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
                     hooks: SolverHooks | None, n_stall: int) -> LocalSolution:
     rows = _Rows(problem, lbx, ubx)
     N = X0.shape[0]
     X = np.array(X0, dtype=float, order="C")
     P = np.array(P, dtype=float, order="C")  # a copy: the hooks refresh it
-    lbx = np.ascontiguousarray(np.broadcast_to(lbx, X.shape), dtype=float)
-    ubx = np.ascontiguousarray(np.broadcast_to(ubx, X.shape), dtype=float)
-    nc = rows.n_lo + rows.n_up + len(rows.jlo) + len(rows.jup)
+    lbx, ubx = (np.ascontiguousarray(b if np.shape(b) == X.shape else
+                                     np.broadcast_to(b, X.shape), dtype=float)
+                for b in (lbx, ubx))
+    nc = rows.n_c
     dims = np.array([problem.nx, problem.ng, P.shape[1], rows.n_lo, rows.n_up,
                      len(rows.jlo), len(rows.jup), max_iter, n_backtrack, N_TINY, n_stall],
                     dtype=np.int64)
-    idx = np.concatenate([rows.ilo, rows.iup, rows.jlo, rows.jup, [0]]).astype(np.int64)
-    lbg = np.ascontiguousarray(problem.lbg, dtype=float)
-    ubg = np.ascontiguousarray(problem.ubg, dtype=float)
+    idx, lbg, ubg = rows.idx, rows.lbg_c, rows.ubg_c
     cone = hooks is not None and hooks.layout is not None
     guard = float(hooks.guard) if cone else 0.0
     sampled = float(hooks.sampled) if cone else 0.0
@@ -202,9 +231,11 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     Z = np.zeros((N, max(nc, 1)))
     conv = np.zeros(N, dtype=np.int64)
     iters = np.zeros(N, dtype=np.int64)
+    kern = np.array([*problem.fg.c_function(), *problem.derivatives.c_function(),
+                     *_cone_functions(cone)], dtype=np.uintp)
     rc = lib.dmgrasp_ipm(N, *map(address, (dims, idx, lbg, ubg, consts, X, P, lbx, ubx, Z,
                                             conv, iters)),
-                         None if lay is None else address(lay))
+                         None if lay is None else address(lay), address(kern))
     if rc == 1:  # pragma: no cover - only when memory could not be had
         raise MemoryError("the interior-point loop could not allocate its work memory")
     if rc != 0:  # pragma: no cover - the kernels are built with 2 and 3 arguments
@@ -240,7 +271,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         raise ValueError("ipm.solve: the C loop takes its hooks as a `layout`, not as Python "
                          "functions")
     if loop != "numpy" and not python_only:
-        lib = compiled_loop(problem)
+        lib = loop_library() if _kernels_for_c(problem, len(X0)) else None
         if lib is not None:
             return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
                                    n_backtrack, hooks, n_stall)
