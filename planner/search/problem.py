@@ -75,7 +75,10 @@ class Structure:
     n contacts, c force components per contact (2 planar, 3 spatial; 4 — the padded
     layout — with soft-finger contacts), nq normalized inputs τ̂ (one per joint, or per
     actuator with a transmission); ``soft``: the contact model codes
-    (0 point, 1 soft-linear, 2 soft-elliptic) when some contact is soft, else ()."""
+    (0 point, 1 soft-linear, 2 soft-elliptic) when some contact is soft, else ();
+    ``transmission``: the hand drives its joints through a transmission (couplings,
+    tendons; the interior-point method starts at a larger barrier parameter there,
+    :data:`planner.search.solvers.ipm.MU0_TRANSMISSION`)."""
 
     m: int
     k: int
@@ -83,6 +86,7 @@ class Structure:
     c: int
     nq: int
     soft: tuple[int, ...] = ()
+    transmission: bool = False
 
     @property
     def spatial(self) -> bool:
@@ -96,7 +100,8 @@ class Structure:
     @property
     def point(self) -> Structure:
         """The structure of the force rows alone (c = 3, no soft models)."""
-        return Structure(m=self.m, k=self.k, n=self.n, c=3, nq=self.nq) if self.soft else self
+        return Structure(m=self.m, k=self.k, n=self.n, c=3, nq=self.nq,
+                         transmission=self.transmission) if self.soft else self
 
     @property
     def n_linear(self) -> int:
@@ -119,10 +124,11 @@ class Structure:
         reach`) and nq the number of normalized inputs (the columns of Γ_B)."""
         gm = batch.matrices
         m = batch.reduction.Gamma_B.shape[-2]
+        tr = batch.hand.transmission is not None
         if gm.soft:
             return cls(m=m, k=gm.k, n=gm.n_contacts, c=4, nq=gm.n_u,
-                       soft=tuple(int(x) for x in gm.codes))
-        return cls(m=m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_u)
+                       soft=tuple(int(x) for x in gm.codes), transmission=tr)
+        return cls(m=m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_u, transmission=tr)
 
 
 class ParamTable:

@@ -50,6 +50,14 @@ from planner.options import IPMLoop
 from planner.search.solvers.interface import LocalSolution, SolverHooks
 
 MU0 = 1e-3
+# Hands with a transmission start at μ = 1e-2.  The Shadow hand (J0–J1 couplings): its w̄_G
+# starts lie ~4·10⁻³ inside a friction row that curves away along the Newton steps; at
+# μ = 10⁻³ the central path hugs that row (c ~ 10⁻⁴) and the loop crawls along it, every
+# step backtracked to 3–6 % of the boundary step (median 34 iterations per w̄_G solve, 25
+# of them at μ₀); from 10⁻² the barrier keeps the iterates off the row: median 12, the same
+# optimal values.  coupled-3f's η solves: median 13 → 12.  Hands without a transmission
+# keep 10⁻³ (their golden tables; TriFinger's w̄_G solves take 7 iterations at either).
+MU0_TRANSMISSION = 1e-2
 TOL = 1e-10
 # A problem whose step is rejected MAX_BACKTRACK times stops unconverged: the search then
 # relies on its other starts and, where no certified point confirms the optimum, IPOPT.
@@ -247,8 +255,9 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
 
 
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
-          hooks: SolverHooks | None = None, *, loop: IPMLoop = "auto", mu0: float = MU0,
-          tol: float = TOL, max_iter: int = MAX_ITER) -> LocalSolution:
+          hooks: SolverHooks | None = None, *, loop: IPMLoop = "auto",
+          mu0: float | None = None, tol: float = TOL, max_iter: int = MAX_ITER
+          ) -> LocalSolution:
     """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
     strictly inside are returned unchanged and not converged.
 
@@ -266,6 +275,8 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     n_stall = N_STALL if hooks is not None and hooks.stall else max_iter + 1
     st = getattr(problem, "structure", None)
     n_backtrack = MAX_BACKTRACK_PLANAR if st is not None and not st.spatial else MAX_BACKTRACK
+    if mu0 is None:  # the first barrier parameter (MU0; MU0_TRANSMISSION)
+        mu0 = MU0_TRANSMISSION if st is not None and st.transmission else MU0
     python_only = hooks is not None and hooks.python and hooks.layout is None
     if loop == "c" and python_only:
         raise ValueError("ipm.solve: the C loop takes its hooks as a `layout`, not as Python "
