@@ -367,8 +367,10 @@ class BatchFunction:
         self.in_shape = [tuple(f.size_in(i)) for i in range(self.n_in)]
         self.out_shape = [tuple(f.size_out(i)) for i in range(self.n_out)]
         names = f.name_out()
-        self._kind = ["scalar" if nm in scalars else "vector" if nm in vectors else "matrix"
-                      for nm in names]
+        # per output the shape after the batch axis and whether it is a matrix
+        self._out_layout = [((), False) if nm in scalars else ((r * c,), False)
+                            if nm in vectors else ((c, r), True)
+                            for nm, (r, c) in zip(names, self.out_shape, strict=True)]
         self._in_sz = np.array([r * c for r, c in self.in_shape], dtype=np.int64)
         self._out_sz = np.array([r * c for r, c in self.out_shape], dtype=np.int64)
         # the outputs of a call share one block: output i at [n·start_i, n·start_(i+1))
@@ -464,6 +466,8 @@ class BatchFunction:
         getattr(lib, self.name + "_work")(*[ctypes.byref(s) for s in sizes])
         self._w = np.zeros(max(1, sizes[3].value))
         self._iw = np.zeros(max(1, sizes[2].value), dtype=np.int64)
+        self._c_function = tuple(ctypes.cast(getattr(lib, nm), ctypes.c_void_p).value
+                                 for nm in (self.name, self.name + "_work"))
         self._fn, self._lib = fn, lib
         self._fixed = (address(self._in_sz), address(self._out_sz), address(self._w),
                        address(self._iw))
@@ -483,15 +487,11 @@ class BatchFunction:
         return ins
 
     def _shape_outputs(self, outs: list[np.ndarray], n: int) -> list[np.ndarray]:
-        res = []
-        for o, (r, c), kind in zip(outs, self.out_shape, self._kind, strict=True):
-            if kind == "scalar":
-                res.append(o.reshape(n))
-            elif kind == "vector":
-                res.append(o.reshape(n, r * c))
-            else:
-                res.append(o.reshape(n, c, r).transpose(0, 2, 1))
-        return res
+        """The outputs (n, r·c) as scalars (n,), vectors (n, r·c) or matrices (n, r, c)
+        (CasADi stores column-major: a transposed view)."""
+        return [o.reshape((n,) + shape) if not matrix else
+                o.reshape((n,) + shape).transpose(0, 2, 1)
+                for o, (shape, matrix) in zip(outs, self._out_layout, strict=True)]
 
     def c_function(self) -> tuple[int, int]:
         """The addresses of this function of one configuration and of its work-size query
@@ -502,8 +502,7 @@ class BatchFunction:
         if self._pending is not None:
             self._look()
         if self._lib is not None:
-            return (ctypes.cast(getattr(self._lib, self.name), ctypes.c_void_p).value,
-                    ctypes.cast(getattr(self._lib, self.name + "_work"), ctypes.c_void_p).value)
+            return self._c_function
         if self._vm is None:
             self._vm = _vm_callbacks(self.f)
         return tuple(ctypes.cast(c, ctypes.c_void_p).value for c in self._vm)

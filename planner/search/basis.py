@@ -103,7 +103,7 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
     """Smallest exactly feasible t in [t_lo, t_in] (module docstring); NaN where none."""
     N = len(data)
     out = np.full(N, np.nan)
-    todo = np.flatnonzero(np.isfinite(t_lo))
+    todo = (np.isfinite(t_lo)).nonzero()[0]
     if not len(todo):
         return out
 
@@ -128,7 +128,7 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
         j = np.argmax(ok, axis=1)
         first = has & (j == 0)
         out[rows[first]] = ts[first, 0]
-        brk = np.flatnonzero(has & (j > 0))
+        brk = (has & (j > 0)).nonzero()[0]
         if not len(brk):
             continue
         a = ts[brk, j[brk] - 1]
@@ -138,9 +138,11 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
         r = rows[brk]
         side = np.zeros(len(brk))
         for _ in range(60):  # Illinois: keeps the bracket (bad a, good b)
-            o = np.flatnonzero(b - a > 1e-12)  # the brackets still open
+            o = (b - a > 1e-12).nonzero()[0]  # the brackets still open
             if not len(o):
                 break
+            if len(o) == len(brk):  # all of them: views, not copies
+                o = slice(None)
             ao, bo, fao, fbo = a[o], b[o], fa[o], fb[o]
             with np.errstate(divide="ignore", invalid="ignore"):
                 x = bo - fbo * (bo - ao) / (fbo - fao)
@@ -163,7 +165,9 @@ def basis_points(data: ProblemData, directions=None, check: FrictionCheck = "exa
     at the largest-margin point of the line where infeasible, directions (N, k), f_Imax)."""
     N, k = len(data), data.structure.k
     d = data.batch.default_direction() if directions is None else directions
-    d = np.broadcast_to(np.asarray(d, dtype=float), (N, k))
+    d = np.asarray(d, dtype=float)
+    if d.shape != (N, k):
+        d = np.broadcast_to(d, (N, k))
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
     origin, step, f_max = _line(data, d)
     if data.structure.spatial:
@@ -181,7 +185,7 @@ def basis_points(data: ProblemData, directions=None, check: FrictionCheck = "exa
         f_hat = _smallest(data, faces, origin, step, kappa)
         diag_faces = (faces[0], faces[1], faces[2] if kappa is None else kappa)
     F = origin + np.nan_to_num(f_hat)[:, None] * step
-    bad = np.flatnonzero(np.isnan(f_hat))
+    bad = (np.isnan(f_hat)).nonzero()[0]
     if len(bad):  # the diagnostic point: the largest smallest margin on the line
         # t = 1 is the shell of (45), outside the realizable set by its ε: stop short
         grid = np.linspace(0.0, 1.0 - 1e-9, N_DIAGNOSTIC)

@@ -135,7 +135,7 @@ def verified(data: ProblemData, cfg: np.ndarray, F: np.ndarray,
     if known is None:
         known = np.full(len(cfg), np.nan)
     out = known == 1.0
-    todo = np.flatnonzero(np.isnan(known))
+    todo = (np.isnan(known)).nonzero()[0]
     if len(todo):
         out[todo] = feasible(data.take(cfg[todo]), F[todo][:, None])[:, 0]
     return out
@@ -170,7 +170,7 @@ def choose(data: ProblemData, pool: Candidates, objective: str
     np.maximum.at(best_score, cfg, score)
     chosen_obj = np.where(use_eta, "eta", objective)
     pick = np.full(N, -1)
-    cand = np.flatnonzero(okF)  # per configuration the best verified point, ties: the first
+    cand = okF.nonzero()[0]  # per configuration the best verified point, ties: the first
     order = cand[np.lexsort((cand, -score[cand], cfg[cand]))]
     first = np.ones(len(order), bool)
     first[1:] = cfg[order[1:]] != cfg[order[:-1]]
@@ -183,7 +183,7 @@ def choose(data: ProblemData, pool: Candidates, objective: str
     kk = np.full(N, np.inf)
     np.minimum.at(kk, cfg[confirm], kkt[confirm])
     by = np.full(N, "", object)
-    last = np.flatnonzero(confirm & (kkt == kk[cfg]))[::-1]  # the last such point wins
+    last = (confirm & (kkt == kk[cfg])).nonzero()[0][::-1]  # the last such point wins
     _, at = np.unique(cfg[last], return_index=True)
     by[cfg[last[at]]] = pool.solver[last[at]]
     ok = pick >= 0

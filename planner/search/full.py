@@ -101,7 +101,7 @@ def tangency_polish(data: ProblemData, pool: Candidates, best: Choice, starts: S
     tangency form of the NLP (:func:`planner.search.nlp.nlp`)."""
     if not data.structure.n_elliptic:
         return pool, best
-    rows = np.flatnonzero(best.feasible & ~best.confirmed)
+    rows = (best.feasible & ~best.confirmed).nonzero()[0]
     if not len(rows):
         return pool, best
     new = _from_best(data, best, rows, data.options.solver, starts.anchors, form="tangency")
@@ -116,7 +116,7 @@ def exact_resolve(data: ProblemData, pool: Candidates, best: Choice, starts: Sta
     trade places: Allegro, 3 in 500 poses, each then cost IPOPT ~150 ms)."""
     if not exact_passes(data, data.options.solver, 1):
         return pool, best
-    redo = np.flatnonzero(starts.has_start & ~best.confirmed & best.feasible)
+    redo = (starts.has_start & ~best.confirmed & best.feasible).nonzero()[0]
     if not len(redo):
         return pool, best
     new = _from_best(data, best, redo, data.options.solver, starts.anchors, exact=True)
@@ -129,11 +129,11 @@ def ipopt_resolve(data: ProblemData, pool: Candidates, best: Choice, starts: Sta
     point (its own local optimum is confirmed in a few iterations), and where that does
     not confirm it either, IPOPT from the same starts."""
     objective = data.options.objective
-    redo = np.flatnonzero(starts.has_start & ~best.confirmed & best.feasible)
+    redo = (starts.has_start & ~best.confirmed & best.feasible).nonzero()[0]
     if len(redo):
         new = _from_best(data, best, redo, "ipopt", starts.anchors)
         pool, best = choose(data, Candidates.concat([pool, *new]), objective)
-    redo = np.flatnonzero(starts.has_start & ~best.confirmed)
+    redo = (starts.has_start & ~best.confirmed).nonzero()[0]
     if len(redo):
         sel = np.isin(starts.cfg, redo)
         new = local_solves(data, starts.cfg[sel], starts.F[sel], "ipopt", objective,
@@ -155,7 +155,7 @@ def neighbour_pass(data: ProblemData, pool: Candidates, best: Choice, starts: St
     bv = best.value
     fin = np.isfinite(bv)
     thr = np.where(fin, bv + TIE * np.maximum(1.0, np.abs(np.where(fin, bv, 0.0))), bv)
-    rows = np.flatnonzero(okp & (vp > thr))
+    rows = (okp & (vp > thr)).nonzero()[0]
     if not len(rows):
         return pool, best, starts.has_start
     new = local_solves(data, rows, prev[rows], data.options.solver, objective, starts.anchors)

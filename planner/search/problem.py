@@ -591,8 +591,7 @@ class ProblemData:
         b = v["b_g"][:, None, :] + G @ v["B"].transpose(0, 2, 1)
         q = np.einsum("nti,nti->nt", b @ v["Q0inv"], b)
         ok = s2 > 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            eta = np.where(ok, q / np.where(ok, s2, 1.0), np.inf)
+        eta = np.divide(q, s2, out=np.full(q.shape, np.inf), where=ok)
         w_G = np.where(ok, v["w_G0"][:, None] * np.maximum(s2, 0.0) ** (self.structure.m / 2),
                        0.0)
         w_bar = np.where(eta <= 1, (1 - np.minimum(eta, 1)) * w_G, 0.0)
@@ -693,10 +692,12 @@ class ProblemData:
         centres = self.arrays["f_Cg"][:, None] + np.einsum("nick,ntk->ntic",
                                                            self.contact_centre_maps, F)
         grams = np.maximum(s2, 0.0)[..., None, None, None] * self.contact_grams[:, None]
-        normals, mu = self.arrays["normals"][:, None], self.mu_eff[:, None, None]
+        normals = self.arrays["normals"][:, None]
         if T > 1:  # (a single point per configuration has the shapes already)
             normals = np.broadcast_to(normals, (n_cfg, T, n, min(c, 3)))
-        return centres, grams, normals, np.broadcast_to(mu, (n_cfg, T, n))
+        mu = np.empty((n_cfg, T, n))
+        mu[...] = self.mu_eff[:, None, None]
+        return centres, grams, normals, mu
 
     def start_vector(self, F: np.ndarray, multipliers: bool = True) -> np.ndarray:
         """NLP variables at internal forces F (N, k): F and, for soft-elliptic contacts in

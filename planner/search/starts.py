@@ -86,7 +86,7 @@ def _interior_points(data: ProblemData, d0: np.ndarray, inner_m: np.ndarray):
     opts = data.options
     N, k = len(data), data.structure.k
     centre = np.full((N, 2, k), np.nan)
-    need = np.flatnonzero(~(inner_m >= THIN))
+    need = (~(inner_m >= THIN)).nonzero()[0]
     if not len(need):  # no centre point anywhere
         return centre, np.zeros((N, 2), bool), np.full((N, 2), -np.inf)
     centre[need, 0] = centre_point(data.take(need), d0[need])
@@ -105,7 +105,7 @@ def _completed(data: ProblemData, d0: np.ndarray, ok: np.ndarray, cfg: np.ndarra
     whose feasible sets are thin: phase 1 also where fewer than n_starts were found)."""
     opts = data.options
     N, k = len(data), data.structure.k
-    none = np.flatnonzero(~ok.any(axis=1))
+    none = (~ok.any(axis=1)).nonzero()[0]
     extra_F = np.full((N, k), np.nan)
     for j in none:
         f = qp_start(data, int(j))
@@ -113,14 +113,14 @@ def _completed(data: ProblemData, d0: np.ndarray, ok: np.ndarray, cfg: np.ndarra
             extra_F[j] = f
     p1 = np.array([j for j in none if not np.isfinite(extra_F[j]).all()], dtype=int)
     if data.structure.soft:
-        p1 = np.union1d(p1, np.flatnonzero(ok.sum(axis=1) < opts.n_starts)).astype(int)
+        p1 = np.union1d(p1, (ok.sum(axis=1) < opts.n_starts).nonzero()[0]).astype(int)
     diagnosis = np.full((N, k), np.nan)
     if len(p1):
         ph = phase1(data, p1, d0, opts.n_random_directions)
         feas = feasible(data.take(p1), ph[:, None])[:, 0]
         extra_F[p1[feas]] = ph[feas]
         diagnosis[p1] = ph
-    got = np.flatnonzero(np.isfinite(extra_F).all(axis=1))
+    got = (np.isfinite(extra_F).all(axis=1)).nonzero()[0]
     if len(got):
         cfg = np.concatenate([cfg, got])
         F0 = np.concatenate([F0, extra_F[got]])
@@ -152,9 +152,10 @@ def _lines_through_zero(d0: np.ndarray, n_random: int) -> np.ndarray:
     """The directions (N, L, k) of the start lines of every configuration: its basis
     direction d0 (N, k), then :func:`directions`."""
     N, k = d0.shape
-    return np.concatenate([d0[:, None, :],
-                           np.broadcast_to(directions(k, n_random),
-                                           (N, k + (n_random if k > 1 else 0), k))], axis=1)
+    dirs = directions(k, n_random)
+    out = np.empty((N, 1 + len(dirs), k))
+    out[:, 0], out[:, 1:] = d0, dirs
+    return out
 
 
 def line_starts(data: ProblemData, d0: np.ndarray, n_random: int

@@ -98,11 +98,14 @@ def cone_library():
 
 
 def _broadcast(a, shape) -> np.ndarray:
-    """a as a C-contiguous float array of ``shape`` (broadcast where it is not)."""
+    """a as a C-contiguous float array of ``shape`` (broadcast into a new array where it
+    has another shape: one assignment, cheaper than np.broadcast_to and a copy)."""
     a = np.asarray(a, dtype=float)
-    if a.shape != shape:
-        a = np.broadcast_to(a, shape)
-    return np.ascontiguousarray(a)
+    if a.shape == shape:
+        return np.ascontiguousarray(a)
+    out = np.empty(shape)
+    out[...] = a
+    return out
 
 
 def _cone_inputs(centres, grams, normals, mu):
