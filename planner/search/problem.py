@@ -51,6 +51,7 @@ The effective friction coefficient μ_eff = μ (1 − safety) is applied here, o
 from __future__ import annotations
 
 import math
+from collections import ChainMap
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache, cached_property
@@ -59,8 +60,10 @@ import casadi as ca
 import numpy as np
 
 from planner.dynamics import friction
-from planner.kernels import BatchFunction
+from planner.kernels import BatchFunction, prefetch
 from planner.options import SearchOptions
+from planner.search.lines import lines_library
+from planner.search.solvers.ipm import loop_library
 
 EPS_NORM = 1e-6  # ε of the norm constraint ‖Γ_F⁺ f_I‖² ≤ 1 − ε
 N_BRANCHES = 2  # tracked local minima (tangency points) per spatial contact
@@ -72,7 +75,10 @@ class Structure:
     n contacts, c force components per contact (2 planar, 3 spatial; 4 — the padded
     layout — with soft-finger contacts), nq normalized inputs τ̂ (one per joint, or per
     actuator with a transmission); ``soft``: the contact model codes
-    (0 point, 1 soft-linear, 2 soft-elliptic) when some contact is soft, else ()."""
+    (0 point, 1 soft-linear, 2 soft-elliptic) when some contact is soft, else ();
+    ``transmission``: the hand drives its joints through a transmission (couplings,
+    tendons; the interior-point method starts at a larger barrier parameter there,
+    :data:`planner.search.solvers.ipm.MU0_TRANSMISSION`)."""
 
     m: int
     k: int
@@ -80,6 +86,7 @@ class Structure:
     c: int
     nq: int
     soft: tuple[int, ...] = ()
+    transmission: bool = False
 
     @property
     def spatial(self) -> bool:
@@ -93,7 +100,8 @@ class Structure:
     @property
     def point(self) -> Structure:
         """The structure of the force rows alone (c = 3, no soft models)."""
-        return Structure(m=self.m, k=self.k, n=self.n, c=3, nq=self.nq) if self.soft else self
+        return Structure(m=self.m, k=self.k, n=self.n, c=3, nq=self.nq,
+                         transmission=self.transmission) if self.soft else self
 
     @property
     def n_linear(self) -> int:
@@ -116,10 +124,11 @@ class Structure:
         reach`) and nq the number of normalized inputs (the columns of Γ_B)."""
         gm = batch.matrices
         m = batch.reduction.Gamma_B.shape[-2]
+        tr = batch.hand.transmission is not None
         if gm.soft:
             return cls(m=m, k=gm.k, n=gm.n_contacts, c=4, nq=gm.n_u,
-                       soft=tuple(int(x) for x in gm.codes))
-        return cls(m=m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_u)
+                       soft=tuple(int(x) for x in gm.codes), transmission=tr)
+        return cls(m=m, k=gm.k, n=gm.n_contacts, c=gm.c, nq=gm.n_u, transmission=tr)
 
 
 class ParamTable:
@@ -139,16 +148,28 @@ class ParamTable:
             i += size
         self.size = i
 
+    @staticmethod
+    def _columns(a, shape: tuple[int, ...]) -> np.ndarray:
+        """One entry's values ``(N, *shape)`` as its columns of P (N, size)."""
+        a = np.asarray(a, dtype=float)
+        if len(shape) >= 2:
+            a = a.swapaxes(-1, -2)  # column-major per matrix
+        return a.reshape(a.shape[0], math.prod(shape))
+
     def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
         """Numeric values (each ``(N, *shape)``) → P (N, size)."""
-        cols = []
-        for name, shape in self.entries:
-            a = np.asarray(values[name], dtype=float)
-            n = a.shape[0]
-            if len(shape) >= 2:
-                a = np.swapaxes(a, -1, -2)  # column-major per matrix
-            cols.append(a.reshape(n, -1))
-        return np.concatenate(cols, axis=1)
+        return np.concatenate([self._columns(values[name], shape)
+                               for name, shape in self.entries], axis=1)
+
+    def replace(self, P: np.ndarray, values: dict[str, np.ndarray]) -> np.ndarray:
+        """A copy of P (N, size) with the entries in ``values`` set to them (the same rows
+        as :meth:`pack` of all values would give)."""
+        out = np.array(P, dtype=float)
+        shapes = dict(self.entries)
+        for name, a in values.items():
+            lo, hi = self.offsets[name]
+            out[:, lo:hi] = self._columns(a, shapes[name])
+        return out
 
     def unpack(self, P: np.ndarray) -> dict[str, np.ndarray]:
         """P (N, size) → numeric values (each ``(N, *shape)``)."""
@@ -218,20 +239,18 @@ def contact_blocks(S: np.ndarray, n: int, c: int) -> np.ndarray:
     N = S.shape[0]
     B = S.reshape(N, n, c, n, c)
     idx = np.arange(n)
-    return np.moveaxis(B[:, idx, :, idx, :], 0, 1)
+    return B[:, idx, :, idx, :].transpose(1, 0, 2, 3)  # the contact axis first, then N
 
 
-def face_coefficients(f_Cg, HFW, P, Nm, faces) -> tuple[np.ndarray, ...]:
+def face_coefficients(c0, Cf, S, faces) -> tuple[np.ndarray, ...]:
     """Closed-form margins of polyhedral cone faces: α, β, κ with
     margin_j(f) = α_j + β_jᵀ f − κ_j s (shapes (N, n·d), (N, n·d, k), (N, n·d)).
 
-    f_Cg (N, c n), HFW (N, c n, n_q), P (N, n_q, k), Nm (N, n_q, n_q), faces (N, n, d, c)
-    unit inward face normals.
+    c0 (N, n, c) the ellipsoid centres at f = 0, Cf (N, n, c, k) the centre maps
+    (H_F W_τ Γ_F⁺)_i, S (N, n, c, c) the Gram matrices at s = 1, faces (N, n, d, c) unit
+    inward face normals.
     """
     N, n, d, c = faces.shape
-    Cf = (HFW @ P).reshape(N, n, c, -1)  # (N, n, c, k)
-    c0 = f_Cg.reshape(N, n, c)
-    S = contact_blocks(HFW @ Nm @ np.swapaxes(HFW, -1, -2), n, c)
     alpha = np.einsum("nidc,nic->nid", faces, c0)
     beta = np.einsum("nidc,nick->nidk", faces, Cf)
     kappa = np.sqrt(np.maximum(np.einsum("nidc,nice,nide->nid", faces, S, faces), 0.0))
@@ -379,7 +398,10 @@ class ProblemData:
     def __init__(self, batch, options: SearchOptions):
         self._batch, self._idx = batch, None
         self.options = options
+        self._faces: dict = {}  # polyhedral_faces by (inner, n_dirs)
         self.structure = st = Structure.of(batch)
+        # the C of the loops the searches run (compiled side by side, once per machine)
+        prefetch(lines_library, loop_library, *((friction.cone_library,) if st.spatial else ()))
         self.table = param_table(st)
         gm, red = batch.matrices, batch.reduction
         self.mu_eff = np.asarray(gm.mu, dtype=float) * (1.0 - options.friction_safety)
@@ -506,11 +528,13 @@ class ProblemData:
         phi = angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
         out = object.__new__(ProblemData)
         out.__dict__.update(self.__dict__)
-        out.values = dict(v, phi0=phi.reshape(len(F), st.n, N_BRANCHES))
+        new = {"phi0": phi.reshape(len(F), st.n, N_BRANCHES)}
         if st.n_elliptic:  # the tangency points of every elliptic cone at F
             ch = v["e_c0"] + np.einsum("neik,nk->nei", v["e_Cf"], F)
-            out.values["e_chart"] = _charts(ch, s2[:, None, None, None] * v["e_G0"])
-        out.params = self.table.pack(out.values)
+            new["e_chart"] = _charts(ch, s2[:, None, None, None] * v["e_G0"])
+        # the other entries read through (taken rows stay untaken until they are read)
+        out.values = ChainMap(new, v)
+        out.params = self.table.replace(self.params, new)
         return out
 
     def __len__(self) -> int:
@@ -544,6 +568,7 @@ class ProblemData:
         else:
             out._batch, out._idx = self._batch, self._idx[idx]
         out.options, out.structure, out.table = self.options, self.structure, self.table
+        out._faces = {}
         out.arrays = _TakenRows(self.arrays, idx)
         out.mu_eff = out.arrays["mu_eff"]
         out.values = _TakenRows(self.values, idx)
@@ -566,8 +591,7 @@ class ProblemData:
         b = v["b_g"][:, None, :] + G @ v["B"].transpose(0, 2, 1)
         q = np.einsum("nti,nti->nt", b @ v["Q0inv"], b)
         ok = s2 > 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            eta = np.where(ok, q / np.where(ok, s2, 1.0), np.inf)
+        eta = np.divide(q, s2, out=np.full(q.shape, np.inf), where=ok)
         w_G = np.where(ok, v["w_G0"][:, None] * np.maximum(s2, 0.0) ** (self.structure.m / 2),
                        0.0)
         w_bar = np.where(eta <= 1, (1 - np.minimum(eta, 1)) * w_G, 0.0)
@@ -593,6 +617,10 @@ class ProblemData:
         polyhedral_faces`).  The minimum margin δ shifts the centres like the NLP's."""
         if not self.structure.spatial:
             return self.planar_faces
+        key = (inner, n_dirs)
+        cached = self._faces.get(key)
+        if cached is not None:
+            return cached
         a = self.arrays
         delta = self.options.min_margin
         mu = self.mu_eff[:, None]
@@ -603,9 +631,9 @@ class ProblemData:
             shift = np.concatenate([shift, np.zeros(shift.shape[:-1] + (1,))], axis=-1)
         else:
             faces = friction.polyhedral_faces(a["normals"], mu, inner, n_dirs)
-        f_Cg = a["f_Cg"].reshape(len(self), -1) - shift.reshape(len(self), -1)
-        return face_coefficients(f_Cg, a["HFW"], self.Gamma_F_pinv, self.null_projector,
-                                 faces)
+        out = self._faces[key] = face_coefficients(a["f_Cg"] - shift, self.contact_centre_maps,
+                                                   self.contact_grams, faces)
+        return out
 
     @property
     def contact_grams(self) -> np.ndarray:
@@ -664,9 +692,12 @@ class ProblemData:
         centres = self.arrays["f_Cg"][:, None] + np.einsum("nick,ntk->ntic",
                                                            self.contact_centre_maps, F)
         grams = np.maximum(s2, 0.0)[..., None, None, None] * self.contact_grams[:, None]
-        normals = np.broadcast_to(self.arrays["normals"][:, None], (n_cfg, T, n, min(c, 3)))
-        return centres, grams, normals, np.broadcast_to(self.mu_eff[:, None, None],
-                                                        (n_cfg, T, n))
+        normals = self.arrays["normals"][:, None]
+        if T > 1:  # (a single point per configuration has the shapes already)
+            normals = np.broadcast_to(normals, (n_cfg, T, n, min(c, 3)))
+        mu = np.empty((n_cfg, T, n))
+        mu[...] = self.mu_eff[:, None, None]
+        return centres, grams, normals, mu
 
     def start_vector(self, F: np.ndarray, multipliers: bool = True) -> np.ndarray:
         """NLP variables at internal forces F (N, k): F and, for soft-elliptic contacts in
