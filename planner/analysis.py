@@ -395,6 +395,23 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
     import time
 
     t0 = time.perf_counter()
+    pos, gravities = _poses(hand, positions, orientations, gravity)
+    n = len(pos)
+    errors: list[str | None] = [None] * n
+    states, valid, gm = [], [], None
+    try:
+        check_mobility(hand)  # the hand's, whatever the pose
+    except PlannerError as exc:
+        errors = [f"{type(exc).__name__}: {exc}"] * n
+    else:
+        states, valid, gm = _grasps(hand, pos, orientations, gravities, warm_ik, errors)
+    batch, index = _reduced(hand, states, valid, gm, errors)
+    return Analyzed(hand, batch, errors, index, time.perf_counter() - t0,
+                    gravities[0] if n else np.zeros(3))
+
+
+def _poses(hand: Hand, positions, orientations, gravity) -> tuple[np.ndarray, list]:
+    """:func:`analyze`'s positions (n, 2 or 3) and one gravity vector per pose, checked."""
     dim = 2 if hand.spec.planar else 3
     what = f"{'X Y' if dim == 2 else 'X Y Z'} points for hand {hand.name!r}"
     if isinstance(positions, np.ndarray) and positions.dtype.kind in "fi":
@@ -418,18 +435,18 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
         gravities = [gravity_vector(hand, gravity)] * n
     if orientations is not None and len(orientations) != n:
         raise InvalidInputError(f"orientations: {len(orientations)} for {n} positions")
-    errors: list[str | None] = [None] * n
+    return pos, gravities
+
+
+def _grasps(hand: Hand, pos: np.ndarray, orientations, gravities: list, warm_ik: bool,
+            errors: list) -> tuple[list, list[int], GraspMatrices | None]:
+    """The grasp states and matrices of the poses whose inverse kinematics and matrices
+    succeed (their indices), the others' errors written into ``errors``."""
     states, valid = [], []
     gm = None
-    todo = range(n)
-    try:
-        check_mobility(hand)  # the hand's, whatever the pose
-    except PlannerError as exc:
-        errors = [f"{type(exc).__name__}: {exc}"] * n
-        todo = range(0)
     if warm_ik:  # each pose's matrices before the next pose's seed
         seed, mats = None, []
-        for i in todo:
+        for i in range(len(pos)):
             try:
                 st = grasp_state(hand, pos[i], None if orientations is None else
                                  orientations[i], seed=seed)
@@ -440,50 +457,50 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
             seed = st.q
             states.append(st)
             valid.append(i)
-        gm = GraspMatrices.stack(mats) if mats else None
-    else:  # the grasp states, then the matrices of all at once
-        solved = []
-        for i in todo:
-            try:
-                states.append(grasp_state(hand, pos[i], None if orientations is None else
-                                          orientations[i]))
-            except PlannerError as exc:
-                errors[i] = f"{type(exc).__name__}: {exc}"
-                continue
-            solved.append(i)
-        if solved:
-            gm, errs = grasp_matrices_batch(hand, states, [gravities[i] for i in solved])
-            for i, e in zip(solved, errs, strict=True):
-                if e is not None:
-                    errors[i] = f"{type(e).__name__}: {e}"
-            states = [st for st, e in zip(states, errs, strict=True) if e is None]
-            valid = [i for i, e in zip(solved, errs, strict=True) if e is None]
-    batch = None
-    index = np.array(valid, dtype=int)
-    if valid:
-        errs = singularities(gm)
-        keep = [j for j, e in enumerate(errs) if e is None]
-        for j, e in enumerate(errs):
+        return states, valid, GraspMatrices.stack(mats) if mats else None
+    solved = []  # the grasp states, then the matrices of all at once
+    for i in range(len(pos)):
+        try:
+            states.append(grasp_state(hand, pos[i], None if orientations is None else
+                                      orientations[i]))
+        except PlannerError as exc:
+            errors[i] = f"{type(exc).__name__}: {exc}"
+            continue
+        solved.append(i)
+    if solved:
+        gm, errs = grasp_matrices_batch(hand, states, [gravities[i] for i in solved])
+        for i, e in zip(solved, errs, strict=True):
             if e is not None:
-                errors[valid[j]] = f"SingularGraspError: {e}"
-        if keep:
-            gm = gm.take(keep)
-            red = evaluate(gm)
-            errs, reaches = (singularities(gm, red), None) if gm.B is None else \
-                _reach_errors(red)
-            keep2 = [j for j, e in enumerate(errs) if e is None]
-            for j, e in enumerate(errs):
-                if e is not None:
-                    errors[valid[keep[j]]] = f"{type(e).__name__}: {e}"
-            if keep2:
-                sel = [keep[j] for j in keep2]
-                batch = GraspBatch(hand, tuple(states[j] for j in sel), gm.take(keep2),
-                                   red.take(keep2), None if reaches is None else
-                                   tuple(reaches[j] for j in keep2))
-                index = np.array([valid[j] for j in sel], dtype=int)
-            else:
-                index = np.zeros(0, dtype=int)
-        else:
-            index = np.zeros(0, dtype=int)
-    return Analyzed(hand, batch, errors, index, time.perf_counter() - t0,
-                    gravities[0] if n else np.zeros(3))
+                errors[i] = f"{type(e).__name__}: {e}"
+        states = [st for st, e in zip(states, errs, strict=True) if e is None]
+        valid = [i for i, e in zip(solved, errs, strict=True) if e is None]
+    return states, valid, gm
+
+
+def _reduced(hand: Hand, states: list, valid: list[int], gm, errors: list
+             ) -> tuple[GraspBatch | None, np.ndarray]:
+    """The batch of the grasps that are neither singular nor unreachable in the reduction,
+    and their pose indices; the others' errors written into ``errors``."""
+    if not valid:
+        return None, np.array(valid, dtype=int)
+    none = np.zeros(0, dtype=int)
+    errs = singularities(gm)
+    keep = [j for j, e in enumerate(errs) if e is None]
+    for j, e in enumerate(errs):
+        if e is not None:
+            errors[valid[j]] = f"SingularGraspError: {e}"
+    if not keep:
+        return None, none
+    gm = gm.take(keep)
+    red = evaluate(gm)
+    errs, reaches = (singularities(gm, red), None) if gm.B is None else _reach_errors(red)
+    keep2 = [j for j, e in enumerate(errs) if e is None]
+    for j, e in enumerate(errs):
+        if e is not None:
+            errors[valid[keep[j]]] = f"{type(e).__name__}: {e}"
+    if not keep2:
+        return None, none
+    sel = [keep[j] for j in keep2]
+    batch = GraspBatch(hand, tuple(states[j] for j in sel), gm.take(keep2), red.take(keep2),
+                       None if reaches is None else tuple(reaches[j] for j in keep2))
+    return batch, np.array([valid[j] for j in sel], dtype=int)

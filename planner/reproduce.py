@@ -288,26 +288,11 @@ def spatial_section(out: Path, quick: bool, quiet: bool) -> tuple[dict, dict]:
     return {"hand": SPATIAL_HAND, "grid": n, "rows": rows, "figures": figures}, results
 
 
-def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81,
-              quick: bool = False, quiet: bool = False, hand_name: str = "paper-2f",
-              extra_hand: str | None = "planar-3f") -> dict:
-    """Run the whole reproduction; returns the claims and full-search rows as a dict."""
-    from planner.maps import plots
-
-    t0 = time.perf_counter()
-    # before any computation, no work is lost: the folder and the files written over
-    out = writable_folder(out_dir, "--out", [CLAIMS, REPORT, *listed_outputs(out_dir, CLAIMS)])
-    before = snapshot(out)
-    n = 15 if quick else int(resolution)
-    hand = load_hand(hand_name)
-    ga = GraspAnalysis.at(hand, PAPER_POSITION)
-    f6 = fig6_data(ga)
-    fan, info = choose_fan_apex(hand, step=0.004 if quick else 0.002)
-    maps = workspace_maps(hand, fan, n, quiet=quiet)
-    table = claims(ga, f6, maps)
-    gains = full_search_rows(maps)
+def _paper_figures(plots, ga: GraspAnalysis, info: dict, fan, maps, hand_name: str,
+                   out: Path) -> dict[str, list[str]]:
+    """Figures 6–8 of the paper and the full-search panels, saved in ``out``; the
+    files written per figure."""
     figures: dict[str, list[str]] = {}
-
     plots._plt()  # fails early with the install hint when matplotlib is missing
     ax = plots.ellipsoids(ga, FIG6_FHATS)
     figures["fig6_ellipsoids"] = _save(ax.figure, out, "fig6_ellipsoids")
@@ -324,18 +309,11 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     figures["fig8c_wG_three_gravities"] = _save(fig, out, "fig8c_wG_three_gravities")
     _full_search_panels(plots, maps, hand_name, out, figures, "full_search_wbar",
                         "full_search_gain", with_basis=False)
-    spatial, spatial_maps = spatial_section(out, quick, quiet)
-    extra = None
-    if extra_hand:
-        hand3 = load_hand(extra_hand)
-        fan3, info3 = choose_fan_apex(hand3, step=0.004 if quick else 0.002)
-        maps3 = workspace_maps(hand3, fan3, n, quiet=quiet)
-        extra = {"hand": extra_hand, "fan": {"apex": list(fan3.apex), "iou": info3["iou"]},
-                 "full_search": full_search_rows(maps3)}
-        _full_search_panels(plots, maps3, extra_hand, out, figures, "planar3f_full_wbar",
-                            "planar3f_gain", with_basis=True)
+    return figures
 
-    # data
+
+def _write_data(out: Path, maps, fan, f6: dict) -> None:
+    """The maps (``maps.npz``, ``maps.csv``) and Fig. 6's rows (``fig6.csv``)."""
     np.savez_compressed(out / "maps.npz", points=maps.points, reachable=maps.reachable,
                         fan_apex=np.array(fan.apex), fan_radius=fan.radius,
                         fan_angle=fan.angle,
@@ -358,21 +336,17 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
         wr = csv.DictWriter(fh, fieldnames=list(f6["rows"][0]))
         wr.writeheader()
         wr.writerows(f6["rows"])
-    result = {"hand": hand_name, "resolution": n, "quick": quick,
-              "fan": {"apex": list(fan.apex), "radius": fan.radius,
-                      "angle_deg": float(np.degrees(fan.angle)), "iou": info["iou"],
-                      "fan_reachable_fraction": info["fan_reachable_fraction"],
-                      "reachable_covered_fraction": info["reachable_covered_fraction"]},
-              "claims": [asdict(c) for c in table], "full_search": gains, "extra": extra,
-              "spatial": spatial,
-              "figures": figures, "time_s": time.perf_counter() - t0}
-    (out / CLAIMS).write_text(json.dumps(result, indent=2, default=float))
+
+
+def _beyond_paper(out: Path, quick: bool, fans: dict, spatial_maps, result: dict
+                  ) -> list[str]:
+    """The report's sections beyond the paper (Markdown, in order); the times of the
+    metrics and simulation sections go into ``result``."""
     # beyond the paper: the exact capability set and how w̄_G ranks grasps (issue 11), and
     # the spatial hands' grasps in 3-D (issue 14)
     from planner.capability.maps import capability_section
     from planner.viz.report import spatial_section as view_section
 
-    fans = {hand_name: maps, **({extra_hand: maps3} if extra_hand else {})}
     sections = [capability_section(out, quick=quick, maps=fans)]
     from planner.soft_fingers import soft_finger_section  # soft fingertips (issue 13)
 
@@ -393,6 +367,51 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
         sections.append(view_section(out).markdown)
     except PlannerError as exc:  # no browser and no matplotlib 3-D: say so, keep the rest
         sections.append(f"## Spatial hands: the grasp in 3-D\n\n(not drawn: {exc})\n")
+    return sections
+
+
+def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81,
+              quick: bool = False, quiet: bool = False, hand_name: str = "paper-2f",
+              extra_hand: str | None = "planar-3f") -> dict:
+    """Run the whole reproduction; returns the claims and full-search rows as a dict."""
+    from planner.maps import plots
+
+    t0 = time.perf_counter()
+    # before any computation, no work is lost: the folder and the files written over
+    out = writable_folder(out_dir, "--out", [CLAIMS, REPORT, *listed_outputs(out_dir, CLAIMS)])
+    before = snapshot(out)
+    n = 15 if quick else int(resolution)
+    hand = load_hand(hand_name)
+    ga = GraspAnalysis.at(hand, PAPER_POSITION)
+    f6 = fig6_data(ga)
+    fan, info = choose_fan_apex(hand, step=0.004 if quick else 0.002)
+    maps = workspace_maps(hand, fan, n, quiet=quiet)
+    table = claims(ga, f6, maps)
+    gains = full_search_rows(maps)
+    figures = _paper_figures(plots, ga, info, fan, maps, hand_name, out)
+    spatial, spatial_maps = spatial_section(out, quick, quiet)
+    extra = None
+    if extra_hand:
+        hand3 = load_hand(extra_hand)
+        fan3, info3 = choose_fan_apex(hand3, step=0.004 if quick else 0.002)
+        maps3 = workspace_maps(hand3, fan3, n, quiet=quiet)
+        extra = {"hand": extra_hand, "fan": {"apex": list(fan3.apex), "iou": info3["iou"]},
+                 "full_search": full_search_rows(maps3)}
+        _full_search_panels(plots, maps3, extra_hand, out, figures, "planar3f_full_wbar",
+                            "planar3f_gain", with_basis=True)
+
+    _write_data(out, maps, fan, f6)
+    result = {"hand": hand_name, "resolution": n, "quick": quick,
+              "fan": {"apex": list(fan.apex), "radius": fan.radius,
+                      "angle_deg": float(np.degrees(fan.angle)), "iou": info["iou"],
+                      "fan_reachable_fraction": info["fan_reachable_fraction"],
+                      "reachable_covered_fraction": info["reachable_covered_fraction"]},
+              "claims": [asdict(c) for c in table], "full_search": gains, "extra": extra,
+              "spatial": spatial,
+              "figures": figures, "time_s": time.perf_counter() - t0}
+    (out / CLAIMS).write_text(json.dumps(result, indent=2, default=float))
+    fans = {hand_name: maps, **({extra_hand: maps3} if extra_hand else {})}
+    sections = _beyond_paper(out, quick, fans, spatial_maps, result)
     result["time_s"] = time.perf_counter() - t0
     # every file of this run (sections and sub-folders included); an earlier run's others go
     result["files"] = sorted({*written_since(out, before), CLAIMS, REPORT})

@@ -20,7 +20,8 @@ def _bash_blocks(text: str) -> list[str]:
 
 def test_ci_runs_the_readme_test_command():
     """The README's test block is the default run and the slow run; .ci/run runs both
-    lines exactly, in that order, after ruff."""
+    lines exactly, in that order, after ruff, and then builds the manual with warnings as
+    errors."""
     blocks = _bash_blocks((ROOT / "README.md").read_text())
     assert len(blocks) >= 2
     main_cmd, test_block = blocks[0], blocks[1]
@@ -33,6 +34,8 @@ def test_ci_runs_the_readme_test_command():
     assert test_cmd in ci and slow_cmd in ci
     assert ci.index("set -euo pipefail") < ci.index(
         ".venv/bin/ruff check planner tests scripts") < ci.index(test_cmd) < ci.index(slow_cmd)
+    docs = [i for i, line in enumerate(ci) if "-m sphinx -W" in line and "docs" in line]
+    assert docs and docs[0] > ci.index(slow_cmd)
 
 
 def test_the_default_run_leaves_out_only_the_slow_twins():

@@ -255,6 +255,33 @@ def _orientation(ga: GraspAnalysis):
     return list(matrix_rpy(np.asarray(ga.state.rotation)))
 
 
+def _ellipsoid_comparison(ga: GraspAnalysis, compare: str, prob, part: str, sets):
+    """The ellipsoid of :func:`capability_set` against its polytopes: (its f_I [N] or None,
+    inside (True / False / None: undecided or not compared), the share of its volume
+    outside the inner polytope, its volume over the polytope's, a message)."""
+    f_e, emsg = _ellipsoid_f_I(ga, compare, prob.f_I)
+    e_inside = e_share = e_ratio = None
+    if f_e is not None:
+        ms = ga.measures(f_e)
+        keep, other = part_indices(ga.matrices.m, part)
+        val = ga.matrices.Wv_inv[np.ix_(other, other)] @ prob.fixed_other \
+            if len(other) else np.zeros(0)
+        cut = slice_ellipsoid(ms.b, ms.Gamma_G @ ms.Gamma_G.T, keep, other, val)
+        if cut is None:
+            emsg = "the ellipsoid does not reach this slice"
+        else:
+            cmp_in = ellipsoid_vs_polytope(sets.inner, *cut)
+            e_share, e_ratio = cmp_in["outside_share"], cmp_in["volume_ratio"]
+            if cmp_in["inside"]:
+                e_inside = True
+            elif sets.certificate.engine != "support-socp" or \
+                    not ellipsoid_vs_polytope(sets.outer, *cut)["inside"]:
+                e_inside = False
+            else:
+                emsg = "inside the outer but not the inner polytope: undecided within the gap"
+    return f_e, e_inside, e_share, e_ratio, emsg
+
+
 def capability_set(ga: GraspAnalysis, cones="linear", part: Part | None = None,
                    fixed_other=None, fixed_internal_force=None, torques: TorqueSet = "box",
                    engine: Engine = "auto", volume_ratio: float = 0.99,
@@ -316,26 +343,8 @@ def capability_set(ga: GraspAnalysis, cones="linear", part: Part | None = None,
     else:
         g = None
     # the paper's ellipsoid at the same configuration
-    f_e, emsg = _ellipsoid_f_I(ga, compare, prob.f_I)
-    e_inside = e_share = e_ratio = None
-    if f_e is not None:
-        ms = ga.measures(f_e)
-        keep, other = part_indices(ga.matrices.m, part)
-        val = ga.matrices.Wv_inv[np.ix_(other, other)] @ prob.fixed_other \
-            if len(other) else np.zeros(0)
-        cut = slice_ellipsoid(ms.b, ms.Gamma_G @ ms.Gamma_G.T, keep, other, val)
-        if cut is None:
-            emsg = "the ellipsoid does not reach this slice"
-        else:
-            cmp_in = ellipsoid_vs_polytope(inner, *cut)
-            e_share, e_ratio = cmp_in["outside_share"], cmp_in["volume_ratio"]
-            if cmp_in["inside"]:
-                e_inside = True
-            elif sets.certificate.engine != "support-socp" or \
-                    not ellipsoid_vs_polytope(outer, *cut)["inside"]:
-                e_inside = False
-            else:
-                emsg = "inside the outer but not the inner polytope: undecided within the gap"
+    f_e, e_inside, e_share, e_ratio, emsg = _ellipsoid_comparison(ga, compare, prob, part,
+                                                                  sets)
     exact = sets.certificate.engine == "support-socp"
     return CapabilityResult(
         status="feasible", message="", **head,

@@ -311,8 +311,6 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
 
     planar = scene.planar
     fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
@@ -324,6 +322,21 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
     else:
         for pts in scene.hand_points:
             ax.scatter(*pts.T, s=1, color="0.45")
+    _draw_elements(ax, scene, dims)
+    _frame(ax, scene, dims)
+    ax.set_xlabel("x [m]", labelpad=8 if not planar else 4)
+    ax.set_ylabel("y [m]", labelpad=8 if not planar else 4)
+    _legend(fig, scene)
+    c = scene.caption
+    fig.text(0.01, 0.01, f"{c.hand}: {c.pose}; gravity {c.gravity}\n{c.method}, {c.status}: "
+             f"w_G {c.w_G}, η {c.eta}, w̄_G {c.w_bar}; {c.mu}\n{c.scales}", fontsize=9)
+    return fig
+
+
+def _draw_elements(ax, scene: GraspScene, dims: list[int]) -> None:
+    """The object, contacts, friction cones, force and acceleration ellipsoids of a scene
+    on the axes of :func:`picture_figure` (``dims``: the drawn coordinates)."""
+    planar = scene.planar
     obj = scene.object
     if obj.shape == "sphere":
         u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
@@ -363,6 +376,12 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
                 zorder=5)
         ax.scatter(*acc.origin[dims], s=25, color="k", zorder=6)
         ax.scatter(*acc.b_point[dims], s=25, color=B_COLOR, zorder=6)
+
+
+def _frame(ax, scene: GraspScene, dims: list[int]) -> None:
+    """Limits holding every drawn element (planar: equal aspect, face on; spatial: seen
+    from the scene camera)."""
+    planar = scene.planar
     every = scene.drawn_points()
     lims = _limits(every, dims, square=not planar)
     if planar:
@@ -385,8 +404,14 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
         ax.set_box_aspect((1, 1, 1))
         ax.set_zlabel("z [m]", labelpad=8)
         ax.tick_params(labelsize=7)
-    ax.set_xlabel("x [m]", labelpad=8 if not planar else 4)
-    ax.set_ylabel("y [m]", labelpad=8 if not planar else 4)
+
+
+def _legend(fig, scene: GraspScene) -> None:
+    """The legend of :func:`picture_figure` beside the axes."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    acc = scene.acceleration
     handles = [Patch(fc=OBJECT_COLOR, alpha=0.5, label="object"),
                Line2D([], [], ls="none", marker="o", color="k", label="contacts"),
                Patch(fc=CONE_COLOR, alpha=0.5, label=f"friction cone, {scene.caption.mu}")]
@@ -402,10 +427,6 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
                            label="zero acceleration")]
     fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.74, 0.95), fontsize=8,
                frameon=False)
-    c = scene.caption
-    fig.text(0.01, 0.01, f"{c.hand}: {c.pose}; gravity {c.gravity}\n{c.method}, {c.status}: "
-             f"w_G {c.w_G}, η {c.eta}, w̄_G {c.w_bar}; {c.mu}\n{c.scales}", fontsize=9)
-    return fig
 
 
 def _ellipse_2d(e, n: int = 97) -> np.ndarray:

@@ -579,6 +579,39 @@ def _caption(ga: GraspAnalysis, result: SolveResult, mu: float, mu_eff: float | 
                    message=result.message)
 
 
+def _force_views(ga: GraspAnalysis, result: SolveResult, contacts: np.ndarray,
+                 names: list[str], L: float) -> tuple[tuple[ForceView, ...], float, float]:
+    """The fingertip-force ellipsoids of ``result`` drawn at the contacts, their scale
+    [m/N] (a round number: the largest fits in 0.9 of the object's half size L [m]) and
+    their largest reach along a contact normal [N]."""
+    ell = ga.ellipsoids(result.f_I)
+    # soft-finger contacts (padded (n, 4) layout: force, then the moment about the
+    # normal): the force ellipsoid drawn is the projection onto the force coordinates
+    C, S = ell.centres[..., :3], ell.grams[..., :3, :3]
+    lam = np.sqrt(np.clip(np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, -1, -2))), 0, None))
+    extent = float(np.max(np.linalg.norm(C, axis=1) + lam.max(axis=1)))
+    force_scale = nice_floor(0.9 * L / extent) if extent > 0 else 1.0
+    reach = np.einsum("ic,ic->i", ga.matrices.normals, C) + lam.max(axis=1)
+    margins = np.asarray(result.friction_margin, dtype=float)
+    views = []
+    for i in range(len(C)):
+        e = ellipsoid_from_gram(contacts[i] + force_scale * _embed(C[i]), S[i], force_scale)
+        rel = float(margins[i] / max(np.linalg.norm(C[i]), 1e-12))
+        views.append(ForceView(names[i], e, float(margins[i]), rel, margin_rgb(rel)))
+    return tuple(views), force_scale, float(reach.max())
+
+
+def _view_candidates(planar: bool, azimuth_deg, elevation_deg) -> list[tuple[float, float]]:
+    """The (azimuth, elevation) [deg] views :func:`build_scene` chooses from."""
+    if planar:
+        return [(0.0, 90.0)]
+    if azimuth_deg is not None and elevation_deg is not None:
+        return [(float(azimuth_deg), float(elevation_deg))]
+    return [(float(az) if azimuth_deg is None else float(azimuth_deg),
+             el if elevation_deg is None else float(elevation_deg))
+            for el in VIEW_ELEVATIONS for az in VIEW_AZIMUTHS]
+
+
 def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry | None = None,
                 azimuth_deg: float | None = None, elevation_deg: float | None = None,
                 width: int = WIDTH, height: int = HEIGHT) -> GraspScene:
@@ -615,22 +648,8 @@ def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry |
     frame = geometry.extent_points(hand, q)  # the whole hand is framed, radii included
     anchor_pts = [near, obj.extremes()]
     if result.f_I is not None:
-        ell = ga.ellipsoids(result.f_I)
-        # soft-finger contacts (padded (n, 4) layout: force, then the moment about the
-        # normal): the force ellipsoid drawn is the projection onto the force coordinates
-        C, S = ell.centres[..., :3], ell.grams[..., :3, :3]
-        lam = np.sqrt(np.clip(np.linalg.eigvalsh(0.5 * (S + np.swapaxes(S, -1, -2))), 0, None))
-        extent = float(np.max(np.linalg.norm(C, axis=1) + lam.max(axis=1)))
-        force_scale = nice_floor(0.9 * L / extent) if extent > 0 else 1.0
-        reach = np.einsum("ic,ic->i", ga.matrices.normals, C) + lam.max(axis=1)
-        cone_h = max(cone_h, 1.1 * force_scale * float(reach.max()))
-        margins = np.asarray(result.friction_margin, dtype=float)
-        views = []
-        for i in range(len(C)):
-            e = ellipsoid_from_gram(contacts[i] + force_scale * _embed(C[i]), S[i], force_scale)
-            rel = float(margins[i] / max(np.linalg.norm(C[i]), 1e-12))
-            views.append(ForceView(names[i], e, float(margins[i]), rel, margin_rgb(rel)))
-        forces = tuple(views)
+        forces, force_scale, reach = _force_views(ga, result, contacts, names, L)
+        cone_h = max(cone_h, 1.1 * force_scale * reach)
         drawn.append("force ellipsoids")
     cones = _cones(contacts, normals, planar, cone_h, mu)
     safety = _cones(contacts, normals, planar, cone_h, mu_eff) if mu_eff is not None else ()
@@ -655,14 +674,7 @@ def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry |
         acc_scale = nice_floor(radius / content)
         inset = (b, gram, acc_scale, radius)
         drawn += ["acceleration ellipsoid", "acceleration centre b", "acceleration origin"]
-    if planar:
-        candidates = [(0.0, 90.0)]
-    elif azimuth_deg is not None and elevation_deg is not None:
-        candidates = [(float(azimuth_deg), float(elevation_deg))]
-    else:
-        candidates = [(float(az) if azimuth_deg is None else float(azimuth_deg),
-                       el if elevation_deg is None else float(elevation_deg))
-                      for el in VIEW_ELEVATIONS for az in VIEW_AZIMUTHS]
+    candidates = _view_candidates(planar, azimuth_deg, elevation_deg)
     far = pts[np.linalg.norm(pts - obj.position, axis=1) > FOCUS * L]
     best = None
     for az, el in candidates:
