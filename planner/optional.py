@@ -33,3 +33,8 @@ def has_optional(module: str) -> bool:
     except ImportError:
         return False
     return True
+
+
+def first_missing(modules) -> str | None:
+    """The first of ``modules`` that cannot be imported, or None."""
+    return next((m for m in modules if not has_optional(m)), None)

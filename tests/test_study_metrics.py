@@ -16,9 +16,9 @@ from planner import GraspAnalysis, Hand, ModelFileError, load_hand
 from planner.cli import main
 from planner.metrics import grasp_metrics
 from planner.metrics.columns import LIMIT_COLUMNS, METRICS_COLUMNS
+from planner.studies import column_options, study
 from planner.studies import folder as fs
 from planner.studies import metrics as study_metrics
-from planner.studies import study
 from planner.studies.report import summarize_metrics
 
 pytest.importorskip("pyarrow")
@@ -236,7 +236,8 @@ def test_option_validation(text, needle):
 
 def test_missing_libraries_are_refused_before_any_work(planar, monkeypatch, tmp_path):
     spec, _ = planar
-    monkeypatch.setattr(study_metrics, "missing_dependency", lambda: "clarabel")
+    monkeypatch.setattr(column_options, "first_missing",
+                        lambda modules: "clarabel" if "clarabel" in modules else None)
     with pytest.raises(ModelFileError, match=r"planar.toml: metrics: the metrics columns need "
                        r"the module 'clarabel': pip install \"dmgrasp\[metrics\]\""):
         study.run(spec, tmp_path / "x", workers=1, quiet=True)

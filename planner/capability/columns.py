@@ -57,16 +57,6 @@ class CapabilityColumns:
         return {c: getattr(self, c) for c in CAPABILITY_COLUMNS}
 
 
-def missing_dependency() -> str | None:
-    """The first module of :data:`DEPENDENCIES` that cannot be imported, or None."""
-    for name in DEPENDENCIES:
-        try:
-            __import__(name)
-        except ImportError:
-            return name
-    return None
-
-
 def configuration_columns(ga: GraspAnalysis, cones="linear",
                           fixed_internal_force=None) -> CapabilityColumns:
     """The three columns of one configuration (module docstring).

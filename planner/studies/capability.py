@@ -29,13 +29,14 @@ from planner.analysis import analyze
 from planner.capability.columns import (
     CAPABILITY_COLUMNS,
     CAPABILITY_TYPES,
+    DEPENDENCIES,
     CapabilityColumns,
     configuration_columns,
-    missing_dependency,
 )
 from planner.capability.problem import parse_cones
 from planner.errors import InvalidInputError, ModelFileError
-from planner.options import show
+from planner.studies.column_options import check_available as check_columns
+from planner.studies.column_options import option_value
 
 KEY = "capability"
 DEFAULT_CONES = "linear"
@@ -59,20 +60,9 @@ def parse_option(file: str, data: dict) -> str | None:
         Naming the field, the value and the fix (also for ``capability`` written inside
         another table, which TOML does when it follows a ``[table]`` header).
     """
-    for table in ("grid", "workspace", "run"):
-        if isinstance(data.get(table), dict) and KEY in data[table]:
-            raise ModelFileError(f"{file}: {table}.{KEY} is not a key of [{table}]; write "
-                                 f"{KEY} = true before the first [table] of the file, or a "
-                                 f"[{KEY}] table")
-    value = data.get(KEY, False)
+    value = option_value(file, data, KEY, FORM, ("cones",))
     if isinstance(value, bool):
         return normalized_cones(DEFAULT_CONES) if value else None
-    if not isinstance(value, dict):
-        raise ModelFileError(f"{file}: {KEY} must be true, false or a table, got "
-                             f"{show(value)}; write {FORM}")
-    bad = sorted(set(value) - {"cones"})
-    if bad:
-        raise ModelFileError(f"{file}: {KEY}.{bad[0]} is not a key of [{KEY}] (keys: cones)")
     try:
         return normalized_cones(value.get("cones", DEFAULT_CONES))
     except InvalidInputError as exc:
@@ -82,11 +72,7 @@ def parse_option(file: str, data: dict) -> str | None:
 def check_available(file: str) -> None:
     """Refuse a study with capability columns before any work when the optional
     libraries are missing."""
-    name = missing_dependency()
-    if name is not None:
-        raise ModelFileError(f"{file}: {KEY}: the capability columns need the module "
-                             f"{name!r}: pip install \"dmgrasp[capability]\" (or remove "
-                             f"{KEY} from the study file)")
+    check_columns(file, KEY, "capability", DEPENDENCIES, "capability")
 
 
 def chunk_capability(hand, points: np.ndarray, gravity, results: dict, cones: str

@@ -42,6 +42,8 @@ from planner.maps.grid import metric_cells
 from planner.metrics.columns import LIMIT_COLUMNS, METRICS_COLUMNS, METRICS_TYPES, metrics_columns
 from planner.metrics.wrenches import parse_edges, parse_torque_scale
 from planner.options import show
+from planner.studies.column_options import check_available as check_columns
+from planner.studies.column_options import option_value
 
 KEY = "metrics"
 KEYS = ("edges", "torque_scale", "limit")
@@ -86,21 +88,9 @@ def parse_option(file: str, data: dict) -> MetricsOption | None:
         Naming the field, the value and the fix (also for ``metrics`` written inside
         another table, which TOML does when it follows a ``[table]`` header).
     """
-    for table in ("grid", "workspace", "run"):
-        if isinstance(data.get(table), dict) and KEY in data[table]:
-            raise ModelFileError(f"{file}: {table}.{KEY} is not a key of [{table}]; write "
-                                 f"{KEY} = true before the first [table] of the file, or a "
-                                 f"[{KEY}] table")
-    value = data.get(KEY, False)
+    value = option_value(file, data, KEY, FORM, KEYS)
     if isinstance(value, bool):
         return MetricsOption() if value else None
-    if not isinstance(value, dict):
-        raise ModelFileError(f"{file}: {KEY} must be true, false or a table, got "
-                             f"{show(value)}; write {FORM}")
-    bad = sorted(set(value) - set(KEYS))
-    if bad:
-        raise ModelFileError(f"{file}: {KEY}.{bad[0]} is not a key of [{KEY}] (keys: "
-                             f"{', '.join(KEYS)})")
     edges = value.get("edges", 8)
     rho = value.get("torque_scale", "object")
     limit = value.get("limit", False)
@@ -120,24 +110,10 @@ def parse_option(file: str, data: dict) -> MetricsOption | None:
         raise ModelFileError(f"{file}: {KEY}.{exc}") from None
 
 
-def missing_dependency() -> str | None:
-    """The first module of :data:`DEPENDENCIES` that cannot be imported, or None."""
-    for name in DEPENDENCIES:
-        try:
-            __import__(name)
-        except ImportError:
-            return name
-    return None
-
-
 def check_available(file: str) -> None:
     """Refuse a study with metrics columns before any work when their libraries are
     missing."""
-    name = missing_dependency()
-    if name is not None:
-        raise ModelFileError(f"{file}: {KEY}: the metrics columns need the module {name!r}: "
-                             f"pip install \"dmgrasp[metrics]\" (or remove {KEY} from the "
-                             "study file)")
+    check_columns(file, KEY, "metrics", DEPENDENCIES, "metrics")
 
 
 def chunk_metrics(hand, points: np.ndarray, gravity, option: MetricsOption,

@@ -73,9 +73,7 @@ class HandGeometry:
         for go, M in zip(self.model.geometryObjects, self.placements(hand, q), strict=True):
             g = go.geometry
             if isinstance(g, coal.BVHModelBase):
-                v = np.asarray(g.vertices(), dtype=float) * np.asarray(go.meshScale)
-                if len(v) > per_object:
-                    v = v[rng.choice(len(v), per_object, replace=False)]
+                v = _mesh_vertices(go, per_object, rng)
             elif isinstance(g, coal.Capsule):
                 t = np.linspace(-g.halfLength, g.halfLength, 9)
                 v = np.column_stack([np.zeros_like(t), np.zeros_like(t), t])
@@ -102,9 +100,7 @@ class HandGeometry:
         for go, M in zip(self.model.geometryObjects, self.placements(hand, q), strict=True):
             g = go.geometry
             if isinstance(g, coal.BVHModelBase):
-                v = np.asarray(g.vertices(), dtype=float) * np.asarray(go.meshScale)
-                if len(v) > per_object:
-                    v = v[rng.choice(len(v), per_object, replace=False)]
+                v = _mesh_vertices(go, per_object, rng)
             elif isinstance(g, coal.Capsule):
                 t = np.linspace(-g.halfLength, g.halfLength, 9)
                 axis = np.column_stack([np.zeros_like(t), np.zeros_like(t), t])
@@ -269,3 +265,12 @@ def hand_geometry(hand: Hand) -> HandGeometry:
             if Path(go.meshPath).suffix.lower() in MESH_SUFFIXES_INDEXED:
                 go.meshPath = ""  # pinocchio's viewer then sends the loaded, indexed mesh
     return HandGeometry(gm, "urdf-meshes", n_tri)
+
+
+def _mesh_vertices(go, per_object: int, rng: np.random.Generator) -> np.ndarray:
+    """A mesh object's vertices [m] in its own frame (scaled), at most ``per_object`` of
+    them (a pseudo-random subset drawn from ``rng``)."""
+    v = np.asarray(go.geometry.vertices(), dtype=float) * np.asarray(go.meshScale)
+    if len(v) > per_object:
+        v = v[rng.choice(len(v), per_object, replace=False)]
+    return v

@@ -15,7 +15,7 @@ from planner.capability import capability_set, inscribed_radius_6d
 from planner.capability.columns import CAPABILITY_COLUMNS, configuration_columns
 from planner.cli import main
 from planner.studies import capability as study_capability
-from planner.studies import study
+from planner.studies import column_options, study
 
 pytest.importorskip("pyarrow")
 pytest.importorskip("highspy")
@@ -190,7 +190,8 @@ def test_option_validation(text, needle):
 
 def test_missing_libraries_are_refused_before_any_work(planar, monkeypatch, tmp_path):
     spec, _ = planar
-    monkeypatch.setattr(study_capability, "missing_dependency", lambda: "highspy")
+    monkeypatch.setattr(column_options, "first_missing",
+                        lambda modules: "highspy" if "highspy" in modules else None)
     with pytest.raises(ModelFileError, match=r"planar.toml: capability: the capability columns "
                        r"need the module 'highspy': pip install \"dmgrasp\[capability\]\""):
         study.run(spec, tmp_path / "x", workers=1, quiet=True)
