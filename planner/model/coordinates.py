@@ -140,12 +140,12 @@ def coordinates(joints: tuple[str, ...], couplings: tuple[Coupling, ...],
     rows, rhs = [], []
     for cp in couplings:
         row = np.zeros(n)
-        for j, c in zip(cp.joints, cp.coefficients, strict=True):
+        for j, coef in zip(cp.joints, cp.coefficients, strict=True):
             if j not in joints:
                 raise ModelFileError(
                     f"{where}{cp.source} couples joint {j!r}, which is not a free joint of the "
                     f"hand (locked, fixed or unknown); free joints: {', '.join(joints)}")
-            row[joints.index(j)] += c
+            row[joints.index(j)] += coef
         rows.append(row)
         rhs.append(cp.offset)
     C, c = np.array(rows), np.array(rhs, dtype=float)

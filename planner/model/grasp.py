@@ -128,10 +128,11 @@ def object_frame_contacts(hand: Hand) -> list[tuple[np.ndarray, np.ndarray]]:
     entry = _pose_free(hand)
     if entry.contacts is None:
         shape = shape_of(hand.spec.object, hand.spec.planar)
-        contacts = [tuple(np.array(a, dtype=float) for a in shape.place(f.placement))
-                    for f in hand.spec.fingers]
-        for point, normal in contacts:
+        contacts = []
+        for f in hand.spec.fingers:
+            point, normal = (np.array(a, dtype=float) for a in shape.place(f.contact_placement()))
             point.flags.writeable = normal.flags.writeable = False
+            contacts.append((point, normal))
         entry.contacts = contacts
     return list(entry.contacts)
 
@@ -140,13 +141,13 @@ def contact_parameters(hand: Hand) -> list[tuple[ContactParameter, ...]]:
     """Per finger, the names, units and bounds of its contact parameters θ_i (the table of
     :mod:`planner.model.objects`; explicit contacts have none)."""
     shape = shape_of(hand.spec.object, hand.spec.planar)
-    return [shape.parameter_table(f.placement) for f in hand.spec.fingers]
+    return [shape.parameter_table(f.contact_placement()) for f in hand.spec.fingers]
 
 
 def contact_parameters0(hand: Hand) -> list[np.ndarray]:
     """Per finger, θ_i of the spec's placement."""
     shape = shape_of(hand.spec.object, hand.spec.planar)
-    return [shape.parameters0(f.placement) for f in hand.spec.fingers]
+    return [shape.parameters0(f.contact_placement()) for f in hand.spec.fingers]
 
 
 def contact_limits(hand: Hand) -> list[tuple[np.ndarray, np.ndarray, tuple | None]]:
@@ -155,8 +156,9 @@ def contact_limits(hand: Hand) -> list[tuple[np.ndarray, np.ndarray, tuple | Non
     shape = shape_of(hand.spec.object, hand.spec.planar)
     out = []
     for f in hand.spec.fingers:
-        lo, hi = shape.bounds(f.placement)
-        out.append((lo, hi, shape.inequalities(f.placement)))
+        pl = f.contact_placement()
+        lo, hi = shape.bounds(pl)
+        out.append((lo, hi, shape.inequalities(pl)))
     return out
 
 
@@ -171,14 +173,15 @@ def contact_surface(hand: Hand, params=None) -> list[SurfacePoint]:
     shape = shape_of(hand.spec.object, hand.spec.planar)
     fingers = hand.spec.fingers
     if params is None:
-        params = [shape.parameters0(f.placement) for f in fingers]
+        params = [shape.parameters0(f.contact_placement()) for f in fingers]
     if isinstance(params, (str, bytes)) or not hasattr(params, "__len__") or \
             len(params) != len(fingers):
         raise InvalidInputError(f"contact parameters: give one vector per finger "
                                 f"({len(fingers)}), got {params!r}")
     out = []
     for f, th in zip(fingers, params, strict=True):
-        table = shape.parameter_table(f.placement)
+        pl = f.contact_placement()
+        table = shape.parameter_table(pl)
         n = len(table)
         try:
             th = np.asarray(th, dtype=float).reshape(-1)
@@ -194,12 +197,12 @@ def contact_surface(hand: Hand, params=None) -> list[SurfacePoint]:
                     f"contact parameter {par.name} of finger {f.name!r} = {th[j]:g} "
                     f"{par.unit} lies off the face ([{par.lower:g}, {par.upper:g}] "
                     f"{par.unit}); the contact must stay on the object surface")
-        ineq = shape.inequalities(f.placement)
+        ineq = shape.inequalities(pl)
         if ineq is not None and np.any(ineq[0] @ th > ineq[1] + 1e-12):
             raise InvalidInputError(
                 f"contact parameters of finger {f.name!r} {th.tolist()} lie outside its "
-                f"face {f.placement.face}; the contact must stay on the object surface")
-        out.append(shape.surface(f.placement, th))
+                f"face {pl.face}; the contact must stay on the object surface")
+        out.append(shape.surface(pl, th))
     return out
 
 
@@ -215,7 +218,7 @@ def with_contact_parameters(hand: Hand, params) -> Hand:
     surf = contact_surface(hand, params)
     fingers = []
     for f, sp in zip(hand.spec.fingers, surf, strict=True):
-        pl = dataclasses.replace(f.placement, mode="explicit",
+        pl = dataclasses.replace(f.contact_placement(), mode="explicit",
                                  point=tuple(float(x) for x in sp.point),
                                  normal=tuple(float(x) for x in sp.normal))
         fingers.append(dataclasses.replace(f, placement=pl))
@@ -331,7 +334,7 @@ class _PoseFree:
     lower: np.ndarray
     upper: np.ndarray
     fingers: dict
-    contacts: list | None = None
+    contacts: list[tuple[np.ndarray, np.ndarray]] | None = None
 
 
 _POSE_FREE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -349,14 +352,14 @@ def _pose_free(hand: Hand) -> _PoseFree:
 def _finger_ik(hand: Hand, finger: int) -> _FingerIK:
     cache = _pose_free(hand).fingers
     if finger not in cache:
-        f = hand.spec.fingers[finger]
         sl = hand.finger_slices[finger]
         lo, hi = hand.lower[sl], hand.upper[sl]
         lo_f = np.where(np.isfinite(lo), lo, -np.pi)
         hi_f = np.where(np.isfinite(hi), hi, np.pi)
         seeds = []
-        if f.seed is not None:
-            seeds.append(np.clip(hand.finger_seed(finger), lo_f, hi_f))
+        seed = hand.finger_seed(finger)  # None without the spec's seed
+        if seed is not None:
+            seeds.append(np.clip(seed, lo_f, hi_f))
         seeds.append(0.5 * (lo_f + hi_f))
         rng = np.random.default_rng(1000 + finger)
         while len(seeds) < hand.spec.ik_seeds:

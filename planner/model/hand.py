@@ -235,6 +235,8 @@ class Hand:
         lower = model.lowerPositionLimit[self.q_idx].copy()
         upper = model.upperPositionLimit[self.q_idx].copy()
         self.q_lower, self.q_upper = lower, upper
+        self.lower: np.ndarray
+        self.upper: np.ndarray
         self.lower, self.upper = ((lower, upper) if self.coordinates.identity
                                   else self.coordinates.bounds(lower, upper))
         self.finger_slices = _finger_slices(spec, self.coordinates)
@@ -246,9 +248,10 @@ class Hand:
             None if self.coordinates.identity and self.actuation.direct
             else self.actuation.B(self.coordinates.S))
         rates = [f.torque_rate_limits for f in spec.fingers]
+        rated = [r for r in rates if r is not None]
         # joint torque-rate limits after the gear [N·m/s], spec order, or None
         self.tau_rate_limits: np.ndarray | None = (
-            np.concatenate(rates).astype(float) if all(r is not None for r in rates)
+            np.concatenate(rated).astype(float) if len(rated) == len(rates)
             and self.direct else None)
         if spec.planar:
             self._check_planar()
@@ -712,7 +715,7 @@ def _couplings(spec: HandSpec, compiled, joints: tuple[str, ...]) -> tuple[Coupl
     out: tuple[Coupling, ...] = ()
     if compiled is not None:
         mj, tree = compiled
-        out = tuple(c for c in mjcf_io.couplings(mj, tree, spec.mjcf.name)
+        out = tuple(c for c in mjcf_io.couplings(mj, tree, _mjcf_name(spec))
                     if any(j in joints for j in c.joints))
         locked_only = [c for c in out if not all(j in joints for j in c.joints)]
         if locked_only:
@@ -786,6 +789,12 @@ def _without(act: Actuation, spec: HandSpec) -> Actuation:
                                u_max=act.u_max[keep])
 
 
+def _mjcf_name(spec: HandSpec) -> str:
+    """The model file named in messages about a compiled MJCF (the spec's own name when the
+    model was compiled elsewhere)."""
+    return spec.mjcf.name if spec.mjcf is not None else spec.path.name
+
+
 def _sl(spec: HandSpec, fi: int) -> slice:
     k = sum(len(f.joints) for f in spec.fingers[:fi])
     return slice(k, k + len(spec.fingers[fi].joints))
@@ -801,7 +810,7 @@ def _mjcf_drive(spec: HandSpec, compiled, q_joints: tuple[str, ...], base: np.nd
     owner = {j: fi for fi, f in enumerate(spec.fingers) for j in f.joints}
     cols: list[tuple[str, np.ndarray, float]] = []
     gears: dict[str, float] = {}
-    for a in mjcf_io.actuators(mj, tree.joints, spec.mjcf.name):
+    for a in mjcf_io.actuators(mj, tree.joints, _mjcf_name(spec)):
         col = np.array([a.moment.get(j, 0.0) for j in q_joints])
         mine = [j for j in a.moment if j in given]
         if mine:
@@ -862,13 +871,13 @@ def _filled_mjcf_fingers(spec: HandSpec, act: Actuation, gears: dict[str, float]
         rotor = f.rotor_inertia or tuple(float(x) for x in base[sl] / g**2)
         limits = f.torque_limits
         if not limits:
-            taus = []
+            taus: list[float] = []  # while every joint has an actuator of its own
             for j in f.joints:
                 col = [c for c in range(act.n_u) if act.A[q_joints.index(j), c] != 0]
-                only = len(col) == 1 and np.count_nonzero(act.A[:, col[0]]) == 1
-                taus.append(abs(act.A[q_joints.index(j), col[0]]) * act.u_max[col[0]]
-                            if only else None)
-            limits = tuple(float(t) for t in taus) if None not in taus else ()
+                if not (len(col) == 1 and np.count_nonzero(act.A[:, col[0]]) == 1):
+                    break
+                taus.append(float(abs(act.A[q_joints.index(j), col[0]]) * act.u_max[col[0]]))
+            limits = tuple(taus) if len(taus) == len(f.joints) else ()
         fingers.append(dataclasses.replace(f, gear_ratios=tuple(float(x) for x in g),
                                            torque_limits=limits, rotor_inertia=rotor))
     return act, dataclasses.replace(spec, fingers=tuple(fingers)), arm

@@ -200,9 +200,9 @@ def build_model(mj, root_body: str | None, file: str, base: pin.SE3 | None = Non
     else:
         root = _id(mj, "body", root_body)
         if root < 0:
-            bodies = [_name(mj, "body", b) for b in range(1, mj.nbody)]
+            names = [_name(mj, "body", b) for b in range(1, mj.nbody)]
             raise ModelFileError(f"{file}: root_body {root_body!r} is not a body of the MJCF; "
-                                 f"bodies: {', '.join(bodies[:40])}")
+                                 f"bodies: {', '.join(names[:40])}")
     bodies = _subtree(mj, root)
     for name in exclude:
         b = _id(mj, "body", name)
@@ -413,7 +413,8 @@ def site_pad(mj, site: str, file: str, where: str) -> tuple[str, tuple[float, fl
         names = [_name(mj, "site", i) for i in range(mj.nsite)]
         raise ModelFileError(f"{file}: {where}.pad_site {site!r} is not a site of the MJCF; "
                              f"sites: {', '.join(names[:40]) or 'none'}")
-    return _name(mj, "body", int(mj.site_bodyid[s])), tuple(float(x) for x in mj.site_pos[s])
+    x, y, z = (float(v) for v in mj.site_pos[s])
+    return _name(mj, "body", int(mj.site_bodyid[s])), (x, y, z)
 
 
 def geom_pad(mj, geom: str, file: str, where: str
@@ -438,5 +439,5 @@ def geom_pad(mj, geom: str, file: str, where: str
         raise ModelFileError(f"{file}: {where}.pad_geom {geom!r} is a "
                              f"{mujoco.mjtGeom(kind).name[7:].lower()}; a pad geom is a sphere "
                              "or a capsule (or give pad_site with pad_radius)")
-    return (_name(mj, "body", int(mj.geom_bodyid[g])), tuple(float(x) for x in pos),
-            radius)
+    x, y, z = (float(v) for v in pos)
+    return _name(mj, "body", int(mj.geom_bodyid[g])), (x, y, z), radius

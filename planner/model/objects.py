@@ -116,7 +116,7 @@ class ContactPlacement:
     offset: tuple[float, ...] = ()
     angle: float = 0.0
     height: float = 0.0
-    direction: tuple[float, ...] | None = None
+    direction: tuple[float, float, float] | None = None
     point: tuple[float, ...] | None = None
     normal: tuple[float, ...] | None = None
 
@@ -147,6 +147,32 @@ class Shape:
 
     dim = 3
     faces: tuple = ()  # the face names or count a "face" placement may use
+    # set by every subclass: the shape's name, the placement modes it takes and the hint
+    # naming the fields of those modes
+    name: str
+    modes: tuple[str, ...]
+    hint: str
+
+    # --- per shape (every subclass defines them) --------------------------------------
+    def _table(self, pl: ContactPlacement) -> tuple[ContactParameter, ...]:
+        """The parameter table of a non-explicit placement."""
+        raise NotImplementedError(f"_table of a {self.name}")
+
+    def _theta0(self, pl: ContactPlacement) -> np.ndarray:
+        """θ_i of a non-explicit placement."""
+        raise NotImplementedError(f"_theta0 of a {self.name}")
+
+    def _surface(self, pl: ContactPlacement, th: np.ndarray) -> SurfacePoint:
+        """:meth:`surface` of a non-explicit placement."""
+        raise NotImplementedError(f"_surface of a {self.name}")
+
+    def signed_distance(self, p: np.ndarray) -> float:
+        """Signed distance [m] of the point p (object frame) to the surface (> 0 outside)."""
+        raise NotImplementedError(f"signed_distance of a {self.name}")
+
+    def inward_normal(self, p: np.ndarray) -> np.ndarray:
+        """The inward unit surface normal at (the surface point nearest) p."""
+        raise NotImplementedError(f"inward_normal of a {self.name}")
 
     def _err(self, where: str, msg: str) -> ModelFileError:
         return ModelFileError(f"{where} {msg}")
@@ -561,7 +587,7 @@ def face_polygons(n_out: np.ndarray, d: np.ndarray, tol: float = 1e-9) -> list[n
     """Vertices of every face of the polyhedron {x : n_jᵀx ≤ d_j} (unit n_j), each in
     counter-clockwise order seen from outside; brute force over plane triples."""
     F = len(d)
-    verts = []
+    verts: list[np.ndarray] = []
     for i, j, k in itertools.combinations(range(F), 3):
         A = n_out[[i, j, k]]
         if abs(np.linalg.det(A)) < 1e-12:
@@ -619,15 +645,15 @@ def check_polygon(vertices, where: str) -> None:
     if not 3 <= nv <= MAX_FACES:
         raise ModelFileError(f"{where}.vertices must list 3 to {MAX_FACES} points [x, y], got "
                              f"{nv}")
-    cross = []
+    turns = []
     for i in range(nv):
         a, b, c = V[i], V[(i + 1) % nv], V[(i + 2) % nv]
         if np.linalg.norm(b - a) < 1e-9:
             raise ModelFileError(f"{where}.vertices[{i}] and [{(i + 1) % nv}] coincide; give "
                                  "distinct vertices")
         e1, e2 = b - a, c - b
-        cross.append(e1[0] * e2[1] - e1[1] * e2[0])
-    cross = np.array(cross)
+        turns.append(e1[0] * e2[1] - e1[1] * e2[0])
+    cross = np.array(turns)
     scale = np.abs(V).max() ** 2
     E = np.roll(V, -1, axis=0) - V
     F = np.roll(E, -1, axis=0)

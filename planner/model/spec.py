@@ -108,6 +108,16 @@ class FingerSpec:
         """Reflected rotor inertia per joint [kg·m²] = rotor inertia × gear ratio²."""
         return np.asarray(self.rotor_inertia) * np.asarray(self.gear_ratios) ** 2
 
+    def contact_placement(self) -> ContactPlacement:
+        """The contact placement, resolved against the object (:func:`load_spec` sets it);
+        raises :class:`~planner.errors.ModelFileError` for a finger built without one."""
+        if self.placement is None:
+            raise ModelFileError(
+                f"finger {self.name!r} has no contact placement; read the hand with "
+                "planner.model.spec.load_spec (it resolves the contact_* fields against the "
+                "object) or give FingerSpec(placement=ContactPlacement(...))")
+        return self.placement
+
 
 @dataclass(frozen=True)
 class ObjectSpec:
@@ -333,6 +343,12 @@ class _Reader:
             raise self.fail(key, f"must have {length} entries{what}, got {len(out)}")
         return out
 
+    def vector3(self, key: str, default: Any = ...,
+                check: Callable[[str, Any], float] | None = None) -> tuple[float, float, float]:
+        """A list of three numbers (:meth:`vector` of length 3)."""
+        x, y, z = self.vector(key, 3, default, check)
+        return x, y, z
+
     def check_unknown(self) -> None:
         unknown = sorted(set(self.table) - self.used)
         if unknown:
@@ -363,10 +379,10 @@ def _rad(field: str, v) -> float:
 
 def _direction(r: _Reader, key: str) -> tuple[float, float, float]:
     """A non-zero 3-vector (a direction; its length does not matter)."""
-    v = r.vector(key, 3)
+    v = r.vector3(key)
     if np.linalg.norm(v) < 1e-9:
         raise r.fail(key, f"must be a non-zero vector, got {list(v)}")
-    return v  # type: ignore[return-value]
+    return v
 
 
 PLACEMENT_KEYS = ("contact_face", "contact_offset", "contact_angle_deg", "contact_height",
@@ -504,10 +520,10 @@ def _placement(fields: dict, obj: ObjectSpec, planar: bool, where: str,
                 f"an index 0 … {_n_faces(obj) - 1}"
             raise r.fail("contact_face", f"is required on a {shape}: {what}")
         if shape in ("box", "cylinder"):
-            names = ("+z", "-z") if shape == "cylinder" else \
+            allowed = ("+z", "-z") if shape == "cylinder" else \
                 (FACES_PLANAR if planar else FACES_SPATIAL)
-            if not isinstance(face, str) or face not in names:
-                raise r.fail("contact_face", f"must be one of {', '.join(names)} on a {shape}; "
+            if not isinstance(face, str) or face not in allowed:
+                raise r.fail("contact_face", f"must be one of {', '.join(allowed)} on a {shape}; "
                              f"got {show(face)}")
         else:
             n = _n_faces(obj)
@@ -534,13 +550,13 @@ def _placement(fields: dict, obj: ObjectSpec, planar: bool, where: str,
             raise r.fail("contact_direction", "is required on a sphere (the direction from "
                          "the centre to the contact, object frame)")
         d = _direction(r, "contact_direction")
-        pl = ContactPlacement("direction", direction=tuple(d))
+        pl = ContactPlacement("direction", direction=d)
     _check_on_shape(obj, planar, pl, where, file)
     return pl
 
 
 def _n_faces(obj: ObjectSpec) -> int:
-    return len(obj.vertices) if obj.shape == "polygon" else len(obj.faces or ())
+    return len(obj.vertices or ()) if obj.shape == "polygon" else len(obj.faces or ())
 
 
 def _check_on_shape(obj, planar, pl, where, file) -> None:
@@ -677,12 +693,12 @@ def spec_from_table(data: dict, path: Path, contact=None,
     if given_model is not None:
         r.get("urdf", None)
         r.get("mjcf", None)
-        urdf, parts, mjcf_path = Path(given_model), (), Path(given_model) if mjcf else None
+        parts: tuple[URDFPart, ...] = ()
+        urdf, mjcf_path = Path(given_model), Path(given_model) if mjcf else None
     else:
         urdf, parts, mjcf_path = _model_files(r, path.parent)
-    mjcf = mjcf_path
-    structure = _joint_structure(r, mjcf is not None, planar)
-    fingers = _fingers(r, planar, mjcf is not None, contact, structure)
+    structure = _joint_structure(r, mjcf_path is not None, planar)
+    fingers = _fingers(r, planar, mjcf_path is not None, contact, structure)
     obj = _object(r.get("object"), file, planar)
     fingers = tuple(_resolve(f, obj, planar, f"fingers[{i}]", file)
                     for i, f in enumerate(fingers))
@@ -698,7 +714,7 @@ def spec_from_table(data: dict, path: Path, contact=None,
         description=r.string("description", "", empty=True).strip(),
         parts=parts,
         objects=_alternative_objects(r, fingers, planar),
-        mjcf=mjcf,
+        mjcf=mjcf_path,
         **frames,
         **structure,
     )
@@ -733,16 +749,19 @@ def _model_files(r: _Reader, base: Path) -> tuple[Path, tuple[URDFPart, ...], Pa
         pr = _Reader(t, f"parts[{i}]", r.file)
         parts.append(URDFPart(_model_file(pr, "urdf", base, "a URDF file"),
                               pr.string("prefix", "", empty=True),
-                              pr.vector("xyz", 3, default=[0.0, 0.0, 0.0]),  # type: ignore
-                              tuple(np.radians(pr.vector("rpy_deg", 3,  # type: ignore
-                                                         default=[0.0, 0.0, 0.0],
-                                                         check=_angle_deg)))))
+                              pr.vector3("xyz", default=[0.0, 0.0, 0.0]),
+                              _radians3(pr.vector3("rpy_deg", default=[0.0, 0.0, 0.0],
+                                                   check=_angle_deg))))
         pr.check_unknown()
     prefixes = [p.prefix for p in parts]
     if len(set(prefixes)) != len(prefixes):
         raise r.fail("parts", f"prefixes must differ (they keep the link and joint names "
                      f"of the parts apart), got {prefixes}")
     return parts[0].path, tuple(parts), None
+
+
+def _radians3(deg: tuple[float, float, float]) -> tuple[float, float, float]:
+    return math.radians(deg[0]), math.radians(deg[1]), math.radians(deg[2])
 
 
 def _model_file(r: _Reader, key: str, base: Path, what: str) -> Path:
@@ -913,7 +932,7 @@ def _alternative_placement(r: _Reader, c, o: ObjectSpec, planar: bool, oname: st
         if not isinstance(c, list) or len(c) != 3:
             raise cr.fail(key, f"must be a non-zero 3-vector (sphere contact direction), got "
                           f"{show(c)}")
-        return ContactPlacement("direction", direction=tuple(_direction(cr, key)))
+        return ContactPlacement("direction", direction=_direction(cr, key))
     return _placement(_alternative_contact(c, o), o, planar, where, r.file)
 
 

@@ -96,7 +96,8 @@ def compose_urdf(parts, base_xyz=(0.0, 0.0, 0.0), base_rpy=(0.0, 0.0, 0.0),
         tree = ET.parse(part.path)
         src = tree.getroot()
         pre = part.prefix
-        children = {j.find("child").get("link") for j in src.findall("joint")}
+        children = {_link_ref(j, "child", part.path.name).attrib["link"]
+                    for j in src.findall("joint")}
         links = [link.get("name") for link in src.findall("link")]
         roots = [n for n in links if n not in children]
         if len(roots) != 1:
@@ -107,8 +108,8 @@ def compose_urdf(parts, base_xyz=(0.0, 0.0, 0.0), base_rpy=(0.0, 0.0, 0.0),
         for joint in src.findall("joint"):
             joint.set("name", pre + joint.get("name"))
             for tag in ("parent", "child"):
-                el = joint.find(tag)
-                el.set("link", pre + el.get("link"))
+                el = _link_ref(joint, tag, part.path.name)
+                el.set("link", pre + el.attrib["link"])
             mimic = joint.find("mimic")
             if mimic is not None:
                 mimic.set("joint", pre + mimic.get("joint"))
@@ -123,3 +124,12 @@ def compose_urdf(parts, base_xyz=(0.0, 0.0, 0.0), base_rpy=(0.0, 0.0, 0.0),
         ET.SubElement(j, "origin", {"xyz": " ".join(f"{v:.12g}" for v in p),
                                     "rpy": " ".join(f"{v:.12g}" for v in rpy)})
     return ET.tostring(robot, encoding="unicode")
+
+
+def _link_ref(joint: ET.Element, tag: str, file: str) -> ET.Element:
+    """A URDF joint's ``<parent>`` or ``<child>`` element (``tag``) with its link name."""
+    el = joint.find(tag)
+    if el is None or "link" not in el.attrib:
+        raise ValueError(f"{file}: joint {joint.get('name')!r} has no <{tag} link=\"...\"/>; "
+                         "every URDF joint names its parent and child links")
+    return el
