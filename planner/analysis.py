@@ -21,6 +21,7 @@ Internal forces: ``f_I`` everywhere is the part the joint torques realize, the v
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -103,7 +104,7 @@ class GraspBatch:
                                                       for b in batches])
                               for f in fields(GraspMatrices)})
         reaches = None if any(b.reaches is None for b in batches) else \
-            sum((b.reaches for b in batches), ())
+            tuple(r for b in batches for r in b.reaches or ())
         return GraspBatch(batches[0].hand, sum((b.states for b in batches), ()), gm, red,
                           reaches)
 
@@ -365,12 +366,12 @@ def _point(field: str, p, dim: int) -> np.ndarray:
         raise InvalidInputError(f"{field} must be {dim} numbers [m], got {show(p)}") from None
 
 
-def _reach_errors(red: Reduction) -> tuple[list, list[Reach]]:
+def _reach_errors(red: Reduction) -> tuple[list[PlannerError | None], list[Reach]]:
     """Per configuration of a batch of a hand with a transmission: an
     :class:`UnderactuatedGraspError` where the actuation falls short (a batch keeps one
     structure; a single configuration, :meth:`GraspAnalysis.at`, is analysed on what it
     reaches), and every configuration's :class:`Reach`."""
-    errs: list = []
+    errs: list[PlannerError | None] = []
     reaches = []
     for j in range(len(red.Gamma_B)):
         r = reach(red.at(j))
@@ -460,19 +461,21 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
             valid = [i for i, e in zip(solved, errs, strict=True) if e is None]
     batch = None
     index = np.array(valid, dtype=int)
-    if valid:
-        errs = singularities(gm)
-        keep = [j for j, e in enumerate(errs) if e is None]
-        for j, e in enumerate(errs):
+    if valid and gm is not None:  # gm: the matrices of the valid poses
+        singular = singularities(gm)
+        keep = [j for j, e in enumerate(singular) if e is None]
+        for j, e in enumerate(singular):
             if e is not None:
                 errors[valid[j]] = f"SingularGraspError: {e}"
         if keep:
             gm = gm.take(keep)
             red = evaluate(gm)
-            errs, reaches = (singularities(gm, red), None) if gm.B is None else \
+            failed: Sequence[PlannerError | None]
+            reaches: list[Reach] | None
+            failed, reaches = (singularities(gm, red), None) if gm.B is None else \
                 _reach_errors(red)
-            keep2 = [j for j, e in enumerate(errs) if e is None]
-            for j, e in enumerate(errs):
+            keep2 = [j for j, e in enumerate(failed) if e is None]
+            for j, e in enumerate(failed):
                 if e is not None:
                     errors[valid[keep[j]]] = f"{type(e).__name__}: {e}"
             if keep2:

@@ -45,12 +45,19 @@ def with_torque_limits(spec: HandSpec, proximal: float, distal: float) -> HandSp
     return dataclasses.replace(spec, fingers=fingers)
 
 
-def _threshold(spec: HandSpec, ratio: float, position) -> tuple[float, float]:
-    ga = GraspAnalysis.at(Hand(with_torque_limits(spec, 1.0, ratio)), position)
+def _feasible(spec: HandSpec, proximal: float, distal: float, position,
+              ratio: float) -> tuple[float, float]:
+    """(f̂_I, f_Imax) of the basis search with these torque limits (raises when no internal
+    force is feasible there)."""
+    ga = GraspAnalysis.at(Hand(with_torque_limits(spec, proximal, distal)), position)
     res = basis_search(ga)
-    if res.status != "feasible":
+    if res.status != "feasible" or res.f_hat is None or res.f_I_max is None:
         raise InfeasibleFrictionError(f"no feasible internal force at torque ratio {ratio}")
     return res.f_hat, res.f_I_max
+
+
+def _threshold(spec: HandSpec, ratio: float, position) -> tuple[float, float]:
+    return _feasible(spec, 1.0, ratio, position, ratio)
 
 
 def calibrate_torque_limits(spec: HandSpec, position, f_I_max: float, f_hat_min: float,
@@ -75,9 +82,8 @@ def calibrate_torque_limits(spec: HandSpec, position, f_I_max: float, f_hat_min:
     ratio = 0.5 * (lo + hi)
     _, fmax_unit = _threshold(spec, ratio, position)
     scale = f_I_max / fmax_unit
-    ga = GraspAnalysis.at(Hand(with_torque_limits(spec, scale, scale * ratio)), position)
-    res = basis_search(ga)
-    return Calibration(float(scale), float(scale * ratio), res.f_I_max, res.f_hat, it)
+    f_hat, f_max = _feasible(spec, scale, scale * ratio, position, ratio)
+    return Calibration(float(scale), float(scale * ratio), f_max, f_hat, it)
 
 
 def threshold_sensitivity(spec: HandSpec, position, ratios) -> np.ndarray:

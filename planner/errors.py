@@ -115,5 +115,5 @@ def is_unreachable(reason: str | None) -> bool:
     """True when a row's reason ("ErrorType: message") is a pose the hand cannot reach
     (:class:`UnreachablePoseError`, :class:`JointLimitError`) — a fact of the workspace,
     not a failure of the analysis."""
-    return bool(reason) and reason.startswith((UnreachablePoseError.__name__,
+    return reason is not None and reason.startswith((UnreachablePoseError.__name__,
                                                  JointLimitError.__name__))

@@ -38,6 +38,7 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -168,8 +169,9 @@ def grid_workspace(results: dict, every: int = 1) -> Workspace:
         sub = np.arange(0, len(pts), every)
         an = analyze(hand, pts[sub], None if ori is None else [ori[i] for i in sub], g)
         gl[g] = np.full(len(pts), np.nan)
-        for j, i in enumerate(an.index):
-            gl[g][sub[i]] = _guaranteed(an.batch.one(j))
+        if an.batch is not None:  # None when no pose could be analysed (an.index is empty)
+            for j, i in enumerate(an.index):
+                gl[g][sub[i]] = _guaranteed(an.batch.one(j))
     rows = full["none"]
     static = {"eps_l1": np.array([np.nan if r["eps_l1"] is None else r["eps_l1"] for r in rows]),
               "eps_linf": np.array([np.nan if r["eps_linf"] is None else r["eps_linf"]
@@ -431,12 +433,14 @@ def sweep_figure(sw: Sweep, summary: dict):
         ax.set_xlabel(f"{sw.names[0]} [{sw.unit}] (from the spec's placement)")
         ax.set_ylabel(f"{sw.names[1]} [{sw.unit}]")
         ax.set_title(label, fontsize=10)
+    from matplotlib.artist import Artist
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    handles = [Line2D([], [], ls="none", marker="o", mfc="none", mec="#D55E00", mew=1.6,
-                      ms=9, label="largest rank disagreements of w̄_G* and ε_L1 (numbered "
-                      "as in the report)")]
+    handles: list[Artist] = [
+        Line2D([], [], ls="none", marker="o", mfc="none", mec="#D55E00", mew=1.6, ms=9,
+               label="largest rank disagreements of w̄_G* and ε_L1 (numbered as in the "
+               "report)")]
     if sw.errors and any(sw.errors):
         handles.append(Patch(fc=plots.UNREACHABLE_COLOR, ec="0.5", lw=0.5,
                              label="contacts out of the fingers' reach"))
@@ -466,7 +470,8 @@ def metrics_section(out, maps: dict, spatial: dict, quick: bool = False,
     times["planar_workspaces_s"] = t1 - t0
     spaces.append(grid_workspace(spatial, QUICK_EVERY if quick else 1))
     times["trifinger_guaranteed_s"] = time.perf_counter() - t1
-    figures, ws_rows = {}, []
+    figures: dict[str, list[str]] = {}
+    ws_rows: list[dict[str, Any]] = []
     for ws in spaces:
         rows = workspace_rows(ws)
         ws_rows.append({"hand": ws.hand, "source": ws.source, "rows": rows})
@@ -486,7 +491,7 @@ def metrics_section(out, maps: dict, spatial: dict, quick: bool = False,
         times["figures_s"] += time.perf_counter() - t1
     data = {"quick": quick, "workspaces": ws_rows, "sweeps": sweeps, "figures": figures,
             "time_s": time.perf_counter() - t0, **times}
-    for w in data["workspaces"]:
+    for w in ws_rows:
         for r in w["rows"]:
             r.pop("rejected_index")
     (out / "metrics_section.json").write_text(json.dumps(json_safe(data), indent=1))

@@ -312,7 +312,7 @@ def _base_spec(spec, name: str) -> dict:
 
 def _chain(model, body: int, root: int) -> list[int]:
     """Joint ids from ``root`` down to ``body`` (proximal first)."""
-    joints = []
+    joints: list[int] = []
     b = body
     while b != root and b > 0:
         adr, num = int(model.body_jntadr[b]), int(model.body_jntnum[b])
@@ -369,9 +369,9 @@ def _fingers(model, found: dict, obj: int, base: dict, fingers, shared: str):
     touching = [b for b in touching if b in hand_bodies]
     soft = getattr(base.get("contact"), "soft", False)
     if len(touching) < (2 if soft else 3):
-        names = ", ".join(bodies[b] for b in touching) or "none"
+        listed = ", ".join(bodies[b] for b in touching) or "none"
         raise GraspStateError(f"{len(touching)} hand bodies touch the object in this state "
-                              f"({names}); a grasp needs at least 3 fingertip contacts (2 "
+                              f"({listed}); a grasp needs at least 3 fingertip contacts (2 "
                               "with soft contacts): every other finger does not touch the "
                               "object")
     chains = {b: _chain(model, b, root) for b in touching}

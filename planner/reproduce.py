@@ -18,6 +18,7 @@ import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -102,10 +103,12 @@ def claims(ga: GraspAnalysis, f6: dict, maps: WorkspaceMaps) -> list[Claim]:
     out.append(Claim("C1", "maximum internal force at [−0.02, 0.07] m (45)", "f_Imax = 0.362 N",
                      f"{fm:.4f} N", _yes(abs(fm / 0.362 - 1) <= 0.01),
                      "calibrated target (torque-limit scale), within 1 %", fm))
+    fh = res.f_hat  # None when no internal force is feasible there
     out.append(Claim("C2", "internal force feasible (μ = 0.8) for f̂_I above", "0.509",
-                     f"{res.f_hat:.4f}", _yes(abs(res.f_hat - 0.509) <= 0.01),
+                     "infeasible" if fh is None else f"{fh:.4f}",
+                     _yes(fh is not None and abs(fh - 0.509) <= 0.01),
                      "calibrated target (torque-limit ratio), exact ellipse-in-cone test",
-                     res.f_hat))
+                     fh))
     w = [r["w_G"] for r in rows]
     b = [r["b_norm"] for r in rows]
     shrink = all(x > y for x, y in zip(w, w[1:], strict=False))
@@ -253,7 +256,7 @@ def spatial_section(out: Path, quick: bool, quiet: bool) -> tuple[dict, dict]:
     hand = load_hand(SPATIAL_HAND)
     n = 7 if quick else 21
     grid = PoseGrid.build(hand, (-0.02, 0.02, n), (-0.02, 0.02, n), (0.06, 0.06, 1))
-    rows = []
+    rows: list[dict[str, Any]] = []
     figures = {}
     results = {}
     for g in ("none", "down", "up"):
@@ -355,9 +358,9 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
                 wr.writerow([f"{P[i, 0]:.6f}", f"{P[i, 1]:.6f}", int(maps.reachable.ravel()[i]),
                              g] + [f"{c[i]:.8g}" for c in cols])
     with open(out / "fig6.csv", "w", newline="") as fh:
-        wr = csv.DictWriter(fh, fieldnames=list(f6["rows"][0]))
-        wr.writeheader()
-        wr.writerows(f6["rows"])
+        dw = csv.DictWriter(fh, fieldnames=list(f6["rows"][0]))
+        dw.writeheader()
+        dw.writerows(f6["rows"])
     result = {"hand": hand_name, "resolution": n, "quick": quick,
               "fan": {"apex": list(fan.apex), "radius": fan.radius,
                       "angle_deg": float(np.degrees(fan.angle)), "iou": info["iou"],
@@ -395,8 +398,9 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
         sections.append(f"## Spatial hands: the grasp in 3-D\n\n(not drawn: {exc})\n")
     result["time_s"] = time.perf_counter() - t0
     # every file of this run (sections and sub-folders included); an earlier run's others go
-    result["files"] = sorted({*written_since(out, before), CLAIMS, REPORT})
-    replace_outputs(out, result["files"], CLAIMS)
+    files = sorted({*written_since(out, before), CLAIMS, REPORT})
+    result["files"] = files
+    replace_outputs(out, files, CLAIMS)
     (out / CLAIMS).write_text(json.dumps(result, indent=2, default=float))
     (out / REPORT).write_text(report_markdown(result) + "\n" + "\n".join(sections))
     return result

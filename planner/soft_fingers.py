@@ -46,7 +46,15 @@ def _models() -> list[str]:
 def _row(hand_ref, contact: str, poses) -> dict:
     """The full search at every pose for one contact model, summarized."""
     hand = load_hand(hand_ref, contact=contact)
-    feasible, omni, w_bar, w_G, eta, fn, mn, times, errors = [], [], [], [], [], [], [], [], []
+    feasible: list[bool] = []
+    omni: list[bool] = []
+    w_bar: list[float] = []
+    w_G: list[float] = []
+    eta: list[float] = []
+    fn: list[list[float]] = []
+    mn: list[list[float]] = []
+    times: list[float] = []
+    errors: list[str] = []
     for p, o in poses:
         t0 = time.perf_counter()
         try:
@@ -57,7 +65,8 @@ def _row(hand_ref, contact: str, poses) -> dict:
         r = full_search(ga)
         times.append(time.perf_counter() - t0)
         feasible.append(r.feasible)
-        if not r.feasible:
+        # a feasible result carries its measures (planner.search.result)
+        if not r.feasible or r.w_bar is None or r.w_G is None or r.eta is None:
             continue
         omni.append(bool(r.omnidirectional))
         w_bar.append(r.w_bar)
