@@ -127,9 +127,10 @@ def join_directions(*parts: Directions) -> Directions:
         raise ValueError("join_directions: the parts have different contact parameters")
     dtheta = None if width == 0 else np.concatenate(
         [np.zeros((len(d), width)) if d.dtheta is None else d.dtheta for d in parts])
+    dp, omega, dc_local, dn_local = (np.concatenate([getattr(d, f) for d in parts])
+                                     for f in ("dp", "omega", "dc_local", "dn_local"))
     return Directions(sum((d.names for d in parts), ()), sum((d.units for d in parts), ()),
-                      *(np.concatenate([getattr(d, f) for d in parts]) for f in
-                        ("dp", "omega", "dc_local", "dn_local")), dtheta)
+                      dp, omega, dc_local, dn_local, dtheta)
 
 
 def _cross(omega: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -296,7 +297,7 @@ def _rotation(state: GraspState, planar: bool) -> np.ndarray:
     if planar:
         c, s = np.cos(state.angle), np.sin(state.angle)
         return np.array([[c, -s], [s, c]])
-    return state.rotation
+    return state.object_rotation()
 
 
 def rotation_vector_matrix(w) -> np.ndarray:
@@ -336,7 +337,7 @@ def moved(hand: Hand, state: GraspState, directions: Directions, step,
     w = step @ directions.omega
     if hand.spec.planar:
         return follow_pose(target, state, p, state.angle + w[2])
-    return follow_pose(target, state, p, rotation_vector_matrix(w) @ state.rotation)
+    return follow_pose(target, state, p, rotation_vector_matrix(w) @ state.object_rotation())
 
 
 # ---------------------------------------------------------------------- the IK branch

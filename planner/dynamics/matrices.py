@@ -24,10 +24,16 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from planner.errors import OverconstrainedGraspError, PlannerError, SingularGraspError
+from planner.errors import (
+    InvalidInputError,
+    OverconstrainedGraspError,
+    PlannerError,
+    SingularGraspError,
+)
 from planner.model.grasp import GraspState
 from planner.model.hand import Hand
 
@@ -143,7 +149,7 @@ class GraspMatrices:
     @staticmethod
     def stack(items: list[GraspMatrices]) -> GraspMatrices:
         """One batch from single configurations (same hand structure)."""
-        out = {}
+        out: dict[str, Any] = {}  # field → its stacked values (None for an absent field)
         for f in MATRIX_FIELDS:
             vals = [getattr(g, f) for g in items]
             if any(v is None for v in vals):
@@ -155,15 +161,16 @@ class GraspMatrices:
 
     def at(self, j: int) -> GraspMatrices:
         """Configuration j of a batch, as a single configuration."""
-        vals = {f: None if getattr(self, f) is None else getattr(self, f)[j]
-                for f in MATRIX_FIELDS}
+        vals: dict[str, Any] = {f: None if getattr(self, f) is None else getattr(self, f)[j]
+                                for f in MATRIX_FIELDS}
         vals["mu"] = float(vals["mu"])
         return GraspMatrices(**vals)
 
     def take(self, idx) -> GraspMatrices:
         """The sub-batch of configurations ``idx``."""
-        return GraspMatrices(**{f: None if getattr(self, f) is None else getattr(self, f)[idx]
-                                for f in MATRIX_FIELDS})
+        vals: dict[str, Any] = {f: None if getattr(self, f) is None else getattr(self, f)[idx]
+                                for f in MATRIX_FIELDS}
+        return GraspMatrices(**vals)
 
     def as_batch(self) -> GraspMatrices:
         """These matrices with a leading batch axis (a batch of one if single)."""
@@ -234,6 +241,9 @@ def internal_force_basis(contacts: np.ndarray, D_B: np.ndarray | None = None,
     """
     if codes is None or not np.any(np.asarray(codes) > 0):
         return _point_basis(contacts)
+    if D_B is None:
+        raise InvalidInputError("internal_force_basis: soft-finger contacts (codes > 0) need "
+                                "D_B, the contact rows' object Jacobian; give D_B=")
     codes = np.asarray(codes, dtype=int)
     n = len(contacts)
     idx = contact_row_index(codes, 3)
@@ -250,8 +260,8 @@ def internal_force_basis(contacts: np.ndarray, D_B: np.ndarray | None = None,
         col[idx[j, :3]] = -e / length
         cands.append(col)
     Pi = np.eye(R) - D_B @ np.linalg.solve(D_B.T @ D_B, D_B.T)
-    for i in np.flatnonzero(codes > 0):
-        col = Pi[:, idx[i, 3]]
+    for soft_i in np.flatnonzero(codes > 0):
+        col = Pi[:, idx[soft_i, 3]]
         cands.append(col / np.linalg.norm(col))
     cols: list[np.ndarray] = []
     for col in cands:
@@ -330,7 +340,7 @@ def mobility(D_B: np.ndarray, J: np.ndarray) -> int:
     Q = U[:, :r]
     X = D_B - Q @ (Q.T @ D_B)
     s = np.linalg.svd(X, compute_uv=False)
-    scale = max(np.linalg.norm(D_B, 2), 1e-300)
+    scale = max(float(np.linalg.norm(D_B, 2)), 1e-300)
     return D_B.shape[1] - int(np.sum(s > RCOND_MOBILITY * scale))
 
 
@@ -440,7 +450,7 @@ def _spatial_batch(hand: Hand, states: list[GraspState], a_g: np.ndarray
             D_B[:, row, 3:] = normals[:, i]
             J_CF[:, row] = (normals[:, i, None, :] @ jacs[:, i, 3:])[:, 0]
             row += 1
-    R_B = np.array([st.rotation for st in states])
+    R_B = np.array([st.object_rotation() for st in states])
     inertia = np.asarray(obj.inertia, dtype=float)
     M_B = np.zeros((N, 6, 6))
     M_B[:, :3, :3] = obj.mass * np.eye(3)
@@ -605,7 +615,7 @@ def _spatial_matrices(hand: Hand, state: GraspState, a_g: np.ndarray) -> GraspMa
             D_B[row, 3:] = n_i
             J_CF[row] = n_i @ jacs[i][3:]
             row += 1
-    R_B = state.rotation
+    R_B = state.object_rotation()
     I_B = R_B @ np.diag(obj.inertia) @ R_B.T  # about the centre of mass, world frame
     M_B = np.zeros((6, 6))
     M_B[:3, :3] = obj.mass * np.eye(3)

@@ -71,6 +71,15 @@ class GraspState:
     rotation: np.ndarray | None = None  # spatial: object orientation R_B (3 × 3)
     ik_residual: float = 0.0  # largest pad-centre error of the inverse kinematics [m]
 
+    def object_rotation(self) -> np.ndarray:
+        """R_B (3 × 3) of a spatial grasp state (a planar one has ``angle`` only: raises
+        :class:`~planner.errors.InvalidInputError`)."""
+        if self.rotation is None:
+            raise InvalidInputError("this grasp state is planar (it has an angle, no 3-D "
+                                    "rotation R_B); build the state of a spatial hand with "
+                                    "grasp_state(hand, ...)")
+        return self.rotation
+
 
 def _finite_vector(x, n: int, what: str) -> np.ndarray:
     """n finite numbers within ±SI_MAX [m] (a position)."""

@@ -178,9 +178,9 @@ def sampled_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.nd
     lib = cone_library()
     if lib is not None and np.size(centres) and count <= 8:
         shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
-        out = np.empty((len(keep[0]), count))
-        lib.dmgrasp_sampled_angles(len(out), *ptrs, count, address(out))
-        return out.reshape(shape + (count,))
+        angles = np.empty((len(keep[0]), count))
+        lib.dmgrasp_sampled_angles(len(angles), *ptrs, count, address(angles))
+        return angles.reshape(shape + (count,))
     cl, Gl = local_frame(np.asarray(centres, float), np.asarray(grams, float), normals)
     mu_b = np.broadcast_to(np.asarray(mu, dtype=float), cl.shape[:-1])
     v = margin_function(np.broadcast_to(FIXED_ANGLES, cl.shape[:-1] + (24,)), cl, Gl, mu_b)
