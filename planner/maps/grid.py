@@ -33,6 +33,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -172,7 +173,7 @@ class MapResult:
 def metric_cells(cols: dict[str, np.ndarray], j: int, names=METRICS_COLUMNS) -> dict:
     """Row j of the metrics columns ``names`` as table cells: floats, True/False, str;
     None where a value is undefined (NaN in the arrays)."""
-    out = {}
+    out: dict[str, Any] = {}
     for c in names:
         v = cols[c][j]
         if METRICS_TYPES[c] == "float64":
@@ -186,7 +187,7 @@ def metric_cells(cols: dict[str, np.ndarray], j: int, names=METRICS_COLUMNS) -> 
 
 def _row(grid: PoseGrid, i: int, g_label: str, method: str, r, err) -> dict:
     pos = grid.positions[i]
-    row = {c: None for c in COLUMNS}
+    row: dict[str, Any] = {c: None for c in COLUMNS}
     row.update(x=float(pos[0]), y=float(pos[1]), z=float(pos[2]) if len(pos) > 2 else None,
                gravity=g_label, method=method)
     if grid.pose_rpy_deg is not None:
@@ -276,7 +277,7 @@ def run_map(hand: Hand, grid: PoseGrid, gravity="none", methods=("full",),
                        columns=columns(metrics))
     summary["time_s"] = result.time_s
     if out_dir is not None:
-        _write(result, methods, figures)
+        _write(result, out_dir, methods, figures)
     return result
 
 
@@ -320,8 +321,9 @@ def metrics_summary(rows: list[dict], methods, edges: int, rho: float, planar: b
     rho_by = {}
     for m in methods:
         rs = [r for r in rows if r["method"] == m and r["status"] not in UNANALYSED]
-        cols = {"w_bar": [(r["w_bar"] if r["w_bar"] is not None else 0.0) if r["feasible"]
-                          else 0.0 for r in rs]}
+        cols: dict[str, Any] = {  # column → one value per row
+            "w_bar": [(r["w_bar"] if r["w_bar"] is not None else 0.0) if r["feasible"]
+                      else 0.0 for r in rs]}
         cols |= {c: snap_ties([r[c] for r in rs]) for c in ("eps_l1", "eps_linf",
                                                              "force_closure")}
         corr = rank_correlation(cols, dynamic=("w_bar",),
@@ -381,8 +383,7 @@ def metrics_figure(res: MapResult):
     return fig
 
 
-def _write(res: MapResult, methods, figures: bool) -> None:
-    out = res.out
+def _write(res: MapResult, out: Path, methods, figures: bool) -> None:
     with open(out / "map.csv", "w", newline="") as fh:
         wr = csv.DictWriter(fh, fieldnames=list(res.columns))
         wr.writeheader()

@@ -82,7 +82,7 @@ def nice_colorbar_ticks(cb, low: float, top: float, n: int = 6) -> None:
     """Round ticks (MaxNLocator) on a contour colour bar instead of its level edges."""
     from matplotlib.ticker import MaxNLocator
 
-    t = MaxNLocator(n).tick_values(low, top)
+    t = np.asarray(MaxNLocator(n).tick_values(low, top))
     cb.set_ticks(t[(t >= low - 1e-12 * abs(top - low)) & (t <= top + 1e-12 * abs(top - low))])
 
 
@@ -207,10 +207,12 @@ def force_ellipsoids(ga: GraspAnalysis, f_hats=(0.4, 0.6, 0.8), axes=None,
         ax.set_ylabel("fingertip force $f_y$ [N]")
         ax.set_title(f"contact {i + 1} ({ga.hand.spec.fingers[i].name})", fontsize=10)
         ax.grid(alpha=0.3)
+    from matplotlib.artist import Artist
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    handles = [Patch(fc="0.85", alpha=0.6, label=rf"friction cone, $\mu$ = {ga.matrices.mu:g}")]
+    handles: list[Artist] = [
+        Patch(fc="0.85", alpha=0.6, label=rf"friction cone, $\mu$ = {ga.matrices.mu:g}")]
     handles += [Line2D([], [], color=COLORS[j % len(COLORS)], lw=1.6, marker=".", label=lab)
                 for j, lab in enumerate(labels)]
     handles.append(Line2D([], [], color="0.3", lw=1.6, ls=":",

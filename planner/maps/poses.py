@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,8 @@ class PoseResults:
         dims = "xyz"[:self.positions.shape[1]] if self.positions.ndim == 2 else "xy"
         for method, results in self.results.items():
             for i, r in enumerate(results):
-                row = {d: float(self.positions[i][j]) for j, d in enumerate(dims)}
+                row: dict[str, Any] = {d: float(self.positions[i][j])
+                                       for j, d in enumerate(dims)}
                 row["method"] = method
                 if r is None:
                     row.update(status=error_status(self.errors[i]), error=self.errors[i])

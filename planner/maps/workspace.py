@@ -56,15 +56,17 @@ def choose_fan_apex(hand: Hand, radius: float = 0.065, angle_deg: float = 120.0,
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     pts = np.stack([X.ravel(), Y.ravel()], 1)
     reach = reachable_mask(hand, pts)
-    best = None
-    for y0 in np.arange(-0.03, 0.08 + 1e-9, 0.001):
-        fan = Fan((0.0, float(y0)), radius, np.deg2rad(angle_deg))
+
+    def scored(y0: float) -> tuple[float, Fan, float, float]:
+        fan = Fan((0.0, y0), radius, np.deg2rad(angle_deg))
         inside = fan.contains(pts)
-        iou = (inside & reach).sum() / max((inside | reach).sum(), 1)
-        if best is None or iou > best[0]:
-            best = (iou, fan, (inside & reach).sum() / max(inside.sum(), 1),
-                    (inside & reach).sum() / max(reach.sum(), 1))
-    iou, fan, frac_fan, frac_reach = best
+        both = (inside & reach).sum()
+        return (both / max((inside | reach).sum(), 1), fan, both / max(inside.sum(), 1),
+                both / max(reach.sum(), 1))
+
+    # the best IoU, the first apex of equals
+    iou, fan, frac_fan, frac_reach = max(
+        (scored(float(y0)) for y0 in np.arange(-0.03, 0.08 + 1e-9, 0.001)), key=lambda c: c[0])
     info = {"iou": float(iou), "fan_reachable_fraction": float(frac_fan),
             "reachable_covered_fraction": float(frac_reach),
             "grid": (xs, ys), "reachable": reach.reshape(X.shape)}
