@@ -32,6 +32,7 @@ Statuses: :class:`~planner.placement.result.PlaceStatus`.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -99,9 +100,9 @@ class OuterProblem:
         self.seen: list[_Point] = []
 
     def constraint_names(self) -> list[str]:
-        j = [f"joint {self.hand.spec.fingers[self._finger(i)].name}:{i} lower"
+        j = [f"joint {self.hand.spec.fingers[self._finger(int(i))].name}:{i} lower"
              for i in self.lo_idx]
-        j += [f"joint {self.hand.spec.fingers[self._finger(i)].name}:{i} upper"
+        j += [f"joint {self.hand.spec.fingers[self._finger(int(i))].name}:{i} upper"
               for i in self.hi_idx]
         j += [f"spacing contacts {a + 1}-{b + 1}" for a, b in self.pairs]
         n_face = 0 if self.region.contact_A is None else len(self.region.contact_A)
@@ -159,7 +160,8 @@ class OuterProblem:
             return Evaluation(ok=False, message=f"{type(exc).__name__}: {exc}")
         r = pt.result
         self.remember(pt)
-        if r.status not in (Status.OPTIMAL, Status.OMNIDIRECTIONAL_UNREACHABLE):
+        if r.status not in (Status.OPTIMAL, Status.OMNIDIRECTIONAL_UNREACHABLE) or \
+                r.f_I is None:  # (both statuses carry the internal force)
             return Evaluation(ok=False, message=f"full search {r.status}: {r.message}")
         if stage == "eta" and r.status == Status.OPTIMAL:
             raise _Reached(np.asarray(u, dtype=float), pt)
@@ -196,9 +198,9 @@ class OuterProblem:
             rows.append(dist - self.min_spacing)
             dd = np.einsum("pc,c->p", dc[:, b] - dc[:, a], e / dist)
             jac.append(self.region.chain(theta, st, dd) * width)
-        A, b = self.region.contact_A, self.region.contact_b
-        if A is not None:  # the contacts stay on their faces: b − A θ ≥ 0
-            for a_row, b_k in zip(A, b, strict=True):
+        A, b_face = self.region.contact_A, self.region.contact_b
+        if A is not None and b_face is not None:  # the contacts stay on their faces: b − A θ ≥ 0
+            for a_row, b_k in zip(A, b_face, strict=True):
                 rows.append(b_k - a_row @ theta)
                 jac.append(-a_row * width)
         return np.array(rows), np.array(jac).reshape(len(rows), self.region.dim)
@@ -346,9 +348,10 @@ def coarse_map(prob: OuterProblem, n_coarse: int, n_starts: int) -> CoarseMap:
     starts: list[int] = []
     worst: dict[str, float] = {}
     for i in order:
-        if _score(res[i], objective)[0] == 0 or len(starts) == n_starts:
+        r = res[i]
+        if r is None or _score(r, objective)[0] == 0 or len(starts) == n_starts:
             break
-        viol, name = prob.violation(grid[i], res[i].joint_angles,
+        viol, name = prob.violation(grid[i], r.joint_angles,
                                     _grid_contacts(prob, grid[i]))
         if viol > 0:  # a start must keep the outer constraints
             worst[name] = min(worst.get(name, np.inf), viol)
@@ -356,8 +359,9 @@ def coarse_map(prob: OuterProblem, n_coarse: int, n_starts: int) -> CoarseMap:
         if all(np.abs(region.scale(grid[i]) - region.scale(grid[j])).max() >= 0.3
                for j in starts):
             starts.append(i)
-    start_rows = [{"theta": grid[i], "value": _value(res[i], objective),
-                   "eta": res[i].eta, "status": res[i].status} for i in starts]
+    chosen = [(i, r) for i in starts if (r := res[i]) is not None]  # every start has one
+    start_rows = [{"theta": grid[i], "value": _value(r, objective), "eta": r.eta,
+                   "status": r.status} for i, r in chosen]
     values = np.array([np.nan if _value(q, objective) is None else _value(q, objective)
                        for q in res])
     etas = np.array([np.nan if q is None or not q.feasible else q.eta for q in res])
@@ -392,7 +396,7 @@ def _certified(prob: OuterProblem, best: _Point, runs: list[_Run], common: dict,
         ev = prob.evaluate(region.scale(best.theta), stage)
     except _Reached:  # the re-solve found an omnidirectional force: no certificate here
         ev = Evaluation(ok=False)
-    if ev.ok:
+    if ev.ok and r.eta is not None:  # (r is feasible: it has η*)
         u = region.scale(best.theta)
         kkt, rows, bnds = first_order_residual(ev, u, np.zeros(region.dim), np.ones(region.dim))
         names = prob.constraint_names()
@@ -444,8 +448,8 @@ def _grid_contacts(prob: OuterProblem, theta) -> np.ndarray:
     object)."""
     hand = prob.hand_at(theta)
     pos, ori = prob.region.pose(theta)
-    if prob.region.planar:
-        return object_contacts(hand, pos, ori)[0]
+    if prob.region.planar:  # ori: the angle [rad] or None
+        return object_contacts(hand, pos, None if ori is None else float(ori))[0]
     return spatial_contacts(hand, pos, ori)[0]
 
 
@@ -500,7 +504,7 @@ def _local(prob: OuterProblem, theta0, objective: str, max_iter: int) -> _Run:
     out = None
     for _ in range(2):
         try:
-            out = sqp(lambda u, st=stage: prob.evaluate(u, st),
+            out = sqp(functools.partial(prob.evaluate, stage=stage),
                       prob.region.scale(prob.anchor.theta),
                       lb, ub, max_iter=max_iter, tol=1e-7, on_step=record)
             break

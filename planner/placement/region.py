@@ -135,7 +135,7 @@ class Region:
         theta = np.asarray(theta, dtype=float)
         return [theta[sl] for sl in self.contact_slices]
 
-    def pose(self, theta) -> tuple[np.ndarray, object]:
+    def pose(self, theta) -> tuple[np.ndarray, float | np.ndarray | None]:
         """θ → (position, orientation): planar angle [rad] or None (contact rule); spatial
         rotation matrix."""
         theta = np.asarray(theta, dtype=float)

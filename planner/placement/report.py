@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -57,19 +58,19 @@ def figure(placement: Placement):
     otherwise the value along the iterations of every local solve."""
     plt = pyplot()
     P = placement
-    two_d = len(P.names) == 2 and P.grid is not None
     fig, ax = plt.subplots(figsize=(6.4, 5.6), constrained_layout=True)
     use_eta = P.value is None
     label = r"$\eta^*$" if use_eta else (r"$\bar w_G^*$" if P.objective == "wbar"
                                          else r"$w_G^*$")
-    if two_d:
-        g = P.grid
+    g, grid_z = P.grid, (P.grid_eta if use_eta else P.grid_value)
+    if len(P.names) == 2 and g is not None and grid_z is not None:  # the coarse map
         xs, ys = np.unique(g[:, 0]), np.unique(g[:, 1])
-        z = (P.grid_eta if use_eta else P.grid_value).reshape(len(xs), len(ys)).T
+        z = grid_z.reshape(len(xs), len(ys)).T
         # the colour scale holds every value drawn: the coarse map, the iterates, the
         # default pose and the optimum (the star's value is marked on the colour bar)
-        drawn = [z.ravel(), [P.eta if use_eta else P.value],
-                 [p["eta"] if use_eta else p["value"] for path in P.paths for p in path]]
+        drawn: list[Iterable[float | None]] = [
+            z.ravel(), [P.eta if use_eta else P.value],
+            [p["eta"] if use_eta else p["value"] for path in P.paths for p in path]]
         if not use_eta:
             drawn.append([P.default_value])
         _, top, zero = measure_range(np.concatenate([np.asarray(

@@ -32,13 +32,14 @@ from planner.stdio import quiet_stdout
 @dataclass(frozen=True, kw_only=True)
 class Evaluation:
     """One evaluation of the outer problem at u: ok (False: the point cannot be
-    evaluated, ``message`` says why), f, grad (n,), c (m,), Jc (m, n), info (any)."""
+    evaluated, ``message`` says why; f = ∞ and the arrays are empty), f, grad (n,), c (m,),
+    Jc (m, n), info (any)."""
 
     ok: bool
     f: float = np.inf
-    grad: np.ndarray | None = None
-    c: np.ndarray | None = None
-    Jc: np.ndarray | None = None
+    grad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    c: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    Jc: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     info: object = None
     message: str = ""
 
