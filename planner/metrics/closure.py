@@ -186,7 +186,7 @@ def margins(cw: ContactWrenches, exact: bool = True) -> Closure:
     net = np.einsum("krc,kc->kr", A[:, :cw.m, :-1], np.nan_to_num(forces))
     residual = np.linalg.norm(net, axis=1)
     bad = ~np.isfinite(margin) | (residual > RESIDUAL_TOL)
-    for k in np.flatnonzero(bad & np.isfinite(margin)):
+    for k in np.flatnonzero(bad & np.isfinite(margin)).tolist():
         status[k] = f"certificate residual {residual[k]:.1e} N"
     margin = np.where(bad, np.nan, np.maximum(margin, 0.0))
     return Closure(margin, forces, residual, tuple(status))

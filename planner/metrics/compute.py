@@ -92,9 +92,9 @@ def metrics_of(cw: ContactWrenches, limit: bool = True, linf: bool = True,
     li = ex if cw.planar else closure.margins(cw, exact=False)
     fc = np.array(closure.force_closure(ex, full), dtype=object)
     fcl = np.array(closure.force_closure(li, full), dtype=object)
-    for k in np.flatnonzero(~ex.solved):
+    for k in np.flatnonzero(~ex.solved).tolist():
         messages[k].append(f"force closure: the SOCP failed ({ex.status[k]})")
-    for k in np.flatnonzero(~li.solved & ex.solved):
+    for k in np.flatnonzero(~li.solved & ex.solved).tolist():
         messages[k].append(f"linearized force closure: the LP failed ({li.status[k]})")
     # 4. ε_L1 and the volume
     W = cw.generators()

@@ -57,7 +57,7 @@ class Hull:
         not strictly inside — at or below ``tol`` —, None if the hull failed)."""
         if self.status == "flat":
             return 0.0
-        if self.status == "failed":
+        if self.status == "failed" or self.offsets is None:  # (a full hull has offsets)
             return None
         d = float(self.offsets.min())
         return d if d > tol else 0.0

@@ -131,8 +131,9 @@ def l1_limit(cw: ContactWrenches, k: int, eps_N: float, normals: np.ndarray | No
     fine = cw.with_edges(2 * cw.edges)
     if sum(s.n_edges for s in fine.sets) <= budget:
         h = hull(fine.generators()[k])
-        if h.status == "full":
-            lower, normals, edges = max(lower, h.epsilon()), h.normals, fine.edges
+        eps_fine = h.epsilon()  # a float for a full hull
+        if h.status == "full" and eps_fine is not None:
+            lower, normals, edges = max(lower, eps_fine), h.normals, fine.edges
             upper = min(upper, lower + a_priori(fine, k, union=True))
     if normals is not None and len(normals):
         H = _support(cw, k, normals).max(axis=1)

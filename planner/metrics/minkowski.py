@@ -94,18 +94,18 @@ def product_facets(cw: ContactWrenches, idx: np.ndarray) -> tuple[np.ndarray, np
 def epsilon_linf(cw: ContactWrenches, cap: int = SUM_CAP) -> list[LinfResult]:
     """ε_L∞ of every configuration (module docstring)."""
     K = len(cw)
-    out: list[LinfResult | None] = [None] * K
+    out: dict[int, LinfResult] = {}  # configuration → its result (every one is set)
     flat = flat_mask(cw)
     prod = product_mask(cw) & ~flat
-    for k in np.flatnonzero(flat):
+    for k in np.flatnonzero(flat).tolist():
         out[k] = LinfResult(0.0, "flat")
     if prod.any():
         idx = np.flatnonzero(prod)
         normals, offsets = product_facets(cw, idx)
-        for j, k in enumerate(idx):
+        for j, k in enumerate(idx.tolist()):
             d = float(offsets[j].min())
             out[k] = LinfResult(d if d > 0.0 else 0.0, "product", normals[j])
-    rest = np.flatnonzero(~flat & ~prod)
+    rest = np.flatnonzero(~flat & ~prod).tolist()
     if len(rest):
         combos = face_combinations(cw, cap)
         if isinstance(combos, str):
@@ -120,7 +120,7 @@ def epsilon_linf(cw: ContactWrenches, cap: int = SUM_CAP) -> list[LinfResult]:
                     continue
                 d = float(offsets.min())
                 out[k] = LinfResult(d if d > 0.0 else 0.0, "facets", normals)
-    return out  # type: ignore[return-value]
+    return [out[k] for k in range(K)]
 
 
 def face_combinations(cw: ContactWrenches, cap: int = SUM_CAP):
