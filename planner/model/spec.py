@@ -151,6 +151,14 @@ class ObjectSpec:
     vertices: tuple[tuple[float, ...], ...] | None = None
     faces: tuple[tuple[float, ...], ...] | None = None
 
+    def planar_inertia(self) -> float:
+        """The moment of inertia about the plane normal [kg·m²] of a planar object (a
+        spatial object's principal moments: raises :class:`~planner.errors.ModelFileError`)."""
+        if isinstance(self.inertia, tuple):
+            raise ModelFileError(f"the object has the principal moments {list(self.inertia)} "
+                                 "kg·m² of a spatial hand; a planar object has one moment")
+        return float(self.inertia)
+
 
 @dataclass(frozen=True)
 class URDFPart:

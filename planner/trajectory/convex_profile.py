@@ -428,22 +428,22 @@ def convex_scaling(traj: Trajectory, boundary_speed: float, n_grid: int = 40
     cm = traj.contacts
     v = boundary_speed / traj.duration  # ṡ at the ends, s ∈ [0, 1]
     sol = solve_time_optimal(grid_constraints(terms, cm), v * v, v * v)
-    if sol.status not in SOLVED:
+    sol_a, b, sol_f = sol.a, sol.b, sol.f  # a solved program has all three
+    if sol.status not in SOLVED or sol_a is None or b is None or sol_f is None:
         return ConvexScaling(status=sol.status, feasible=False, grid=terms.s,
                              iterations=sol.iterations, solve_time_s=sol.solve_time_s,
                              time_s=time.perf_counter() - t0, message=sol.message)
-    a = np.append(sol.a, sol.a[-1])
-    b = sol.b
+    a = np.append(sol_a, sol_a[-1])
     f_I = least_peak_forces(terms, cm, a, b)
     message = sol.message
     if f_I is None:
-        f_I = sol.f
+        f_I = sol_f
         message += "; the least-peak re-solve failed: the program's own forces are reported"
     chk = check_profile(traj, terms, a, b, f_I)
-    if chk.max_violation > VERIFY_TOL and f_I is not sol.f:
-        alt = check_profile(traj, terms, a, b, sol.f)  # the program's own forces
+    if chk.max_violation > VERIFY_TOL and f_I is not sol_f:
+        alt = check_profile(traj, terms, a, b, sol_f)  # the program's own forces
         if alt.max_violation < chk.max_violation:
-            chk, f_I = alt, sol.f
+            chk, f_I = alt, sol_f
     verified = chk.max_violation <= VERIFY_TOL
     status = sol.status if verified else ConvexStatus.UNVERIFIED
     if not verified:
@@ -456,8 +456,9 @@ def convex_scaling(traj: Trajectory, boundary_speed: float, n_grid: int = 40
                              message=message)
     return ConvexScaling(
         status=status, feasible=True, duration=sol.duration, lower_bound=sol.dual_objective,
-        duality_gap=sol.gap, relative_gap=sol.gap / sol.duration,
-        max_violation=chk.max_violation, grid=terms.s, sd=np.sqrt(b), sdd=sol.a,
+        duality_gap=sol.gap, relative_gap=None if sol.gap is None or sol.duration is None
+        else sol.gap / sol.duration,
+        max_violation=chk.max_violation, grid=terms.s, sd=np.sqrt(b), sdd=sol_a,
         t_grid=profile_times(terms.s, b), f_I=f_I, tau=chk.tau, rate_ratio=chk.rate_ratio,
         rate_where=chk.rate_where, rate_time=chk.rate_time, iterations=sol.iterations,
         solve_time_s=sol.solve_time_s, time_s=time.perf_counter() - t0, message=message)

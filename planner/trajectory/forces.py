@@ -199,7 +199,7 @@ def object_wrench(hand: Hand, motion: ObjectMotion, a_g: np.ndarray):
     F0 = np.einsum("nij,nj->ni", Rt, F)
     F0d = np.einsum("nij,nj->ni", Rt, Fd - cross(motion.w, F))
     if hand.spec.planar:
-        I = float(obj.inertia)
+        I = obj.planar_inertia()
         return (np.column_stack([F0[:, :2], I * motion.w_d[:, 2]]),
                 np.column_stack([F0d[:, :2], I * motion.w_dd[:, 2]]))
     Ib = np.asarray(obj.inertia, dtype=float)
@@ -343,9 +343,10 @@ def forces_along(hand: Hand, cm: ContactModel, data: InstantData, qp: ForceQP | 
     Qfp = np.einsum("nij,nj->ni", data.Q, data.f_p)
     tp = (data.tau_F + np.einsum("nqc,nc->nq", JT, Qfp)) / W
     off = cm.face_offsets(data.f_p)
+    solver: ForceQP | None = None  # the QP, when it chooses the internal force
     if f_I is None:
-        qp = qp or ForceQP(cm, hand.n_joints)
-        X, lams, active, cert, kkt, its = qp.solve_all(G, tp, off)
+        solver = qp or ForceQP(cm, hand.n_joints)
+        X, lams, active, cert, kkt, its = solver.solve_all(G, tp, off)
         fI = X[:, :k]
         slack = X[:, k + 1]
     else:
@@ -362,7 +363,7 @@ def forces_along(hand: Hand, cm: ContactModel, data: InstantData, qp: ForceQP | 
     fm = friction.margins(ell, normals, cm.mu)
     fId = np.zeros((N, k))
     if rates:
-        if f_I is None:
+        if solver is not None:  # (f_I is None)
             # derivatives of the QP data
             QEd = data.Omega @ QE
             Gd = (np.einsum("nqc,nck->nqk", JTd, QE)
@@ -373,8 +374,8 @@ def forces_along(hand: Hand, cm: ContactModel, data: InstantData, qp: ForceQP | 
                    + np.einsum("nqc,nc->nq", JT, Qfpd)) / W
             offd = cm.face_offsets(data.f_p_dot)
             for t in range(N):
-                xd = qp.sensitivity(G[t], Gd[t], tp[t], tpd[t], off[t], offd[t], X[t],
-                                    lams[t], active[t])
+                xd = solver.sensitivity(G[t], Gd[t], tp[t], tpd[t], off[t], offd[t], X[t],
+                                        lams[t], active[t])
                 fId[t] = xd[:k]
         elif f_I_dot is not None:
             fId = np.broadcast_to(np.asarray(f_I_dot, dtype=float), (N, k)).copy()

@@ -61,7 +61,7 @@ class VisitIndex:
 def _pose_vectors(traj: Trajectory) -> np.ndarray:
     mo = traj.motion
     if traj.hand.spec.planar:
-        return np.column_stack([mo.p[:, :2], mo.angle])
+        return np.column_stack([mo.p[:, :2], mo.planar_angle()])
     from planner.model.rotations import matrix_rpy
 
     return np.column_stack([mo.p, np.array([matrix_rpy(R) for R in mo.R])])

@@ -256,7 +256,7 @@ def _rotation3(hand: Hand, state) -> np.ndarray:
 
 
 def _orientation_arg(hand: Hand, motion: ObjectMotion, k: int):
-    return float(motion.angle[k]) if hand.spec.planar else motion.R[k]
+    return float(motion.planar_angle()[k]) if hand.spec.planar else motion.R[k]
 
 
 def _where(wp: Waypoints | None, motion: ObjectMotion):
@@ -290,7 +290,7 @@ def joint_motion(hand: Hand, chain: Chain, motion: ObjectMotion, geometry: Conta
     if hand.spec.planar:
         for k in range(N):
             try:
-                st = grasp_state(hand, motion.p[k, :2], float(motion.angle[k]))
+                st = grasp_state(hand, motion.p[k, :2], float(motion.planar_angle()[k]))
             except PlannerError as exc:
                 raise type(exc)(f"{exc} ({where(k)})") from None
             q[k] = st.q

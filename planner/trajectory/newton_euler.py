@@ -192,7 +192,9 @@ def forward(chain: Chain, q, qd=None, qdd=None, qddd=None, a_g=None) -> Pass:
     qdd = z if qdd is None else np.atleast_2d(qdd)
     qddd = z if qddd is None else np.atleast_2d(qddd)
     nj = len(chain.parent)
-    R, p, oR, op, v, a, j = ([None] * nj for _ in range(7))
+    # per joint id, filled parent first (entry 0: the universe)
+    R: list[np.ndarray] = [np.zeros(0)] * nj
+    p, oR, op, v, a, j = list(R), list(R), list(R), list(R), list(R), list(R)
     R[0] = oR[0] = np.broadcast_to(np.eye(3), (N, 3, 3))
     p[0] = op[0] = np.zeros((N, 3))
     v[0] = np.zeros((N, 6))

@@ -29,6 +29,7 @@ derivative is divided by λ^k (:meth:`ObjectMotion.scaled`).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -63,6 +64,14 @@ class ObjectMotion:
     angle: np.ndarray | None
     segment: np.ndarray
 
+    def planar_angle(self) -> np.ndarray:
+        """The planar angle (N,) [rad] (a spatial motion has R only: raises
+        :class:`~planner.errors.InvalidInputError`)."""
+        if self.angle is None:
+            raise InvalidInputError("this object motion is spatial (R, no planar angle); "
+                                    "build a planar hand's motion with object_motion(hand, ...)")
+        return self.angle
+
     def __len__(self) -> int:
         return len(self.t)
 
@@ -80,8 +89,9 @@ class ObjectMotion:
 
     def take(self, idx) -> ObjectMotion:
         idx = np.asarray(idx)
-        return ObjectMotion(**{k: (None if v is None else v[idx])
-                               for k, v in self.__dict__.items()})
+        fields: dict[str, Any] = {k: (None if v is None else v[idx])
+                                  for k, v in self.__dict__.items()}
+        return ObjectMotion(**fields)
 
     def point_motion(self, local: np.ndarray):
         """Position and first three derivatives (N, 3) of object-fixed points

@@ -211,8 +211,8 @@ def parse_rate_limits(hand: Hand, value) -> np.ndarray | None:
     if value is None:
         return None
     if np.ndim(value) == 0:
-        v = parse_number("torque-rate limit", value, lo=0.0, lo_open=True, unit="N·m/s")
-        return np.full(hand.n_joints, v)
+        one = parse_number("torque-rate limit", value, lo=0.0, lo_open=True, unit="N·m/s")
+        return np.full(hand.n_joints, one)
     v = parse_vector("torque-rate limits", value, (1, hand.n_joints), "N·m/s")
     if np.any(v <= 0):
         raise InvalidInputError(f"torque-rate limits must be positive, got {v.tolist()}")

@@ -42,7 +42,7 @@ def table(traj: Trajectory, ev: Evaluation, w_bar_along=None) -> dict[str, np.nd
     F = ev.forces
     cols: dict[str, np.ndarray] = {"t": ev.t}
     if traj.hand.spec.planar:
-        cols.update(x=mo.p[:, 0], y=mo.p[:, 1], angle_deg=np.degrees(mo.angle))
+        cols.update(x=mo.p[:, 0], y=mo.p[:, 1], angle_deg=np.degrees(mo.planar_angle()))
     else:
         from planner.model.rotations import matrix_rpy
 

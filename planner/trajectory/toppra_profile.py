@@ -198,7 +198,7 @@ def toppra_scaling(traj: Trajectory, boundary_speed: float, n_grid: int = 40
     face_a, face_b, face_0 = terms.faces(traj.contacts)
     AE = traj.contacts.face_E
     k = traj.contacts.k
-    polys = []
+    polys: list[tuple[np.ndarray, np.ndarray]] = []  # (F, g) per grid point
     for i in range(len(idx)):
         # rows: ±τ̂ ≤ 1, −faces ≤ −δ
         rows = np.column_stack([terms.tau_a[i], terms.tau_b[i], terms.G[i]])
