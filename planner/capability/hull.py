@@ -173,7 +173,8 @@ def double_description(prob: CapabilityProblem) -> tuple[np.ndarray, np.ndarray]
     if np.any(hz[~keep] < -1e-12):
         raise EmptySetError("the constraints cannot all hold")
     Gz, hz = Gz[keep] / s[keep, None], hz[keep] / s[keep]
-    mat = cdd.matrix_from_array(np.hstack([hz[:, None], -Gz]), rep_type=cdd.RepType.INEQUALITY)
+    mat = cdd.matrix_from_array(np.hstack([hz[:, None], -Gz]).tolist(),
+                                rep_type=cdd.RepType.INEQUALITY)
     gen = np.array(cdd.copy_generators(cdd.polyhedron_from_matrix(mat)).array, dtype=float)
     if gen.size == 0:
         raise EmptySetError("no joint torque within the limits keeps every contact force in "
@@ -294,7 +295,7 @@ def sandwich(oracle, p: int, rel_tol: float = 1e-9, volume_ratio: float | None =
         keys = _facet_keys(inner.A, inner.b, scale)
         todo = [j for j, k in enumerate(keys) if not (k in gaps and gaps[k] <= tol)]
         best, warm = _certify(oracle, inner, P, owner, todo, tol) if certified else ({}, {})
-        new = []
+        new: list[Support] = []
         found = np.empty((len(todo), p))  # the points of ``new`` (LP oracle)
         for j in todo:
             a, beta = inner.A[j], float(inner.b[j])

@@ -191,7 +191,7 @@ class LinearOracle:
         rhs = np.broadcast_to(self._TT, (len(todo),) + self._TT.shape)
         try:
             Y = np.linalg.solve(M, rhs)
-            ok = np.isfinite(Y).all(axis=(1, 2))
+            ok = np.asarray(np.isfinite(Y).all(axis=(1, 2)))
         except np.linalg.LinAlgError:  # some basis is singular: one by one
             Y = np.zeros(rhs.shape)
             ok = np.zeros(len(todo), dtype=bool)

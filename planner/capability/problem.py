@@ -247,9 +247,10 @@ def build_problem(ga: GraspAnalysis, cones="linear", part: Part = "full", fixed_
         f_I = parse_vector("fixed internal force", fixed_internal_force, gm.k, "N")
         E_rows.append(red.Gamma_F)
         e_rows.append(f_I)
+    soc_A: tuple[np.ndarray, ...] = ()  # per contact (A_i, b_i) of the exact cones
+    soc_b: tuple[np.ndarray, ...] = ()
     if cones.kind == "linear" or planar:
         G, h = linear_cone_rows(ga, cones.facets)
-        soc_A, soc_b = (), ()
     else:
         G, h = np.zeros((0, nq)), np.zeros(0)
         soc_A, soc_b = exact_cone_rows(ga)
