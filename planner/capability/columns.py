@@ -99,7 +99,7 @@ def configuration_columns(ga: GraspAnalysis, cones="linear",
     if not all(np.isfinite(vals)):
         return CapabilityColumns(None, None, None, "the capability measures are not finite "
                                  f"({vals}); the set is unbounded")
-    return CapabilityColumns(*vals)
+    return CapabilityColumns(vals[0], vals[1], vals[2])
 
 
 def capability_columns(hand, points, gravity="none", cones="linear") -> dict[str, list]:

@@ -59,7 +59,8 @@ def fig6_capability(ga: GraspAnalysis, f_hats=(0, 0.2, 0.4, 0.6, 0.8, 0.95), ax=
     ga0 = ga if not np.any(ga.matrices.a_g) else GraspAnalysis.at(
         ga.hand, ga.state.position, ga.state.angle, "none")
     free = capability_set(ga0, compare="none")
-    if free.vertices is not None:
+    if free.vertices is not None and free.halfspaces_A is not None \
+            and free.halfspaces_b is not None:  # (a set with vertices has all three)
         P = polygon(free.vertices[:, :2])
         ax.fill(P[:, 0], P[:, 1], color="0.6", alpha=0.18, zorder=0,
                 label="capability set (box torques, friction), projection")

@@ -31,7 +31,7 @@ s_i = b_i − A_i τ̂ in a second-order cone (exact cones).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -221,8 +221,8 @@ def build_problem(ga: GraspAnalysis, cones="linear", part: Part = "full", fixed_
                                 "soft-finger contacts (add --contact point; API: load_hand(..., "
                                 "contact=\"point\"))")
     cones = parse_cones(cones)
-    part = parse_choice("part", part, Part)  # type: ignore[assignment]
-    torques = parse_choice("torques", torques, TorqueSet)  # type: ignore[assignment]
+    part = cast(Part, parse_choice("part", part, Part))
+    torques = cast(TorqueSet, parse_choice("torques", torques, TorqueSet))
     gm, red = ga.matrices, ga.reduction
     m, nq, planar = gm.m, gm.n_u, gm.c == 2
     Wv = np.linalg.inv(gm.Wv_inv)

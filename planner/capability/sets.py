@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -101,7 +101,7 @@ def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: fl
               certify: bool = True) -> SetPolytopes:
     """Inner and outer polytopes of a capability set (module docstring).  Raises
     :class:`EmptySetError` (empty) or :class:`DegenerateSetError` (no interior)."""
-    engine = parse_choice("engine", engine, Engine)  # type: ignore[assignment]
+    engine = cast(Engine, parse_choice("engine", engine, Engine))
     p = prob.dim
     if not prob.linear:
         if engine not in ("auto",):
@@ -139,9 +139,9 @@ def polytopes(prob: CapabilityProblem, engine: Engine = "auto", volume_ratio: fl
         gap, n = _facet_gap(prob, poly) if certify else (None, 0)
         cert = CapabilityCertificate("pycapacity", n, gap, None, 1.0, True)
         return SetPolytopes(poly, poly, cert)
-    o = LinearOracle(prob)
+    lo = LinearOracle(prob)
     try:
-        sw = sandwich(o, p, rel_tol=FACET_TOL)
+        sw = sandwich(lo, p, rel_tol=FACET_TOL)
     except SetTooLargeError as exc:
         raise _with_fix(exc, "the double description (engine 'double-description', "
                              "--engine: exact, about a minute for TriFinger's 6-D set)") from None
@@ -280,9 +280,10 @@ def capability_set(ga: GraspAnalysis, cones="linear", part: Part | None = None,
     t0 = time.perf_counter()
     cones_m = parse_cones(cones)
     planar = ga.matrices.c == 2
-    part = parse_choice("part", part, Part) if part is not None else (  # type: ignore
-        "full" if planar else "translational")
-    compare = parse_choice("compare", compare, Compare)  # type: ignore[assignment]
+    if part is None:
+        part = "full" if planar else "translational"
+    part = cast(Part, parse_choice("part", part, Part))
+    compare = cast(Compare, parse_choice("compare", compare, Compare))
     volume_ratio = parse_number("volume_ratio", volume_ratio, lo=0.0, hi=1.0, lo_open=True,
                                 hi_open=True)
     prob = build_problem(ga, cones_m, part, fixed_other, fixed_internal_force, torques)
