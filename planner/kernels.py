@@ -48,10 +48,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-try:
+from planner.errors import SolverError
+
+if sys.platform != "win32":  # elsewhere (no fcntl) builds rely on the atomic rename alone
     import fcntl
-except ImportError:  # pragma: no cover - not POSIX: builds rely on the atomic rename alone
-    fcntl = None
 
 _DRIVER = r"""
 int {name}_batch(long long n, const double** in, const long long* in_sz, double** out,
@@ -76,10 +76,20 @@ def address(a: np.ndarray) -> int:
     """The data address of a C-contiguous numpy array: through the buffer protocol (0.5 µs)
     where the array is writable and not empty, else its array interface (1.5 µs)."""
     try:
-        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+        # numpy's stubs do not declare ndarray a Buffer (it has the buffer protocol)
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))  # type: ignore[arg-type]
     except (TypeError, ValueError, BufferError):
         return a.__array_interface__["data"][0]
 
+
+
+def function_address(fn) -> int:
+    """The address of a C function: a symbol of a loaded library or a ctypes callback
+    (:class:`~planner.errors.SolverError` for a null pointer, which C must never call)."""
+    value = ctypes.cast(fn, ctypes.c_void_p).value
+    if value is None:
+        raise SolverError(f"the C function {fn!r} has a null address")
+    return value
 
 
 def cache_dir() -> Path:
@@ -107,7 +117,7 @@ def compiler() -> str | None:
 def _build_lock(path: Path):
     """An exclusive advisory lock (``fcntl.flock``) on ``path`` while the block runs; no lock
     where there is no fcntl or the file cannot be opened (the rename keeps builds safe)."""
-    if fcntl is None:  # pragma: no cover - not POSIX
+    if sys.platform == "win32":  # pragma: no cover - no fcntl
         yield
         return
     try:
@@ -375,7 +385,7 @@ class BatchFunction:
         self._out_sz = np.array([r * c for r, c in self.out_shape], dtype=np.int64)
         # the outputs of a call share one block: output i at [n·start_i, n·start_(i+1))
         self._out_start = [0, *np.cumsum(self._out_sz).tolist()]
-        self._lib = None
+        self._lib: ctypes.CDLL | None = None
         self._maps: dict[int, ca.Function] = {}
         self._pending: Path | None = None  # the library the build process is compiling
         self._next_look = 0.0
@@ -438,10 +448,10 @@ class BatchFunction:
             _queue(so, self.name, [self.f], extra)  # the virtual machine until it is built
             self._pending = so
             return
-        so = _build(code, self.name, lambda: _generated([_simplified(self.f)], self.name)
-                    + extra)
-        if so is not None:
-            self._attach(_load_library(so))
+        built = _build(code, self.name, lambda: _generated([_simplified(self.f)], self.name)
+                       + extra)
+        if built is not None:
+            self._attach(_load_library(built))
 
     def _look(self) -> None:
         """Load the library the build process was compiling once it is in the cache
@@ -466,8 +476,8 @@ class BatchFunction:
         getattr(lib, self.name + "_work")(*[ctypes.byref(s) for s in sizes])
         self._w = np.zeros(max(1, sizes[3].value))
         self._iw = np.zeros(max(1, sizes[2].value), dtype=np.int64)
-        self._c_function = tuple(ctypes.cast(getattr(lib, nm), ctypes.c_void_p).value
-                                 for nm in (self.name, self.name + "_work"))
+        self._c_function = (function_address(getattr(lib, self.name)),
+                            function_address(getattr(lib, self.name + "_work")))
         self._fn, self._lib = fn, lib
         self._fixed = (address(self._in_sz), address(self._out_sz), address(self._w),
                        address(self._iw))
@@ -505,7 +515,7 @@ class BatchFunction:
             return self._c_function
         if self._vm is None:
             self._vm = _vm_callbacks(self.f)
-        return tuple(ctypes.cast(c, ctypes.c_void_p).value for c in self._vm)
+        return function_address(self._vm[0]), function_address(self._vm[1])
 
     def __call__(self, *args) -> list[np.ndarray]:
         """Evaluate at N configurations: ``args[i]`` has shape (N, *shape_i)."""

@@ -37,7 +37,6 @@ A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barri
 
 from __future__ import annotations
 
-import ctypes
 from dataclasses import dataclass
 from functools import cache, cached_property
 from pathlib import Path
@@ -45,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.dynamics.friction import CONE_HEADER, cone_library
-from planner.kernels import address, c_library
+from planner.kernels import address, c_library, function_address
 from planner.options import IPMLoop
 from planner.search.solvers.interface import LocalSolution, SolverHooks
 
@@ -181,7 +180,7 @@ def _cone_functions(hooked: bool) -> list[int]:
     lib = cone_library() if hooked else None
     if lib is None:
         return [0, 0, 0]
-    return [ctypes.cast(getattr(lib, nm), ctypes.c_void_p).value
+    return [function_address(getattr(lib, nm))
             for nm in ("cone_init", "cone_accept", "cone_refresh")]
 
 
