@@ -95,9 +95,14 @@ class LocalSolver(Protocol):
     applies :class:`SolverHooks`.
     """
 
-    name: str
-    interior: bool
-    takes_hooks: bool
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def interior(self) -> bool: ...
+
+    @property
+    def takes_hooks(self) -> bool: ...
 
     def solve(self, problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray,
               ubx: np.ndarray, hooks: SolverHooks | None = None) -> LocalSolution:

@@ -116,6 +116,24 @@ def _layout(problem, lo_finite: bytes, up_finite: bytes) -> dict:
 class _Rows:
     """The finite sides of the bounds as rows of c(x) ≥ 0 (their layout: :func:`_layout`)."""
 
+    # the keys of :func:`_layout` (set from its dict)
+    ng: int
+    nx: int
+    lbg: np.ndarray
+    ubg: np.ndarray
+    ilo: np.ndarray
+    iup: np.ndarray
+    lbg_lo: np.ndarray
+    ubg_up: np.ndarray
+    jlo: np.ndarray
+    jup: np.ndarray
+    n_lo: int
+    n_up: int
+    n_c: int
+    idx: np.ndarray
+    lbg_c: np.ndarray
+    ubg_c: np.ndarray
+
     def __init__(self, problem, lbx, ubx):
         self.__dict__.update(_layout(problem, np.isfinite(lbx).any(axis=0).tobytes(),
                                      np.isfinite(ubx).any(axis=0).tobytes()))
@@ -230,11 +248,12 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
                      len(rows.jlo), len(rows.jup), max_iter, n_backtrack, N_TINY, n_stall],
                     dtype=np.int64)
     idx, lbg, ubg = rows.idx, rows.lbg_c, rows.ubg_c
-    cone = hooks is not None and hooks.layout is not None
-    guard = float(hooks.guard) if cone else 0.0
-    sampled = float(hooks.sampled) if cone else 0.0
+    lay, guard, sampled = None, 0.0, 0.0
+    if hooks is not None and hooks.layout is not None:  # the C loop's cone hooks
+        guard, sampled = float(hooks.guard), float(hooks.sampled)
+        lay = np.ascontiguousarray(hooks.layout, dtype=np.int64)
+    cone = lay is not None
     consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard, TINY, sampled])
-    lay = np.ascontiguousarray(hooks.layout, dtype=np.int64) if cone else None
     Z = np.zeros((N, max(nc, 1)))
     conv = np.zeros(N, dtype=np.int64)
     iters = np.zeros(N, dtype=np.int64)
@@ -517,7 +536,7 @@ def interior_starts(problem, X0: np.ndarray, P: np.ndarray, lbx, ubx,
         Xt = np.concatenate([X[None], X + th * (anchors - X)]).reshape(-1, X.shape[1])
         rep = np.tile(np.arange(n), len(THETAS) + 1)
         good = slack(problem, Xt, P[rep], lbx[rep], ubx[rep]).reshape(-1, n) > 0
-        ok = good.any(axis=0)
+        ok = np.asarray(good.any(axis=0))
         first = np.argmax(good, axis=0)  # the smallest θ (0: the start itself)
         move = ok & (first > 0)
         X[move] = Xt.reshape(len(THETAS) + 1, n, -1)[first[move], np.flatnonzero(move)]
