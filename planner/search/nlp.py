@@ -92,6 +92,13 @@ class NLP:
     form: str = "lifted"
     tracked: tuple[tuple[int, ...], ...] = ()
 
+    def tracking(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """(φ, φ*(x), g with φ free) of a program with tracked tangent angles (a
+        ValueError for one without: a programming error)."""
+        if self.phi is None or self.phi_star is None or self.g_phi is None:
+            raise ValueError(f"{self.name} has no tracked tangent angles")
+        return self.phi, self.phi_star, self.g_phi
+
     @cached_property
     def nx(self) -> int:
         return self.x.shape[0]
@@ -126,7 +133,7 @@ class NLP:
             H = ca.hessian(self.J + ca.dot(lam, self.g), x)[0]
             outs = [self.J, self.g, ca.gradient(self.J, x), ca.jacobian(self.g, x), H]
         else:
-            gp, phi = self.g_phi, self.phi
+            phi, phi_star, gp = self.tracking()
             H = ca.hessian(self.J + ca.dot(lam, gp), x)[0]
             groups = self.tracked or tuple((r,) for r in range(phi.shape[0]))
             for r, ids in enumerate(groups):  # the tracked rows come first in g
@@ -147,7 +154,7 @@ class NLP:
                 H = H + lam[r] * ca.if_else(pd, 0.5 * (corr + corr.T),
                                             ca.SX.zeros(x.shape[0], x.shape[0]))
             outs = [self.J, gp, ca.gradient(self.J, x), ca.jacobian(gp, x), H]
-            outs = ca.substitute(outs, [phi], [self.phi_star])
+            outs = ca.substitute(outs, [phi], [phi_star])
         return BatchFunction(ca.Function(
             self.name + "_der", [x, self.p, lam], outs,
             ["x", "p", "lam"], ["J", "g", "dJ", "Jg", "H"]),
@@ -286,7 +293,11 @@ def _soft_rows(st: Structure, v: dict, f, s, lam, centre: bool, form: str = "lif
     """Friction rows of a structure with soft-finger contacts: (rows, inner symbols, their
     tracked values, the inner symbols of every tracked row) — module docstring; ``lam``
     the S-lemma multipliers λ̂ of the soft-elliptic contacts (lifted form)."""
-    rows, phis, stars, psis, groups = [], [], [], [], []
+    rows: list[ca.SX] = []  # margins, then the elliptic rows and the faces
+    phis: list[ca.SX] = []  # the inner symbols, their tracked values, per row its symbols
+    stars: list[ca.SX] = []
+    psis: list[ca.SX] = []
+    groups: list[tuple[int, ...]] = []
     e = 0
     for i, code in enumerate(st.soft):
         if centre:
@@ -317,10 +328,10 @@ def _soft_rows(st: Structure, v: dict, f, s, lam, centre: bool, form: str = "lif
     rows += psis
     if st.n_faces:
         rows.append(v["alpha"] + v["beta"] @ f - (0 if centre else v["kappa"] * s))
-    rows = ca.vertcat(*rows)
+    out = ca.vertcat(*rows)
     if centre or not phis:
-        return rows, None, None, ()
-    return rows, ca.vertcat(*phis), ca.vertcat(*stars), tuple(groups)
+        return out, None, None, ()
+    return out, ca.vertcat(*phis), ca.vertcat(*stars), tuple(groups)
 
 
 def _expressions(st: Structure, objective: str, phase1: bool, form: str = "lifted"):
@@ -356,17 +367,17 @@ def _expressions(st: Structure, objective: str, phase1: bool, form: str = "lifte
         phi_star = ca.vertcat(*[tangent_angle(v, i, a, f, s)
                                 for i in range(n) for a in range(N_BRANCHES)])
     n_fr = rows.shape[0]
-    lbg = [np.full(n_fr, 0.0 if phase1 else GUARD), [-np.inf]]
-    ubg = [np.full(n_fr, np.inf), [1 - EPS_NORM]]
+    lbg: list[np.ndarray | list[float]] = [np.full(n_fr, 0.0 if phase1 else GUARD), [-np.inf]]
+    ubg: list[np.ndarray | list[float]] = [np.full(n_fr, np.inf), [1 - EPS_NORM]]
     if phase1:
         tp = x[nx - 1]
         g = ca.vertcat(rows - tp, n2)
         J = -tp
     else:
-        g = [rows, n2]
+        g_rows = [rows, n2]
         if objective == "wbar":
             J = -(s ** (m - 2)) * (s2 - q)
-            g.append(q - s2)
+            g_rows.append(q - s2)
             lbg.append([-np.inf])
             ubg.append([0.0])
         elif objective == "wG":
@@ -375,7 +386,7 @@ def _expressions(st: Structure, objective: str, phase1: bool, form: str = "lifte
             J = ca.log(ca.fmax(q, 1e-300)) - ca.log(s2)  # log η: η spans decades
         else:
             raise ValueError(objective)
-        g = ca.vertcat(*g)
+        g = ca.vertcat(*g_rows)
     return x, p, J, g, np.concatenate(lbg), np.concatenate(ubg), phi, phi_star, groups
 
 

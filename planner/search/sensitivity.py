@@ -180,8 +180,8 @@ def data_tangents(data: ProblemData, j: int, tangents: GraspTangents) -> dict[st
         for name, shape in (("Cf", (n, 3, st.k)), ("G0", (n, 3, 3))):
             d[name] = d[name].reshape((n_d,) + shape)
         d["phi0"] = np.zeros((n_d, n, N_BRANCHES))
-    for name, shape in data.table.entries:
-        d[name] = np.asarray(d[name]).reshape((n_d,) + shape)
+    for name, entry_shape in data.table.entries:
+        d[name] = np.asarray(d[name]).reshape((n_d,) + entry_shape)
     return d
 
 
@@ -194,14 +194,14 @@ def _lagrangian_p(prob: NLP) -> ca.Function:
         L = prob.J + ca.dot(lam, prob.g)
         phi = ca.SX.sym("phi", 0)
     else:
-        L = prob.J + ca.dot(lam, prob.g_phi)
-        phi = prob.phi
+        phi, _, g_phi = prob.tracking()
+        L = prob.J + ca.dot(lam, g_phi)
     return ca.Function(prob.name + "_Lp", [prob.x, prob.p, lam, phi], [ca.jacobian(L, prob.p)])
 
 
 @cache
 def _phi_star(prob: NLP) -> ca.Function:
-    return ca.Function(prob.name + "_phi", [prob.x, prob.p], [prob.phi_star])
+    return ca.Function(prob.name + "_phi", [prob.x, prob.p], [prob.tracking()[1]])
 
 
 def constraint_names(prob: NLP) -> list[str]:
