@@ -26,11 +26,13 @@ constant — computed without the envelope theorem.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from planner.dynamics import derivatives as der
 from planner.dynamics.matrices import GraspMatrices, grasp_matrices
-from planner.dynamics.reduction import INPUTS, OUTPUTS, evaluate, reduction_function
+from planner.dynamics.reduction import INPUTS, OUTPUTS, Reduction, evaluate, reduction_function
 from planner.model.grasp import GraspState
 from planner.model.hand import Hand
 from planner.search.nlp import nlp
@@ -83,7 +85,7 @@ def check_tangents(data: ProblemData, j: int, directions: der.Directions | None 
                    ) -> dict[str, float]:
     """:func:`tangent_errors` over the steps (``directions``: default the pose's; e.g.
     :func:`planner.dynamics.derivatives.contact_directions` for the contact parameters)."""
-    return _best(lambda *a: tangent_errors(*a[:-1], h=a[-1], directions=directions), data, j)
+    return _best(lambda d, jj, h: tangent_errors(d, jj, h, directions), data, j)
 
 
 def dynamics_errors(hand: Hand, q: np.ndarray, a_g, h: float) -> dict[str, float]:
@@ -107,7 +109,7 @@ def dynamics_errors(hand: Hand, q: np.ndarray, a_g, h: float) -> dict[str, float
             "dJ_pad/dq": relative_error(dJ, fJ, np.array(hand.pad_jacobians(q)), units)}
 
 
-def _analysed(hand: Hand, state: GraspState, a_g) -> tuple[GraspMatrices, object]:
+def _analysed(hand: Hand, state: GraspState, a_g) -> tuple[GraspMatrices, Reduction]:
     gm = grasp_matrices(hand, state, a_g)
     return gm, evaluate(gm)
 
@@ -192,8 +194,8 @@ def check_value_gradient(data: ProblemData, j: int, f_I: np.ndarray, objective: 
     prob = nlp(data.structure, objective)
     one = data.take([j]).with_angles(np.asarray(f_I, dtype=float)[None])
     base = polish(prob, np.asarray(f_I, dtype=float), one.params[0])
-    best = {"error": np.inf, "gradient": G.values, "fd": None, "checked": False,
-            "value": G.value}
+    best: dict[str, Any] = {"error": np.inf, "gradient": G.values, "fd": None,
+                            "checked": False, "value": G.value}
     if not (G.polished and not G.caveat):
         return best
     for h in STEPS:
@@ -219,7 +221,7 @@ def _value_differences(data, j, f_I, objective, prob, base, dirs, h):
             step[d] = s * h
             d2 = _perturbed(data, j, dirs, step)[3]
             if data.structure.spatial:  # track the base optimum's tangency points
-                d2.values["phi0"] = phi0
+                d2.values = {**d2.values, "phi0": phi0}
                 d2.params = d2.table.pack(d2.values)
             pol = polish(prob, base.x, d2.params[0], active=base.active, max_move=0.1)
             if not pol.accepted:
@@ -303,7 +305,8 @@ def random_grasps(hand: Hand, n: int, seed: int = 0, gravity: bool = True):
     from planner.model.rotations import rotation_from
 
     rng = np.random.default_rng(seed)
-    states, gravities = [], []
+    states: list[GraspState] = []
+    gravities: list[np.ndarray] = []
     planar = hand.spec.planar
     tries = 0
     while len(states) < n and tries < 50 * n:

@@ -51,8 +51,7 @@ The effective friction coefficient μ_eff = μ (1 − safety) is applied here, o
 from __future__ import annotations
 
 import math
-from collections import ChainMap
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from functools import cache, cached_property
 
@@ -156,12 +155,12 @@ class ParamTable:
             a = a.swapaxes(-1, -2)  # column-major per matrix
         return a.reshape(a.shape[0], math.prod(shape))
 
-    def pack(self, values: dict[str, np.ndarray]) -> np.ndarray:
+    def pack(self, values: Mapping[str, np.ndarray]) -> np.ndarray:
         """Numeric values (each ``(N, *shape)``) → P (N, size)."""
         return np.concatenate([self._columns(values[name], shape)
                                for name, shape in self.entries], axis=1)
 
-    def replace(self, P: np.ndarray, values: dict[str, np.ndarray]) -> np.ndarray:
+    def replace(self, P: np.ndarray, values: Mapping[str, np.ndarray]) -> np.ndarray:
         """A copy of P (N, size) with the entries in ``values`` set to them (the same rows
         as :meth:`pack` of all values would give)."""
         out = np.array(P, dtype=float)
@@ -242,7 +241,7 @@ def contact_blocks(S: np.ndarray, n: int, c: int) -> np.ndarray:
     return B[:, idx, :, idx, :].transpose(1, 0, 2, 3)  # the contact axis first, then N
 
 
-def face_coefficients(c0, Cf, S, faces) -> tuple[np.ndarray, ...]:
+def face_coefficients(c0, Cf, S, faces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closed-form margins of polyhedral cone faces: α, β, κ with
     margin_j(f) = α_j + β_jᵀ f − κ_j s (shapes (N, n·d), (N, n·d, k), (N, n·d)).
 
@@ -364,25 +363,44 @@ def tangent_axes(normals: np.ndarray) -> np.ndarray:
     return np.eye(3)[np.argmin(np.abs(np.asarray(normals, dtype=float)), axis=-1)]
 
 
-class _TakenRows(Mapping):
+class _TakenRows(Mapping[str, np.ndarray]):
     """The rows ``idx`` of every array of a name → array mapping, each taken when it is
     first read (a search reads few of them on most of its sub-batches).  A view: the
     source must not be written after a take (no caller does; writers build new data)."""
 
-    def __init__(self, source: Mapping, idx: np.ndarray):
-        self._source, self._idx, self._got = source, idx, {}
+    def __init__(self, source: Mapping[str, np.ndarray], idx: np.ndarray):
+        self._source, self._idx = source, idx
+        self._got: dict[str, np.ndarray] = {}
 
-    def __getitem__(self, key):
+    def __getitem__(self, key: str) -> np.ndarray:
         got = self._got.get(key)
         if got is None:
             got = self._got[key] = self._source[key][self._idx]
         return got
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         return iter(self._source)
 
     def __len__(self) -> int:
         return len(self._source)
+
+
+class _Overlay(Mapping[str, np.ndarray]):
+    """The entries of ``new`` over those of ``base`` (neither copied: taken rows of ``base``
+    stay untaken until they are read)."""
+
+    def __init__(self, new: dict[str, np.ndarray], base: Mapping[str, np.ndarray]):
+        self._new, self._base = new, base
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        got = self._new.get(key)
+        return self._base[key] if got is None else got
+
+    def __iter__(self) -> Iterator[str]:
+        return iter({**dict.fromkeys(self._base), **dict.fromkeys(self._new)})
+
+    def __len__(self) -> int:
+        return len(self._base.keys() | self._new.keys())
 
 
 class ProblemData:
@@ -398,7 +416,8 @@ class ProblemData:
     def __init__(self, batch, options: SearchOptions):
         self._batch, self._idx = batch, None
         self.options = options
-        self._faces: dict = {}  # polyhedral_faces by (inner, n_dirs)
+        # polyhedral_faces by (inner, n_dirs)
+        self._faces: dict[tuple[bool, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.structure = st = Structure.of(batch)
         # the C of the loops the searches run (compiled side by side, once per machine)
         prefetch(lines_library, loop_library, *((friction.cone_library,) if st.spatial else ()))
@@ -413,14 +432,16 @@ class ProblemData:
             idx = gm.row_index
             f_Cg = friction.pad_contact_rows(f_Cg, idx, axis=-1)
             HFW = friction.pad_contact_rows(HFW, idx, axis=-2)
-        self.arrays = {  # per-configuration closed-form inputs, sliced by take()
+        arrays = {  # per-configuration closed-form inputs, sliced by take()
             "f_Cg": f_Cg.reshape(len(batch), n, c),
             "grams": contact_blocks(HFW @ null @ T(HFW), n, c),
             "centre_maps": (HFW @ pinv).reshape(len(batch), n, c, st.k),
             "normals": gm.normals, "HFW": HFW, "Gamma_F_pinv": pinv, "null_projector": null,
             "mu_eff": self.mu_eff}
         if st.soft:
-            self.arrays["gamma"] = np.broadcast_to(gm.gammas, (len(batch), n))
+            arrays["gamma"] = np.broadcast_to(gm.gammas, (len(batch), n))
+        # (dicts here; take() and with_angles() read through views of them)
+        self.arrays: Mapping[str, np.ndarray] = arrays
         n_cfg = len(batch)
         axis = tangent_axes(gm.normals) if st.spatial else np.zeros((n_cfg, n, 3))
         sp = st.point
@@ -440,7 +461,7 @@ class ProblemData:
             vals["phi0"] = np.zeros((n_cfg, n, N_BRANCHES))
         if st.soft:
             vals.update(self._soft_values(gm))
-        self.values = vals
+        self.values: Mapping[str, np.ndarray] = vals
         self.params = self.table.pack(vals)
 
     def _soft_values(self, gm) -> dict[str, np.ndarray]:
@@ -533,7 +554,7 @@ class ProblemData:
             ch = v["e_c0"] + np.einsum("neik,nk->nei", v["e_Cf"], F)
             new["e_chart"] = _charts(ch, s2[:, None, None, None] * v["e_G0"])
         # the other entries read through (taken rows stay untaken until they are read)
-        out.values = ChainMap(new, v)
+        out.values = _Overlay(new, v)
         out.params = self.table.replace(self.params, new)
         return out
 
