@@ -24,6 +24,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import cast
 
 import numpy as np
 
@@ -194,7 +195,7 @@ class GraspBatch:
         paper's boundary scan, planar only).  f_I outside the norm ellipsoid (45) is not
         realizable: every margin is −∞.
         """
-        check = parse_choice("friction check", check, FrictionCheck)  # type: ignore[assignment]
+        check = cast(FrictionCheck, parse_choice("friction check", check, FrictionCheck))
         f_I = self.forces(f_I)
         mu = self.matrices.mu if mu is None else mu
         mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(self),))[:, None]

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import Literal, cast, get_args
 
 import numpy as np
 
@@ -265,10 +265,10 @@ class SearchOptions:
     def _parse(cls, objective, friction_safety, min_margin, solver, n_starts,
                n_random_directions) -> SearchOptions:
         return cls(
-            objective=parse_choice("objective", objective, Objective),  # type: ignore[arg-type]
+            objective=cast(Objective, parse_choice("objective", objective, Objective)),
             friction_safety=parse_fraction("friction_safety", friction_safety),
             min_margin=parse_number("min_margin", min_margin, lo=0.0, hi=1e6, unit="N"),
-            solver=parse_choice("solver", solver, SolverName),  # type: ignore[arg-type]
+            solver=cast(SolverName, parse_choice("solver", solver, SolverName)),
             n_starts=int(parse_number("n_starts", n_starts, lo=1, hi=50, integer=True)),
             n_random_directions=int(parse_number("n_random_directions", n_random_directions,
                                                  lo=0, hi=100, integer=True)),

@@ -26,7 +26,7 @@ with GAMMA in metres, parsed by :func:`parse_contact`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 from planner.errors import InvalidInputError
 from planner.options import parse_number, show
@@ -111,4 +111,4 @@ def parse_contact(field: str, value) -> ContactModel:
                                 f"is below {GAMMA_MIN:g} m, where the soft cone carries no "
                                 f"moment worth modelling; use 0 (point) or γ ≥ {GAMMA_MIN:g} "
                                 f"m, e.g. {kind}:0.005")
-    return POINT if g == 0.0 else ContactModel(kind, g)  # type: ignore[arg-type]
+    return POINT if g == 0.0 else ContactModel(cast(ContactKind, kind), g)  # kind checked above

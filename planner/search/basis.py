@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from typing import cast
 
 import numpy as np
 
@@ -189,8 +190,9 @@ def basis_points(data: ProblemData, directions=None, check: FrictionCheck = "exa
     if len(bad):  # the diagnostic point: the largest smallest margin on the line
         # t = 1 is the shell of (45), outside the realizable set by its ε: stop short
         grid = np.linspace(0.0, 1.0 - 1e-9, N_DIAGNOSTIC)
-        sub = [x[bad] for x in diag_faces]
-        ln = Lines(*sub, data.values["R"][bad], origin[bad, None], step[bad, None])
+        a_bad, b_bad, k_bad = (x[bad] for x in diag_faces)
+        ln = Lines(a_bad, b_bad, k_bad, data.values["R"][bad], origin[bad, None],
+                   step[bad, None])
         m = ln.margin(np.broadcast_to(grid, (len(bad), 1, N_DIAGNOSTIC)))[:, 0]
         F[bad] = origin[bad] + grid[np.argmax(m, axis=1)][:, None] * step[bad]
     return f_hat, F, d, f_max
@@ -217,7 +219,7 @@ def basis_search(ga, direction=None, check: FrictionCheck = "exact", n_points: i
     """The paper's search at one configuration: the smallest feasible f̂_I along
     ``direction`` (default: equal tension).  ``friction_safety`` shrinks μ by that fraction.
     """
-    check = parse_choice("friction check", check, FrictionCheck)  # type: ignore[assignment]
+    check = cast(FrictionCheck, parse_choice("friction check", check, FrictionCheck))
     opts = SearchOptions.parse(friction_safety=friction_safety)
     d = ga.direction(direction)
     data = ProblemData(ga.batch, opts)
@@ -230,7 +232,7 @@ def evaluate(ga, f_hat: float, direction=None, check: FrictionCheck = "exact",
     status "evaluated" when friction holds, else "infeasible" (no measures)."""
     t0 = time.perf_counter()
     f_hat = parse_number("f_hat", f_hat, lo=0.0, hi=1.0)
-    check = parse_choice("friction check", check, FrictionCheck)  # type: ignore[assignment]
+    check = cast(FrictionCheck, parse_choice("friction check", check, FrictionCheck))
     opts = SearchOptions.parse(friction_safety=parse_fraction("friction_safety",
                                                               friction_safety))
     d = ga.direction(direction)
