@@ -40,7 +40,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planner.options import SearchOptions, parse_vector
+from planner.options import NLPForm, SearchOptions, parse_vector
 from planner.search.candidates import KKT_TOL, TIE, Candidates, Choice, choose, feasible
 from planner.search.local import exact_passes, local_solves, solve_group
 from planner.search.problem import EPS_NORM, ProblemData
@@ -81,7 +81,7 @@ def full_points(data: ProblemData, directions=None, warm=None,
 
 
 def _from_best(data: ProblemData, best: Choice, rows: np.ndarray, solver: str,
-               anchors: np.ndarray, form: str = "lifted", exact: bool = False
+               anchors: np.ndarray, form: NLPForm = "lifted", exact: bool = False
                ) -> list[Candidates]:
     """Local solves from the chosen points of configurations ``rows``, of the objective
     each was chosen under (η where ``use_eta``)."""
@@ -234,7 +234,8 @@ def with_gradients(data: ProblemData, results: list[SolveResult]) -> list[SolveR
 
     out = []
     for j, r in enumerate(results):
-        if r.status in (Status.OPTIMAL, Status.OMNIDIRECTIONAL_UNREACHABLE):
+        if r.status in (Status.OPTIMAL, Status.OMNIDIRECTIONAL_UNREACHABLE) \
+                and r.f_I is not None:  # (an optimum has its f_I)
             obj = "eta" if r.status == Status.OMNIDIRECTIONAL_UNREACHABLE else \
                 data.options.objective
             r = replace(r, gradient=value_gradient(data, j, r.f_I, obj))

@@ -28,12 +28,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from planner.model.rotations import matrix_rpy
 from planner.search.problem import EPS_NORM, ProblemData
 from planner.stdio import json_safe
+
+if TYPE_CHECKING:  # imported where gradients are asked for (~50 ms of CasADi graphs)
+    from planner.search.sensitivity import Gradient
 
 VERIFY_TOL = 1e-9  # [N] violation of the independent check tolerated in a verified point
 
@@ -137,7 +141,7 @@ class SolveResult:
     solver: str = ""
     iterations: int = 0
     n_starts: int = 0
-    gradient: object | None = None  # planner.search.sensitivity.Gradient (full search)
+    gradient: Gradient | None = None  # full search with gradient=True
     contacts: list[str] = field(default_factory=list)
     reachable_dim: int | None = None
     w_G_reachable: float | None = None

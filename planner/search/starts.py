@@ -62,10 +62,10 @@ def feasible_starts(data: ProblemData, directions=None, warm=None) -> Starts:
     opts = data.options
     N, k = len(data), data.structure.k
     f_basis_hat, f_basis, d0, _ = basis_points(data, directions)
-    head = [np.where(np.isnan(f_basis_hat)[:, None], np.nan, f_basis)[:, None]]
+    heads = [np.where(np.isnan(f_basis_hat)[:, None], np.nan, f_basis)[:, None]]
     if warm is not None:
-        head.append(np.asarray(warm, dtype=float).reshape(N, 1, k))
-    head = np.concatenate(head, axis=1)
+        heads.append(np.asarray(warm, dtype=float).reshape(N, 1, k))
+    head = np.concatenate(heads, axis=1)
     head_ok, head_m = feasible(data, head, with_margin=True)
     lines, lines_m = line_starts(data, d0, opts.n_random_directions)
     lines_ok = np.isfinite(lines_m) & (lines_m >= 0)
@@ -105,7 +105,7 @@ def _completed(data: ProblemData, d0: np.ndarray, ok: np.ndarray, cfg: np.ndarra
     whose feasible sets are thin: phase 1 also where fewer than n_starts were found)."""
     opts = data.options
     N, k = len(data), data.structure.k
-    none = (~ok.any(axis=1)).nonzero()[0]
+    none = np.nonzero(~ok.any(axis=1))[0]
     extra_F = np.full((N, k), np.nan)
     for j in none:
         f = qp_start(data, int(j))
