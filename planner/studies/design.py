@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.errors import InvalidInputError
+from planner.errors import InvalidInputError, ModelFileError
 from planner.gains import gain_text
 from planner.maps.global_index import RegionIndex, box_grid, global_index
 from planner.maps.progress import progress
@@ -42,21 +42,34 @@ REGION = ((-0.06, 0.04), (0.06, 0.115))  # x, y box [m]
 GRID = (16, 10)
 
 
-def _links(root: ET.Element, finger: int):
-    return (root.find(f"link[@name='f{finger}_link1']"),
-            root.find(f"link[@name='f{finger}_link2']"),
-            root.find(f"joint[@name='f{finger}_joint2']"))
+def _find(el: ET.Element, path: str) -> ET.Element:
+    """The element ``path`` under ``el`` (:class:`~planner.errors.ModelFileError` naming it
+    when the base hand's URDF has none)."""
+    found = el.find(path)
+    if found is None:
+        raise ModelFileError(f"the URDF of {BASE} has no {path} under <{el.tag}>; the design "
+                             "study varies its two-link fingers f1, f2 (link1, link2, joint2)")
+    return found
+
+
+def _links(root: ET.Element, finger: int) -> tuple[ET.Element, ET.Element, ET.Element]:
+    return (_find(root, f"link[@name='f{finger}_link1']"),
+            _find(root, f"link[@name='f{finger}_link2']"),
+            _find(root, f"joint[@name='f{finger}_joint2']"))
 
 
 def _set_rod(link: ET.Element, length: float, scale_mass: float) -> None:
     """A slender rod of the link's density: mass × scale_mass, COM at l/2, I = m l²/12."""
-    inert = link.find("inertial")
-    mass = inert.find("mass")
-    m = float(mass.get("value")) * scale_mass
+    inert = _find(link, "inertial")
+    mass = _find(inert, "mass")
+    m = float(mass.get("value", "nan")) * scale_mass
+    if not math.isfinite(m):
+        raise ModelFileError(f"the URDF of {BASE}: <mass> of {link.get('name')} needs a "
+                             f"finite value, got {mass.get('value')!r}")
     mass.set("value", repr(m))
-    inert.find("origin").set("xyz", f"{length / 2!r} 0 0")
+    _find(inert, "origin").set("xyz", f"{length / 2!r} 0 0")
     i = m * length**2 / 12
-    it = inert.find("inertia")
+    it = _find(inert, "inertia")
     it.set("ixx", repr(1e-3 * i))  # a thin rod: small axial inertia (kept positive)
     it.set("iyy", repr(i))
     it.set("izz", repr(i))
@@ -82,7 +95,7 @@ def variant(base: Hand, rho_L: float, rho_tau: float, folder: Path) -> Hand:
         link1, link2, j2 = _links(root, f)
         _set_rod(link1, l1, l1 / l1_0)
         _set_rod(link2, l2, l2 / l2_0)
-        j2.find("origin").set("xyz", f"{l1!r} 0 0")
+        _find(j2, "origin").set("xyz", f"{l1!r} 0 0")
     name = f"{BASE}_L{rho_L:.3f}_T{rho_tau:.3f}"
     urdf = folder / f"{name}.urdf"
     ET.ElementTree(root).write(urdf, xml_declaration=True, encoding="unicode")

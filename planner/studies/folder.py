@@ -495,11 +495,11 @@ def open_folder(out: Path, plan, token: str) -> dict:
         if old["digest"] != plan.digest:
             raise StudyFolderError(f"{out} holds another study ({old['name']!r}, digest "
                                    f"{old['digest']}; this one is {plan.digest}): {rerun}")
-        changed = sorted(h for h in set(old["hands"]) | set(plan.hands)
-                         if old["hands"].get(h) != plan.hands.get(h))
-        if changed:
+        changed_hands = sorted(h for h in set(old["hands"]) | set(plan.hands)
+                               if old["hands"].get(h) != plan.hands.get(h))
+        if changed_hands:
             raise StudyFolderError(
-                f"{out}: the files of hand(s) {', '.join(changed)} changed since the study "
+                f"{out}: the files of hand(s) {', '.join(changed_hands)} changed since the study "
                 "started (its chunks were computed with the old ones); restore them, or "
                 "run into a new --out")
         if old["ranges"] != plan.ranges:

@@ -112,8 +112,8 @@ def summarize_capability(table) -> list[dict]:
     for i in range(table.num_rows):
         groups.setdefault(tuple(col[c][i] for c in (*KEYS, "method")), []).append(i)
     out = []
-    for k, idx in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
-        idx = np.array(idx, int)
+    for k, members in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        idx = np.array(members, int)
         has = ~np.isnan(val["guaranteed_linear"][idx])
         sel = idx[has]
         means = [float(np.mean(val[c][sel])) if len(sel) else float("nan")
@@ -147,8 +147,8 @@ def summarize_metrics(table) -> list[dict]:
         groups.setdefault(tuple(col[c][i] for c in (*KEYS, "method")), []).append(i)
     out = []
     nan = float("nan")
-    for k, idx in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
-        idx = np.array(idx, int)
+    for k, members in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        idx = np.array(members, int)
         sel = idx[np.isfinite(val["eps_l1"][idx])]
         eps = val["eps_l1"][sel]
         rho_e = spearman(snap_ties(w_bar[sel]), snap_ties(eps))[0] if len(sel) else nan

@@ -126,7 +126,7 @@ def check_scheduler(address: str) -> str:
         parts = urlsplit(text)
         scheme, host, port = parts.scheme, parts.hostname, parts.port
     except ValueError:  # e.g. a port that is not a number
-        scheme = host = port = None
+        scheme, host, port = "", None, None
     if scheme not in ("tcp", "tls") or not host or port is None:
         raise InvalidInputError(f"--scheduler {address!r} is not a Dask scheduler address; "
                                 "give tcp://HOST:PORT (e.g. tcp://127.0.0.1:8786)")
@@ -159,6 +159,8 @@ def run_dask(missing: list[Chunk], write, bar, scheduler: str | None,
                                     f"within {CONNECT_TIMEOUT_S:g} s ({exc}); check the "
                                     "address") from None
     else:
+        if n_local is None:  # a programming error: studies.study.run passes one of them
+            raise ValueError("run_dask needs a scheduler address or a local worker count")
         import logging
 
         # the workers' statistical profiler (every 10 ms), event-loop tick (20 ms) and
