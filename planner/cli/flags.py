@@ -10,6 +10,7 @@ import argparse
 from collections.abc import Callable
 
 from planner.cli import types
+from planner.cli.parser import Parser
 from planner.options import Objective, SolverName, choices
 
 CONTACT_HELP = ("override every finger's contact model: point, soft-linear:GAMMA or "
@@ -112,11 +113,12 @@ GROUPS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "solver": _solver, "safety": _safety, "margin": _margin, "json": _json, "quiet": _quiet}
 
 
-def parents() -> dict[str, argparse.ArgumentParser]:
-    """Every flag group as a parent parser (built once per command line parser)."""
+def parents() -> dict[str, Parser]:
+    """Every flag group as a parent parser (built once per command line parser; a
+    :class:`~planner.cli.parser.Parser` like the commands' own)."""
     out = {}
     for name, add in GROUPS.items():
-        p = argparse.ArgumentParser(add_help=False)
+        p = Parser(add_help=False)
         add(p)
         out[name] = p
     return out

@@ -174,7 +174,7 @@ def roll_out(scene: Scene, traj: Trajectory, scale: float) -> RolloutRun:
                              + Kp * hermite(ev.t, jm.q, jm.qd, ts)
                              + Kd * hermite(ev.t, jm.qd, jm.qdd, ts))
     p_ref = hermite(ev.t, mo.p, mo.p_d, ts)
-    scene.set_rest(jm.q[0], mo.p[0], mo.angle[0] if hand.spec.planar else mo.R[0])
+    scene.set_rest(jm.q[0], mo.p[0], mo.planar_angle()[0] if hand.spec.planar else mo.R[0])
     ob, n = scene.object_body, hand.n_fingers
     finger_of = np.full(m.ngeom, -1)
     finger_of[scene.pad_geoms] = np.arange(n)

@@ -116,8 +116,8 @@ def _repair_inertial(link: ET.Element, repairs: list[InertiaRepair]) -> None:
     for key, (i, j) in {"ixx": (0, 0), "ixy": (0, 1), "ixz": (0, 2), "iyy": (1, 1),
                         "iyz": (1, 2), "izz": (2, 2)}.items():
         el.set(key, repr(float(new[i, j])))
-    repairs.append(InertiaRepair(link.get("name", "?"), tuple(float(x) for x in w),
-                                 tuple(float(x) for x in fixed)))
+    repairs.append(InertiaRepair(link.get("name", "?"), (float(w[0]), float(w[1]), float(w[2])),
+                                 (float(fixed[0]), float(fixed[1]), float(fixed[2]))))
 
 
 def hand_urdf(hand: Hand) -> tuple[str, tuple[InertiaRepair, ...]]:
@@ -469,14 +469,14 @@ def _object_body(hand: Hand, ms) -> int:
     body.ipos = [0.0, 0.0, 0.0]
     body.iquat = [1.0, 0.0, 0.0, 0.0]
     if spec.planar:
-        izz = float(obj.inertia)
+        izz = obj.planar_inertia()
         body.inertia = [izz, izz, izz]  # x, y moments do not enter the planar motion
         joints = [body.add_joint(name=f"dmgrasp_object_{name}", type=typ, axis=axis)
                   for name, typ, axis in (("x", mujoco.mjtJoint.mjJNT_SLIDE, [1, 0, 0]),
                                           ("y", mujoco.mjtJoint.mjJNT_SLIDE, [0, 1, 0]),
                                           ("angle", mujoco.mjtJoint.mjJNT_HINGE, [0, 0, 1]))]
     else:
-        body.inertia = [float(x) for x in obj.inertia]
+        body.inertia = np.asarray(obj.inertia, dtype=float).tolist()  # principal moments
         joints = [body.add_freejoint(name="dmgrasp_object_free")]
     for j in joints:  # a free object: nothing of an MJCF's joint defaults (armature, ...)
         _plain_joint(j, 0.0)

@@ -69,7 +69,7 @@ def validate(hand: Hand, samples: int = 100, gravity="down", *, position=None,
         for name, path in bundled_trajectories(hand).items():
             checks.append(rollout_check(scene, name, path, gravity, friction_safety))
     return ValidationResult(
-        hand=hand.name, gravity=tuple(float(x) for x in a_g),
+        hand=hand.name, gravity=(float(a_g[0]), float(a_g[1]), float(a_g[2])),
         search_status=res.status, instant=inst,
         rollouts=tuple(checks), settings=settings,
         inertia_repairs=tuple(r.to_dict() for r in scene.repairs),
