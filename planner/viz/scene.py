@@ -187,7 +187,9 @@ def prism(outline: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray, np
 
 def polyhedron_mesh(polygons) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mesh of a convex polyhedron from its face polygons (each (P_j, 3), ordered)."""
-    V, tri, edges = [], [], []
+    V: list[np.ndarray] = []
+    tri: list[tuple[int, int, int]] = []
+    edges: list[tuple[int, int]] = []
     for poly in polygons:
         base = len(V)
         V += [np.asarray(p, dtype=float) for p in poly]
@@ -203,7 +205,7 @@ CIRCLE_SEGMENTS = 48
 def object_mesh(obj, planar: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Surface mesh (object frame) of a validated object spec and the distance from its
     centre to the nearest surface point [m] (planar shapes: prisms, see ObjectView)."""
-    from planner.model.objects import shape_of
+    from planner.model.objects import Polyhedron, shape_of
 
     circle = np.column_stack([np.cos(a := np.linspace(0, 2 * np.pi, CIRCLE_SEGMENTS,
                                                        endpoint=False)), np.sin(a)])
@@ -229,8 +231,8 @@ def object_mesh(obj, planar: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
         r, h = float(obj.size[0]), float(obj.size[1])
         return (*prism(r * circle, h), min(r, h / 2))
     if obj.shape == "polyhedron":
-        shape = shape_of(obj, False)
-        return (*polyhedron_mesh(shape.polygons), float(np.min(shape.d)))
+        poly = Polyhedron(obj.faces)
+        return (*polyhedron_mesh(poly.polygons), float(np.min(poly.d)))
     sx, sy, sz = (float(x) / 2 for x in obj.size)  # box
     rect = np.array([[-sx, -sy], [sx, -sy], [sx, sy], [-sx, sy]])
     return (*prism(rect, 2 * sz), min(sx, sy, sz))
@@ -391,7 +393,8 @@ def margin_rgb(relative: float) -> tuple[float, float, float]:
         return (0.85, 0.12, 0.10)
     t = min(max(relative, 0.0) / MARGIN_GREEN, 1.0)
     amber, green = np.array([0.96, 0.62, 0.05]), np.array([0.10, 0.62, 0.25])
-    return tuple(float(c) for c in (1 - t) * amber + t * green)
+    r, g, b = (1 - t) * amber + t * green
+    return (float(r), float(g), float(b))
 
 
 def fmt(x, spec: str = ".4g") -> str:
@@ -505,7 +508,7 @@ def _layout(main, frame, near, far, obj: ObjectView, inset, up, planar: bool, az
     cam = fit_camera(pts, direction, up, width, height)
     every = np.vstack([near, far])
     score = _occluders(every, cam.eye, obj.position, 1.2 * obj.half_size)
-    if inset is not None:
+    if inset is not None and origin is not None:  # (set together)
         score += _occluders(every, cam.eye, origin, inset[3])
     fwd, _, _ = cam.axes
     depth_obj = float((obj.position - cam.eye) @ fwd)
@@ -664,18 +667,18 @@ def build_scene(ga: GraspAnalysis, result: SolveResult, geometry: HandGeometry |
                        el if elevation_deg is None else float(elevation_deg))
                       for el in VIEW_ELEVATIONS for az in VIEW_AZIMUTHS]
     far = pts[np.linalg.norm(pts - obj.position, axis=1) > FOCUS * L]
-    best = None
-    for az, el in candidates:
+
+    def scored(az: float, el: float) -> tuple[tuple[int, float], _Layout]:
         lay = _layout(main, frame, near, far, obj, inset, up, planar, az, el, width, height)
-        key = (lay.score, abs((az - PREFERRED_VIEW[0] + 180) % 360 - 180)
-               + abs(el - PREFERRED_VIEW[1]))
-        if best is None or key < best[0]:
-            best = (key, lay)
-    layout = best[1]
+        return (lay.score, abs((az - PREFERRED_VIEW[0] + 180) % 360 - 180)
+                + abs(el - PREFERRED_VIEW[1])), lay
+
+    # the first of the least keys (min keeps the first of equals)
+    layout = min((scored(az, el) for az, el in candidates), key=lambda kl: kl[0])[1]
     camera = layout.camera
-    if inset is not None:
+    origin = layout.origin
+    if inset is not None and origin is not None:  # (an inset has its origin)
         b, gram, acc_scale, _ = inset
-        origin = layout.origin
         e = ellipsoid_from_gram(origin + acc_scale * _embed(b), gram, acc_scale)
         acc = AccelerationView(origin, acc_scale, e, b, origin + acc_scale * _embed(b), gram)
     caption = _caption(ga, result, mu, mu_eff, force_scale, acc_scale)
