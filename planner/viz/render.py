@@ -24,6 +24,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -278,7 +279,8 @@ def _planar_hand(ax, scene: GraspScene) -> None:
             ax.add_patch(Polygon(_capsule_outline(c - axis, c + axis, g.radius), closed=True,
                                  fc=rgb, ec="0.25", lw=0.6, zorder=1))
         elif isinstance(g, coal.Sphere):
-            ax.add_patch(Circle(c, g.radius, fc=rgb, ec="0.2", lw=0.6, zorder=1))
+            ax.add_patch(Circle((float(c[0]), float(c[1])), g.radius, fc=rgb, ec="0.2",
+                                lw=0.6, zorder=1))
 
 
 def _limits(points: np.ndarray, dims, square: bool) -> list[tuple[float, float]]:
@@ -317,7 +319,10 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
     planar = scene.planar
     fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
     # the caption takes the bottom strip of the picture; the axes the rest
-    ax = fig.add_axes((0.07, 0.17, 0.66, 0.78), **({} if planar else {"projection": "3d"}))
+    rect = (0.07, 0.17, 0.66, 0.78)
+    # Axes (planar) or Axes3D (matplotlib's stubs type add_axes(projection="3d") as Axes):
+    # drawn through the calls both have, with 2 or 3 coordinates
+    ax: Any = fig.add_axes(rect) if planar else fig.add_axes(rect, projection="3d")
     dims = [0, 1] if planar else [0, 1, 2]
     if planar:
         _planar_hand(ax, scene)
@@ -331,7 +336,7 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
         ax.plot_wireframe(obj.position[0] + r * np.cos(u) * np.sin(v),
                           obj.position[1] + r * np.sin(u) * np.sin(v),
                           obj.position[2] + r * np.cos(v), color=OBJECT_COLOR, lw=0.4)
-    else:
+    elif obj.edges is not None:  # every other shape has its mesh
         c = obj.extremes()  # the mesh vertices in the hand frame
         for i, j in obj.edges:
             ax.plot(*np.vstack([c[i], c[j]])[:, dims].T, color=OBJECT_COLOR, lw=1.2, zorder=2)
@@ -402,9 +407,10 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
                            label="zero acceleration")]
     fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.74, 0.95), fontsize=8,
                frameon=False)
-    c = scene.caption
-    fig.text(0.01, 0.01, f"{c.hand}: {c.pose}; gravity {c.gravity}\n{c.method}, {c.status}: "
-             f"w_G {c.w_G}, η {c.eta}, w̄_G {c.w_bar}; {c.mu}\n{c.scales}", fontsize=9)
+    cap = scene.caption
+    fig.text(0.01, 0.01, f"{cap.hand}: {cap.pose}; gravity {cap.gravity}\n{cap.method}, "
+             f"{cap.status}: w_G {cap.w_G}, η {cap.eta}, w̄_G {cap.w_bar}; {cap.mu}\n"
+             f"{cap.scales}", fontsize=9)
     return fig
 
 
