@@ -21,8 +21,10 @@ Internal forces: ``f_I`` everywhere is the part the joint torques realize, the v
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import cast
 
 import numpy as np
 
@@ -103,7 +105,7 @@ class GraspBatch:
                                                       for b in batches])
                               for f in fields(GraspMatrices)})
         reaches = None if any(b.reaches is None for b in batches) else \
-            sum((b.reaches for b in batches), ())
+            tuple(r for b in batches for r in b.reaches or ())
         return GraspBatch(batches[0].hand, sum((b.states for b in batches), ()), gm, red,
                           reaches)
 
@@ -193,7 +195,7 @@ class GraspBatch:
         paper's boundary scan, planar only).  f_I outside the norm ellipsoid (45) is not
         realizable: every margin is −∞.
         """
-        check = parse_choice("friction check", check, FrictionCheck)  # type: ignore[assignment]
+        check = cast(FrictionCheck, parse_choice("friction check", check, FrictionCheck))
         f_I = self.forces(f_I)
         mu = self.matrices.mu if mu is None else mu
         mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(self),))[:, None]
@@ -365,12 +367,12 @@ def _point(field: str, p, dim: int) -> np.ndarray:
         raise InvalidInputError(f"{field} must be {dim} numbers [m], got {show(p)}") from None
 
 
-def _reach_errors(red: Reduction) -> tuple[list, list[Reach]]:
+def _reach_errors(red: Reduction) -> tuple[list[PlannerError | None], list[Reach]]:
     """Per configuration of a batch of a hand with a transmission: an
     :class:`UnderactuatedGraspError` where the actuation falls short (a batch keeps one
     structure; a single configuration, :meth:`GraspAnalysis.at`, is analysed on what it
     reaches), and every configuration's :class:`Reach`."""
-    errs: list = []
+    errs: list[PlannerError | None] = []
     reaches = []
     for j in range(len(red.Gamma_B)):
         r = reach(red.at(j))
@@ -398,7 +400,9 @@ def analyze(hand: Hand, positions, orientations=None, gravity="none",
     pos, gravities = _poses(hand, positions, orientations, gravity)
     n = len(pos)
     errors: list[str | None] = [None] * n
-    states, valid, gm = [], [], None
+    states: list[GraspState] = []
+    valid: list[int] = []
+    gm: GraspMatrices | None = None
     try:
         check_mobility(hand)  # the hand's, whatever the pose
     except PlannerError as exc:
@@ -477,27 +481,30 @@ def _grasps(hand: Hand, pos: np.ndarray, orientations, gravities: list, warm_ik:
     return states, valid, gm
 
 
-def _reduced(hand: Hand, states: list, valid: list[int], gm, errors: list
+def _reduced(hand: Hand, states: list, valid: list[int], gm: GraspMatrices | None,
+             errors: list
              ) -> tuple[GraspBatch | None, np.ndarray]:
     """The batch of the grasps that are neither singular nor unreachable in the reduction,
     and their pose indices; the others' errors written into ``errors``."""
-    if not valid:
+    if not valid or gm is None:  # gm: the matrices of the valid poses
         return None, np.array(valid, dtype=int)
     none = np.zeros(0, dtype=int)
-    errs = singularities(gm)
-    keep = [j for j, e in enumerate(errs) if e is None]
-    for j, e in enumerate(errs):
+    singular = singularities(gm)
+    keep = [j for j, e in enumerate(singular) if e is None]
+    for j, e in enumerate(singular):
         if e is not None:
             errors[valid[j]] = f"SingularGraspError: {e}"
     if not keep:
         return None, none
     gm = gm.take(keep)
     red = evaluate(gm)
-    errs, reaches = (singularities(gm, red), None) if gm.B is None else _reach_errors(red)
-    keep2 = [j for j, e in enumerate(errs) if e is None]
-    for j, e in enumerate(errs):
-        if e is not None:
-            errors[valid[keep[j]]] = f"{type(e).__name__}: {e}"
+    failed: Sequence[PlannerError | None]
+    reaches: list[Reach] | None
+    failed, reaches = (singularities(gm, red), None) if gm.B is None else _reach_errors(red)
+    keep2 = [j for j, e in enumerate(failed) if e is None]
+    for j, err in enumerate(failed):
+        if err is not None:
+            errors[valid[keep[j]]] = f"{type(err).__name__}: {err}"
     if not keep2:
         return None, none
     sel = [keep[j] for j in keep2]

@@ -24,6 +24,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -278,7 +279,8 @@ def _planar_hand(ax, scene: GraspScene) -> None:
             ax.add_patch(Polygon(_capsule_outline(c - axis, c + axis, g.radius), closed=True,
                                  fc=rgb, ec="0.25", lw=0.6, zorder=1))
         elif isinstance(g, coal.Sphere):
-            ax.add_patch(Circle(c, g.radius, fc=rgb, ec="0.2", lw=0.6, zorder=1))
+            ax.add_patch(Circle((float(c[0]), float(c[1])), g.radius, fc=rgb, ec="0.2",
+                                lw=0.6, zorder=1))
 
 
 def _limits(points: np.ndarray, dims, square: bool) -> list[tuple[float, float]]:
@@ -315,7 +317,10 @@ def picture_figure(scene: GraspScene, width: int = 1200, height: int = 800):
     planar = scene.planar
     fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
     # the caption takes the bottom strip of the picture; the axes the rest
-    ax = fig.add_axes((0.07, 0.17, 0.66, 0.78), **({} if planar else {"projection": "3d"}))
+    rect = (0.07, 0.17, 0.66, 0.78)
+    # Axes (planar) or Axes3D (matplotlib's stubs type add_axes(projection="3d") as Axes):
+    # drawn through the calls both have, with 2 or 3 coordinates
+    ax: Any = fig.add_axes(rect) if planar else fig.add_axes(rect, projection="3d")
     dims = [0, 1] if planar else [0, 1, 2]
     if planar:
         _planar_hand(ax, scene)
@@ -344,7 +349,7 @@ def _draw_elements(ax, scene: GraspScene, dims: list[int]) -> None:
         ax.plot_wireframe(obj.position[0] + r * np.cos(u) * np.sin(v),
                           obj.position[1] + r * np.sin(u) * np.sin(v),
                           obj.position[2] + r * np.cos(v), color=OBJECT_COLOR, lw=0.4)
-    else:
+    elif obj.edges is not None:  # every other shape has its mesh
         c = obj.extremes()  # the mesh vertices in the hand frame
         for i, j in obj.edges:
             ax.plot(*np.vstack([c[i], c[j]])[:, dims].T, color=OBJECT_COLOR, lw=1.2, zorder=2)
