@@ -135,13 +135,14 @@ def _build_lock(path: Path):
 
 
 NOTICE_AFTER = 2.0  # [s] a compile still running after this says so on stderr
-_NOTICED: set[str] = set()
+NOTICED: set[str] = set()  # the notices this process has shown
 
 
-def _notice(text: str) -> None:
-    """One line on stderr, once per process and text."""
-    if text not in _NOTICED:
-        _NOTICED.add(text)
+def notice(text: str) -> None:
+    """One line on stderr, once per process and text; none where the environment sets
+    ``DMGRASP_COMPILE_NOTICES=0`` (scripts and tests that read stderr line by line)."""
+    if text not in NOTICED and os.environ.get("DMGRASP_COMPILE_NOTICES", "1") != "0":
+        NOTICED.add(text)
         print(f"dmgrasp: {text}", file=sys.stderr, flush=True)
 
 
@@ -208,7 +209,7 @@ def _build(code: str, name: str, source=None, units: tuple[Path, ...] = (),
     so = _library_path(code, name, files)
     if so.exists():
         return so
-    timer = threading.Timer(NOTICE_AFTER, _notice, (
+    timer = threading.Timer(NOTICE_AFTER, notice, (
         "compiling the C loops of the searches (once per machine, a few seconds)…",))
     timer.daemon = True
     timer.start()
@@ -257,7 +258,7 @@ def _queue(so: Path, name: str, functions, extra: str) -> None:
     os.replace(tmp, jobs / f"{so.stem}.{uuid.uuid4().hex[:8]}.json")
     if _WORKER and _WORKER[0].poll() is None:
         return  # the worker takes the new job too
-    _notice("compiling the search kernels for this hand structure in the background "
+    notice("compiling the search kernels for this hand structure in the background "
             "(once per machine); until then CasADi's virtual machine evaluates them, with "
             "the same numbers")
     # run by path: the worker imports casadi, not the planner package

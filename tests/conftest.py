@@ -13,6 +13,9 @@ from tests.helpers import CYLINDER, SOFT
 # kernels compile in the test process (and its subprocesses), as the tests of the compiled
 # path need; the background builds have a test of their own (tests/test_kernels.py)
 os.environ.setdefault("DMGRASP_KERNEL_BUILD", "wait")
+# the one-line error tests read stderr whole: no compile notices on a machine whose kernel
+# cache is empty (tests/test_kernels.py tests the notices themselves)
+os.environ.setdefault("DMGRASP_COMPILE_NOTICES", "0")
 
 
 @pytest.fixture(scope="session")

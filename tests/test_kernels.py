@@ -173,3 +173,17 @@ def test_first_use_answers_in_the_virtual_machine_then_switches(tmp_path, monkey
         np.testing.assert_array_equal(x, y)
         np.testing.assert_array_equal(y, z)
     assert list(tmp_path.glob("nlp_eta_*_der-*.so"))
+
+
+def test_a_compile_notice_is_one_line_once_and_can_be_silenced(monkeypatch, capsys):
+    """A notice is one stderr line, once per process and text; DMGRASP_COMPILE_NOTICES=0
+    silences it (and it is then still shown once it is switched on again)."""
+    text = "compiling a probe (test)"
+    monkeypatch.setattr(K, "NOTICED", set())
+    monkeypatch.setenv("DMGRASP_COMPILE_NOTICES", "0")
+    K.notice(text)
+    assert capsys.readouterr().err == ""
+    monkeypatch.setenv("DMGRASP_COMPILE_NOTICES", "1")
+    K.notice(text)
+    K.notice(text)
+    assert capsys.readouterr().err == f"dmgrasp: {text}\n"
