@@ -59,7 +59,7 @@ GRAVITIES = ("none", "down", "up")
 NAMED = 5  # poses named per hand and gravity (and configurations per sweep)
 QUICK_EVERY = 4  # --quick: TriFinger's guaranteed accelerations at every 4th pose
 SWEEP, QUICK_SWEEP = 11, 5  # contact placements per parameter (full report, --quick)
-DPI, QUICK_DPI = 150, 90  # PNG resolution of the figures (full report, --quick)
+DPI = 150  # PNG resolution of the figures (--quick: planner.maps.plots.QUICK_DPI)
 SWEEPS = {  # hand → (finger, parameter index) of the two swept contact parameters, range
     "paper-2f": (((0, 0), (1, 0)), (-0.02, 0.02), "m"),
     "planar-3f": (((0, 0), (1, 0)), (-0.02, 0.02), "m"),
@@ -320,17 +320,9 @@ def sweep_summary(sw: Sweep) -> dict:
 
 # ------------------------------------------------------------------ figures
 def _save(fig, out: Path, name: str, quick: bool = False) -> list[str]:
-    """PNG and SVG (``quick``: a PNG of lower resolution only — drawing is most of the
-    quick section's time)."""
     from planner.maps import plots
 
-    files = []
-    for ext in ("png",) if quick else ("png", "svg"):
-        fig.savefig(out / f"{name}.{ext}", dpi=(QUICK_DPI if quick else DPI)
-                    if ext == "png" else None)
-        files.append(f"{name}.{ext}")
-    plots.close(fig)
-    return files
+    return plots.save(fig, out, name, DPI, quick)
 
 
 REJECTED_STYLE = dict(marker="x", color="#D55E00", s=16, lw=0.9, zorder=5)

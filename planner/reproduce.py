@@ -218,28 +218,23 @@ def _max_over(maps: WorkspaceMaps, key: str) -> float:
 
 
 def _full_search_panels(plots, maps: WorkspaceMaps, name: str, out: Path, figures: dict,
-                        full_key: str, gain_key: str, with_basis: bool) -> None:
+                        full_key: str, gain_key: str, with_basis: bool, quick: bool) -> None:
     """w̄_G maps (basis, optionally, and full search) and the gain, three gravity cases."""
     vmax = _max_over(maps, "w_bar")
     methods = (("basis", full_key.replace("full", "basis")),) if with_basis else ()
     for method, key in methods + (("full", full_key),):
         fig = plots.map_panels(maps, "w_bar", method=method, vmax=vmax,
                                suptitle=f"{name}: w̄_G, {method} search")
-        figures[key] = _save(fig, out, key)
+        figures[key] = _save(fig, out, key, quick)
     fig = plots.map_panels(maps, "w_bar", difference=True,
                            suptitle=f"{name}: full search − basis search")
-    figures[gain_key] = _save(fig, out, gain_key)
+    figures[gain_key] = _save(fig, out, gain_key, quick)
 
 
-def _save(fig, out: Path, name: str) -> list[str]:
-    files = []
-    for ext in ("png", "svg"):
-        p = out / f"{name}.{ext}"
-        fig.savefig(p, dpi=200 if ext == "png" else None)
-        files.append(p.name)
-    import matplotlib.pyplot as plt
-    plt.close(fig)
-    return files
+def _save(fig, out: Path, name: str, quick: bool) -> list[str]:
+    from planner.maps import plots
+
+    return plots.save(fig, out, name, 200, quick)
 
 
 SPATIAL_HAND = "trifinger"
@@ -292,26 +287,26 @@ def spatial_section(out: Path, quick: bool, quiet: bool) -> tuple[dict, dict]:
 
 
 def _paper_figures(plots, ga: GraspAnalysis, info: dict, fan, maps, hand_name: str,
-                   out: Path) -> dict[str, list[str]]:
+                   out: Path, quick: bool) -> dict[str, list[str]]:
     """Figures 6–8 of the paper and the full-search panels, saved in ``out``; the
     files written per figure."""
     figures: dict[str, list[str]] = {}
     plots._plt()  # fails early with the install hint when matplotlib is missing
     ax = plots.ellipsoids(ga, FIG6_FHATS)
-    figures["fig6_ellipsoids"] = _save(ax.figure, out, "fig6_ellipsoids")
+    figures["fig6_ellipsoids"] = _save(ax.figure, out, "fig6_ellipsoids", quick)
     axes = plots.force_ellipsoids(ga, (0.4, 0.6, 0.8))
-    figures["fig7_force_ellipsoids"] = _save(axes[0].figure, out, "fig7_force_ellipsoids")
+    figures["fig7_force_ellipsoids"] = _save(axes[0].figure, out, "fig7_force_ellipsoids", quick)
     ax = plots.reachable_set(info, fan)
-    figures["fig8_reachable_set"] = _save(ax.figure, out, "fig8_reachable_set")
+    figures["fig8_reachable_set"] = _save(ax.figure, out, "fig8_reachable_set", quick)
     wbar_max = _max_over(maps, "w_bar")
     for g, tag in (("none", "a_no_gravity"), ("up", "b_inverted_gravity")):
         ax = plots.workspace_map(maps, "w_bar", g, "basis", vmax=wbar_max)
-        figures[f"fig8{tag}_wbar"] = _save(ax.figure, out, f"fig8{tag}_wbar")
+        figures[f"fig8{tag}_wbar"] = _save(ax.figure, out, f"fig8{tag}_wbar", quick)
     fig = plots.map_panels(maps, "w_G", vmax=_max_over(maps, "w_G"),
                            suptitle=f"{hand_name}: w_G with the minimal feasible internal force")
-    figures["fig8c_wG_three_gravities"] = _save(fig, out, "fig8c_wG_three_gravities")
+    figures["fig8c_wG_three_gravities"] = _save(fig, out, "fig8c_wG_three_gravities", quick)
     _full_search_panels(plots, maps, hand_name, out, figures, "full_search_wbar",
-                        "full_search_gain", with_basis=False)
+                        "full_search_gain", with_basis=False, quick=quick)
     return figures
 
 
@@ -391,7 +386,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     maps = workspace_maps(hand, fan, n, quiet=quiet)
     table = claims(ga, f6, maps)
     gains = full_search_rows(maps)
-    figures = _paper_figures(plots, ga, info, fan, maps, hand_name, out)
+    figures = _paper_figures(plots, ga, info, fan, maps, hand_name, out, quick)
     spatial, spatial_maps = spatial_section(out, quick, quiet)
     extra = None
     if extra_hand:
@@ -401,7 +396,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
         extra = {"hand": extra_hand, "fan": {"apex": list(fan3.apex), "iou": info3["iou"]},
                  "full_search": full_search_rows(maps3)}
         _full_search_panels(plots, maps3, extra_hand, out, figures, "planar3f_full_wbar",
-                            "planar3f_gain", with_basis=True)
+                            "planar3f_gain", with_basis=True, quick=quick)
 
     _write_data(out, maps, fan, f6)
     result = {"hand": hand_name, "resolution": n, "quick": quick,

@@ -152,15 +152,10 @@ def correlation_maps(n: int = 81, quick: bool = False, maps: dict | None = None,
     return out
 
 
-def _save(fig, out: Path, name: str) -> list[str]:
-    import matplotlib.pyplot as plt
+def _save(fig, out: Path, name: str, quick: bool) -> list[str]:
+    from planner.maps import plots as map_plots
 
-    files = []
-    for ext in ("png", "svg"):
-        fig.savefig(out / f"{name}.{ext}", dpi=150 if ext == "png" else None)
-        files.append(f"{name}.{ext}")
-    plt.close(fig)
-    return files
+    return map_plots.save(fig, out, name, 150, quick)
 
 
 def _map_figure(o: dict):
@@ -209,11 +204,11 @@ def capability_section(out_dir, quick: bool = False, maps: dict | None = None,
     figures = {}
     for o in results:
         figures[f"capability_{o['name']}_maps"] = _save(_map_figure(o), out,
-                                                        f"capability_{o['name']}_maps")
+                                                        f"capability_{o['name']}_maps", quick)
     hand = load_hand("paper-2f")
     ga = GraspAnalysis.at(hand, PAPER_POSITION)
     ax = plots.fig6_capability(ga)
-    figures["capability_fig6"] = _save(ax.figure, out, "capability_fig6")
+    figures["capability_fig6"] = _save(ax.figure, out, "capability_fig6", quick)
     at_paper = {g: capability_set(GraspAnalysis.at(hand, PAPER_POSITION, gravity=g))
                 for g in GRAVITIES}
     data = {"resolution": n, "quick": quick,

@@ -380,6 +380,24 @@ def close(fig) -> None:
     _plt().close(fig)
 
 
+QUICK_DPI = 90  # PNG resolution of a report's figures with --quick
+
+
+def save(fig, out, name: str, dpi: int, quick: bool = False) -> list[str]:
+    """Save a report figure as ``name``.png (``dpi``) and ``name``.svg in the folder
+    ``out`` and close it; ``quick``: one PNG at :data:`QUICK_DPI` (drawing is most of a
+    quick report's time).  The layout is computed once, for the first file.  Returns the
+    file names written."""
+    files = []
+    for ext in ("png",) if quick else ("png", "svg"):
+        fig.savefig(out / f"{name}.{ext}", dpi=(QUICK_DPI if quick else dpi)
+                    if ext == "png" else None)
+        fig.set_layout_engine("none")  # the positions stay as drawn
+        files.append(f"{name}.{ext}")
+    close(fig)
+    return files
+
+
 AXIS_LABEL = {"x": "object x [m]", "y": "object y [m]", "z": "object z [m]",
               "roll_deg": "roll [deg]", "pitch_deg": "pitch [deg]", "yaw_deg": "yaw [deg]"}
 

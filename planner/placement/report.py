@@ -42,9 +42,9 @@ def write(placement: Placement, out) -> Path:
                             "" if p["value"] is None else f"{p['value']:.12g}",
                             "" if p["eta"] is None else f"{p['eta']:.12g}", p["stage"]])
     if has_optional("matplotlib"):
-        figure(placement).savefig(folder / "place.png", dpi=160)
-        figure(placement).savefig(folder / "place.svg")
-        files += ["place.png", "place.svg"]
+        from planner.maps import plots
+
+        files += plots.save(figure(placement), folder, "place", 160)
     files.append("summary.json")
     replace_outputs(folder, files)
     (folder / "summary.json").write_text(json.dumps({**placement.to_dict(), "files": files},

@@ -175,9 +175,9 @@ def _write(folder: Path, rows, best, paper, rho_L, rho_tau, gravity, grid, regio
     (folder / "design.json").write_text(json.dumps(meta | {"rows": rows}, indent=1))
     files = {"csv": str(folder / "design.csv"), "json": str(folder / "design.json")}
     try:
-        fig = figure(rows, rho_L, rho_tau, best, paper)
-        fig.savefig(folder / "design.png", dpi=160)
-        fig.savefig(folder / "design.svg")
+        from planner.maps import plots
+
+        plots.save(figure(rows, rho_L, rho_tau, best, paper), folder, "design", 160)
         files["figure"] = str(folder / "design.png")
     except ImportError:  # matplotlib not installed: the tables still hold everything
         pass
