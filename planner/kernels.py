@@ -9,7 +9,7 @@ Two backends, the same numbers (bit-identical in the tests):
 
 ``compiled`` (default when a C compiler is found)
     CasADi's code generator writes the function as C, a small driver loops over the batch,
-    ``gcc -O2`` builds a shared library, and ``ctypes`` calls it on the numpy buffers —
+    ``gcc -O1`` builds a shared library, and ``ctypes`` calls it on the numpy buffers —
     no per-element conversion.  About 0.1 µs per configuration for the planar graphs.
     Libraries are cached in ``$DMGRASP_CACHE`` (default ``~/.cache/dmgrasp/kernels``),
     keyed by a hash of the generated code, so each graph compiles once per machine.
@@ -68,8 +68,11 @@ int {name}_batch(long long n, const double** in, const long long* in_sz, double*
 
 _LOCK = threading.Lock()
 # no fused multiply-adds: the C twins of numpy code (lines.c, ipm.c, cone.c) keep numpy's
-# rounding on every architecture
-CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
+# rounding on every architecture.  -O1, not -O2: the generated kernels compile in a third
+# to two thirds of the time (Allegro's reduction 18.7 → 6.2 s) and run as fast (batched
+# full search TriFinger 0.64–0.68 ms per configuration at both, Allegro 1.19–1.31 ms;
+# the same numbers bit for bit; scripts/bench_search.py)
+CFLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
 
 
 def address(a: np.ndarray) -> int:

@@ -187,3 +187,24 @@ def test_a_compile_notice_is_one_line_once_and_can_be_silenced(monkeypatch, caps
     K.notice(text)
     K.notice(text)
     assert capsys.readouterr().err == f"dmgrasp: {text}\n"
+
+
+def test_a_cold_cache_gives_the_golden_tables(tmp_path):
+    """With an empty kernel cache and the default background builds (CasADi's virtual
+    machine answers while the kernels compile), the planar hands' golden tables hold: the
+    first-use path gives the same numbers as the compiled one (a freed input of lines.c
+    once made the first configuration's basis f̂ 1.0 on this path)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    env = {k: v for k, v in os.environ.items() if k != "DMGRASP_KERNEL_BUILD"}
+    env.update(DMGRASP_CACHE=str(tmp_path), MPLBACKEND="Agg")
+    proc = subprocess.run([sys.executable, str(root / "scripts" / "golden_compare.py"),
+                           "--hands", "paper-2f", "planar-3f"], env=env, cwd=root,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    lines = proc.stdout.splitlines()
+    assert len(lines) == 2 and all("violations   0" in x for x in lines), proc.stdout

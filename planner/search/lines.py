@@ -244,8 +244,11 @@ def _intervals_compiled(lib, ln: Lines, lo, hi, steps: int):
 def _smallest_compiled(lib, ln: Lines, lo, hi) -> np.ndarray:
     N, L, F = ln.a0.shape
     out = np.empty((N, L))
-    if lib.dmgrasp_lines_smallest(N * L, F, BISECT_STEPS, T_TOL,
-                                  *map(address, _line_arrays(ln, lo, hi)), address(out)):
+    # the arrays held here until the call returns: a copy made by _line_arrays and freed
+    # before the call would leave lines.c reading freed memory
+    arrays = _line_arrays(ln, lo, hi)
+    if lib.dmgrasp_lines_smallest(N * L, F, BISECT_STEPS, T_TOL, *map(address, arrays),
+                                  address(out)):
         raise MemoryError("lines.c could not allocate its work memory")
     return out
 
