@@ -33,6 +33,12 @@ IPMLoop = Literal["auto", "c", "numpy"]
 Method = Literal["basis", "full"]
 FrictionCheck = Literal["exact", "scan"]
 GravityName = Literal["none", "down", "up"]
+# capability sets (planner.capability): the part of the set, the torque set, the engine
+# and the ellipsoid compared
+Part = Literal["full", "translational", "rotational"]
+TorqueSet = Literal["box", "ball"]
+Engine = Literal["auto", "double-description", "support-lp", "pycapacity"]
+Compare = Literal["basis", "full", "none"]
 
 G0 = 9.81  # standard gravity [m/s²] of "down" / "up"
 G_MAX = 1e3  # largest accepted gravity magnitude [m/s²]

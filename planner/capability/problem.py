@@ -38,10 +38,8 @@ import numpy as np
 from planner.analysis import GraspAnalysis
 from planner.dynamics.friction import cone_edge_normals, polyhedral_faces, tangent_basis
 from planner.errors import InvalidInputError
-from planner.options import parse_choice, parse_number, parse_vector
+from planner.options import Part, TorqueSet, parse_choice, parse_number, parse_vector
 
-Part = Literal["full", "translational", "rotational"]
-TorqueSet = Literal["box", "ball"]
 Frame = Literal["normalized", "si"]
 DEFAULT_FACETS = 8  # inscribed facets per spatial contact of "linear" cones
 MAX_FACETS = 256

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Literal, cast
+from typing import cast
 
 import numpy as np
 
@@ -67,10 +67,8 @@ from planner.capability.problem import (
 )
 from planner.capability.result import CapabilityCertificate, CapabilityResult
 from planner.errors import InvalidInputError
-from planner.options import parse_choice, parse_number
+from planner.options import Compare, Engine, parse_choice, parse_number
 
-Engine = Literal["auto", "double-description", "support-lp", "pycapacity"]
-Compare = Literal["basis", "full", "none"]
 FACET_TOL = 1e-9  # relative tolerance of the facet certificate (× the set's extent)
 DD_MAX_TORQUES = 8  # the double description serves torque spaces up to this size
 

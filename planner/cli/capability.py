@@ -10,12 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.capability.problem import Part, TorqueSet
-from planner.capability.sets import Compare, Engine
 from planner.cli import types
 from planner.cli.grasp import analysis
 from planner.cli.output import emit
-from planner.options import choices
+from planner.options import Compare, Engine, Part, TorqueSet, choices
 
 NAME = "capability"
 HELP = "the exact acceleration capability set at one pose"

@@ -8,9 +8,7 @@ from __future__ import annotations
 from planner.cli import flags, types
 from planner.cli.output import emit
 from planner.cli.text import fmt
-from planner.cli.types import arg_type as _arg
 from planner.errors import InvalidInputError
-from planner.metrics.wrenches import parse_edges, parse_torque_scale
 
 NAME = "map"
 HELP = "w̄_G and w_G over a grid of object poses (any hand)"
@@ -34,10 +32,10 @@ def add_arguments(m) -> None:
                         "closure, wrench-space volume, σ_min, isotropy; GraspIt!'s "
                         "conventions, as `dmgrasp metrics`) to the table, the summary and "
                         "an ε_L1 figure")
-    m.add_argument("--edges", type=_arg(parse_edges), default=None, metavar="N",
+    m.add_argument("--edges", type=types.edges, default=None, metavar="N",
                    help="with --metrics: edges of the linearized friction cone per contact, "
                         "3–256 (spatial hands; default 8; planar cones are their two edges)")
-    m.add_argument("--torque-scale", type=_arg(parse_torque_scale), default=None,
+    m.add_argument("--torque-scale", type=types.torque_scale, default=None,
                    metavar="M", help="with --metrics: divide torques by this length [m] "
                                      "(default: the object's largest radius)")
     m.add_argument("--out", type=types.out_path, required=True,

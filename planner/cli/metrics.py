@@ -12,11 +12,16 @@ margins, the internal force, the exact-cone limits with their brackets).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+from planner.cli import types
 from planner.cli.grasp import analysis
 from planner.cli.output import emit
-from planner.cli.types import arg_type as _arg
-from planner.metrics.result import GraspMetrics
-from planner.metrics.wrenches import parse_edges, parse_torque_scale
+
+if TYPE_CHECKING:  # the metrics library is imported when the command runs
+    from planner.metrics.result import GraspMetrics
+
+
 
 NAME = "metrics"
 HELP = "classic grasp metrics at one pose: force closure, Ferrari-Canny ε, volume, isotropy"
@@ -25,11 +30,11 @@ PARENTS = ("hand", "pose", "json")
 
 def add_arguments(parser) -> None:
     """The command's own options (after the shared pose options)."""
-    parser.add_argument("--edges", type=_arg(parse_edges), default=8, metavar="N",
+    parser.add_argument("--edges", type=types.edges, default=8, metavar="N",
                         help="edges of the linearized friction cone per contact, 3–256 "
                              "(spatial hands; default 8, GraspIt!'s; planar cones are "
                              "exactly their two edges)")
-    parser.add_argument("--torque-scale", type=_arg(parse_torque_scale), default=None,
+    parser.add_argument("--torque-scale", type=types.torque_scale, default=None,
                         metavar="M", help="divide torques by this length [m] (default: the "
                                           "object's largest radius from its centre of mass)")
     parser.add_argument("--no-limit", action="store_true",

@@ -47,3 +47,20 @@ def _output(text: str) -> str:
 
 
 out_path = arg_type(_output)
+
+
+def edges(text: str) -> int:
+    """--edges: edges per contact of the classic metrics
+    (:func:`planner.metrics.wrenches.parse_edges`; the metrics library, an optional
+    extra, is imported here, not when the command line is built)."""
+    from planner.metrics.wrenches import parse_edges
+
+    return arg_type(parse_edges)(text)
+
+
+def torque_scale(text: str) -> float:
+    """--torque-scale [m] of the classic metrics
+    (:func:`planner.metrics.wrenches.parse_torque_scale`)."""
+    from planner.metrics.wrenches import parse_torque_scale
+
+    return arg_type(parse_torque_scale)(text)

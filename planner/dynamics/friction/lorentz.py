@@ -46,14 +46,11 @@ def _geodesic_directions() -> tuple[np.ndarray, float]:
         ab, bc, ca = midpoint(a, b), midpoint(b, c), midpoint(c, a)
         tris += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
     W = np.array(verts)
-    radius = 0.0
-    for a, b, c in tris:
-        nrm = np.cross(W[b] - W[a], W[c] - W[a])
-        nrm /= np.linalg.norm(nrm)
-        if nrm @ W[a] < 0:
-            nrm = -nrm
-        radius = max(radius, float(np.arccos(np.clip(nrm @ W[a], -1, 1))))
-    return W, radius
+    a, b, c = np.array(tris).T
+    nrm = np.cross(W[b] - W[a], W[c] - W[a])  # each triangle's normal (all at once)
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    cos = np.abs(np.einsum("ij,ij->i", nrm, W[a]))  # oriented outwards
+    return W, float(np.arccos(np.clip(cos, -1, 1)).max())
 
 
 SPHERE_DIRECTIONS, SPHERE_COVER = _geodesic_directions()
