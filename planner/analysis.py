@@ -101,9 +101,7 @@ class GraspBatch:
 
         red = Reduction(**{f.name: np.concatenate([getattr(b.reduction, f.name)
                                                    for b in batches]) for f in fields(Reduction)})
-        gm = GraspMatrices(**{f.name: np.concatenate([np.asarray(getattr(b.matrices, f.name))
-                                                      for b in batches])
-                              for f in fields(GraspMatrices)})
+        gm = GraspMatrices.concat([b.matrices for b in batches])
         reaches = None if any(b.reaches is None for b in batches) else \
             tuple(r for b in batches for r in b.reaches or ())
         return GraspBatch(batches[0].hand, sum((b.states for b in batches), ()), gm, red,

@@ -67,3 +67,36 @@ def test_neighbour_starts_never_hurt(paper_hand, positions):
                 assert b.w_bar >= a.w_bar - 1e-9 * max(1, a.w_bar)
             else:
                 assert b.w_bar > 0 or b.eta <= a.eta + 1e-9 * max(1, a.eta)
+
+
+@pytest.mark.parametrize("name", ["paper-2f", "trifinger", "coupled"])
+def test_concatenated_batches_are_the_batch_of_all_poses(name):
+    """GraspBatch.concat of two analysed batches is the batch of all their poses, field by
+    field — also where a field is absent (no transmission B, point contacts) and where it
+    is present (the coupled hand's B)."""
+    from dataclasses import fields
+    from pathlib import Path
+
+    from planner import load_hand
+    from planner.analysis import GraspBatch, analyze
+
+    spec = Path(__file__).resolve().parents[1] / "models" / "examples" / "coupled-3f" / \
+        "hand.toml"
+    hand = load_hand(str(spec) if name == "coupled" else name)
+    c = np.asarray(hand.spec.default_object_position, dtype=float)
+    rng = np.random.default_rng(5)
+    poses = c + rng.uniform(-0.002, 0.002, size=(12, c.size))
+    poses = poses[analyze(hand, poses).index][:6]  # the analysable ones
+    assert len(poses) >= 4
+    whole = analyze(hand, poses).batch
+    parts = [analyze(hand, poses[:2]).batch, analyze(hand, poses[2:]).batch]
+    joined = GraspBatch.concat(parts)
+    assert len(joined.states) == len(whole.states) == len(poses)
+    assert (joined.matrices.B is None) == (name != "coupled")
+    for group, ref in ((joined.matrices, whole.matrices), (joined.reduction, whole.reduction)):
+        for f in fields(group):
+            a, b = getattr(group, f.name), getattr(ref, f.name)
+            if b is None:
+                assert a is None, f.name
+            else:
+                np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=f.name)

@@ -159,6 +159,17 @@ class GraspMatrices:
                                    for v in vals])
         return GraspMatrices(**out)
 
+    @staticmethod
+    def concat(batches: list[GraspMatrices]) -> GraspMatrices:
+        """One batch from batches of the same hand structure (a field absent from one is
+        absent from the result, as in :meth:`stack`)."""
+        out: dict[str, Any] = {}
+        for f in MATRIX_FIELDS:
+            vals = [getattr(g, f) for g in batches]
+            out[f] = None if any(v is None for v in vals) else \
+                np.concatenate([np.asarray(v) for v in vals])
+        return GraspMatrices(**out)
+
     def at(self, j: int) -> GraspMatrices:
         """Configuration j of a batch, as a single configuration."""
         vals: dict[str, Any] = {f: None if getattr(self, f) is None else getattr(self, f)[j]
