@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import json
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,7 +52,7 @@ from planner.maps.grid import snap_ties
 from planner.maps.workspace import WorkspaceMaps
 from planner.metrics import contact_metrics, metrics_columns, rank_correlation, torque_scale_of
 from planner.model.grasp import contact_parameters, contact_parameters0, with_contact_parameters
-from planner.model.hand import load_hand
+from planner.model.hand import BUNDLED, load_hand
 from planner.search.full import full_search
 from planner.stdio import json_safe
 
@@ -150,10 +151,23 @@ def fan_workspace(maps: WorkspaceMaps, capability_npz: Path | None) -> Workspace
                      f"{source})", {"kind": "fan", "maps": maps})
 
 
-def grid_workspace(results: dict, every: int = 1) -> Workspace:
+def _guaranteed_job(args) -> np.ndarray:
+    """Guaranteed linear accelerations [m/s²] of poses of one hand and gravity (NaN where
+    a pose cannot be analysed): a process-pool task of :func:`grid_workspace`."""
+    name, pts, ori, gravity = args
+    out = np.full(len(pts), np.nan)
+    an = analyze(load_hand(name), pts, ori, gravity)
+    if an.batch is not None:  # None when no pose could be analysed (an.index is empty)
+        for j, i in enumerate(an.index):
+            out[i] = _guaranteed(an.batch.one(j))
+    return out
+
+
+def grid_workspace(results: dict, every: int = 1, workers: int = 2) -> Workspace:
     """TriFinger's plane: the spatial section's map results (gravity → MapResult, the
     gravity-free one with the metrics columns), guaranteed accelerations at every
-    ``every``-th pose (NaN at the others; 13–100 ms per pose and gravity case)."""
+    ``every``-th pose (NaN at the others; 13–100 ms per pose and gravity case), computed in
+    ``workers`` processes (each pose's value is the same in any of them)."""
     res0 = results["none"]
     hand = load_hand(res0.summary["hand"])
     grid = res0.grid
@@ -162,16 +176,23 @@ def grid_workspace(results: dict, every: int = 1) -> Workspace:
     full = {g: [r for r in res.rows if r["method"] == "full"] for g, res in results.items()}
     reach = np.array([r["status"] not in ("error", "over-constrained") for r in full["none"]])
     w, feas, gl = {}, {}, {}
+    sub = np.arange(0, len(pts), every)
+    halves = np.array_split(sub, 2)  # two jobs per gravity case: six on two workers
+    jobs = [(hand.name, pts[h], None if ori is None else [ori[i] for i in h], g)
+            for g in full for h in halves]
+    if workers > 1 and len(sub) > 1 and hand.name in BUNDLED:  # a worker loads it by name
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            values = list(pool.map(_guaranteed_job, jobs))
+    else:
+        values = [_guaranteed_job(j) for j in jobs]
     for g, rows in full.items():
         feas[g] = np.array([bool(r["feasible"]) for r in rows])
         w[g] = np.array([np.nan if not ok else (r["w_bar"] or 0.0) if r["feasible"] else 0.0
                          for r, ok in zip(rows, reach, strict=True)])
-        sub = np.arange(0, len(pts), every)
-        an = analyze(hand, pts[sub], None if ori is None else [ori[i] for i in sub], g)
         gl[g] = np.full(len(pts), np.nan)
-        if an.batch is not None:  # None when no pose could be analysed (an.index is empty)
-            for j, i in enumerate(an.index):
-                gl[g][sub[i]] = _guaranteed(an.batch.one(j))
+        for h, v in zip(halves, values[:len(halves)], strict=True):
+            gl[g][h] = v
+        values = values[len(halves):]
     rows = full["none"]
     static = {"eps_l1": np.array([np.nan if r["eps_l1"] is None else r["eps_l1"] for r in rows]),
               "eps_linf": np.array([np.nan if r["eps_linf"] is None else r["eps_linf"]
