@@ -131,7 +131,8 @@ def claims(ga: GraspAnalysis, f6: dict, maps: WorkspaceMaps) -> list[Claim]:
     up_shift = f6["origin_shift"]["down"][1]
     out.append(Claim("C7", "gravity down shifts the origin upward (Fig. 6)", "qualitative",
                      f"−b_g,y = {up_shift:.3f}", _yes(up_shift > 0),
-                     "centre b = W_v̇⁻¹ v̇_Bg + Γ_B Γ_F⁺ f_I (METHOD.md sign)", up_shift))
+                     "centre b = W_v̇⁻¹ v̇_Bg + Γ_B Γ_F⁺ f_I (the signs of docs/method.md, "
+                     "\"Sign errata\")", up_shift))
     n6 = len(rows)
     down_non = sum(r["eta_shift_down"] > 1 + ETA_CRITICAL for r in rows)
     out.append(Claim("C8", "gravity down: most Fig. 6 ellipsoids not omnidirectional",
