@@ -1,7 +1,7 @@
 """Per bundled hand: median time of the basis and the full search per configuration and the
 largest oracle residuals (`python scripts/bench_hands.py [--n 20]`).
 
-Oracles (METHOD.md): closed forms vs a direct solve of (19) with gravity (relative error of
+Oracles (docs/method.md): closed forms vs a direct solve of (19) with gravity (relative error of
 v̇_B and f_C), the Monte-Carlo ellipsoid (max of the quadratic form minus 1 over sampled
 and boundary torques), and the exact friction test vs 20,000-point sampling of each
 fingertip-force ellipsoid (largest sampled − exact margin).

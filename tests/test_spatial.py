@@ -1,4 +1,4 @@
-"""Spatial hands (TriFinger, Allegro): the oracles of METHOD.md, exact cones, IK, searches."""
+"""Spatial hands (TriFinger, Allegro): the oracles of docs/method.md, exact cones, IK, searches."""
 
 from __future__ import annotations
 

@@ -42,7 +42,7 @@ def test_closed_forms_match_direct_solve(paper_hand, with_gravity):
 
 
 def test_H_signs_are_the_corrected_ones(paper_hand, ):
-    """METHOD.md erratum: H_B = −M̃ D_B M_B⁻¹ and H_F = +M̃ J_CF M_F⁻¹ (paper prints −/+)."""
+    """docs/method.md erratum: H_B = −M̃ D_B M_B⁻¹ and H_F = +M̃ J_CF M_F⁻¹ (paper prints −/+)."""
     ga = GraspAnalysis.at(paper_hand, (-0.02, 0.07), gravity="down")
     gm, red = ga.matrices, ga.reduction
     Mt = np.linalg.inv(gm.D_B @ np.linalg.inv(gm.M_B) @ gm.D_B.T

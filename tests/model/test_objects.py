@@ -1,5 +1,5 @@
 """Object shapes and contact placements: smooth contact parameters (derivatives against
-finite differences), the five METHOD.md oracles on a disk in three planar fingers, a
+finite differences), the five oracles of docs/method.md on a disk in three planar fingers, a
 polygon in planar-3f and a cylinder in the Allegro hand, shapes that reproduce the box,
 explicit contacts, and bad shapes / contacts as one clear error line."""
 
