@@ -17,6 +17,27 @@ os.environ.setdefault("DMGRASP_KERNEL_BUILD", "wait")
 # cache is empty (tests/test_kernels.py tests the notices themselves)
 os.environ.setdefault("DMGRASP_COMPILE_NOTICES", "0")
 
+# The longest files first (their durations on a fresh clone with an empty kernel cache):
+# pytest-xdist hands out whole files (--dist loadfile) in collection order, and a long file
+# handed out last leaves the other worker idle meanwhile.
+LONGEST_FIRST = (
+    "tests/test_reproduce.py",                     # ~50 s: dmgrasp reproduce --quick
+    "tests/model/test_hands_as_built.py",          # ~35 s
+    "tests/search/test_soft_search.py",            # ~25 s
+    "tests/trajectory/test_trajectory_convex.py",  # ~20 s: toppra on both trajectories
+    "tests/model/test_contacts.py",
+    "tests/model/test_objects.py",
+    "tests/examples/test_notebooks.py",
+    "tests/viz/test_view.py",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Order the files as :data:`LONGEST_FIRST`, then as collected (a stable sort: the
+    tests of a file keep their order)."""
+    rank = {f: i for i, f in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
+
 
 @pytest.fixture(scope="session")
 def paper_hand():
