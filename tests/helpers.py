@@ -236,3 +236,27 @@ def objective_value(fd, f, objective):
     """w̄_G or w_G at f from face data (closed forms)."""
     w_bar, w_G, _ = fd.w_bar_w_G_eta(f)
     return w_bar if objective == "wbar" else w_G
+
+
+def refuses_the_columns_in_a_folder_without_them(tmp_path, planar_text: str, option: str,
+                                                 what: str) -> None:
+    """A study file that asks for an optional column group (``option``, e.g. "metrics =
+    true\n"; ``what``: "metrics") run into a folder made without it: refused every time,
+    also without the folder's manifest, and nothing is written into the folder."""
+    from planner.studies import study
+
+    folder = tmp_path / "plain-out"
+    small = planar_text.replace("mu = [0.2, 0.5]", "mu = [0.5]").replace(
+        'gravity = ["none", "down"]', 'gravity = ["none"]')
+    plain, with_it = tmp_path / "plain-small.toml", tmp_path / "with.toml"
+    plain.write_text(small.replace(option, ""))
+    with_it.write_text(small)
+    study.run(plain, folder, workers=1, quiet=True)
+    n_chunks = len(list((folder / "chunks").glob("chunk-*.parquet")))
+    for _ in range(2):
+        with pytest.raises(study.StudyFolderError,
+                           match=f"without the {what} columns, but the study file asks"):
+            study.run(with_it, folder, workers=1, quiet=True)
+        (folder / "manifest.json").unlink(missing_ok=True)
+    assert len(list((folder / "chunks").glob("chunk-*.parquet"))) == n_chunks
+    assert not (folder / "chunks" / "quarantine").exists()

@@ -20,6 +20,7 @@ from planner.studies import column_options, study
 from planner.studies import folder as fs
 from planner.studies import metrics as study_metrics
 from planner.studies.report import summarize_metrics
+from tests.helpers import refuses_the_columns_in_a_folder_without_them
 
 pytest.importorskip("pyarrow")
 pytest.importorskip("clarabel")
@@ -176,21 +177,8 @@ def test_mixing_the_option_in_one_folder_is_refused(planar, tmp_path, capsys):
     with pytest.raises(study.StudyFolderError, match="asks for metrics edges 16"):
         study.run(other, out, workers=1, quiet=True)
     # a folder without them, a study file with them (also without its manifest)
-    folder = tmp_path / "plain-out"
-    small = PLANAR.replace("mu = [0.2, 0.5]", "mu = [0.5]").replace(
-        'gravity = ["none", "down"]', 'gravity = ["none"]')
-    plain.write_text(small.replace("metrics = true\n", ""))
-    with_m = tmp_path / "with.toml"
-    with_m.write_text(small)
-    study.run(plain, folder, workers=1, quiet=True)
-    n_chunks = len(list((folder / "chunks").glob("chunk-*.parquet")))
-    for _ in range(2):
-        with pytest.raises(study.StudyFolderError,
-                           match="without the metrics columns, but the study file asks"):
-            study.run(with_m, folder, workers=1, quiet=True)
-        (folder / "manifest.json").unlink(missing_ok=True)
-    assert len(list((folder / "chunks").glob("chunk-*.parquet"))) == n_chunks
-    assert not (folder / "chunks" / "quarantine").exists()
+    refuses_the_columns_in_a_folder_without_them(tmp_path, PLANAR, "metrics = true\n",
+                                                 "metrics")
 
 
 def test_the_option_is_part_of_the_digest():

@@ -165,12 +165,16 @@ def summarize_metrics(table) -> list[dict]:
     return out
 
 
-def _metrics_lines(out: Path, rows: list[dict]) -> list[str]:
-    """The report's metrics table; writes metrics_summary.csv."""
-    head = (*KEYS, "method", *METRICS_SUMMARY)
+def _summary_csv(path: Path, head: tuple[str, ...], rows: list[dict]) -> None:
+    """A summary table as CSV: the columns ``head`` of every row, NaN as an empty cell."""
     csv = [",".join(head)] + [",".join("" if isinstance(r[h], float) and np.isnan(r[h])
                                        else str(r[h]) for h in head) for r in rows]
-    (out / "metrics_summary.csv").write_text("\n".join(csv) + "\n")
+    path.write_text("\n".join(csv) + "\n")
+
+
+def _metrics_lines(out: Path, rows: list[dict]) -> list[str]:
+    """The report's metrics table; writes metrics_summary.csv."""
+    _summary_csv(out / "metrics_summary.csv", (*KEYS, "method", *METRICS_SUMMARY), rows)
     lines = ["", "## Classic grasp metrics of each row's pose", "",
              "GraspIt!'s conventions (unit normal force per contact edge, torques over the "
              "torque scale); over the rows whose pose could be analysed. ρ: Spearman's rank "
@@ -193,10 +197,8 @@ def _metrics_lines(out: Path, rows: list[dict]) -> list[str]:
 
 def _capability_lines(out: Path, rows: list[dict]) -> list[str]:
     """The report's capability table; writes capability_summary.csv."""
-    head = (*KEYS, "method", *CAPABILITY_SUMMARY)
-    csv = [",".join(head)] + [",".join("" if isinstance(r[h], float) and np.isnan(r[h])
-                                       else str(r[h]) for h in head) for r in rows]
-    (out / "capability_summary.csv").write_text("\n".join(csv) + "\n")
+    _summary_csv(out / "capability_summary.csv", (*KEYS, "method", *CAPABILITY_SUMMARY),
+                 rows)
     lines = ["", "## Capability set at each row's internal force", "",
              "Box torques, the true friction cones, f_I held at the row's search result; "
              "means over the rows with a capability value (feasible rows; infeasible ones "

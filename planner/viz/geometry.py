@@ -75,8 +75,7 @@ class HandGeometry:
             if isinstance(g, coal.BVHModelBase):
                 v = _mesh_vertices(go, per_object, rng)
             elif isinstance(g, coal.Capsule):
-                t = np.linspace(-g.halfLength, g.halfLength, 9)
-                v = np.column_stack([np.zeros_like(t), np.zeros_like(t), t])
+                v = _capsule_axis(g)
             else:
                 v = np.zeros((1, 3))
             out.append(v @ M.rotation.T + M.translation)
@@ -102,9 +101,7 @@ class HandGeometry:
             if isinstance(g, coal.BVHModelBase):
                 v = _mesh_vertices(go, per_object, rng)
             elif isinstance(g, coal.Capsule):
-                t = np.linspace(-g.halfLength, g.halfLength, 9)
-                axis = np.column_stack([np.zeros_like(t), np.zeros_like(t), t])
-                v = (axis[:, None, :] + g.radius * dirs[None]).reshape(-1, 3)
+                v = (_capsule_axis(g)[:, None, :] + g.radius * dirs[None]).reshape(-1, 3)
             elif isinstance(g, coal.Sphere):
                 v = g.radius * dirs
             elif isinstance(g, coal.Box):
@@ -274,3 +271,9 @@ def _mesh_vertices(go, per_object: int, rng: np.random.Generator) -> np.ndarray:
     if len(v) > per_object:
         v = v[rng.choice(len(v), per_object, replace=False)]
     return v
+
+
+def _capsule_axis(g) -> np.ndarray:
+    """Nine points (9, 3) [m] on a capsule's axis, in its own frame (z along the axis)."""
+    t = np.linspace(-g.halfLength, g.halfLength, 9)
+    return np.column_stack([np.zeros_like(t), np.zeros_like(t), t])

@@ -16,6 +16,7 @@ from planner.capability.columns import CAPABILITY_COLUMNS, configuration_columns
 from planner.cli import main
 from planner.studies import capability as study_capability
 from planner.studies import column_options, study
+from tests.helpers import refuses_the_columns_in_a_folder_without_them
 
 pytest.importorskip("pyarrow")
 pytest.importorskip("highspy")
@@ -141,22 +142,8 @@ def test_mixing_the_option_in_one_folder_is_refused(planar, tmp_path, capsys):
     assert "holds this study with the capability columns (cones linear:8)" in err[0]
     assert "run into a new --out" in err[0]
     # a folder without them, a study file with them (also without its manifest)
-    folder = tmp_path / "plain-out"
-    small = PLANAR.replace("mu = [0.2, 0.5]", "mu = [0.5]").replace(
-        'gravity = ["none", "down"]', 'gravity = ["none"]')
-    plain.write_text(small.replace("capability = true\n", ""))
-    with_cap = tmp_path / "with.toml"
-    with_cap.write_text(small)
-    study.run(plain, folder, workers=1, quiet=True)
-    n_chunks = len(list((folder / "chunks").glob("chunk-*.parquet")))
-    for _ in range(2):
-        with pytest.raises(study.StudyFolderError,
-                           match="without the capability columns, but the study file asks"):
-            study.run(with_cap, folder, workers=1, quiet=True)
-        (folder / "manifest.json").unlink(missing_ok=True)
-    # nothing was written into the folder
-    assert len(list((folder / "chunks").glob("chunk-*.parquet"))) == n_chunks
-    assert not (folder / "chunks" / "quarantine").exists()
+    refuses_the_columns_in_a_folder_without_them(tmp_path, PLANAR, "capability = true\n",
+                                                 "capability")
 
 
 def test_the_option_is_part_of_the_digest():
