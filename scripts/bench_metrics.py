@@ -5,8 +5,9 @@
 Rows:
 
 * ε_L1 with 8 edges per contact, per grasp (median over random reachable configurations):
-  the wrench generators and their hull as planner.metrics computes them (Qhull without
-  pre-merging, its output checked), beside scipy's ConvexHull with its default options
+  planner.metrics.epsilon_l1 — the wrench generators and their hull (Qhull without
+  pre-merging, its output checked, no volume), in a batch of all configurations and one
+  call per grasp — beside scipy's ConvexHull with its default options
   ("Qx" above four dimensions) and pycddlib's double description on the same generators —
   targets: ≤ 0.5 ms planar (paper-2f, planar-3f), ≤ 2 ms spatial (TriFinger, Allegro);
 * all metrics of one grasp (force closure exact and linearized, ε_L1, volume, ε_L∞, σ_min,
@@ -30,9 +31,9 @@ import numpy as np
 
 from planner import GraspAnalysis, PlannerError, load_hand
 from planner.analysis import GraspBatch, analyze
-from planner.metrics import limits, metrics_batch, metrics_columns, minkowski
+from planner.metrics import epsilon_l1, limits, metrics_batch, metrics_columns, minkowski
 from planner.metrics.compute import batch_wrenches
-from planner.metrics.hulls import affine_dims, hull
+from planner.metrics.hulls import hull
 
 TARGETS_MS = {"paper-2f": 0.5, "planar-3f": 0.5, "trifinger": 2.0, "allegro": 2.0}
 MAP_TARGET_S = 2.0
@@ -69,21 +70,20 @@ def median_ms(fn, items, repeat: int = 3) -> float:
 
 
 def eps_l1(ga) -> float:
-    """ε_L1 of one grasp as planner.metrics computes it (wrench model, generators, hull)."""
-    return hull(batch_wrenches(ga.batch, edges=8).generators()[0]).epsilon()
+    """ε_L1 of one grasp as planner.metrics computes it (planner.metrics.epsilon_l1 of a
+    batch of one: wrench model, generators, hull without its volume)."""
+    return float(epsilon_l1(ga.batch, edges=8)[0])
 
 
 def eps_l1_batch(batch) -> np.ndarray:
     """ε_L1 of every configuration of a batch (the wrench model built once)."""
-    W = batch_wrenches(batch, edges=8).generators()
-    dims = affine_dims(W)
-    return np.array([hull(W[k], int(dims[k])).epsilon() for k in range(len(W))])
+    return epsilon_l1(batch, edges=8)
 
 
 def limits_only(ga) -> None:
     """The exact-cone limits of one grasp, from its N-edge hull (what limit=True adds)."""
     cw = batch_wrenches(ga.batch, edges=8)
-    h = hull(cw.generators()[0])
+    h = hull(cw.generators()[0], volume=False)
     if h.status == "full":
         limits.l1_limit(cw, 0, h.epsilon(), h.normals)
     r = minkowski.epsilon_linf(cw)[0]

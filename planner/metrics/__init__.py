@@ -15,12 +15,13 @@ Needs scipy and clarabel: ``pip install "dmgrasp[metrics]"``.
 """
 
 from planner.metrics.columns import METRICS_COLUMNS, METRICS_TYPES, metrics_columns
-from planner.metrics.compute import contact_metrics, grasp_metrics, metrics_batch
+from planner.metrics.compute import contact_metrics, epsilon_l1, grasp_metrics, metrics_batch
 from planner.metrics.correlation import RankCorrelation, rank_correlation
 from planner.metrics.limits import Limit
 from planner.metrics.result import GraspMetrics, MetricsBatch
 from planner.metrics.wrenches import contact_wrenches, torque_scale_of
 
 __all__ = ["METRICS_COLUMNS", "METRICS_TYPES", "metrics_columns", "contact_metrics",
-           "grasp_metrics", "metrics_batch", "RankCorrelation", "rank_correlation", "Limit",
+           "epsilon_l1", "grasp_metrics", "metrics_batch", "RankCorrelation",
+           "rank_correlation", "Limit",
            "GraspMetrics", "MetricsBatch", "contact_wrenches", "torque_scale_of"]

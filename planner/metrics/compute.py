@@ -30,8 +30,10 @@ from planner.metrics.result import MetricsBatch
 from planner.metrics.wrenches import (
     ContactWrenches,
     contact_wrenches,
+    parse_edges,
     parse_torque_scale,
     torque_scale_of,
+    wrench_model,
 )
 
 RANK_TOL = 1e-9  # σ/σ_max below which the grasp map loses a rank
@@ -190,14 +192,22 @@ def batch_wrenches(batch, edges: int = 8, torque_scale=None) -> ContactWrenches:
     scale of its object unless given [m]."""
     if len(batch) == 0:
         raise InvalidInputError("the batch has no configuration to evaluate")
+    edges_n = parse_edges(edges)  # checked for planar hands too (their N is 2)
     rho = torque_scale_of(batch.hand) if torque_scale is None else \
         parse_torque_scale(torque_scale)
     gm = batch.matrices
+    K = len(batch)
     P = np.stack([s.contacts for s in batch.states])
     Nn = np.stack([s.normals for s in batch.states])
+    Nn = Nn / np.linalg.norm(Nn, axis=-1, keepdims=True)
     C = np.stack([s.position for s in batch.states])
-    return contact_wrenches(P, Nn, C, np.broadcast_to(np.asarray(gm.mu, float), (len(batch),)),
-                            rho, gm.codes, gm.gammas if gm.soft else None, edges)
+    n = P.shape[1]
+    codes = np.asarray(gm.codes, dtype=int) if gm.codes is not None else np.zeros(n, int)
+    g = np.broadcast_to(np.asarray(gm.gammas, dtype=float), (K, n)).copy() if gm.soft else \
+        np.zeros((K, n))
+    planar = P.shape[-1] == 2
+    return wrench_model(P, Nn, C.astype(float), np.broadcast_to(np.asarray(gm.mu, float), (K,)),
+                        np.full(K, float(rho)), codes, g, 2 if planar else edges_n)
 
 
 def metrics_batch(batch, edges: int = 8, torque_scale=None, limit: bool = True,
@@ -206,6 +216,22 @@ def metrics_batch(batch, edges: int = 8, torque_scale=None, limit: bool = True,
     (``edges``: N per contact, spatial; ``torque_scale``: ρ [m], default the object's
     largest radius; ``limit``: the exact-cone limits; ``linf``: ε_L∞)."""
     return metrics_of(batch_wrenches(batch, edges, torque_scale), limit=limit, linf=linf)
+
+
+def epsilon_l1(batch, edges: int = 8, torque_scale=None) -> np.ndarray:
+    """ε_L1 alone of every configuration of a :class:`~planner.analysis.GraspBatch`
+    (arguments as :func:`metrics_batch`): (K,) — 0 where the origin is not strictly
+    inside the hull or the wrenches are flat, NaN where Qhull could not build it
+    (:func:`metrics_batch` says why).  The same value as ``metrics_batch(…).epsilon_l1``
+    without the other metrics and without the volume: the quick ranking of many grasps."""
+    W = batch_wrenches(batch, edges, torque_scale).generators()
+    dims = affine_dims(W)
+    out = np.full(len(W), np.nan)
+    for k in range(len(W)):
+        e = hull(W[k], int(dims[k]), volume=False).epsilon()
+        if e is not None:
+            out[k] = e
+    return out
 
 
 def grasp_metrics(ga, edges: int = 8, torque_scale=None, limit: bool = True,

@@ -10,12 +10,18 @@ conv(points), or says why there are none:
 * ``failed`` — Qhull could not build the hull with any of its options (the reason is kept).
 
 Qhull runs first without facet merging ("Q0", three times faster on the symmetric wrench
-sets of grasps, whose many coplanar points make the default pre-merging ("Qx") slow) and
-its output is checked: every point inside every facet within the rounding, every ridge
-shared by two facets (a closed surface of supporting hyperplanes is the whole boundary).
-If the check fails, or Qhull reports a precision error, it runs again with "Qx", then
-with joggled input ("QJ").  Qhull gets a copy of the points: some of its options rescale
-the input array in place.
+sets of grasps, whose many coplanar points make the default pre-merging ("Qx") slow; with
+"Qs", its initial simplex searched over all points, 3 % faster again on the 32 wrenches of
+a four-finger grasp) and its output is checked: every point inside every facet within the
+rounding, every ridge shared by two facets (a closed surface of supporting hyperplanes is
+the whole boundary).  If the check fails, or Qhull reports a precision error, it runs again
+with "Qx", then with joggled input ("QJ").  Qhull gets a copy of the points: some of its
+options rescale the input array in place.
+
+The volume is Qhull's (its facet areas, a sixth of the hull's time in six dimensions) and
+is computed only when asked (``volume=True``, the default); ``volume=False`` — ε alone —
+builds the hull through scipy's Qhull object without the area pass (scipy.spatial's
+``_Qhull``, what ``ConvexHull`` itself runs; where a scipy lacks it, ``ConvexHull``).
 
 ε of a hull (:meth:`Hull.epsilon`) is the distance from the origin to the nearest facet
 plane, min_f o_f, when positive, else 0 (the origin is not strictly inside).
@@ -31,14 +37,15 @@ import numpy as np
 HullStatus = Literal["full", "flat", "failed"]
 RANK_TOL = 1e-9  # singular value / scale below which a direction of the point set is flat
 CHECK_TOL = 1e-9  # largest distance of a point outside a facet (relative to the scale)
-ATTEMPTS = ("Q0", "Qx", "QJ")
+ATTEMPTS = ("Q0 Qs", "Qx", "QJ")
 
 
 @dataclass(frozen=True, eq=False)
 class Hull:
     """conv(points) (module docstring): status, the affine dimension ``dim`` of the
     points, facets (normals (F, m) unit outward, offsets (F,)), volume (m-dimensional, in
-    the points' units), the Qhull options that built it, and a message when not full."""
+    the points' units; None when not asked), the Qhull options that built it, and a
+    message when not full."""
 
     status: HullStatus
     dim: int
@@ -63,22 +70,64 @@ class Hull:
         return d if d > tol else 0.0
 
 
-def _qhull(points: np.ndarray, options: str):
-    from scipy.spatial import ConvexHull, QhullError
+@dataclass(frozen=True, eq=False)
+class QhullFacets:
+    """What one Qhull run gives: facet equations (F, m + 1) [u_f, −o_f], the neighbour
+    facets (F, m) (−1: none) and the volume (None when not asked)."""
+
+    equations: np.ndarray
+    neighbors: np.ndarray
+    volume: float | None
+
+
+def _run_qhull(points: np.ndarray, options: str, volume: bool) -> QhullFacets:
+    from scipy.spatial import ConvexHull
+
+    raw = None if volume else _raw_qhull()
+    if raw is None:
+        h = ConvexHull(points.copy(), qhull_options=options)
+        return QhullFacets(h.equations, h.neighbors, float(h.volume) if volume else None)
+    q = raw(b"i", points.copy(), options.encode(), required_options=b"Qt")
+    try:
+        _, neighbors, equations, _, _ = q.get_simplex_facet_array()
+    finally:
+        q.close()
+    return QhullFacets(equations, neighbors, None)
+
+
+def _raw_qhull():
+    """scipy's Qhull object (what ConvexHull runs before its area pass), if it has one."""
+    try:
+        from scipy.spatial._qhull import _Qhull
+    except ImportError:  # pragma: no cover - every scipy ≥ 1.11 has it
+        return None
+    return _Qhull
+
+
+def qhull(points: np.ndarray, options: str, volume: bool = True
+          ) -> tuple[QhullFacets | None, str]:
+    """One Qhull run with ``options``: (its facets, "") or (None, the first line of Qhull's
+    error) — unchecked (:func:`hull` checks and retries)."""
+    from scipy.spatial import QhullError
 
     try:
-        return ConvexHull(points.copy(), qhull_options=options), ""
+        return _run_qhull(points, options, volume), ""
     except (QhullError, ValueError) as exc:
         return None, str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
 
 
-def _valid(h, points: np.ndarray) -> bool:
+def _valid(h: QhullFacets, points: np.ndarray) -> bool:
     E = h.equations
     scale = max(1.0, float(np.abs(points).max()))
-    if not (np.isfinite(h.volume) and h.volume > 0.0 and h.neighbors.min() >= 0):
+    if h.volume is not None and not (np.isfinite(h.volume) and h.volume > 0.0):
         return False
-    return float((E[:, :-1] @ points.T).max(axis=1).__add__(E[:, -1]).max()) <= \
-        CHECK_TOL * scale
+    if len(E) == 0 or h.neighbors.min() < 0:
+        return False
+    # u_fᵀx − o_f of every point and facet, one product with the points in homogeneous
+    # coordinates (NaN in E fails the comparison)
+    homog = np.empty((points.shape[1] + 1, len(points)))
+    homog[:-1], homog[-1] = points.T, 1.0
+    return bool((E @ homog).max() <= CHECK_TOL * scale)
 
 
 def affine_dims(points: np.ndarray) -> np.ndarray:
@@ -92,9 +141,9 @@ def affine_dims(points: np.ndarray) -> np.ndarray:
     return np.sum(s > tol[:, None], axis=1)
 
 
-def hull(points: np.ndarray, dim: int | None = None) -> Hull:
+def hull(points: np.ndarray, dim: int | None = None, volume: bool = True) -> Hull:
     """The hull of points (M, m) (module docstring); ``dim``: their affine dimension if
-    known (:func:`affine_dims`)."""
+    known (:func:`affine_dims`); ``volume``: also its volume (False: None, ε alone)."""
     points = np.ascontiguousarray(points, dtype=float)
     m = points.shape[1]
     if dim is None:
@@ -104,10 +153,10 @@ def hull(points: np.ndarray, dim: int | None = None) -> Hull:
                     message=f"the wrenches span only {dim} of {m} dimensions (no interior)")
     reasons = []
     for opt in ATTEMPTS:
-        h, why = _qhull(points, opt)
+        h, why = qhull(points, opt, volume)
         if h is not None and _valid(h, points):
             E = h.equations
-            return Hull("full", dim, E[:, :-1].copy(), -E[:, -1].copy(), float(h.volume), opt)
+            return Hull("full", dim, E[:, :-1].copy(), -E[:, -1].copy(), h.volume, opt)
         reasons.append(f"{opt}: {why or 'output failed its check'}")
     return Hull("failed", dim, message="Qhull could not build the hull (" + "; ".join(reasons)
                 + ")")

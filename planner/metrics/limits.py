@@ -130,7 +130,7 @@ def l1_limit(cw: ContactWrenches, k: int, eps_N: float, normals: np.ndarray | No
     upper = eps_N + a_priori(cw, k, union=True)
     fine = cw.with_edges(2 * cw.edges)
     if sum(s.n_edges for s in fine.sets) <= budget:
-        h = hull(fine.generators()[k])
+        h = hull(fine.generators()[k], volume=False)
         eps_fine = h.epsilon()  # a float for a full hull
         if h.status == "full" and eps_fine is not None:
             lower, normals, edges = max(lower, eps_fine), h.normals, fine.edges

@@ -93,6 +93,12 @@ class ContactWrenches:
     def generators(self) -> np.ndarray:
         """Wrench generators w_ij = a_i + B_i v_j of every contact's inscribed polytope,
         stacked contact by contact: (K, M, m), M = Σ_i |V_i|."""
+        s0 = self.sets[0]
+        if all(s is s0 for s in self.sets):  # one contact model: one product for all
+            K, n, m = self.a.shape
+            W = self.a[:, :, None, :] + np.einsum("knmd,vd->knvm", self.B[..., :s0.dim],
+                                                  s0.vertices)
+            return W.reshape(K, n * len(s0.vertices), m)
         parts = [self.a[:, i, None, :] + np.einsum("kmd,vd->kvm", self.B[:, i, :, :s.dim],
                                                    s.vertices)
                  for i, s in enumerate(self.sets)]
@@ -148,20 +154,27 @@ def tangent_frames(points: np.ndarray, normals: np.ndarray, centre: np.ndarray
     K, n, d = points.shape
     if d == 2:
         return np.stack([-normals[..., 1], normals[..., 0]], axis=-1)[..., None]
-    scale = np.maximum(np.abs(points - centre[:, None]).max(axis=(1, 2)), 1e-300)
-    cands = [np.roll(points, -1, axis=1) - points, centre[:, None] - points]
-    t1 = np.zeros_like(points)
-    done = np.zeros((K, n), dtype=bool)
-    for c in cands:
-        proj = c - np.einsum("knd,knd->kn", c, normals)[..., None] * normals
-        length = np.linalg.norm(proj, axis=-1)
-        use = ~done & (length > DEGENERATE * scale[:, None])
-        t1[use] = proj[use] / length[use][:, None]
-        done |= use
-    for k, i in zip(*np.nonzero(~done), strict=True):
+    rel = points - centre[:, None]
+    scale = np.maximum(np.abs(rel).max(axis=(1, 2)), 1e-300)
+    # both candidates at once (2, K, n, d): to the next contact, to the centre
+    c = np.stack([np.concatenate([points[:, 1:], points[:, :1]], axis=1) - points, -rel])
+    proj = c - np.einsum("cknd,knd->ckn", c, normals)[..., None] * normals
+    length = np.sqrt(np.einsum("cknd,cknd->ckn", proj, proj))
+    ok = length > DEGENERATE * scale[:, None]
+    unit = proj / np.where(ok, length, 1.0)[..., None]
+    t1 = np.where(ok[0][..., None], unit[0], unit[1])
+    for k, i in zip(*np.nonzero(~(ok[0] | ok[1])), strict=True):
         t1[k, i] = tangent_basis(normals[k, i])[0]
-    t2 = np.cross(normals, t1)
-    return np.stack([t1, t2], axis=-1)
+    return np.stack([t1, _cross(normals, t1)], axis=-1)
+
+
+_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a × b)_j = a_{j+1} b_{j+2} − …
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis (3) with broadcasting: np.cross's formula without its
+    axis handling (a tenth of the wrench model's time for one grasp)."""
+    return a[..., _NEXT] * b[..., _AFTER] - a[..., _AFTER] * b[..., _NEXT]
 
 
 def contact_wrenches(points, normals, centre, mu, torque_scale, codes=None, gamma=None,
@@ -176,6 +189,7 @@ def contact_wrenches(points, normals, centre, mu, torque_scale, codes=None, gamm
 
     Raises :class:`~planner.errors.InvalidInputError` naming the argument.
     """
+    edges_n = parse_edges(edges)  # checked for planar hands too (their N is 2)
     P = _array("points", points)
     Nn = _array("normals", normals)
     single = P.ndim == 2
@@ -215,9 +229,20 @@ def contact_wrenches(points, normals, centre, mu, torque_scale, codes=None, gamm
     if not np.all(np.isfinite(g)) or np.any(g < 0) or np.any((codes > 0) & (g <= 0)):
         raise InvalidInputError("gamma must be finite, ≥ 0 m, and > 0 for soft contacts; got "
                                 f"{np.asarray(gamma).tolist()}")
-    N = parse_edges(edges)
-    N = 2 if planar else N
-    sets = tuple(unit_set(int(c), planar, N) for c in codes)
+    return wrench_model(P, Nn, C, mu_k, rho, codes, g, 2 if planar else edges_n)
+
+
+def wrench_model(P: np.ndarray, Nn: np.ndarray, C: np.ndarray, mu: np.ndarray,
+                 rho: np.ndarray, codes: np.ndarray, g: np.ndarray, edges: int
+                 ) -> ContactWrenches:
+    """The wrench model of checked arrays (what :func:`contact_wrenches` builds after its
+    checks; an analysed batch's contacts are checked already): P, Nn (K, n, d) contact
+    points [m] and unit normals, C (K, d) centres [m], mu, rho (K,) friction coefficients
+    and torque scales [m], codes (n,) contact models, g (K, n) γ [m], edges N (2 planar)."""
+    K, n, d = P.shape
+    planar = d == 2
+    mu_k = mu
+    sets = tuple(unit_set(int(c), planar, edges) for c in codes)
     r = P - C[:, None]
     T = tangent_frames(P, Nn, C)
     m = 3 if planar else 6
@@ -225,12 +250,8 @@ def contact_wrenches(points, normals, centre, mu, torque_scale, codes=None, gamm
     E = np.concatenate([Nn[..., None], T], axis=-1)  # (K, n, d, d): columns n, t₁ (, t₂)
     if planar:  # the scalar torque r_x f_y − r_y f_x of every column
         tau = (r[..., 0, None] * E[..., 1, :] - r[..., 1, None] * E[..., 0, :])[..., None, :]
-    else:  # r × column, through the cross-product matrix of r
-        x, y, z = r[..., 0], r[..., 1], r[..., 2]
-        o = np.zeros_like(x)
-        S = np.stack([np.stack([o, -z, y], -1), np.stack([z, o, -x], -1),
-                      np.stack([-y, x, o], -1)], -2)
-        tau = np.einsum("knij,knjc->knic", S, E)
+    else:  # r × column of every column (n, t₁, t₂)
+        tau = _cross(r[..., None, :], np.swapaxes(E, -1, -2)).swapaxes(-1, -2)
     G4 = np.concatenate([E, tau / rho[:, None, None, None]], axis=2)  # (K, n, m, d)
     a = G4[..., 0].copy()
     B = np.zeros((K, n, m, dmax))

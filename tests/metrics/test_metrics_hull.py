@@ -137,7 +137,8 @@ def test_origin_on_the_boundary_is_zero_and_not_closure():
 
 
 def test_a_hull_qhull_cannot_build_is_none(monkeypatch):
-    monkeypatch.setattr(hulls, "_qhull", lambda points, options: (None, "QH6000 simulated"))
+    monkeypatch.setattr(hulls, "qhull",
+                        lambda points, options, volume=True: (None, "QH6000 simulated"))
     P = np.array([[1.0, 0, 0], [-0.5, np.sqrt(0.75), 0], [-0.5, -np.sqrt(0.75), 0]])
     mb = compute.contact_metrics(P, -P, np.zeros(3), 0.8, 1.0, limit=False)
     r = mb.at(0)
@@ -149,19 +150,51 @@ def test_a_hull_qhull_cannot_build_is_none(monkeypatch):
 
 
 def test_qhull_output_is_checked_and_retried(monkeypatch):
-    """A Q0 result that fails its check (a point outside a facet) is rebuilt with Qx."""
-    real = hulls._qhull
+    """A first result (Q0) that fails its check (a point outside a facet) is rebuilt with
+    Qx."""
+    real = hulls.qhull
     seen = []
 
-    def spoiled(points, options):
-        h, why = real(points, options)
+    def spoiled(points, options, volume=True):
+        h, why = real(points, options, volume)
         seen.append(options)
-        if options == "Q0":
+        if options == hulls.ATTEMPTS[0]:
             h.equations[0, -1] += 0.5  # moves a facet inward: a point lies outside it
         return h, why
 
-    monkeypatch.setattr(hulls, "_qhull", spoiled)
+    monkeypatch.setattr(hulls, "qhull", spoiled)
     P = np.array([[1.0, 0, 0], [-0.5, np.sqrt(0.75), 0], [-0.5, -np.sqrt(0.75), 0]])
     cw = contact_wrenches(P, -P, np.zeros(3), 0.8, 1.0)
     h = hulls.hull(cw.generators()[0])
-    assert seen[:2] == ["Q0", "Qx"] and h.options == "Qx" and h.status == "full"
+    assert seen[:2] == [hulls.ATTEMPTS[0], "Qx"] and h.options == "Qx" and h.status == "full"
+
+
+@pytest.mark.parametrize("kind", ["planar", "point", "soft-elliptic"])
+def test_hull_without_volume_has_the_same_facets(kind):
+    """volume=False (scipy's Qhull object, no area pass) builds the same facets as
+    ConvexHull with its volume, and leaves the volume None."""
+    for cw, h in random_grasps(kind, 3, seed=5):
+        fast = hulls.hull(cw.generators()[0], volume=False)
+        assert fast.status == "full" and fast.volume is None and h.volume > 0
+        assert fast.options == h.options and fast.n_facets == h.n_facets
+        np.testing.assert_array_equal(fast.normals, h.normals)
+        np.testing.assert_array_equal(fast.offsets, h.offsets)
+        assert fast.epsilon() == h.epsilon()
+
+
+def test_epsilon_l1_alone_is_the_metrics_value(monkeypatch):
+    """planner.metrics.epsilon_l1 of an analysed batch: metrics_batch's ε_L1 for every
+    configuration (0 where flat), NaN where Qhull fails."""
+    from planner import load_hand
+    from planner.analysis import analyze
+    from planner.metrics import epsilon_l1, metrics_batch
+
+    hand = load_hand("trifinger")
+    pts = np.array([[0.0, 0.0, 0.06], [0.01, -0.01, 0.065], [-0.012, 0.008, 0.055]])
+    batch = analyze(hand, pts).batch
+    eps = epsilon_l1(batch, edges=6)
+    ref = metrics_batch(batch, edges=6, limit=False, linf=False).epsilon_l1
+    assert eps.shape == (3,) and np.all(eps > 0)
+    np.testing.assert_array_equal(eps, ref)
+    monkeypatch.setattr(hulls, "qhull", lambda points, options, volume=True: (None, "QH6000"))
+    assert np.isnan(epsilon_l1(batch)).all()
