@@ -466,14 +466,14 @@ def sweep_figure(sw: Sweep, summary: dict):
 
 # ------------------------------------------------------------------ the section
 def metrics_section(out, maps: dict, spatial: dict, quick: bool = False,
-                    capability_npz: Path | None = None) -> str:
+                    capability_npz: Path | None = None, workers: int = 2) -> str:
     """Compute, draw and describe the section (module docstring); returns its Markdown.
 
     maps: {hand name: WorkspaceMaps} of the planar fans; spatial: {gravity: MapResult} of
     TriFinger's plane (the "none" one with the metrics columns); quick: 5 × 5 contact
     sweeps instead of 11 × 11, TriFinger's guaranteed accelerations at every
     :data:`QUICK_EVERY`-th pose only and PNG figures only; capability_npz: the capability
-    section's maps.
+    section's maps; workers: processes of TriFinger's guaranteed accelerations.
     """
     t0 = time.perf_counter()
     out = Path(out)
@@ -481,7 +481,7 @@ def metrics_section(out, maps: dict, spatial: dict, quick: bool = False,
     spaces = [fan_workspace(m, capability_npz) for m in maps.values()]
     t1 = time.perf_counter()
     times["planar_workspaces_s"] = t1 - t0
-    spaces.append(grid_workspace(spatial, QUICK_EVERY if quick else 1))
+    spaces.append(grid_workspace(spatial, QUICK_EVERY if quick else 1, workers))
     times["trifinger_guaranteed_s"] = time.perf_counter() - t1
     figures: dict[str, list[str]] = {}
     ws_rows: list[dict[str, Any]] = []

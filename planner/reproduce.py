@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -337,31 +338,71 @@ def _write_data(out: Path, maps, fan, f6: dict) -> None:
         dw.writerows(f6["rows"])
 
 
-def _beyond_paper(out: Path, quick: bool, fans: dict, spatial_maps, result: dict
-                  ) -> list[str]:
+def _timed_section(name: str, out: Path, quick: bool) -> tuple[str, float]:
+    """One report section that needs nothing the main path computes (``name``: "soft" or
+    "simulation"): its Markdown and the seconds it took (a process-pool task)."""
+    from planner.simulation_section import simulation_section
+    from planner.soft_fingers import soft_finger_section
+
+    t0 = time.perf_counter()
+    md = {"soft": soft_finger_section, "simulation": simulation_section}[name](out, quick)
+    return md, time.perf_counter() - t0
+
+
+INDEPENDENT = ("soft", "simulation")  # the sections that run beside the main path
+
+
+class _Independent:
+    """The independent sections (:data:`INDEPENDENT`): with ``workers`` ≥ 2 they run in one
+    spawned process beside the maps, capability and metrics sections (their files go
+    into ``out`` as inline); with one worker, inline when asked for.  A section's error
+    reaches the caller when its result is asked for, as inline."""
+
+    def __init__(self, out: Path, quick: bool, workers: int):
+        self.out, self.quick, self.workers = out, quick, workers
+        self.pool, self.jobs = None, {}
+        if workers >= 2:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+            self.jobs = {k: self.pool.submit(_timed_section, k, out, quick)
+                         for k in INDEPENDENT}
+
+    def result(self, name: str) -> tuple[str, float]:
+        """The section's Markdown and seconds (waits for the background process)."""
+        job = self.jobs.get(name)
+        return job.result() if job is not None else _timed_section(name, self.out,
+                                                                   self.quick)
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _beyond_paper(out: Path, quick: bool, fans: dict, spatial_maps, result: dict,
+                  independent: _Independent) -> list[str]:
     """The report's sections beyond the paper (Markdown, in order); the times of the
-    metrics and simulation sections go into ``result``."""
+    soft-finger, metrics and simulation sections go into ``result``."""
     # beyond the paper: the exact capability set and how w̄_G ranks grasps (issue 11), and
     # the spatial hands' grasps in 3-D (issue 14)
     from planner.capability.maps import capability_section
     from planner.viz.report import spatial_section as view_section
 
-    sections = [capability_section(out, quick=quick, maps=fans)]
-    from planner.soft_fingers import soft_finger_section  # soft fingertips (issue 13)
-
-    sections.append(soft_finger_section(out, quick=quick))
+    sections = [capability_section(out, quick=quick, maps=fans, workers=independent.workers)]
+    soft, result["time_soft_finger_section_s"] = independent.result("soft")  # issue 13
+    sections.append(soft)
     # the classic grasp metrics beside the dynamic measures, and MuJoCo's check (issue 25;
     # the metrics, capability and MuJoCo libraries are optional extras)
     from planner.metrics_section import metrics_section
-    from planner.simulation_section import simulation_section
 
     t1 = time.perf_counter()
     sections.append(metrics_section(out, fans, spatial_maps, quick=quick,
-                                    capability_npz=out / "capability_maps.npz"))
-    t2 = time.perf_counter()
-    sections.append(simulation_section(out, quick=quick))
-    result["time_metrics_section_s"] = t2 - t1
-    result["time_simulation_section_s"] = time.perf_counter() - t2
+                                    capability_npz=out / "capability_maps.npz",
+                                    workers=independent.workers))
+    result["time_metrics_section_s"] = time.perf_counter() - t1
+    simulation, result["time_simulation_section_s"] = independent.result("simulation")
+    sections.append(simulation)
     try:
         sections.append(view_section(out).markdown)
     except PlannerError as exc:  # no browser and no matplotlib 3-D: say so, keep the rest
@@ -371,14 +412,32 @@ def _beyond_paper(out: Path, quick: bool, fans: dict, spatial_maps, result: dict
 
 def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81,
               quick: bool = False, quiet: bool = False, hand_name: str = "paper-2f",
-              extra_hand: str | None = "planar-3f") -> dict:
-    """Run the whole reproduction; returns the claims and full-search rows as a dict."""
-    from planner.maps import plots
+              extra_hand: str | None = "planar-3f", workers: int | None = None) -> dict:
+    """Run the whole reproduction; returns the claims and full-search rows as a dict.
 
+    workers: processes (default: 2, 1 on a one-core machine); with two or more the
+    soft-finger and simulation sections run in a second process beside the rest, and
+    the capability and metrics sections split their hands and poses over that many —
+    the report and its files are the same either way."""
     t0 = time.perf_counter()
     # before any computation, no work is lost: the folder and the files written over
     out = writable_folder(out_dir, "--out", [CLAIMS, REPORT, *listed_outputs(out_dir, CLAIMS)])
     before = snapshot(out)
+    independent = _Independent(out, quick, min(os.cpu_count() or 1, 2) if workers is None
+                               else int(workers))
+    try:
+        return _reproduce(out, before, t0, resolution, quick, quiet, hand_name, extra_hand,
+                          independent)
+    finally:
+        independent.close()
+
+
+def _reproduce(out: Path, before, t0: float, resolution: int, quick: bool, quiet: bool,
+               hand_name: str, extra_hand: str | None, independent: _Independent) -> dict:
+    """:func:`reproduce` once its folder is checked and the independent sections are
+    started."""
+    from planner.maps import plots
+
     n = 15 if quick else int(resolution)
     hand = load_hand(hand_name)
     ga = GraspAnalysis.at(hand, PAPER_POSITION)
@@ -410,7 +469,7 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
               "figures": figures, "time_s": time.perf_counter() - t0}
     (out / CLAIMS).write_text(json.dumps(result, indent=2, default=float))
     fans = {hand_name: maps, **({extra_hand: maps3} if extra_hand else {})}
-    sections = _beyond_paper(out, quick, fans, spatial_maps, result)
+    sections = _beyond_paper(out, quick, fans, spatial_maps, result, independent)
     result["time_s"] = time.perf_counter() - t0
     # every file of this run (sections and sub-folders included); an earlier run's others go
     files = sorted({*written_since(out, before), CLAIMS, REPORT})

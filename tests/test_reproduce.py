@@ -18,7 +18,7 @@ from planner.search.problem import ProblemData
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """``dmgrasp reproduce --quick``; its soft-finger section (the soft Allegro graphs) in
+    """``dmgrasp reproduce --quick --workers 1``; its soft-finger section (the soft Allegro graphs) in
     CasADi's virtual machine, as the soft-finger tests (conftest.casadi_kernels): minutes
     of gcc with an empty kernel cache, the same numbers."""
     out = tmp_path_factory.mktemp("repro")
@@ -31,7 +31,9 @@ def quick_run(tmp_path_factory):
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(soft_fingers, "soft_finger_section", in_the_vm)
-        assert main(["reproduce", "--out", str(out), "--quick", "--quiet"]) == 0
+        # one process: the patched section runs here (a spawned worker would not see it)
+        assert main(["reproduce", "--out", str(out), "--quick", "--quiet",
+                     "--workers", "1"]) == 0
     return out, json.loads((out / "claims.json").read_text())
 
 
@@ -183,3 +185,42 @@ def test_simulation_section_quick(quick_run):
     assert f"{paper['max_accel_error']:.2e}" in text
     allegro = data["hands"][3]
     assert allegro["inertia_repairs"] and "**allegro**: MuJoCo needs physical link" in text
+
+
+def _differences(a, b, path="") -> list[str]:
+    """Where two JSON values differ (times aside; floats to 1e-6 relative: the errors
+    against MuJoCo are differences of near-equal forces, whose last digits follow how
+    the kernels ran — compiled in one process, in CasADi's VM while compiling in the
+    other)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        keys = [k for k in {*a, *b} if not k.startswith("time")]
+        return [d for k in sorted(keys) for d in _differences(a.get(k), b.get(k),
+                                                               f"{path}/{k}")]
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        pairs = enumerate(zip(a, b, strict=True))
+        return [d for i, (x, y) in pairs for d in _differences(x, y, f"{path}/{i}")]
+    if isinstance(a, float) and isinstance(b, float) and a == pytest.approx(b, rel=1e-6):
+        return []
+    return [] if a == b else [f"{path}: {a!r} != {b!r}"]
+
+
+def test_a_section_beside_the_main_path_is_the_section_inline(tmp_path):
+    """With two workers the independent sections run in a spawned process: the same
+    Markdown (times aside) and the same file in the report folder as inline."""
+    pytest.importorskip("mujoco")
+    from planner.reproduce import _Independent
+
+    side, here = tmp_path / "side", tmp_path / "here"
+    side.mkdir(), here.mkdir()
+    beside = _Independent(side, quick=True, workers=2)
+    try:
+        md, seconds = beside.result("simulation")
+    finally:
+        beside.close()
+    inline, _ = _Independent(here, quick=True, workers=1).result("simulation")
+    assert seconds > 0 and md.startswith("## Checked by simulation")
+    cells = lambda t: [ln.split("|")[:-2] for ln in t.splitlines()  # noqa: E731
+                       if "time" not in ln.lower()]  # a table's last column: seconds
+    assert cells(md) == cells(inline)
+    a, b = (json.loads((d / "validation.json").read_text()) for d in (side, here))
+    assert _differences(a, b) == []

@@ -17,12 +17,17 @@ def add_arguments(r) -> None:
     r.add_argument("--resolution", type=types.resolution, default=81,
                    help="workspace grid points per polar axis, 3 … 1001 (default 81)")
     r.add_argument("--quick", action="store_true", help="15 × 15 grid (what CI runs)")
+    r.add_argument("--workers", type=types.positive_int, default=None,
+                   help="processes, 1 … 4096 (default 2, 1 on a one-core machine): with 2 "
+                        "or more, the soft-finger and simulation sections run beside the "
+                        "rest; the report is the same")
 
 
 def run(args) -> int:
     from planner.reproduce import reproduce
 
-    res = reproduce(args.out, args.resolution, args.quick, args.quiet)
+    res = reproduce(args.out, args.resolution, args.quick, args.quiet,
+                    workers=args.workers)
     for c in res["claims"]:
         print(f"{c['id']:4s} {c['reproduced']:7s} {c['claim']}: {c['ours']}")
     print(f"report: {args.out}/report.md ({res['time_s']:.1f} s)")
