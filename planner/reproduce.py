@@ -35,6 +35,7 @@ from planner.model.files import (
     written_since,
 )
 from planner.model.hand import load_hand
+from planner.options import parse_count
 from planner.search.basis import basis_search
 
 PAPER_POSITION = (-0.02, 0.07)
@@ -421,10 +422,11 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     the report and its files are the same either way."""
     t0 = time.perf_counter()
     # before any computation, no work is lost: the folder and the files written over
+    procs = min(os.cpu_count() or 1, 2) if workers is None else \
+        parse_count("workers", workers, hi=4096)
     out = writable_folder(out_dir, "--out", [CLAIMS, REPORT, *listed_outputs(out_dir, CLAIMS)])
     before = snapshot(out)
-    independent = _Independent(out, quick, min(os.cpu_count() or 1, 2) if workers is None
-                               else int(workers))
+    independent = _Independent(out, quick, procs)
     try:
         return _reproduce(out, before, t0, resolution, quick, quiet, hand_name, extra_hand,
                           independent)

@@ -224,3 +224,12 @@ def test_a_section_beside_the_main_path_is_the_section_inline(tmp_path):
     assert cells(md) == cells(inline)
     a, b = (json.loads((d / "validation.json").read_text()) for d in (side, here))
     assert _differences(a, b) == []
+
+
+def test_workers_are_checked_before_any_work(tmp_path):
+    from planner.errors import InvalidInputError
+    from planner.reproduce import reproduce
+
+    with pytest.raises(InvalidInputError, match=r"workers must lie in \[1, 4096\], got 0"):
+        reproduce(tmp_path / "r", quick=True, workers=0)
+    assert not (tmp_path / "r").exists()  # refused before the folder is made
