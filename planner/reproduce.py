@@ -354,12 +354,14 @@ INDEPENDENT = ("soft", "simulation")  # the sections that run beside the main pa
 
 
 class _Independent:
-    """The independent sections (:data:`INDEPENDENT`): with ``workers`` ≥ 2 they run in one
+    """The independent sections (``names``, of :data:`INDEPENDENT`): with ``workers`` ≥ 2 they
+    run in one
     spawned process beside the maps, capability and metrics sections (their files go
     into ``out`` as inline); with one worker, inline when asked for.  A section's error
     reaches the caller when its result is asked for, as inline."""
 
-    def __init__(self, out: Path, quick: bool, workers: int):
+    def __init__(self, out: Path, quick: bool, workers: int,
+                 names: tuple[str, ...] = INDEPENDENT):
         self.out, self.quick, self.workers = out, quick, workers
         self.pool, self.jobs = None, {}
         if workers >= 2:
@@ -368,7 +370,7 @@ class _Independent:
 
             self.pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
             self.jobs = {k: self.pool.submit(_timed_section, k, out, quick)
-                         for k in INDEPENDENT}
+                         for k in names}
 
     def result(self, name: str) -> tuple[str, float]:
         """The section's Markdown and seconds (waits for the background process)."""

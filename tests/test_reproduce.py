@@ -204,25 +204,26 @@ def _differences(a, b, path="") -> list[str]:
     return [] if a == b else [f"{path}: {a!r} != {b!r}"]
 
 
-def test_a_section_beside_the_main_path_is_the_section_inline(tmp_path):
+def test_a_section_beside_the_main_path_is_the_section_inline(quick_run, tmp_path):
     """With two workers the independent sections run in a spawned process: the same
-    Markdown (times aside) and the same file in the report folder as inline."""
+    Markdown (times aside) and the same file in the report folder as the quick run's,
+    which ran it inline (``--workers 1``)."""
     pytest.importorskip("mujoco")
     from planner.reproduce import _Independent
 
-    side, here = tmp_path / "side", tmp_path / "here"
-    side.mkdir(), here.mkdir()
-    beside = _Independent(side, quick=True, workers=2)
+    out, _ = quick_run
+    beside = _Independent(tmp_path, quick=True, workers=2, names=("simulation",))
     try:
+        assert beside.pool is not None and list(beside.jobs) == ["simulation"]
         md, seconds = beside.result("simulation")
     finally:
         beside.close()
-    inline, _ = _Independent(here, quick=True, workers=1).result("simulation")
+    inline = _section((out / "report.md").read_text(), "## Checked by simulation")
     assert seconds > 0 and md.startswith("## Checked by simulation")
-    cells = lambda t: [ln.split("|")[:-2] for ln in t.splitlines()  # noqa: E731
+    cells = lambda t: [ln.split("|")[:-2] for ln in t.strip().splitlines()  # noqa: E731
                        if "time" not in ln.lower()]  # a table's last column: seconds
     assert cells(md) == cells(inline)
-    a, b = (json.loads((d / "validation.json").read_text()) for d in (side, here))
+    a, b = (json.loads((d / "validation.json").read_text()) for d in (tmp_path, out))
     assert _differences(a, b) == []
 
 
