@@ -18,8 +18,8 @@ from planner.search.problem import ProblemData
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """``dmgrasp reproduce --quick --workers 1``; its soft-finger section (the soft Allegro graphs) in
-    CasADi's virtual machine, as the soft-finger tests (conftest.casadi_kernels): minutes
+    """``dmgrasp reproduce --quick --workers 1``; its soft-finger section (the soft Allegro
+    graphs) in CasADi's virtual machine, as the soft-finger tests (conftest.casadi_kernels): minutes
     of gcc with an empty kernel cache, the same numbers."""
     out = tmp_path_factory.mktemp("repro")
     real = soft_fingers.soft_finger_section
@@ -234,3 +234,20 @@ def test_workers_are_checked_before_any_work(tmp_path):
     with pytest.raises(InvalidInputError, match=r"workers must lie in \[1, 4096\], got 0"):
         reproduce(tmp_path / "r", quick=True, workers=0)
     assert not (tmp_path / "r").exists()  # refused before the folder is made
+
+
+def test_reproduction_section_on_soft_fingers(quick_run):
+    """The quick run's soft-finger section (:func:`planner.soft_fingers.soft_finger_section`,
+    one pose per hand, γ = 0.01)."""
+    out, _ = quick_run
+    md = _section((out / "report.md").read_text(), "## Soft fingertips")
+    data = json.loads((out / "soft_fingers.json").read_text())
+    assert "over-constrained — 3 of 6" in md and "| soft-elliptic:0.01 |" in md
+    rows = {r["contact"]: r for r in data["allegro"]["allegro-cylinder"]}
+    assert rows["point"]["feasible"] == 1 and rows["soft-linear:0.01"]["analysed"] == 1
+    # the fingertip moments respect the cones: |m| ≤ γ f_n (elliptic: strictly inside)
+    for c in ("soft-linear:0.01", "soft-elliptic:0.01"):
+        r = rows[c]
+        assert all(abs(m) <= 0.01 * f + 1e-9 for m, f in zip(r["first_pose_moments"],
+                                                            r["first_pose_normal_forces"],
+                                                            strict=True))

@@ -187,19 +187,3 @@ def test_study_contact_field():
         from planner.studies.plan import plan
 
         plan(parse_study("contact = 'soft-linear:0.01'\n[grid]\nhand = ['paper-2f']\n"))
-
-
-def test_reproduction_section_on_soft_fingers(tmp_path, casadi_kernels):
-    from planner.soft_fingers import soft_finger_section
-
-    md = soft_finger_section(tmp_path, quick=True)
-    data = json.loads((tmp_path / "soft_fingers.json").read_text())
-    assert "over-constrained — 3 of 6" in md and "| soft-elliptic:0.01 |" in md
-    rows = {r["contact"]: r for r in data["allegro"]["allegro-cylinder"]}
-    assert rows["point"]["feasible"] == 1 and rows["soft-linear:0.01"]["analysed"] == 1
-    # the fingertip moments respect the cones: |m| ≤ γ f_n (elliptic: strictly inside)
-    for c in ("soft-linear:0.01", "soft-elliptic:0.01"):
-        r = rows[c]
-        assert all(abs(m) <= 0.01 * f + 1e-9 for m, f in zip(r["first_pose_moments"],
-                                                            r["first_pose_normal_forces"],
-                                                            strict=True))
