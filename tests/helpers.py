@@ -1,8 +1,10 @@
 """Shared test helpers: sizes of the default and the slow run, random configurations, the
-closed-form face data of a grasp, oracles, edited spec files, dense grids."""
+closed-form face data of a grasp, oracles, edited spec files, dense grids, and the checks
+every optional column group of a study shares."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import shutil
 from pathlib import Path
@@ -11,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from planner import GraspAnalysis, PlannerError
+from planner import GraspAnalysis, Hand, ModelFileError, PlannerError, load_hand
 from planner.model.hand import resolve_hand_path
 from planner.options import SearchOptions
 from planner.search.problem import ProblemData
@@ -260,3 +262,80 @@ def refuses_the_columns_in_a_folder_without_them(tmp_path, planar_text: str, opt
         (folder / "manifest.json").unlink(missing_ok=True)
     assert len(list((folder / "chunks").glob("chunk-*.parquet"))) == n_chunks
     assert not (folder / "chunks" / "quarantine").exists()
+
+
+def planar_study(name: str, option: str) -> str:
+    """The paper-2f study file of an optional column group's tests (``option``, e.g.
+    "metrics = true\n"): μ 0.2 makes part of the box infeasible, μ 0.5 all of it
+    feasible; the corners (±0.04, 0.05) are out of the joint limits (error rows); five
+    rows a chunk."""
+    return (f'\nname = "{name}"\n{option}[grid]\nhand = ["paper-2f"]\nmu = [0.2, 0.5]\n'
+            'gravity = ["none", "down"]\nmethod = ["basis", "full"]\n[workspace]\n'
+            'kind = "box"\nx = [-0.04, 0.04, 3]\ny = [0.05, 0.09, 3]\n[run]\nchunk_size = 5\n')
+
+
+def run_study(folder: Path, text: str) -> tuple[Path, Path]:
+    """The study file ``text`` written into ``folder`` and run there, one process:
+    (its path, its output folder)."""
+    from planner.studies import study
+
+    spec = folder / "planar.toml"
+    spec.write_text(text)
+    out = folder / "out"
+    study.run(spec, out, workers=1, quiet=True)
+    return spec, out
+
+
+def study_table(out) -> dict:
+    """A study folder's table as {column: values}, the times left out."""
+    from planner.studies import study
+
+    t = study.load(out)
+    return {c: t.column(c).to_pylist() for c in t.column_names if c != "time_s"}
+
+
+def hand_with_mu(name: str, mu: float) -> Hand:
+    """A bundled hand with its object's friction coefficient replaced."""
+    spec = load_hand(name).spec
+    return Hand(dataclasses.replace(spec, object=dataclasses.replace(spec.object, mu=mu)))
+
+
+def refuses_the_option(planar_text: str, option: str, text: str, needle: str) -> None:
+    """A study file with its column-group ``option`` line (e.g. "metrics = true\n")
+    replaced by ``text`` (a ``[table]`` appended, a top key prepended) is refused with one
+    line holding ``needle``."""
+    from planner.studies import study
+
+    base = planar_text.replace(option, "").replace("[run]\nchunk_size = 5\n", "")
+    text = base + text if text.startswith("[") else text + base
+    with pytest.raises(ModelFileError) as exc:
+        study.parse_study(text, "s.toml")
+    assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+def refuses_a_missing_library(spec, tmp_path, monkeypatch, module: str, match: str) -> None:
+    """With ``module`` missing, running the study ``spec`` is refused (``match``) before
+    any chunk is written."""
+    from planner.studies import column_options, study
+
+    monkeypatch.setattr(column_options, "first_missing",
+                        lambda modules: module if module in modules else None)
+    with pytest.raises(ModelFileError, match=match):
+        study.run(spec, tmp_path / "x", workers=1, quiet=True)
+    assert not (tmp_path / "x" / "chunks").exists()
+
+
+def resumes_a_deleted_chunk(spec, out, tmp_path, chunk: str) -> None:
+    """Deleting ``chunk`` of the study folder ``out`` and resuming computes that chunk
+    alone and gives the same table; a process pool into a fresh folder gives it too."""
+    from planner.studies import study
+
+    ref = study_table(out)
+    victim = out / "chunks" / chunk
+    victim.unlink()
+    res = study.run(spec, out, workers=1, quiet=True)
+    assert res["computed"] == 1 and victim.exists()
+    assert study_table(out) == ref
+    other = tmp_path / "pool"
+    study.run(spec, other, workers=2, quiet=True)
+    assert study_table(other) == ref

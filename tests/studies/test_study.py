@@ -22,6 +22,7 @@ from planner import ModelFileError
 from planner.cli import main
 from planner.studies import study
 from planner.studies.chunks import MEASURES
+from tests.helpers import study_table
 
 SMALL = """
 name = "small"
@@ -54,11 +55,6 @@ chunk_size = 4
 """
 
 
-def table(out):
-    t = study.load(out)
-    return {c: t.column(c).to_pylist() for c in t.column_names if c != "time_s"}
-
-
 def assert_equal_tables(a, b):
     assert a.keys() == b.keys()
     for c in a:
@@ -86,7 +82,7 @@ def serial(spec_file, tmp_path_factory):
 
 
 def test_table_shape_and_errors(serial):
-    t = table(serial)
+    t = study_table(serial)
     n_pts = 7 * 6
     assert len(t["config_id"]) == n_pts * 2 * 2 * 2  # points × μ × gravity × methods
     assert t["config_id"] == sorted(t["config_id"]) == list(range(len(t["config_id"])))
@@ -112,7 +108,7 @@ def test_table_shape_and_errors(serial):
 def test_every_row_agrees_with_its_status(serial):
     """Feasible rows have numbers; infeasible and error rows null measures (never a
     number that looks like a value)."""
-    t = table(serial)
+    t = study_table(serial)
     for i, s in enumerate(t["status"]):
         feasible = t["feasible"][i]
         assert feasible == (s in ("feasible", "optimal", "fallback",
@@ -137,7 +133,7 @@ def test_infeasible_basis_rows_carry_nulls_and_the_report_handles_them(tmp_path)
     spec.write_text(LOW_MU)
     out = tmp_path / "out"
     study.run(spec, out, workers=1, quiet=True)
-    t = table(out)
+    t = study_table(out)
     bad = [i for i, s in enumerate(t["status"]) if s == "infeasible"]
     assert len(bad) >= 2
     for i in bad:
@@ -185,14 +181,14 @@ def test_resume_after_kill_gives_the_same_table(spec_file, serial, tmp_path):
     assert not info["complete"] and info["running"] is None  # the killed run holds nothing
     res = study.run(spec_file, out, workers=1, quiet=True)
     assert res["skipped"] == n_before and res["computed"] == total - n_before
-    assert_equal_tables(table(out), table(serial))
+    assert_equal_tables(study_table(out), study_table(serial))
 
 
 def test_process_pool_and_dask_give_identical_tables(spec_file, serial, tmp_path):
     study.run(spec_file, tmp_path / "pool", workers=2, quiet=True)
-    assert_equal_tables(table(tmp_path / "pool"), table(serial))
+    assert_equal_tables(study_table(tmp_path / "pool"), study_table(serial))
     study.run(spec_file, tmp_path / "dask", dask_local=2, quiet=True)
-    assert_equal_tables(table(tmp_path / "dask"), table(serial))
+    assert_equal_tables(study_table(tmp_path / "dask"), study_table(serial))
 
 
 def test_a_running_dask_scheduler_gives_the_same_table(tmp_path):
@@ -209,7 +205,7 @@ def test_a_running_dask_scheduler_gives_the_same_table(tmp_path):
         res = study.run(spec, tmp_path / "out", scheduler=cluster.scheduler_address,
                         quiet=True)
     assert res["computed"] == 3
-    assert_equal_tables(table(tmp_path / "out"), table(tmp_path / "ref"))
+    assert_equal_tables(study_table(tmp_path / "out"), study_table(tmp_path / "ref"))
 
 
 def test_cli_status_and_report(serial, capsys):

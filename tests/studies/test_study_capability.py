@@ -5,70 +5,47 @@ part of the study's identity; the file option is validated; the report summarize
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
-from planner import GraspAnalysis, Hand, ModelFileError, load_hand
+from planner import GraspAnalysis, load_hand
 from planner.capability import capability_set, inscribed_radius_6d
 from planner.capability.columns import CAPABILITY_COLUMNS, configuration_columns
 from planner.cli import main
 from planner.studies import capability as study_capability
-from planner.studies import column_options, study
-from tests.helpers import refuses_the_columns_in_a_folder_without_them
+from planner.studies import study
+from tests.helpers import (
+    hand_with_mu,
+    planar_study,
+    refuses_a_missing_library,
+    refuses_the_columns_in_a_folder_without_them,
+    refuses_the_option,
+    resumes_a_deleted_chunk,
+    run_study,
+    study_table,
+)
 
 pytest.importorskip("pyarrow")
 pytest.importorskip("highspy")
 pytest.importorskip("cdd")
 
-# μ 0.2 makes part of the box infeasible (basis and full), μ 0.5 all of it feasible; the
-# corners (±0.04, 0.05) are out of the joint limits: error rows
-PLANAR = """
-name = "cap-planar"
-capability = true
-[grid]
-hand = ["paper-2f"]
-mu = [0.2, 0.5]
-gravity = ["none", "down"]
-method = ["basis", "full"]
-[workspace]
-kind = "box"
-x = [-0.04, 0.04, 3]
-y = [0.05, 0.09, 3]
-[run]
-chunk_size = 5
-"""
+# infeasible rows (basis and full) and error rows: null capability columns
+PLANAR = planar_study("cap-planar", "capability = true\n")
 TOL = 1e-9
-
-
-def table(out):
-    t = study.load(out)
-    return {c: t.column(c).to_pylist() for c in t.column_names if c != "time_s"}
 
 
 def close(a, b) -> bool:
     return abs(a - b) <= TOL * max(1.0, abs(b))
 
 
-def hand_with_mu(name: str, mu: float) -> Hand:
-    spec = load_hand(name).spec
-    return Hand(dataclasses.replace(spec, object=dataclasses.replace(spec.object, mu=mu)))
-
-
 @pytest.fixture(scope="module")
 def planar(tmp_path_factory):
-    d = tmp_path_factory.mktemp("cap")
-    spec = d / "planar.toml"
-    spec.write_text(PLANAR)
-    out = d / "out"
-    study.run(spec, out, workers=1, quiet=True)
-    return spec, out
+    return run_study(tmp_path_factory.mktemp("cap"), PLANAR)
 
 
 def test_feasible_rows_equal_the_api_at_their_internal_force(planar):
     _, out = planar
-    t = table(out)
+    t = study_table(out)
     hands = {mu: hand_with_mu("paper-2f", mu) for mu in (0.2, 0.5)}
     checked = 0
     for i, feasible in enumerate(t["feasible"]):
@@ -96,7 +73,7 @@ def test_feasible_rows_equal_the_api_at_their_internal_force(planar):
 
 def test_rows_without_an_internal_force_are_null(planar):
     _, out = planar
-    t = table(out)
+    t = study_table(out)
     statuses = set()
     for i, feasible in enumerate(t["feasible"]):
         if feasible:
@@ -118,17 +95,7 @@ def test_schema_types_the_columns(planar):
 
 
 def test_resume_after_a_deleted_chunk_gives_the_same_table(planar, tmp_path):
-    spec, out = planar
-    ref = table(out)
-    victim = out / "chunks" / "chunk-000003.parquet"
-    victim.unlink()
-    res = study.run(spec, out, workers=1, quiet=True)
-    assert res["computed"] == 1 and victim.exists()
-    assert table(out) == ref
-    # and into a fresh folder through a process pool: the same table
-    other = tmp_path / "pool"
-    study.run(spec, other, workers=2, quiet=True)
-    assert table(other) == ref
+    resumes_a_deleted_chunk(*planar, tmp_path, "chunk-000003.parquet")
 
 
 def test_mixing_the_option_in_one_folder_is_refused(planar, tmp_path, capsys):
@@ -168,21 +135,13 @@ def test_the_option_is_part_of_the_digest():
                                    "capability = true before the first [table]"),
 ])
 def test_option_validation(text, needle):
-    base = PLANAR.replace("capability = true\n", "").replace("[run]\nchunk_size = 5\n", "")
-    text = base + text if text.startswith("[") else text + base  # a table, or a top key
-    with pytest.raises(ModelFileError) as exc:
-        study.parse_study(text, "s.toml")
-    assert needle in str(exc.value) and "\n" not in str(exc.value)
+    refuses_the_option(PLANAR, "capability = true\n", text, needle)
 
 
 def test_missing_libraries_are_refused_before_any_work(planar, monkeypatch, tmp_path):
-    spec, _ = planar
-    monkeypatch.setattr(column_options, "first_missing",
-                        lambda modules: "highspy" if "highspy" in modules else None)
-    with pytest.raises(ModelFileError, match=r"planar.toml: capability: the capability columns "
-                       r"need the module 'highspy': pip install \"dmgrasp\[capability\]\""):
-        study.run(spec, tmp_path / "x", workers=1, quiet=True)
-    assert not (tmp_path / "x" / "chunks").exists()
+    refuses_a_missing_library(planar[0], tmp_path, monkeypatch, "highspy",
+                              r"planar.toml: capability: the capability columns "
+                              r"need the module 'highspy': pip install \"dmgrasp\[capability\]\"")
 
 
 def test_a_failed_capability_is_null_with_its_reason(monkeypatch, tmp_path):
@@ -195,7 +154,7 @@ def test_a_failed_capability_is_null_with_its_reason(monkeypatch, tmp_path):
     spec.write_text('capability = true\n[grid]\nmethod = ["basis"]\n'
                     "[workspace]\nkind = \"list\"\npoints = [[-0.02, 0.07]]\n")
     study.run(spec, tmp_path / "out", workers=1, quiet=True)
-    t = table(tmp_path / "out")
+    t = study_table(tmp_path / "out")
     assert t["feasible"] == [True] and t["w_bar"][0] is not None
     assert all(t[c] == [None] for c in CAPABILITY_COLUMNS)
     assert t["error"] == ["capability: SolverError: stub"]
@@ -221,7 +180,7 @@ def test_report_summarizes_the_columns(planar):
     head = lines[0].split(",")
     recs = [dict(zip(head, ln.split(","), strict=True)) for ln in lines[1:]]
     assert len(recs) == 2 * 2 * 2  # μ × gravity × method
-    t = table(out)
+    t = study_table(out)
     rec = next(r for r in recs if r["mu"] == "0.5" and r["gravity"] == "none"
                and r["method"] == "full")
     sel = [i for i in range(len(t["mu"])) if t["mu"][i] == 0.5 and t["gravity"][i] == "none"
@@ -245,7 +204,7 @@ def test_spatial_row_equals_the_api(tmp_path):
                     'method = ["basis", "full"]\n'
                     '[workspace]\nkind = "list"\npoints = [[0.0, 0.0, 0.06]]\n')
     study.run(spec, tmp_path / "out", workers=1, quiet=True)
-    t = table(tmp_path / "out")
+    t = study_table(tmp_path / "out")
     assert t["feasible"] == [True, True]
     hand = load_hand("trifinger")
     for i in range(2):

@@ -26,6 +26,7 @@ from planner.errors import InvalidInputError, PlannerError
 from planner.studies import folder as fs
 from planner.studies import study
 from planner.studies.folder import StudyFolderError
+from tests.helpers import study_table
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -49,11 +50,6 @@ def write_study(path: Path, name="tiny", hand="paper-2f", mu="0.8", method="basi
     path.write_text(TINY.format(name=name, hand=hand, mu=mu, method=method, ny=ny,
                                 chunk=chunk))
     return path
-
-
-def table(out):
-    t = study.load(out)
-    return {c: t.column(c).to_pylist() for c in t.column_names if c != "time_s"}
 
 
 def chunk_files(out: Path) -> list[Path]:
@@ -83,7 +79,7 @@ def tiny(tmp_path_factory):
     d = tmp_path_factory.mktemp("tiny")
     spec = write_study(d / "tiny.toml")
     study.run(spec, d / "ref", workers=1, quiet=True)
-    return spec, table(d / "ref")
+    return spec, study_table(d / "ref")
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +88,7 @@ def slow(tmp_path_factory):
     d = tmp_path_factory.mktemp("slow")
     spec = write_study(d / "slow.toml", name="slow", method="full", ny=8, chunk=2)
     study.run(spec, d / "ref", workers=1, quiet=True)
-    return spec, table(d / "ref")
+    return spec, study_table(d / "ref")
 
 
 @pytest.fixture
@@ -107,7 +103,7 @@ def done(tiny, tmp_path):
 def repaired(spec, out, ref) -> dict:
     """Resume; the table must then equal the reference and status be complete."""
     res = study.run(spec, out, workers=1, quiet=True)
-    assert table(out) == ref
+    assert study_table(out) == ref
     info = study.status(out)
     assert info["complete"] and info["damaged"] == []
     return res
@@ -160,7 +156,7 @@ def test_a_second_run_is_refused_naming_the_holder(tiny, tmp_path, capsys):
         holder.wait()
     assert fs.holder(out) is None  # killed: the record is stale, the kernel freed the lock
     study.run(spec, out, workers=1, quiet=True)
-    assert table(out) == ref
+    assert study_table(out) == ref
 
 
 def test_wait_until_the_folder_is_free(tiny, tmp_path):
@@ -170,7 +166,7 @@ def test_wait_until_the_folder_is_free(tiny, tmp_path):
     t0 = time.time()
     study.run(spec, out, workers=1, quiet=True, wait=True)
     assert time.time() - t0 > 0.8 and holder.wait(timeout=30) == 0
-    assert table(out) == ref
+    assert study_table(out) == ref
 
 
 def test_wait_with_a_limit_refuses_after_it(tiny, tmp_path):
@@ -200,7 +196,7 @@ def test_a_run_of_the_same_study_waits_for_a_live_run(slow, tmp_path):
         proc.wait(timeout=120)
     assert proc.returncode == 0, proc.stderr.read()
     assert res["computed"] == 0 and res["skipped"] == 12
-    assert table(out) == ref and study.status(out)["running"] is None
+    assert study_table(out) == ref and study.status(out)["running"] is None
 
 
 def test_two_runs_of_different_studies_into_one_new_folder(tiny, tmp_path):
@@ -219,10 +215,10 @@ def test_two_runs_of_different_studies_into_one_new_folder(tiny, tmp_path):
     assert len(err) == 1 and ("in use by another study run" in err[0] or
                               "holds another study" in err[0]), err
     if winner == 0:
-        assert table(out) == ref
+        assert study_table(out) == ref
     else:
         study.run(other, tmp_path / "ref-other", workers=1, quiet=True)
-        assert table(out) == table(tmp_path / "ref-other")
+        assert study_table(out) == study_table(tmp_path / "ref-other")
 
 
 # ---------------------------------------------------------------------- manifest
@@ -414,7 +410,7 @@ def test_read_only_folders(done, tiny, tmp_path):
         assert "cannot write there" in one_line(cli("study", "run", spec, "--out", done,
                                                     "--quiet", prefix=prefix))
         assert "cannot write there" in one_line(cli("study", "report", done, prefix=prefix))
-        assert table(done) == ref
+        assert study_table(done) == ref
     finally:
         for p in [ro, done, *done.rglob("*")]:
             p.chmod(0o755 if p.is_dir() else 0o644)
@@ -497,7 +493,7 @@ def test_killed_worker_still_gives_the_uninterrupted_table(slow, tmp_path):
                  stderr=subprocess.PIPE, text=True)
     os.kill(_pool_workers(proc, out)[0], signal.SIGKILL)
     assert proc.wait(timeout=120) == 0, proc.stderr.read()
-    assert table(out) == ref and study.status(out)["complete"]
+    assert study_table(out) == ref and study.status(out)["complete"]
 
 
 def _leave_a_thread_that_never_ends() -> int:

@@ -12,65 +12,44 @@ import json
 import numpy as np
 import pytest
 
-from planner import GraspAnalysis, Hand, ModelFileError, load_hand
+from planner import GraspAnalysis, load_hand
 from planner.cli import main
 from planner.metrics import grasp_metrics
 from planner.metrics.columns import LIMIT_COLUMNS, METRICS_COLUMNS
-from planner.studies import column_options, study
 from planner.studies import folder as fs
 from planner.studies import metrics as study_metrics
+from planner.studies import study
 from planner.studies.report import summarize_metrics
-from tests.helpers import refuses_the_columns_in_a_folder_without_them
+from tests.helpers import (
+    hand_with_mu,
+    planar_study,
+    refuses_a_missing_library,
+    refuses_the_columns_in_a_folder_without_them,
+    refuses_the_option,
+    resumes_a_deleted_chunk,
+    run_study,
+    study_table,
+)
 
 pytest.importorskip("pyarrow")
 pytest.importorskip("clarabel")
 pytest.importorskip("scipy")
 
-# μ 0.2 makes part of the box infeasible, μ 0.5 all of it feasible (the metrics stay); the
-# corners (±0.04, 0.05) are out of the joint limits: error rows with null metrics
-PLANAR = """
-name = "metrics-planar"
-metrics = true
-[grid]
-hand = ["paper-2f"]
-mu = [0.2, 0.5]
-gravity = ["none", "down"]
-method = ["basis", "full"]
-[workspace]
-kind = "box"
-x = [-0.04, 0.04, 3]
-y = [0.05, 0.09, 3]
-[run]
-chunk_size = 5
-"""
+# the infeasible rows keep their metrics; the error rows have null metrics
+PLANAR = planar_study("metrics-planar", "metrics = true\n")
 FLOATS = ("eps_l1", "eps_linf", "wrench_volume", "sigma_min", "isotropy")
 API = {"eps_l1": "epsilon_l1", "eps_linf": "epsilon_linf", "wrench_volume": "volume",
        "sigma_min": "sigma_min", "isotropy": "isotropy", "fc_margin": "margin"}
 
 
-def table(out):
-    t = study.load(out)
-    return {c: t.column(c).to_pylist() for c in t.column_names if c != "time_s"}
-
-
-def hand_with_mu(name: str, mu: float) -> Hand:
-    spec = load_hand(name).spec
-    return Hand(dataclasses.replace(spec, object=dataclasses.replace(spec.object, mu=mu)))
-
-
 @pytest.fixture(scope="module")
 def planar(tmp_path_factory):
-    d = tmp_path_factory.mktemp("met")
-    spec = d / "planar.toml"
-    spec.write_text(PLANAR)
-    out = d / "out"
-    study.run(spec, out, workers=1, quiet=True)
-    return spec, out
+    return run_study(tmp_path_factory.mktemp("met"), PLANAR)
 
 
 def test_rows_equal_the_api_at_their_pose(planar):
     _, out = planar
-    t = table(out)
+    t = study_table(out)
     hands = {mu: hand_with_mu("paper-2f", mu) for mu in (0.2, 0.5)}
     ref: dict = {}
     checked = infeasible = 0
@@ -104,7 +83,7 @@ def test_rows_equal_the_api_at_their_pose(planar):
 
 def test_rows_that_cannot_be_analysed_are_null_with_their_reason(planar):
     _, out = planar
-    t = table(out)
+    t = study_table(out)
     errors = [i for i, s in enumerate(t["status"]) if s == "error"]
     assert errors
     for i in errors:
@@ -127,16 +106,7 @@ def test_schema_types_the_columns(planar):
 
 
 def test_resume_after_a_deleted_chunk_gives_the_same_table(planar, tmp_path):
-    spec, out = planar
-    ref = table(out)
-    victim = out / "chunks" / "chunk-000002.parquet"
-    victim.unlink()
-    res = study.run(spec, out, workers=1, quiet=True)
-    assert res["computed"] == 1 and victim.exists()
-    assert table(out) == ref
-    other = tmp_path / "pool"  # a process pool into a fresh folder: the same table
-    study.run(spec, other, workers=2, quiet=True)
-    assert table(other) == ref
+    resumes_a_deleted_chunk(*planar, tmp_path, "chunk-000002.parquet")
 
 
 def test_a_chunk_without_the_columns_is_never_mixed_in(planar):
@@ -145,7 +115,7 @@ def test_a_chunk_without_the_columns_is_never_mixed_in(planar):
     from planner.studies.chunks import to_table
 
     spec, out = planar
-    ref = table(out)
+    ref = study_table(out)
     manifest = fs.read_manifest(out)
     plan = study.plan(study.load_study(spec))
     c = dataclasses.replace(plan.chunks[1], metrics=None)
@@ -158,7 +128,7 @@ def test_a_chunk_without_the_columns_is_never_mixed_in(planar):
         study.load(out, complete=True)
     res = study.run(spec, out, workers=1, quiet=True)
     assert res["computed"] == 1 and len(res["quarantined"]) == 1
-    assert table(out) == ref
+    assert study_table(out) == ref
 
 
 def test_mixing_the_option_in_one_folder_is_refused(planar, tmp_path, capsys):
@@ -215,21 +185,13 @@ def test_the_option_is_part_of_the_digest():
                                 "true before the first [table]"),
 ])
 def test_option_validation(text, needle):
-    base = PLANAR.replace("metrics = true\n", "").replace("[run]\nchunk_size = 5\n", "")
-    text = base + text if text.startswith("[") else text + base  # a table, or a top key
-    with pytest.raises(ModelFileError) as exc:
-        study.parse_study(text, "s.toml")
-    assert needle in str(exc.value) and "\n" not in str(exc.value)
+    refuses_the_option(PLANAR, "metrics = true\n", text, needle)
 
 
 def test_missing_libraries_are_refused_before_any_work(planar, monkeypatch, tmp_path):
-    spec, _ = planar
-    monkeypatch.setattr(column_options, "first_missing",
-                        lambda modules: "clarabel" if "clarabel" in modules else None)
-    with pytest.raises(ModelFileError, match=r"planar.toml: metrics: the metrics columns need "
-                       r"the module 'clarabel': pip install \"dmgrasp\[metrics\]\""):
-        study.run(spec, tmp_path / "x", workers=1, quiet=True)
-    assert not (tmp_path / "x" / "chunks").exists()
+    refuses_a_missing_library(planar[0], tmp_path, monkeypatch, "clarabel",
+                              r"planar.toml: metrics: the metrics columns need "
+                              r"the module 'clarabel': pip install \"dmgrasp\[metrics\]\"")
 
 
 def test_failed_metrics_are_null_with_their_reason(monkeypatch, tmp_path):
@@ -243,7 +205,7 @@ def test_failed_metrics_are_null_with_their_reason(monkeypatch, tmp_path):
     spec.write_text('metrics = true\n[grid]\nmethod = ["basis"]\n'
                     "[workspace]\nkind = \"list\"\npoints = [[-0.02, 0.07]]\n")
     study.run(spec, tmp_path / "out", workers=1, quiet=True)
-    t = table(tmp_path / "out")
+    t = study_table(tmp_path / "out")
     assert t["feasible"] == [True] and t["w_bar"][0] is not None and t["error"] == [""]
     assert all(t[c] == [None] for c in METRICS_COLUMNS if c != "metrics_message")
     assert t["metrics_message"] == ["internal error: RuntimeError: stub"]
@@ -257,7 +219,7 @@ def test_report_summarizes_the_columns(planar):
     head = lines[0].split(",")
     recs = [dict(zip(head, ln.split(","), strict=True)) for ln in lines[1:]]
     assert len(recs) == 2 * 2 * 2  # μ × gravity × method
-    t = table(out)
+    t = study_table(out)
     rec = next(r for r in recs if r["mu"] == "0.2" and r["gravity"] == "down"
                and r["method"] == "full")
     sel = [i for i in range(len(t["mu"])) if t["mu"][i] == 0.2 and t["gravity"][i] == "down"
@@ -307,7 +269,7 @@ def test_spatial_row_equals_the_api_with_limits(tmp_path):
                     'gravity = ["down"]\nmethod = ["basis", "full"]\n'
                     '[workspace]\nkind = "list"\npoints = [[0.004, -0.003, 0.06]]\n')
     study.run(spec, tmp_path / "out", workers=1, quiet=True)
-    t = table(tmp_path / "out")
+    t = study_table(tmp_path / "out")
     assert t["feasible"] == [True, True]
     one = grasp_metrics(GraspAnalysis.at(load_hand("trifinger"), [0.004, -0.003, 0.06],
                                          gravity="down"), edges=6, limit=True)
