@@ -241,7 +241,6 @@ def wrench_model(P: np.ndarray, Nn: np.ndarray, C: np.ndarray, mu: np.ndarray,
     and torque scales [m], codes (n,) contact models, g (K, n) γ [m], edges N (2 planar)."""
     K, n, d = P.shape
     planar = d == 2
-    mu_k = mu
     sets = tuple(unit_set(int(c), planar, edges) for c in codes)
     r = P - C[:, None]
     T = tangent_frames(P, Nn, C)
@@ -255,14 +254,14 @@ def wrench_model(P: np.ndarray, Nn: np.ndarray, C: np.ndarray, mu: np.ndarray,
     G4 = np.concatenate([E, tau / rho[:, None, None, None]], axis=2)  # (K, n, m, d)
     a = G4[..., 0].copy()
     B = np.zeros((K, n, m, dmax))
-    B[..., :d - 1] = mu_k[:, None, None, None] * G4[..., 1:]
+    B[..., :d - 1] = mu[:, None, None, None] * G4[..., 1:]
     cols = []
     for i in range(n):
         cols.append(G4[:, i])
         if codes[i] > 0:  # the moment about n_i: wrench [0; γ n_i / ρ] per unit of v₃
             B[:, i, d:, 2] = (g[:, i] / rho)[:, None] * Nn[:, i]
             cols.append(np.concatenate([np.zeros((K, 3)), Nn[:, i]], 1)[..., None])
-    return ContactWrenches(a, B, sets, np.concatenate(cols, axis=2), rho, mu_k, g, planar)
+    return ContactWrenches(a, B, sets, np.concatenate(cols, axis=2), rho, mu, g, planar)
 
 
 def _array(name: str, x) -> np.ndarray:
