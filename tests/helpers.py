@@ -265,8 +265,8 @@ def refuses_the_columns_in_a_folder_without_them(tmp_path, planar_text: str, opt
 
 
 def planar_study(name: str, option: str) -> str:
-    """The paper-2f study file of an optional column group's tests (``option``, e.g.
-    "metrics = true\n"): μ 0.2 makes part of the box infeasible, μ 0.5 all of it
+    """The paper-2f study file of an optional column group's tests (``option``, its
+    line, e.g. ``metrics = true``): μ 0.2 makes part of the box infeasible, μ 0.5 all of it
     feasible; the corners (±0.04, 0.05) are out of the joint limits (error rows); five
     rows a chunk."""
     return (f'\nname = "{name}"\n{option}[grid]\nhand = ["paper-2f"]\nmu = [0.2, 0.5]\n'
@@ -301,7 +301,7 @@ def hand_with_mu(name: str, mu: float) -> Hand:
 
 
 def refuses_the_option(planar_text: str, option: str, text: str, needle: str) -> None:
-    """A study file with its column-group ``option`` line (e.g. "metrics = true\n")
+    """A study file with its column-group ``option`` line (e.g. ``metrics = true``)
     replaced by ``text`` (a ``[table]`` appended, a top key prepended) is refused with one
     line holding ``needle``."""
     from planner.studies import study
