@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from planner.dynamics.friction.common import cross
 from planner.errors import InvalidInputError
 from planner.metrics.cones import UnitSet, unit_set
 from planner.model.objects import shape_of, tangent_basis
@@ -165,16 +166,7 @@ def tangent_frames(points: np.ndarray, normals: np.ndarray, centre: np.ndarray
     t1 = np.where(ok[0][..., None], unit[0], unit[1])
     for k, i in zip(*np.nonzero(~(ok[0] | ok[1])), strict=True):
         t1[k, i] = tangent_basis(normals[k, i])[0]
-    return np.stack([t1, _cross(normals, t1)], axis=-1)
-
-
-_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a × b)_j = a_{j+1} b_{j+2} − …
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis (3) with broadcasting: np.cross's formula without its
-    axis handling (a tenth of the wrench model's time for one grasp)."""
-    return a[..., _NEXT] * b[..., _AFTER] - a[..., _AFTER] * b[..., _NEXT]
+    return np.stack([t1, cross(normals, t1)], axis=-1)
 
 
 def contact_wrenches(points, normals, centre, mu, torque_scale, codes=None, gamma=None,
@@ -250,7 +242,7 @@ def wrench_model(P: np.ndarray, Nn: np.ndarray, C: np.ndarray, mu: np.ndarray,
     if planar:  # the scalar torque r_x f_y − r_y f_x of every column
         tau = (r[..., 0, None] * E[..., 1, :] - r[..., 1, None] * E[..., 0, :])[..., None, :]
     else:  # r × column of every column (n, t₁, t₂)
-        tau = _cross(r[..., None, :], np.swapaxes(E, -1, -2)).swapaxes(-1, -2)
+        tau = cross(r[..., None, :], np.swapaxes(E, -1, -2)).swapaxes(-1, -2)
     G4 = np.concatenate([E, tau / rho[:, None, None, None]], axis=2)  # (K, n, m, d)
     a = G4[..., 0].copy()
     B = np.zeros((K, n, m, dmax))

@@ -100,6 +100,22 @@ def _first_feasible_samples(feas, rows: np.ndarray, ts: np.ndarray) -> np.ndarra
     return m
 
 
+def _compiled_refine(data: ProblemData, rows: np.ndarray, origin, step, ts,
+                     min_margin: float) -> np.ndarray | None:
+    """The refinement below of configurations ``rows`` (sorted, distinct) at samples ts
+    in ``cone.c`` (:func:`planner.dynamics.friction.exact_line_crossings`: the same steps,
+    one call); None for soft-finger contacts or without a C compiler."""
+    if data.structure.soft:
+        return None
+    sub = data if len(rows) == len(data) else data.take(rows)
+    n = data.structure.n
+    mu = np.broadcast_to(sub.mu_eff[:, None], (len(rows), n))
+    return friction.exact_line_crossings(origin[rows], step[rows], sub.values["R"],
+                                         sub.arrays["f_Cg"], sub.contact_centre_maps,
+                                         sub.contact_grams, sub.arrays["normals"], mu,
+                                         min_margin, ts)
+
+
 def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
     """Smallest exactly feasible t in [t_lo, t_in] (module docstring); NaN where none."""
     N = len(data)
@@ -123,6 +139,10 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
         ts = lo[:, None] + (hi - lo)[:, None] * frac
         if tight:
             ts[:, -1] = hi  # feasible by the inner cones
+        compiled = _compiled_refine(data, rows, origin, step, ts, min_margin)
+        if compiled is not None:
+            out[rows] = compiled
+            continue
         m = _first_feasible_samples(feas, rows, ts)
         ok = m >= 0
         has = ok.any(axis=1)
@@ -161,9 +181,11 @@ def _exact_refine(data, origin, step, t_lo, t_in, min_margin) -> np.ndarray:
 
 
 def basis_points(data: ProblemData, directions=None, check: FrictionCheck = "exact",
-                 n_points: int = 360) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 n_points: int = 360, diagnose: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The basis search over a batch: (f̂_I (N,) NaN where infeasible, f_I (N, k) at f̂_I or
-    at the largest-margin point of the line where infeasible, directions (N, k), f_Imax)."""
+    where infeasible at the largest-margin point of the line (``diagnose``; else NaN: the
+    full search's starts need no diagnosis), directions (N, k), f_Imax)."""
     N, k = len(data), data.structure.k
     d = data.batch.default_direction() if directions is None else directions
     d = np.asarray(d, dtype=float)
@@ -187,7 +209,9 @@ def basis_points(data: ProblemData, directions=None, check: FrictionCheck = "exa
         diag_faces = (faces[0], faces[1], faces[2] if kappa is None else kappa)
     F = origin + np.nan_to_num(f_hat)[:, None] * step
     bad = (np.isnan(f_hat)).nonzero()[0]
-    if len(bad):  # the diagnostic point: the largest smallest margin on the line
+    if len(bad) and not diagnose:
+        F[bad] = np.nan
+    elif len(bad):  # the diagnostic point: the largest smallest margin on the line
         # t = 1 is the shell of (45), outside the realizable set by its ε: stop short
         grid = np.linspace(0.0, 1.0 - 1e-9, N_DIAGNOSTIC)
         a_bad, b_bad, k_bad = (x[bad] for x in diag_faces)

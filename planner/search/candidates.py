@@ -30,7 +30,9 @@ class Candidates:
     or the objective of the local solve that ended there ("wbar", "wG", "eta"); solver
     (M,): its backend ("" for starts); kkt (M,): ‖∇L‖∞ of its multipliers (∞ for starts);
     iterations (M,); verified (M,): the exact test of :func:`feasible` — 1.0 passed, 0.0
-    failed, NaN not yet computed (:meth:`with_verification` completes it).
+    failed, NaN not yet computed; measures (M, 3): the closed forms (w̄_G, w_G, η) at F
+    (at 0 where F is not finite; NaN rows: not yet computed).  :meth:`with_checks`
+    completes both, each point once.
     """
 
     cfg: np.ndarray
@@ -40,24 +42,28 @@ class Candidates:
     kkt: np.ndarray
     iterations: np.ndarray
     verified: np.ndarray
+    measures: np.ndarray
 
     @classmethod
     def of_solves(cls, cfg: np.ndarray, F: np.ndarray, *, stage: str, solver: str,
-                  kkt: np.ndarray, iterations: np.ndarray, verified: np.ndarray
-                  ) -> Candidates:
+                  kkt: np.ndarray, iterations: np.ndarray, verified: np.ndarray,
+                  measures: np.ndarray | None = None) -> Candidates:
         """The end points of local solves of one objective (``stage``) by one solver."""
         m = len(cfg)
         return cls(cfg=np.asarray(cfg, dtype=int), F=F,
                    stage=np.full(m, stage, object), solver=np.full(m, solver, object),
-                   kkt=kkt, iterations=iterations, verified=verified)
+                   kkt=kkt, iterations=iterations, verified=verified,
+                   measures=np.full((m, 3), np.nan) if measures is None else measures)
 
     @classmethod
-    def starts(cls, cfg: np.ndarray, F: np.ndarray) -> Candidates:
+    def starts(cls, cfg: np.ndarray, F: np.ndarray, measures: np.ndarray | None = None
+               ) -> Candidates:
         """Feasible starts (verified by construction: every start passed the exact test
-        or lies in the inner polyhedral cones)."""
+        or lies in the inner polyhedral cones), with their measures (M, 3) where known."""
         m = len(cfg)
         return cls.of_solves(cfg, F, stage="start", solver="", kkt=np.full(m, np.inf),
-                             iterations=np.zeros(m, int), verified=np.ones(m))
+                             iterations=np.zeros(m, int), verified=np.ones(m),
+                             measures=measures)
 
     @classmethod
     def concat(cls, parts: list[Candidates]) -> Candidates:
@@ -68,17 +74,37 @@ class Candidates:
                    solver=np.concatenate([p.solver for p in parts]),
                    kkt=np.concatenate([p.kkt for p in parts]),
                    iterations=np.concatenate([p.iterations for p in parts]),
-                   verified=np.concatenate([p.verified for p in parts]))
+                   verified=np.concatenate([p.verified for p in parts]),
+                   measures=np.concatenate([p.measures for p in parts]))
 
     def __len__(self) -> int:
         return len(self.cfg)
 
-    def with_verification(self, data: ProblemData) -> Candidates:
-        """These candidates with the exact test computed where it was not yet."""
-        if not np.isnan(self.verified).any():
+    def with_checks(self, data: ProblemData) -> Candidates:
+        """These candidates with the exact test and the measures computed where they were
+        not yet (one take of the configurations' data)."""
+        todo_v = np.isnan(self.verified)
+        todo_m = np.isnan(self.measures[:, 0])
+        rows = (todo_v | todo_m).nonzero()[0]
+        if not len(rows):
             return self
-        ok = verified(data, self.cfg, self.F, self.verified)
-        return replace(self, verified=ok.astype(float))
+        sub, F = data.take(self.cfg[rows]), self.F[rows]
+        ver, meas = self.verified.copy(), self.measures.copy()
+        v = todo_v[rows]
+        if v.all():
+            ver[rows] = feasible(sub, F[:, None])[:, 0]
+        elif v.any():
+            ver[rows[v]] = feasible(sub.take(v.nonzero()[0]), F[v][:, None])[:, 0]
+        m = todo_m[rows]
+        if m.any():
+            mz = sub.measures(np.where(np.isfinite(F), F, 0.0)[:, None])
+            meas[rows[m]] = measure_columns(mz)[m, 0]
+        return replace(self, verified=ver, measures=meas)
+
+    @property
+    def eta(self) -> np.ndarray:
+        """η (M,) of the candidates (NaN where not yet computed)."""
+        return self.measures[:, 2]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -128,17 +154,10 @@ def feasible(data: ProblemData, F: np.ndarray, with_margin: bool = False):
     return ok
 
 
-def verified(data: ProblemData, cfg: np.ndarray, F: np.ndarray,
-             known: np.ndarray | None = None) -> np.ndarray:
-    """:func:`feasible` of points F (M, k) of configurations cfg (M,), computed only
-    where ``known`` (M,) is NaN."""
-    if known is None:
-        known = np.full(len(cfg), np.nan)
-    out = known == 1.0
-    todo = (np.isnan(known)).nonzero()[0]
-    if len(todo):
-        out[todo] = feasible(data.take(cfg[todo]), F[todo][:, None])[:, 0]
-    return out
+def measure_columns(mz: dict[str, np.ndarray]) -> np.ndarray:
+    """The measures of :meth:`ProblemData.measures` (shape S) as columns (S, 3): w̄_G, w_G,
+    η (the layout of :attr:`Candidates.measures`)."""
+    return np.stack([mz["w_bar"], mz["w_G"], mz["eta"]], axis=-1)
 
 
 def choose(data: ProblemData, pool: Candidates, objective: str
@@ -151,17 +170,12 @@ def choose(data: ProblemData, pool: Candidates, objective: str
     cfg, F, kkt, tag = pool.cfg, pool.F, pool.kkt, pool.stage
     its = np.bincount(cfg, weights=pool.iterations, minlength=N).astype(int)
     n_solves = np.bincount(cfg[tag != "start"], minlength=N)
-    M = len(cfg)
-    okF = np.zeros(M, bool)
-    meas = {"w_bar": np.zeros(M), "w_G": np.zeros(M), "eta": np.full(M, np.inf)}
-    if M:
-        pool = pool.with_verification(data)
-        okF = pool.verified == 1.0
-        # (the measures of points that are not finite are never read: they are unverified)
-        mz = data.take(cfg).measures(np.where(np.isfinite(F), F, 0.0)[:, None])
-        meas = {key: mz[key][:, 0] for key in meas}
-    val = np.where(okF, {"wbar": meas["w_bar"], "wG": meas["w_G"]}[objective], -np.inf)
-    eta = np.where(okF, meas["eta"], np.inf)
+    # (the measures of points that are not finite are never read: they are unverified)
+    pool = pool.with_checks(data)
+    okF = pool.verified == 1.0
+    meas = pool.measures
+    val = np.where(okF, meas[:, 0 if objective == "wbar" else 1], -np.inf)
+    eta = np.where(okF, meas[:, 2], np.inf)
     best_val = np.full(N, -np.inf)
     np.maximum.at(best_val, cfg, val)
     use_eta = (objective == "wbar") & ~(best_val > 0.0)
@@ -196,4 +210,4 @@ def choose(data: ProblemData, pool: Candidates, objective: str
                         iterations=its, n_solves=n_solves, solver=by)
 
 
-__all__ = ["Candidates", "Choice", "KKT_TOL", "TIE", "choose", "feasible", "verified"]
+__all__ = ["Candidates", "Choice", "KKT_TOL", "TIE", "choose", "feasible", "measure_columns"]

@@ -67,8 +67,9 @@ def full_points(data: ProblemData, directions=None, warm=None,
     (N, k): the basis directions of the baseline starts, ``warm`` (N, k): further starts."""
     objective, solver = data.options.objective, data.options.solver
     starts = feasible_starts(data, directions, warm)
-    solved = local_solves(data, starts.cfg, starts.F, solver, objective, starts.anchors)
-    pool = Candidates.concat([Candidates.starts(starts.cfg, starts.F), *solved])
+    first = Candidates.starts(starts.cfg, starts.F, starts.measures)
+    solved = local_solves(data, first, solver, objective, starts.anchors)
+    pool = Candidates.concat([first, *solved])
     pool, best = choose(data, pool, objective)
     pool, best = tangency_polish(data, pool, best, starts)
     if solver != "ipopt":
@@ -136,8 +137,8 @@ def ipopt_resolve(data: ProblemData, pool: Candidates, best: Choice, starts: Sta
     redo = (starts.has_start & ~best.confirmed).nonzero()[0]
     if len(redo):
         sel = np.isin(starts.cfg, redo)
-        new = local_solves(data, starts.cfg[sel], starts.F[sel], "ipopt", objective,
-                           starts.anchors)
+        again = Candidates.starts(starts.cfg[sel], starts.F[sel], starts.measures[sel])
+        new = local_solves(data, again, "ipopt", objective, starts.anchors)
         pool, best = choose(data, Candidates.concat([pool, *new]), objective)
     return pool, best
 
@@ -158,8 +159,9 @@ def neighbour_pass(data: ProblemData, pool: Candidates, best: Choice, starts: St
     rows = (okp & (vp > thr)).nonzero()[0]
     if not len(rows):
         return pool, best, starts.has_start
-    new = local_solves(data, rows, prev[rows], data.options.solver, objective, starts.anchors)
-    pool = Candidates.concat([pool, Candidates.starts(rows, prev[rows]), *new])
+    from_prev = Candidates.starts(rows, prev[rows])
+    new = local_solves(data, from_prev, data.options.solver, objective, starts.anchors)
+    pool = Candidates.concat([pool, from_prev, *new])
     has_start = starts.has_start.copy()
     has_start[rows] = True
     pool, best = choose(data, pool, objective)

@@ -99,23 +99,20 @@ def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0:
                                 iterations=its, verified=ver)
 
 
-def local_solves(data: ProblemData, cfg: np.ndarray, F0: np.ndarray, solver: str,
-                 objective: Objective, anchors: np.ndarray) -> list[Candidates]:
-    """The staged local solves of one objective from the starts F0 (M, k) of
-    configurations cfg (M,) (module docstring), the candidates of each stage in order."""
+def local_solves(data: ProblemData, starts: Candidates, solver: str, objective: Objective,
+                 anchors: np.ndarray) -> list[Candidates]:
+    """The staged local solves of one objective from the ``starts`` (their measures are
+    completed where not known) (module docstring), the candidates of each stage in
+    order."""
+    cfg, F0 = starts.cfg, starts.F
     A = anchors[cfg]
     if objective != "wbar":
         return [solve_group(data, objective, cfg, F0, solver, A)]
-    eta0 = data.take(cfg).measures(F0[:, None])["eta"][:, 0]
-    omni = eta0 < 1.0
+    omni = starts.with_checks(data).eta < 1.0
     first = solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
     ce = cfg[~omni]
-    on_eta = solve_group(data, "eta", ce, F0[~omni], solver, A[~omni])
-    reach = np.zeros(len(ce), bool)
-    if len(ce):
-        on_eta = on_eta.with_verification(data)
-        reach = (on_eta.verified == 1.0) & \
-            (data.take(ce).measures(on_eta.F[:, None])["eta"][:, 0] < 1.0)
+    on_eta = solve_group(data, "eta", ce, F0[~omni], solver, A[~omni]).with_checks(data)
+    reach = (on_eta.verified == 1.0) & (on_eta.eta < 1.0)
     Fe = on_eta.F
     then = solve_group(data, "wbar", ce[reach], Fe[reach], solver, Fe[reach])
     return [first, on_eta, then]

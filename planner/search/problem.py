@@ -418,6 +418,7 @@ class ProblemData:
         self.options = options
         # polyhedral_faces by (inner, n_dirs)
         self._faces: dict[tuple[bool, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._tangents: tuple[np.ndarray, np.ndarray] | None = None  # (t₁, t₂) of the faces
         self.structure = st = Structure.of(batch)
         # the C of the loops the searches run (compiled side by side, once per machine)
         prefetch(lines_library, loop_library, *((friction.cone_library,) if st.spatial else ()))
@@ -589,7 +590,7 @@ class ProblemData:
         else:
             out._batch, out._idx = self._batch, self._idx[idx]
         out.options, out.structure, out.table = self.options, self.structure, self.table
-        out._faces = {}
+        out._faces, out._tangents = {}, None
         out.arrays = _TakenRows(self.arrays, idx)
         out.mu_eff = out.arrays["mu_eff"]
         out.values = _TakenRows(self.values, idx)
@@ -646,12 +647,15 @@ class ProblemData:
         delta = self.options.min_margin
         mu = self.mu_eff[:, None]
         shift = (delta * np.sqrt(1 + mu**2) / mu)[..., None] * a["normals"]  # (N, n, 3)
+        if self._tangents is None:  # of the normals: shared by the cones
+            self._tangents = friction.tangent_basis(a["normals"])
+        tangents = self._tangents
         if self.structure.soft:
             faces = friction.soft_faces(a["normals"], mu, a["gamma"],
-                                        np.array(self.structure.soft), inner, n_dirs)
+                                        np.array(self.structure.soft), inner, n_dirs, tangents)
             shift = np.concatenate([shift, np.zeros(shift.shape[:-1] + (1,))], axis=-1)
         else:
-            faces = friction.polyhedral_faces(a["normals"], mu, inner, n_dirs)
+            faces = friction.polyhedral_faces(a["normals"], mu, inner, n_dirs, tangents)
         out = self._faces[key] = face_coefficients(a["f_Cg"] - shift, self.contact_centre_maps,
                                                    self.contact_grams, faces)
         return out

@@ -29,7 +29,7 @@ import numpy as np
 
 from planner.search import solvers
 from planner.search.basis import basis_points
-from planner.search.candidates import feasible
+from planner.search.candidates import feasible, measure_columns
 from planner.search.lines import Lines, chunked
 from planner.search.nlp import nlp
 from planner.search.problem import EPS_NORM, ProblemData
@@ -44,6 +44,7 @@ class Starts:
     """The feasible starts of a batch of N configurations.
 
     cfg (M,), F (M, k): the starts and their configurations (every one exactly feasible);
+    measures (M, 3): their closed-form (w̄_G, w_G, η) where known (NaN rows elsewhere);
     anchors (N, k): per configuration the candidate of largest smallest margin, toward
     which the interior-point solver moves boundary starts; has_start (N,); diagnosis
     (N, k): where phase 1 ran, the best point it reached (NaN elsewhere).
@@ -51,6 +52,7 @@ class Starts:
 
     cfg: np.ndarray
     F: np.ndarray
+    measures: np.ndarray
     anchors: np.ndarray
     has_start: np.ndarray
     diagnosis: np.ndarray
@@ -61,8 +63,8 @@ def feasible_starts(data: ProblemData, directions=None, warm=None) -> Starts:
     (N, k): the basis directions, ``warm`` (N, k): further starts to try."""
     opts = data.options
     N, k = len(data), data.structure.k
-    f_basis_hat, f_basis, d0, _ = basis_points(data, directions)
-    heads = [np.where(np.isnan(f_basis_hat)[:, None], np.nan, f_basis)[:, None]]
+    f_basis, d0 = basis_points(data, directions, diagnose=False)[1:3]  # NaN: infeasible
+    heads = [f_basis[:, None]]
     if warm is not None:
         heads.append(np.asarray(warm, dtype=float).reshape(N, 1, k))
     head = np.concatenate(heads, axis=1)
@@ -75,8 +77,9 @@ def feasible_starts(data: ProblemData, directions=None, warm=None) -> Starts:
     cands = np.concatenate([head, centre, lines], axis=1)
     ok = np.concatenate([head_ok, centre_ok, lines_ok], axis=1)
     margin = np.concatenate([head_m, centre_m, lines_m], axis=1)
-    cfg, F0, anchors = choose_starts(data, cands, ok, margin, opts.n_starts, opts.objective)
-    return _completed(data, d0, ok, cfg, F0, anchors)
+    cfg, F0, meas, anchors = choose_starts(data, cands, ok, margin, opts.n_starts,
+                                           opts.objective)
+    return _completed(data, d0, ok, cfg, F0, meas, anchors)
 
 
 def _interior_points(data: ProblemData, d0: np.ndarray, inner_m: np.ndarray):
@@ -99,7 +102,7 @@ def _interior_points(data: ProblemData, d0: np.ndarray, inner_m: np.ndarray):
 
 
 def _completed(data: ProblemData, d0: np.ndarray, ok: np.ndarray, cfg: np.ndarray,
-               F0: np.ndarray, anchors: np.ndarray) -> Starts:
+               F0: np.ndarray, meas: np.ndarray, anchors: np.ndarray) -> Starts:
     """The chosen starts completed where configurations have none (ok (N, C): the
     feasibility of their candidates): a QP point, then phase 1 (soft-finger contacts,
     whose feasible sets are thin: phase 1 also where fewer than n_starts were found)."""
@@ -124,6 +127,7 @@ def _completed(data: ProblemData, d0: np.ndarray, ok: np.ndarray, cfg: np.ndarra
     if len(got):
         cfg = np.concatenate([cfg, got])
         F0 = np.concatenate([F0, extra_F[got]])
+        meas = np.concatenate([meas, np.full((len(got), 3), np.nan)])
         fresh = got[~ok[got].any(axis=1)]
         anchors[fresh] = extra_F[fresh]
     has_start = np.zeros(N, bool)
@@ -131,7 +135,8 @@ def _completed(data: ProblemData, d0: np.ndarray, ok: np.ndarray, cfg: np.ndarra
     # every start is exactly feasible: the head and centre candidates and the QP and
     # phase-1 points passed the exact test, the line starts are feasible for the inner
     # polyhedral cones (planar: the exact faces) by construction
-    return Starts(cfg=cfg, F=F0, anchors=anchors, has_start=has_start, diagnosis=diagnosis)
+    return Starts(cfg=cfg, F=F0, measures=meas, anchors=anchors, has_start=has_start,
+                  diagnosis=diagnosis)
 
 
 @cache
@@ -301,8 +306,9 @@ def centre_point(data: ProblemData, d0: np.ndarray) -> np.ndarray:
 def choose_starts(data: ProblemData, cands: np.ndarray, ok: np.ndarray, margin: np.ndarray,
                   n_starts: int, objective: str):
     """Up to n_starts distinct best feasible candidates per configuration (closed-form
-    values; ties: smaller η first) → (cfg, F0), and per configuration the anchor of the
-    interior-point solver: the candidate of largest smallest margin."""
+    values; ties: smaller η first) → (cfg, F0) and their measures (M, 3)
+    (:attr:`~planner.search.candidates.Candidates.measures`), and per configuration the
+    anchor of the interior-point solver: the candidate of largest smallest margin."""
     N, C, k = cands.shape
     mz = data.measures(np.where(ok[..., None], cands, 0.0))  # closed forms, (N, C)
     val = np.where(ok, {"wbar": mz["w_bar"], "wG": mz["w_G"]}[objective], -np.inf)
@@ -328,7 +334,8 @@ def choose_starts(data: ProblemData, cands: np.ndarray, ok: np.ndarray, margin: 
         count += take
     cfg_idx, slot = np.nonzero(chosen)
     starts = Ft[cfg_idx, slot]
-    return cfg_idx.astype(int), np.asarray(starts).reshape(-1, k), anchors
+    meas = measure_columns(mz)[cfg_idx, top[cfg_idx, slot]]
+    return cfg_idx.astype(int), np.asarray(starts).reshape(-1, k), meas, anchors
 
 
 __all__ = ["N_PHASE1_STARTS", "START_BISECT", "THIN", "Starts", "centre_point",

@@ -74,3 +74,35 @@ def test_repeatable(paper_hand):
     ga = GraspAnalysis.at(paper_hand, (0.01, 0.09), gravity="down")
     a, b = basis_search(ga), basis_search(ga)
     assert a.f_hat == b.f_hat and a.w_bar == b.w_bar
+
+
+@pytest.mark.parametrize("name, half, least", [("trifinger", 0.03, 10), ("allegro", 0.012, 3)])
+def test_the_compiled_refinement_is_the_numpy_loop(name, half, least, monkeypatch):
+    """Spatial hands: the exact refinement in cone.c (one call) returns the numpy loop's
+    f̂_I on every pose of a batch (both regula falsi to a bracket of 1e-12), with the
+    minimum margin δ too, and the same infeasible poses (Allegro's basis direction is
+    feasible on few poses: at least ``least`` of 60)."""
+    from planner import analyze, load_hand
+    from planner.dynamics import friction
+    from planner.options import SearchOptions
+    from planner.search import basis
+    from planner.search.problem import ProblemData
+
+    if friction.cone_library() is None:
+        pytest.skip("no C compiler: only the numpy loop exists")
+    hand = load_hand(name)
+    rng = np.random.default_rng(5)
+    centre = np.asarray(hand.spec.default_object_position)
+    pos = centre + rng.uniform(-half, half, size=(60, 3))
+    an = analyze(hand, pos, list(rng.uniform(-0.2, 0.2, size=(60, 3))))
+    for delta in (0.0, 0.01):
+        data = ProblemData(an.batch, SearchOptions(min_margin=delta))
+        compiled = basis.basis_points(data)[0]
+        with monkeypatch.context() as m:
+            m.setattr(basis, "_compiled_refine", lambda *a: None)
+            looped = basis.basis_points(ProblemData(an.batch, SearchOptions(min_margin=delta)))[0]
+        assert len(compiled) >= 30
+        assert np.array_equal(np.isnan(compiled), np.isnan(looped))
+        ok = ~np.isnan(compiled)
+        assert ok.sum() >= least and 0 < compiled[ok].min()
+        assert np.abs(compiled[ok] - looped[ok]).max() <= 1e-10

@@ -291,10 +291,10 @@ def test_unconfirmed_values_are_confirmed_by_ipopt_from_the_best_point(monkeypat
     starts = []
     real_run = full.local_solves
 
-    def run_local(d, cfg, F0, solver, objective, anchors):
+    def run_local(d, from_starts, solver, objective, anchors):
         if solver == "ipopt":
-            starts.append(len(cfg))
-        return real_run(d, cfg, F0, solver, objective, anchors)
+            starts.append(len(from_starts))
+        return real_run(d, from_starts, solver, objective, anchors)
 
     monkeypatch.setattr(full, "local_solves", run_local)
     got = full.full_results(data)

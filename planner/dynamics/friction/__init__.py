@@ -38,6 +38,7 @@ from planner.dynamics.friction.spatial import (
     CONE_HEADER,
     CONE_SOURCE,
     cone_library,
+    exact_line_crossings,
     exact_smallest_margins,
     exact_spatial_margins,
     exact_tangent_angles,
@@ -55,7 +56,8 @@ __all__ = [
     "cone_edge_normals", "planar_margins", "scan_margins",
     "N_FACE_DIRS", "polyhedral_faces", "soft_faces",
     "SOFT_ELLIPTIC", "SOFT_LINEAR", "SOFT_POINT", "soft_margins",
-    "CONE_HEADER", "CONE_SOURCE", "cone_library", "exact_smallest_margins", "exact_spatial_margins",
+    "CONE_HEADER", "CONE_SOURCE", "cone_library", "exact_line_crossings",
+    "exact_smallest_margins", "exact_spatial_margins",
     "exact_tangent_angles", "s_lemma", "sampled_tangent_angles", "spatial_margins",
     "tangent_angles",
 ]

@@ -496,32 +496,112 @@ static void cone_bounds(const double *cl, const double *Gl, double mu, double *u
  * where a contact can be the smallest: a contact whose lower bound exceeds the smallest
  * margin found by more than 1e-9 (1 + |margin|) + 1e-12 scale (cone_bounds: the size of
  * its terms, whose rounding the bounds carry) is skipped. */
-int dmgrasp_smallest_margins(ll m, ll n, const double *C, const double *G, const double *Nrm,
-                             const double *Mu, double *out) {
+static double smallest_margin(ll n, const double *C, const double *G, const double *Nrm,
+                              const double *Mu) {
   double cl[64][3], Gl[64][9], up[64], lo[64], sc[64];
   int order[64];
+  for (ll i = 0; i < n; ++i) {
+    cone_local(C + 3 * i, G + 9 * i, Nrm + 3 * i, cl[i], Gl[i]);
+    cone_bounds(cl[i], Gl[i], Mu[i], up + i, lo + i, sc + i);
+    int at = (int)i; /* insertion by the upper bound (NaN last) */
+    while (at > 0 && (isnan(up[order[at - 1]]) || up[order[at - 1]] > up[i])) {
+      order[at] = order[at - 1];
+      --at;
+    }
+    order[at] = (int)i;
+  }
+  double best = INFINITY;
+  for (ll q = 0; q < n; ++q) {
+    int i = order[q];
+    if (lo[i] > best + 1e-9 * (1 + fabs(best)) + 1e-12 * sc[i]) continue;
+    double v = cone_margin(cl[i], Gl[i], Mu[i]);
+    if (isnan(v)) return NAN;
+    best = fmin(best, v);
+  }
+  return best;
+}
+
+int dmgrasp_smallest_margins(ll m, ll n, const double *C, const double *G, const double *Nrm,
+                             const double *Mu, double *out) {
   if (n > 64) return 1;
+  for (ll r = 0; r < m; ++r)
+    out[r] = smallest_margin(n, C + 3 * r * n, G + 9 * r * n, Nrm + 3 * r * n, Mu + r * n);
+  return 0;
+}
+
+/* One configuration's line f(t) = O + t S through the internal-force space (k), with the
+ * closed forms of its ellipsoids (44): R (k x k, the norm of (45)), f_Cg (n x 3), the
+ * centre maps (n x 3 x k), the Gram matrices at s = 1 (n x 3 x 3), normals (n x 3), mu (n).
+ * line_margin: the smallest exact margin at f(t) less delta, -1 where it is not finite
+ * (outside (45): -inf; planner.search.basis._exact_refine's convention). */
+typedef struct {
+  ll n, k;
+  const double *O, *S, *R, *C0, *CM, *G, *Nrm, *Mu;
+  double delta;
+} line_job;
+
+static double line_margin(const line_job *J, double t) {
+  double F[64], C[64 * 3], G[64 * 9];
+  ll n = J->n, k = J->k;
+  for (ll j = 0; j < k; ++j) F[j] = J->O[j] + t * J->S[j];
+  double n2 = 0.0; /* F' R F as planner.search.problem.quadratic_form: (F' R) F */
+  for (ll i = 0; i < k; ++i) {
+    double row = 0.0;
+    for (ll j = 0; j < k; ++j) row += F[j] * J->R[j * k + i];
+    n2 += row * F[i];
+  }
+  double s2 = 1.0 - n2;
+  if (s2 < 0) return -1.0;
+  for (ll i = 0; i < 3 * n; ++i) {
+    double c = 0.0;
+    for (ll j = 0; j < k; ++j) c += J->CM[i * k + j] * F[j];
+    C[i] = J->C0[i] + c;
+  }
+  for (ll i = 0; i < 9 * n; ++i) G[i] = s2 * J->G[i];
+  double m = smallest_margin(n, C, G, J->Nrm, J->Mu) - J->delta;
+  return isfinite(m) ? m : -1.0;
+}
+
+/* planner.search.basis._exact_refine, compiled: per configuration (m rows, the inputs of
+ * line_job row by row, T samples ts of t in increasing order) the first sample whose
+ * margin is >= 0 and, where one before it is not, the crossing between the two by
+ * regula falsi (Illinois) to a bracket of 1e-12, the feasible end returned; NaN where no
+ * sample is feasible.  The numpy loop of basis.py is the twin (the same steps). */
+int dmgrasp_line_refine(ll m, ll n, ll k, ll T, const double *O, const double *S,
+                        const double *R, const double *C0, const double *CM, const double *G,
+                        const double *Nrm, const double *Mu, double delta, const double *ts,
+                        double *out) {
+  if (n > 64 || k > 64) return 1;
   for (ll r = 0; r < m; ++r) {
-    for (ll i = 0; i < n; ++i) {
-      ll row = r * n + i;
-      cone_local(C + 3 * row, G + 9 * row, Nrm + 3 * row, cl[i], Gl[i]);
-      cone_bounds(cl[i], Gl[i], Mu[row], up + i, lo + i, sc + i);
-      int at = (int)i; /* insertion by the upper bound (NaN last) */
-      while (at > 0 && (isnan(up[order[at - 1]]) || up[order[at - 1]] > up[i])) {
-        order[at] = order[at - 1];
-        --at;
+    line_job J = {n, k, O + r * k, S + r * k, R + r * k * k, C0 + r * n * 3,
+                  CM + r * n * 3 * k, G + r * n * 9, Nrm + r * n * 3, Mu + r * n, delta};
+    const double *t = ts + r * T;
+    double fa = -1.0, fb = -1.0;
+    ll j = 0;
+    for (; j < T; ++j) {
+      fb = line_margin(&J, t[j]);
+      if (fb >= 0) break;
+      fa = fb;
+    }
+    if (j == T) { out[r] = NAN; continue; }
+    if (j == 0) { out[r] = t[0]; continue; }
+    double a = t[j - 1], b = t[j];
+    int side = 0;
+    for (int it = 0; it < 60 && b - a > 1e-12; ++it) {
+      double x = b - fb * (b - a) / (fb - fa);
+      if (!(isfinite(x) && x > a && x < b)) x = 0.5 * (a + b);
+      double fx = line_margin(&J, x);
+      if (fx >= 0) {
+        b = x, fb = fx;
+        if (side == 1) fa /= 2;
+        side = 1;
+      } else {
+        a = x, fa = fx;
+        if (side == -1) fb /= 2;
+        side = -1;
       }
-      order[at] = (int)i;
     }
-    double best = INFINITY;
-    for (ll q = 0; q < n; ++q) {
-      int i = order[q];
-      if (lo[i] > best + 1e-9 * (1 + fabs(best)) + 1e-12 * sc[i]) continue;
-      double v = cone_margin(cl[i], Gl[i], Mu[r * n + i]);
-      if (isnan(v)) { best = NAN; break; }
-      best = fmin(best, v);
-    }
-    out[r] = best;
+    out[r] = b;
   }
   return 0;
 }

@@ -55,8 +55,8 @@ def local_frame(centres, grams, normals):
     :func:`tangent_basis`: (c_l, G_l)."""
     t1, t2 = tangent_basis(normals)
     B = np.stack([np.asarray(normals, float), t1, t2], axis=-2)  # rows n, t₁, t₂
-    cl = np.einsum("...ij,...j->...i", B, centres)
-    Gl = np.einsum("...ij,...jk,...lk->...il", B, grams, B)
+    cl = (B @ np.asarray(centres, float)[..., None])[..., 0]
+    Gl = B @ grams @ np.swapaxes(B, -1, -2)  # (matrix products: a tenth of einsum's time)
     return cl, Gl
 
 
@@ -93,6 +93,7 @@ def cone_library():
                      signatures={"dmgrasp_cone_margins": "LLLPDPPP",
                                  "dmgrasp_spatial_margins": "LPPPPP",
                                  "dmgrasp_smallest_margins": "LLPPPPP",
+                                 "dmgrasp_line_refine": "LLLL" + "P" * 8 + "DPP",
                                  "dmgrasp_tangent_angles": "LPPPPLP",
                                  "dmgrasp_sampled_angles": "LPPPPLP"})
 
@@ -153,6 +154,35 @@ def exact_smallest_margins(centres, grams, normals, mu) -> np.ndarray:
     out = np.empty(len(keep[0]) // n)
     lib.dmgrasp_smallest_margins(len(out), n, *ptrs, address(out))
     return out.reshape(shape[:-1])
+
+
+def exact_line_crossings(origin, step, R, f_Cg, centre_maps, grams, normals, mu,
+                         delta: float, ts) -> np.ndarray | None:
+    """The first exactly feasible point on lines through the internal-force space, in
+    ``cone.c``: per configuration (N rows) the line f(t) = origin + t step (N, k), the
+    norm matrix R (N, k, k) of (45), the ellipsoids' closed forms (44) — f_Cg (N, n, 3),
+    centre maps (N, n, 3, k), Gram matrices at s = 1 (N, n, 3, 3) — the normals (N, n, 3)
+    and μ (N, n); samples ts (N, T) of t in increasing order.  Returns (N,): the first
+    sample whose smallest exact margin (:func:`exact_smallest_margins`) is ≥ ``delta``, or
+    where the sample before it is not, the crossing between them by regula falsi
+    (Illinois) to a bracket of 1e-12, its feasible end; NaN where no sample is feasible.
+    None without a C compiler (or beyond 64 contacts or dimensions): the caller's numpy
+    loop (:func:`planner.search.basis.basis_points`, the twin) runs instead."""
+    lib = cone_library()
+    origin = np.asarray(origin, dtype=float)
+    N, k = origin.shape
+    n = np.shape(f_Cg)[1]
+    if lib is None or n > 64 or k > 64 or N == 0:
+        return None
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in
+              (origin, step, R, f_Cg, centre_maps, grams, normals, mu, ts)]
+    out = np.empty(N)
+    rc = lib.dmgrasp_line_refine(N, n, k, arrays[-1].shape[1],
+                                 *[address(a) for a in arrays[:8]], float(delta),
+                                 address(arrays[8]), address(out))
+    if rc != 0:  # pragma: no cover - the sizes are checked above
+        raise RuntimeError("dmgrasp_line_refine failed")
+    return out
 
 
 def exact_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:
