@@ -68,12 +68,11 @@ def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0:
         sub = base.take(todo).with_angles(angles_at[todo], sampled=point and not hooked)
         X0 = sub.start_vector(F0[todo], lifted)
         lbx, ubx = prob.bounds_x(sub)
-        X0 = backend.interior_starts(prob, X0, sub.params, lbx, ubx,
-                                     sub.start_vector(anchors[todo], lifted))
         hooks = None
         if point:
             hooks = tangency.exact_hooks(st) if hooked else tangency.sampled_hooks(st, prob)
-        sol = backend.solve(prob, X0, sub.params, lbx, ubx, hooks)
+        inside = sub.start_vector(anchors[todo], lifted) if backend.interior else None
+        sol = backend.solve(prob, X0, sub.params, lbx, ubx, hooks, anchors=inside)
         F[todo] = sol.x[:, :k]
         P_end = sub.params if sol.p is None else sol.p
         kkt[todo] = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, P_end, lbx, ubx)

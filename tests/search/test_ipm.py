@@ -27,8 +27,8 @@ class _Spy(InteriorPoint):
 
     after: Callable | None = None
 
-    def solve(self, problem, X0, P, lbx, ubx, hooks=None):
-        sol = super().solve(problem, X0, P, lbx, ubx, hooks)
+    def solve(self, problem, X0, P, lbx, ubx, hooks=None, anchors=None):
+        sol = super().solve(problem, X0, P, lbx, ubx, hooks, anchors=anchors)
         return self.after(problem, X0, P, lbx, ubx, hooks, sol=sol)
 
 
@@ -382,3 +382,44 @@ def test_stalled_barrier_problems_stop_in_both_loops(monkeypatch):
     # the iterates cycle for ~50 iterations: rounding differences grow to ~1e-8 relative
     np.testing.assert_allclose(a.x, b.x, rtol=1e-7, atol=0)
     assert np.all(c.iterations[stalled] == ipm.MAX_ITER) and not c.converged[stalled].any()
+
+
+@pytest.mark.parametrize("name", ["planar-3f", "trifinger"])
+def test_the_c_loop_moves_boundary_starts_as_interior_starts(name):
+    """Starts on the boundary (the basis points, margin 0) given with anchors: the C loop
+    moves them inside itself — the same points as :func:`interior_starts` before the
+    solve, bit for bit — and a start that no step moves inside (anchored outside) stays
+    as it was, not converged."""
+    from planner import GraspAnalysis
+    from planner.search.basis import basis_points
+    from planner.search.solvers.ipm import interior_starts, loop_library
+    from planner.search.solvers.ipm import solve as ipm_solve
+    from planner.search.starts import feasible_starts
+
+    if loop_library() is None:
+        pytest.skip("no C compiler on this machine")
+    hand = load_hand(name)
+    ga = GraspAnalysis.at(hand, hand.spec.default_object_position, gravity="down")
+    data = ProblemData(ga.batch, SearchOptions())
+    prob = nlp(data.structure, "eta")
+    starts = feasible_starts(data)
+    f_b = basis_points(data)[1]
+    F0 = np.concatenate([f_b, starts.F, np.full((1, data.structure.k), 10.0)])  # 10 N: out
+    cfg = np.zeros(len(F0), int)
+    sub = data.take(cfg).with_angles(F0, sampled=data.structure.spatial)
+    lbx, ubx = prob.bounds_x(sub)
+    A = starts.anchors[cfg]
+    A[-1] = F0[-1]  # an anchor outside too: no step moves that start inside
+    moved, ok = interior_starts(prob, F0, sub.params, lbx, ubx, A)
+    assert not ok[-1] and ok[:-1].all() and (moved[0] != F0[0]).any()
+    hooks = None
+    if data.structure.spatial:
+        from planner.search import tangency
+
+        hooks = tangency.sampled_hooks(data.structure, prob)
+    a = ipm_solve(prob, F0, sub.params, lbx, ubx, hooks, loop="c", anchors=A)
+    b = ipm_solve(prob, moved, sub.params, lbx, ubx, hooks, loop="c")
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.iterations, b.iterations)
+    assert a.converged[:-1].all() and not a.converged[-1]
+    np.testing.assert_array_equal(a.x[-1], F0[-1])

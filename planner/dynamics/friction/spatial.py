@@ -55,8 +55,8 @@ def local_frame(centres, grams, normals):
     :func:`tangent_basis`: (c_l, G_l)."""
     t1, t2 = tangent_basis(normals)
     B = np.stack([np.asarray(normals, float), t1, t2], axis=-2)  # rows n, t₁, t₂
-    cl = (B @ np.asarray(centres, float)[..., None])[..., 0]
-    Gl = B @ grams @ np.swapaxes(B, -1, -2)  # (matrix products: a tenth of einsum's time)
+    cl = np.einsum("...ij,...j->...i", B, centres)
+    Gl = np.einsum("...ij,...jk,...lk->...il", B, grams, B)
     return cl, Gl
 
 

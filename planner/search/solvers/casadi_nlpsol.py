@@ -93,8 +93,9 @@ class NlpSol:
     interior: bool = False
     takes_hooks: bool = False
 
-    def solve(self, problem, X0, P, lbx, ubx, hooks: SolverHooks | None = None
-              ) -> LocalSolution:
+    def solve(self, problem, X0, P, lbx, ubx, hooks: SolverHooks | None = None,
+              anchors: np.ndarray | None = None) -> LocalSolution:
+        # (anchors: not needed, these methods start from any point)
         if hooks is not None:  # a programming error: the caller asks takes_hooks
             raise ValueError(f"{self.name} takes no solver hooks")
         S = _nlpsol(problem, self.name)
@@ -115,9 +116,6 @@ class NlpSol:
             iters[j] = int(st.get("iter_count", 0))
         return LocalSolution(x=X, lam_g=LG, lam_x=LX, converged=conv, iterations=iters,
                              solver=self.name)
-
-    def interior_starts(self, problem, X0, P, lbx, ubx, anchors) -> np.ndarray:
-        return X0
 
 
 BACKENDS = (NlpSol("ipopt"), NlpSol("sqpmethod"))

@@ -90,8 +90,8 @@ class SolverHooks:
 class LocalSolver(Protocol):
     """A local NLP backend (one module per backend, one registry entry per name).
 
-    name: the registry name; interior: it needs starts strictly inside (c(x) > 0) — the
-    caller moves boundary starts inside with :meth:`interior_starts`; takes_hooks: it
+    name: the registry name; interior: it needs starts strictly inside (c(x) > 0) — its
+    :meth:`solve` moves the others toward the ``anchors`` the caller gives; takes_hooks: it
     applies :class:`SolverHooks`.
     """
 
@@ -105,14 +105,11 @@ class LocalSolver(Protocol):
     def takes_hooks(self) -> bool: ...
 
     def solve(self, problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray,
-              ubx: np.ndarray, hooks: SolverHooks | None = None) -> LocalSolution:
-        """Solve ``problem`` from every row of X0 with the parameter rows P."""
-        ...
-
-    def interior_starts(self, problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray,
-                        ubx: np.ndarray, anchors: np.ndarray) -> np.ndarray:
-        """Starts this backend can take: X0, moved toward ``anchors`` (points well inside)
-        where it needs interior starts and they are not."""
+              ubx: np.ndarray, hooks: SolverHooks | None = None,
+              anchors: np.ndarray | None = None) -> LocalSolution:
+        """Solve ``problem`` from every row of X0 with the parameter rows P; a backend that
+        needs interior starts first moves rows that are not strictly inside toward
+        ``anchors`` (points well inside, as X0) where given."""
         ...
 
 

@@ -354,6 +354,29 @@ static void solve_one(const ipm_problem *q, kernel_mem *mf, kernel_mem *md, doub
   }
 }
 
+/* ipm.py's interior_starts for one problem: a start not strictly inside moves toward its
+ * anchor by the smallest of the n_theta increasing steps thetas that makes it strictly
+ * inside (x + theta (anchor - x)); unchanged where none does (solve_one then returns it
+ * unchanged, not converged).  buf: ng + nc + nx. */
+static void move_inside(const ipm_problem *q, kernel_mem *mf, double *x, const double *p,
+                        const double *lbx, const double *ubx, const double *anchor,
+                        const double *thetas, ll n_theta, double *buf) {
+  ll nx = q->nx, nc = q->nc;
+  double *g = buf, *c = g + q->ng, *xt = c + nc, J;
+  call_fg(mf, x, p, &J, g);
+  rows_c(q, x, g, lbx, ubx, c);
+  if (all_positive(c, nc)) return;
+  for (ll t = 0; t < n_theta; ++t) {
+    for (ll j = 0; j < nx; ++j) xt[j] = x[j] + thetas[t] * (anchor[j] - x[j]);
+    call_fg(mf, xt, p, &J, g);
+    rows_c(q, xt, g, lbx, ubx, c);
+    if (all_positive(c, nc)) {
+      memcpy(x, xt, sizeof(double) * nx);
+      return;
+    }
+  }
+}
+
 /* work memory of a kernel: 0, 1 (no memory) or 2 (more arguments than kernel_mem has) */
 static int alloc_mem(kernel_mem *m, kernel_fn fn, work_fn work) {
   ll sz_arg, sz_res, sz_iw, sz_w;
@@ -368,7 +391,9 @@ static int alloc_mem(kernel_mem *m, kernel_fn fn, work_fn work) {
 }
 
 /* n problems: X (n x nx, in/out), P (n x np; in/out: the hooks refresh it), LBX/UBX
- * (n x nx), Z (n x nc, out), conv/iters (n, out); lay: NULL, or the cone layout of the
+ * (n x nx), Z (n x nc, out), conv/iters (n, out); anchors: NULL, or per problem a point
+ * (n x nx) toward which a start not strictly inside first moves by the dims[11] steps
+ * thetas (move_inside); lay: NULL, or the cone layout of the
  * tangency hooks (every trial point passes the exact cone test, the tracked tangency
  * points follow the lowest minima after every step; consts[6] != 0: the tracked points
  * move to the lowest sampled minima at every trial point, which must stay strictly inside
@@ -378,8 +403,8 @@ static int alloc_mem(kernel_mem *m, kernel_fn fn, work_fn work) {
  * holds. */
 int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const double *ubg,
                 const double *consts, double *X, double *P, const double *LBX,
-                const double *UBX, double *Z, ll *conv, ll *iters, const ll *lay,
-                void *const *kern) {
+                const double *UBX, double *Z, ll *conv, ll *iters, const double *anchors,
+                const double *thetas, const ll *lay, void *const *kern) {
   ipm_problem q;
   q.nx = dims[0]; q.ng = dims[1]; q.np = dims[2];
   q.n_lo = dims[3]; q.n_up = dims[4]; q.n_xlo = dims[5]; q.n_xup = dims[6];
@@ -410,9 +435,13 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
   double *buf = rc == 0 ? (double *)malloc(sizeof(double) * (nbuf > 0 ? nbuf : 1)) : NULL;
   if (rc == 0 && buf == NULL) rc = 1;
   if (rc == 0)
-    for (ll r = 0; r < n; ++r)
+    for (ll r = 0; r < n; ++r) {
+      if (anchors != NULL)
+        move_inside(&q, &mf, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
+                    anchors + r * nx, thetas, dims[11], buf);
       solve_one(&q, &mf, &md, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
                 Z + r * nc, conv + r, iters + r, buf, hp);
+    }
   free(buf);
   free(mf.iw); free(mf.w); free(md.iw); free(md.w);
   return rc;

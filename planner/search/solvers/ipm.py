@@ -149,10 +149,14 @@ class _Rows:
         return E
 
     def c(self, X, g, rows):
-        return np.concatenate([g[:, self.ilo] - self.lbg_lo,
-                               self.ubg_up - g[:, self.iup],
-                               X[:, self.jlo] - self.lbx[rows][:, self.jlo],
-                               self.ubx[rows][:, self.jup] - X[:, self.jup]], 1)
+        parts = [g[:, self.ilo] - self.lbg_lo]
+        if len(self.iup):  # (only the kinds of rows there are: most problems have one)
+            parts.append(self.ubg_up - g[:, self.iup])
+        if len(self.jlo):
+            parts.append(X[:, self.jlo] - self.lbx[rows][:, self.jlo])
+        if len(self.jup):
+            parts.append(self.ubx[rows][:, self.jup] - X[:, self.jup])
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, 1)
 
     def A(self, Jg):
         n = Jg.shape[0]
@@ -189,7 +193,7 @@ def loop_library():
     is given (:meth:`planner.kernels.BatchFunction.c_function`, :func:`_cone_functions`);
     None without a C compiler."""
     return c_library([], Path(__file__).with_name("ipm.c").read_text(), "ipm_loop",
-                     signatures={"dmgrasp_ipm": "L" + "P" * 14}, headers=(CONE_HEADER,))
+                     signatures={"dmgrasp_ipm": "L" + "P" * 16}, headers=(CONE_HEADER,))
 
 
 def _cone_functions(hooked: bool) -> list[int]:
@@ -235,7 +239,8 @@ def _kernels_for_c(problem, n: int) -> bool:
 
 
 def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
-                    hooks: SolverHooks | None, n_stall: int) -> LocalSolution:
+                    hooks: SolverHooks | None, n_stall: int,
+                    anchors: np.ndarray | None) -> LocalSolution:
     rows = _Rows(problem, lbx, ubx)
     N = X0.shape[0]
     X = np.array(X0, dtype=float, order="C")
@@ -245,8 +250,10 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
                 for b in (lbx, ubx))
     nc = rows.n_c
     dims = np.array([problem.nx, problem.ng, P.shape[1], rows.n_lo, rows.n_up,
-                     len(rows.jlo), len(rows.jup), max_iter, n_backtrack, N_TINY, n_stall],
-                    dtype=np.int64)
+                     len(rows.jlo), len(rows.jup), max_iter, n_backtrack, N_TINY, n_stall,
+                     len(THETAS)], dtype=np.int64)
+    if anchors is not None:  # the C loop moves boundary starts inside (interior_starts)
+        anchors = np.ascontiguousarray(np.broadcast_to(anchors, X.shape), dtype=float)
     idx, lbg, ubg = rows.idx, rows.lbg_c, rows.ubg_c
     lay, guard, sampled = None, 0.0, 0.0
     if hooks is not None and hooks.layout is not None:  # the C loop's cone hooks
@@ -261,6 +268,7 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
                      *_cone_functions(cone)], dtype=np.uintp)
     rc = lib.dmgrasp_ipm(N, *map(address, (dims, idx, lbg, ubg, consts, X, P, lbx, ubx, Z,
                                             conv, iters)),
+                         None if anchors is None else address(anchors), address(_THETAS),
                          None if lay is None else address(lay), address(kern))
     if rc == 1:  # pragma: no cover - only when memory could not be had
         raise MemoryError("the interior-point loop could not allocate its work memory")
@@ -274,10 +282,12 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
 
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
           hooks: SolverHooks | None = None, *, loop: IPMLoop = "auto",
-          mu0: float | None = None, tol: float = TOL, max_iter: int = MAX_ITER
-          ) -> LocalSolution:
-    """Solve ``problem`` from every row of X0 (module docstring).  Rows of X0 that are not
-    strictly inside are returned unchanged and not converged.
+          mu0: float | None = None, tol: float = TOL, max_iter: int = MAX_ITER,
+          anchors: np.ndarray | None = None) -> LocalSolution:
+    """Solve ``problem`` from every row of X0 (module docstring).  With ``anchors`` (rows
+    of points well inside, as X0) a row not strictly inside first moves toward its anchor
+    (:func:`interior_starts`, in the C loop too); rows that are still not strictly inside
+    are returned unchanged and not converged.
 
     ``hooks``: :class:`~planner.search.solvers.interface.SolverHooks` — a further test of
     every trial point, an update of the parameter rows after every step (as Python
@@ -303,9 +313,11 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         lib = loop_library() if _kernels_for_c(problem, len(X0)) else None
         if lib is not None:
             return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
-                                   n_backtrack, hooks, n_stall)
+                                   n_backtrack, hooks, n_stall, anchors)
         if loop == "c":
             raise RuntimeError("the C loop of the interior-point method needs a C compiler")
+    if anchors is not None:
+        X0 = interior_starts(problem, X0, P, lbx, ubx, anchors)[0]
     return _solve_numpy(problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
                         hooks or SolverHooks(), n_stall)
 
@@ -519,6 +531,7 @@ def _solve_numpy(problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
 
 
 THETAS = (1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 0.1, 0.3, 1.0)  # steps of interior_starts
+_THETAS = np.array(THETAS)  # (for the C loop)
 FEW_STARTS = 16  # up to this many starts: every step evaluated in one kernel call
 
 
@@ -565,12 +578,9 @@ class InteriorPoint:
     interior: bool = True
     takes_hooks: bool = True
 
-    def solve(self, problem, X0, P, lbx, ubx, hooks: SolverHooks | None = None
-              ) -> LocalSolution:
-        return solve(problem, X0, P, lbx, ubx, hooks, loop=self.loop)
-
-    def interior_starts(self, problem, X0, P, lbx, ubx, anchors) -> np.ndarray:
-        return interior_starts(problem, X0, P, lbx, ubx, anchors)[0]
+    def solve(self, problem, X0, P, lbx, ubx, hooks: SolverHooks | None = None,
+              anchors: np.ndarray | None = None) -> LocalSolution:
+        return solve(problem, X0, P, lbx, ubx, hooks, loop=self.loop, anchors=anchors)
 
 
 BACKENDS = (InteriorPoint("ipm"), InteriorPoint("ipm-c", "c"),

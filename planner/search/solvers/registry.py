@@ -51,11 +51,13 @@ def resolve(name: str, n_problems: int, spatial: bool) -> str:
 
 
 def solve(name: str, problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray,
-          ubx: np.ndarray, hooks: SolverHooks | None = None) -> LocalSolution:
-    """Solve ``problem`` from every row of X0 with parameter rows P by backend ``name``."""
+          ubx: np.ndarray, hooks: SolverHooks | None = None,
+          anchors: np.ndarray | None = None) -> LocalSolution:
+    """Solve ``problem`` from every row of X0 with parameter rows P by backend ``name``
+    (``anchors``: :meth:`~planner.search.solvers.interface.LocalSolver.solve`)."""
     if len(X0) == 0:
         return LocalSolution.empty(problem, name)
-    return backend(name).solve(problem, X0, P, lbx, ubx, hooks)
+    return backend(name).solve(problem, X0, P, lbx, ubx, hooks, anchors=anchors)
 
 
 __all__ = ["AUTO_BATCH", "BACKENDS", "backend", "resolve", "solve"]
