@@ -17,8 +17,10 @@ batch of one (:func:`basis_search`).
   spatial_margins`) at 9 points of [f̂_lo, f̂_in] (33 when the inner cones are never
   feasible, up to 1) finds the first feasible sample, and regula falsi (Illinois) on the
   exact margin locates the crossing before it to 10⁻¹² — a returned f̂_I passes the exact
-  test.  (A feasible stretch shorter than 1/8 of the bracket before the first feasible
-  sample would be missed; the golden table and the dense tests found none.)
+  test.  Compiled, the refinement is one call into ``cone.c``
+  (:func:`planner.dynamics.friction.exact_line_crossings`); the numpy loop is its twin.
+  (A feasible stretch shorter than 1/8 of the bracket before the first feasible sample
+  would be missed; the golden table and the dense tests found none.)
 """
 
 from __future__ import annotations

@@ -164,8 +164,8 @@ def choose(data: ProblemData, pool: Candidates, objective: str
            ) -> tuple[Candidates, Choice]:
     """The best verified candidate per configuration under the objective (η fallback when
     w̄_G = 0 on all of them), and whether a certified solver point confirms it.  Returns
-    the pool with its verification completed (each point is verified once) and the
-    choice."""
+    the pool with its checks completed (:meth:`Candidates.with_checks`: each point is
+    verified and measured once) and the choice."""
     N, k = len(data), data.structure.k
     cfg, F, kkt, tag = pool.cfg, pool.F, pool.kkt, pool.stage
     its = np.bincount(cfg, weights=pool.iterations, minlength=N).astype(int)

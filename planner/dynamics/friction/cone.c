@@ -532,8 +532,7 @@ int dmgrasp_smallest_margins(ll m, ll n, const double *C, const double *G, const
 /* One configuration's line f(t) = O + t S through the internal-force space (k), with the
  * closed forms of its ellipsoids (44): R (k x k, the norm of (45)), f_Cg (n x 3), the
  * centre maps (n x 3 x k), the Gram matrices at s = 1 (n x 3 x 3), normals (n x 3), mu (n).
- * line_margin: the smallest exact margin at f(t) less delta, -1 where it is not finite
- * (outside (45): -inf; planner.search.basis._exact_refine's convention). */
+ * line_margin: the smallest exact margin at f(t) less delta (-inf outside (45)). */
 typedef struct {
   ll n, k;
   const double *O, *S, *R, *C0, *CM, *G, *Nrm, *Mu;
@@ -551,16 +550,18 @@ static double line_margin(const line_job *J, double t) {
     n2 += row * F[i];
   }
   double s2 = 1.0 - n2;
-  if (s2 < 0) return -1.0;
+  if (s2 < 0) return -INFINITY;
   for (ll i = 0; i < 3 * n; ++i) {
     double c = 0.0;
     for (ll j = 0; j < k; ++j) c += J->CM[i * k + j] * F[j];
     C[i] = J->C0[i] + c;
   }
   for (ll i = 0; i < 9 * n; ++i) G[i] = s2 * J->G[i];
-  double m = smallest_margin(n, C, G, J->Nrm, J->Mu) - J->delta;
-  return isfinite(m) ? m : -1.0;
+  return smallest_margin(n, C, G, J->Nrm, J->Mu) - J->delta;
 }
+
+/* basis.py's convention inside the bracket: a margin that is not finite counts as -1 */
+static double finite_or_minus_one(double m) { return isfinite(m) ? m : -1.0; }
 
 /* planner.search.basis._exact_refine, compiled: per configuration (m rows, the inputs of
  * line_job row by row, T samples ts of t in increasing order) the first sample whose
@@ -585,12 +586,13 @@ int dmgrasp_line_refine(ll m, ll n, ll k, ll T, const double *O, const double *S
     }
     if (j == T) { out[r] = NAN; continue; }
     if (j == 0) { out[r] = t[0]; continue; }
+    fa = finite_or_minus_one(fa);
     double a = t[j - 1], b = t[j];
     int side = 0;
     for (int it = 0; it < 60 && b - a > 1e-12; ++it) {
       double x = b - fb * (b - a) / (fb - fa);
       if (!(isfinite(x) && x > a && x < b)) x = 0.5 * (a + b);
-      double fx = line_margin(&J, x);
+      double fx = finite_or_minus_one(line_margin(&J, x));
       if (fx >= 0) {
         b = x, fb = fx;
         if (side == 1) fa /= 2;
