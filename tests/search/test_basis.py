@@ -106,3 +106,21 @@ def test_the_compiled_refinement_is_the_numpy_loop(name, half, least, monkeypatc
         ok = ~np.isnan(compiled)
         assert ok.sum() >= least and 0 < compiled[ok].min()
         assert np.abs(compiled[ok] - looped[ok]).max() <= 1e-10
+
+
+def test_the_compiled_refinement_refuses_arrays_of_other_shapes():
+    """The C loop reads the sizes it is given: an array of another shape is refused with
+    one line naming it, before any C runs."""
+    from planner.dynamics import friction
+
+    N, n, k = 2, 3, 3
+    args = dict(origin=np.zeros((N, k)), step=np.ones((N, k)), R=np.tile(np.eye(k), (N, 1, 1)),
+                f_Cg=np.zeros((N, n, 3)), centre_maps=np.zeros((N, n, 3, k)),
+                grams=np.zeros((N, n, 3, 3)), normals=np.tile([0.0, 0.0, 1.0], (N, n, 1)),
+                mu=np.full((N, n), 0.5), delta=0.0, ts=np.linspace(0, 1, 5)[None].repeat(N, 0))
+    for name, bad in (("grams", np.zeros((N, n, 3))), ("ts", np.zeros((N + 1, 5))),
+                      ("centre_maps", np.zeros((N, n, 3, k + 1)))):
+        with pytest.raises(ValueError, match=f"{name} has shape"):
+            friction.exact_line_crossings(**{**args, name: bad})
+    with pytest.raises(ValueError, match=r"give them as \(N, k\)"):
+        friction.exact_line_crossings(**{**args, "origin": np.zeros(k)})

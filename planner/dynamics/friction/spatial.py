@@ -168,17 +168,25 @@ def exact_line_crossings(origin, step, R, f_Cg, centre_maps, grams, normals, mu,
     (Illinois) to a bracket of 1e-12, its feasible end; NaN where no sample is feasible.
     None without a C compiler (or beyond 64 contacts or dimensions): the caller's numpy
     loop (:func:`planner.search.basis.basis_points`, the twin) runs instead."""
-    lib = cone_library()
-    origin = np.asarray(origin, dtype=float)
-    N, k = origin.shape
-    n = np.shape(f_Cg)[1]
-    if lib is None or n > 64 or k > 64 or N == 0:
-        return None
     arrays = [np.ascontiguousarray(a, dtype=float) for a in
               (origin, step, R, f_Cg, centre_maps, grams, normals, mu, ts)]
+    if arrays[0].ndim != 2 or arrays[3].ndim != 3:
+        raise ValueError(f"exact_line_crossings: origin {arrays[0].shape} and f_Cg "
+                         f"{arrays[3].shape}; give them as (N, k) and (N, n, 3)")
+    (N, k), n = arrays[0].shape, arrays[3].shape[1]
+    T = arrays[8].shape[-1] if arrays[8].ndim else 0
+    want = [(N, k), (N, k), (N, k, k), (N, n, 3), (N, n, 3, k), (N, n, 3, 3), (N, n, 3),
+            (N, n), (N, T)]
+    names = ("origin", "step", "R", "f_Cg", "centre_maps", "grams", "normals", "mu", "ts")
+    for name, a, shape in zip(names, arrays, want, strict=True):
+        if a.shape != shape:  # (the C loop reads these sizes: never past an array's end)
+            raise ValueError(f"exact_line_crossings: {name} has shape {a.shape}, expected "
+                             f"{shape} for N = {N} lines, k = {k}, n = {n} contacts")
+    lib = cone_library()
+    if lib is None or n > 64 or k > 64 or N == 0:
+        return None
     out = np.empty(N)
-    rc = lib.dmgrasp_line_refine(N, n, k, arrays[-1].shape[1],
-                                 *[address(a) for a in arrays[:8]], float(delta),
+    rc = lib.dmgrasp_line_refine(N, n, k, T, *[address(a) for a in arrays[:8]], float(delta),
                                  address(arrays[8]), address(out))
     if rc != 0:  # pragma: no cover - the sizes are checked above
         raise RuntimeError("dmgrasp_line_refine failed")
