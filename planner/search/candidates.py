@@ -80,6 +80,13 @@ class Candidates:
     def __len__(self) -> int:
         return len(self.cfg)
 
+    def part(self, index) -> Candidates:
+        """The candidates at ``index`` (a slice, an index or a mask array), in that order."""
+        return Candidates(cfg=self.cfg[index], F=self.F[index], stage=self.stage[index],
+                          solver=self.solver[index], kkt=self.kkt[index],
+                          iterations=self.iterations[index], verified=self.verified[index],
+                          measures=self.measures[index])
+
     def with_checks(self, data: ProblemData) -> Candidates:
         """These candidates with the exact test and the measures computed where they were
         not yet (one take of the configurations' data)."""

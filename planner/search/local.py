@@ -102,18 +102,28 @@ def local_solves(data: ProblemData, starts: Candidates, solver: str, objective: 
                  anchors: np.ndarray) -> list[Candidates]:
     """The staged local solves of one objective from the ``starts`` (their measures are
     completed where not known) (module docstring), the candidates of each stage in
-    order."""
+    order: for w̄_G, the solves from the starts with η < 1, the η solves from the others,
+    the w̄_G solves from the η ends with η < 1.  The two w̄_G stages are one solver call
+    (every problem of a call is solved on its own: the same end points as two calls)."""
     cfg, F0 = starts.cfg, starts.F
     A = anchors[cfg]
     if objective != "wbar":
         return [solve_group(data, objective, cfg, F0, solver, A)]
     omni = starts.with_checks(data).eta < 1.0
-    first = solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
     ce = cfg[~omni]
     on_eta = solve_group(data, "eta", ce, F0[~omni], solver, A[~omni]).with_checks(data)
     reach = (on_eta.verified == 1.0) & (on_eta.eta < 1.0)
-    Fe = on_eta.F
-    then = solve_group(data, "wbar", ce[reach], Fe[reach], solver, Fe[reach])
+    Fe = on_eta.F[reach]
+    n_first, n_then = int(omni.sum()), int(reach.sum())
+    spatial = data.structure.spatial
+    if n_first and n_then and len({solvers.resolve(solver, n, spatial)
+                                   for n in (n_first, n_then, n_first + n_then)}) == 1:
+        both = solve_group(data, "wbar", np.concatenate([cfg[omni], ce[reach]]),
+                           np.concatenate([F0[omni], Fe]), solver,
+                           np.concatenate([A[omni], Fe]))
+        return [both.part(slice(0, n_first)), on_eta, both.part(slice(n_first, None))]
+    first = solve_group(data, "wbar", cfg[omni], F0[omni], solver, A[omni])
+    then = solve_group(data, "wbar", ce[reach], Fe, solver, Fe)
     return [first, on_eta, then]
 
 

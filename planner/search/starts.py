@@ -93,11 +93,14 @@ def _interior_points(data: ProblemData, d0: np.ndarray, inner_m: np.ndarray):
     if not len(need):  # no centre point anywhere
         return centre, np.zeros((N, 2), bool), np.full((N, 2), -np.inf)
     centre[need, 0] = centre_point(data.take(need), d0[need])
+    centre_ok, centre_m = np.zeros((N, 2), bool), np.full((N, 2), -np.inf)
     c_ok, c_m = feasible(data.take(need), centre[need, :1], with_margin=True)
+    centre_ok[need, 0], centre_m[need, 0] = c_ok[:, 0], c_m[:, 0]
     thin = need[~(c_ok[:, 0] & (c_m[:, 0] >= THIN)) & np.isfinite(inner_m[need])]
     if len(thin):
         centre[thin, 1] = phase1(data, thin, d0, opts.n_random_directions)
-    centre_ok, centre_m = feasible(data, centre, with_margin=True)
+        p_ok, p_m = feasible(data.take(thin), centre[thin, 1:], with_margin=True)
+        centre_ok[thin, 1], centre_m[thin, 1] = p_ok[:, 0], p_m[:, 0]
     return centre, centre_ok, centre_m
 
 

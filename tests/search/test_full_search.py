@@ -194,3 +194,42 @@ def test_a_stalled_first_pass_is_certified_by_the_exact_rescue_not_ipopt(monkeyp
     _check_verified(r, ga)
     assert r.kkt_residual is not None and r.kkt_residual <= 1e-6
     assert r.eta <= first[0][4].min() + 1e-12
+
+
+def test_the_two_wbar_stages_are_one_solver_call_with_the_end_points_of_two(monkeypatch):
+    """TriFinger without gravity at this pose: two starts have η < 1, the third reaches
+    η < 1 in its η solve.  The w̄_G solves from both run in one solver call, and its end
+    points are those of two separate calls, bit for bit (every problem of a call is solved
+    on its own)."""
+    import planner.search.local as local
+    from planner.options import SearchOptions
+    from planner.search.candidates import Candidates
+    from planner.search.problem import ProblemData
+    from planner.search.starts import feasible_starts
+
+    ga = GraspAnalysis.at(load_hand("trifinger"), (0.0055, -0.0092, 0.0416),
+                          (-0.0382, -0.1206, -0.1637), gravity="none")
+    data = ProblemData(ga.batch, SearchOptions.parse("wbar", 0.0, 0.0, "auto", 3, 4))
+    st = feasible_starts(data, ga.direction(None)[None])
+    starts = Candidates.starts(st.cfg, st.F, st.measures).with_checks(data)
+    calls = []
+    real = local.solve_group
+
+    def spy(data, objective, cfg, *args, **kw):
+        calls.append(objective)
+        return real(data, objective, cfg, *args, **kw)
+
+    monkeypatch.setattr(local, "solve_group", spy)
+    first, on_eta, then = local.local_solves(data, starts, "auto", "wbar", st.anchors)
+    assert calls == ["eta", "wbar"]
+    omni = starts.eta < 1.0
+    reach = (on_eta.verified == 1.0) & (on_eta.eta < 1.0)
+    assert omni.sum() == len(first) == 2 and reach.sum() == len(then) == 1
+    A = st.anchors[starts.cfg]
+    Fe = on_eta.F[reach]
+    apart = (real(data, "wbar", starts.cfg[omni], starts.F[omni], "auto", A[omni]),
+             real(data, "wbar", starts.cfg[~omni][reach], Fe, "auto", Fe))
+    for got, want in zip((first, then), apart, strict=True):
+        for field in ("cfg", "F", "kkt", "iterations", "verified", "stage", "solver"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(want, field))
+        assert (got.kkt <= 1e-6).all()  # certified end points, not two failures alike
