@@ -17,8 +17,6 @@ friction cones; ``capability_set(ga)``), :mod:`planner.maps` (maps, the global i
 :mod:`planner.trajectory`, :mod:`planner.studies`.
 """
 
-from importlib import import_module
-
 from planner.analysis import GraspAnalysis, GraspBatch, analyze
 from planner.errors import (
     InfeasibleFrictionError,
@@ -30,6 +28,7 @@ from planner.errors import (
     SolverError,
     UnreachablePoseError,
 )
+from planner.lazy import lazy_names
 from planner.maps.global_index import RegionIndex, global_index
 from planner.model.hand import Hand, bundled_models, load_hand
 from planner.options import SearchOptions
@@ -47,21 +46,7 @@ _LAZY = {name: "planner.capability" for name in (
 _LAZY.update({name: "planner.placement" for name in (
     "PlaceCertificate", "PlaceStatus", "Placement", "Region", "place")})
 
-
-def __getattr__(name: str):
-    if name == "capability":  # the subpackage, as when it was imported eagerly
-        return import_module("planner.capability")
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'planner' has no attribute {name!r}")
-    value = getattr(import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY) | {"capability"})
-
+__getattr__, __dir__ = lazy_names(globals(), _LAZY, submodules=("capability",))
 
 __all__ = [
     "GraspAnalysis", "GraspBatch", "analyze", "Hand", "SolveResult", "Certificate",

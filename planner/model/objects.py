@@ -266,7 +266,44 @@ class Shape:
 
 
 # ---------------------------------------------------------------------- planar shapes
-class PlanarBox(Shape):
+class _Boxlike(Shape):
+    """What a rectangle and a box share: the distance functions of half-extents
+    ``self.half`` (dim,) [m] about the object origin."""
+
+    half: np.ndarray
+
+    def max_radius(self) -> float:
+        return float(np.linalg.norm(self.half))
+
+    def signed_distance(self, p):
+        q = np.abs(np.asarray(p, float)) - self.half
+        return float(np.linalg.norm(np.maximum(q, 0)) + min(q.max(), 0.0))
+
+    def inward_normal(self, p):
+        p = np.asarray(p, float)
+        k = int(np.argmax(np.abs(p) - self.half))
+        n = np.zeros(len(p))
+        n[k] = -1.0 if p[k] > 0 else 1.0
+        return n
+
+
+class _Round(Shape):
+    """What a disk and a sphere share: the distance functions of radius ``self.r`` [m]
+    about the object origin."""
+
+    r: float
+
+    def max_radius(self) -> float:
+        return self.r
+
+    def signed_distance(self, p):
+        return float(np.linalg.norm(p)) - self.r
+
+    def inward_normal(self, p):
+        return -np.asarray(p, float) / max(np.linalg.norm(p), 1e-300)
+
+
+class PlanarBox(_Boxlike):
     name, dim = "box", 2
     modes = ("face",)
     hint = "give contact_face (left, right, top or bottom) and optionally contact_offset"
@@ -289,17 +326,8 @@ class PlanarBox(Shape):
             p = p + th[0] * t
         return SurfacePoint(p, np.asarray(n_loc, dtype=float), t[:, None], np.zeros((2, 1)))
 
-    def max_radius(self) -> float:
-        return float(np.linalg.norm(self.half))
 
-    def signed_distance(self, p):
-        return _box_sd(p, self.half)
-
-    def inward_normal(self, p):
-        return _box_inward(p, self.half)
-
-
-class Disk(Shape):
+class Disk(_Round):
     name, dim = "disk", 2
     modes = ("angle",)
     hint = "give contact_angle_deg (around the disk from the object's x axis)"
@@ -317,15 +345,6 @@ class Disk(Shape):
         c, s = math.cos(th[0]), math.sin(th[0])
         u, du = np.array([c, s]), np.array([-s, c])
         return SurfacePoint(self.r * u, -u, (self.r * du)[:, None], -du[:, None])
-
-    def max_radius(self) -> float:
-        return self.r
-
-    def signed_distance(self, p):
-        return float(np.linalg.norm(p)) - self.r
-
-    def inward_normal(self, p):
-        return -np.asarray(p, float) / max(np.linalg.norm(p), 1e-300)
 
 
 class Polygon(Shape):
@@ -378,7 +397,7 @@ BOX_FACES_SPATIAL = {f: (np.eye(3)[i // 2] * (1 if f[0] == "+" else -1), i // 2)
                      for i, f in enumerate(FACES_SPATIAL)}
 
 
-class Box(Shape):
+class Box(_Boxlike):
     name = "box"
     modes = ("face",)
     hint = "give contact_face (+x, -x, +y, -y, +z or -z) and optionally contact_offset"
@@ -407,17 +426,8 @@ class Box(Shape):
             p = p + T @ th
         return SurfacePoint(p, -axis, T, np.zeros((3, 2)))
 
-    def max_radius(self) -> float:
-        return float(np.linalg.norm(self.half))
 
-    def signed_distance(self, p):
-        return _box_sd(p, self.half)
-
-    def inward_normal(self, p):
-        return _box_inward(p, self.half)
-
-
-class Sphere(Shape):
+class Sphere(_Round):
     name = "sphere"
     modes = ("direction",)
     hint = "give contact_direction (object frame, from the centre to the contact)"
@@ -447,15 +457,6 @@ class Sphere(Shape):
         db = -sb * (ca_ * d0 + sa * e1) + cb * e2
         D = np.column_stack([da, db])
         return SurfacePoint(self.r * d, -d, self.r * D, -D)
-
-    def max_radius(self) -> float:
-        return self.r
-
-    def signed_distance(self, p):
-        return float(np.linalg.norm(p)) - self.r
-
-    def inward_normal(self, p):
-        return -np.asarray(p, float) / max(np.linalg.norm(p), 1e-300)
 
 
 class Cylinder(Shape):
@@ -569,20 +570,6 @@ class Polyhedron(Shape):
 
 
 # ---------------------------------------------------------------------- geometry helpers
-def _box_sd(p, half):
-    q = np.abs(np.asarray(p, float)) - half
-    return float(np.linalg.norm(np.maximum(q, 0)) + min(q.max(), 0.0))
-
-
-def _box_inward(p, half):
-    p = np.asarray(p, float)
-    q = np.abs(p) - half
-    k = int(np.argmax(q))
-    n = np.zeros(len(p))
-    n[k] = -1.0 if p[k] > 0 else 1.0
-    return n
-
-
 def face_polygons(n_out: np.ndarray, d: np.ndarray, tol: float = 1e-9) -> list[np.ndarray]:
     """Vertices of every face of the polyhedron {x : n_jᵀx ≤ d_j} (unit n_j), each in
     counter-clockwise order seen from outside; brute force over plane triples."""

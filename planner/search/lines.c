@@ -10,13 +10,28 @@
 #include <math.h>
 #include <stdlib.h>
 
+/* one line: its F faces' a0, a1, kappa and the coefficients of s^2 */
+typedef struct {
+  const double *A0, *A1, *K;
+  long long F;
+  double r00, r01, r11;
+} line_t;
+
+/* line l of arrays a0, a1, kappa (lines x F) and r00, r01, r11 (lines) */
+static line_t line_of(long long l, long long F, const double *a0, const double *a1,
+                      const double *kappa, const double *r00, const double *r01,
+                      const double *r11) {
+  line_t ln = {a0 + l * F, a1 + l * F, kappa + l * F, F, r00[l], r01[l], r11[l]};
+  return ln;
+}
+
 /* the margin of one line at t (a0 + a1 t equals a1 t + a0 bit for bit: the numpy
  * expressions of Lines.margin and Lines.margin_at alike) */
-static double margin_at(const double *A0, const double *A1, const double *K, long long F,
-                        double r00, double r01, double r11, double t) {
-  double s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11);
+static double margin_at(const line_t *ln, double t) {
+  const double *A0 = ln->A0, *A1 = ln->A1, *K = ln->K;
+  double s2 = 1.0 - (ln->r00 + 2 * t * ln->r01 + t * t * ln->r11);
   double s = sqrt(s2 > 0 ? s2 : 0.0), m = INFINITY;
-  for (long long f = 0; f < F; ++f) {
+  for (long long f = 0; f < ln->F; ++f) {
     double g = A0[f] + A1[f] * t - K[f] * s;
     if (g < m || isnan(g)) m = g; /* NaN propagates, as in numpy's min */
     if (isnan(m)) break;
@@ -25,12 +40,12 @@ static double margin_at(const double *A0, const double *A1, const double *K, lon
 }
 
 /* margin_at(t) >= 0, stopping at the first failing face (false for NaN) */
-static int feasible_at(const double *A0, const double *A1, const double *K, long long F,
-                       double r00, double r01, double r11, double t) {
-  double s2 = 1.0 - (r00 + 2 * t * r01 + t * t * r11);
+static int feasible_at(const line_t *ln, double t) {
+  const double *A0 = ln->A0, *A1 = ln->A1, *K = ln->K;
+  double s2 = 1.0 - (ln->r00 + 2 * t * ln->r01 + t * t * ln->r11);
   if (!(s2 >= 0)) return 0;
   double s = sqrt(s2 > 0 ? s2 : 0.0);
-  for (long long f = 0; f < F; ++f)
+  for (long long f = 0; f < ln->F; ++f)
     if (!(A1[f] * t + A0[f] - K[f] * s >= 0)) return 0;
   return 1;
 }
@@ -42,11 +57,10 @@ int dmgrasp_lines_margin(long long n_lines, long long n_faces, long long n_t,
                          const double *kappa, const double *r00, const double *r01,
                          const double *r11, const double *t, double *out) {
   for (long long l = 0; l < n_lines; ++l) {
-    const double *A0 = a0 + l * n_faces, *A1 = a1 + l * n_faces, *K = kappa + l * n_faces;
+    line_t ln = line_of(l, n_faces, a0, a1, kappa, r00, r01, r11);
     for (long long j = 0; j < n_t; ++j) {
       double tj = t[l * n_t + j];
-      out[l * n_t + j] = sign_only ? feasible_at(A0, A1, K, n_faces, r00[l], r01[l], r11[l], tj)
-                                   : margin_at(A0, A1, K, n_faces, r00[l], r01[l], r11[l], tj);
+      out[l * n_t + j] = sign_only ? feasible_at(&ln, tj) : margin_at(&ln, tj);
     }
   }
   return 0;
@@ -54,18 +68,17 @@ int dmgrasp_lines_margin(long long n_lines, long long n_faces, long long n_t,
 
 /* the feasible end of one bracket [bad, good]: regula falsi with the Illinois modification
  * on the smallest face margin, at most `steps` evaluations, to a relative width t_tol */
-static double polish_one(const double *A0, const double *A1, const double *K, long long F,
-                         double r00, double r01, double r11, double bad, double good,
-                         long long steps, double t_tol) {
-  double fb = margin_at(A0, A1, K, F, r00, r01, r11, bad);
-  double fg = margin_at(A0, A1, K, F, r00, r01, r11, good);
+static double polish_one(const line_t *ln, double bad, double good, long long steps,
+                         double t_tol) {
+  double fb = margin_at(ln, bad);
+  double fg = margin_at(ln, good);
   if (!isfinite(fb)) fb = -1.0;
   int side = 0;
   for (long long it = 0; it < steps; ++it) {
     if (!(fabs(good - bad) > t_tol * fmax(1.0, fabs(good)))) break;
     double x = good - fg * (good - bad) / (fg - fb);
     if (!(isfinite(x) && (x - bad) * (x - good) < 0)) x = 0.5 * (bad + good);
-    double fx = margin_at(A0, A1, K, F, r00, r01, r11, x);
+    double fx = margin_at(ln, x);
     if (!isfinite(fx)) fx = -1.0;
     if (fx >= 0) {
       good = x, fg = fx;
@@ -87,9 +100,10 @@ int dmgrasp_lines_polish(long long M, long long F, long long steps, double t_tol
                          const double *a0, const double *a1, const double *kappa,
                          const double *r00, const double *r01, const double *r11,
                          const double *bad_in, double *good_io) {
-  for (long long i = 0; i < M; ++i)
-    good_io[i] = polish_one(a0 + i * F, a1 + i * F, kappa + i * F, F, r00[i], r01[i],
-                            r11[i], bad_in[i], good_io[i], steps, t_tol);
+  for (long long i = 0; i < M; ++i) {
+    line_t ln = line_of(i, F, a0, a1, kappa, r00, r01, r11);
+    good_io[i] = polish_one(&ln, bad_in[i], good_io[i], steps, t_tol);
+  }
   return 0;
 }
 
@@ -102,9 +116,10 @@ static int cmp_double(const void *x, const void *y) {
 /* Lines.breakpoints of one line: lo, hi and the real zeros in [lo, hi] of s^2 and of every
  * face's (a0 + a1 t)^2 - kappa^2 s^2, sorted (the numpy expressions in their order), into
  * out (2F + 4); returns how many (the rest NaN). */
-static long long breakpoints_one(const double *A0, const double *A1, const double *K,
-                                 long long F, double r00, double r01, double r11,
-                                 double lo, double hi, double *out) {
+static long long breakpoints_one(const line_t *ln, double lo, double hi, double *out) {
+  const double *A0 = ln->A0, *A1 = ln->A1, *K = ln->K;
+  long long F = ln->F;
+  double r00 = ln->r00, r01 = ln->r01, r11 = ln->r11;
   long long n = 0, nan_lo = !(lo == lo), nan_hi = !(hi == hi);
   if (!nan_lo) out[n++] = lo;
   for (long long f = -1; f < F; ++f) {
@@ -144,6 +159,72 @@ static long long breakpoints_one(const double *A0, const double *A1, const doubl
   return n;
 }
 
+/* what a pass over lines does with each line's breakpoints, and where it writes */
+typedef struct {
+  long long steps; /* evaluations of a polish */
+  double t_tol;    /* its relative bracket width */
+  double *left, *right, *valid, *count; /* intervals (n_lines x (2F + 3), n_lines) */
+  double *out;                          /* smallest (n_lines) */
+} scan_t;
+
+typedef void (*visit_t)(const line_t *ln, long long l, const double *c, long long n,
+                        long long B, const scan_t *sc);
+
+/* every line's sorted breakpoints (breakpoints_one: n of them in c, B = 2F + 4 slots),
+ * handed to `visit` line by line */
+static int each_line(long long n_lines, long long F, const double *a0, const double *a1,
+                     const double *kappa, const double *r00, const double *r01,
+                     const double *r11, const double *lo, const double *hi, visit_t visit,
+                     const scan_t *sc) {
+  long long B = 2 * F + 4;
+  double *c = (double *)malloc(sizeof(double) * (size_t)B);
+  if (c == NULL) return 1;
+  for (long long l = 0; l < n_lines; ++l) {
+    line_t ln = line_of(l, F, a0, a1, kappa, r00, r01, r11);
+    visit(&ln, l, c, breakpoints_one(&ln, lo[l], hi[l], c), B, sc);
+  }
+  free(c);
+  return 0;
+}
+
+/* the feasible segments of one line (see dmgrasp_lines_intervals) */
+static void intervals_visit(const line_t *ln, long long l, const double *c, long long n,
+                            long long B, const scan_t *sc) {
+  sc->count[l] = (double)n;
+  double *L = sc->left + l * (B - 1), *R = sc->right + l * (B - 1);
+  double *V = sc->valid + l * (B - 1);
+  for (long long j = 0; j < B - 1; ++j) {
+    L[j] = R[j] = NAN;
+    V[j] = 0.0;
+    if (j + 1 >= n || !isfinite(c[j]) || !isfinite(c[j + 1])) continue;
+    double a = c[j], b = c[j + 1], mid = 0.5 * (a + b);
+    if (!feasible_at(ln, mid)) continue;
+    V[j] = 1.0;
+    L[j] = feasible_at(ln, a) ? a : polish_one(ln, a, mid, sc->steps, sc->t_tol);
+    R[j] = feasible_at(ln, b) ? b : polish_one(ln, b, mid, sc->steps, sc->t_tol);
+  }
+}
+
+/* the smallest feasible parameter of one line (see dmgrasp_lines_smallest) */
+static void smallest_visit(const line_t *ln, long long l, const double *c, long long n,
+                           long long B, const scan_t *sc) {
+  (void)B;
+  sc->out[l] = NAN;
+  for (long long j = 0; j < n; ++j) {
+    if (isfinite(c[j]) && feasible_at(ln, c[j])) {
+      sc->out[l] = c[j];
+      return;
+    }
+    if (j + 1 < n && isfinite(c[j]) && isfinite(c[j + 1])) {
+      double mid = 0.5 * (c[j] + c[j + 1]);
+      if (feasible_at(ln, mid)) {
+        sc->out[l] = polish_one(ln, c[j], mid, sc->steps, sc->t_tol);
+        return;
+      }
+    }
+  }
+}
+
 /* Lines.intervals for n_lines lines (a0, a1, kappa n_lines x F; r00, r01, r11, lo, hi
  * n_lines): per line up to 2F + 3 segments between consecutive breakpoints, those whose
  * midpoint is feasible with their ends (each polished toward the midpoint where it is not
@@ -154,29 +235,8 @@ int dmgrasp_lines_intervals(long long n_lines, long long F, long long steps, dou
                             const double *r00, const double *r01, const double *r11,
                             const double *lo, const double *hi, double *left,
                             double *right, double *valid, double *count) {
-  long long B = 2 * F + 4;
-  double *c = (double *)malloc(sizeof(double) * (size_t)B);
-  if (c == NULL) return 1;
-  for (long long l = 0; l < n_lines; ++l) {
-    const double *A0 = a0 + l * F, *A1 = a1 + l * F, *K = kappa + l * F;
-    long long n = breakpoints_one(A0, A1, K, F, r00[l], r01[l], r11[l], lo[l], hi[l], c);
-    count[l] = (double)n;
-    double *L = left + l * (B - 1), *R = right + l * (B - 1), *V = valid + l * (B - 1);
-    for (long long j = 0; j < B - 1; ++j) {
-      L[j] = R[j] = NAN;
-      V[j] = 0.0;
-      if (j + 1 >= n || !isfinite(c[j]) || !isfinite(c[j + 1])) continue;
-      double a = c[j], b = c[j + 1], mid = 0.5 * (a + b);
-      if (!feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], mid)) continue;
-      V[j] = 1.0;
-      L[j] = feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], a) ? a :
-             polish_one(A0, A1, K, F, r00[l], r01[l], r11[l], a, mid, steps, t_tol);
-      R[j] = feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], b) ? b :
-             polish_one(A0, A1, K, F, r00[l], r01[l], r11[l], b, mid, steps, t_tol);
-    }
-  }
-  free(c);
-  return 0;
+  scan_t sc = {steps, t_tol, left, right, valid, count, NULL};
+  return each_line(n_lines, F, a0, a1, kappa, r00, r01, r11, lo, hi, intervals_visit, &sc);
 }
 
 /* Lines.smallest_feasible for n_lines lines: the first feasible breakpoint, or the
@@ -186,27 +246,6 @@ int dmgrasp_lines_smallest(long long n_lines, long long F, long long steps, doub
                            const double *a0, const double *a1, const double *kappa,
                            const double *r00, const double *r01, const double *r11,
                            const double *lo, const double *hi, double *out) {
-  long long B = 2 * F + 4;
-  double *c = (double *)malloc(sizeof(double) * (size_t)B);
-  if (c == NULL) return 1;
-  for (long long l = 0; l < n_lines; ++l) {
-    const double *A0 = a0 + l * F, *A1 = a1 + l * F, *K = kappa + l * F;
-    long long n = breakpoints_one(A0, A1, K, F, r00[l], r01[l], r11[l], lo[l], hi[l], c);
-    out[l] = NAN;
-    for (long long j = 0; j < n; ++j) {
-      if (isfinite(c[j]) && feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], c[j])) {
-        out[l] = c[j];
-        break;
-      }
-      if (j + 1 < n && isfinite(c[j]) && isfinite(c[j + 1])) {
-        double mid = 0.5 * (c[j] + c[j + 1]);
-        if (feasible_at(A0, A1, K, F, r00[l], r01[l], r11[l], mid)) {
-          out[l] = polish_one(A0, A1, K, F, r00[l], r01[l], r11[l], c[j], mid, steps, t_tol);
-          break;
-        }
-      }
-    }
-  }
-  free(c);
-  return 0;
+  scan_t sc = {steps, t_tol, NULL, NULL, NULL, NULL, out};
+  return each_line(n_lines, F, a0, a1, kappa, r00, r01, r11, lo, hi, smallest_visit, &sc);
 }

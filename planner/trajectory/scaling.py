@@ -92,16 +92,20 @@ def uniform_scaling(traj: Trajectory, rel_tol: float = 1e-4, rates: bool | None 
         count[0] += 1
         return traj.evaluate(lam, rates=rates)
 
+    def infeasible(status: UniformStatus, worst: Evaluation, message: str) -> UniformScaling:
+        return UniformScaling(status=status, feasible=False, duration=T,
+                              worst_faster=worst.worst_margin, binding=worst.binding,
+                              evaluations=count[0], time_s=time.perf_counter() - t0,
+                              message=message)
+
     rest = traj.at_rest(rates=rates)
     if not rest.feasible:
         b = rest.binding
         s = (b.time - traj.motion.t[0]) / T
-        return UniformScaling(
-            status=UniformStatus.INFEASIBLE_AT_REST, feasible=False, duration=T,
-            worst_faster=rest.worst_margin, binding=b, evaluations=count[0],
-            time_s=time.perf_counter() - t0,
-            message=f"not feasible even arbitrarily slowly: {b.kind} at {b.where}, at s = "
-                    f"{s:.4g} of the path (t = {b.time:.6g} s of the waypoint timing)")
+        return infeasible(
+            UniformStatus.INFEASIBLE_AT_REST, rest,
+            f"not feasible even arbitrarily slowly: {b.kind} at {b.where}, at s = "
+            f"{s:.4g} of the path (t = {b.time:.6g} s of the waypoint timing)")
     lam_min, lam_max = DURATION_MIN / T, DURATION_MAX / T
     lam = min(max(1.0, lam_min), lam_max)
     lo = hi = None
@@ -125,12 +129,10 @@ def uniform_scaling(traj: Trajectory, rel_tol: float = 1e-4, rates: bool | None 
                 lo = lam
     if hi is None:
         b = last.binding
-        return UniformScaling(
-            status=UniformStatus.TOO_SLOW, feasible=False, duration=T,
-            worst_faster=last.worst_margin, binding=b, evaluations=count[0],
-            time_s=time.perf_counter() - t0,
-            message=f"feasible at rest but not even over {DURATION_MAX:g} s: {b.kind} at "
-                    f"{b.where}, at s = {(b.time / lam - traj.motion.t[0]) / T:.4g} of the path")
+        return infeasible(
+            UniformStatus.TOO_SLOW, last,
+            f"feasible at rest but not even over {DURATION_MAX:g} s: {b.kind} at "
+            f"{b.where}, at s = {(b.time / lam - traj.motion.t[0]) / T:.4g} of the path")
     if lo is not None:
         while hi / lo > 1 + rel_tol:
             mid = math.sqrt(lo * hi)

@@ -15,7 +15,7 @@ use (PEP 562), so that the command's options (:mod:`planner.cli.validate`) and t
 settings load without it.
 """
 
-from importlib import import_module
+from planner.lazy import lazy_names
 
 _LAZY = {
     "InstantCheck": "planner.validate.instant", "instant_check": "planner.validate.instant",
@@ -27,18 +27,6 @@ _LAZY = {
     "validate": "planner.validate.validation",
 }
 
-
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'planner.validate' has no attribute {name!r}")
-    value = getattr(import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
-
+__getattr__, __dir__ = lazy_names(globals(), _LAZY)
 
 __all__ = sorted(_LAZY)

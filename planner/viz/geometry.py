@@ -68,18 +68,7 @@ class HandGeometry:
         capsules: points on their axis; spheres: their centre.  One (p, 3) array per
         object — the camera fit and the browser test project them.
         """
-        rng = np.random.default_rng(seed)
-        out = []
-        for go, M in zip(self.model.geometryObjects, self.placements(hand, q), strict=True):
-            g = go.geometry
-            if isinstance(g, coal.BVHModelBase):
-                v = _mesh_vertices(go, per_object, rng)
-            elif isinstance(g, coal.Capsule):
-                v = _capsule_axis(g)
-            else:
-                v = np.zeros((1, 3))
-            out.append(v @ M.rotation.T + M.translation)
-        return out
+        return self._each_object(hand, q, per_object, seed, _axis_points)
 
     def extent_points(self, hand: Hand, q: np.ndarray, per_object: int = 400,
                       seed: int = 0) -> np.ndarray:
@@ -91,31 +80,50 @@ class HandGeometry:
         frame (within 1 − 1/√3 of the radius of the silhouette in every view); boxes: the
         8 corners; cylinders: 16 points on each rim.
         """
-        dirs = np.vstack([np.eye(3), -np.eye(3),
-                          np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1)
-                                    for c in (-1, 1)]) / np.sqrt(3)])
+        return np.vstack(self._each_object(hand, q, per_object, seed, _outer_points))
+
+    def _each_object(self, hand: Hand, q: np.ndarray, per_object: int, seed: int,
+                     primitive) -> list[np.ndarray]:
+        """Per geometry object at joint angles q, world frame [m]: up to ``per_object`` of
+        a mesh's vertices (a fixed pseudo-random subset), or ``primitive(geometry)`` (in
+        the object's frame) for the other shapes."""
         rng = np.random.default_rng(seed)
         out = []
         for go, M in zip(self.model.geometryObjects, self.placements(hand, q), strict=True):
             g = go.geometry
-            if isinstance(g, coal.BVHModelBase):
-                v = _mesh_vertices(go, per_object, rng)
-            elif isinstance(g, coal.Capsule):
-                v = (_capsule_axis(g)[:, None, :] + g.radius * dirs[None]).reshape(-1, 3)
-            elif isinstance(g, coal.Sphere):
-                v = g.radius * dirs
-            elif isinstance(g, coal.Box):
-                h = np.asarray(g.halfSide, dtype=float)
-                v = dirs[6:] * np.sqrt(3) * h
-            elif isinstance(g, coal.Cylinder):
-                a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
-                rim = np.column_stack([g.radius * np.cos(a), g.radius * np.sin(a)])
-                v = np.vstack([np.column_stack([rim, np.full(16, z)])
-                               for z in (-g.halfLength, g.halfLength)])
-            else:
-                v = np.zeros((1, 3))
+            v = _mesh_vertices(go, per_object, rng) if isinstance(g, coal.BVHModelBase) \
+                else primitive(g)
             out.append(v @ M.rotation.T + M.translation)
-        return np.vstack(out)
+        return out
+
+
+def _axis_points(g) -> np.ndarray:
+    """A capsule's axis points; the centre of the other primitives (their frame) [m]."""
+    return _capsule_axis(g) if isinstance(g, coal.Capsule) else np.zeros((1, 3))
+
+
+# ±x, ±y, ±z and the 8 diagonals (unit vectors)
+_EXTENT_DIRS = np.vstack([np.eye(3), -np.eye(3),
+                          np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1)
+                                    for c in (-1, 1)]) / np.sqrt(3)])
+
+
+def _outer_points(g) -> np.ndarray:
+    """Points on the outer surface of a primitive, its frame [m] (see
+    :meth:`HandGeometry.extent_points`)."""
+    dirs = _EXTENT_DIRS
+    if isinstance(g, coal.Capsule):
+        return (_capsule_axis(g)[:, None, :] + g.radius * dirs[None]).reshape(-1, 3)
+    if isinstance(g, coal.Sphere):
+        return g.radius * dirs
+    if isinstance(g, coal.Box):
+        return dirs[6:] * np.sqrt(3) * np.asarray(g.halfSide, dtype=float)
+    if isinstance(g, coal.Cylinder):
+        a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+        rim = np.column_stack([g.radius * np.cos(a), g.radius * np.sin(a)])
+        return np.vstack([np.column_stack([rim, np.full(16, z)])
+                          for z in (-g.halfLength, g.halfLength)])
+    return np.zeros((1, 3))
 
 
 def hand_urdf_text(hand: Hand) -> str | None:
