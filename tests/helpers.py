@@ -286,6 +286,18 @@ def run_study(folder: Path, text: str) -> tuple[Path, Path]:
     return spec, out
 
 
+def one_point_study(tmp_path: Path, option: str) -> dict:
+    """A basis-search study of one paper-2f pose with its column-group ``option`` line
+    (e.g. "metrics = true\n") run in ``tmp_path``, one process: its table."""
+    from planner.studies import study
+
+    spec = tmp_path / "one.toml"
+    spec.write_text(f'{option}[grid]\nmethod = ["basis"]\n'
+                    '[workspace]\nkind = "list"\npoints = [[-0.02, 0.07]]\n')
+    study.run(spec, tmp_path / "out", workers=1, quiet=True)
+    return study_table(tmp_path / "out")
+
+
 def study_table(out) -> dict:
     """A study folder's table as {column: values}, the times left out."""
     from planner.studies import study

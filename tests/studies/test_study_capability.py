@@ -16,6 +16,7 @@ from planner.studies import capability as study_capability
 from planner.studies import study
 from tests.helpers import (
     hand_with_mu,
+    one_point_study,
     planar_study,
     refuses_a_missing_library,
     refuses_the_columns_in_a_folder_without_them,
@@ -150,11 +151,7 @@ def test_a_failed_capability_is_null_with_its_reason(monkeypatch, tmp_path):
         return study_capability.CapabilityColumns(None, None, None, "SolverError: stub")
 
     monkeypatch.setattr(study_capability, "configuration_columns", failing)
-    spec = tmp_path / "one.toml"
-    spec.write_text('capability = true\n[grid]\nmethod = ["basis"]\n'
-                    "[workspace]\nkind = \"list\"\npoints = [[-0.02, 0.07]]\n")
-    study.run(spec, tmp_path / "out", workers=1, quiet=True)
-    t = study_table(tmp_path / "out")
+    t = one_point_study(tmp_path, "capability = true\n")
     assert t["feasible"] == [True] and t["w_bar"][0] is not None
     assert all(t[c] == [None] for c in CAPABILITY_COLUMNS)
     assert t["error"] == ["capability: SolverError: stub"]

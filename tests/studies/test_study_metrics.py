@@ -22,6 +22,7 @@ from planner.studies import study
 from planner.studies.report import summarize_metrics
 from tests.helpers import (
     hand_with_mu,
+    one_point_study,
     planar_study,
     refuses_a_missing_library,
     refuses_the_columns_in_a_folder_without_them,
@@ -201,11 +202,7 @@ def test_failed_metrics_are_null_with_their_reason(monkeypatch, tmp_path):
         raise RuntimeError("stub")
 
     monkeypatch.setattr(study_metrics, "metrics_columns", failing)
-    spec = tmp_path / "one.toml"
-    spec.write_text('metrics = true\n[grid]\nmethod = ["basis"]\n'
-                    "[workspace]\nkind = \"list\"\npoints = [[-0.02, 0.07]]\n")
-    study.run(spec, tmp_path / "out", workers=1, quiet=True)
-    t = study_table(tmp_path / "out")
+    t = one_point_study(tmp_path, "metrics = true\n")
     assert t["feasible"] == [True] and t["w_bar"][0] is not None and t["error"] == [""]
     assert all(t[c] == [None] for c in METRICS_COLUMNS if c != "metrics_message")
     assert t["metrics_message"] == ["internal error: RuntimeError: stub"]
