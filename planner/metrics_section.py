@@ -181,7 +181,7 @@ def grid_workspace(results: dict, every: int = 1, workers: int = 2) -> Workspace
     jobs = [(hand.name, pts[h], None if ori is None else [ori[i] for i in h], g)
             for g in full for h in halves]
     if workers > 1 and len(sub) > 1 and hand.name in BUNDLED:  # a worker loads it by name
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
             values = list(pool.map(_guaranteed_job, jobs))
     else:
         values = [_guaranteed_job(j) for j in jobs]

@@ -34,7 +34,7 @@ from planner.model.files import (
     writable_folder,
     written_since,
 )
-from planner.model.hand import load_hand
+from planner.model.hand import Hand, load_hand
 from planner.options import parse_count
 from planner.search.basis import basis_search
 
@@ -353,12 +353,12 @@ def _timed_section(name: str, out: Path, quick: bool) -> tuple[str, float]:
 INDEPENDENT = ("soft", "simulation")  # the sections that run beside the main path
 
 
-class _Independent:
-    """The independent sections (``names``, of :data:`INDEPENDENT`): with ``workers`` ≥ 2 they
-    run in one
-    spawned process beside the maps, capability and metrics sections (their files go
-    into ``out`` as inline); with one worker, inline when asked for.  A section's error
-    reaches the caller when its result is asked for, as inline."""
+class IndependentSections:
+    """The independent sections (``names``, of :data:`INDEPENDENT`): with ``workers`` ≥ 2
+    they run in one spawned process beside the maps, capability and metrics sections
+    (their files go into ``out`` as inline; the process dies with this one); with one
+    worker, inline when asked for.  A section's error reaches the caller when its result
+    is asked for, as inline."""
 
     def __init__(self, out: Path, quick: bool, workers: int,
                  names: tuple[str, ...] = INDEPENDENT):
@@ -368,7 +368,11 @@ class _Independent:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor
 
-            self.pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+            from planner.studies.workers import die_with_parent
+
+            self.pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"),
+                                            initializer=die_with_parent,
+                                            initargs=(os.getpid(),))
             self.jobs = {k: self.pool.submit(_timed_section, k, out, quick)
                          for k in names}
 
@@ -378,13 +382,17 @@ class _Independent:
         return job.result() if job is not None else _timed_section(name, self.out,
                                                                    self.quick)
 
-    def close(self) -> None:
+    def close(self, finished: bool) -> None:
+        """Shut the background process down: once every result is in (``finished``) it
+        exits; after an error or an interrupt it is stopped at once, not awaited."""
         if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=True)
+            from planner.studies.workers import close_pool
+
+            close_pool(self.pool, grace_s=5.0 if finished else 0.0)
 
 
 def _beyond_paper(out: Path, quick: bool, fans: dict, spatial_maps, result: dict,
-                  independent: _Independent) -> list[str]:
+                  independent: IndependentSections) -> list[str]:
     """The report's sections beyond the paper (Markdown, in order); the times of the
     soft-finger, metrics and simulation sections go into ``result``."""
     # beyond the paper: the exact capability set and how w̄_G ranks grasps (issue 11), and
@@ -421,29 +429,38 @@ def reproduce(out_dir: str | Path = "results/reproduction", resolution: int = 81
     workers: processes (default: 2, 1 on a one-core machine); with two or more the
     soft-finger and simulation sections run in a second process beside the rest, and
     the capability and metrics sections split their hands and poses over that many —
-    the report and its files are the same either way."""
+    the report is the same either way (the data files to rounding: the MuJoCo check's
+    numbers to ~1e-6 relative)."""
     t0 = time.perf_counter()
-    # before any computation, no work is lost: the folder and the files written over
+    # before any computation (the background sections start below): the inputs, the
+    # hands, the folder and the files written over
     procs = min(os.cpu_count() or 1, 2) if workers is None else \
         parse_count("workers", workers, hi=4096)
+    n = 15 if quick else parse_count("resolution", resolution, lo=3, hi=1001)
+    hand = load_hand(hand_name)
+    hand3 = load_hand(extra_hand) if extra_hand else None
     out = writable_folder(out_dir, "--out", [CLAIMS, REPORT, *listed_outputs(out_dir, CLAIMS)])
     before = snapshot(out)
-    independent = _Independent(out, quick, procs)
+    independent = IndependentSections(out, quick, procs)
+    done = False
     try:
-        return _reproduce(out, before, t0, resolution, quick, quiet, hand_name, extra_hand,
-                          independent)
+        result = _reproduce(out, before, t0, n, quick, quiet, (hand_name, hand),
+                            (extra_hand, hand3), independent)
+        done = True
+        return result
     finally:
-        independent.close()
+        independent.close(finished=done)
 
 
-def _reproduce(out: Path, before, t0: float, resolution: int, quick: bool, quiet: bool,
-               hand_name: str, extra_hand: str | None, independent: _Independent) -> dict:
-    """:func:`reproduce` once its folder is checked and the independent sections are
-    started."""
+def _reproduce(out: Path, before, t0: float, n: int, quick: bool, quiet: bool,
+               paper: tuple[str, Hand], extra_planar: tuple[str | None, Hand | None],
+               independent: IndependentSections) -> dict:
+    """:func:`reproduce` once its inputs and folder are checked and the independent
+    sections are started: grids of ``n`` × ``n``, the paper's hand and the extra planar
+    hand as (name as given, hand) — (None, None): none."""
     from planner.maps import plots
 
-    n = 15 if quick else int(resolution)
-    hand = load_hand(hand_name)
+    (hand_name, hand), (extra_hand, hand3) = paper, extra_planar
     ga = GraspAnalysis.at(hand, PAPER_POSITION)
     f6 = fig6_data(ga)
     fan, info = choose_fan_apex(hand, step=0.004 if quick else 0.002)
@@ -453,8 +470,7 @@ def _reproduce(out: Path, before, t0: float, resolution: int, quick: bool, quiet
     figures = _paper_figures(plots, ga, info, fan, maps, hand_name, out, quick)
     spatial, spatial_maps = spatial_section(out, quick, quiet)
     extra = None
-    if extra_hand:
-        hand3 = load_hand(extra_hand)
+    if extra_hand is not None and hand3 is not None:
         fan3, info3 = choose_fan_apex(hand3, step=0.004 if quick else 0.002)
         maps3 = workspace_maps(hand3, fan3, n, quiet=quiet)
         extra = {"hand": extra_hand, "fan": {"apex": list(fan3.apex), "iou": info3["iou"]},

@@ -209,15 +209,15 @@ def test_a_section_beside_the_main_path_is_the_section_inline(quick_run, tmp_pat
     Markdown (times aside) and the same file in the report folder as the quick run's,
     which ran it inline (``--workers 1``)."""
     pytest.importorskip("mujoco")
-    from planner.reproduce import _Independent
+    from planner.reproduce import IndependentSections
 
     out, _ = quick_run
-    beside = _Independent(tmp_path, quick=True, workers=2, names=("simulation",))
+    beside = IndependentSections(tmp_path, quick=True, workers=2, names=("simulation",))
     try:
         assert beside.pool is not None and list(beside.jobs) == ["simulation"]
         md, seconds = beside.result("simulation")
     finally:
-        beside.close()
+        beside.close(finished=True)
     inline = _section((out / "report.md").read_text(), "## Checked by simulation")
     assert seconds > 0 and md.startswith("## Checked by simulation")
     cells = lambda t: [ln.split("|")[:-2] for ln in t.strip().splitlines()  # noqa: E731
@@ -251,3 +251,41 @@ def test_reproduction_section_on_soft_fingers(quick_run):
         assert all(abs(m) <= 0.01 * f + 1e-9 for m, f in zip(r["first_pose_moments"],
                                                             r["first_pose_normal_forces"],
                                                             strict=True))
+
+
+@pytest.mark.parametrize("kwargs,error,match", [
+    ({"hand_name": "no-such-hand"}, "ModelFileError", "unknown hand 'no-such-hand'"),
+    ({"extra_hand": "no-such-hand"}, "ModelFileError", "unknown hand 'no-such-hand'"),
+    ({"resolution": 2, "quick": False}, "InvalidInputError",
+     r"resolution must lie in \[3, 1001\], got 2"),
+])
+def test_hands_and_resolution_are_checked_before_any_work(tmp_path, kwargs, error, match):
+    """Refused before the background sections start: nothing is written (they used to run
+    to their end first, writing soft_fingers.json and validation.json)."""
+    import planner.errors
+    from planner.reproduce import reproduce
+
+    args = {"quick": True, "workers": 2, **kwargs}
+    with pytest.raises(getattr(planner.errors, error), match=match):
+        reproduce(tmp_path / "r", **args)
+    assert not (tmp_path / "r").exists() or not any((tmp_path / "r").iterdir())
+
+
+def test_a_failed_run_stops_the_background_sections(tmp_path, monkeypatch):
+    """An error on the main path stops the background process at once, not awaited:
+    when the call returns no process is left and neither background section wrote its
+    file (awaited, both ran to their end and wrote soft_fingers.json and
+    validation.json into the folder of the failed run)."""
+    import multiprocessing
+
+    import planner.reproduce as rep
+
+    def failing(*args, **kwargs):
+        raise RuntimeError("stub: the main path failed")
+
+    monkeypatch.setattr(rep, "fig6_data", failing)
+    with pytest.raises(RuntimeError, match="stub"):
+        rep.reproduce(tmp_path / "r", quick=True, workers=2)
+    assert multiprocessing.active_children() == []
+    assert not (tmp_path / "r" / "soft_fingers.json").exists()
+    assert not (tmp_path / "r" / "validation.json").exists()

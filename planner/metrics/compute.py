@@ -222,8 +222,10 @@ def epsilon_l1(batch, edges: int = 8, torque_scale=None) -> np.ndarray:
     """ε_L1 alone of every configuration of a :class:`~planner.analysis.GraspBatch`
     (arguments as :func:`metrics_batch`): (K,) — 0 where the origin is not strictly
     inside the hull or the wrenches are flat, NaN where Qhull could not build it
-    (:func:`metrics_batch` says why).  The same value as ``metrics_batch(…).epsilon_l1``
-    without the other metrics and without the volume: the quick ranking of many grasps."""
+    (:func:`metrics_batch` says why).  Without the other metrics and without the volume:
+    the quick ranking of many grasps.  The same value as ``metrics_batch(…).epsilon_l1``
+    except where Qhull's first hull passes every facet test but has no volume (nearly
+    flat wrenches): ``metrics_batch`` rebuilds that one with "Qx", this keeps it."""
     W = batch_wrenches(batch, edges, torque_scale).generators()
     dims = affine_dims(W)
     out = np.full(len(W), np.nan)

@@ -18,7 +18,10 @@ batch of one (:func:`basis_search`).
   feasible, up to 1) finds the first feasible sample, and regula falsi (Illinois) on the
   exact margin locates the crossing before it to 10⁻¹² — a returned f̂_I passes the exact
   test.  Compiled, the refinement is one call into ``cone.c``
-  (:func:`planner.dynamics.friction.exact_line_crossings`); the numpy loop is its twin.
+  (:func:`planner.dynamics.friction.exact_line_crossings`); the numpy loop is its twin —
+  the same samples and steps, its sums (‖·‖² of (45), the centres of (44)) added in
+  numpy's order, so the two f̂_I agree to the 10⁻¹² bracket (≤ 9.9·10⁻¹³ measured), not
+  bit for bit.
   (A feasible stretch shorter than 1/8 of the bracket before the first feasible sample
   would be missed; the golden table and the dense tests found none.)
 """

@@ -11,10 +11,11 @@ multipliers, :func:`planner.search.nlp.kkt_residual`) confirms its value:
    the basis-search point, line starts, the centre and phase-1 points, a QP point — the
    ``n_starts`` best distinct per configuration, and the interior anchors.
 2. **Local solves** (:func:`planner.search.local.local_solves`) from every start, all
-   configurations in one solver call per objective (:mod:`planner.search.solvers`); for
-   w̄_G, starts with η ≥ 1 first minimize η, then maximize w̄_G from the points that
-   reached η < 1.  Spatial point contacts solve with the tangency hooks of the
-   interior-point method (:mod:`planner.search.tangency`).
+   configurations together (:mod:`planner.search.solvers`); for w̄_G, starts with η ≥ 1
+   first minimize η, then maximize w̄_G from the points that reached η < 1 — together
+   with the starts of η < 1 where one backend serves both.  Spatial point contacts solve
+   with the tangency hooks of the interior-point method (:mod:`planner.search.tangency`):
+   a sampled pass, then an exact one for the end points it left infeasible.
 3. **Tangency polish** (:func:`tangency_polish`, soft-elliptic contacts): an unconfirmed
    best point is solved again in the tangency form of the NLP (ties: two smooth rows).
 4. **Exact re-solve** (:func:`exact_resolve`, spatial point contacts, interior point):
@@ -67,7 +68,7 @@ def full_points(data: ProblemData, directions=None, warm=None,
     (N, k): the basis directions of the baseline starts, ``warm`` (N, k): further starts."""
     objective, solver = data.options.objective, data.options.solver
     starts = feasible_starts(data, directions, warm)
-    first = Candidates.starts(starts.cfg, starts.F, starts.measures)
+    first = Candidates.starts(starts.cfg, starts.F, starts.measures).with_checks(data)
     solved = local_solves(data, first, solver, objective, starts.anchors)
     pool = Candidates.concat([first, *solved])
     pool, best = choose(data, pool, objective)
@@ -159,7 +160,7 @@ def neighbour_pass(data: ProblemData, pool: Candidates, best: Choice, starts: St
     rows = (okp & (vp > thr)).nonzero()[0]
     if not len(rows):
         return pool, best, starts.has_start
-    from_prev = Candidates.starts(rows, prev[rows])
+    from_prev = Candidates.starts(rows, prev[rows]).with_checks(data)
     new = local_solves(data, from_prev, data.options.solver, objective, starts.anchors)
     pool = Candidates.concat([pool, from_prev, *new])
     has_start = starts.has_start.copy()

@@ -101,10 +101,14 @@ def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0:
 def local_solves(data: ProblemData, starts: Candidates, solver: str, objective: Objective,
                  anchors: np.ndarray) -> list[Candidates]:
     """The staged local solves of one objective from the ``starts`` (their measures are
-    completed where not known) (module docstring), the candidates of each stage in
-    order: for w̄_G, the solves from the starts with η < 1, the η solves from the others,
-    the w̄_G solves from the η ends with η < 1.  The two w̄_G stages are one solver call
-    (every problem of a call is solved on its own: the same end points as two calls)."""
+    completed here where not known: callers that keep the starts as candidates pass them
+    checked, :meth:`~planner.search.candidates.Candidates.with_checks`) (module
+    docstring), the candidates of each stage in order: for w̄_G, the solves from the
+    starts with η < 1, the η solves from the others, the w̄_G solves from the η ends with
+    η < 1.  Where both w̄_G stages have starts and
+    :func:`~planner.search.solvers.resolve` picks one backend for each and for both, they
+    are solved together (every problem of a call is solved on its own: the same end
+    points as apart, one set-up, one certificate and one test pass instead of two)."""
     cfg, F0 = starts.cfg, starts.F
     A = anchors[cfg]
     if objective != "wbar":

@@ -116,7 +116,7 @@ def run(spec: str | Path | StudySpec, out: str | Path, workers: int | None = Non
                 if n <= 1 or len(missing) <= 1:
                     run_serial(missing, write, bar)
                 else:
-                    run_pool(missing, write, bar, n)
+                    run_pool(missing, write, bar, min(n, len(missing)))
     return {"chunks": len(p.chunks), "computed": len(missing),
             "skipped": len(p.chunks) - len(missing), "quarantined": quarantined,
             "stray": [f.name for f in found.stray], "time_s": time.perf_counter() - t0,

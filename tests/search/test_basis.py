@@ -105,7 +105,8 @@ def test_the_compiled_refinement_is_the_numpy_loop(name, half, least, monkeypatc
         assert np.array_equal(np.isnan(compiled), np.isnan(looped))
         ok = ~np.isnan(compiled)
         assert ok.sum() >= least and 0 < compiled[ok].min()
-        assert np.abs(compiled[ok] - looped[ok]).max() <= 1e-10
+        # the same steps, sums in another order: within the 1e-12 bracket (9.9e-13 seen)
+        assert np.abs(compiled[ok] - looped[ok]).max() <= 2e-12
 
 
 def test_the_compiled_refinement_refuses_arrays_of_other_shapes():

@@ -191,6 +191,24 @@ def test_process_pool_and_dask_give_identical_tables(spec_file, serial, tmp_path
     assert_equal_tables(study_table(tmp_path / "dask"), study_table(serial))
 
 
+def test_a_pool_has_no_more_workers_than_chunks(spec_file, serial, tmp_path, monkeypatch):
+    """--workers above the chunks to compute starts one process per chunk, not more (the
+    chunks here computed in this process by the spy: the same table)."""
+    import planner.studies.study as study_module
+    from planner.studies.workers import run_serial
+
+    sizes = []
+
+    def spy(missing, write, bar, n):
+        sizes.append((n, len(missing)))
+        run_serial(missing, write, bar)
+
+    monkeypatch.setattr(study_module, "run_pool", spy)
+    study.run(spec_file, tmp_path / "many", workers=4096, quiet=True)
+    assert len(sizes) == 1 and sizes[0][0] == sizes[0][1] > 1
+    assert_equal_tables(study_table(tmp_path / "many"), study_table(serial))
+
+
 def test_a_running_dask_scheduler_gives_the_same_table(tmp_path):
     """--scheduler: connect to a scheduler (here a LocalCluster's) and compute there."""
     import logging

@@ -543,7 +543,8 @@ static double line_margin(const line_job *J, double t) {
   double F[64], C[64 * 3], G[64 * 9];
   ll n = J->n, k = J->k;
   for (ll j = 0; j < k; ++j) F[j] = J->O[j] + t * J->S[j];
-  double n2 = 0.0; /* F' R F as planner.search.problem.quadratic_form: (F' R) F */
+  double n2 = 0.0; /* F' R F = (F' R) F, summed in index order (numpy's matmul and einsum
+                    * may add in another: basis.py's twin agrees to the 1e-12 bracket) */
   for (ll i = 0; i < k; ++i) {
     double row = 0.0;
     for (ll j = 0; j < k; ++j) row += F[j] * J->R[j * k + i];
@@ -567,7 +568,9 @@ static double finite_or_minus_one(double m) { return isfinite(m) ? m : -1.0; }
  * line_job row by row, T samples ts of t in increasing order) the first sample whose
  * margin is >= 0 and, where one before it is not, the crossing between the two by
  * regula falsi (Illinois) to a bracket of 1e-12, the feasible end returned; NaN where no
- * sample is feasible.  The numpy loop of basis.py is the twin (the same steps). */
+ * sample is feasible.  The numpy loop of basis.py is the twin: the same samples and
+ * steps; the sums of line_margin in index order, numpy's in its own (the same f-hat to
+ * the bracket, not bit for bit). */
 int dmgrasp_line_refine(ll m, ll n, ll k, ll T, const double *O, const double *S,
                         const double *R, const double *C0, const double *CM, const double *G,
                         const double *Nrm, const double *Mu, double delta, const double *ts,
