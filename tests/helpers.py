@@ -298,6 +298,18 @@ def one_point_study(tmp_path: Path, option: str) -> dict:
     return study_table(tmp_path / "out")
 
 
+def report_summary(out, heading: str, csv_name: str) -> tuple[str, list[dict]]:
+    """The study folder ``out``'s report, written now (it holds the section ``heading``),
+    and the records of its summary table ``csv_name`` ({column: text})."""
+    from planner.studies import study
+
+    text = study.report(out).read_text()
+    assert heading in text
+    lines = (out / csv_name).read_text().splitlines()
+    head = lines[0].split(",")
+    return text, [dict(zip(head, ln.split(","), strict=True)) for ln in lines[1:]]
+
+
 def study_table(out) -> dict:
     """A study folder's table as {column: values}, the times left out."""
     from planner.studies import study

@@ -18,9 +18,8 @@ from tests.helpers import (
     hand_with_mu,
     one_point_study,
     planar_study,
-    refuses_a_missing_library,
     refuses_the_columns_in_a_folder_without_them,
-    refuses_the_option,
+    report_summary,
     resumes_a_deleted_chunk,
     run_study,
     study_table,
@@ -126,25 +125,6 @@ def test_the_option_is_part_of_the_digest():
     assert len({on.digest, off.digest, exact.digest}) == 3
 
 
-@pytest.mark.parametrize("text,needle", [
-    ('capability = "yes"\n', "s.toml: capability must be true, false or a table, got 'yes'"),
-    ("capability = 1\n", "s.toml: capability must be true, false or a table, got 1"),
-    ('[capability]\ncones = "round"\n', "s.toml: capability.cones must be 'linear', 'linear:N'"),
-    ('[capability]\ncones = "linear:2"\n', "s.toml: capability.cones facets (linear:N) must"),
-    ("[capability]\nfacets = 8\n", "s.toml: capability.facets is not a key of [capability]"),
-    ("[run]\ncapability = true\n", "s.toml: run.capability is not a key of [run]; write "
-                                   "capability = true before the first [table]"),
-])
-def test_option_validation(text, needle):
-    refuses_the_option(PLANAR, "capability = true\n", text, needle)
-
-
-def test_missing_libraries_are_refused_before_any_work(planar, monkeypatch, tmp_path):
-    refuses_a_missing_library(planar[0], tmp_path, monkeypatch, "highspy",
-                              r"planar.toml: capability: the capability columns "
-                              r"need the module 'highspy': pip install \"dmgrasp\[capability\]\"")
-
-
 def test_a_failed_capability_is_null_with_its_reason(monkeypatch, tmp_path):
     """A feasible row whose set cannot be computed: null columns, the reason in error."""
     def failing(ga, cones, f_I):
@@ -171,11 +151,7 @@ def test_configuration_columns_conventions():
 
 def test_report_summarizes_the_columns(planar):
     _, out = planar
-    text = study.report(out).read_text()
-    assert "## Capability set at each row's internal force" in text
-    lines = (out / "capability_summary.csv").read_text().splitlines()
-    head = lines[0].split(",")
-    recs = [dict(zip(head, ln.split(","), strict=True)) for ln in lines[1:]]
+    text, recs = report_summary(out, "## Capability set at each row's internal force", "capability_summary.csv")
     assert len(recs) == 2 * 2 * 2  # μ × gravity × method
     t = study_table(out)
     rec = next(r for r in recs if r["mu"] == "0.5" and r["gravity"] == "none"

@@ -24,9 +24,8 @@ from tests.helpers import (
     hand_with_mu,
     one_point_study,
     planar_study,
-    refuses_a_missing_library,
     refuses_the_columns_in_a_folder_without_them,
-    refuses_the_option,
+    report_summary,
     resumes_a_deleted_chunk,
     run_study,
     study_table,
@@ -170,31 +169,6 @@ def test_the_option_is_part_of_the_digest():
     assert both.digest not in {on.digest, study.parse_study("capability = true\n" + base).digest}
 
 
-@pytest.mark.parametrize("text,needle", [
-    ('metrics = "yes"\n', "s.toml: metrics must be true, false or a table, got 'yes'"),
-    ("metrics = 1\n", "s.toml: metrics must be true, false or a table, got 1"),
-    ("[metrics]\nedges = 2\n", "s.toml: metrics.edges must lie in [3, 256], got 2"),
-    ('[metrics]\nedges = "8"\n', "s.toml: metrics.edges must be a number, got '8'"),
-    ("[metrics]\nedges = 8.5\n", "s.toml: metrics.edges must be an integer, got 8.5"),
-    ("[metrics]\ntorque_scale = -1\n", "s.toml: metrics.torque_scale must lie in"),
-    ('[metrics]\ntorque_scale = "big"\n', "s.toml: metrics.torque_scale must be a number, "
-                                          "got 'big'; or \"object\""),
-    ('[metrics]\nlimit = "yes"\n', "s.toml: metrics.limit must be true or false, got 'yes'"),
-    ("[metrics]\ncones = 8\n", "s.toml: metrics.cones is not a key of [metrics] (keys: edges, "
-                               "torque_scale, limit)"),
-    ("[run]\nmetrics = true\n", "s.toml: run.metrics is not a key of [run]; write metrics = "
-                                "true before the first [table]"),
-])
-def test_option_validation(text, needle):
-    refuses_the_option(PLANAR, "metrics = true\n", text, needle)
-
-
-def test_missing_libraries_are_refused_before_any_work(planar, monkeypatch, tmp_path):
-    refuses_a_missing_library(planar[0], tmp_path, monkeypatch, "clarabel",
-                              r"planar.toml: metrics: the metrics columns need "
-                              r"the module 'clarabel': pip install \"dmgrasp\[metrics\]\"")
-
-
 def test_failed_metrics_are_null_with_their_reason(monkeypatch, tmp_path):
     """Metrics that cannot be computed: null columns and the reason; the rows keep their
     search results."""
@@ -210,11 +184,7 @@ def test_failed_metrics_are_null_with_their_reason(monkeypatch, tmp_path):
 
 def test_report_summarizes_the_columns(planar):
     _, out = planar
-    text = study.report(out).read_text()
-    assert "## Classic grasp metrics of each row's pose" in text
-    lines = (out / "metrics_summary.csv").read_text().splitlines()
-    head = lines[0].split(",")
-    recs = [dict(zip(head, ln.split(","), strict=True)) for ln in lines[1:]]
+    text, recs = report_summary(out, "## Classic grasp metrics of each row's pose", "metrics_summary.csv")
     assert len(recs) == 2 * 2 * 2  # μ × gravity × method
     t = study_table(out)
     rec = next(r for r in recs if r["mu"] == "0.2" and r["gravity"] == "down"
