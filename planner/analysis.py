@@ -175,14 +175,24 @@ class GraspBatch:
         Pf = np.einsum("nqk,nk->nq", self.projections[0], f_I)
         return np.einsum("nq,nq->n", Pf, Pf)
 
+    @cached_property
+    def _ellipsoid_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The parts of (44) that do not depend on f_I: f_Cg and H_F W_τ (spread to the
+        padded layout with soft-finger contacts) and the Gram matrices at s = 1."""
+        r, gm = self.reduction, self.matrices
+        return friction.ellipsoid_maps(r.f_Cg, r.HFW, self.projections[1], gm.c,
+                                       gm.row_index if gm.soft else None)
+
     def ellipsoids(self, f_I) -> friction.ForceEllipsoids:
         """Fingertip-force ellipsoids (44) at f_I (N, k) [N] (s = 0 outside (45))."""
-        f_I = self.forces(f_I)
-        P, Nm = self.projections
-        s = np.sqrt(np.maximum(1.0 - self.norm2(f_I), 0.0))
-        r, gm = self.reduction, self.matrices
-        return friction.force_ellipsoids(r.f_Cg, r.HFW, P, Nm, s, f_I, gm.c,
-                                         gm.row_index if gm.soft else None)
+        return self._ellipsoids(self.forces(f_I))[0]
+
+    def _ellipsoids(self, f_I: np.ndarray) -> tuple[friction.ForceEllipsoids, np.ndarray]:
+        """:meth:`ellipsoids` at parsed f_I (N, k), and ‖Γ_F⁺ f_I‖² (N,)."""
+        norm2 = self.norm2(f_I)
+        s = np.sqrt(np.maximum(1.0 - norm2, 0.0))
+        f_Cg, HFW, unit = self._ellipsoid_maps
+        return friction.ellipsoids_at(f_Cg, HFW, self.projections[0], unit, s, f_I), norm2
 
     def friction_margins(self, f_I, mu=None, check: FrictionCheck = "exact",
                          n_points: int = 360) -> np.ndarray:
@@ -193,11 +203,17 @@ class GraspBatch:
         paper's boundary scan, planar only).  f_I outside the norm ellipsoid (45) is not
         realizable: every margin is −∞.
         """
+        return self.margins_and_norm(f_I, mu, check, n_points)[0]
+
+    def margins_and_norm(self, f_I, mu=None, check: FrictionCheck = "exact",
+                         n_points: int = 360) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`friction_margins` (N, n) [N] and ‖Γ_F⁺ f_I‖² (N,) of (45) at f_I, from
+        one evaluation of the ellipsoids."""
         check = cast(FrictionCheck, parse_choice("friction check", check, FrictionCheck))
         f_I = self.forces(f_I)
         mu = self.matrices.mu if mu is None else mu
         mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(self),))[:, None]
-        ell = self.ellipsoids(f_I)
+        ell, norm2 = self._ellipsoids(f_I)
         normals = self.matrices.normals
         if check == "scan":
             if self.matrices.c != 2:
@@ -208,7 +224,7 @@ class GraspBatch:
             gm = self.matrices
             out = friction.margins(ell, normals, mu, gm.gammas, gm.codes) if gm.soft else \
                 friction.margins(ell, normals, mu)
-        return np.where((self.norm2(f_I) > 1.0)[:, None], -np.inf, out)
+        return np.where((norm2 > 1.0)[:, None], -np.inf, out), norm2
 
 
 class GraspAnalysis:

@@ -144,17 +144,14 @@ def feasible(data: ProblemData, F: np.ndarray, with_margin: bool = False):
     with ``with_margin`` the smallest exact margin (−∞ where not a point)."""
     fin = np.isfinite(F).all(axis=-1)
     if fin.all():
-        n2 = data.norm2(F)
-        m = data.smallest_margins(F, n2)
+        n2, m = data.norm_and_margins(F)
     else:  # only the points there are (the exact cone test costs ~4 µs per contact)
         m = np.full(fin.shape, -np.inf)
         n2 = np.full(fin.shape, np.inf)
         rows, cols = np.nonzero(fin)
         if len(rows):
-            sub, Fs = data.take(rows), F[rows, cols][:, None]
-            n2s = sub.norm2(Fs)
-            m[rows, cols] = sub.smallest_margins(Fs, n2s)[:, 0]
-            n2[rows, cols] = n2s[:, 0]
+            n2s, ms = data.take(rows).norm_and_margins(F[rows, cols][:, None])
+            m[rows, cols], n2[rows, cols] = ms[:, 0], n2s[:, 0]
     ok = fin & (m >= data.options.min_margin - VERIFY_TOL) & (n2 <= 1 - EPS_NORM + VERIFY_TOL)
     if with_margin:
         return ok, np.where(fin, m, -np.inf)

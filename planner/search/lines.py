@@ -31,13 +31,20 @@ class Lines:
     """Closed-form face margins along N × L lines (module docstring)."""
 
     def __init__(self, alpha, beta, kappa, R, origin, step):
-        o, v = np.asarray(origin, float), np.asarray(step, float)
-        self.a0 = alpha[:, None, :] + np.einsum("nfk,nlk->nlf", beta, o)
+        """Faces α + βᵀf − κ s (N, F), (N, F, k), (N, F); the norm matrix R (N, k, k) of
+        (45); the lines f(t) = origin + t step, (N, L, k) each (origin None: through 0)."""
+        v = np.asarray(step, float)
+        o = np.zeros_like(v) if origin is None else np.asarray(origin, float)
         self.a1 = np.einsum("nfk,nlk->nlf", beta, v)
-        self.kappa = np.repeat(kappa[:, None, :], self.a0.shape[1], axis=1)
+        self.kappa = np.repeat(kappa[:, None, :], v.shape[1], axis=1)
         self.r11 = np.einsum("nli,nij,nlj->nl", v, R, v)
-        self.r01 = np.einsum("nli,nij,nlj->nl", o, R, v)
-        self.r00 = np.einsum("nli,nij,nlj->nl", o, R, o)
+        if origin is None:
+            self.a0 = np.repeat(alpha[:, None, :], v.shape[1], axis=1)
+            self.r01, self.r00 = np.zeros(v.shape[:2]), np.zeros(v.shape[:2])
+        else:
+            self.a0 = alpha[:, None, :] + np.einsum("nfk,nlk->nlf", beta, o)
+            self.r01 = np.einsum("nli,nij,nlj->nl", o, R, v)
+            self.r00 = np.einsum("nli,nij,nlj->nl", o, R, o)
         self.origin, self.step = o, v
 
     def s2(self, t: np.ndarray) -> np.ndarray:

@@ -53,6 +53,7 @@ import numpy as np
 
 from planner.kernels import BatchFunction
 from planner.options import NLPForm, NLPObjective
+from planner.search.checks import kkt_conditions
 from planner.search.problem import EPS_NORM, N_BRANCHES, ProblemData, Structure, param_table
 
 GUARD = 2e-9
@@ -424,26 +425,11 @@ def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarr
     _, g, dJ, Jg, _ = problem.derivatives(X, P, LAM_G)
     Jg = Jg.reshape(N, problem.ng, problem.nx)
     grad = dJ.reshape(N, problem.nx) + np.einsum("ngx,ng->nx", Jg, LAM_G) + LAM_X
-    g = g.reshape(N, problem.ng)
-
-    def check(val, lam, lo, hi):  # lo, hi broadcast against val (N, ·)
-        neg, pos = np.minimum(lam, 0.0), np.maximum(lam, 0.0)
-        fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
-        sign_ok = ((neg >= -1e-12) | fin_lo).all(axis=1) & ((pos <= 1e-12) | fin_hi).all(axis=1)
-        with np.errstate(invalid="ignore", over="ignore"):
-            d_lo, d_hi = val - lo, hi - val
-            feas = ((d_lo >= -feas_tol) | ~fin_lo).all(axis=1) & \
-                ((d_hi >= -feas_tol) | ~fin_hi).all(axis=1)
-            compl = np.maximum(np.where(neg < 0, -neg * d_lo, 0.0),
-                               np.where(pos > 0, pos * d_hi, 0.0))
-        compl[np.isnan(compl)] = np.inf
-        return sign_ok & feas & np.isfinite(val).all(axis=1) & \
-            (compl.max(axis=1, initial=0.0) <= compl_tol)
-
-    # one check of the rows and the variables side by side
+    # one test of the rows and the variables side by side
     ng = problem.ng
     lo, hi = np.empty((N, ng + problem.nx)), np.empty((N, ng + problem.nx))
     lo[:, :ng], lo[:, ng:], hi[:, :ng], hi[:, ng:] = problem.lbg, lbx, problem.ubg, ubx
-    ok = check(np.concatenate([g, X], axis=1), np.concatenate([LAM_G, LAM_X], axis=1), lo, hi)
+    ok = kkt_conditions(np.concatenate([g.reshape(N, ng), X], axis=1),
+                        np.concatenate([LAM_G, LAM_X], axis=1), lo, hi, compl_tol, feas_tol)
     res = np.abs(grad).max(axis=1)
     return np.where(ok & np.isfinite(res), res, np.inf)

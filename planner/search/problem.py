@@ -61,6 +61,7 @@ import numpy as np
 from planner.dynamics import friction
 from planner.kernels import BatchFunction, prefetch
 from planner.options import SearchOptions
+from planner.search.checks import checks_library, face_margins, point_measures
 from planner.search.lines import lines_library
 from planner.search.solvers.ipm import loop_library
 
@@ -146,6 +147,20 @@ class ParamTable:
             self.offsets[name] = (i, i + size)
             i += size
         self.size = i
+
+    @cached_property
+    def measure_offsets(self) -> np.ndarray:
+        """Where the closed forms of the measures start in a row: R, B, b_g, Q0inv, w_G0
+        (5,) int64 (:func:`planner.search.checks.point_measures`)."""
+        return np.array([self.offsets[key][0] for key in ("R", "B", "b_g", "Q0inv", "w_G0")],
+                        dtype=np.int64)
+
+    @cached_property
+    def face_offsets(self) -> np.ndarray:
+        """Where R and the planar faces α, β, κ start in a row (4,) int64
+        (:func:`planner.search.checks.face_margins`)."""
+        return np.array([self.offsets[key][0] for key in ("R", "alpha", "beta", "kappa")],
+                        dtype=np.int64)
 
     @staticmethod
     def _columns(a, shape: tuple[int, ...]) -> np.ndarray:
@@ -421,7 +436,8 @@ class ProblemData:
         self._tangents: tuple[np.ndarray, np.ndarray] | None = None  # (t₁, t₂) of the faces
         self.structure = st = Structure.of(batch)
         # the C of the loops the searches run (compiled side by side, once per machine)
-        prefetch(lines_library, loop_library, *((friction.cone_library,) if st.spatial else ()))
+        prefetch(lines_library, loop_library, checks_library,
+                 *((friction.cone_library,) if st.spatial else ()))
         self.table = param_table(st)
         gm, red = batch.matrices, batch.reduction
         self.mu_eff = np.asarray(gm.mu, dtype=float) * (1.0 - options.friction_safety)
@@ -435,7 +451,7 @@ class ProblemData:
             HFW = friction.pad_contact_rows(HFW, idx, axis=-2)
         arrays = {  # per-configuration closed-form inputs, sliced by take()
             "f_Cg": f_Cg.reshape(len(batch), n, c),
-            "grams": contact_blocks(HFW @ null @ T(HFW), n, c),
+            "grams": np.ascontiguousarray(contact_blocks(HFW @ null @ T(HFW), n, c)),
             "centre_maps": (HFW @ pinv).reshape(len(batch), n, c, st.k),
             "normals": gm.normals, "HFW": HFW, "Gamma_F_pinv": pinv, "null_projector": null,
             "mu_eff": self.mu_eff}
@@ -543,17 +559,21 @@ class ProblemData:
             return self
         v = self.values
         st = self.structure
-        s2 = np.maximum(1.0 - self.norm2(F[:, None])[:, 0], 0.0)
-        centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], F)
-        grams = s2[:, None, None, None] * v["G0"]
-        angles = friction.sampled_tangent_angles if sampled else friction.exact_tangent_angles
-        phi = angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
+        s2 = lambda: np.maximum(1.0 - self.norm2(F[:, None])[:, 0], 0.0)  # noqa: E731
+        phi = friction.exact_point_angles(F, v["R"], v["c0"], v["Cf"], v["G0"], v["nrm"],
+                                          v["mu"], N_BRANCHES, sampled)
+        if phi is None:  # the numpy twin
+            centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], F)
+            grams = s2()[:, None, None, None] * v["G0"]
+            angles = friction.sampled_tangent_angles if sampled else \
+                friction.exact_tangent_angles
+            phi = angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
         out = object.__new__(ProblemData)
         out.__dict__.update(self.__dict__)
         new = {"phi0": phi.reshape(len(F), st.n, N_BRANCHES)}
         if st.n_elliptic:  # the tangency points of every elliptic cone at F
             ch = v["e_c0"] + np.einsum("neik,nk->nei", v["e_Cf"], F)
-            new["e_chart"] = _charts(ch, s2[:, None, None, None] * v["e_G0"])
+            new["e_chart"] = _charts(ch, s2()[:, None, None, None] * v["e_G0"])
         # the other entries read through (taken rows stay untaken until they are read)
         out.values = _Overlay(new, v)
         out.params = self.table.replace(self.params, new)
@@ -605,10 +625,16 @@ class ProblemData:
         return quadratic_form(F, self.values["R"])
 
     def measures(self, F: np.ndarray) -> dict[str, np.ndarray]:
-        """(w̄_G, w_G, η) at F (N, ..., k) from the closed forms (∞ / 0 outside (45))."""
+        """(w̄_G, w_G, η) at F (N, ..., k) from the closed forms (∞ / 0 outside (45)), and
+        s² = 1 − ‖·‖²; compiled (:func:`planner.search.checks.point_measures`), this the
+        numpy twin."""
         v = self.values
         n_cfg, k = F.shape[0], F.shape[-1]
         G = F.reshape(n_cfg, math.prod(F.shape[1:-1]), k)  # (N, T, k)
+        shape = F.shape[:-1]
+        out = point_measures(G, self.params, self.table.measure_offsets, self.structure.m)
+        if out is not None:
+            return {key: a.reshape(shape) for key, a in out.items()}
         s2 = 1.0 - np.einsum("nti,nti->nt", G @ v["R"], G)  # quadratic_form, inline
         b = v["b_g"][:, None, :] + G @ v["B"].transpose(0, 2, 1)
         q = np.einsum("nti,nti->nt", b @ v["Q0inv"], b)
@@ -617,7 +643,6 @@ class ProblemData:
         w_G = np.where(ok, v["w_G0"][:, None] * np.maximum(s2, 0.0) ** (self.structure.m / 2),
                        0.0)
         w_bar = np.where(eta <= 1, (1 - np.minimum(eta, 1)) * w_G, 0.0)
-        shape = F.shape[:-1]
         return {"w_bar": w_bar.reshape(shape), "w_G": w_G.reshape(shape),
                 "eta": eta.reshape(shape), "s2": s2.reshape(shape)}
 
@@ -700,13 +725,37 @@ class ProblemData:
     def smallest_margins(self, F: np.ndarray, norm2: np.ndarray | None = None) -> np.ndarray:
         """The smallest of :meth:`exact_margins` over the contacts (N, T) [N] — the same
         numbers; spatial point contacts compute the exact margin only of the contacts
-        that can be the smallest (:func:`planner.dynamics.friction.exact_smallest_margins`)."""
+        that can be the smallest (:func:`planner.dynamics.friction.exact_smallest_margins`).
+        Without ``norm2``, :meth:`norm_and_margins`."""
         st = self.structure
         if not st.spatial or st.soft:
             return self.exact_margins(F, norm2).min(axis=-1)
-        s2 = 1.0 - (self.norm2(F) if norm2 is None else norm2)
+        if norm2 is None:
+            return self.norm_and_margins(F)[1]
+        s2 = 1.0 - norm2
         m = friction.exact_smallest_margins(*self._ellipsoids(F, s2))
         return np.where(s2 < 0, -np.inf, m)
+
+    def norm_and_margins(self, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`norm2` and :meth:`smallest_margins` at F (N, T, k): (N, T) each, in one
+        compiled pass from the closed forms — planar the exact faces
+        (:func:`planner.search.checks.face_margins`), spatial point contacts the exact cone
+        test (:func:`planner.dynamics.friction.exact_point_margins`) — agreeing with the
+        numpy twin (:meth:`norm2`, then :meth:`smallest_margins` with it) to rounding."""
+        st = self.structure
+        out = None
+        if not st.spatial:
+            out = face_margins(F, self.params, self.table.face_offsets, 2 * st.n,
+                               self.options.min_margin)
+        elif not st.soft:
+            a = self.arrays
+            out = friction.exact_point_margins(F, self.values["R"], a["f_Cg"],
+                                               a["centre_maps"], a["grams"], a["normals"],
+                                               self.mu_eff)
+        if out is not None:
+            return out
+        n2 = self.norm2(F)
+        return n2, self.smallest_margins(F, n2)
 
     def _ellipsoids(self, F: np.ndarray, s2: np.ndarray):
         """The fingertip-force ellipsoids (44) at internal forces F (N, T, k) with s² = 1 −

@@ -204,9 +204,8 @@ def build_results(data: ProblemData, F: np.ndarray, statuses: list[Status], meth
     finite = np.isfinite(F).all(axis=1)
     Fs = np.where(finite[:, None], F, 0.0)
     meas = batch.measures(Fs)
-    margins = batch.friction_margins(Fs, mu=data.mu_eff, check=friction_check,
-                                     n_points=n_points)
-    norm2 = batch.norm2(Fs)
+    margins, norm2 = batch.margins_and_norm(Fs, mu=data.mu_eff, check=friction_check,
+                                            n_points=n_points)
     viol = np.maximum(0.0, np.max(opts.min_margin - margins, axis=1))
     viol = np.maximum(viol, np.maximum(0.0, norm2 - (1 - norm_eps)))
     verified = finite & (viol <= VERIFY_TOL)

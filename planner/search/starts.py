@@ -182,8 +182,8 @@ def line_starts(data: ProblemData, d0: np.ndarray, n_random: int
     for sl in chunked(N, L, alpha.shape[1]):
         Rs = R[sl]
         v = dirs[sl]
-        t_max = np.sqrt((1 - EPS_NORM) / np.einsum("nli,nij,nlj->nl", v, Rs, v))
-        ln = Lines(alpha[sl], beta[sl], kappa[sl], Rs, np.zeros_like(v), v)
+        ln = Lines(alpha[sl], beta[sl], kappa[sl], Rs, None, v)
+        t_max = np.sqrt((1 - EPS_NORM) / ln.r11)  # (r11 = vᵀRv)
         left, right, valid = ln.intervals(-t_max, t_max, bisect_steps=START_BISECT)
         mid = 0.5 * (left + right)
         t = np.concatenate([np.where(valid, mid, np.nan), np.where(valid, left, np.nan)], 2)
@@ -244,8 +244,8 @@ def phase1(data: ProblemData, rows: np.ndarray, d0: np.ndarray, n_random: int) -
     dirs = _lines_through_zero(d0[rows], n_random)
     alpha, beta, kappa = base.polyhedral_faces(inner=False)
     R = base.values["R"]
-    t_max = np.sqrt((1 - EPS_NORM) / np.einsum("nli,nij,nlj->nl", dirs, R, dirs))
-    ln = Lines(alpha, beta, kappa, R, np.zeros_like(dirs), dirs)
+    ln = Lines(alpha, beta, kappa, R, None, dirs)
+    t_max = np.sqrt((1 - EPS_NORM) / ln.r11)
     grid = np.linspace(-0.995, 0.995, 201)[None, None, :] * t_max[..., None]
     m = ln.margin(grid).reshape(len(rows), -1)
     pts = ln.points(grid).reshape(len(rows), -1, k)
@@ -331,6 +331,8 @@ def choose_starts(data: ProblemData, cands: np.ndarray, ok: np.ndarray, margin: 
     chosen = np.zeros((N, K), bool)
     count = np.zeros(N, int)
     for c in range(K):
+        if (count >= n_starts).all():  # (no configuration takes more)
+            break
         dup = (same[:, c, :c] & chosen[:, :c]).any(axis=1) if c else np.zeros(N, bool)
         take = okt[:, c] & ~dup & (count < n_starts)
         chosen[:, c] = take

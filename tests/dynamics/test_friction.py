@@ -91,3 +91,31 @@ def test_cone_edges():
     # a force on the cone edge (slope μ) has zero margin on one face
     f = np.array([1.0, 1.0])
     assert min(a @ f) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_batch_ellipsoids_keep_their_f_I_free_parts_and_margins_come_with_the_norm():
+    """A batch keeps what (44) shares at every f_I (the centre offsets and Gram matrices at
+    s = 1): its ellipsoids at f_I are force_ellipsoids' from the raw matrices bit for bit,
+    and margins_and_norm is friction_margins and norm2 of one evaluation (−∞ outside (45))."""
+    from planner.analysis import analyze
+    from planner.dynamics.friction import force_ellipsoids
+    from planner.model.hand import load_hand
+
+    hand = load_hand("trifinger")
+    pos = np.asarray(hand.spec.default_object_position) + np.array(
+        [[0.0, 0.0, 0.0], [0.005, -0.004, 0.003], [-0.006, 0.002, 0.004]])
+    b = analyze(hand, pos, [[0.0, 0.0, 0.0], [0.05, -0.1, 0.02], [-0.1, 0.0, 0.1]]).batch
+    assert b is not None and len(b) == 3
+    d = b.default_direction()
+    F = (np.array([0.3, 0.8, 1.4]) * b.f_I_max(d))[:, None] * d  # the last outside (45)
+    P, Nm = b.projections
+    s = np.sqrt(np.maximum(1.0 - b.norm2(F), 0.0))
+    ref = force_ellipsoids(b.reduction.f_Cg, b.reduction.HFW, P, Nm, s, F, 3)
+    for _ in range(2):  # (the second call reads the kept parts)
+        ell = b.ellipsoids(F)
+        np.testing.assert_array_equal(ell.centres, ref.centres)
+        np.testing.assert_array_equal(ell.grams, ref.grams)
+    m, n2 = b.margins_and_norm(F, mu=0.4)
+    np.testing.assert_array_equal(m, b.friction_margins(F, mu=0.4))
+    np.testing.assert_array_equal(n2, b.norm2(F))
+    assert np.all(np.isneginf(m[2])) and np.all(np.isfinite(m[:2]))

@@ -91,3 +91,20 @@ def test_compiled_margin_is_the_numpy_margin(monkeypatch, F):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(ends[1], ref[1])
     assert np.isfinite(ref[1]).sum() >= 10 and ref[0][2].sum() >= 10
+
+
+def test_lines_through_the_origin_are_the_lines_of_a_zero_origin():
+    """Lines(…, origin=None) — the start lines through 0 — has the coefficients of the
+    same lines given a zero origin, bit for bit, and the same margins."""
+    rng = np.random.default_rng(8)
+    A = rng.normal(size=(40, 3, 3))
+    R = A @ np.swapaxes(A, 1, 2) + 0.5 * np.eye(3)
+    alpha = rng.uniform(-0.2, 0.6, size=(40, 6))
+    beta = rng.normal(size=(40, 6, 3)) * 0.5
+    kappa = rng.uniform(0.0, 0.5, size=(40, 6))
+    v = rng.normal(size=(40, 2, 3))
+    a, b = Lines(alpha, beta, kappa, R, None, v), Lines(alpha, beta, kappa, R, np.zeros_like(v), v)
+    for name in ("a0", "a1", "kappa", "r11", "r01", "r00", "origin", "step"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    t = rng.uniform(-1, 1, size=(40, 2, 7))
+    np.testing.assert_array_equal(a.margin(t), b.margin(t))

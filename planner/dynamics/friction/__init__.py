@@ -13,6 +13,8 @@ force components (:mod:`~planner.dynamics.friction.exact`).
 from planner.dynamics.friction.common import (
     FEAS_TOL,
     ForceEllipsoids,
+    ellipsoid_maps,
+    ellipsoids_at,
     fibonacci_sphere,
     force_ellipsoids,
     pad_contact_rows,
@@ -39,6 +41,8 @@ from planner.dynamics.friction.spatial import (
     CONE_SOURCE,
     cone_library,
     exact_line_crossings,
+    exact_point_angles,
+    exact_point_margins,
     exact_smallest_margins,
     exact_spatial_margins,
     exact_tangent_angles,
@@ -49,15 +53,15 @@ from planner.dynamics.friction.spatial import (
 )
 
 __all__ = [
-    "FEAS_TOL", "ForceEllipsoids", "fibonacci_sphere", "force_ellipsoids", "pad_contact_rows",
-    "sym_sqrt", "tangent_basis", "margins",
+    "FEAS_TOL", "ForceEllipsoids", "ellipsoid_maps", "ellipsoids_at", "fibonacci_sphere",
+    "force_ellipsoids", "pad_contact_rows", "sym_sqrt", "tangent_basis", "margins",
     "J_LORENTZ", "SPHERE_COVER", "SPHERE_DIRECTIONS", "elliptic_translation", "lorentz_data",
     "lorentz_frame", "lorentz_margin", "lorentz_tangent_directions", "psi_max",
     "cone_edge_normals", "planar_margins", "scan_margins",
     "N_FACE_DIRS", "polyhedral_faces", "soft_faces",
     "SOFT_ELLIPTIC", "SOFT_LINEAR", "SOFT_POINT", "soft_margins",
     "CONE_HEADER", "CONE_SOURCE", "cone_library", "exact_line_crossings",
-    "exact_smallest_margins", "exact_spatial_margins",
+    "exact_point_angles", "exact_point_margins", "exact_smallest_margins", "exact_spatial_margins",
     "exact_tangent_angles", "s_lemma", "sampled_tangent_angles", "spatial_margins",
     "tangent_angles",
 ]

@@ -51,21 +51,38 @@ def force_ellipsoids(f_Cg, HFW, P, N, s, f_I, c: int, index=None) -> ForceEllips
     f_Cg (..., cn), HFW = H_F W_τ (..., cn, n_q), P = Γ_F⁺ (..., n_q, k), N = I − Γ_F⁺Γ_F
     (..., n_q, n_q), s (...), f_I (..., k).  With soft-finger contacts ``index`` (the
     (n, 4) row layout of :func:`planner.dynamics.matrices.contact_row_index`) spreads the
-    rows to the padded layout first (c = 4; point contacts get m ≡ 0).
+    rows to the padded layout first (c = 4; point contacts get m ≡ 0).  The same numbers
+    as :func:`ellipsoid_maps` then :func:`ellipsoids_at` (what a batch keeps between
+    calls).
     """
+    f_Cg, HFW, unit = ellipsoid_maps(f_Cg, HFW, N, c, index)
+    return ellipsoids_at(f_Cg, HFW, P, unit, s, f_I)
+
+
+def ellipsoid_maps(f_Cg, HFW, N, c: int, index=None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What the ellipsoids (44) share at every f_I (:func:`force_ellipsoids`): f_Cg
+    (..., c'n) and H_F W_τ (..., c'n, n_q) in the padded layout where ``index`` is given,
+    and the Gram matrices at s = 1, (..., n, c', c') [N²]."""
     if index is not None:
         f_Cg = pad_contact_rows(f_Cg, index, axis=-1)
         HFW = pad_contact_rows(HFW, index, axis=-2)
         c = index.shape[1]
-    centre = f_Cg + np.einsum("...ij,...jk,...k->...i", HFW, P, f_I)
     S = HFW @ N @ np.swapaxes(HFW, -1, -2)
-    n = centre.shape[-1] // c
-    lead = centre.shape[:-1]
+    n = f_Cg.shape[-1] // c
+    lead = f_Cg.shape[:-1]
     blocks = S.reshape(lead + (n, c, n, c))
     idx = np.arange(n)
-    grams = blocks[..., idx, :, idx, :]  # (n, ..., c, c) from advanced indexing
-    grams = np.moveaxis(grams, 0, -3) * (np.asarray(s)[..., None, None, None] ** 2)
-    return ForceEllipsoids(centre.reshape(lead + (n, c)), grams)
+    return f_Cg, HFW, np.moveaxis(blocks[..., idx, :, idx, :], 0, -3)  # (n first: indexing)
+
+
+def ellipsoids_at(f_Cg, HFW, P, unit_grams, s, f_I) -> ForceEllipsoids:
+    """The ellipsoids (44) from :func:`ellipsoid_maps`' parts at f_I (..., k) with the
+    scale s (...) of their factors."""
+    centre = f_Cg + np.einsum("...ij,...jk,...k->...i", HFW, P, f_I)
+    grams = unit_grams * (np.asarray(s)[..., None, None, None] ** 2)
+    n, c = unit_grams.shape[-3], unit_grams.shape[-1]
+    return ForceEllipsoids(centre.reshape(centre.shape[:-1] + (n, c)), grams)
 
 
 def pad_contact_rows(x: np.ndarray, index: np.ndarray, axis: int = -1) -> np.ndarray:

@@ -529,36 +529,95 @@ int dmgrasp_smallest_margins(ll m, ll n, const double *C, const double *G, const
   return 0;
 }
 
-/* One configuration's line f(t) = O + t S through the internal-force space (k), with the
- * closed forms of its ellipsoids (44): R (k x k, the norm of (45)), f_Cg (n x 3), the
- * centre maps (n x 3 x k), the Gram matrices at s = 1 (n x 3 x 3), normals (n x 3), mu (n).
- * line_margin: the smallest exact margin at f(t) less delta (-inf outside (45)). */
+/* One configuration's closed forms of its ellipsoids (44): R (k x k, the norm of (45)),
+ * f_Cg (n x 3), the centre maps (n x 3 x k), the Gram matrices at s = 1 (n x 3 x 3),
+ * normals (n x 3), mu (n).  point_ellipsoids: the centres C (n x 3) and Gram matrices G
+ * (n x 3 x 3) at the internal force F (k), the factors scaled by s with s^2 = max(s2, 0);
+ * returns s2 = 1 - F' R F. */
 typedef struct {
   ll n, k;
-  const double *O, *S, *R, *C0, *CM, *G, *Nrm, *Mu;
-  double delta;
-} line_job;
+  const double *R, *C0, *CM, *G, *Nrm, *Mu;
+} point_job;
 
-static double line_margin(const line_job *J, double t) {
-  double F[64], C[64 * 3], G[64 * 9];
+static double point_ellipsoids(const point_job *J, const double *F, double *C, double *G) {
   ll n = J->n, k = J->k;
-  for (ll j = 0; j < k; ++j) F[j] = J->O[j] + t * J->S[j];
   double n2 = 0.0; /* F' R F = (F' R) F, summed in index order (numpy's matmul and einsum
-                    * may add in another: basis.py's twin agrees to the 1e-12 bracket) */
+                    * may add in another: the twins agree to rounding, not bit for bit) */
   for (ll i = 0; i < k; ++i) {
     double row = 0.0;
     for (ll j = 0; j < k; ++j) row += F[j] * J->R[j * k + i];
     n2 += row * F[i];
   }
-  double s2 = 1.0 - n2;
-  if (s2 < 0) return -INFINITY;
+  double s2 = 1.0 - n2, sc = s2 > 0 ? s2 : 0.0;
   for (ll i = 0; i < 3 * n; ++i) {
     double c = 0.0;
     for (ll j = 0; j < k; ++j) c += J->CM[i * k + j] * F[j];
     C[i] = J->C0[i] + c;
   }
-  for (ll i = 0; i < 9 * n; ++i) G[i] = s2 * J->G[i];
-  return smallest_margin(n, C, G, J->Nrm, J->Mu) - J->delta;
+  for (ll i = 0; i < 9 * n; ++i) G[i] = sc * J->G[i];
+  return s2;
+}
+
+/* the line f(t) = O + t S (k) of one configuration; line_margin: the smallest exact
+ * margin at f(t) less delta (-inf outside (45)) */
+typedef struct {
+  point_job P;
+  const double *O, *S;
+  double delta;
+} line_job;
+
+static double line_margin(const line_job *J, double t) {
+  double F[64], C[64 * 3], G[64 * 9];
+  for (ll j = 0; j < J->P.k; ++j) F[j] = J->O[j] + t * J->S[j];
+  if (point_ellipsoids(&J->P, F, C, G) < 0) return -INFINITY;
+  return smallest_margin(J->P.n, C, G, J->P.Nrm, J->P.Mu) - J->delta;
+}
+
+/* ProblemData.smallest_margins, compiled: per configuration (m rows, the closed forms of
+ * point_job row by row, one mu per configuration) T internal forces F (m x T x k) ->
+ * norm2 = F' R F (m x T) and the smallest exact margin (m x T; -inf outside (45)) */
+int dmgrasp_point_margins(ll m, ll n, ll k, ll T, const double *F, const double *R,
+                          const double *C0, const double *CM, const double *G,
+                          const double *Nrm, const double *mu, double *norm2,
+                          double *margin) {
+  if (n > 64 || k > 64) return 1;
+  double C[64 * 3], Gs[64 * 9], Mu[64];
+  for (ll r = 0; r < m; ++r) {
+    for (ll i = 0; i < n; ++i) Mu[i] = mu[r];
+    point_job J = {n, k, R + r * k * k, C0 + r * n * 3, CM + r * n * 3 * k, G + r * n * 9,
+                   Nrm + r * n * 3, Mu};
+    for (ll t = 0; t < T; ++t) {
+      double s2 = point_ellipsoids(&J, F + (r * T + t) * k, C, Gs);
+      norm2[r * T + t] = 1.0 - s2;
+      margin[r * T + t] = s2 < 0 ? -INFINITY : smallest_margin(n, C, Gs, J.Nrm, Mu);
+    }
+  }
+  return 0;
+}
+
+/* ProblemData.with_angles, compiled: per configuration (m rows, point_job's closed forms
+ * row by row, mu per contact) the nb (<= 8) lowest local minima of h of every contact at
+ * the internal force F (m x k), exact (friction.exact_tangent_angles) or, with `sampled`,
+ * among the 24 fixed angles (friction.sampled_tangent_angles) -> (m x n x nb) */
+int dmgrasp_point_angles(ll m, ll n, ll k, const double *F, const double *R,
+                         const double *C0, const double *CM, const double *G,
+                         const double *Nrm, const double *Mu, ll nb, ll sampled,
+                         double *out) {
+  if (n > 64 || k > 64 || nb > 8) return 1;
+  double C[64 * 3], Gs[64 * 9], cl[3], Gl[9];
+  cone_init();
+  for (ll r = 0; r < m; ++r) {
+    point_job J = {n, k, R + r * k * k, C0 + r * n * 3, CM + r * n * 3 * k, G + r * n * 9,
+                   Nrm + r * n * 3, Mu + r * n};
+    point_ellipsoids(&J, F + r * k, C, Gs);
+    for (ll i = 0; i < n; ++i) {
+      cone_local(C + 3 * i, Gs + 9 * i, J.Nrm + 3 * i, cl, Gl);
+      double *a = out + (r * n + i) * nb;
+      if (sampled) cone_sampled_minima(cl, Gl, J.Mu[i], nb, a);
+      else cone_minima(cl, Gl, J.Mu[i], nb, a);
+    }
+  }
+  return 0;
 }
 
 /* basis.py's convention inside the bracket: a margin that is not finite counts as -1 */
@@ -577,8 +636,8 @@ int dmgrasp_line_refine(ll m, ll n, ll k, ll T, const double *O, const double *S
                         double *out) {
   if (n > 64 || k > 64) return 1;
   for (ll r = 0; r < m; ++r) {
-    line_job J = {n, k, O + r * k, S + r * k, R + r * k * k, C0 + r * n * 3,
-                  CM + r * n * 3 * k, G + r * n * 9, Nrm + r * n * 3, Mu + r * n, delta};
+    line_job J = {{n, k, R + r * k * k, C0 + r * n * 3, CM + r * n * 3 * k, G + r * n * 9,
+                   Nrm + r * n * 3, Mu + r * n}, O + r * k, S + r * k, delta};
     const double *t = ts + r * T;
     double fa = -1.0, fb = -1.0;
     ll j = 0;

@@ -55,9 +55,8 @@ def local_frame(centres, grams, normals):
     :func:`tangent_basis`: (c_l, G_l)."""
     t1, t2 = tangent_basis(normals)
     B = np.stack([np.asarray(normals, float), t1, t2], axis=-2)  # rows n, t₁, t₂
-    cl = np.einsum("...ij,...j->...i", B, centres)
-    Gl = np.einsum("...ij,...jk,...lk->...il", B, grams, B)
-    return cl, Gl
+    cl = (B @ np.asarray(centres, float)[..., None])[..., 0]
+    return cl, B @ np.asarray(grams, float) @ np.swapaxes(B, -1, -2)
 
 
 def margin_function(phi, cl, Gl, mu):
@@ -94,6 +93,8 @@ def cone_library():
                                  "dmgrasp_spatial_margins": "LPPPPP",
                                  "dmgrasp_smallest_margins": "LLPPPPP",
                                  "dmgrasp_line_refine": "LLLL" + "P" * 8 + "DPP",
+                                 "dmgrasp_point_margins": "LLLL" + "P" * 9,
+                                 "dmgrasp_point_angles": "LLL" + "P" * 7 + "LLP",
                                  "dmgrasp_tangent_angles": "LPPPPLP",
                                  "dmgrasp_sampled_angles": "LPPPPLP"})
 
@@ -193,6 +194,74 @@ def exact_line_crossings(origin, step, R, f_Cg, centre_maps, grams, normals, mu,
     return out
 
 
+def _closed_forms(F, R, f_Cg, centre_maps, grams, normals, mu, mu_shape, who: str):
+    """The inputs of cone.c's point_job rows as C-contiguous float arrays, their shapes
+    checked (the C loop reads these sizes: never past an array's end)."""
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in
+              (F, R, f_Cg, centre_maps, grams, normals, mu)]
+    if arrays[0].ndim < 2 or arrays[2].ndim != 3:
+        raise ValueError(f"{who}: F {arrays[0].shape} and f_Cg {arrays[2].shape}; give them "
+                         "as (N, [T,] k) and (N, n, 3)")
+    N, k, n = arrays[0].shape[0], arrays[0].shape[-1], arrays[2].shape[1]
+    want = [arrays[0].shape, (N, k, k), (N, n, 3), (N, n, 3, k), (N, n, 3, 3), (N, n, 3),
+            mu_shape(N, n)]
+    names = ("F", "R", "f_Cg", "centre_maps", "grams", "normals", "mu")
+    for name, a, shape in zip(names, arrays, want, strict=True):
+        if a.shape != shape:
+            raise ValueError(f"{who}: {name} has shape {a.shape}, expected {shape} for "
+                             f"N = {N} configurations, k = {k}, n = {n} contacts")
+    return arrays, N, n, k
+
+
+def exact_point_margins(F, R, f_Cg, centre_maps, grams, normals, mu
+                        ) -> tuple[np.ndarray, np.ndarray] | None:
+    """‖·‖² of (45) and the smallest exact margin [N] at internal forces F (N, T, k), from
+    the ellipsoids' closed forms (44) — R (N, k, k), f_Cg (N, n, 3), centre maps
+    (N, n, 3, k), Gram matrices at s = 1 (N, n, 3, 3) — the normals (N, n, 3) and one μ
+    per configuration (N,), in one pass of ``cone.c``: (norm2 (N, T), margin (N, T)), the
+    margin −∞ outside (45).  The same test as :func:`exact_smallest_margins` of the
+    ellipsoids at F (the sums of the closed forms in index order: the numpy twin,
+    :meth:`planner.search.problem.ProblemData.smallest_margins`, agrees to rounding).
+    None without a C compiler (or beyond 64 contacts or dimensions)."""
+    arrays, N, n, k = _closed_forms(F, R, f_Cg, centre_maps, grams, normals, mu,
+                                    lambda N, n: (N,), "exact_point_margins")
+    if arrays[0].ndim != 3:
+        raise ValueError(f"exact_point_margins: F has shape {arrays[0].shape}; give it as "
+                         "(N, T, k)")
+    lib = cone_library()
+    if lib is None or n > 64 or k > 64:
+        return None
+    T = arrays[0].shape[1]
+    norm2, margin = np.empty((N, T)), np.empty((N, T))
+    if N and T:
+        lib.dmgrasp_point_margins(N, n, k, T, *[address(a) for a in arrays], address(norm2),
+                                  address(margin))
+    return norm2, margin
+
+
+def exact_point_angles(F, R, f_Cg, centre_maps, grams, normals, mu, count: int = 2,
+                       sampled: bool = False) -> np.ndarray | None:
+    """The tangent angles of every contact at internal forces F (N, k) [rad], (N, n, count),
+    from the closed forms of :func:`exact_point_margins` with μ per contact (N, n):
+    :func:`exact_tangent_angles` of the ellipsoids at F (with ``sampled``,
+    :func:`sampled_tangent_angles`) in one pass of ``cone.c``; the ellipsoids' factors
+    scaled by s = √max(1 − ‖F‖², 0).  None without a C compiler (or beyond 64 contacts or
+    dimensions, or 8 angles)."""
+    arrays, N, n, k = _closed_forms(F, R, f_Cg, centre_maps, grams, normals, mu,
+                                    lambda N, n: (N, n), "exact_point_angles")
+    if arrays[0].ndim != 2:
+        raise ValueError(f"exact_point_angles: F has shape {arrays[0].shape}; give it as "
+                         "(N, k)")
+    lib = cone_library()
+    if lib is None or n > 64 or k > 64 or count > 8:
+        return None
+    out = np.empty((N, n, count))
+    if N and n:
+        lib.dmgrasp_point_angles(N, n, k, *[address(a) for a in arrays], count, int(sampled),
+                                 address(out))
+    return out
+
+
 def exact_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:
     """:func:`tangent_angles` computed by ``cone.c`` (the candidates of
     :func:`exact_spatial_margins`), (..., count) [rad]; without a C compiler, or for more
@@ -262,26 +331,52 @@ def tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:
     return np.mod(np.stack(out, axis=-1), 2 * np.pi)
 
 
+def _trig_rows(phi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(1, cos φ, sin φ, cos²φ, cos φ sin φ, sin²φ) at angles phi (..., S) → (..., S, 6),
+    and cos φ, sin φ: Q(φ) = rows · w with the weights w of :func:`_q_weights`."""
+    co, si = np.cos(phi), np.sin(phi)
+    return np.stack([np.ones_like(co), co, si, co * co, co * si, si * si], axis=-1), co, si
+
+
+def _q_weights(Gl, mu) -> np.ndarray:
+    """The weights (..., 6) of Q(φ) = a(φ)ᵀ G a(φ) (:func:`margin_function`) on
+    :func:`_trig_rows`: (μ² G_nn, −2μ G_n1, −2μ G_n2, G_11, 2 G_12, G_22)."""
+    g = Gl.reshape(Gl.shape[:-2] + (9,))
+    return np.stack([mu * mu * g[..., 0], -2 * mu * g[..., 1], -2 * mu * g[..., 2], g[..., 4],
+                     2 * g[..., 5], g[..., 8]], axis=-1)
+
+
+def _stationary_maps():
+    """Constant maps of :func:`_stationary` at the 16 sample angles φ_j: Q = w·A, Q' = w·A',
+    the linear part c₁ sin φ − c₂ cos φ = (c₁, c₂)·C, and the map of the 16 samples of the
+    stationarity polynomial to its coefficients in t = tan(φ/2) (the discrete Fourier
+    transform, exact for degree 4, followed by the half-angle substitution)."""
+    rows, co, si = _trig_rows(_PHI_FFT)
+    d_rows = np.stack([np.zeros_like(co), -si, co, -2 * co * si, co * co - si * si,
+                       2 * si * co], axis=-1)
+    ks = np.arange(-4, 5)
+    dft = np.exp(-2j * np.pi * np.outer(np.arange(len(_PHI_FFT)), ks) / len(_PHI_FFT))
+    to_t = ((dft @ _T_HALF_ANGLE) / len(_PHI_FFT)).real
+    fixed, fco, fsi = _trig_rows(FIXED_ANGLES)
+    return rows.T, d_rows.T, np.stack([si, -co]), to_t, fixed.T, fco, fsi
+
+
+_Q16, _DQ16, _LIN16, _TO_T, _Q_FIXED, _CO_FIXED, _SI_FIXED = _stationary_maps()
+
+
 def _stationary(centres, grams, normals, mu):
-    """Margins (..., n), candidate angles (..., C) and h·√(1+μ²) at them."""
+    """Margins (..., n), candidate angles (..., C) and h·√(1+μ²) at them: the real parts of
+    the roots of the stationarity polynomial (companion-matrix eigenvalues), the 24 fixed
+    angles and the minimizer of the linear part."""
     centres, grams = np.asarray(centres, float), np.asarray(grams, float)
     shape = np.asarray(normals).shape[:-1]
     mu = np.broadcast_to(np.asarray(mu, dtype=float), shape)
     cl, Gl = local_frame(centres, grams, normals)
-    # the stationarity polynomial, sampled at 16 angles: exact Fourier coefficients (degree 4)
-    co, si = np.cos(_PHI_FFT), np.sin(_PHI_FFT)
-    E = lambda x: x[..., None]  # noqa: E731
-    g_nn, g_n1, g_n2 = E(Gl[..., 0, 0]), E(Gl[..., 0, 1]), E(Gl[..., 0, 2])
-    g_11, g_12, g_22 = E(Gl[..., 1, 1]), E(Gl[..., 1, 2]), E(Gl[..., 2, 2])
-    m_ = E(mu)
-    Q = (m_**2 * g_nn - 2 * m_ * (g_n1 * co + g_n2 * si) + g_11 * co**2
-         + 2 * g_12 * co * si + g_22 * si**2)
-    dQ = (-2 * m_ * (-g_n1 * si + g_n2 * co) - 2 * g_11 * co * si
-          + 2 * g_12 * (co**2 - si**2) + 2 * g_22 * si * co)
-    lin = E(cl[..., 1]) * si - E(cl[..., 2]) * co
-    F = np.fft.fft(4 * lin**2 * Q - dQ**2, axis=-1) / len(_PHI_FFT)
-    Fk = np.concatenate([F[..., -4:], F[..., :5]], axis=-1)  # k = −4 … 4
-    coef = (Fk @ _T_HALF_ANGLE).real  # degree-8 polynomial in t = tan(φ/2), ascending
+    w = _q_weights(Gl, mu)
+    # the stationarity polynomial 4 (c₁ sin φ − c₂ cos φ)² Q − Q'² sampled at 16 angles,
+    # then its coefficients in t (ascending, degree 8)
+    lin = cl[..., 1:] @ _LIN16
+    coef = (4 * lin * lin * (w @ _Q16) - (w @ _DQ16) ** 2) @ _TO_T
     scale = np.abs(coef).max(axis=-1, keepdims=True)
     coef = coef / np.where(scale > 0, scale, 1.0)
     lead = coef[..., 8]
@@ -290,10 +385,19 @@ def _stationary(centres, grams, normals, mu):
     comp[..., 0, :] = -coef[..., 7::-1] / lead[..., None]
     comp[..., np.arange(1, 8), np.arange(7)] = 1.0
     roots = np.linalg.eigvals(comp) if comp.size else np.zeros(shape + (8,))
-    cand = np.concatenate([2 * np.arctan(roots.real),
-                           np.broadcast_to(FIXED_ANGLES, shape + (len(FIXED_ANGLES),)),
+    free = np.concatenate([2 * np.arctan(roots.real),
                            np.arctan2(cl[..., 2], cl[..., 1])[..., None]], axis=-1)
-    vals = margin_function(cand, cl, Gl, mu)
+    rows, co, si = _trig_rows(free)
+    fixed = shape + (len(FIXED_ANGLES),)
+    # the candidates: the roots, the fixed angles, the linear part's minimizer
+    cand = np.concatenate([free[..., :8], np.broadcast_to(FIXED_ANGLES, fixed), free[..., 8:]],
+                          axis=-1)
+    Qf = (rows @ w[..., None])[..., 0]
+    Q = np.concatenate([Qf[..., :8], w @ _Q_FIXED, Qf[..., 8:]], axis=-1)
+    co = np.concatenate([co[..., :8], np.broadcast_to(_CO_FIXED, fixed), co[..., 8:]], axis=-1)
+    si = np.concatenate([si[..., :8], np.broadcast_to(_SI_FIXED, fixed), si[..., 8:]], axis=-1)
+    vals = (mu * cl[..., 0])[..., None] - cl[..., 1:2] * co - cl[..., 2:3] * si \
+        - np.sqrt(np.maximum(Q, 0.0))
     return vals.min(axis=-1) / np.sqrt(1 + mu**2), cand, vals
 
 

@@ -1,0 +1,128 @@
+/* Checks of candidate points of the full search, compiled (planner/search/checks.py):
+ *
+ * dmgrasp_kkt_conditions: the conditions of the first-order KKT certificate
+ * (planner/search/nlp.py, kkt_residual) besides stationarity.  The numpy function
+ * _kkt_conditions of checks.py is the twin: the same comparisons and products element by
+ * element, so the two agree bit for bit.  Per solver point (row r of m; w columns: the constraint rows, then the variables) with
+ * values V, multipliers LAM (CasADi's convention: lam < 0 at an active lower bound, > 0 at
+ * an active upper bound) and bounds LO, HI (m x w each, row-major; infinite where there is
+ * no bound): ok[r] = 1 where every value is finite, every bound holds to feas_tol, a
+ * multiplier of a missing bound is zero (to 1e-12) and every complementarity product
+ * |lam| * slack is at most compl_tol; else 0.  A NaN multiplier counts as a wrong sign
+ * unless both of its bounds exist (numpy's minimum and maximum keep NaN). */
+
+#include <math.h>
+
+typedef long long ll;
+
+int dmgrasp_kkt_conditions(ll m, ll w, const double *V, const double *LAM, const double *LO,
+                           const double *HI, double compl_tol, double feas_tol, ll *ok) {
+  for (ll r = 0; r < m; ++r) {
+    int good = 1;
+    double worst = 0.0;
+    for (ll j = r * w; j < (r + 1) * w && good; ++j) {
+      double v = V[j], lam = LAM[j], lo = LO[j], hi = HI[j];
+      double neg = isnan(lam) ? lam : (lam < 0 ? lam : 0.0);
+      double pos = isnan(lam) ? lam : (lam > 0 ? lam : 0.0);
+      int fin_lo = isfinite(lo), fin_hi = isfinite(hi);
+      double d_lo = v - lo, d_hi = hi - v;
+      if (!(neg >= -1e-12 || fin_lo) || !(pos <= 1e-12 || fin_hi)) good = 0;
+      if (!(d_lo >= -feas_tol || !fin_lo) || !(d_hi >= -feas_tol || !fin_hi)) good = 0;
+      if (!isfinite(v)) good = 0;
+      double a = neg < 0 ? -neg * d_lo : 0.0, b = pos > 0 ? pos * d_hi : 0.0;
+      double c = (isnan(a) || isnan(b)) ? INFINITY : (a > b ? a : b);
+      if (c > worst || isnan(c)) worst = c;
+    }
+    ok[r] = good && worst <= compl_tol;
+  }
+  return 0;
+}
+
+/* dmgrasp_point_measures: the closed forms of the measures (ProblemData.measures, the numpy
+ * twin; docs/method.md (37)-(55)) at T internal forces per configuration, F (N x T x k),
+ * from the configuration's parameter row (planner.search.problem's ParamTable, np entries,
+ * matrices column-major) at the offsets o[5] of R (k x k), B (m x k), b_g (m), Q0inv
+ * (m x m) and w_G(0): s2 = 1 - F'RF, b = b_g + B F, q = b' Q0inv b, eta = q / s2 (inf
+ * where s2 <= 0), w_G = w_G(0) s2^(m/2) (0 there), w_bar = (1 - eta) w_G where eta <= 1,
+ * else 0 -> out (4 x N x T: w_bar, w_G, eta, s2).  The sums in index order (numpy's
+ * matmul and einsum may add in another: the two agree to rounding). */
+int dmgrasp_point_measures(ll N, ll T, ll k, ll m, ll np_, const ll *o, const double *F,
+                           const double *P, double *out) {
+  double b[64];
+  if (m > 64) return 1;
+  ll NT = N * T;
+  for (ll r = 0; r < N; ++r) {
+    const double *p = P + r * np_;
+    const double *R = p + o[0], *B = p + o[1], *bg = p + o[2], *Q = p + o[3];
+    double wg0 = p[o[4]];
+    for (ll t = 0; t < T; ++t) {
+      const double *f = F + (r * T + t) * k;
+      ll at = r * T + t;
+      double n2 = 0.0;
+      for (ll i = 0; i < k; ++i) {
+        double row = 0.0;
+        for (ll j = 0; j < k; ++j) row += f[j] * R[i * k + j];
+        n2 += row * f[i];
+      }
+      double s2 = 1.0 - n2;
+      for (ll i = 0; i < m; ++i) {
+        double v = 0.0;
+        for (ll j = 0; j < k; ++j) v += f[j] * B[j * m + i];
+        b[i] = bg[i] + v;
+      }
+      double q = 0.0;
+      for (ll i = 0; i < m; ++i) {
+        double row = 0.0;
+        for (ll j = 0; j < m; ++j) row += b[j] * Q[i * m + j];
+        q += row * b[i];
+      }
+      int ok = s2 > 0;
+      double e = ok ? q / s2 : INFINITY;
+      double wg = ok ? wg0 * pow(s2, 0.5 * (double)m) : 0.0;
+      out[at] = e <= 1 ? (1 - (e < 1 ? e : 1)) * wg : 0.0;
+      out[NT + at] = wg;
+      out[2 * NT + at] = e;
+      out[3 * NT + at] = s2;
+    }
+  }
+  return 0;
+}
+
+/* dmgrasp_face_margins: the smallest exact margin of planar contacts (ProblemData.
+ * smallest_margins, the numpy twin) at T internal forces per configuration, F (N x T x k):
+ * min over the nf faces of alpha + delta + beta' f - kappa s, s = sqrt(1 - F'RF), from the
+ * parameter row at the offsets o[4] of R (k x k), alpha (nf), beta (nf x k), kappa (nf)
+ * -> out (2 x N x T: F'RF, the margin; -inf outside (45)).  The sums in index order. */
+int dmgrasp_face_margins(ll N, ll T, ll k, ll nf, ll np_, const ll *o, double delta,
+                         const double *F, const double *P, double *out) {
+  ll NT = N * T;
+  for (ll r = 0; r < N; ++r) {
+    const double *p = P + r * np_;
+    const double *R = p + o[0], *alpha = p + o[1], *beta = p + o[2], *kappa = p + o[3];
+    for (ll t = 0; t < T; ++t) {
+      const double *f = F + (r * T + t) * k;
+      ll at = r * T + t;
+      double n2 = 0.0;
+      for (ll i = 0; i < k; ++i) {
+        double row = 0.0;
+        for (ll j = 0; j < k; ++j) row += f[j] * R[i * k + j];
+        n2 += row * f[i];
+      }
+      double s2 = 1.0 - n2, best = INFINITY;
+      if (s2 < 0) best = -INFINITY;
+      else {
+        double sq = sqrt(s2);
+        for (ll j = 0; j < nf; ++j) {
+          double v = 0.0;
+          for (ll i = 0; i < k; ++i) v += f[i] * beta[i * nf + j];
+          double g = (alpha[j] + delta) + v - kappa[j] * sq;
+          if (g < best || isnan(g)) best = g;
+          if (isnan(best)) break;
+        }
+      }
+      out[at] = n2;
+      out[NT + at] = best;
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,219 @@
+"""The compiled checks of candidate points against their numpy twins: the KKT conditions
+(checks.c, bit for bit), the closed-form measures and planar face margins (checks.c, to
+rounding), and the exact cone test and tangent angles at points from the closed forms
+(cone.c, to rounding)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import planner.search.checks as checks
+from planner import GraspAnalysis, load_hand
+from planner.dynamics import friction
+from planner.kernels import compiler
+from planner.options import SearchOptions
+from planner.search.problem import N_BRANCHES, ProblemData
+
+needs_compiler = pytest.mark.skipif(compiler() is None, reason="no C compiler on this machine")
+
+
+@pytest.fixture(scope="module")
+def datas():
+    """ProblemData of one pose of each bundled hand kind (planar 2 and 3 fingers,
+    TriFinger), gravity down, a minimum margin δ = 1 mN."""
+    out = {}
+    for name in ("paper-2f", "planar-3f", "trifinger"):
+        ga = GraspAnalysis.at(load_hand(name), gravity="down")
+        out[name] = ProblemData(ga.batch, SearchOptions(min_margin=1e-3))
+    return out
+
+
+def _points(data: ProblemData, rng, T: int = 400) -> np.ndarray:
+    """T internal forces (1, T, k): most inside the norm ellipsoid (45), some outside it,
+    the origin and points 10⁻⁶ inside and outside the shell among them (on the shell
+    itself s² = 1 − ‖f‖² is rounding: the two sides may round it apart)."""
+    k = data.structure.k
+    R = data.values["R"][0]
+    u = rng.normal(size=(T, k))
+    u /= np.sqrt(np.einsum("ti,ij,tj->t", u, R, u))[:, None]  # on the shell
+    r = rng.uniform(0.0, 1.15, size=T)
+    r[:3] = (0.0, 1.0 - 1e-6, 1.0 + 1e-6)
+    return (u * r[:, None])[None]
+
+
+def _kkt_arrays(rng, N: int = 4000, W: int = 9):
+    """Values, multipliers and bounds of certified points (missing bounds, equality rows,
+    active bounds with multipliers of the right sign), and in about half of the rows one
+    entry spoiled: a bound violated by 2·10⁻⁹, a multiplier of the wrong sign or on a
+    missing bound, a complementarity product of 10⁻⁷, a NaN or infinite entry."""
+    inf = np.inf
+    lo = rng.choice([-inf, -1.0, 0.0], size=(N, W))
+    hi = np.where(rng.uniform(size=(N, W)) < 0.2, lo, rng.choice([inf, 0.5, 1.0], (N, W)))
+    hi = np.where(np.isinf(lo) & np.isinf(hi), inf, np.maximum(hi, lo))
+    hi[np.isinf(lo) & (hi == -inf)] = inf
+    with np.errstate(invalid="ignore"):
+        mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), np.where(
+            np.isfinite(lo), lo + 0.25, np.where(np.isfinite(hi), hi - 0.25, 0.0)))
+    where = rng.uniform(size=(N, W))
+    val = np.where((where < 0.3) & np.isfinite(lo), lo, np.where(
+        (where > 0.7) & np.isfinite(hi), hi, mid))
+    lam = np.zeros((N, W))
+    at_lo, at_hi = (val == lo), (val == hi) & ~(val == lo)
+    lam[at_lo] = -rng.uniform(1e-6, 1.0, at_lo.sum())
+    lam[at_hi] = rng.uniform(1e-6, 1.0, at_hi.sum())
+    spoil = (rng.uniform(size=N) < 0.5).nonzero()[0]
+    col = rng.integers(0, W, size=len(spoil))
+    kind = rng.integers(0, 6, size=len(spoil))
+    for r, c, kd in zip(spoil, col, kind, strict=True):
+        if kd == 0:
+            val[r, c] = (lo[r, c] - 2e-9) if np.isfinite(lo[r, c]) else hi[r, c] + 2e-9
+        elif kd == 1:
+            lam[r, c] = 1e-3 if np.isinf(hi[r, c]) else -1e-3  # the wrong sign
+            if np.isfinite(hi[r, c]) and np.isfinite(lo[r, c]):  # → complementarity, or
+                # on an equality row (any sign allowed) a violated bound
+                lam[r, c], val[r, c] = 1e-3, 0.5 * (lo[r, c] + hi[r, c]) + 1e-4
+        elif kd == 2:
+            val[r, c] = lo[r, c] + 1e-4 if np.isfinite(lo[r, c]) else hi[r, c] - 1e-4
+            lam[r, c] = -1e-3 if np.isfinite(lo[r, c]) else 1e-3
+        elif kd in (3, 4):
+            val[r, c] = np.nan
+        elif kd == 4 and not (np.isfinite(lo[r, c]) and np.isfinite(hi[r, c])):
+            lam[r, c] = np.nan  # (both bounds finite: the stationarity residual refuses it)
+        else:
+            val[r, c] = np.inf
+    spoiled = np.zeros(N, bool)
+    spoiled[spoil] = True
+    return (val, lam, lo, hi), spoiled
+
+
+@needs_compiler
+def test_kkt_conditions_equal_their_numpy_twin_bit_for_bit(monkeypatch):
+    """Every branch of the conditions (bounds, signs, complementarity, NaN and ∞) gives
+    the same answer compiled and in numpy, at the tolerances of the searches and tighter."""
+    assert checks.checks_library() is not None
+    args, spoiled = _kkt_arrays(np.random.default_rng(5))
+    with np.errstate(invalid="ignore"):
+        for tols in ((1e-8, 1e-9), (1e-14, 0.0)):
+            got = checks.kkt_conditions(*args, *tols)
+            with monkeypatch.context() as mp:
+                mp.setattr(checks, "checks_library", lambda: None)
+                twin = checks.kkt_conditions(*args, *tols)
+            np.testing.assert_array_equal(got, twin)
+            np.testing.assert_array_equal(got, ~spoiled)  # every spoiled row, and only those
+
+
+@pytest.mark.parametrize("numpy_twin", [False, True])
+def test_kkt_conditions_accept_a_certified_point_and_refuse_each_violation(monkeypatch,
+                                                                            numpy_twin):
+    """One row per condition: a point at an active lower bound with λ < 0 (CasADi's
+    convention) passes; a positive λ there, a violated bound, a multiplier on a missing
+    bound, a complementarity product above the tolerance, a NaN value each fail."""
+    if numpy_twin:
+        monkeypatch.setattr(checks, "checks_library", lambda: None)
+    inf = np.inf
+    val = np.array([[0.0, 0.5], [0.0, 0.5], [-1e-6, 0.5], [0.0, 0.5], [0.1, 0.5],
+                    [np.nan, 0.5]])
+    lam = np.array([[-2.0, 0.0], [2.0, 0.0], [0.0, 0.0], [0.0, 1e-3], [-1e-6, 0.0],
+                    [0.0, 0.0]])
+    lo = np.array([[0.0, -inf]] * 6)
+    hi = np.array([[inf, inf]] * 6)
+    np.testing.assert_array_equal(checks.kkt_conditions(val, lam, lo, hi),
+                                  [True, False, False, False, False, False])
+
+
+@needs_compiler
+@pytest.mark.parametrize("hand", ["paper-2f", "planar-3f", "trifinger"])
+def test_point_measures_agree_with_their_numpy_twin(datas, monkeypatch, hand):
+    """(w̄_G, w_G, η, s²) of ProblemData.measures compiled and in numpy: equal to rounding
+    (η = q/s² 10⁻⁶ inside the shell: to 10⁻⁹), the same infinite η and zero w_G outside
+    (45)."""
+    data = datas[hand]
+    F = _points(data, np.random.default_rng(2))
+    got = data.measures(F)
+    monkeypatch.setattr(checks, "checks_library", lambda: None)
+    twin = data.measures(F)
+    for key in ("w_bar", "w_G", "eta", "s2"):
+        a, b = got[key], twin[key]
+        np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b))
+        fin = np.isfinite(b)
+        np.testing.assert_allclose(a[fin], b[fin], rtol=1e-9, atol=1e-14)
+    outside = twin["s2"] <= 0
+    assert outside.sum() >= 20 and np.all(np.isinf(got["eta"][outside]))
+    assert np.all(got["w_G"][outside] == 0) and np.all(got["w_bar"][outside] == 0)
+
+
+@needs_compiler
+@pytest.mark.parametrize("hand", ["paper-2f", "planar-3f"])
+def test_planar_face_margins_agree_with_their_numpy_twin(datas, monkeypatch, hand):
+    """norm_and_margins of planar hands (the exact faces, δ included) compiled and in
+    numpy: ‖·‖² and the smallest margin equal to rounding, −∞ outside (45)."""
+    data = datas[hand]
+    F = _points(data, np.random.default_rng(3))
+    n2, m = data.norm_and_margins(F)
+    monkeypatch.setattr(checks, "checks_library", lambda: None)
+    n2_t, m_t = data.norm_and_margins(F)
+    np.testing.assert_allclose(n2, n2_t, rtol=1e-13, atol=1e-15)
+    np.testing.assert_array_equal(np.isinf(m), np.isinf(m_t))
+    fin = np.isfinite(m_t)
+    np.testing.assert_allclose(m[fin], m_t[fin], rtol=1e-12, atol=1e-14)
+    assert (m_t[fin] >= 0).any() and (m_t[fin] < 0).any()
+    assert np.all(np.isneginf(m[n2_t > 1 + 1e-9]))
+
+
+@needs_compiler
+def test_spatial_point_margins_agree_with_the_ellipsoids_tested_apart(datas):
+    """TriFinger: the smallest exact margin at points from the closed forms in one pass of
+    cone.c equals the exact test of the ellipsoids computed in numpy (the twin), to
+    rounding; ‖·‖² too; −∞ outside (45)."""
+    data = datas["trifinger"]
+    F = _points(data, np.random.default_rng(4))
+    n2, m = data.norm_and_margins(F)
+    n2_t = data.norm2(F)
+    m_t = data.smallest_margins(F, n2_t)  # the ellipsoids in numpy, then cone.c's test
+    np.testing.assert_allclose(n2, n2_t, rtol=1e-13, atol=1e-15)
+    np.testing.assert_array_equal(np.isneginf(m), np.isneginf(m_t))
+    fin = np.isfinite(m_t)
+    np.testing.assert_allclose(m[fin], m_t[fin], rtol=1e-10, atol=1e-12)
+    assert (m_t[fin] >= 0).any() and (m_t[fin] < 0).any() and (~fin).sum() >= 20
+
+
+@needs_compiler
+@pytest.mark.parametrize("sampled", [False, True])
+def test_spatial_point_angles_agree_with_the_ellipsoids_tested_apart(datas, sampled):
+    """The tracked tangent angles at points from the closed forms (cone.c, one pass) equal
+    exact_tangent_angles / sampled_tangent_angles of the ellipsoids computed in numpy."""
+    data = datas["trifinger"]
+    F = _points(data, np.random.default_rng(6), T=200)[0]
+    F = F[np.einsum("ti,ij,tj->t", F, data.values["R"][0], F) < 1]  # the solvers' points
+    rows = data.take(np.zeros(len(F), int))
+    v = rows.values
+    got = friction.exact_point_angles(F, v["R"], v["c0"], v["Cf"], v["G0"], v["nrm"],
+                                      v["mu"], N_BRANCHES, sampled)
+    s2 = 1.0 - rows.norm2(F[:, None])[:, 0]
+    centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], F)
+    grams = s2[:, None, None, None] * v["G0"]
+    angles = friction.sampled_tangent_angles if sampled else friction.exact_tangent_angles
+    twin = angles(centres, grams, v["nrm"], v["mu"], N_BRANCHES)
+    d = np.abs(np.angle(np.exp(1j * (got - twin))))
+    assert got.shape == (len(F), data.structure.n, N_BRANCHES)
+    assert np.quantile(d, 0.99) <= 1e-9 and d.max() <= 1e-6  # (flat minima: rounding moves
+    # a root by its square root)
+
+
+@needs_compiler
+def test_closed_form_tests_refuse_arrays_of_the_wrong_shape(datas):
+    """The C loops read the sizes they are given: a wrong shape is refused before the call,
+    with the name of the array."""
+    data = datas["trifinger"]
+    a = data.arrays
+    F = np.zeros((1, 2, data.structure.k))
+    with pytest.raises(ValueError, match="centre_maps has shape"):
+        friction.exact_point_margins(F, data.values["R"], a["f_Cg"], a["centre_maps"][..., :1],
+                                     a["grams"], a["normals"], data.mu_eff)
+    with pytest.raises(ValueError, match="mu has shape"):
+        friction.exact_point_margins(F, data.values["R"], a["f_Cg"], a["centre_maps"],
+                                     a["grams"], a["normals"], np.ones((1, 3)))
+    with pytest.raises(ValueError, match="give it as"):
+        friction.exact_point_angles(F, data.values["R"], a["f_Cg"], a["centre_maps"],
+                                    a["grams"], a["normals"], np.ones((1, 3)))
