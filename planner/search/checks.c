@@ -3,36 +3,48 @@
  * dmgrasp_kkt_conditions: the conditions of the first-order KKT certificate
  * (planner/search/nlp.py, kkt_residual) besides stationarity.  The numpy function
  * _kkt_conditions of checks.py is the twin: the same comparisons and products element by
- * element, so the two agree bit for bit.  Per solver point (row r of m; w columns: the constraint rows, then the variables) with
- * values V, multipliers LAM (CasADi's convention: lam < 0 at an active lower bound, > 0 at
- * an active upper bound) and bounds LO, HI (m x w each, row-major; infinite where there is
- * no bound): ok[r] = 1 where every value is finite, every bound holds to feas_tol, a
- * multiplier of a missing bound is zero (to 1e-12) and every complementarity product
- * |lam| * slack is at most compl_tol; else 0.  A NaN multiplier counts as a wrong sign
- * unless both of its bounds exist (numpy's minimum and maximum keep NaN). */
+ * element, so the two agree bit for bit.  Per solver point (row r of N) the constraint
+ * rows g (N x ng) with their bounds lbg, ubg (ng, one per problem) and multipliers LAM_G
+ * (N x ng), then the variables X (N x nx) with their bounds LBX, UBX (N x nx) and
+ * multipliers LAM_X (N x nx); CasADi's convention: lam < 0 at an active lower bound,
+ * > 0 at an active upper bound; bounds infinite where there are none.  ok[r] = 1 where
+ * every value is finite, every bound holds to feas_tol, a multiplier of a missing bound
+ * is zero (to 1e-12) and every complementarity product |lam| * slack is at most
+ * compl_tol; else 0.  A NaN multiplier counts as a wrong sign unless both of its bounds
+ * exist (numpy's minimum and maximum keep NaN; the stationarity residual refuses it). */
 
 #include <math.h>
 
 typedef long long ll;
 
-int dmgrasp_kkt_conditions(ll m, ll w, const double *V, const double *LAM, const double *LO,
-                           const double *HI, double compl_tol, double feas_tol, ll *ok) {
-  for (ll r = 0; r < m; ++r) {
+/* one entry: 0 where a condition fails; *worst: the largest complementarity product */
+static int kkt_entry(double v, double lam, double lo, double hi, double feas_tol,
+                     double *worst) {
+  double neg = isnan(lam) ? lam : (lam < 0 ? lam : 0.0);
+  double pos = isnan(lam) ? lam : (lam > 0 ? lam : 0.0);
+  int fin_lo = isfinite(lo), fin_hi = isfinite(hi);
+  double d_lo = v - lo, d_hi = hi - v;
+  int good = (neg >= -1e-12 || fin_lo) && (pos <= 1e-12 || fin_hi);
+  good = good && (d_lo >= -feas_tol || !fin_lo) && (d_hi >= -feas_tol || !fin_hi);
+  good = good && isfinite(v);
+  double a = neg < 0 ? -neg * d_lo : 0.0, b = pos > 0 ? pos * d_hi : 0.0;
+  double c = (isnan(a) || isnan(b)) ? INFINITY : (a > b ? a : b);
+  if (c > *worst) *worst = c;
+  return good;
+}
+
+int dmgrasp_kkt_conditions(ll N, ll ng, ll nx, const double *g, const double *lbg,
+                           const double *ubg, const double *LAM_G, const double *X,
+                           const double *LBX, const double *UBX, const double *LAM_X,
+                           double compl_tol, double feas_tol, ll *ok) {
+  for (ll r = 0; r < N; ++r) {
     int good = 1;
     double worst = 0.0;
-    for (ll j = r * w; j < (r + 1) * w && good; ++j) {
-      double v = V[j], lam = LAM[j], lo = LO[j], hi = HI[j];
-      double neg = isnan(lam) ? lam : (lam < 0 ? lam : 0.0);
-      double pos = isnan(lam) ? lam : (lam > 0 ? lam : 0.0);
-      int fin_lo = isfinite(lo), fin_hi = isfinite(hi);
-      double d_lo = v - lo, d_hi = hi - v;
-      if (!(neg >= -1e-12 || fin_lo) || !(pos <= 1e-12 || fin_hi)) good = 0;
-      if (!(d_lo >= -feas_tol || !fin_lo) || !(d_hi >= -feas_tol || !fin_hi)) good = 0;
-      if (!isfinite(v)) good = 0;
-      double a = neg < 0 ? -neg * d_lo : 0.0, b = pos > 0 ? pos * d_hi : 0.0;
-      double c = (isnan(a) || isnan(b)) ? INFINITY : (a > b ? a : b);
-      if (c > worst || isnan(c)) worst = c;
-    }
+    for (ll j = 0; j < ng && good; ++j)
+      good = kkt_entry(g[r * ng + j], LAM_G[r * ng + j], lbg[j], ubg[j], feas_tol, &worst);
+    for (ll j = 0; j < nx && good; ++j)
+      good = kkt_entry(X[r * nx + j], LAM_X[r * nx + j], LBX[r * nx + j], UBX[r * nx + j],
+                       feas_tol, &worst);
     ok[r] = good && worst <= compl_tol;
   }
   return 0;

@@ -19,27 +19,37 @@ import numpy as np
 from planner.kernels import address, c_library
 
 
-def kkt_conditions(val: np.ndarray, lam: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+def kkt_conditions(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray,
+                   X: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, lam_x: np.ndarray,
                    compl_tol: float = 1e-8, feas_tol: float = 1e-9) -> np.ndarray:
     """The conditions of :func:`~planner.search.nlp.kkt_residual` besides stationarity,
-    per point (N,) bool:
-    values ``val`` (N, W) finite and within their bounds ``lo``, ``hi`` (N, W) to
-    ``feas_tol``, multipliers ``lam`` (N, W) of the right sign (zero, to 1e-12, where a
-    bound is missing) and |λ|·slack ≤ ``compl_tol``.  Compiled (``checks.c``, the same
-    comparisons and products: bit for bit), else :func:`_kkt_conditions`."""
+    per point (N,) bool: the constraint rows g (N, ng) within their bounds lbg, ubg (ng,)
+    and the variables X (N, nx) within theirs lbx, ubx (N, nx) to ``feas_tol``, every value
+    finite, the multipliers λ_g, λ_x of the right sign (zero, to 1e-12, where a bound is
+    missing; CasADi's convention) and |λ|·slack ≤ ``compl_tol``.  Compiled (``checks.c``,
+    the same comparisons and products: bit for bit), else :func:`_kkt_conditions`."""
     lib = checks_library()
-    arrays = [np.ascontiguousarray(a, dtype=float) for a in (val, lam, lo, hi)]
-    if lib is None or any(a.shape != arrays[0].shape for a in arrays) or arrays[0].ndim != 2:
-        return _kkt_conditions(val, lam, lo, hi, compl_tol, feas_tol)
-    ok = np.empty(len(arrays[0]), dtype=np.int64)
-    lib.dmgrasp_kkt_conditions(*arrays[0].shape, *[address(a) for a in arrays],
-                               float(compl_tol), float(feas_tol), address(ok))
+    N, ng, nx = len(X), np.shape(lbg)[0], np.shape(X)[1]
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in
+              (g, lbg, ubg, lam_g, X, lbx, ubx, lam_x)]
+    shapes = [(N, ng), (ng,), (ng,), (N, ng), (N, nx), (N, nx), (N, nx), (N, nx)]
+    if lib is None or any(a.shape != s for a, s in zip(arrays, shapes, strict=True)):
+        return _kkt_conditions(g, lbg, ubg, lam_g, X, lbx, ubx, lam_x, compl_tol, feas_tol)
+    ok = np.empty(N, dtype=np.int64)
+    lib.dmgrasp_kkt_conditions(N, ng, nx, *[address(a) for a in arrays], float(compl_tol),
+                               float(feas_tol), address(ok))
     return ok.astype(bool)
 
 
-def _kkt_conditions(val, lam, lo, hi, compl_tol: float, feas_tol: float) -> np.ndarray:
-    """:func:`kkt_conditions` in numpy (the twin of ``checks.c``; lo, hi broadcast against
-    val)."""
+def _kkt_conditions(g, lbg, ubg, lam_g, X, lbx, ubx, lam_x, compl_tol: float,
+                    feas_tol: float) -> np.ndarray:
+    """:func:`kkt_conditions` in numpy (the twin of ``checks.c``): the rows and the
+    variables side by side, the bounds broadcast against them."""
+    N, ng = len(X), np.shape(lbg)[0]
+    lo, hi = np.empty((N, ng + X.shape[1])), np.empty((N, ng + X.shape[1]))
+    lo[:, :ng], lo[:, ng:], hi[:, :ng], hi[:, ng:] = lbg, lbx, ubg, ubx
+    val = np.concatenate([np.reshape(g, (N, ng)), X], axis=1)
+    lam = np.concatenate([lam_g, lam_x], axis=1)
     neg, pos = np.minimum(lam, 0.0), np.maximum(lam, 0.0)
     fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
     sign_ok = ((neg >= -1e-12) | fin_lo).all(axis=1) & ((pos <= 1e-12) | fin_hi).all(axis=1)
@@ -99,7 +109,7 @@ def face_margins(F: np.ndarray, params: np.ndarray, offsets: np.ndarray, n_faces
 def checks_library():
     """``checks.c`` compiled (:func:`planner.kernels.c_library`), or None."""
     return c_library([], Path(__file__).with_name("checks.c").read_text(), "search_checks",
-                     signatures={"dmgrasp_kkt_conditions": "LLPPPPDDP",
+                     signatures={"dmgrasp_kkt_conditions": "LLL" + "P" * 8 + "DDP",
                                  "dmgrasp_point_measures": "LLLLL" + "P" * 4,
                                  "dmgrasp_face_margins": "LLLLLPD" + "P" * 3})
 

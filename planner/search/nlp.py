@@ -425,11 +425,8 @@ def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarr
     _, g, dJ, Jg, _ = problem.derivatives(X, P, LAM_G)
     Jg = Jg.reshape(N, problem.ng, problem.nx)
     grad = dJ.reshape(N, problem.nx) + np.einsum("ngx,ng->nx", Jg, LAM_G) + LAM_X
-    # one test of the rows and the variables side by side
-    ng = problem.ng
-    lo, hi = np.empty((N, ng + problem.nx)), np.empty((N, ng + problem.nx))
-    lo[:, :ng], lo[:, ng:], hi[:, :ng], hi[:, ng:] = problem.lbg, lbx, problem.ubg, ubx
-    ok = kkt_conditions(np.concatenate([g.reshape(N, ng), X], axis=1),
-                        np.concatenate([LAM_G, LAM_X], axis=1), lo, hi, compl_tol, feas_tol)
+    full = lambda b: b if np.shape(b) == X.shape else np.broadcast_to(b, X.shape)  # noqa: E731
+    ok = kkt_conditions(g.reshape(N, problem.ng), problem.lbg, problem.ubg, LAM_G, X,
+                        full(lbx), full(ubx), LAM_X, compl_tol, feas_tol)
     res = np.abs(grad).max(axis=1)
     return np.where(ok & np.isfinite(res), res, np.inf)

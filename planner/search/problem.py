@@ -670,7 +670,14 @@ class ProblemData:
             return cached
         a = self.arrays
         delta = self.options.min_margin
-        mu = self.mu_eff[:, None]
+        if not self.structure.soft:
+            out = friction.compiled_face_coefficients(a["f_Cg"], a["centre_maps"], a["grams"],
+                                                      a["normals"], self.mu_eff, delta, inner,
+                                                      n_dirs)
+            if out is not None:
+                self._faces[key] = out
+                return out
+        mu = self.mu_eff[:, None]  # the numpy twin
         shift = (delta * np.sqrt(1 + mu**2) / mu)[..., None] * a["normals"]  # (N, n, 3)
         if self._tangents is None:  # of the normals: shared by the cones
             self._tangents = friction.tangent_basis(a["normals"])

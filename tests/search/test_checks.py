@@ -42,14 +42,19 @@ def _points(data: ProblemData, rng, T: int = 400) -> np.ndarray:
     return (u * r[:, None])[None]
 
 
+NG = 4  # constraint rows of the KKT tests
+
+
 def _kkt_arrays(rng, N: int = 4000, W: int = 9):
     """Values, multipliers and bounds of certified points (missing bounds, equality rows,
     active bounds with multipliers of the right sign), and in about half of the rows one
     entry spoiled: a bound violated by 2·10⁻⁹, a multiplier of the wrong sign or on a
     missing bound, a complementarity product of 10⁻⁷, a NaN or infinite entry."""
     inf = np.inf
+    # the first NG columns: constraint rows, whose bounds are the problem's (every row)
     lo = rng.choice([-inf, -1.0, 0.0], size=(N, W))
     hi = np.where(rng.uniform(size=(N, W)) < 0.2, lo, rng.choice([inf, 0.5, 1.0], (N, W)))
+    lo[:, :NG], hi[:, :NG] = lo[0, :NG], hi[0, :NG]
     hi = np.where(np.isinf(lo) & np.isinf(hi), inf, np.maximum(hi, lo))
     hi[np.isinf(lo) & (hi == -inf)] = inf
     with np.errstate(invalid="ignore"):
@@ -84,7 +89,9 @@ def _kkt_arrays(rng, N: int = 4000, W: int = 9):
             val[r, c] = np.inf
     spoiled = np.zeros(N, bool)
     spoiled[spoil] = True
-    return (val, lam, lo, hi), spoiled
+    g, x = slice(0, NG), slice(NG, W)
+    return (val[:, g], lo[0, g], hi[0, g], lam[:, g], val[:, x], lo[:, x], hi[:, x],
+            lam[:, x]), spoiled
 
 
 @needs_compiler
@@ -112,14 +119,13 @@ def test_kkt_conditions_accept_a_certified_point_and_refuse_each_violation(monke
     if numpy_twin:
         monkeypatch.setattr(checks, "checks_library", lambda: None)
     inf = np.inf
-    val = np.array([[0.0, 0.5], [0.0, 0.5], [-1e-6, 0.5], [0.0, 0.5], [0.1, 0.5],
-                    [np.nan, 0.5]])
-    lam = np.array([[-2.0, 0.0], [2.0, 0.0], [0.0, 0.0], [0.0, 1e-3], [-1e-6, 0.0],
-                    [0.0, 0.0]])
-    lo = np.array([[0.0, -inf]] * 6)
-    hi = np.array([[inf, inf]] * 6)
-    np.testing.assert_array_equal(checks.kkt_conditions(val, lam, lo, hi),
-                                  [True, False, False, False, False, False])
+    g = np.array([[0.0], [0.0], [-1e-6], [0.0], [0.1], [np.nan]])  # a row g ≥ 0
+    lam_g = np.array([[-2.0], [2.0], [0.0], [0.0], [-1e-6], [0.0]])
+    X = np.full((6, 1), 0.5)  # a free variable
+    lam_x = np.array([[0.0], [0.0], [0.0], [1e-3], [0.0], [0.0]])
+    got = checks.kkt_conditions(g, np.zeros(1), np.full(1, inf), lam_g, X,
+                                np.full((6, 1), -inf), np.full((6, 1), inf), lam_x)
+    np.testing.assert_array_equal(got, [True, False, False, False, False, False])
 
 
 @needs_compiler

@@ -682,6 +682,55 @@ int dmgrasp_tangent_angles(ll m, const double *C, const double *G, const double 
   return 0;
 }
 
+/* ProblemData.polyhedral_faces, compiled (point contacts): per configuration (m rows)
+ * and contact (n) the d planes tangent to the circular cone at d equally spaced tangent
+ * angles (friction.polyhedral_faces; `inner`: for mu cos(pi / d), inscribed) and their
+ * closed-form margins alpha + beta' f - kappa s (ProblemData's face_coefficients) from the
+ * ellipsoids' closed forms: f_Cg (n x 3) shifted by the minimum margin delta along the
+ * normal, the centre maps (n x 3 x k), the Gram matrices at s = 1 (n x 3 x 3), the normals
+ * (n x 3) and mu (one per configuration) -> alpha (m x n d), beta (m x n d x k), kappa
+ * (m x n d).  The same operations in the same order as the numpy twin. */
+int dmgrasp_polyhedral_faces(ll m, ll n, ll k, ll d, ll inner, double delta,
+                             const double *C0, const double *CM, const double *G,
+                             const double *Nrm, const double *Mu, double *alpha,
+                             double *beta, double *kappa) {
+  for (ll r = 0; r < m; ++r) {
+    double mu = Mu[r], mu_f = inner ? mu * cos(M_PI / (double)d) : mu;
+    double shift = delta * sqrt(1 + mu * mu) / mu, scale = sqrt(1 + mu_f * mu_f);
+    for (ll i = 0; i < n; ++i) {
+      const double *nv = Nrm + (r * n + i) * 3, *cm = CM + (r * n + i) * 3 * k;
+      const double *S = G + (r * n + i) * 9;
+      double ax[3] = {0, 0, 0}, t1[3], t2[3], c0[3];
+      int am = 0;
+      for (int a = 1; a < 3; ++a)
+        if (fabs(nv[a]) < fabs(nv[am])) am = a;
+      ax[am] = 1.0;
+      t1[0] = nv[1] * ax[2] - nv[2] * ax[1];
+      t1[1] = nv[2] * ax[0] - nv[0] * ax[2];
+      t1[2] = nv[0] * ax[1] - nv[1] * ax[0];
+      double nt = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+      for (int a = 0; a < 3; ++a) t1[a] /= nt;
+      t2[0] = nv[1] * t1[2] - nv[2] * t1[1];
+      t2[1] = nv[2] * t1[0] - nv[0] * t1[2];
+      t2[2] = nv[0] * t1[1] - nv[1] * t1[0];
+      for (int a = 0; a < 3; ++a) c0[a] = C0[(r * n + i) * 3 + a] - shift * nv[a];
+      for (ll j = 0; j < d; ++j) {
+        double phi = (double)j * (2 * M_PI / (double)d), co = cos(phi), si = sin(phi), f[3];
+        for (int a = 0; a < 3; ++a) f[a] = (mu_f * nv[a] - co * t1[a] - si * t2[a]) / scale;
+        ll at = r * n * d + i * d + j;
+        alpha[at] = f[0] * c0[0] + f[1] * c0[1] + f[2] * c0[2];
+        for (ll q = 0; q < k; ++q)
+          beta[at * k + q] = f[0] * cm[q] + f[1] * cm[k + q] + f[2] * cm[2 * k + q];
+        double v = 0.0;
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) v += f[a] * S[a * 3 + b] * f[b];
+        kappa[at] = sqrt(v > 0 ? v : 0.0);
+      }
+    }
+  }
+  return 0;
+}
+
 /* the tables of the test (once, when the library is loaded) */
 int dmgrasp_cone_init(void) {
   cone_init();

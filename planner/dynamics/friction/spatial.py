@@ -95,6 +95,7 @@ def cone_library():
                                  "dmgrasp_line_refine": "LLLL" + "P" * 8 + "DPP",
                                  "dmgrasp_point_margins": "LLLL" + "P" * 9,
                                  "dmgrasp_point_angles": "LLL" + "P" * 7 + "LLP",
+                                 "dmgrasp_polyhedral_faces": "LLLLLD" + "P" * 8,
                                  "dmgrasp_tangent_angles": "LPPPPLP",
                                  "dmgrasp_sampled_angles": "LPPPPLP"})
 
@@ -260,6 +261,38 @@ def exact_point_angles(F, R, f_Cg, centre_maps, grams, normals, mu, count: int =
         lib.dmgrasp_point_angles(N, n, k, *[address(a) for a in arrays], count, int(sampled),
                                  address(out))
     return out
+
+
+def compiled_face_coefficients(f_Cg, centre_maps, grams, normals, mu, delta: float,
+                               inner: bool, n_dirs: int
+                               ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The closed-form margins α + βᵀf − κ s, shapes (N, n·d), (N, n·d, k), (N, n·d), of
+    the polyhedral cones of circular cones (:func:`~planner.dynamics.friction.
+    polyhedral_faces`, d = ``n_dirs``) from the ellipsoids' closed forms of
+    :func:`exact_point_margins` — the centres shifted by the minimum margin δ along the
+    normal (the NLP's form), one μ per configuration (N,) — in one pass of ``cone.c``:
+    the numbers of the numpy twin (:meth:`planner.search.problem.ProblemData.
+    polyhedral_faces`) to rounding.  None without a C compiler."""
+    N, n = np.shape(f_Cg)[:2]
+    k = np.shape(centre_maps)[-1]
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in
+              (f_Cg, centre_maps, grams, normals, mu)]
+    want = [(N, n, 3), (N, n, 3, k), (N, n, 3, 3), (N, n, 3), (N,)]
+    for name, a, shape in zip(("f_Cg", "centre_maps", "grams", "normals", "mu"), arrays,
+                              want, strict=True):
+        if a.shape != shape:  # (the C loop reads these sizes: never past an array's end)
+            raise ValueError(f"compiled_face_coefficients: {name} has shape {a.shape}, "
+                             f"expected {shape} for N = {N}, n = {n} contacts, k = {k}")
+    lib = cone_library()
+    if lib is None:
+        return None
+    d = int(n_dirs)
+    alpha, beta, kappa = np.empty((N, n * d)), np.empty((N, n * d, k)), np.empty((N, n * d))
+    if N and n:
+        lib.dmgrasp_polyhedral_faces(N, n, k, d, int(inner), float(delta),
+                                     *[address(a) for a in arrays], address(alpha),
+                                     address(beta), address(kappa))
+    return alpha, beta, kappa
 
 
 def exact_tangent_angles(centres, grams, normals, mu, count: int = 2) -> np.ndarray:

@@ -196,14 +196,16 @@ def loop_library():
                      signatures={"dmgrasp_ipm": "L" + "P" * 16}, headers=(CONE_HEADER,))
 
 
-def _cone_functions(hooked: bool) -> list[int]:
+@cache
+def _cone_functions(hooked: bool) -> tuple[int, int, int]:
     """The addresses of cone_init, cone_accept, cone_refresh in cone.c's library where the
-    loop applies the tangency hooks (else zeros)."""
+    loop applies the tangency hooks (else zeros); the library is loaded once per process."""
     lib = cone_library() if hooked else None
     if lib is None:
-        return [0, 0, 0]
-    return [function_address(getattr(lib, nm))
-            for nm in ("cone_init", "cone_accept", "cone_refresh")]
+        return (0, 0, 0)
+    init, accept, refresh = (function_address(getattr(lib, nm))
+                             for nm in ("cone_init", "cone_accept", "cone_refresh"))
+    return init, accept, refresh
 
 
 def cone_margins(X: np.ndarray, P: np.ndarray, layout: np.ndarray) -> np.ndarray | None:
@@ -253,7 +255,8 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
                      len(rows.jlo), len(rows.jup), max_iter, n_backtrack, N_TINY, n_stall,
                      len(THETAS)], dtype=np.int64)
     if anchors is not None:  # the C loop moves boundary starts inside (interior_starts)
-        anchors = np.ascontiguousarray(np.broadcast_to(anchors, X.shape), dtype=float)
+        anchors = np.ascontiguousarray(anchors if np.shape(anchors) == X.shape else
+                                       np.broadcast_to(anchors, X.shape), dtype=float)
     idx, lbg, ubg = rows.idx, rows.lbg_c, rows.ubg_c
     lay, guard, sampled = None, 0.0, 0.0
     if hooks is not None and hooks.layout is not None:  # the C loop's cone hooks
