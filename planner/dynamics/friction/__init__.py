@@ -61,8 +61,9 @@ __all__ = [
     "cone_edge_normals", "planar_margins", "scan_margins",
     "N_FACE_DIRS", "polyhedral_faces", "soft_faces",
     "SOFT_ELLIPTIC", "SOFT_LINEAR", "SOFT_POINT", "soft_margins",
-    "CONE_HEADER", "CONE_SOURCE", "compiled_face_coefficients", "cone_library", "exact_line_crossings",
-    "exact_point_angles", "exact_point_margins", "exact_smallest_margins", "exact_spatial_margins",
+    "CONE_HEADER", "CONE_SOURCE", "compiled_face_coefficients", "cone_library",
+    "exact_line_crossings", "exact_point_angles", "exact_point_margins",
+    "exact_smallest_margins", "exact_spatial_margins",
     "exact_tangent_angles", "s_lemma", "sampled_tangent_angles", "spatial_margins",
     "tangent_angles",
 ]
