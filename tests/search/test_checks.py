@@ -223,3 +223,21 @@ def test_closed_form_tests_refuse_arrays_of_the_wrong_shape(datas):
     with pytest.raises(ValueError, match="give it as"):
         friction.exact_point_angles(F, data.values["R"], a["f_Cg"], a["centre_maps"],
                                     a["grams"], a["normals"], np.ones((1, 3)))
+
+
+@needs_compiler
+@pytest.mark.parametrize("inner", [True, False])
+def test_polyhedral_faces_of_point_contacts_agree_with_their_numpy_twin(datas, monkeypatch,
+                                                                        inner):
+    """TriFinger, δ = 1 mN: the closed-form margins α + βᵀf − κ s of the inner and outer
+    polyhedral cones compiled (cone.c) and in numpy, to rounding (the inner and outer
+    planes differ: the flag reaches the C loop)."""
+    data = datas["trifinger"]
+    got = data.take([0]).polyhedral_faces(inner)
+    monkeypatch.setattr(friction, "compiled_face_coefficients", lambda *a, **k: None)
+    twin = data.take([0]).polyhedral_faces(inner)
+    assert [a.shape for a in got] == [a.shape for a in twin]
+    for a, b in zip(got, twin, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
+    other = data.take([0]).polyhedral_faces(not inner)
+    assert not np.allclose(got[0], other[0])
