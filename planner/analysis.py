@@ -211,8 +211,9 @@ class GraspBatch:
         one evaluation of the ellipsoids."""
         check = cast(FrictionCheck, parse_choice("friction check", check, FrictionCheck))
         f_I = self.forces(f_I)
-        mu = self.matrices.mu if mu is None else mu
-        mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(self),))[:, None]
+        mu = np.asarray(self.matrices.mu if mu is None else mu, dtype=float)
+        mu = (np.full(len(self), mu) if mu.ndim == 0 else
+              np.broadcast_to(mu, (len(self),)))[:, None]
         ell, norm2 = self._ellipsoids(f_I)
         normals = self.matrices.normals
         if check == "scan":

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+_ROTATE = np.array([-1.0, 1.0])  # n[::-1] · this = n rotated by +90°
+
 
 def cone_edge_normals(normals, mu) -> np.ndarray:
     """Unit inward normals a± = (μ n ∓ t)/√(1+μ²) of the two edges of planar cones.
@@ -17,8 +19,10 @@ def cone_edge_normals(normals, mu) -> np.ndarray:
     normals (..., 2), μ broadcastable to normals[..., 0] → (..., 2 edges, 2)."""
     n = np.asarray(normals, dtype=float)
     mu = np.asarray(mu, dtype=float)[..., None]
-    t = np.stack([-n[..., 1], n[..., 0]], axis=-1)
-    a = np.stack([mu * n - t, mu * n + t], axis=-2)
+    t = n[..., ::-1] * _ROTATE  # (−n₂, n₁): the tangent
+    mn = mu * n
+    a = np.empty(np.broadcast_shapes(mn.shape, t.shape)[:-1] + (2, 2))
+    a[..., 0, :], a[..., 1, :] = mn - t, mn + t
     return a / np.sqrt(1 + mu[..., None] ** 2)
 
 
