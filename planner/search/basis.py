@@ -72,14 +72,15 @@ def _line(data: ProblemData, d: np.ndarray):
     return origin, f_max[:, None] * d, f_max
 
 
-def _smallest(data, faces, origin, step, kappa=None) -> np.ndarray:
+def _smallest(R, faces, origin, step, kappa=None) -> np.ndarray:
+    """The smallest t ∈ [0, 1] (N,) where every face margin of ``faces`` (α, β, κ) is ≥ 0
+    on the lines origin + t step (N, k) with the norm matrices R (N, k, k); NaN where none."""
     alpha, beta, kap = faces
     kap = kap if kappa is None else kappa
-    N = len(data)
+    N = len(R)
     out = np.full(N, np.nan)
     for sl in chunked(N, 1, alpha.shape[1]):
-        ln = Lines(alpha[sl], beta[sl], kap[sl], data.values["R"][sl], origin[sl, None],
-                   step[sl, None])
+        ln = Lines(alpha[sl], beta[sl], kap[sl], R[sl], origin[sl, None], step[sl, None])
         n = sl.stop - sl.start
         out[sl] = ln.smallest_feasible(np.zeros((n, 1)), np.ones((n, 1)))[:, 0]
     return out
@@ -203,14 +204,21 @@ def basis_points(data: ProblemData, directions=None, check: FrictionCheck = "exa
             raise InvalidInputError("the paper's scan check is planar only; use check='exact'")
         outer = data.polyhedral_faces(inner=False, n_dirs=N_FACES_BASIS)
         inner = data.polyhedral_faces(inner=True, n_dirs=N_FACES_BASIS)
-        t_lo = _smallest(data, outer, origin, step)
-        t_in = _smallest(data, inner, origin, step)
+        R = data.values["R"]
+        if outer[0].shape == inner[0].shape:
+            # both cones' lines in one pass (every line on its own: the same numbers)
+            two = lambda a, b: np.concatenate([a, b])  # noqa: E731
+            faces = [two(a, b) for a, b in zip(outer, inner, strict=True)]
+            t_both = _smallest(two(R, R), faces, two(origin, origin), two(step, step))
+            t_lo, t_in = t_both[:N], t_both[N:]
+        else:
+            t_lo, t_in = (_smallest(R, f, origin, step) for f in (outer, inner))
         f_hat = _exact_refine(data, origin, step, t_lo, t_in, data.options.min_margin)
         diag_faces = inner
     else:
         faces = data.planar_faces
         kappa = _scan_kappa(data, n_points) if check == "scan" else None
-        f_hat = _smallest(data, faces, origin, step, kappa)
+        f_hat = _smallest(data.values["R"], faces, origin, step, kappa)
         diag_faces = (faces[0], faces[1], faces[2] if kappa is None else kappa)
     F = origin + np.nan_to_num(f_hat)[:, None] * step
     bad = (np.isnan(f_hat)).nonzero()[0]
