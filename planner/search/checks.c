@@ -138,3 +138,50 @@ int dmgrasp_face_margins(ll N, ll T, ll k, ll nf, ll np_, const ll *o, double de
   }
   return 0;
 }
+
+/* dmgrasp_choose_starts: the choice of planner.search.starts.choose_starts (its numpy loop is
+ * the twin: the same order and comparisons).  Per configuration (N rows of C candidates
+ * F (N x C x k) with their feasibility ok, value val and eta (N x C)): the feasible
+ * candidates in the order of decreasing val, then increasing eta, then their index
+ * (numpy's lexsort); the first n_starts of them not within 1e-9 in every component of one
+ * chosen before -> sel (N x n_starts): candidate indices, -1 after the last. */
+int dmgrasp_choose_starts(ll N, ll C, ll k, ll n_starts, const double *F, const ll *ok,
+                          const double *val, const double *eta, ll *sel) {
+  ll idx[256];
+  if (C > 256) return 1;
+  for (ll r = 0; r < N; ++r) {
+    const double *v = val + r * C, *e = eta + r * C, *Fr = F + r * C * k;
+    ll m = 0;
+    for (ll j = 0; j < C; ++j) {
+      if (!ok[r * C + j]) continue;
+      ll at = m++; /* insertion: before every later one in the order */
+      while (at > 0) {
+        ll p = idx[at - 1];
+        double a = -v[p], b = -v[j]; /* -val ascending, then eta, NaN last in each */
+        int eta_after = isnan(e[p]) ? !isnan(e[j]) : (!isnan(e[j]) && e[p] > e[j]);
+        int after = isnan(a) ? !isnan(b) : (!isnan(b) && (a > b || (a == b && eta_after)));
+        if (!after) break;
+        idx[at] = p;
+        --at;
+      }
+      idx[at] = j;
+    }
+    ll count = 0;
+    for (ll q = 0; q < m && count < n_starts; ++q) {
+      const double *f = Fr + idx[q] * k;
+      int dup = 0;
+      for (ll c = 0; c < count && !dup; ++c) {
+        const double *h = Fr + sel[r * n_starts + c] * k;
+        double d = 0.0;
+        for (ll i = 0; i < k; ++i) {
+          double x = fabs(f[i] - h[i]);
+          if (x > d || isnan(x)) d = x;
+        }
+        dup = d <= 1e-9;
+      }
+      if (!dup) sel[r * n_starts + count++] = idx[q];
+    }
+    for (ll c = count; c < n_starts; ++c) sel[r * n_starts + c] = -1;
+  }
+  return 0;
+}

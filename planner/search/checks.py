@@ -1,4 +1,4 @@
-"""Checks of candidate points, compiled (``checks.c``) with their numpy twins:
+"""Checks and choices of candidate points, compiled (``checks.c``) with their numpy twins:
 
 * :func:`kkt_conditions`: the conditions of the KKT certificate besides stationarity
   (:func:`planner.search.nlp.kkt_residual`) — bounds, multiplier signs, complementarity;
@@ -6,7 +6,10 @@
 * :func:`point_measures`: the closed forms of (w̄_G, w_G, η) at internal forces
   (:meth:`planner.search.problem.ProblemData.measures`, the twin, agrees to rounding);
 * :func:`face_margins`: the smallest margin of the exact planar faces at internal forces
-  (:meth:`planner.search.problem.ProblemData.norm_and_margins`; twin: its numpy path).
+  (:meth:`planner.search.problem.ProblemData.norm_and_margins`; twin: its numpy path);
+* :func:`chosen_starts`: which candidates become the starts of the local solves
+  (:func:`planner.search.starts.choose_starts`; the twin :func:`_chosen_starts` chooses
+  the same).
 """
 
 from __future__ import annotations
@@ -105,13 +108,65 @@ def face_margins(F: np.ndarray, params: np.ndarray, offsets: np.ndarray, n_faces
     return out[0], out[1]
 
 
+def chosen_starts(F: np.ndarray, ok: np.ndarray, val: np.ndarray, eta: np.ndarray,
+                  n_starts: int) -> np.ndarray:
+    """Per configuration the indices of the starts :func:`planner.search.starts.
+    choose_starts` takes among candidates F (N, C, k) with feasibility ``ok``, value ``val``
+    and η (N, C): the feasible ones by decreasing value, then increasing η, then index;
+    the first ``n_starts`` not within 1e-9 in every component of one taken before →
+    (N, n_starts) int, −1 after the last.  Compiled (``checks.c``), else
+    :func:`_chosen_starts` (the twin: the same order and comparisons)."""
+    lib = checks_library()
+    N, C, k = F.shape
+    if lib is None or C > 256:
+        return _chosen_starts(F, ok, val, eta, n_starts)
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (F, val, eta)]
+    okc = np.ascontiguousarray(ok, dtype=np.int64)
+    sel = np.empty((N, n_starts), dtype=np.int64)
+    if N and n_starts:
+        lib.dmgrasp_choose_starts(N, C, k, n_starts, address(arrays[0]), address(okc),
+                                  address(arrays[1]), address(arrays[2]), address(sel))
+    return sel
+
+
+def _chosen_starts(F, ok, val, eta, n_starts: int) -> np.ndarray:
+    """:func:`chosen_starts` in numpy, vectorized over the configurations."""
+    N, C, k = F.shape
+    order = np.lexsort((eta, -val), axis=1)
+    # the first n_starts distinct feasible candidates in that order (duplicates: within
+    # 1e-9 in every component of an earlier chosen one)
+    K = max(1, int(ok.sum(axis=1).max(initial=0)))  # past the feasible ones: nothing
+    top = order[:, :K]
+    rows_n = np.arange(N)[:, None]
+    Ft = F[rows_n, top]  # (N, K, k)
+    okt = ok[rows_n, top]
+    okt &= np.cumprod(okt, axis=1).astype(bool)  # the order stops at the first infeasible
+    same = np.abs(Ft[:, :, None, :] - Ft[:, None, :, :]).max(axis=-1) <= 1e-9
+    chosen = np.zeros((N, K), bool)
+    count = np.zeros(N, int)
+    for c in range(K):
+        if (count >= n_starts).all():  # (no configuration takes more)
+            break
+        dup = (same[:, c, :c] & chosen[:, :c]).any(axis=1) if c else np.zeros(N, bool)
+        take = okt[:, c] & ~dup & (count < n_starts)
+        chosen[:, c] = take
+        count += take
+    sel = np.full((N, n_starts), -1, dtype=np.int64)
+    cfg_idx, slot = np.nonzero(chosen)
+    col = np.cumsum(chosen, axis=1)[cfg_idx, slot] - 1
+    sel[cfg_idx, col] = top[cfg_idx, slot]
+    return sel
+
+
 @cache
 def checks_library():
     """``checks.c`` compiled (:func:`planner.kernels.c_library`), or None."""
     return c_library([], Path(__file__).with_name("checks.c").read_text(), "search_checks",
                      signatures={"dmgrasp_kkt_conditions": "LLL" + "P" * 8 + "DDP",
                                  "dmgrasp_point_measures": "LLLLL" + "P" * 4,
-                                 "dmgrasp_face_margins": "LLLLLPD" + "P" * 3})
+                                 "dmgrasp_face_margins": "LLLLLPD" + "P" * 3,
+                                 "dmgrasp_choose_starts": "LLLL" + "P" * 5})
 
 
-__all__ = ["checks_library", "face_margins", "kkt_conditions", "point_measures"]
+__all__ = ["checks_library", "chosen_starts", "face_margins", "kkt_conditions",
+           "point_measures"]

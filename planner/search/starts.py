@@ -30,6 +30,7 @@ import numpy as np
 from planner.search import solvers
 from planner.search.basis import basis_points
 from planner.search.candidates import feasible, measure_columns
+from planner.search.checks import chosen_starts
 from planner.search.lines import Lines, chunked
 from planner.search.nlp import nlp
 from planner.search.problem import EPS_NORM, ProblemData
@@ -318,28 +319,11 @@ def choose_starts(data: ProblemData, cands: np.ndarray, ok: np.ndarray, margin: 
     eta = np.where(ok, mz["eta"], np.inf)
     ja = np.argmax(np.where(ok, margin, -np.inf), axis=1)
     anchors = cands[np.arange(N), ja]
-    order = np.lexsort((eta, -val), axis=1)
-    # the first n_starts distinct feasible candidates in that order (duplicates: within
-    # 1e-9 in every component of an earlier chosen one), vectorized over configurations
-    K = max(1, int(ok.sum(axis=1).max(initial=0)))  # past the feasible ones: nothing
-    top = order[:, :K]
-    rows_n = np.arange(N)[:, None]
-    Ft = cands[rows_n, top]  # (N, K, k)
-    okt = ok[rows_n, top]
-    okt &= np.cumprod(okt, axis=1).astype(bool)  # the order stops at the first infeasible
-    same = np.abs(Ft[:, :, None, :] - Ft[:, None, :, :]).max(axis=-1) <= 1e-9
-    chosen = np.zeros((N, K), bool)
-    count = np.zeros(N, int)
-    for c in range(K):
-        if (count >= n_starts).all():  # (no configuration takes more)
-            break
-        dup = (same[:, c, :c] & chosen[:, :c]).any(axis=1) if c else np.zeros(N, bool)
-        take = okt[:, c] & ~dup & (count < n_starts)
-        chosen[:, c] = take
-        count += take
-    cfg_idx, slot = np.nonzero(chosen)
-    starts = Ft[cfg_idx, slot]
-    meas = measure_columns(mz)[cfg_idx, top[cfg_idx, slot]]
+    sel = chosen_starts(cands, ok, val, eta, n_starts)  # (N, n_starts), −1 after the last
+    cfg_idx, slot = np.nonzero(sel >= 0)
+    idx = sel[cfg_idx, slot]
+    starts = cands[cfg_idx, idx]
+    meas = measure_columns(mz)[cfg_idx, idx]
     return cfg_idx.astype(int), np.asarray(starts).reshape(-1, k), meas, anchors
 
 

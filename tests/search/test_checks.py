@@ -241,3 +241,35 @@ def test_polyhedral_faces_of_point_contacts_agree_with_their_numpy_twin(datas, m
         np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
     other = data.take([0]).polyhedral_faces(not inner)
     assert not np.allclose(got[0], other[0])
+
+
+@needs_compiler
+def test_chosen_starts_equal_their_numpy_twin(monkeypatch):
+    """The choice of the starts compiled and in numpy: the same candidates in the same
+    order — on candidates with ties in value (broken by η, then by index), duplicates
+    exact and within 1e-9, infeasible slots (NaN points among them) and configurations
+    with fewer distinct feasible candidates than starts; the first is the best."""
+    rng = np.random.default_rng(9)
+    N, C, k = 400, 14, 3
+    F = rng.normal(size=(N, C, k))
+    src = rng.integers(0, C, size=(N, C))
+    dup = rng.uniform(size=(N, C)) < 0.3
+    F[dup] = F[np.arange(N)[:, None].repeat(C, 1)[dup], src[dup]] + rng.choice(
+        [0.0, 5e-10, 2e-9], size=(dup.sum(), 1))
+    ok = rng.uniform(size=(N, C)) < 0.6
+    F[~ok & (rng.uniform(size=(N, C)) < 0.5)] = np.nan
+    val = np.where(ok, rng.choice([0.0, 0.5, 1.0, 2.0], size=(N, C)), -np.inf)
+    eta = np.where(ok, rng.choice([0.2, 0.5, 3.0], size=(N, C)), np.inf)
+    for n_starts in (1, 3, 20):
+        got = checks.chosen_starts(F, ok, val, eta, n_starts)
+        with monkeypatch.context() as mp:
+            mp.setattr(checks, "checks_library", lambda: None)
+            twin = checks.chosen_starts(F, ok, val, eta, n_starts)
+        np.testing.assert_array_equal(got, twin)
+        first = got[:, 0]
+        has = ok.any(axis=1)
+        np.testing.assert_array_equal(first >= 0, has)
+        best = np.where(ok, val, -np.inf).max(axis=1)
+        np.testing.assert_array_equal(val[np.arange(N), first][has], best[has])
+    taken = (got >= 0).sum(axis=1)  # n_starts = 20 > C: every distinct feasible one
+    assert np.all(taken <= ok.sum(axis=1)) and np.any(taken < ok.sum(axis=1))  # duplicates
