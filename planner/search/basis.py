@@ -208,8 +208,8 @@ def basis_points(data: ProblemData, directions=None, check: FrictionCheck = "exa
         if outer[0].shape == inner[0].shape:
             # both cones' lines in one pass (every line on its own: the same numbers)
             two = lambda a, b: np.concatenate([a, b])  # noqa: E731
-            faces = [two(a, b) for a, b in zip(outer, inner, strict=True)]
-            t_both = _smallest(two(R, R), faces, two(origin, origin), two(step, step))
+            both = [two(a, b) for a, b in zip(outer, inner, strict=True)]
+            t_both = _smallest(two(R, R), both, two(origin, origin), two(step, step))
             t_lo, t_in = t_both[:N], t_both[N:]
         else:
             t_lo, t_in = (_smallest(R, f, origin, step) for f in (outer, inner))

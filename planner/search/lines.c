@@ -249,3 +249,43 @@ int dmgrasp_lines_smallest(long long n_lines, long long F, long long steps, doub
   scan_t sc = {steps, t_tol, NULL, NULL, NULL, NULL, out};
   return each_line(n_lines, F, a0, a1, kappa, r00, r01, r11, lo, hi, smallest_visit, &sc);
 }
+
+/* Lines.interval_starts (planner/search/lines.py, its numpy path the twin): per
+ * configuration (n_cfg of them, L lines each, rows of the arrays above line by line) the
+ * lines' feasible segments as dmgrasp_lines_intervals finds them, then per line the
+ * segments' midpoints, then their left ends, packed to the front: the points O + t V
+ * (P, n_cfg x W x k; O, V the lines' origins and steps, n_cfg L x k) and their margins
+ * (M, n_cfg x W); count (n_cfg) how many; W = L (4F + 6).  Returns 1 when memory could not
+ * be had. */
+int dmgrasp_lines_starts(long long n_cfg, long long L, long long F, long long k,
+                         long long steps, double t_tol, const double *a0, const double *a1,
+                         const double *kappa, const double *r00, const double *r01,
+                         const double *r11, const double *lo, const double *hi,
+                         const double *O, const double *V, double *P, double *M,
+                         double *count) {
+  long long B = 2 * F + 4, W = L * 2 * (B - 1);
+  double *buf = (double *)malloc(sizeof(double) * (size_t)(B + 3 * (B - 1) + 1));
+  if (buf == NULL) return 1;
+  double *c = buf, *left = c + B, *right = left + (B - 1), *valid = right + (B - 1);
+  double *cnt = valid + (B - 1);
+  for (long long r = 0; r < n_cfg; ++r) {
+    long long at = 0;
+    double *Pr = P + r * W * k, *Mr = M + r * W;
+    for (long long q = 0; q < L; ++q) {
+      long long l = r * L + q;
+      line_t ln = line_of(l, F, a0, a1, kappa, r00, r01, r11);
+      scan_t sc = {steps, t_tol, left, right, valid, cnt, NULL};
+      intervals_visit(&ln, 0, c, breakpoints_one(&ln, lo[l], hi[l], c), B, &sc);
+      for (int ends = 0; ends < 2; ++ends) /* the midpoints, then the left ends */
+        for (long long j = 0; j < B - 1; ++j) {
+          if (!(valid[j] > 0)) continue;
+          double t = ends ? left[j] : 0.5 * (left[j] + right[j]);
+          for (long long i = 0; i < k; ++i) Pr[at * k + i] = O[l * k + i] + t * V[l * k + i];
+          Mr[at++] = margin_at(&ln, t);
+        }
+    }
+    count[r] = (double)at;
+  }
+  free(buf);
+  return 0;
+}

@@ -184,6 +184,38 @@ class Lines:
                 out[n, l, j] = res
         return left, right, valid
 
+    def interval_starts(self, lo: np.ndarray, hi: np.ndarray,
+                        bisect_steps: int = BISECT_STEPS) -> tuple[np.ndarray, np.ndarray]:
+        """The midpoints and left ends of the feasible segments of :meth:`intervals` as
+        points, per configuration line by line (a line's midpoints before its left ends)
+        packed to the front: (N, W, k) (NaN after the last) and their smallest face margins
+        (N, W) (−∞ there), W the most any configuration has (at least 1).  Compiled
+        (``lines.c``, the same numbers), else from :meth:`intervals`."""
+        lib = lines_library()
+        N, L, F = self.a0.shape
+        if lib is not None and self.a0.size:
+            parts = [_interval_starts_compiled(lib, self, lo, hi, bisect_steps, sl)
+                     for sl in (slice(i, min(N, i + STARTS_CHUNK))
+                                for i in range(0, N, STARTS_CHUNK))]
+            return (padded([p for p, _ in parts], np.nan),
+                    padded([m for _, m in parts], -np.inf))
+        left, right, valid = self.intervals(lo, hi, bisect_steps)
+        mid = 0.5 * (left + right)
+        t = np.concatenate([np.where(valid, mid, np.nan), np.where(valid, left, np.nan)], 2)
+        t = t.reshape(N, -1)
+        has = np.isfinite(t)
+        n_i, slot = np.nonzero(has)  # row-major: the order of the slots is kept
+        line = slot // (t.shape[1] // L)
+        tt = t[n_i, slot]
+        m = self.margin_at(n_i, line, tt)
+        pts = self.origin[n_i, line] + tt[:, None] * self.step[n_i, line]
+        col = np.cumsum(has, axis=1)[n_i, slot] - 1
+        width = max(1, int(has.sum(axis=1).max(initial=0)))
+        P = np.full((N, width, self.step.shape[-1]), np.nan)
+        M = np.full((N, width), -np.inf)
+        P[n_i, col], M[n_i, col] = pts, m
+        return P, M
+
     def smallest_feasible(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Smallest feasible parameter in [lo, hi] per line (N, L); NaN where none.
         Compiled (``lines.c``), else batched numpy."""
@@ -221,7 +253,8 @@ def lines_library():
                      signatures={"dmgrasp_lines_margin": "LLLL" + "P" * 8,
                                  "dmgrasp_lines_polish": "LLLD" + "P" * 8,
                                  "dmgrasp_lines_intervals": "LLLD" + "P" * 12,
-                                 "dmgrasp_lines_smallest": "LLLD" + "P" * 9})
+                                 "dmgrasp_lines_smallest": "LLLD" + "P" * 9,
+                                 "dmgrasp_lines_starts": "LLLLLD" + "P" * 13})
 
 
 def _line_arrays(ln: Lines, lo, hi) -> list[np.ndarray]:
@@ -246,6 +279,39 @@ def _intervals_compiled(lib, ln: Lines, lo, hi, steps: int):
         raise MemoryError("lines.c could not allocate its work memory")
     w = max(2, int(count.max(initial=0))) - 1  # the numpy path's width (breakpoints)
     return left[..., :w], right[..., :w], valid[..., :w] > 0
+
+
+STARTS_CHUNK = 64  # configurations per call of dmgrasp_lines_starts (its output is dense)
+
+
+def _interval_starts_compiled(lib, ln: Lines, lo, hi, steps: int, sl: slice):
+    """:meth:`Lines.interval_starts` of configurations ``sl`` in ``lines.c``."""
+    N, L, F = ln.a0.shape
+    n, k = sl.stop - sl.start, ln.step.shape[-1]
+    full = lambda a, shape: np.ascontiguousarray(  # noqa: E731
+        a if np.shape(a) == shape else np.broadcast_to(a, shape), dtype=float)[sl]
+    arrays = [np.ascontiguousarray(a) for a in
+              (full(ln.a0, ln.a0.shape), full(ln.a1, ln.a0.shape), full(ln.kappa, ln.a0.shape),
+               full(ln.r00, (N, L)), full(ln.r01, (N, L)), full(ln.r11, (N, L)),
+               full(lo, (N, L)), full(hi, (N, L)), full(ln.origin, (N, L, k)),
+               full(ln.step, (N, L, k)))]
+    W = L * (4 * F + 6)
+    P, M, count = np.full((n, W, k), np.nan), np.full((n, W), -np.inf), np.empty(n)
+    if lib.dmgrasp_lines_starts(n, L, F, k, steps, T_TOL, *map(address, arrays), address(P),
+                                address(M), address(count)):
+        raise MemoryError("lines.c could not allocate its work memory")
+    width = max(1, int(count.max(initial=0)))
+    return P[:, :width], M[:, :width]
+
+
+def padded(parts: list[np.ndarray], fill: float) -> np.ndarray:
+    """Arrays (n_i, W_i, …) padded with ``fill`` to the largest W and stacked."""
+    if len(parts) == 1:
+        return parts[0]
+    width = max(p.shape[1] for p in parts)
+    return np.concatenate([np.pad(p, [(0, 0), (0, width - p.shape[1])] +
+                                  [(0, 0)] * (p.ndim - 2), constant_values=fill)
+                           for p in parts])
 
 
 def _smallest_compiled(lib, ln: Lines, lo, hi) -> np.ndarray:

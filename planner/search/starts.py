@@ -31,7 +31,7 @@ from planner.search import solvers
 from planner.search.basis import basis_points
 from planner.search.candidates import feasible, measure_columns
 from planner.search.checks import chosen_starts
-from planner.search.lines import Lines, chunked
+from planner.search.lines import Lines, chunked, padded
 from planner.search.nlp import nlp
 from planner.search.problem import EPS_NORM, ProblemData
 
@@ -174,43 +174,19 @@ def line_starts(data: ProblemData, d0: np.ndarray, n_random: int
     feasible by construction (exact planar faces; inner cones for spatial hands).  Per
     configuration the points come in the order line by line, midpoints before left ends,
     packed to the front (C: the most any configuration has)."""
-    N, k = len(data), data.structure.k
+    N = len(data)
     dirs = _lines_through_zero(d0, n_random)
     L = dirs.shape[1]
     alpha, beta, kappa = data.polyhedral_faces(inner=True)
     R = data.values["R"]
     out, marg = [], []
     for sl in chunked(N, L, alpha.shape[1]):
-        Rs = R[sl]
-        v = dirs[sl]
-        ln = Lines(alpha[sl], beta[sl], kappa[sl], Rs, None, v)
+        ln = Lines(alpha[sl], beta[sl], kappa[sl], R[sl], None, dirs[sl])
         t_max = np.sqrt((1 - EPS_NORM) / ln.r11)  # (r11 = vᵀRv)
-        left, right, valid = ln.intervals(-t_max, t_max, bisect_steps=START_BISECT)
-        mid = 0.5 * (left + right)
-        t = np.concatenate([np.where(valid, mid, np.nan), np.where(valid, left, np.nan)], 2)
-        n_sl = sl.stop - sl.start
-        t = t.reshape(n_sl, -1)
-        has = np.isfinite(t)
-        n_i, slot = np.nonzero(has)  # row-major: the order of the slots is kept
-        line = slot // (t.shape[1] // L)
-        tt = t[n_i, slot]
-        m = ln.margin_at(n_i, line, tt)
-        pts = v[n_i, line] * tt[:, None]  # the lines pass through 0
-        col = np.cumsum(has, axis=1)[n_i, slot] - 1
-        width = max(1, int(has.sum(axis=1).max(initial=0)))
-        P = np.full((n_sl, width, k), np.nan)
-        M = np.full((n_sl, width), -np.inf)
-        P[n_i, col], M[n_i, col] = pts, m
+        P, M = ln.interval_starts(-t_max, t_max, bisect_steps=START_BISECT)
         out.append(P)
         marg.append(M)
-    if len(out) == 1:
-        return out[0], marg[0]
-    width = max(o.shape[1] for o in out)
-    out = [np.pad(o, ((0, 0), (0, width - o.shape[1]), (0, 0)), constant_values=np.nan)
-           for o in out]
-    marg = [np.pad(m, ((0, 0), (0, width - m.shape[1])), constant_values=-np.inf)
-            for m in marg]
-    return np.concatenate(out, axis=0), np.concatenate(marg, axis=0)
+    return padded(out, np.nan), padded(marg, -np.inf)
 
 
 def qp_start(data: ProblemData, j: int) -> np.ndarray | None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import planner.search.lines as lines
 from planner.search.lines import Lines
 
 
@@ -60,7 +61,6 @@ def test_intervals_cover_the_sampled_feasible_set():
 @pytest.mark.parametrize("F", [4, 30])  # few breakpoints (insertion sort) and many (qsort)
 def test_compiled_margin_is_the_numpy_margin(monkeypatch, F):
     """lines.c takes the numpy loop's operations in its order: the same numbers."""
-    import planner.search.lines as lines
     from planner.kernels import compiler
 
     if compiler() is None:
@@ -108,3 +108,31 @@ def test_lines_through_the_origin_are_the_lines_of_a_zero_origin():
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     t = rng.uniform(-1, 1, size=(40, 2, 7))
     np.testing.assert_array_equal(a.margin(t), b.margin(t))
+
+
+def test_interval_starts_compiled_equal_their_numpy_twin(monkeypatch):
+    """The line starts (midpoints, then left ends of every feasible segment, line by line,
+    packed to the front) from lines.c equal the numpy path's bit for bit: the points, their
+    margins, the padding; more configurations than one call of lines.c takes."""
+    if lines.lines_library() is None:
+        pytest.skip("no C compiler on this machine")
+    rng = np.random.default_rng(11)
+    N, Fc, k, L = lines.STARTS_CHUNK + 37, 8, 3, 4
+    A = rng.normal(size=(N, k, k))
+    R = A @ np.swapaxes(A, 1, 2) + 0.5 * np.eye(k)
+    alpha = rng.uniform(-0.2, 0.6, size=(N, Fc))
+    beta = rng.normal(size=(N, Fc, k)) * 0.5
+    kappa = rng.uniform(0.0, 0.5, size=(N, Fc))
+    v = rng.normal(size=(N, L, k))
+    for origin in (None, rng.normal(size=(N, L, k)) * 0.1):
+        ln = Lines(alpha, beta, kappa, R, origin, v)
+        t_max = np.sqrt(1 / ln.r11)
+        P, M = ln.interval_starts(-t_max, t_max, bisect_steps=24)
+        with monkeypatch.context() as mp:
+            mp.setattr(lines, "lines_library", lambda: None)
+            P_t, M_t = ln.interval_starts(-t_max, t_max, bisect_steps=24)
+        np.testing.assert_array_equal(P, P_t)
+        np.testing.assert_array_equal(M, M_t)
+        has = np.isfinite(M)
+        assert has.sum(axis=1).min() == 0 and has.sum(axis=1).max() >= 4  # some have none
+        assert np.all(M[has] >= 0)  # feasible by construction
