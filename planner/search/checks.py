@@ -67,19 +67,40 @@ def _kkt_conditions(g, lbg, ubg, lam_g, X, lbx, ubx, lam_x, compl_tol: float,
         (compl.max(axis=1, initial=0.0) <= compl_tol)
 
 
-def point_measures(F: np.ndarray, params: np.ndarray, offsets: np.ndarray, m: int
+def _table_rows(F: np.ndarray, params: np.ndarray, table, sizes: dict[str, int],
+                who: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """F (N, T, k) and the parameter rows as C-contiguous float arrays and the offsets of
+    the entries ``sizes`` (name → number of values) in ``table`` (int64), every size
+    checked against the table (the C loops read them: never past a row's end)."""
+    if F.ndim != 3 or params.shape != (F.shape[0], table.size):
+        raise ValueError(f"{who}: F {F.shape} and parameter rows {params.shape}; give them "
+                         f"as (N, T, k) and (N, {table.size})")
+    for name, size in sizes.items():
+        lo, hi = table.offsets[name]
+        if hi - lo != size:
+            raise ValueError(f"{who}: the table's {name} has {hi - lo} values, expected "
+                             f"{size} for k = {F.shape[-1]}")
+    offsets = np.array([table.offsets[name][0] for name in sizes], dtype=np.int64)
+    return (np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(params, dtype=float),
+            offsets)
+
+
+def point_measures(F: np.ndarray, params: np.ndarray, table, m: int
                    ) -> dict[str, np.ndarray] | None:
     """(w̄_G, w_G, η) and s² = 1 − ‖·‖² of (45) at internal forces F (N, T, k) from the
-    closed forms in every configuration's parameter row — ``params`` (N, n_p), ``offsets``
-    (5,) int64 of R, B, b_g, Q0inv, w_G0 in :class:`~planner.search.problem.ParamTable` —
-    in one pass of ``checks.c``: arrays (N, T) under the keys of
+    closed forms R, B, b_g, Q0inv, w_G0 in every configuration's parameter row
+    (``params`` (N, n_p) of the :class:`~planner.search.problem.ParamTable` ``table``) in
+    one pass of ``checks.c``: arrays (N, T) under the keys of
     :meth:`planner.search.problem.ProblemData.measures` (its numpy twin: the same to
     rounding).  None without a C compiler (or beyond m = 64)."""
     lib = checks_library()
-    if lib is None or m > 64 or F.ndim != 3 or params.shape[0] != F.shape[0]:
+    if lib is None or m > 64:
         return None
-    N, T, k = F.shape
-    F, params = np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(params, dtype=float)
+    k = F.shape[-1]
+    F, params, offsets = _table_rows(F, params, table, {"R": k * k, "B": m * k, "b_g": m,
+                                                        "Q0inv": m * m, "w_G0": 1},
+                                     "point_measures")
+    N, T, _ = F.shape
     out = np.empty((4, N, T))
     if N and T:
         lib.dmgrasp_point_measures(N, T, k, m, params.shape[1], address(offsets), address(F),
@@ -87,20 +108,23 @@ def point_measures(F: np.ndarray, params: np.ndarray, offsets: np.ndarray, m: in
     return dict(zip(("w_bar", "w_G", "eta", "s2"), out, strict=True))
 
 
-def face_margins(F: np.ndarray, params: np.ndarray, offsets: np.ndarray, n_faces: int,
-                 delta: float) -> tuple[np.ndarray, np.ndarray] | None:
+def face_margins(F: np.ndarray, params: np.ndarray, table, n_faces: int, delta: float
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
     """‖·‖² of (45) and the smallest margin of exact planar faces at internal forces F
-    (N, T, k): min over the faces of α + δ + βᵀf − κ s, s = √(1 − ‖f‖²), from every
-    configuration's parameter row — ``params`` (N, n_p), ``offsets`` (4,) int64 of R, α, β,
-    κ (``n_faces`` of them) in :class:`~planner.search.problem.ParamTable` — in one pass of
-    ``checks.c``: (norm2 (N, T), margin (N, T), −∞ outside (45)), the numbers of
+    (N, T, k): min over the ``n_faces`` faces of α + δ + βᵀf − κ s, s = √(1 − ‖f‖²), from
+    R, α, β, κ in every configuration's parameter row (``params`` (N, n_p) of the
+    :class:`~planner.search.problem.ParamTable` ``table``) in one pass of ``checks.c``:
+    (norm2 (N, T), margin (N, T), −∞ outside (45)), the numbers of
     :meth:`planner.search.problem.ProblemData.smallest_margins`' numpy twin to rounding.
     None without a C compiler."""
     lib = checks_library()
-    if lib is None or F.ndim != 3 or params.shape[0] != F.shape[0]:
+    if lib is None:
         return None
-    N, T, k = F.shape
-    F, params = np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(params, dtype=float)
+    k = F.shape[-1]
+    F, params, offsets = _table_rows(F, params, table, {"R": k * k, "alpha": n_faces,
+                                                        "beta": n_faces * k,
+                                                        "kappa": n_faces}, "face_margins")
+    N, T, _ = F.shape
     out = np.empty((2, N, T))
     if N and T:
         lib.dmgrasp_face_margins(N, T, k, n_faces, params.shape[1], address(offsets),
@@ -112,12 +136,16 @@ def chosen_starts(F: np.ndarray, ok: np.ndarray, val: np.ndarray, eta: np.ndarra
                   n_starts: int) -> np.ndarray:
     """Per configuration the indices of the starts :func:`planner.search.starts.
     choose_starts` takes among candidates F (N, C, k) with feasibility ``ok``, value ``val``
-    and η (N, C): the feasible ones by decreasing value, then increasing η, then index;
-    the first ``n_starts`` not within 1e-9 in every component of one taken before →
-    (N, n_starts) int, −1 after the last.  Compiled (``checks.c``), else
+    and η (N, C): the feasible ones with a value (not NaN) by decreasing value, then
+    increasing η, then index; the first ``n_starts`` not within 1e-9 in every component of
+    one taken before → (N, n_starts) int, −1 after the last.  Compiled (``checks.c``), else
     :func:`_chosen_starts` (the twin: the same order and comparisons)."""
-    lib = checks_library()
     N, C, k = F.shape
+    if not (np.shape(ok) == np.shape(val) == np.shape(eta) == (N, C)):
+        raise ValueError(f"chosen_starts: ok {np.shape(ok)}, val {np.shape(val)} and eta "
+                         f"{np.shape(eta)}; give each as (N, C) = {(N, C)}")
+    ok = np.asarray(ok, dtype=bool) & ~np.isnan(val)  # (a NaN value sorts after them all)
+    lib = checks_library()
     if lib is None or C > 256:
         return _chosen_starts(F, ok, val, eta, n_starts)
     arrays = [np.ascontiguousarray(a, dtype=float) for a in (F, val, eta)]
@@ -132,6 +160,8 @@ def chosen_starts(F: np.ndarray, ok: np.ndarray, val: np.ndarray, eta: np.ndarra
 def _chosen_starts(F, ok, val, eta, n_starts: int) -> np.ndarray:
     """:func:`chosen_starts` in numpy, vectorized over the configurations."""
     N, C, k = F.shape
+    if C == 0:
+        return np.full((N, n_starts), -1, dtype=np.int64)
     order = np.lexsort((eta, -val), axis=1)
     # the first n_starts distinct feasible candidates in that order (duplicates: within
     # 1e-9 in every component of an earlier chosen one)

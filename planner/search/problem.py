@@ -148,20 +148,6 @@ class ParamTable:
             i += size
         self.size = i
 
-    @cached_property
-    def measure_offsets(self) -> np.ndarray:
-        """Where the closed forms of the measures start in a row: R, B, b_g, Q0inv, w_G0
-        (5,) int64 (:func:`planner.search.checks.point_measures`)."""
-        return np.array([self.offsets[key][0] for key in ("R", "B", "b_g", "Q0inv", "w_G0")],
-                        dtype=np.int64)
-
-    @cached_property
-    def face_offsets(self) -> np.ndarray:
-        """Where R and the planar faces α, β, κ start in a row (4,) int64
-        (:func:`planner.search.checks.face_margins`)."""
-        return np.array([self.offsets[key][0] for key in ("R", "alpha", "beta", "kappa")],
-                        dtype=np.int64)
-
     @staticmethod
     def _columns(a, shape: tuple[int, ...]) -> np.ndarray:
         """One entry's values ``(N, *shape)`` as its columns of P (N, size)."""
@@ -632,7 +618,7 @@ class ProblemData:
         n_cfg, k = F.shape[0], F.shape[-1]
         G = F.reshape(n_cfg, math.prod(F.shape[1:-1]), k)  # (N, T, k)
         shape = F.shape[:-1]
-        out = point_measures(G, self.params, self.table.measure_offsets, self.structure.m)
+        out = point_measures(G, self.params, self.table, self.structure.m)
         if out is not None:
             return {key: a.reshape(shape) for key, a in out.items()}
         s2 = 1.0 - np.einsum("nti,nti->nt", G @ v["R"], G)  # quadratic_form, inline
@@ -752,8 +738,7 @@ class ProblemData:
         st = self.structure
         out = None
         if not st.spatial:
-            out = face_margins(F, self.params, self.table.face_offsets, 2 * st.n,
-                               self.options.min_margin)
+            out = face_margins(F, self.params, self.table, 2 * st.n, self.options.min_margin)
         elif not st.soft:
             a = self.arrays
             out = friction.exact_point_margins(F, self.values["R"], a["f_Cg"],

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import planner.search.checks as checks
-from planner import GraspAnalysis, load_hand
+from planner import load_hand
+from planner.analysis import analyze
 from planner.dynamics import friction
 from planner.kernels import compiler
 from planner.options import SearchOptions
@@ -20,26 +21,36 @@ needs_compiler = pytest.mark.skipif(compiler() is None, reason="no C compiler on
 
 @pytest.fixture(scope="module")
 def datas():
-    """ProblemData of one pose of each bundled hand kind (planar 2 and 3 fingers,
-    TriFinger), gravity down, a minimum margin δ = 1 mN."""
+    """ProblemData of three poses of each bundled hand kind (planar 2 and 3 fingers,
+    TriFinger: the rows of the C loops' strides differ), gravity down, a minimum margin
+    δ = 1 mN."""
     out = {}
     for name in ("paper-2f", "planar-3f", "trifinger"):
-        ga = GraspAnalysis.at(load_hand(name), gravity="down")
-        out[name] = ProblemData(ga.batch, SearchOptions(min_margin=1e-3))
+        hand = load_hand(name)
+        c = np.asarray(hand.spec.default_object_position)
+        shift = np.array([[0.0, 0.0, 0.0], [0.004, -0.003, 0.002], [-0.003, 0.002, 0.003]])
+        pos = c + shift[:, :len(c)]
+        rpy = None if hand.spec.planar else [[0.0, 0.0, 0.0], [0.05, -0.1, 0.02],
+                                             [-0.1, 0.0, 0.1]]
+        b = analyze(hand, pos, rpy, gravity="down").batch
+        assert b is not None and len(b) == 3
+        out[name] = ProblemData(b, SearchOptions(min_margin=1e-3))
     return out
 
 
 def _points(data: ProblemData, rng, T: int = 400) -> np.ndarray:
-    """T internal forces (1, T, k): most inside the norm ellipsoid (45), some outside it,
-    the origin and points 10⁻⁶ inside and outside the shell among them (on the shell
-    itself s² = 1 − ‖f‖² is rounding: the two sides may round it apart)."""
+    """T internal forces per configuration (N, T, k): most inside its norm ellipsoid (45),
+    some outside it, the origin and points 10⁻⁶ inside and outside the shell among them
+    (on the shell itself s² = 1 − ‖f‖² is rounding: the two sides may round it apart)."""
     k = data.structure.k
-    R = data.values["R"][0]
-    u = rng.normal(size=(T, k))
-    u /= np.sqrt(np.einsum("ti,ij,tj->t", u, R, u))[:, None]  # on the shell
-    r = rng.uniform(0.0, 1.15, size=T)
-    r[:3] = (0.0, 1.0 - 1e-6, 1.0 + 1e-6)
-    return (u * r[:, None])[None]
+    out = []
+    for R in data.values["R"]:
+        u = rng.normal(size=(T, k))
+        u /= np.sqrt(np.einsum("ti,ij,tj->t", u, R, u))[:, None]  # on the shell
+        r = rng.uniform(0.0, 1.15, size=T)
+        r[:3] = (0.0, 1.0 - 1e-6, 1.0 + 1e-6)
+        out.append(u * r[:, None])
+    return np.array(out)
 
 
 NG = 4  # constraint rows of the KKT tests
@@ -81,10 +92,10 @@ def _kkt_arrays(rng, N: int = 4000, W: int = 9):
         elif kd == 2:
             val[r, c] = lo[r, c] + 1e-4 if np.isfinite(lo[r, c]) else hi[r, c] - 1e-4
             lam[r, c] = -1e-3 if np.isfinite(lo[r, c]) else 1e-3
-        elif kd in (3, 4):
-            val[r, c] = np.nan
         elif kd == 4 and not (np.isfinite(lo[r, c]) and np.isfinite(hi[r, c])):
             lam[r, c] = np.nan  # (both bounds finite: the stationarity residual refuses it)
+        elif kd in (3, 4):
+            val[r, c] = np.nan
         else:
             val[r, c] = np.inf
     spoiled = np.zeros(N, bool)
@@ -177,7 +188,7 @@ def test_spatial_point_margins_agree_with_the_ellipsoids_tested_apart(datas):
     n2, m = data.norm_and_margins(F)
     n2_t = data.norm2(F)
     m_t = data.smallest_margins(F, n2_t)  # the ellipsoids in numpy, then cone.c's test
-    np.testing.assert_allclose(n2, n2_t, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(n2, n2_t, rtol=1e-13, atol=0)
     np.testing.assert_array_equal(np.isneginf(m), np.isneginf(m_t))
     fin = np.isfinite(m_t)
     np.testing.assert_allclose(m[fin], m_t[fin], rtol=1e-10, atol=1e-12)
@@ -190,9 +201,12 @@ def test_spatial_point_angles_agree_with_the_ellipsoids_tested_apart(datas, samp
     """The tracked tangent angles at points from the closed forms (cone.c, one pass) equal
     exact_tangent_angles / sampled_tangent_angles of the ellipsoids computed in numpy."""
     data = datas["trifinger"]
-    F = _points(data, np.random.default_rng(6), T=200)[0]
-    F = F[np.einsum("ti,ij,tj->t", F, data.values["R"][0], F) < 1]  # the solvers' points
-    rows = data.take(np.zeros(len(F), int))
+    P = _points(data, np.random.default_rng(6), T=100)
+    cfg = np.repeat(np.arange(len(data)), P.shape[1])
+    F = P.reshape(-1, data.structure.k)
+    inside = data.norm2(P).reshape(-1) < 1  # the solvers' points
+    F, cfg = F[inside], cfg[inside]
+    rows = data.take(cfg)
     v = rows.values
     got = friction.exact_point_angles(F, v["R"], v["c0"], v["Cf"], v["G0"], v["nrm"],
                                       v["mu"], N_BRANCHES, sampled)
@@ -213,16 +227,28 @@ def test_closed_form_tests_refuse_arrays_of_the_wrong_shape(datas):
     with the name of the array."""
     data = datas["trifinger"]
     a = data.arrays
-    F = np.zeros((1, 2, data.structure.k))
+    k = data.structure.k
+    F = np.zeros((3, 2, k))
     with pytest.raises(ValueError, match="centre_maps has shape"):
         friction.exact_point_margins(F, data.values["R"], a["f_Cg"], a["centre_maps"][..., :1],
                                      a["grams"], a["normals"], data.mu_eff)
     with pytest.raises(ValueError, match="mu has shape"):
         friction.exact_point_margins(F, data.values["R"], a["f_Cg"], a["centre_maps"],
-                                     a["grams"], a["normals"], np.ones((1, 3)))
+                                     a["grams"], a["normals"], np.ones((3, 3)))
     with pytest.raises(ValueError, match="give it as"):
         friction.exact_point_angles(F, data.values["R"], a["f_Cg"], a["centre_maps"],
-                                    a["grams"], a["normals"], np.ones((1, 3)))
+                                    a["grams"], a["normals"], np.ones((3, 3)))
+    # the parameter rows' entries: sized by the table for the F given
+    with pytest.raises(ValueError, match="the table's R has 9 values, expected 16"):
+        checks.point_measures(np.zeros((3, 2, k + 1)), data.params, data.table, 6)
+    with pytest.raises(ValueError, match="parameter rows"):
+        checks.point_measures(F, data.params[:, :-1], data.table, 6)
+    planar = datas["paper-2f"]
+    with pytest.raises(ValueError, match="the table's R has 1 values, expected 9"):
+        checks.face_margins(np.zeros((3, 2, 3)), planar.params, planar.table, 4, 0.0)
+    with pytest.raises(ValueError, match=r"give each as \(N, C\)"):
+        checks.chosen_starts(np.zeros((3, 4, k)), np.ones((3, 1), bool), np.zeros((3, 4)),
+                             np.zeros((3, 4)), 2)
 
 
 @needs_compiler
@@ -233,13 +259,13 @@ def test_polyhedral_faces_of_point_contacts_agree_with_their_numpy_twin(datas, m
     polyhedral cones compiled (cone.c) and in numpy, to rounding (the inner and outer
     planes differ: the flag reaches the C loop)."""
     data = datas["trifinger"]
-    got = data.take([0]).polyhedral_faces(inner)
+    got = data.take([0, 1, 2]).polyhedral_faces(inner)
     monkeypatch.setattr(friction, "compiled_face_coefficients", lambda *a, **k: None)
-    twin = data.take([0]).polyhedral_faces(inner)
+    twin = data.take([0, 1, 2]).polyhedral_faces(inner)
     assert [a.shape for a in got] == [a.shape for a in twin]
     for a, b in zip(got, twin, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-15)
-    other = data.take([0]).polyhedral_faces(not inner)
+    other = data.take([0, 1, 2]).polyhedral_faces(not inner)
     assert not np.allclose(got[0], other[0])
 
 
@@ -247,8 +273,9 @@ def test_polyhedral_faces_of_point_contacts_agree_with_their_numpy_twin(datas, m
 def test_chosen_starts_equal_their_numpy_twin(monkeypatch):
     """The choice of the starts compiled and in numpy: the same candidates in the same
     order — on candidates with ties in value (broken by η, then by index), duplicates
-    exact and within 1e-9, infeasible slots (NaN points among them) and configurations
-    with fewer distinct feasible candidates than starts; the first is the best."""
+    exact and within 1e-9, infeasible slots (NaN points among them), NaN values (never
+    taken) and configurations with fewer distinct feasible candidates than starts; the
+    first is the best."""
     rng = np.random.default_rng(9)
     N, C, k = 400, 14, 3
     F = rng.normal(size=(N, C, k))
@@ -258,7 +285,8 @@ def test_chosen_starts_equal_their_numpy_twin(monkeypatch):
         [0.0, 5e-10, 2e-9], size=(dup.sum(), 1))
     ok = rng.uniform(size=(N, C)) < 0.6
     F[~ok & (rng.uniform(size=(N, C)) < 0.5)] = np.nan
-    val = np.where(ok, rng.choice([0.0, 0.5, 1.0, 2.0], size=(N, C)), -np.inf)
+    val = np.where(ok, rng.choice([0.0, 0.5, 1.0, 2.0, np.nan], size=(N, C),
+                                  p=[0.24, 0.24, 0.24, 0.24, 0.04]), -np.inf)
     eta = np.where(ok, rng.choice([0.2, 0.5, 3.0], size=(N, C)), np.inf)
     for n_starts in (1, 3, 20):
         got = checks.chosen_starts(F, ok, val, eta, n_starts)
@@ -267,9 +295,11 @@ def test_chosen_starts_equal_their_numpy_twin(monkeypatch):
             twin = checks.chosen_starts(F, ok, val, eta, n_starts)
         np.testing.assert_array_equal(got, twin)
         first = got[:, 0]
-        has = ok.any(axis=1)
+        has = (ok & ~np.isnan(val)).any(axis=1)
         np.testing.assert_array_equal(first >= 0, has)
-        best = np.where(ok, val, -np.inf).max(axis=1)
+        assert not np.isnan(val[np.arange(N)[:, None], got][got >= 0]).any()  # never NaN
+        best = np.where(ok & ~np.isnan(val), val, -np.inf).max(axis=1)
         np.testing.assert_array_equal(val[np.arange(N), first][has], best[has])
     taken = (got >= 0).sum(axis=1)  # n_starts = 20 > C: every distinct feasible one
-    assert np.all(taken <= ok.sum(axis=1)) and np.any(taken < ok.sum(axis=1))  # duplicates
+    valued = (ok & ~np.isnan(val)).sum(axis=1)
+    assert np.all(taken <= valued) and np.any(taken < valued)  # duplicates

@@ -532,8 +532,8 @@ int dmgrasp_smallest_margins(ll m, ll n, const double *C, const double *G, const
 /* One configuration's closed forms of its ellipsoids (44): R (k x k, the norm of (45)),
  * f_Cg (n x 3), the centre maps (n x 3 x k), the Gram matrices at s = 1 (n x 3 x 3),
  * normals (n x 3), mu (n).  point_ellipsoids: the centres C (n x 3) and Gram matrices G
- * (n x 3 x 3) at the internal force F (k), the factors scaled by s with s^2 = max(s2, 0);
- * returns s2 = 1 - F' R F. */
+ * (n x 3 x 3) at the internal force F (k), the factors scaled by s with s^2 = max(s2, 0)
+ * (NaN kept, as numpy's maximum does), s2 = 1 - F' R F; returns F' R F. */
 typedef struct {
   ll n, k;
   const double *R, *C0, *CM, *G, *Nrm, *Mu;
@@ -548,14 +548,14 @@ static double point_ellipsoids(const point_job *J, const double *F, double *C, d
     for (ll j = 0; j < k; ++j) row += F[j] * J->R[j * k + i];
     n2 += row * F[i];
   }
-  double s2 = 1.0 - n2, sc = s2 > 0 ? s2 : 0.0;
+  double s2 = 1.0 - n2, sc = isnan(s2) ? s2 : (s2 > 0 ? s2 : 0.0);
   for (ll i = 0; i < 3 * n; ++i) {
     double c = 0.0;
     for (ll j = 0; j < k; ++j) c += J->CM[i * k + j] * F[j];
     C[i] = J->C0[i] + c;
   }
   for (ll i = 0; i < 9 * n; ++i) G[i] = sc * J->G[i];
-  return s2;
+  return n2;
 }
 
 /* the line f(t) = O + t S (k) of one configuration; line_margin: the smallest exact
@@ -569,7 +569,7 @@ typedef struct {
 static double line_margin(const line_job *J, double t) {
   double F[64], C[64 * 3], G[64 * 9];
   for (ll j = 0; j < J->P.k; ++j) F[j] = J->O[j] + t * J->S[j];
-  if (point_ellipsoids(&J->P, F, C, G) < 0) return -INFINITY;
+  if (1.0 - point_ellipsoids(&J->P, F, C, G) < 0) return -INFINITY;
   return smallest_margin(J->P.n, C, G, J->P.Nrm, J->P.Mu) - J->delta;
 }
 
@@ -587,9 +587,9 @@ int dmgrasp_point_margins(ll m, ll n, ll k, ll T, const double *F, const double 
     point_job J = {n, k, R + r * k * k, C0 + r * n * 3, CM + r * n * 3 * k, G + r * n * 9,
                    Nrm + r * n * 3, Mu};
     for (ll t = 0; t < T; ++t) {
-      double s2 = point_ellipsoids(&J, F + (r * T + t) * k, C, Gs);
-      norm2[r * T + t] = 1.0 - s2;
-      margin[r * T + t] = s2 < 0 ? -INFINITY : smallest_margin(n, C, Gs, J.Nrm, Mu);
+      double n2 = point_ellipsoids(&J, F + (r * T + t) * k, C, Gs);
+      norm2[r * T + t] = n2;
+      margin[r * T + t] = 1.0 - n2 < 0 ? -INFINITY : smallest_margin(n, C, Gs, J.Nrm, Mu);
     }
   }
   return 0;
