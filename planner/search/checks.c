@@ -50,6 +50,18 @@ int dmgrasp_kkt_conditions(ll N, ll ng, ll nx, const double *g, const double *lb
   return 0;
 }
 
+/* x' A x of an n-vector x and an n x n matrix A (column-major: A[i n + j] is A_ji), summed
+ * as (x' A) x in index order */
+static double quad_form(const double *x, const double *A, ll n) {
+  double v = 0.0;
+  for (ll i = 0; i < n; ++i) {
+    double row = 0.0;
+    for (ll j = 0; j < n; ++j) row += x[j] * A[i * n + j];
+    v += row * x[i];
+  }
+  return v;
+}
+
 /* dmgrasp_point_measures: the closed forms of the measures (ProblemData.measures, the numpy
  * twin; docs/method.md (37)-(55)) at T internal forces per configuration, F (N x T x k),
  * from the configuration's parameter row (planner.search.problem's ParamTable, np entries,
@@ -70,24 +82,13 @@ int dmgrasp_point_measures(ll N, ll T, ll k, ll m, ll np_, const ll *o, const do
     for (ll t = 0; t < T; ++t) {
       const double *f = F + (r * T + t) * k;
       ll at = r * T + t;
-      double n2 = 0.0;
-      for (ll i = 0; i < k; ++i) {
-        double row = 0.0;
-        for (ll j = 0; j < k; ++j) row += f[j] * R[i * k + j];
-        n2 += row * f[i];
-      }
-      double s2 = 1.0 - n2;
+      double s2 = 1.0 - quad_form(f, R, k);
       for (ll i = 0; i < m; ++i) {
         double v = 0.0;
         for (ll j = 0; j < k; ++j) v += f[j] * B[j * m + i];
         b[i] = bg[i] + v;
       }
-      double q = 0.0;
-      for (ll i = 0; i < m; ++i) {
-        double row = 0.0;
-        for (ll j = 0; j < m; ++j) row += b[j] * Q[i * m + j];
-        q += row * b[i];
-      }
+      double q = quad_form(b, Q, m);
       int ok = s2 > 0;
       double e = ok ? q / s2 : INFINITY;
       double wg = ok ? wg0 * pow(s2, 0.5 * (double)m) : 0.0;
@@ -114,13 +115,7 @@ int dmgrasp_face_margins(ll N, ll T, ll k, ll nf, ll np_, const ll *o, double de
     for (ll t = 0; t < T; ++t) {
       const double *f = F + (r * T + t) * k;
       ll at = r * T + t;
-      double n2 = 0.0;
-      for (ll i = 0; i < k; ++i) {
-        double row = 0.0;
-        for (ll j = 0; j < k; ++j) row += f[j] * R[i * k + j];
-        n2 += row * f[i];
-      }
-      double s2 = 1.0 - n2, best = INFINITY;
+      double n2 = quad_form(f, R, k), s2 = 1.0 - n2, best = INFINITY;
       if (s2 < 0) best = -INFINITY;
       else {
         double sq = sqrt(s2);

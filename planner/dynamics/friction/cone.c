@@ -256,11 +256,10 @@ static int cone_candidates(const double *cl, const double *Gl, double mu, double
   return nc;
 }
 
-/* centre c (3) and Gram matrix G (3x3, row-major) in the frame (n, t1, t2) of the unit
- * normal nv, t1, t2 from friction.tangent_basis (the axis of the smallest |n_i|) */
-static void cone_local(const double *c, const double *G, const double *nv, double *cl,
-                       double *Gl) {
-  double ax[3] = {0, 0, 0}, t1[3], t2[3];
+/* the tangents t1, t2 (3 each) of the unit normal nv: friction.tangent_basis (t1 = n x
+ * the axis of the smallest |n_i|, normalized; t2 = n x t1) */
+static void tangent_frame(const double *nv, double *t1, double *t2) {
+  double ax[3] = {0, 0, 0};
   int am = 0;
   for (int a = 1; a < 3; ++a)
     if (fabs(nv[a]) < fabs(nv[am])) am = a;
@@ -273,6 +272,14 @@ static void cone_local(const double *c, const double *G, const double *nv, doubl
   t2[0] = nv[1] * t1[2] - nv[2] * t1[1];
   t2[1] = nv[2] * t1[0] - nv[0] * t1[2];
   t2[2] = nv[0] * t1[1] - nv[1] * t1[0];
+}
+
+/* centre c (3) and Gram matrix G (3x3, row-major) in the frame (n, t1, t2) of the unit
+ * normal nv (tangent_frame) */
+static void cone_local(const double *c, const double *G, const double *nv, double *cl,
+                       double *Gl) {
+  double t1[3], t2[3];
+  tangent_frame(nv, t1, t2);
   const double *B[3] = {nv, t1, t2};
   for (int r = 0; r < 3; ++r) {
     cl[r] = B[r][0] * c[0] + B[r][1] * c[1] + B[r][2] * c[2];
@@ -700,19 +707,8 @@ int dmgrasp_polyhedral_faces(ll m, ll n, ll k, ll d, ll inner, double delta,
     for (ll i = 0; i < n; ++i) {
       const double *nv = Nrm + (r * n + i) * 3, *cm = CM + (r * n + i) * 3 * k;
       const double *S = G + (r * n + i) * 9;
-      double ax[3] = {0, 0, 0}, t1[3], t2[3], c0[3];
-      int am = 0;
-      for (int a = 1; a < 3; ++a)
-        if (fabs(nv[a]) < fabs(nv[am])) am = a;
-      ax[am] = 1.0;
-      t1[0] = nv[1] * ax[2] - nv[2] * ax[1];
-      t1[1] = nv[2] * ax[0] - nv[0] * ax[2];
-      t1[2] = nv[0] * ax[1] - nv[1] * ax[0];
-      double nt = sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
-      for (int a = 0; a < 3; ++a) t1[a] /= nt;
-      t2[0] = nv[1] * t1[2] - nv[2] * t1[1];
-      t2[1] = nv[2] * t1[0] - nv[0] * t1[2];
-      t2[2] = nv[0] * t1[1] - nv[1] * t1[0];
+      double t1[3], t2[3], c0[3];
+      tangent_frame(nv, t1, t2);
       for (int a = 0; a < 3; ++a) c0[a] = C0[(r * n + i) * 3 + a] - shift * nv[a];
       for (ll j = 0; j < d; ++j) {
         double phi = (double)j * (2 * M_PI / (double)d), co = cos(phi), si = sin(phi), f[3];
