@@ -73,6 +73,8 @@ _LOCK = threading.Lock()
 # full search TriFinger 0.64–0.68 ms per configuration at both, Allegro 1.19–1.31 ms;
 # the same numbers bit for bit; scripts/bench_search.py)
 CFLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
+# CasADi's calling convention for C code that calls kernels through pointers (ipm.c, checks.c)
+KERNELS_HEADER = Path(__file__).with_name("kernels.h")
 
 
 def address(a: np.ndarray) -> int:

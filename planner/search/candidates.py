@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from planner.search.checks import chosen_candidates
 from planner.search.problem import EPS_NORM, ProblemData
 from planner.search.result import VERIFY_TOL
 
@@ -164,54 +165,39 @@ def measure_columns(mz: dict[str, np.ndarray]) -> np.ndarray:
     return np.stack([mz["w_bar"], mz["w_G"], mz["eta"]], axis=-1)
 
 
+STAGE_CODES = {"start": 0, "wbar": 1, "wG": 2, "eta": 3}  # Candidates.stage → the C choice
+
+
 def choose(data: ProblemData, pool: Candidates, objective: str
            ) -> tuple[Candidates, Choice]:
     """The best verified candidate per configuration under the objective (η fallback when
-    w̄_G = 0 on all of them), and whether a certified solver point confirms it.  Returns
-    the pool with its checks completed (:meth:`Candidates.with_checks`: each point is
-    verified and measured once) and the choice."""
+    w̄_G = 0 on all of them), and whether a certified solver point confirms it
+    (:func:`planner.search.checks.chosen_candidates`).  Returns the pool with its checks
+    completed (:meth:`Candidates.with_checks`: each point is verified and measured once)
+    and the choice."""
     N, k = len(data), data.structure.k
-    cfg, F, kkt, tag = pool.cfg, pool.F, pool.kkt, pool.stage
-    its = np.bincount(cfg, weights=pool.iterations, minlength=N).astype(int)
-    n_solves = np.bincount(cfg[tag != "start"], minlength=N)
     # (the measures of points that are not finite are never read: they are unverified)
     pool = pool.with_checks(data)
     okF = pool.verified == 1.0
     meas = pool.measures
     val = np.where(okF, meas[:, 0 if objective == "wbar" else 1], -np.inf)
     eta = np.where(okF, meas[:, 2], np.inf)
-    best_val = np.full(N, -np.inf)
-    np.maximum.at(best_val, cfg, val)
-    use_eta = (objective == "wbar") & ~(best_val > 0.0)
-    score = np.where(use_eta[cfg], -eta, val)
-    best_score = np.full(N, -np.inf)
-    np.maximum.at(best_score, cfg, score)
-    chosen_obj = np.where(use_eta, "eta", objective)
-    pick = np.full(N, -1)
-    cand = okF.nonzero()[0]  # per configuration the best verified point, ties: the first
-    order = cand[np.lexsort((cand, -score[cand], cfg[cand]))]
-    first = np.ones(len(order), bool)
-    first[1:] = cfg[order[1:]] != cfg[order[:-1]]
-    pick[cfg[order[first]]] = order[first]
-    certified = (tag != "start") & (kkt <= KKT_TOL) & okF & (tag == chosen_obj[cfg])
-    tie = TIE * np.maximum(1.0, np.abs(best_score[cfg]))
-    confirm = certified & (score >= best_score[cfg] - tie)
-    confirmed = np.zeros(N, bool)
-    confirmed[cfg[confirm]] = True
-    kk = np.full(N, np.inf)
-    np.minimum.at(kk, cfg[confirm], kkt[confirm])
-    by = np.full(N, "", object)
-    last = (confirm & (kkt == kk[cfg])).nonzero()[0][::-1]  # the last such point wins
-    _, at = np.unique(cfg[last], return_index=True)
-    by[cfg[last[at]]] = pool.solver[last[at]]
+    stage = np.array([STAGE_CODES[s] for s in pool.stage], dtype=np.int64)
+    its, n_solves, use_eta, best_score, pick, confirmed, kk, by = chosen_candidates(
+        N, pool.cfg, okF, val, eta, pool.kkt, stage, pool.iterations, objective == "wbar",
+        STAGE_CODES[objective], STAGE_CODES["eta"], KKT_TOL, TIE)
     ok = pick >= 0
     Fb = np.full((N, k), np.nan)
-    Fb[ok] = F[pick[ok]]
+    Fb[ok] = pool.F[pick[ok]]
     eta_b = np.full(N, np.inf)
     eta_b[ok] = eta[pick[ok]]
+    solver = np.full(N, "", object)
+    has = by >= 0
+    solver[has] = pool.solver[by[has]]
     return pool, Choice(F=Fb, value=best_score, eta=eta_b, feasible=ok, confirmed=confirmed,
                         kkt=np.where(confirmed, kk, np.nan), use_eta=use_eta,
-                        iterations=its, n_solves=n_solves, solver=by)
+                        iterations=its, n_solves=n_solves, solver=solver)
 
 
-__all__ = ["Candidates", "Choice", "KKT_TOL", "TIE", "choose", "feasible", "measure_columns"]
+__all__ = ["Candidates", "Choice", "KKT_TOL", "STAGE_CODES", "TIE", "choose", "feasible",
+           "measure_columns"]

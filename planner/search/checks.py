@@ -3,13 +3,19 @@
 * :func:`kkt_conditions`: the conditions of the KKT certificate besides stationarity
   (:func:`planner.search.nlp.kkt_residual`) — bounds, multiplier signs, complementarity;
   the twin :func:`_kkt_conditions` agrees bit for bit;
+* :func:`kkt_residuals`: the whole certificate, the problem's derivative kernel called from
+  C at every point (twin: the numpy path of :func:`~planner.search.nlp.kkt_residual`, to
+  rounding);
 * :func:`point_measures`: the closed forms of (w̄_G, w_G, η) at internal forces
   (:meth:`planner.search.problem.ProblemData.measures`, the twin, agrees to rounding);
 * :func:`face_margins`: the smallest margin of the exact planar faces at internal forces
   (:meth:`planner.search.problem.ProblemData.norm_and_margins`; twin: its numpy path);
 * :func:`chosen_starts`: which candidates become the starts of the local solves
   (:func:`planner.search.starts.choose_starts`; the twin :func:`_chosen_starts` chooses
-  the same).
+  the same);
+* :func:`chosen_candidates`: the best verified candidate of every configuration and
+  whether a certified point confirms it (:func:`planner.search.candidates.choose`; the
+  twin :func:`_chosen_candidates` chooses the same, bit for bit).
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.kernels import address, c_library
+from planner.kernels import KERNELS_HEADER, address, c_library
 
 
 def kkt_conditions(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray,
@@ -42,6 +48,42 @@ def kkt_conditions(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray, lam_g: np.nd
     lib.dmgrasp_kkt_conditions(N, ng, nx, *[address(a) for a in arrays], float(compl_tol),
                                float(feas_tol), address(ok))
     return ok.astype(bool)
+
+
+def kkt_residuals(derivatives, X: np.ndarray, P: np.ndarray, lam_g: np.ndarray,
+                  lam_x: np.ndarray, lbg: np.ndarray, ubg: np.ndarray, lbx: np.ndarray,
+                  ubx: np.ndarray, compl_tol: float = 1e-8, feas_tol: float = 1e-9
+                  ) -> np.ndarray | None:
+    """The KKT certificate of :func:`~planner.search.nlp.kkt_residual` (N,) at solver
+    points X (N, nx) with parameter rows P (N, np) and multipliers λ_g (N, ng), λ_x
+    (N, nx), computed in ``checks.c``: the problem's kernel ``derivatives`` (x, p, λ →
+    J, g, ∇J, ∂g/∂x, H; a :class:`~planner.kernels.BatchFunction`, compiled or — while it
+    compiles — through CasADi's virtual machine) at every point, the residual
+    ‖∇J + (∂g/∂x)ᵀλ_g + λ_x‖∞ and the conditions of :func:`kkt_conditions` (∞ where they
+    fail).  None without a C compiler or where the kernel will not be compiled
+    (the numpy path then runs)."""
+    lib = checks_library()
+    if lib is None or not (derivatives.backend == "compiled" or derivatives.compiling):
+        return None
+    N, nx = np.shape(X)
+    ng = np.shape(lbg)[0]
+    n_p = derivatives.in_shape[1][0] * derivatives.in_shape[1][1]
+    full = lambda b: b if np.shape(b) == (N, nx) else np.broadcast_to(b, (N, nx))  # noqa: E731
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in
+              (X, P, lam_g, lam_x, lbg, ubg, full(lbx), full(ubx))]
+    # the C loop reads these sizes: never past an array's end (else the numpy path)
+    shapes = [(N, nx), (N, n_p), (N, ng), (N, nx), (ng,), (ng,), (N, nx), (N, nx)]
+    if any(a.shape != sh for a, sh in zip(arrays, shapes, strict=True)) or \
+            derivatives.in_shape[0][0] * derivatives.in_shape[0][1] != nx:
+        return None
+    kern = np.array(derivatives.c_function(), dtype=np.uintp)
+    res = np.empty(N)
+    rc = lib.dmgrasp_kkt_residual(N, ng, nx, n_p, *map(address, arrays),
+                                  address(kern), float(compl_tol), float(feas_tol),
+                                  address(res))
+    if rc != 0:  # pragma: no cover - memory, or a kernel of more arguments than C holds
+        raise RuntimeError(f"the compiled KKT certificate failed ({rc})")
+    return res
 
 
 def _kkt_conditions(g, lbg, ubg, lam_g, X, lbx, ubx, lam_x, compl_tol: float,
@@ -188,15 +230,89 @@ def _chosen_starts(F, ok, val, eta, n_starts: int) -> np.ndarray:
     return sel
 
 
+def chosen_candidates(N: int, cfg: np.ndarray, ok: np.ndarray, val: np.ndarray,
+                      eta: np.ndarray, kkt: np.ndarray, stage: np.ndarray,
+                      iterations: np.ndarray, want_eta: bool, objective: int, eta_code: int,
+                      kkt_tol: float, tie: float) -> tuple[np.ndarray, ...]:
+    """The choice of :func:`~planner.search.candidates.choose` over M candidates of N
+    configurations: cfg (M,), ok (M,) verified, val (M,) the objective's value (−∞ where not
+    verified), eta (M,) (∞ there), kkt (M,), stage (M,) 0 for a start, else the code of the
+    objective its solve ended on, iterations (M,); ``want_eta``: the objective is w̄_G (its
+    zero falls back to η, code ``eta_code``); ``objective``: the objective's code.  Returns
+    per configuration (N,) the iterations, the solver points, use_eta, the best score
+    (value), the pick (−1 where none is verified), confirmed, the smallest confirming KKT
+    residual (∞ where none) and the last confirming point of it (−1 where none).  Compiled
+    (``checks.c``), else :func:`_chosen_candidates` (the same comparisons: bit for bit)."""
+    lib = checks_library()
+    M = len(cfg)
+    args = (N, cfg, ok, val, eta, kkt, stage, iterations, want_eta, objective, eta_code,
+            kkt_tol, tie)
+    if lib is None or M == 0 or N == 0:
+        return _chosen_candidates(*args)
+    ints = [np.ascontiguousarray(a, dtype=np.int64) for a in (cfg, ok, stage, iterations)]
+    floats = [np.ascontiguousarray(a, dtype=float) for a in (val, eta, kkt)]
+    if any(a.shape != (M,) for a in (*ints, *floats)) or not (
+            (ints[0] >= 0).all() and (ints[0] < N).all()):
+        raise ValueError("chosen_candidates: every array has one entry per candidate and "
+                         f"cfg lies in [0, {N})")
+    out_i = np.empty((6, N), dtype=np.int64)  # its, n_solves, use_eta, pick, confirmed, by
+    out_f = np.empty((2, N))  # value, kk
+    a_i, a_f = address(out_i), address(out_f)
+    c, o, st, it = (address(a) for a in ints)
+    v, e, kk = (address(a) for a in floats)
+    lib.dmgrasp_choose(N, M, c, o, v, e, kk, st, it, int(want_eta), int(objective),
+                       int(eta_code), float(kkt_tol), float(tie), a_i, a_i + 8 * N,
+                       a_i + 16 * N, a_f, a_i + 24 * N, a_i + 32 * N, a_f + 8 * N,
+                       a_i + 40 * N)
+    its, n_solves, use_eta, pick, confirmed, by = out_i
+    return (its, n_solves, use_eta.astype(bool), out_f[0], pick, confirmed.astype(bool),
+            out_f[1], by)
+
+
+def _chosen_candidates(N, cfg, ok, val, eta, kkt, stage, iterations, want_eta, objective,
+                       eta_code, kkt_tol, tie) -> tuple[np.ndarray, ...]:
+    """:func:`chosen_candidates` in numpy, vectorized over the candidates."""
+    its = np.bincount(cfg, weights=iterations, minlength=N).astype(np.int64)
+    n_solves = np.bincount(cfg[stage != 0], minlength=N).astype(np.int64)
+    best_val = np.full(N, -np.inf)
+    np.maximum.at(best_val, cfg, val)
+    use_eta = bool(want_eta) & ~(best_val > 0.0)
+    score = np.where(use_eta[cfg], -eta, val)
+    best = np.full(N, -np.inf)
+    np.maximum.at(best, cfg, score)
+    chosen = np.where(use_eta, eta_code, objective)
+    pick = np.full(N, -1, dtype=np.int64)
+    cand = ok.nonzero()[0]  # per configuration the best verified point, ties: the first
+    order = cand[np.lexsort((cand, -score[cand], cfg[cand]))]
+    first = np.ones(len(order), bool)
+    first[1:] = cfg[order[1:]] != cfg[order[:-1]]
+    pick[cfg[order[first]]] = order[first]
+    certified = (stage != 0) & (kkt <= kkt_tol) & ok & (stage == chosen[cfg])
+    confirm = certified & (score >= best[cfg] - tie * np.maximum(1.0, np.abs(best[cfg])))
+    confirmed = np.zeros(N, bool)
+    confirmed[cfg[confirm]] = True
+    kk = np.full(N, np.inf)
+    np.minimum.at(kk, cfg[confirm], kkt[confirm])
+    by = np.full(N, -1, dtype=np.int64)
+    last = (confirm & (kkt == kk[cfg])).nonzero()[0][::-1]  # the last such point wins
+    _, at = np.unique(cfg[last], return_index=True)
+    by[cfg[last[at]]] = last[at]
+    return its, n_solves, use_eta, best, pick, confirmed, kk, by
+
+
 @cache
 def checks_library():
     """``checks.c`` compiled (:func:`planner.kernels.c_library`), or None."""
     return c_library([], Path(__file__).with_name("checks.c").read_text(), "search_checks",
+                     headers=(KERNELS_HEADER,),
                      signatures={"dmgrasp_kkt_conditions": "LLL" + "P" * 8 + "DDP",
+                                 "dmgrasp_kkt_residual": "LLLL" + "P" * 9 + "DDP",
                                  "dmgrasp_point_measures": "LLLLL" + "P" * 4,
                                  "dmgrasp_face_margins": "LLLLLPD" + "P" * 3,
-                                 "dmgrasp_choose_starts": "LLLL" + "P" * 5})
+                                 "dmgrasp_choose_starts": "LLLL" + "P" * 5,
+                                 "dmgrasp_choose": "LL" + "P" * 7 + "LLLDD" + "P" * 8})
 
 
-__all__ = ["checks_library", "chosen_starts", "face_margins", "kkt_conditions",
-           "point_measures"]
+__all__ = ["checks_library", "chosen_candidates", "chosen_starts", "face_margins",
+           "kkt_conditions",
+           "kkt_residuals", "point_measures"]

@@ -53,7 +53,7 @@ import numpy as np
 
 from planner.kernels import BatchFunction
 from planner.options import NLPForm, NLPObjective
-from planner.search.checks import kkt_conditions
+from planner.search.checks import kkt_conditions, kkt_residuals
 from planner.search.problem import EPS_NORM, N_BRANCHES, ProblemData, Structure, param_table
 
 GUARD = 2e-9
@@ -422,6 +422,17 @@ def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarr
     N = X.shape[0]
     if N == 0:
         return np.zeros(0)
+    res = kkt_residuals(problem.derivatives, X, P, LAM_G, LAM_X, problem.lbg, problem.ubg,
+                        lbx, ubx, compl_tol, feas_tol)
+    if res is not None:  # compiled (checks.c); this function's numpy path is its twin
+        return res
+    return _kkt_residual(problem, X, LAM_G, LAM_X, P, lbx, ubx, compl_tol, feas_tol)
+
+
+def _kkt_residual(problem: NLP, X, LAM_G, LAM_X, P, lbx, ubx, compl_tol: float,
+                  feas_tol: float) -> np.ndarray:
+    """:func:`kkt_residual` in numpy (the twin of ``checks.c``'s)."""
+    N = X.shape[0]
     _, g, dJ, Jg, _ = problem.derivatives(X, P, LAM_G)
     Jg = Jg.reshape(N, problem.ng, problem.nx)
     grad = dJ.reshape(N, problem.nx) + np.einsum("ngx,ng->nx", Jg, LAM_G) + LAM_X

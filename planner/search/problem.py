@@ -140,6 +140,7 @@ class ParamTable:
 
     def __init__(self, entries: tuple[tuple[str, tuple[int, ...]], ...]):
         self.entries = entries
+        self.shapes = dict(entries)
         self.offsets: dict[str, tuple[int, int]] = {}
         i = 0
         for name, shape in entries:
@@ -165,10 +166,9 @@ class ParamTable:
         """A copy of P (N, size) with the entries in ``values`` set to them (the same rows
         as :meth:`pack` of all values would give)."""
         out = np.array(P, dtype=float)
-        shapes = dict(self.entries)
         for name, a in values.items():
             lo, hi = self.offsets[name]
-            out[:, lo:hi] = self._columns(a, shapes[name])
+            out[:, lo:hi] = self._columns(a, self.shapes[name])
         return out
 
     def unpack(self, P: np.ndarray) -> dict[str, np.ndarray]:
@@ -416,6 +416,10 @@ class ProblemData:
 
     def __init__(self, batch, options: SearchOptions):
         self._batch, self._idx = batch, None
+        # the data these were taken from (themselves here) and which of its rows they are
+        # (None: all, in order): the compiled cone tests read the source's closed forms
+        self._source: ProblemData = self
+        self._rows: np.ndarray | None = None
         self.options = options
         # polyhedral_faces by (inner, n_dirs)
         self._faces: dict[tuple[bool, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -546,8 +550,7 @@ class ProblemData:
         v = self.values
         st = self.structure
         s2 = lambda: np.maximum(1.0 - self.norm2(F[:, None])[:, 0], 0.0)  # noqa: E731
-        phi = friction.exact_point_angles(F, v["R"], v["c0"], v["Cf"], v["G0"], v["nrm"],
-                                          v["mu"], N_BRANCHES, sampled)
+        phi = self._source._angle_forms.angles(F, N_BRANCHES, sampled, rows=self._rows)
         if phi is None:  # the numpy twin
             centres = v["c0"] + np.einsum("nick,nk->nic", v["Cf"], F)
             grams = s2()[:, None, None, None] * v["G0"]
@@ -589,12 +592,16 @@ class ProblemData:
     def take(self, idx) -> ProblemData:
         """The data of the configurations ``idx`` (no recomputation, no copy of the
         grasp batch until it is asked for)."""
-        out = object.__new__(ProblemData)
         idx = np.asarray(idx, dtype=int).reshape(-1)
+        n = len(self)
+        if len(idx) == n and (n == 0 or (idx[0] == 0 and (np.diff(idx) == 1).all())):
+            return self  # every row in order: these data (immutable), nothing to take
+        out = object.__new__(ProblemData)
         if self._idx is None:
             out._batch, out._idx = self._batch, idx
         else:
             out._batch, out._idx = self._batch, self._idx[idx]
+        out._source, out._rows = self._source, idx if self._rows is None else self._rows[idx]
         out.options, out.structure, out.table = self.options, self.structure, self.table
         out._faces, out._tangents = {}, None
         out.arrays = _TakenRows(self.arrays, idx)
@@ -740,14 +747,28 @@ class ProblemData:
         if not st.spatial:
             out = face_margins(F, self.params, self.table, 2 * st.n, self.options.min_margin)
         elif not st.soft:
-            a = self.arrays
-            out = friction.exact_point_margins(F, self.values["R"], a["f_Cg"],
-                                               a["centre_maps"], a["grams"], a["normals"],
-                                               self.mu_eff)
+            out = self._source._test_forms.margins(F, rows=self._rows)
         if out is not None:
             return out
         n2 = self.norm2(F)
         return n2, self.smallest_margins(F, n2)
+
+    @cached_property
+    def _test_forms(self) -> friction.PointForms:
+        """The closed forms of the exact cone test of spatial point contacts (μ_eff per
+        configuration), converted once (:meth:`norm_and_margins`; data taken from these
+        read them by row index, no copies)."""
+        a = self.arrays
+        return friction.PointForms(self.values["R"], a["f_Cg"], a["centre_maps"], a["grams"],
+                                   a["normals"], self.mu_eff)
+
+    @cached_property
+    def _angle_forms(self) -> friction.PointForms:
+        """The closed forms of the tracked tangent angles (the NLP's σ-scaled rows, μ per
+        contact), converted once (:meth:`with_angles`)."""
+        v = self.values
+        return friction.PointForms(v["R"], v["c0"], v["Cf"], v["G0"], v["nrm"], v["mu"],
+                                   per_contact=True)
 
     def _ellipsoids(self, F: np.ndarray, s2: np.ndarray):
         """The fingertip-force ellipsoids (44) at internal forces F (N, T, k) with s² = 1 −

@@ -1,5 +1,5 @@
 """The compiled checks of candidate points against their numpy twins: the KKT conditions
-(checks.c, bit for bit), the closed-form measures and planar face margins (checks.c, to
+(checks.c, bit for bit) and the whole certificate (to rounding), the closed-form measures and planar face margins (checks.c, to
 rounding), and the exact cone test and tangent angles at points from the closed forms
 (cone.c, to rounding)."""
 
@@ -139,6 +139,66 @@ def test_kkt_conditions_accept_a_certified_point_and_refuse_each_violation(monke
     np.testing.assert_array_equal(got, [True, False, False, False, False, False])
 
 
+def _solver_points(data: ProblemData, objective: str):
+    """End points of the interior-point method from every start of the full search, with
+    their multipliers, bounds and parameter rows (N = the starts)."""
+    from planner.search import solvers
+    from planner.search.nlp import nlp
+    from planner.search.starts import feasible_starts
+
+    st = feasible_starts(data, None, None)
+    sub = data.take(st.cfg).with_angles(st.F, sampled=True)
+    prob = nlp(data.structure, objective)
+    lbx, ubx = prob.bounds_x(sub)
+    sol = solvers.solve("ipm", prob, st.F, sub.params, lbx, ubx,
+                        anchors=st.anchors[st.cfg])
+    return prob, sol, sub.params if sol.p is None else sol.p, lbx, ubx
+
+
+@needs_compiler
+@pytest.mark.parametrize("hand", ["paper-2f", "planar-3f", "trifinger"])
+@pytest.mark.parametrize("objective", ["wG", "eta"])
+def test_kkt_certificate_agrees_with_its_numpy_twin(datas, hand, objective):
+    """The certificate of solver points computed in checks.c (the derivative kernel called
+    from C) and in numpy: certified (≤ KKT_TOL) at the same points, the residuals equal to
+    rounding (2·10⁻¹⁵ of the gradient's size); a point moved off the optimum and
+    multipliers of the wrong sign are refused by both."""
+    from planner.search.nlp import _kkt_residual, kkt_residual
+
+    prob, sol, P, lbx, ubx = _solver_points(datas[hand], objective)
+    assert len(sol.x) >= 3
+    cases = [(sol.x, sol.lam_g), (sol.x + 1e-3, sol.lam_g),
+             (sol.x, -np.abs(sol.lam_g) - 1.0)]
+    for X, lam_g in cases:
+        got = kkt_residual(prob, X, lam_g, sol.lam_x, P, lbx, ubx)
+        twin = _kkt_residual(prob, X, lam_g, sol.lam_x, P, lbx, ubx, 1e-8, 1e-9)
+        np.testing.assert_array_equal(np.isfinite(got), np.isfinite(twin))
+        np.testing.assert_array_equal(got <= 1e-6, twin <= 1e-6)
+        fin = np.isfinite(twin)
+        _, _, dJ, _, _ = prob.derivatives(X, P, lam_g)
+        size = 1.0 + np.abs(dJ).max(axis=1)
+        assert np.all(np.abs(got[fin] - twin[fin]) <= 2e-15 * size[fin] * 4)
+    certified, moved, wrong = (kkt_residual(prob, X, lg, sol.lam_x, P, lbx, ubx)
+                               for X, lg in cases)
+    assert (certified <= 1e-6).sum() >= 2  # the solves reached optima here
+    assert np.all(moved[certified <= 1e-6] > 1e-6)
+    assert not np.isfinite(wrong).any()
+
+
+def test_kkt_certificate_is_none_without_a_compiled_library(datas, monkeypatch):
+    """Without checks.c (no compiler) the compiled certificate declines and the numpy path
+    answers: the same certified points."""
+    from planner.search.nlp import kkt_residual
+
+    prob, sol, P, lbx, ubx = _solver_points(datas["planar-3f"], "wG")
+    got = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, P, lbx, ubx)
+    monkeypatch.setattr(checks, "checks_library", lambda: None)
+    assert checks.kkt_residuals(prob.derivatives, sol.x, P, sol.lam_g, sol.lam_x, prob.lbg,
+                                prob.ubg, lbx, ubx) is None
+    twin = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, P, lbx, ubx)
+    np.testing.assert_array_equal(got <= 1e-6, twin <= 1e-6)
+
+
 @needs_compiler
 @pytest.mark.parametrize("hand", ["paper-2f", "planar-3f", "trifinger"])
 def test_point_measures_agree_with_their_numpy_twin(datas, monkeypatch, hand):
@@ -222,6 +282,31 @@ def test_spatial_point_angles_agree_with_the_ellipsoids_tested_apart(datas, samp
 
 
 @needs_compiler
+@needs_compiler
+def test_taken_data_test_the_source_rows_by_index(datas):
+    """Data taken from a batch (rows repeated and reordered, taken again, with tracked
+    angles) read the source's closed forms by row index: the same margins and angles, bit
+    for bit, as forms built from the taken rows themselves; rows outside the source are
+    refused."""
+    data = datas["trifinger"]
+    rng = np.random.default_rng(4)
+    sub = data.take([2, 0, 0, 1]).take([3, 0, 1, 1, 2])
+    assert sub._source is data
+    np.testing.assert_array_equal(sub._rows, [1, 2, 0, 0, 0])
+    F = _points(sub, rng, T=50)
+    a, v = sub.arrays, sub.values
+    own = friction.PointForms(v["R"], a["f_Cg"], a["centre_maps"], a["grams"], a["normals"],
+                              sub.mu_eff)
+    for got, want in zip(sub.norm_and_margins(F), own.margins(F), strict=True):
+        np.testing.assert_array_equal(got, want)
+    angled = sub.with_angles(F[:, 5], sampled=False)
+    mine = friction.PointForms(v["R"], v["c0"], v["Cf"], v["G0"], v["nrm"], v["mu"],
+                               per_contact=True).angles(F[:, 5], N_BRANCHES)
+    np.testing.assert_array_equal(angled.values["phi0"], mine)
+    with pytest.raises(ValueError, match="the rows index 3 configurations"):
+        data._test_forms.margins(F[:2], rows=np.array([0, 3]))
+
+
 def test_closed_form_tests_refuse_arrays_of_the_wrong_shape(datas):
     """The C loops read the sizes they are given: a wrong shape is refused before the call,
     with the name of the array."""
@@ -303,3 +388,74 @@ def test_chosen_starts_equal_their_numpy_twin(monkeypatch):
     taken = (got >= 0).sum(axis=1)  # n_starts = 20 > C: every distinct feasible one
     valued = (ok & ~np.isnan(val)).sum(axis=1)
     assert np.all(taken <= valued) and np.any(taken < valued)  # duplicates
+
+
+def _pools(rng, count: int = 300):
+    """Random candidate pools of the full search's choice: 1–5 configurations, 1–30
+    candidates, verified or not, starts and solver points of each objective, KKT residuals
+    around KKT_TOL, values 0 (η ≥ 1), tied, within TIE of the best or NaN."""
+    for _ in range(count):
+        N = int(rng.integers(1, 6))
+        M = int(rng.integers(1, 31))
+        cfg = rng.integers(0, N, M)
+        ok = rng.uniform(size=M) < 0.7
+        val = rng.choice([0.0, 1.0, 2.0, 2.0 + 1e-8, 3.0], M) * rng.choice([1.0, 1e3], M)
+        val[rng.uniform(size=M) < 0.05] = np.nan
+        eta = rng.choice([0.5, 1.0, 1.5, 3.0], M)
+        kkt = rng.choice([np.inf, 1e-9, 1e-7, 1e-6, 2e-6], M)
+        stage = rng.integers(0, 4, M)
+        kkt[stage == 0] = np.inf
+        its = rng.integers(0, 40, M) * (stage != 0)
+        yield N, cfg, ok, np.where(ok, val, -np.inf), np.where(ok, eta, np.inf), kkt, \
+            stage, its
+
+
+@needs_compiler
+def test_chosen_candidates_equal_their_numpy_twin_bit_for_bit():
+    """The choice of the best candidate compiled and in numpy: the same picks, values,
+    fallbacks to η, confirmations, KKT residuals and confirming points, on pools with ties,
+    values within TIE of the best, NaN values and unverified points."""
+    from planner.search.candidates import KKT_TOL, TIE
+
+    rng = np.random.default_rng(11)
+    n_confirmed = n_eta = 0
+    for pool in _pools(rng):
+        for want_eta, obj in ((True, 1), (False, 2)):
+            args = (*pool, want_eta, obj, 3, KKT_TOL, TIE)
+            got = checks.chosen_candidates(*args)
+            with np.errstate(invalid="ignore"):  # (numpy's maximum of NaN says so)
+                twin = checks._chosen_candidates(*args)
+            for a, b in zip(got, twin, strict=True):
+                np.testing.assert_array_equal(a, b)
+                assert a.dtype == b.dtype
+            n_confirmed += int(got[5].sum())
+            n_eta += int(got[2].sum())
+    assert n_confirmed > 100 and n_eta > 100  # both branches ran often
+
+
+def test_chosen_candidates_pick_the_best_verified_point():
+    """A hand-made pool of two configurations: the best verified value wins (an unverified
+    better one does not), a certified point within TIE confirms it, a start never does, and
+    a configuration whose values are all 0 falls back to the smallest η."""
+    from planner.search.candidates import KKT_TOL, TIE
+
+    inf = np.inf
+    cfg = np.array([0, 0, 0, 0, 1, 1])
+    ok = np.array([True, True, False, True, True, True])
+    val = np.array([2.0, 2.0 - 1e-9, 9.0, 1.0, 0.0, 0.0])
+    eta = np.array([0.5, 0.5, 0.5, 0.5, 1.5, 1.2])
+    kkt = np.array([inf, 1e-8, 1e-8, 1e-8, 1e-8, 1e-9])
+    stage = np.array([0, 1, 1, 1, 3, 3])
+    its = np.array([0, 5, 6, 7, 8, 9])
+    for fn in (checks.chosen_candidates, checks._chosen_candidates):
+        its_o, n_solves, use_eta, value, pick, confirmed, kk, by = fn(
+            2, cfg, ok, np.where(ok, val, -inf), np.where(ok, eta, inf), kkt, stage, its,
+            True, 1, 3, KKT_TOL, TIE)
+        np.testing.assert_array_equal(pick, [0, 5])  # the start; the smaller η
+        np.testing.assert_array_equal(use_eta, [False, True])
+        np.testing.assert_array_equal(value, [2.0, -1.2])
+        np.testing.assert_array_equal(confirmed, [True, True])  # point 1 within TIE of 2
+        np.testing.assert_array_equal(by, [1, 5])
+        np.testing.assert_array_equal(kk, [1e-8, 1e-9])
+        np.testing.assert_array_equal(its_o, [18, 17])
+        np.testing.assert_array_equal(n_solves, [3, 2])

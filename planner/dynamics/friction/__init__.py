@@ -39,6 +39,7 @@ from planner.dynamics.friction.soft import SOFT_ELLIPTIC, SOFT_LINEAR, SOFT_POIN
 from planner.dynamics.friction.spatial import (
     CONE_HEADER,
     CONE_SOURCE,
+    PointForms,
     compiled_face_coefficients,
     cone_library,
     exact_line_crossings,
@@ -61,7 +62,7 @@ __all__ = [
     "cone_edge_normals", "planar_margins", "scan_margins",
     "N_FACE_DIRS", "polyhedral_faces", "soft_faces",
     "SOFT_ELLIPTIC", "SOFT_LINEAR", "SOFT_POINT", "soft_margins",
-    "CONE_HEADER", "CONE_SOURCE", "compiled_face_coefficients", "cone_library",
+    "CONE_HEADER", "CONE_SOURCE", "PointForms", "compiled_face_coefficients", "cone_library",
     "exact_line_crossings", "exact_point_angles", "exact_point_margins",
     "exact_smallest_margins", "exact_spatial_margins",
     "exact_tangent_angles", "s_lemma", "sampled_tangent_angles", "spatial_margins",

@@ -580,19 +580,30 @@ static double line_margin(const line_job *J, double t) {
   return smallest_margin(J->P.n, C, G, J->P.Nrm, J->P.Mu) - J->delta;
 }
 
-/* ProblemData.smallest_margins, compiled: per configuration (m rows, the closed forms of
- * point_job row by row, one mu per configuration) T internal forces F (m x T x k) ->
- * norm2 = F' R F (m x T) and the smallest exact margin (m x T; -inf outside (45)) */
-int dmgrasp_point_margins(ll m, ll n, ll k, ll T, const double *F, const double *R,
-                          const double *C0, const double *CM, const double *G,
-                          const double *Nrm, const double *mu, double *norm2,
-                          double *margin) {
+/* whether the m row indices (NULL: 0 ... m - 1) address nr configurations */
+static int rows_valid(ll m, ll nr, const ll *rows) {
+  if (rows == NULL) return m <= nr;
+  for (ll r = 0; r < m; ++r)
+    if (rows[r] < 0 || rows[r] >= nr) return 0;
+  return 1;
+}
+
+/* ProblemData.smallest_margins, compiled: per point row (m rows: the configuration
+ * rows[r] of the nr closed forms of point_job, or r where rows is NULL; one mu per
+ * configuration) T internal forces F (m x T x k) -> norm2 = F' R F (m x T) and the
+ * smallest exact margin (m x T; -inf outside (45)) */
+int dmgrasp_point_margins(ll m, ll n, ll k, ll T, const double *F, ll nr, const ll *rows,
+                          const double *R, const double *C0, const double *CM,
+                          const double *G, const double *Nrm, const double *mu,
+                          double *norm2, double *margin) {
   if (n > 64 || k > 64) return 1;
+  if (!rows_valid(m, nr, rows)) return 2;
   double C[64 * 3], Gs[64 * 9], Mu[64];
   for (ll r = 0; r < m; ++r) {
-    for (ll i = 0; i < n; ++i) Mu[i] = mu[r];
-    point_job J = {n, k, R + r * k * k, C0 + r * n * 3, CM + r * n * 3 * k, G + r * n * 9,
-                   Nrm + r * n * 3, Mu};
+    ll c = rows != NULL ? rows[r] : r;
+    for (ll i = 0; i < n; ++i) Mu[i] = mu[c];
+    point_job J = {n, k, R + c * k * k, C0 + c * n * 3, CM + c * n * 3 * k, G + c * n * 9,
+                   Nrm + c * n * 3, Mu};
     for (ll t = 0; t < T; ++t) {
       double n2 = point_ellipsoids(&J, F + (r * T + t) * k, C, Gs);
       norm2[r * T + t] = n2;
@@ -602,20 +613,24 @@ int dmgrasp_point_margins(ll m, ll n, ll k, ll T, const double *F, const double 
   return 0;
 }
 
-/* ProblemData.with_angles, compiled: per configuration (m rows, point_job's closed forms
- * row by row, mu per contact) the nb (<= 8) lowest local minima of h of every contact at
- * the internal force F (m x k), exact (friction.exact_tangent_angles) or, with `sampled`,
- * among the 24 fixed angles (friction.sampled_tangent_angles) -> (m x n x nb) */
-int dmgrasp_point_angles(ll m, ll n, ll k, const double *F, const double *R,
-                         const double *C0, const double *CM, const double *G,
+/* ProblemData.with_angles, compiled: per point row (m rows: the configuration rows[r] of
+ * point_job's closed forms, or r where rows is NULL; mu per contact) the nb (<= 8) lowest
+ * local minima of h of every contact at the internal force F (m x k), exact
+ * (friction.exact_tangent_angles) or, with `sampled`, among the 24 fixed angles
+ * (friction.sampled_tangent_angles) -> (m x n x nb).  Both return 0, 1 beyond 64 contacts
+ * or dimensions (8 angles), 2 where a row index is outside [0, nr). */
+int dmgrasp_point_angles(ll m, ll n, ll k, const double *F, ll nr, const ll *rows,
+                         const double *R, const double *C0, const double *CM, const double *G,
                          const double *Nrm, const double *Mu, ll nb, ll sampled,
                          double *out) {
   if (n > 64 || k > 64 || nb > 8) return 1;
+  if (!rows_valid(m, nr, rows)) return 2;
   double C[64 * 3], Gs[64 * 9], cl[3], Gl[9];
   cone_init();
   for (ll r = 0; r < m; ++r) {
-    point_job J = {n, k, R + r * k * k, C0 + r * n * 3, CM + r * n * 3 * k, G + r * n * 9,
-                   Nrm + r * n * 3, Mu + r * n};
+    ll c = rows != NULL ? rows[r] : r;
+    point_job J = {n, k, R + c * k * k, C0 + c * n * 3, CM + c * n * 3 * k, G + c * n * 9,
+                   Nrm + c * n * 3, Mu + c * n};
     point_ellipsoids(&J, F + r * k, C, Gs);
     for (ll i = 0; i < n; ++i) {
       cone_local(C + 3 * i, Gs + 9 * i, J.Nrm + 3 * i, cl, Gl);

@@ -75,7 +75,15 @@ def spatial_margins(centres, grams, normals, mu) -> np.ndarray:
     centres (..., 3), grams (..., 3, 3) = L Lᵀ, normals (..., 3) unit, μ broadcastable to
     normals[..., 0].
     """
-    return _stationary(centres, grams, normals, mu)[0]
+    cl, w, mu, free = _free_angles(centres, grams, normals, mu)
+    rows, co, si = _trig_rows(free)
+    base = (mu * cl[..., 0])[..., None]
+    # h·√(1+μ²) at the free angles and at the fixed ones (:func:`_stationary`'s values)
+    at_free = base - cl[..., 1:2] * co - cl[..., 2:3] * si - \
+        np.sqrt(np.maximum((rows @ w[..., None])[..., 0], 0.0))
+    at_fixed = base - cl[..., 1:2] * _CO_FIXED - cl[..., 2:3] * _SI_FIXED - \
+        np.sqrt(np.maximum(w @ _Q_FIXED, 0.0))
+    return np.minimum(at_free.min(axis=-1), at_fixed.min(axis=-1)) / np.sqrt(1 + mu**2)
 
 
 CONE_SOURCE = Path(__file__).with_name("cone.c")
@@ -93,8 +101,8 @@ def cone_library():
                                  "dmgrasp_spatial_margins": "LPPPPP",
                                  "dmgrasp_smallest_margins": "LLPPPPP",
                                  "dmgrasp_line_refine": "LLLL" + "P" * 8 + "DPP",
-                                 "dmgrasp_point_margins": "LLLL" + "P" * 9,
-                                 "dmgrasp_point_angles": "LLL" + "P" * 7 + "LLP",
+                                 "dmgrasp_point_margins": "LLLLPL" + "P" * 9,
+                                 "dmgrasp_point_angles": "LLLPL" + "P" * 7 + "LLP",
                                  "dmgrasp_polyhedral_faces": "LLLLLD" + "P" * 8,
                                  "dmgrasp_tangent_angles": "LPPPPLP",
                                  "dmgrasp_sampled_angles": "LPPPPLP"})
@@ -195,23 +203,98 @@ def exact_line_crossings(origin, step, R, f_Cg, centre_maps, grams, normals, mu,
     return out
 
 
-def _closed_forms(F, R, f_Cg, centre_maps, grams, normals, mu, mu_shape, who: str):
-    """The inputs of cone.c's point_job rows as C-contiguous float arrays, their shapes
-    checked (the C loop reads these sizes: never past an array's end)."""
-    arrays = [np.ascontiguousarray(a, dtype=float) for a in
-              (F, R, f_Cg, centre_maps, grams, normals, mu)]
-    if arrays[0].ndim < 2 or arrays[2].ndim != 3:
-        raise ValueError(f"{who}: F {arrays[0].shape} and f_Cg {arrays[2].shape}; give them "
-                         "as (N, [T,] k) and (N, n, 3)")
-    N, k, n = arrays[0].shape[0], arrays[0].shape[-1], arrays[2].shape[1]
-    want = [arrays[0].shape, (N, k, k), (N, n, 3), (N, n, 3, k), (N, n, 3, 3), (N, n, 3),
-            mu_shape(N, n)]
-    names = ("F", "R", "f_Cg", "centre_maps", "grams", "normals", "mu")
-    for name, a, shape in zip(names, arrays, want, strict=True):
-        if a.shape != shape:
-            raise ValueError(f"{who}: {name} has shape {a.shape}, expected {shape} for "
-                             f"N = {N} configurations, k = {k}, n = {n} contacts")
-    return arrays, N, n, k
+class PointForms:
+    """The closed forms (44) of N configurations' ellipsoids as ``cone.c`` reads them, row
+    by row — R (N, k, k), f_Cg (N, n, 3), centre maps (N, n, 3, k), Gram matrices at s = 1
+    (N, n, 3, 3), the normals (N, n, 3) and μ, one per configuration (N,) or, with
+    ``per_contact``, per contact (N, n) — as C-contiguous float arrays whose shapes are
+    checked once (the C loops read these sizes: never past an array's end), with their
+    addresses: the exact cone test (:meth:`margins`) and the tangent angles
+    (:meth:`angles`) at internal forces, as often as a search asks, without converting them
+    again (:meth:`planner.search.problem.ProblemData.norm_and_margins`)."""
+
+    __slots__ = ("N", "n", "k", "per_contact", "_arrays", "_addresses")
+
+    def __init__(self, R, f_Cg, centre_maps, grams, normals, mu, per_contact: bool = False):
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in
+                  (R, f_Cg, centre_maps, grams, normals, mu)]
+        if arrays[1].ndim != 3 or arrays[0].ndim != 3:
+            raise ValueError(f"point forms: R {arrays[0].shape} and f_Cg {arrays[1].shape}; "
+                             "give them as (N, k, k) and (N, n, 3)")
+        N, k, n = arrays[1].shape[0], arrays[0].shape[-1], arrays[1].shape[1]
+        want = [(N, k, k), (N, n, 3), (N, n, 3, k), (N, n, 3, 3), (N, n, 3),
+                (N, n) if per_contact else (N,)]
+        names = ("R", "f_Cg", "centre_maps", "grams", "normals", "mu")
+        for name, a, shape in zip(names, arrays, want, strict=True):
+            if a.shape != shape:
+                raise ValueError(f"point forms: {name} has shape {a.shape}, expected {shape} "
+                                 f"for N = {N} configurations, k = {k}, n = {n} contacts")
+        self.N, self.n, self.k, self.per_contact = N, n, k, per_contact
+        self._arrays = arrays  # (kept alive: C reads them through the addresses)
+        self._addresses = [address(a) for a in arrays]
+
+    def _points(self, F, rows, ndim: int, who: str) -> tuple[np.ndarray, np.ndarray | None]:
+        """F as C reads it and the configuration of each of its rows (None: row r is
+        configuration r), checked against these forms."""
+        F = np.ascontiguousarray(F, dtype=float)
+        M = self.N if rows is None else len(rows)
+        if F.ndim != ndim or F.shape[0] != M or F.shape[-1] != self.k:
+            shape = "(N, T, k)" if ndim == 3 else "(N, k)"
+            raise ValueError(f"{who}: F has shape {F.shape}; give it as {shape} with N = "
+                             f"{M}, k = {self.k}")
+        if rows is not None:
+            rows = np.ascontiguousarray(rows, dtype=np.int64)
+            if rows.ndim != 1:
+                raise ValueError(f"{who}: the rows are one index per row of F")
+        return F, rows
+
+    def _rows_refused(self, rc: int, rows, who: str) -> None:
+        """The error of a C call that refused ``rows`` (cone.c checks them: rc 2)."""
+        if rc == 2:
+            raise ValueError(f"{who}: the rows index {self.N} configurations; got "
+                             f"{np.asarray(rows).min()} … {np.asarray(rows).max()}")
+        if rc:  # pragma: no cover - the sizes are checked before the call
+            raise RuntimeError(f"{who}: cone.c failed ({rc})")
+
+    def margins(self, F, rows: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray] | None:
+        """(‖·‖² of (45) (M, T), the smallest exact margin (M, T) [N], −∞ outside (45)) at
+        internal forces F (M, T, k) of the configurations ``rows`` (M,) (default: every
+        configuration, M = N): :func:`exact_point_margins`."""
+        if self.per_contact:
+            raise ValueError("exact_point_margins: μ is one per configuration, (N,)")
+        F, rows = self._points(F, rows, 3, "exact_point_margins")
+        lib = cone_library()
+        if lib is None or self.n > 64 or self.k > 64:
+            return None
+        M, T = F.shape[:2]
+        norm2, margin = np.empty((M, T)), np.empty((M, T))
+        if M and T:
+            rc = lib.dmgrasp_point_margins(M, self.n, self.k, T, address(F), self.N,
+                                           None if rows is None else address(rows),
+                                           *self._addresses, address(norm2), address(margin))
+            self._rows_refused(rc, rows, "exact_point_margins")
+        return norm2, margin
+
+    def angles(self, F, count: int = 2, sampled: bool = False,
+               rows: np.ndarray | None = None) -> np.ndarray | None:
+        """The tangent angles (M, n, count) [rad] at internal forces F (M, k) of the
+        configurations ``rows`` (M,) (default: every configuration):
+        :func:`exact_point_angles`."""
+        if not self.per_contact:
+            raise ValueError("exact_point_angles: μ is one per contact, (N, n)")
+        F, rows = self._points(F, rows, 2, "exact_point_angles")
+        lib = cone_library()
+        if lib is None or self.n > 64 or self.k > 64 or count > 8:
+            return None
+        M = F.shape[0]
+        out = np.empty((M, self.n, count))
+        if M and self.n:
+            rc = lib.dmgrasp_point_angles(M, self.n, self.k, address(F), self.N,
+                                          None if rows is None else address(rows),
+                                          *self._addresses, count, int(sampled), address(out))
+            self._rows_refused(rc, rows, "exact_point_angles")
+        return out
 
 
 def exact_point_margins(F, R, f_Cg, centre_maps, grams, normals, mu
@@ -223,21 +306,9 @@ def exact_point_margins(F, R, f_Cg, centre_maps, grams, normals, mu
     margin −∞ outside (45).  The same test as :func:`exact_smallest_margins` of the
     ellipsoids at F (the sums of the closed forms in index order: the numpy twin,
     :meth:`planner.search.problem.ProblemData.smallest_margins`, agrees to rounding).
-    None without a C compiler (or beyond 64 contacts or dimensions)."""
-    arrays, N, n, k = _closed_forms(F, R, f_Cg, centre_maps, grams, normals, mu,
-                                    lambda N, n: (N,), "exact_point_margins")
-    if arrays[0].ndim != 3:
-        raise ValueError(f"exact_point_margins: F has shape {arrays[0].shape}; give it as "
-                         "(N, T, k)")
-    lib = cone_library()
-    if lib is None or n > 64 or k > 64:
-        return None
-    T = arrays[0].shape[1]
-    norm2, margin = np.empty((N, T)), np.empty((N, T))
-    if N and T:
-        lib.dmgrasp_point_margins(N, n, k, T, *[address(a) for a in arrays], address(norm2),
-                                  address(margin))
-    return norm2, margin
+    None without a C compiler (or beyond 64 contacts or dimensions).  Repeated tests of the
+    same configurations: :class:`PointForms`."""
+    return PointForms(R, f_Cg, centre_maps, grams, normals, mu).margins(F)
 
 
 def exact_point_angles(F, R, f_Cg, centre_maps, grams, normals, mu, count: int = 2,
@@ -248,19 +319,8 @@ def exact_point_angles(F, R, f_Cg, centre_maps, grams, normals, mu, count: int =
     :func:`sampled_tangent_angles`) in one pass of ``cone.c``; the ellipsoids' factors
     scaled by s = √max(1 − ‖F‖², 0).  None without a C compiler (or beyond 64 contacts or
     dimensions, or 8 angles)."""
-    arrays, N, n, k = _closed_forms(F, R, f_Cg, centre_maps, grams, normals, mu,
-                                    lambda N, n: (N, n), "exact_point_angles")
-    if arrays[0].ndim != 2:
-        raise ValueError(f"exact_point_angles: F has shape {arrays[0].shape}; give it as "
-                         "(N, k)")
-    lib = cone_library()
-    if lib is None or n > 64 or k > 64 or count > 8:
-        return None
-    out = np.empty((N, n, count))
-    if N and n:
-        lib.dmgrasp_point_angles(N, n, k, *[address(a) for a in arrays], count, int(sampled),
-                                 address(out))
-    return out
+    return PointForms(R, f_Cg, centre_maps, grams, normals, mu, per_contact=True).angles(
+        F, count, sampled)
 
 
 def compiled_face_coefficients(f_Cg, centre_maps, grams, normals, mu, delta: float,
@@ -371,12 +431,18 @@ def _trig_rows(phi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.stack([np.ones_like(co), co, si, co * co, co * si, si * si], axis=-1), co, si
 
 
+_Q_ENTRIES = np.array([0, 1, 2, 4, 5, 8])  # G_nn, G_n1, G_n2, G_11, G_12, G_22 (row-major)
+_Q_SCALES = np.array([1.0, -2.0, -2.0, 1.0, 2.0, 1.0])
+
+
 def _q_weights(Gl, mu) -> np.ndarray:
     """The weights (..., 6) of Q(φ) = a(φ)ᵀ G a(φ) (:func:`margin_function`) on
-    :func:`_trig_rows`: (μ² G_nn, −2μ G_n1, −2μ G_n2, G_11, 2 G_12, G_22)."""
-    g = Gl.reshape(Gl.shape[:-2] + (9,))
-    return np.stack([mu * mu * g[..., 0], -2 * mu * g[..., 1], -2 * mu * g[..., 2], g[..., 4],
-                     2 * g[..., 5], g[..., 8]], axis=-1)
+    :func:`_trig_rows`: (μ² G_nn, −2μ G_n1, −2μ G_n2, G_11, 2 G_12, G_22) (the scales by
+    ±2 are exact, so the products are those of the formula as written)."""
+    w = Gl.reshape(Gl.shape[:-2] + (9,))[..., _Q_ENTRIES] * _Q_SCALES
+    w[..., 0] *= mu * mu
+    w[..., 1:3] *= mu[..., None]
+    return w
 
 
 def _stationary_maps():
@@ -395,12 +461,14 @@ def _stationary_maps():
 
 
 _Q16, _DQ16, _LIN16, _TO_T, _Q_FIXED, _CO_FIXED, _SI_FIXED = _stationary_maps()
+_SUB_ROWS, _SUB_COLS = np.arange(1, 8), np.arange(7)  # the companion matrix's subdiagonal
 
 
-def _stationary(centres, grams, normals, mu):
-    """Margins (..., n), candidate angles (..., C) and h·√(1+μ²) at them: the real parts of
-    the roots of the stationarity polynomial (companion-matrix eigenvalues), the 24 fixed
-    angles and the minimizer of the linear part."""
+def _free_angles(centres, grams, normals, mu):
+    """The local frame's centres c_l (..., 3), the weights w (..., 6) of Q (:func:`_q_weights`),
+    μ broadcast (...) and the free candidate angles (..., 9) [rad]: the real parts of the
+    roots of the stationarity polynomial (companion-matrix eigenvalues), then the minimizer
+    of the linear part."""
     centres, grams = np.asarray(centres, float), np.asarray(grams, float)
     shape = np.asarray(normals).shape[:-1]
     mu = np.broadcast_to(np.asarray(mu, dtype=float), shape)
@@ -416,10 +484,19 @@ def _stationary(centres, grams, normals, mu):
     lead = np.where(np.abs(lead) < 1e-12, np.where(lead < 0, -1e-12, 1e-12), lead)
     comp = np.zeros(shape + (8, 8))
     comp[..., 0, :] = -coef[..., 7::-1] / lead[..., None]
-    comp[..., np.arange(1, 8), np.arange(7)] = 1.0
+    comp[..., _SUB_ROWS, _SUB_COLS] = 1.0
     roots = np.linalg.eigvals(comp) if comp.size else np.zeros(shape + (8,))
     free = np.concatenate([2 * np.arctan(roots.real),
                            np.arctan2(cl[..., 2], cl[..., 1])[..., None]], axis=-1)
+    return cl, w, mu, free
+
+
+def _stationary(centres, grams, normals, mu):
+    """Margins (..., n), candidate angles (..., C) and h·√(1+μ²) at them: the free angles
+    of :func:`_free_angles`, the 24 fixed angles (the margins alone:
+    :func:`spatial_margins`)."""
+    cl, w, mu, free = _free_angles(centres, grams, normals, mu)
+    shape = mu.shape
     rows, co, si = _trig_rows(free)
     fixed = shape + (len(FIXED_ANGLES),)
     # the candidates: the roots, the fixed angles, the linear part's minimizer

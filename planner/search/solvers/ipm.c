@@ -20,6 +20,7 @@
 #include <string.h>
 
 #include "cone.h"
+#include "kernels.h"
 
 typedef struct {
   ll nx, ng, np, nc;
@@ -31,22 +32,10 @@ typedef struct {
   double tiny;
 } ipm_problem;
 
-/* CasADi's generated function f(arg, res, iw, w, mem) and its f_work(sz_arg, sz_res,
- * sz_iw, sz_w) */
-typedef int (*kernel_fn)(const double **arg, double **res, ll *iw, double *w, int mem);
-typedef int (*work_fn)(ll *sz_arg, ll *sz_res, ll *sz_iw, ll *sz_w);
 
 /* the hooks of cone.h, from the library of cone.c */
 static int (*cone_accept_fn)(const cone_layout *, const double *, const double *);
 static int (*cone_refresh_fn)(const cone_layout *, const double *, double *, int);
-
-typedef struct {
-  const double *arg[8];
-  double *res[8];
-  ll *iw;
-  double *w;
-  kernel_fn fn;
-} kernel_mem;
 
 /* c(x) >= 0: [g[ilo] - lbg, ubg - g[iup], x[jlo] - lbx, ubx - x[jup]] */
 static void rows_c(const ipm_problem *q, const double *x, const double *g, const double *lbx,
@@ -74,6 +63,14 @@ static void lam_of_z(const ipm_problem *q, const double *z, double *lam) {
   memset(lam, 0, sizeof(double) * q->ng);
   for (ll i = 0; i < q->n_lo; ++i) lam[q->ilo[i]] -= z[i];
   for (ll i = 0; i < q->n_up; ++i) lam[q->iup[i]] += z[q->n_lo + i];
+}
+
+/* the multipliers of the variable bounds (CasADi's convention, _Rows.lam_x of ipm.py) */
+static void lam_x_of_z(const ipm_problem *q, const double *z, double *lam) {
+  const double *zx = z + q->n_lo + q->n_up;
+  memset(lam, 0, sizeof(double) * q->nx);
+  for (ll i = 0; i < q->n_xlo; ++i) lam[q->jlo[i]] -= zx[i];
+  for (ll i = 0; i < q->n_xup; ++i) lam[q->jup[i]] += zx[q->n_xlo + i];
 }
 
 static int all_positive(const double *c, ll n) {
@@ -377,21 +374,9 @@ static void move_inside(const ipm_problem *q, kernel_mem *mf, double *x, const d
   }
 }
 
-/* work memory of a kernel: 0, 1 (no memory) or 2 (more arguments than kernel_mem has) */
-static int alloc_mem(kernel_mem *m, kernel_fn fn, work_fn work) {
-  ll sz_arg, sz_res, sz_iw, sz_w;
-  m->iw = NULL;
-  m->w = NULL;
-  m->fn = fn;
-  work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-  if (sz_arg > 8 || sz_res > 8) return 2;
-  m->iw = (ll *)malloc(sizeof(ll) * (sz_iw > 0 ? sz_iw : 1));
-  m->w = (double *)malloc(sizeof(double) * (sz_w > 0 ? sz_w : 1));
-  return m->iw == NULL || m->w == NULL;
-}
-
 /* n problems: X (n x nx, in/out), P (n x np; in/out: the hooks refresh it), LBX/UBX
- * (n x nx), Z (n x nc, out), conv/iters (n, out); anchors: NULL, or per problem a point
+ * (n x nx), Z (n x nc, out) and the multipliers it gives in CasADi's convention, LAMG
+ * (n x ng, out) and LAMX (n x nx, out), conv/iters (n, out); anchors: NULL, or per problem a point
  * (n x nx) toward which a start not strictly inside first moves by the dims[11] steps
  * thetas (move_inside); lay: NULL, or the cone layout of the
  * tangency hooks (every trial point passes the exact cone test, the tracked tangency
@@ -403,7 +388,8 @@ static int alloc_mem(kernel_mem *m, kernel_fn fn, work_fn work) {
  * holds. */
 int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const double *ubg,
                 const double *consts, double *X, double *P, const double *LBX,
-                const double *UBX, double *Z, ll *conv, ll *iters, const double *anchors,
+                const double *UBX, double *Z, double *LAMG, double *LAMX, ll *conv,
+                ll *iters, const double *anchors,
                 const double *thetas, const ll *lay, void *const *kern) {
   ipm_problem q;
   q.nx = dims[0]; q.ng = dims[1]; q.np = dims[2];
@@ -430,8 +416,8 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
   /* what solve_one carves from buf: g, lam (ng); dJ, rd, gphi, dx, xt (nx); Jg (ng nx);
    * H, K, Kw (nx^2); A (nc nx); c, dz, dc, ct, Sig (nc); pt (np) */
   ll nbuf = 2 * ng + 5 * nx + ng * nx + 3 * nx * nx + nc * nx + 5 * nc + q.np;
-  int rc = alloc_mem(&mf, (kernel_fn)kern[0], (work_fn)kern[1]);
-  if (rc == 0) rc = alloc_mem(&md, (kernel_fn)kern[2], (work_fn)kern[3]);
+  int rc = kernel_alloc(&mf, (kernel_fn)kern[0], (work_fn)kern[1]);
+  if (rc == 0) rc = kernel_alloc(&md, (kernel_fn)kern[2], (work_fn)kern[3]);
   double *buf = rc == 0 ? (double *)malloc(sizeof(double) * (nbuf > 0 ? nbuf : 1)) : NULL;
   if (rc == 0 && buf == NULL) rc = 1;
   if (rc == 0)
@@ -441,8 +427,11 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
                     anchors + r * nx, thetas, dims[11], buf);
       solve_one(&q, &mf, &md, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
                 Z + r * nc, conv + r, iters + r, buf, hp);
+      lam_of_z(&q, Z + r * nc, LAMG + r * ng);
+      lam_x_of_z(&q, Z + r * nc, LAMX + r * nx);
     }
   free(buf);
-  free(mf.iw); free(mf.w); free(md.iw); free(md.w);
+  kernel_free(&mf);
+  kernel_free(&md);
   return rc;
 }

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.dynamics.friction import CONE_HEADER, cone_library
-from planner.kernels import address, c_library, function_address
+from planner.kernels import KERNELS_HEADER, address, c_library, function_address
 from planner.options import IPMLoop
 from planner.search.solvers.interface import LocalSolution, SolverHooks
 
@@ -193,7 +193,8 @@ def loop_library():
     is given (:meth:`planner.kernels.BatchFunction.c_function`, :func:`_cone_functions`);
     None without a C compiler."""
     return c_library([], Path(__file__).with_name("ipm.c").read_text(), "ipm_loop",
-                     signatures={"dmgrasp_ipm": "L" + "P" * 16}, headers=(CONE_HEADER,))
+                     signatures={"dmgrasp_ipm": "L" + "P" * 18},
+                     headers=(CONE_HEADER, KERNELS_HEADER))
 
 
 @cache
@@ -265,20 +266,20 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     cone = lay is not None
     consts = np.array([mu0, tol, KAPPA_SIGMA, RESET_BELOW, guard, TINY, sampled])
     Z = np.zeros((N, max(nc, 1)))
+    lam_g, lam_x = np.empty((N, problem.ng)), np.empty((N, problem.nx))
     conv = np.zeros(N, dtype=np.int64)
     iters = np.zeros(N, dtype=np.int64)
     kern = np.array([*problem.fg.c_function(), *problem.derivatives.c_function(),
                      *_cone_functions(cone)], dtype=np.uintp)
     rc = lib.dmgrasp_ipm(N, *map(address, (dims, idx, lbg, ubg, consts, X, P, lbx, ubx, Z,
-                                            conv, iters)),
+                                            lam_g, lam_x, conv, iters)),
                          None if anchors is None else address(anchors), address(_THETAS),
                          None if lay is None else address(lay), address(kern))
     if rc == 1:  # pragma: no cover - only when memory could not be had
         raise MemoryError("the interior-point loop could not allocate its work memory")
     if rc != 0:  # pragma: no cover - the kernels are built with 2 and 3 arguments
         raise RuntimeError(f"{problem.name}: a kernel takes more arguments than ipm.c holds")
-    Z = Z[:, :nc]
-    return LocalSolution(x=X, lam_g=rows.lam_g(Z), lam_x=rows.lam_x(Z),
+    return LocalSolution(x=X, lam_g=lam_g, lam_x=lam_x,
                          converged=conv.astype(bool), iterations=iters.astype(int),
                          solver="ipm", p=P if cone else None)
 
