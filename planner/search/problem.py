@@ -427,7 +427,7 @@ class ProblemData:
         self.structure = st = Structure.of(batch)
         # the C of the loops the searches run (compiled side by side, once per machine)
         prefetch(lines_library, loop_library, checks_library,
-                 *((friction.cone_library,) if st.spatial else ()))
+                 *((friction.cone_library, friction.check_library) if st.spatial else ()))
         self.table = param_table(st)
         gm, red = batch.matrices, batch.reduction
         self.mu_eff = np.asarray(gm.mu, dtype=float) * (1.0 - options.friction_safety)

@@ -1,7 +1,7 @@
 """The exact spatial ellipsoid-in-cone test (docs/method.md): against dense sampling of the
 semi-infinite form, against the S-lemma form, and its tangency points — for
-planner.dynamics.friction.spatial's numpy test and for its compiled twin (cone.c, the
-searches' own checks)."""
+planner.dynamics.friction.spatial's numpy test, for its compiled twin (cone.c, the
+searches' own checks) and for the results' compiled check (check.c)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import pytest
 
 from planner.dynamics import friction
 from planner.dynamics.friction import (
+    checked_spatial_margins,
     exact_spatial_margins,
     exact_tangent_angles,
     s_lemma,
@@ -22,7 +23,8 @@ from planner.kernels import compiler
 from tests.helpers import sizes
 
 TESTS = [pytest.param((spatial_margins, tangent_angles), id="numpy"),
-         pytest.param((exact_spatial_margins, exact_tangent_angles), id="cone.c")]
+         pytest.param((exact_spatial_margins, exact_tangent_angles), id="cone.c"),
+         pytest.param((checked_spatial_margins, tangent_angles), id="check.c")]
 
 
 def _pairs(rng, K):
@@ -130,6 +132,36 @@ def test_compiled_test_equals_the_numpy_test():
                                                    G[:12].reshape(3, 4, 3, 3),
                                                    n[:12].reshape(3, 4, 3), 0.5),
                                atol=1e-12 * scale, rtol=0)
+
+
+def test_results_check_equals_the_numpy_test():
+    """check.c (Aberth's roots) against the numpy test (the companion matrix's eigenvalues)
+    on 20,000 pairs, vanished, tiny, flat and spherical ellipsoids and centres on the cone's
+    axis among them: margins to 1e-13 of the pairs' size; undecided contacts go to numpy
+    (a NaN input raises there, as the numpy test does)."""
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    assert spatial.check_library() is not None  # with a compiler check.c must build
+    rng = np.random.default_rng(8)
+    c, G, n, mu = _pairs(rng, 20000)
+    G[:2000] *= 0.0
+    G[2000:4000] *= 1e-12
+    G[4000:6000] = 0.09 * np.eye(3)
+    c[6000:8000] = n[6000:8000] * rng.uniform(0.1, 3.0, (2000, 1))
+    ref, got = spatial_margins(c, G, n, mu), checked_spatial_margins(c, G, n, mu)
+    scale = 1 + np.abs(c).max() + np.sqrt(np.abs(G).max())
+    assert np.max(np.abs(got - ref)) <= 1e-13 * scale
+    assert np.isfinite(got).all()
+    sh = checked_spatial_margins(c[:12].reshape(3, 4, 3), G[:12].reshape(3, 4, 3, 3),
+                                 n[:12].reshape(3, 4, 3), 0.5)
+    np.testing.assert_allclose(sh, spatial_margins(c[:12].reshape(3, 4, 3),
+                                                   G[:12].reshape(3, 4, 3, 3),
+                                                   n[:12].reshape(3, 4, 3), 0.5),
+                               atol=1e-13 * scale, rtol=0)
+    bad = c[:3].copy()
+    bad[1, 0] = np.nan
+    with pytest.raises(np.linalg.LinAlgError):
+        checked_spatial_margins(bad, G[:3], n[:3], mu[:3])
 
 
 def test_compiled_test_at_the_bernstein_split_points():

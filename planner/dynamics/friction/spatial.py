@@ -108,6 +108,41 @@ def cone_library():
                                  "dmgrasp_sampled_angles": "LPPPPLP"})
 
 
+CHECK_SOURCE = CONE_SOURCE.with_name("check.c")  # the results' independent test
+
+
+@cache
+def check_library():
+    """``check.c`` compiled (:func:`planner.kernels.c_library`), or None: the results'
+    independent exact test (:func:`checked_spatial_margins`)."""
+    return c_library([], CHECK_SOURCE.read_text(), "cone_check",
+                     signatures={"dmgrasp_check_margins": "L" + "P" * 6})
+
+
+def checked_spatial_margins(centres, grams, normals, mu) -> np.ndarray:
+    """:func:`spatial_margins` compiled (``check.c``): the same candidates — the real
+    parts of all eight roots of the stationarity polynomial, the linear part's minimizer,
+    the 24 fixed angles — with the roots found by Aberth's simultaneous iteration instead
+    of the companion matrix's eigenvalues, and neither by ``cone.c``'s real-root isolation:
+    the results' independent check (:func:`planner.search.result.build_results`), which
+    thereby tests a search's point by another method than the search's own.  The two forms
+    agree to rounding (tests/dynamics/test_cone_spatial.py).  Contacts the iteration leaves
+    undecided (500 sweeps; or an input not finite) are tested by :func:`spatial_margins`;
+    without a C compiler this is :func:`spatial_margins`."""
+    lib = check_library()
+    if lib is None or np.size(centres) == 0:
+        return spatial_margins(centres, grams, normals, mu)
+    shape, ptrs, keep = _cone_inputs(centres, grams, normals, mu)
+    out = np.empty(len(keep[0]))
+    lib.dmgrasp_check_margins(len(out), *ptrs, address(_CHECK_MAPS), address(out))
+    undecided = np.isnan(out).nonzero()[0]
+    if len(undecided):
+        C, G, Nr, M = keep
+        out[undecided] = spatial_margins(C[undecided], G[undecided].reshape(-1, 3, 3),
+                                         Nr[undecided], M[undecided])
+    return out.reshape(shape)
+
+
 def _broadcast(a, shape) -> np.ndarray:
     """a as a C-contiguous float array of ``shape`` (broadcast into a new array where it
     has another shape: one assignment, cheaper than np.broadcast_to and a copy)."""
@@ -462,6 +497,9 @@ def _stationary_maps():
 
 _Q16, _DQ16, _LIN16, _TO_T, _Q_FIXED, _CO_FIXED, _SI_FIXED = _stationary_maps()
 _SUB_ROWS, _SUB_COLS = np.arange(1, 8), np.arange(7)  # the companion matrix's subdiagonal
+# the same maps for check.c, in its layout (Q16, DQ16, LIN16, TO_T, Q_FIXED, cos, sin)
+_CHECK_MAPS = np.ascontiguousarray(np.concatenate(
+    [a.ravel() for a in (_Q16, _DQ16, _LIN16, _TO_T, _Q_FIXED, _CO_FIXED, _SI_FIXED)]))
 
 
 def _free_angles(centres, grams, normals, mu):
