@@ -2,10 +2,11 @@
 
 Measured in one run, per hand and gravity case (none / down / up), side by side:
 
-* single configuration, warm (median over ``--single`` poses): ``full_search`` with the
-  default solver ("auto"), with IPOPT (the reference, same starts and certificates) and the
-  SLSQP peer (scipy, finite-difference gradients, on the same NLP functions from the basis
-  start — what a user would write); agreement of the values;
+* single configuration, warm (median over ``--single`` poses of the best of SINGLE_REPS
+  calls, the repetitions sweeping the poses in turn): ``full_search`` with the default
+  solver ("auto"), with IPOPT (the reference, same starts and certificates) and the SLSQP
+  peer (scipy, finite-difference gradients, on the same NLP functions from the basis
+  start — what a user would write; one call per pose); agreement of the values;
 * batched full search (all poses of one gravity in one call), per configuration; the share
   solved by the fast path's own certified points (the rest re-solved by IPOPT);
 * batched basis search, per configuration;
@@ -40,6 +41,7 @@ from planner.search.nlp import nlp
 from planner.search.problem import ProblemData
 
 GRAVITIES = ("none", "down", "up")
+SINGLE_REPS = 5  # timed single calls per pose and solver (the best counts), after a warm one
 BOX = {"paper-2f": 0.03, "planar-3f": 0.025, "trifinger": 0.02, "allegro": 0.01}
 
 
@@ -133,18 +135,20 @@ def bench_hand(name: str, n: int, n_single: int, peers: bool) -> dict:
         # single configurations
         singles = {"auto": [], "ipopt": [], "slsqp": []}
         vals = {"auto": [], "ipopt": [], "slsqp": []}
-        for j in range(min(n_single, len(data))):
-            ga = an.batch.one(j)
-            for solver in ("auto", "ipopt"):
-                full_search(ga, solver=solver)
-                ts = []
-                for _ in range(3):
+        gas = [an.batch.one(j) for j in range(min(n_single, len(data)))]
+        for solver in ("auto", "ipopt"):
+            vals[solver] = [_value(full_search(ga, solver=solver)) for ga in gas]  # warm
+            best = np.full(len(gas), np.inf)
+            # the repetitions sweep the poses in turn: a slow spell of a shared host
+            # (seconds long) then costs one repetition of a pose, not all of them
+            for _ in range(SINGLE_REPS):
+                for j, ga in enumerate(gas):
                     t0 = time.perf_counter()
-                    r = full_search(ga, solver=solver)
-                    ts.append(time.perf_counter() - t0)
-                singles[solver].append(min(ts))
-                vals[solver].append(_value(r))
-            if peers:
+                    full_search(ga, solver=solver)
+                    best[j] = min(best[j], time.perf_counter() - t0)
+            singles[solver] = list(best)
+        if peers:
+            for ga in gas:
                 v, dt = slsqp_peer(ga)
                 singles["slsqp"].append(dt)
                 vals["slsqp"].append(v)

@@ -17,8 +17,10 @@ import numpy as np
 from planner.options import NLPForm, NLPObjective, Objective
 from planner.search import solvers, tangency
 from planner.search.candidates import Candidates, feasible
-from planner.search.nlp import kkt_residual, nlp
-from planner.search.problem import ProblemData
+from planner.search.nlp import KKT_COMPL_TOL, KKT_FEAS_TOL, kkt_residual, nlp
+from planner.search.problem import EPS_NORM, ProblemData
+from planner.search.result import VERIFY_TOL
+from planner.search.solvers import PassChecks
 
 MAX_PASSES = 3  # spatial soft contacts: solves with refreshed tangency points (untracked one)
 
@@ -65,17 +67,24 @@ def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0:
     # second tests every trial point exactly
     point = st.spatial and not st.soft and prob.phi is not None and backend.takes_hooks
     for _pass in range(MAX_PASSES):
-        sub = base.take(todo).with_angles(angles_at[todo], sampled=point and not hooked)
+        sampled = point and not hooked
+        if point and backend.takes_checks:  # the backend sets the angles and checks
+            sub = base.take(todo)
+            checks = pass_checks(sub, prob, sampled)
+        else:
+            sub, checks = base.take(todo).with_angles(angles_at[todo], sampled=sampled), None
         X0 = sub.start_vector(F0[todo], lifted)
         lbx, ubx = prob.bounds_x(sub)
         hooks = None
         if point:
             hooks = tangency.exact_hooks(st) if hooked else tangency.sampled_hooks(st, prob)
         inside = sub.start_vector(anchors[todo], lifted) if backend.interior else None
-        sol = backend.solve(prob, X0, sub.params, lbx, ubx, hooks, anchors=inside)
+        sol = backend.solve(prob, X0, sub.params, lbx, ubx, hooks, anchors=inside,
+                            checks=checks)
         F[todo] = sol.x[:, :k]
         P_end = sub.params if sol.p is None else sol.p
-        kkt[todo] = kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, P_end, lbx, ubx)
+        kkt[todo] = sol.kkt if sol.kkt is not None else \
+            kkt_residual(prob, sol.x, sol.lam_g, sol.lam_x, P_end, lbx, ubx)
         its[todo] += sol.iterations
         if not st.spatial or (not st.soft and (not backend.takes_hooks or hooked)):
             break
@@ -83,7 +92,8 @@ def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0:
         # point contacts solve those again with the exact test on every trial point and the
         # tracked points following the lowest minima (the interior-point hooks); soft
         # contacts track the lowest minima found at the solver point and solve again
-        ok = feasible(sub, F[todo][:, None])[:, 0]
+        ok = sol.verified if sol.verified is not None else \
+            feasible(sub, F[todo][:, None])[:, 0]
         ver[todo] = ok
         bad = ~ok & np.isfinite(F[todo]).all(axis=1)
         if not bad.any() or _pass == MAX_PASSES - 1:
@@ -96,6 +106,30 @@ def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0:
         ver[todo] = np.nan  # solved again below
     return Candidates.of_solves(cfg, F, stage=objective, solver=solver, kkt=kkt,
                                 iterations=its, verified=ver)
+
+
+def pass_checks(sub: ProblemData, prob, sampled: bool) -> PassChecks:
+    """The checks of a pass of local solves of spatial point contacts on ``sub`` (one row
+    per start) besides solving (:class:`~planner.search.solvers.interface.PassChecks`):
+    the tracked angles at the starts (:meth:`ProblemData.with_angles`, ``sampled`` or
+    exact), then the KKT certificate (:func:`~planner.search.nlp.kkt_residual`) and the
+    exact test (:func:`~planner.search.candidates.feasible`) of the end points — as Python
+    functions and in the C loop's terms (the C functions these call, with the data's
+    closed forms; None without them)."""
+    k = sub.structure.k
+
+    def set_angles(X0, P):
+        return sub.with_angles(X0[:, :k], sampled=sampled).params
+
+    def certify(X, lam_g, lam_x, P):
+        lbx, ubx = prob.bounds_x(sub)
+        return (kkt_residual(prob, X, lam_g, lam_x, P, lbx, ubx),
+                feasible(sub, X[:, :k][:, None])[:, 0])
+
+    floor = sub.options.min_margin - VERIFY_TOL  # (feasible's thresholds)
+    ceiling = 1 - EPS_NORM + VERIFY_TOL
+    return PassChecks(set_angles=set_angles, certify=certify,
+                      c_io=sub.pass_io(sampled, floor, ceiling, KKT_COMPL_TOL, KKT_FEAS_TOL))
 
 
 def local_solves(data: ProblemData, starts: Candidates, solver: str, objective: Objective,
@@ -131,4 +165,4 @@ def local_solves(data: ProblemData, starts: Candidates, solver: str, objective: 
     return [first, on_eta, then]
 
 
-__all__ = ["MAX_PASSES", "exact_passes", "local_solves", "solve_group"]
+__all__ = ["MAX_PASSES", "exact_passes", "local_solves", "pass_checks", "solve_group"]

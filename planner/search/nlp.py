@@ -412,9 +412,14 @@ def nlp(st: Structure, objective: NLPObjective, phase1: bool = False,
                tracked=groups if st.soft else ())
 
 
+KKT_COMPL_TOL = 1e-8  # |λ|·slack of a certified point (kkt_residual's default)
+KKT_FEAS_TOL = 1e-9  # bound violation of a certified point (kkt_residual's default)
+
+
 def kkt_residual(problem: NLP, X: np.ndarray, LAM_G: np.ndarray, LAM_X: np.ndarray,
                  P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
-                 compl_tol: float = 1e-8, feas_tol: float = 1e-9) -> np.ndarray:
+                 compl_tol: float = KKT_COMPL_TOL, feas_tol: float = KKT_FEAS_TOL
+                 ) -> np.ndarray:
     """First-order KKT certificate of solver points (N,): ‖∇J + (∂g/∂x)ᵀλ_g + λ_x‖∞, or ∞
     where a point violates a bound by more than ``feas_tol``, a multiplier has the wrong
     sign, or complementarity |λ|·slack exceeds ``compl_tol``.  CasADi's sign convention:

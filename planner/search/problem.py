@@ -59,7 +59,7 @@ import casadi as ca
 import numpy as np
 
 from planner.dynamics import friction
-from planner.kernels import BatchFunction, prefetch
+from planner.kernels import BatchFunction, address, function_address, prefetch
 from planner.options import SearchOptions
 from planner.search.checks import checks_library, face_margins, point_measures
 from planner.search.lines import lines_library
@@ -761,6 +761,34 @@ class ProblemData:
         a = self.arrays
         return friction.PointForms(self.values["R"], a["f_Cg"], a["centre_maps"], a["grams"],
                                    a["normals"], self.mu_eff)
+
+    def pass_io(self, sampled: bool, margin_floor: float, norm_ceiling: float,
+                compl_tol: float, feas_tol: float
+                ) -> tuple[np.ndarray, np.ndarray, tuple] | None:
+        """The checks of a pass of local solves in the C loop's terms (``ipm.c``'s io,
+        :class:`~planner.search.solvers.interface.PassChecks`): sizes, the row of every
+        problem in the source data, the C functions of :meth:`with_angles`,
+        :meth:`norm_and_margins` and the compiled KKT certificate
+        (:func:`planner.search.checks.kkt_residuals`) and the closed forms they read; the
+        thresholds of :func:`~planner.search.candidates.feasible` and of the certificate;
+        and what keeps the arrays alive.  None for soft contacts or without the compiled
+        libraries (the Python paths then run)."""
+        st = self.structure
+        cone, chk = friction.cone_library(), checks_library()
+        if not st.spatial or st.soft or cone is None or chk is None or st.n > 64:
+            return None
+        src = self._source
+        angles, tests = src._angle_forms, src._test_forms
+        rows = np.ascontiguousarray(np.arange(len(self)) if self._rows is None else
+                                    self._rows, dtype=np.int64)
+        io = np.array([st.n, st.k, N_BRANCHES, int(sampled), len(src),
+                       self.table.offsets["phi0"][0], address(rows),
+                       function_address(cone.dmgrasp_point_angles),
+                       function_address(cone.dmgrasp_point_margins),
+                       function_address(chk.dmgrasp_kkt_residual),
+                       *angles.addresses, *tests.addresses], dtype=np.int64)
+        io_d = np.array([margin_floor, norm_ceiling, compl_tol, feas_tol])
+        return io, io_d, (rows, angles, tests)
 
     @cached_property
     def _angle_forms(self) -> friction.PointForms:

@@ -23,11 +23,14 @@ from tests.helpers import ALLEGRO_CYCLING_POSE, random_positions
 @dataclass(frozen=True)
 class _Spy(InteriorPoint):
     """The interior point whose solutions pass through ``after(problem, X0, P, lbx, ubx,
-    hooks, sol=...)`` (registered in place of "ipm" to watch or alter the searches)."""
+    hooks, sol=...)`` (registered in place of "ipm" to watch or alter the searches; it
+    takes no pass checks, so the searches certify what ``after`` returns)."""
 
     after: Callable | None = None
+    takes_checks: bool = False
 
-    def solve(self, problem, X0, P, lbx, ubx, hooks=None, anchors=None):
+    def solve(self, problem, X0, P, lbx, ubx, hooks=None, anchors=None, checks=None):
+        assert checks is None  # (takes_checks is False)
         sol = super().solve(problem, X0, P, lbx, ubx, hooks, anchors=anchors)
         return self.after(problem, X0, P, lbx, ubx, hooks, sol=sol)
 
@@ -423,3 +426,60 @@ def test_the_c_loop_moves_boundary_starts_as_interior_starts(name):
     np.testing.assert_array_equal(a.iterations, b.iterations)
     assert a.converged[:-1].all() and not a.converged[-1]
     np.testing.assert_array_equal(a.x[-1], F0[-1])
+
+
+@pytest.mark.parametrize("name", ["trifinger", "allegro"])
+@pytest.mark.parametrize("sampled", [True, False])
+def test_pass_checks_in_the_c_loop_equal_their_python_paths(name, sampled):
+    """A pass of local solves of spatial point contacts with its checks in the C loop's
+    call (the tracked angles at the starts, the KKT certificate and the exact test of the
+    end points, ipm.c calling cone.c and checks.c) and with their Python paths around the
+    same solve: the same points, multipliers, rows, certificates and verdicts, bit for bit;
+    the certificate and the test are those of kkt_residual and feasible."""
+    from planner.search import tangency
+    from planner.search.candidates import feasible
+    from planner.search.local import pass_checks
+    from planner.search.starts import feasible_starts
+
+    data = _spatial_data(name, 4, gravity="none")
+    prob = nlp(data.structure, "eta")  # (smooth everywhere: solves that reach optima)
+    _compiled_or_skip(prob)
+    st = feasible_starts(data, None, None)
+    sub = data.take(st.cfg)
+    checks = pass_checks(sub, prob, sampled)
+    assert checks.c_io is not None
+    lbx, ubx = prob.bounds_x(sub)
+    hooks = tangency.sampled_hooks(data.structure, prob) if sampled else \
+        tangency.exact_hooks(data.structure)
+    anchors = st.anchors[st.cfg]
+    got = ipm_solve(prob, st.F, sub.params, lbx, ubx, hooks, anchors=anchors, checks=checks)
+    twin = ipm_solve(prob, st.F, sub.params, lbx, ubx, hooks, anchors=anchors,
+                     checks=replace(checks, c_io=None))
+    for field in ("x", "lam_g", "lam_x", "p", "kkt", "verified", "iterations", "converged"):
+        np.testing.assert_array_equal(getattr(got, field), getattr(twin, field), err_msg=field)
+    assert got.kkt is not None and (got.kkt <= 1e-6).sum() >= 2  # certified points among them
+    np.testing.assert_array_equal(
+        got.kkt, kkt_residual(prob, got.x, got.lam_g, got.lam_x, got.p, lbx, ubx))
+    np.testing.assert_array_equal(got.verified,
+                                  feasible(sub, got.x[:, :data.structure.k][:, None])[:, 0])
+    angled = sub.with_angles(st.F, sampled=sampled)
+    fresh = ipm_solve(prob, st.F, angled.params, lbx, ubx, hooks, anchors=anchors)
+    np.testing.assert_array_equal(got.x, fresh.x)  # the angles the checks set: with_angles'
+
+
+def test_full_search_with_the_pass_checks_in_python_is_the_same(monkeypatch):
+    """Without the C terms of the pass checks (ProblemData.pass_io gives none) the full
+    search runs their Python paths: the same results, bit for bit, on TriFinger poses."""
+    from planner.search.full import full_search
+
+    hand = load_hand("trifinger")
+    gas = [GraspAnalysis.at(hand, p, r, gravity=g) for p, r, g in (
+        ((0.0, 0.0, 0.06), (0.0, 0.0, 0.0), "none"), ((0.005, -0.004, 0.058),
+                                                      (0.05, -0.1, 0.02), "down"))]
+    got = [full_search(ga) for ga in gas]
+    monkeypatch.setattr(ProblemData, "pass_io", lambda self, *a: None)
+    twin = [full_search(ga) for ga in gas]
+    for a, b in zip(got, twin, strict=True):
+        assert a.status == b.status and a.iterations == b.iterations
+        np.testing.assert_array_equal(a.f_I, b.f_I)
+        assert a.kkt_residual == b.kkt_residual

@@ -268,6 +268,13 @@ class PointForms:
         self._arrays = arrays  # (kept alive: C reads them through the addresses)
         self._addresses = [address(a) for a in arrays]
 
+    @property
+    def addresses(self) -> list[int]:
+        """The addresses of the six arrays (R, f_Cg, centre maps, Gram matrices, normals,
+        μ), for C that calls cone.c's point tests itself (``ipm.c``); valid while these
+        forms live."""
+        return list(self._addresses)
+
     def _points(self, F, rows, ndim: int, who: str) -> tuple[np.ndarray, np.ndarray | None]:
         """F as C reads it and the configuration of each of its rows (None: row r is
         configuration r), checked against these forms."""

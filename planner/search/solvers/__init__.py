@@ -6,8 +6,8 @@
 :mod:`~planner.search.solvers.casadi_nlpsol` (IPOPT and sqpmethod through CasADi).
 """
 
-from planner.search.solvers.interface import LocalSolution, LocalSolver, SolverHooks
+from planner.search.solvers.interface import LocalSolution, LocalSolver, PassChecks, SolverHooks
 from planner.search.solvers.registry import AUTO_BATCH, BACKENDS, backend, resolve, solve
 
-__all__ = ["AUTO_BATCH", "BACKENDS", "LocalSolution", "LocalSolver", "SolverHooks",
-           "backend", "resolve", "solve"]
+__all__ = ["AUTO_BATCH", "BACKENDS", "LocalSolution", "LocalSolver", "PassChecks",
+           "SolverHooks", "backend", "resolve", "solve"]

@@ -8,7 +8,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from planner.search.solvers.interface import LocalSolution, SolverHooks
+from planner.search.solvers.interface import LocalSolution, PassChecks, SolverHooks
 from planner.stdio import quiet_stdout
 
 IPOPT_OPTIONS = {
@@ -92,12 +92,14 @@ class NlpSol:
     name: str
     interior: bool = False
     takes_hooks: bool = False
+    takes_checks: bool = False
 
     def solve(self, problem, X0, P, lbx, ubx, hooks: SolverHooks | None = None,
-              anchors: np.ndarray | None = None) -> LocalSolution:
+              anchors: np.ndarray | None = None,
+              checks: PassChecks | None = None) -> LocalSolution:
         # (anchors: not needed, these methods start from any point)
-        if hooks is not None:  # a programming error: the caller asks takes_hooks
-            raise ValueError(f"{self.name} takes no solver hooks")
+        if hooks is not None or checks is not None:  # a programming error: the caller
+            raise ValueError(f"{self.name} takes no solver hooks or checks")  # asks first
         S = _nlpsol(problem, self.name)
         N = len(X0)
         X = np.empty_like(X0)

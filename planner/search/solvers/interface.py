@@ -27,7 +27,9 @@ class LocalSolution:
     x (N, nx); lam_g (N, ng), lam_x (N, nx): multipliers (λ < 0 at active lower bounds);
     converged (N,): the backend's own success flag; iterations (N,); solver: its name;
     p (N, n_p): the parameters the points solve, where the solver refreshed them (the
-    tracked tangency points of spatial problems), else None (the given ones).
+    tracked tangency points of spatial problems, or angles :class:`PassChecks` set), else
+    None (the given ones); kkt (N,), verified (N,): the checks of :class:`PassChecks`
+    where the backend was given them, else None.
     """
 
     x: np.ndarray
@@ -37,6 +39,8 @@ class LocalSolution:
     iterations: np.ndarray
     solver: str
     p: np.ndarray | None = None
+    kkt: np.ndarray | None = None
+    verified: np.ndarray | None = None
 
     @classmethod
     def empty(cls, problem, solver: str) -> LocalSolution:
@@ -87,12 +91,33 @@ class SolverHooks:
         return self.accept is not None or self.refresh is not None
 
 
+@dataclass(frozen=True, kw_only=True)
+class PassChecks:
+    """What a pass of local solves of spatial point contacts does besides solving
+    (:func:`planner.search.local.solve_group`), for a backend that ``takes_checks``:
+
+    set_angles(X0, P) -> P: the parameter rows with the tracked tangent angles at the
+        starts (before a start moves inside);
+    certify(X, lam_g, lam_x, P) -> (kkt (N,), verified (N,)): the KKT certificate
+        (:func:`planner.search.nlp.kkt_residual`) and the exact friction test of the end
+        points (:func:`planner.search.candidates.feasible`) with the rows they solve;
+    c_io: the same two in the C loop's terms (``ipm.c``: an int64 array of sizes and
+        pointers — the C functions of these Python paths and their inputs —, a float
+        array of thresholds, and what keeps the arrays they point to alive; the same
+        numbers), or None.
+    """
+
+    set_angles: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    certify: Callable[..., tuple[np.ndarray, np.ndarray]]
+    c_io: tuple[np.ndarray, np.ndarray, tuple] | None = None
+
+
 class LocalSolver(Protocol):
     """A local NLP backend (one module per backend, one registry entry per name).
 
     name: the registry name; interior: it needs starts strictly inside (c(x) > 0) — its
     :meth:`solve` moves the others toward the ``anchors`` the caller gives; takes_hooks: it
-    applies :class:`SolverHooks`.
+    applies :class:`SolverHooks`; takes_checks: it runs :class:`PassChecks`.
     """
 
     @property
@@ -104,13 +129,18 @@ class LocalSolver(Protocol):
     @property
     def takes_hooks(self) -> bool: ...
 
+    @property
+    def takes_checks(self) -> bool: ...
+
     def solve(self, problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray,
               ubx: np.ndarray, hooks: SolverHooks | None = None,
-              anchors: np.ndarray | None = None) -> LocalSolution:
+              anchors: np.ndarray | None = None,
+              checks: PassChecks | None = None) -> LocalSolution:
         """Solve ``problem`` from every row of X0 with the parameter rows P; a backend that
         needs interior starts first moves rows that are not strictly inside toward
-        ``anchors`` (points well inside, as X0) where given."""
+        ``anchors`` (points well inside, as X0) where given; one that takes ``checks``
+        runs them (:class:`PassChecks`) and returns their results."""
         ...
 
 
-__all__ = ["Hook", "LocalSolution", "LocalSolver", "SolverHooks"]
+__all__ = ["Hook", "LocalSolution", "LocalSolver", "PassChecks", "SolverHooks"]

@@ -19,6 +19,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <stdint.h>
+
 #include "cone.h"
 #include "kernels.h"
 
@@ -374,6 +376,59 @@ static void move_inside(const ipm_problem *q, kernel_mem *mf, double *x, const d
   }
 }
 
+/* The checks of a pass besides solving (planner/search/solvers/interface.py, PassChecks),
+ * by the C functions of their Python paths, called through pointers (the same numbers):
+ * io = [n, k, nb, sampled, nr, ophi, rows, angles_fn, margins_fn, kkt_fn, the six angle
+ * forms (R, c0, Cf, G0, nrm, mu of the NLP rows: cone.c's dmgrasp_point_angles), the six
+ * test forms (R, f_Cg, centre maps, Gram matrices, normals, mu_eff:
+ * dmgrasp_point_margins)], io_d = [the margin floor, the norm ceiling, compl_tol,
+ * feas_tol]; rows: the configuration of every problem in the forms (nr of them). */
+typedef int (*angles_fn)(ll m, ll n, ll k, const double *F, ll nr, const ll *rows,
+                         const double *R, const double *C0, const double *CM, const double *G,
+                         const double *Nrm, const double *Mu, ll nb, ll sampled, double *out);
+typedef int (*margins_fn)(ll m, ll n, ll k, ll T, const double *F, ll nr, const ll *rows,
+                          const double *R, const double *C0, const double *CM, const double *G,
+                          const double *Nrm, const double *mu, double *norm2, double *margin);
+typedef int (*kkt_fn)(ll N, ll ng, ll nx, ll np_, const double *X, const double *P,
+                      const double *LAM_G, const double *LAM_X, const double *lbg,
+                      const double *ubg, const double *LBX, const double *UBX,
+                      void *const *kern, double compl_tol, double feas_tol, double *res);
+
+static const double *io_ptr(const ll *io, int j) { return (const double *)(intptr_t)io[j]; }
+
+/* the tracked tangent angles of problem r at its start x into its parameter row p (the
+ * phi0 entry, column-major as the parameter table stores it); 0, or the callee's error */
+static int pass_angles(const ll *io, const double *x, double *p, ll r) {
+  ll n = io[0], nb = io[2], ophi = io[5];
+  double out[64 * 8];
+  if (n > 64 || nb > 8) return 1;
+  int rc = ((angles_fn)(intptr_t)io[7])(1, n, io[1], x, io[4], (const ll *)(intptr_t)io[6] + r,
+                                        io_ptr(io, 10), io_ptr(io, 11), io_ptr(io, 12),
+                                        io_ptr(io, 13), io_ptr(io, 14), io_ptr(io, 15), nb,
+                                        io[3], out);
+  for (ll i = 0; i < n; ++i)
+    for (ll b = 0; b < nb; ++b) p[ophi + b * n + i] = out[i * nb + b];
+  return rc;
+}
+
+/* the KKT certificate and the exact test of problem r's end point; 0, or an error */
+static int pass_certify(const ll *io, const double *io_d, const ipm_problem *q,
+                        const double *x, const double *p, const double *lam_g,
+                        const double *lam_x, const double *lbx, const double *ubx,
+                        void *const *der, ll r, double *kkt_out, ll *ver_out) {
+  int rc = ((kkt_fn)(intptr_t)io[9])(1, q->ng, q->nx, q->np, x, p, lam_g, lam_x, q->lbg,
+                                     q->ubg, lbx, ubx, der, io_d[2], io_d[3], kkt_out + r);
+  double n2, m;
+  int rm = ((margins_fn)(intptr_t)io[8])(1, io[0], io[1], 1, x, io[4],
+                                         (const ll *)(intptr_t)io[6] + r, io_ptr(io, 16),
+                                         io_ptr(io, 17), io_ptr(io, 18), io_ptr(io, 19),
+                                         io_ptr(io, 20), io_ptr(io, 21), &n2, &m);
+  int finite = 1;
+  for (ll j = 0; j < io[1]; ++j) finite &= isfinite(x[j]);
+  ver_out[r] = finite && m >= io_d[0] && n2 <= io_d[1];
+  return rc ? 10 + rc : (rm ? 20 + rm : 0);
+}
+
 /* n problems: X (n x nx, in/out), P (n x np; in/out: the hooks refresh it), LBX/UBX
  * (n x nx), Z (n x nc, out) and the multipliers it gives in CasADi's convention, LAMG
  * (n x ng, out) and LAMX (n x nx, out), conv/iters (n, out); anchors: NULL, or per problem a point
@@ -383,14 +438,17 @@ static void move_inside(const ipm_problem *q, kernel_mem *mf, double *x, const d
  * points follow the lowest minima after every step; consts[6] != 0: the tracked points
  * move to the lowest sampled minima at every trial point, which must stay strictly inside
  * with them — no exact test); kern: the kernels FG, FG_WORK, DER, DER_WORK and cone.c's
- * cone_init, cone_accept, cone_refresh (NULL without a layout).  Returns 0;
- * 1 when memory could not be had; 2 when a kernel takes more arguments than kernel_mem
- * holds. */
+ * cone_init, cone_accept, cone_refresh (NULL without a layout); io, io_d: NULL, or the
+ * pass's checks (above): the tracked angles at every start before it moves inside, and
+ * at every end point the KKT certificate (kkt, n) and the exact test (verified, n).
+ * Returns 0; 1 when memory could not be had; 2 when a kernel takes more arguments than
+ * kernel_mem holds; 10 + / 20 + the error of a check. */
 int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const double *ubg,
                 const double *consts, double *X, double *P, const double *LBX,
                 const double *UBX, double *Z, double *LAMG, double *LAMX, ll *conv,
                 ll *iters, const double *anchors,
-                const double *thetas, const ll *lay, void *const *kern) {
+                const double *thetas, const ll *lay, void *const *kern, const ll *io,
+                const double *io_d, double *kkt, ll *verified) {
   ipm_problem q;
   q.nx = dims[0]; q.ng = dims[1]; q.np = dims[2];
   q.n_lo = dims[3]; q.n_up = dims[4]; q.n_xlo = dims[5]; q.n_xup = dims[6];
@@ -420,16 +478,20 @@ int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const do
   if (rc == 0) rc = kernel_alloc(&md, (kernel_fn)kern[2], (work_fn)kern[3]);
   double *buf = rc == 0 ? (double *)malloc(sizeof(double) * (nbuf > 0 ? nbuf : 1)) : NULL;
   if (rc == 0 && buf == NULL) rc = 1;
-  if (rc == 0)
-    for (ll r = 0; r < n; ++r) {
-      if (anchors != NULL)
-        move_inside(&q, &mf, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
-                    anchors + r * nx, thetas, dims[11], buf);
-      solve_one(&q, &mf, &md, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
-                Z + r * nc, conv + r, iters + r, buf, hp);
-      lam_of_z(&q, Z + r * nc, LAMG + r * ng);
-      lam_x_of_z(&q, Z + r * nc, LAMX + r * nx);
-    }
+  for (ll r = 0; r < n && rc == 0; ++r) {
+    if (io != NULL) rc = pass_angles(io, X + r * nx, P + r * q.np, r) ? 30 : 0;
+    if (rc != 0) break;
+    if (anchors != NULL)
+      move_inside(&q, &mf, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
+                  anchors + r * nx, thetas, dims[11], buf);
+    solve_one(&q, &mf, &md, X + r * nx, P + r * q.np, LBX + r * nx, UBX + r * nx,
+              Z + r * nc, conv + r, iters + r, buf, hp);
+    lam_of_z(&q, Z + r * nc, LAMG + r * ng);
+    lam_x_of_z(&q, Z + r * nc, LAMX + r * nx);
+    if (io != NULL)
+      rc = pass_certify(io, io_d, &q, X + r * nx, P + r * q.np, LAMG + r * ng, LAMX + r * nx,
+                        LBX + r * nx, UBX + r * nx, kern + 2, r, kkt, verified);
+  }
   free(buf);
   kernel_free(&mf);
   kernel_free(&md);

@@ -37,7 +37,7 @@ A. Wächter, L. T. Biegler, Math. Prog. 106 (2006) 25–57 (error scaling, barri
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache, cached_property
 from pathlib import Path
 
@@ -46,7 +46,7 @@ import numpy as np
 from planner.dynamics.friction import CONE_HEADER, cone_library
 from planner.kernels import KERNELS_HEADER, address, c_library, function_address
 from planner.options import IPMLoop
-from planner.search.solvers.interface import LocalSolution, SolverHooks
+from planner.search.solvers.interface import LocalSolution, PassChecks, SolverHooks
 
 MU0 = 1e-3
 # Hands with a transmission start at μ = 1e-2.  The Shadow hand (J0–J1 couplings): its w̄_G
@@ -193,7 +193,7 @@ def loop_library():
     is given (:meth:`planner.kernels.BatchFunction.c_function`, :func:`_cone_functions`);
     None without a C compiler."""
     return c_library([], Path(__file__).with_name("ipm.c").read_text(), "ipm_loop",
-                     signatures={"dmgrasp_ipm": "L" + "P" * 18},
+                     signatures={"dmgrasp_ipm": "L" + "P" * 22},
                      headers=(CONE_HEADER, KERNELS_HEADER))
 
 
@@ -243,7 +243,7 @@ def _kernels_for_c(problem, n: int) -> bool:
 
 def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
                     hooks: SolverHooks | None, n_stall: int,
-                    anchors: np.ndarray | None) -> LocalSolution:
+                    anchors: np.ndarray | None, checks: PassChecks | None) -> LocalSolution:
     rows = _Rows(problem, lbx, ubx)
     N = X0.shape[0]
     X = np.array(X0, dtype=float, order="C")
@@ -271,27 +271,42 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     iters = np.zeros(N, dtype=np.int64)
     kern = np.array([*problem.fg.c_function(), *problem.derivatives.c_function(),
                      *_cone_functions(cone)], dtype=np.uintp)
+    io = None if checks is None else checks.c_io
+    kkt: np.ndarray | None = None
+    verified: np.ndarray | None = None
+    io_args: tuple = (None,) * 4  # the pass checks' inputs and outputs (none)
+    if io is not None:
+        kkt, verified = np.empty(N), np.empty(N, np.int64)
+        io_args = (address(io[0]), address(io[1]), address(kkt), address(verified))
     rc = lib.dmgrasp_ipm(N, *map(address, (dims, idx, lbg, ubg, consts, X, P, lbx, ubx, Z,
                                             lam_g, lam_x, conv, iters)),
                          None if anchors is None else address(anchors), address(_THETAS),
-                         None if lay is None else address(lay), address(kern))
+                         None if lay is None else address(lay), address(kern), *io_args)
     if rc == 1:  # pragma: no cover - only when memory could not be had
         raise MemoryError("the interior-point loop could not allocate its work memory")
     if rc != 0:  # pragma: no cover - the kernels are built with 2 and 3 arguments
-        raise RuntimeError(f"{problem.name}: a kernel takes more arguments than ipm.c holds")
+        raise RuntimeError(f"{problem.name}: the interior-point loop failed ({rc}: a kernel "
+                           "takes more arguments than ipm.c holds, or a check failed)")
     return LocalSolution(x=X, lam_g=lam_g, lam_x=lam_x,
                          converged=conv.astype(bool), iterations=iters.astype(int),
-                         solver="ipm", p=P if cone else None)
+                         solver="ipm", p=P if cone or io is not None else None, kkt=kkt,
+                         verified=None if verified is None else verified.astype(bool))
 
 
 def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
           hooks: SolverHooks | None = None, *, loop: IPMLoop = "auto",
           mu0: float | None = None, tol: float = TOL, max_iter: int = MAX_ITER,
-          anchors: np.ndarray | None = None) -> LocalSolution:
+          anchors: np.ndarray | None = None, checks: PassChecks | None = None
+          ) -> LocalSolution:
     """Solve ``problem`` from every row of X0 (module docstring).  With ``anchors`` (rows
     of points well inside, as X0) a row not strictly inside first moves toward its anchor
     (:func:`interior_starts`, in the C loop too); rows that are still not strictly inside
     are returned unchanged and not converged.
+
+    ``checks``: :class:`~planner.search.solvers.interface.PassChecks` — the tracked angles
+    set at the starts, the KKT certificate and the exact test of the end points: in the C
+    loop's call where it runs and the checks have their C terms, else their Python paths
+    around the solve (the same numbers).
 
     ``hooks``: :class:`~planner.search.solvers.interface.SolverHooks` — a further test of
     every trial point, an update of the parameter rows after every step (as Python
@@ -313,13 +328,22 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
     if loop == "c" and python_only:
         raise ValueError("ipm.solve: the C loop takes its hooks as a `layout`, not as Python "
                          "functions")
+    lib = None
     if loop != "numpy" and not python_only:
         lib = loop_library() if _kernels_for_c(problem, len(X0)) else None
-        if lib is not None:
-            return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
-                                   n_backtrack, hooks, n_stall, anchors)
-        if loop == "c":
+        if lib is None and loop == "c":
             raise RuntimeError("the C loop of the interior-point method needs a C compiler")
+    if checks is not None and (lib is None or checks.c_io is None):
+        P = checks.set_angles(X0, P)  # the checks' Python paths around the solve
+        sol = solve(problem, X0, P, lbx, ubx, hooks, loop=loop, mu0=mu0, tol=tol,
+                    max_iter=max_iter, anchors=anchors)
+        P_end = P if sol.p is None else sol.p
+        kkt, ver = checks.certify(sol.x, sol.lam_g, sol.lam_x, P_end)
+        return replace(sol, p=P_end, kkt=np.asarray(kkt, dtype=float),
+                       verified=np.asarray(ver, dtype=bool))
+    if lib is not None:
+        return _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter,
+                               n_backtrack, hooks, n_stall, anchors, checks)
     if anchors is not None:
         X0 = interior_starts(problem, X0, P, lbx, ubx, anchors)[0]
     return _solve_numpy(problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtrack,
@@ -581,10 +605,13 @@ class InteriorPoint:
     loop: IPMLoop = "auto"
     interior: bool = True
     takes_hooks: bool = True
+    takes_checks: bool = True
 
     def solve(self, problem, X0, P, lbx, ubx, hooks: SolverHooks | None = None,
-              anchors: np.ndarray | None = None) -> LocalSolution:
-        return solve(problem, X0, P, lbx, ubx, hooks, loop=self.loop, anchors=anchors)
+              anchors: np.ndarray | None = None,
+              checks: PassChecks | None = None) -> LocalSolution:
+        return solve(problem, X0, P, lbx, ubx, hooks, loop=self.loop, anchors=anchors,
+                     checks=checks)
 
 
 BACKENDS = (InteriorPoint("ipm"), InteriorPoint("ipm-c", "c"),
