@@ -162,6 +162,15 @@ def test_results_check_equals_the_numpy_test():
     bad[1, 0] = np.nan
     with pytest.raises(np.linalg.LinAlgError):
         checked_spatial_margins(bad, G[:3], n[:3], mu[:3])
+    # the iteration itself decides every finite pair (none left to numpy): the roots stop
+    # at the rounding level of the polynomial, double roots included
+    from planner.kernels import address
+
+    _, ptrs, keep = spatial._cone_inputs(c, G, n, mu)
+    raw = np.empty(len(keep[0]))
+    spatial.check_library().dmgrasp_check_margins(len(raw), *ptrs,
+                                                  address(spatial._CHECK_MAPS), address(raw))
+    assert not np.isnan(raw).any()
 
 
 def test_compiled_test_at_the_bernstein_split_points():

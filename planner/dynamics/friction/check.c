@@ -17,6 +17,7 @@
  * minimum (a root error e moves h by O(e^2) there).  NaN where an input is not finite or
  * the iteration did not converge in 500 sweeps: the caller tests those contacts in numpy. */
 
+#include <float.h>
 #include <math.h>
 
 typedef long long ll;
@@ -43,8 +44,9 @@ static cplx c_div(cplx a, cplx b) {
 }
 
 /* the roots z (8) of the monic z^8 + a[7] z^7 + ... + a[0] by Aberth's iteration from
- * points on a circle of Fujiwara's bound on their size; 1 when every root converged (to
- * rounding of max(|z|, 1): an angle 2 atan t moves by at most twice the error in t) */
+ * points on a circle of Fujiwara's bound on their size; 1 when every root converged: its
+ * step below rounding of max(|z|, 1) (an angle 2 atan t moves by at most twice the error
+ * in t), or the polynomial there at the level of its own rounding */
 static int aberth_roots(const double *a, cplx *z) {
   double r = 0.0;
   for (int j = 1; j <= 8; ++j) {
@@ -53,20 +55,31 @@ static int aberth_roots(const double *a, cplx *z) {
   }
   r = 2.0 * r;
   if (!(r > 0) || !isfinite(r)) r = 1.0;
-  for (int k = 0; k < 8; ++k)
-    z[k] = (cplx){r * cos(2.0 * M_PI * k / 8 + 0.4), r * sin(2.0 * M_PI * k / 8 + 0.4)};
+  static double circle[8][2];
+  static int have_circle = 0;
+  if (!have_circle) { /* the start points' directions, off the real axis (symmetry) */
+    for (int k = 0; k < 8; ++k)
+      circle[k][0] = cos(2.0 * M_PI * k / 8 + 0.4), circle[k][1] = sin(2.0 * M_PI * k / 8 + 0.4);
+    have_circle = 1;
+  }
+  for (int k = 0; k < 8; ++k) z[k] = (cplx){r * circle[k][0], r * circle[k][1]};
   int done[8] = {0}, n_done = 0;
   for (int it = 0; it < 500 && n_done < 8; ++it)
     for (int k = 0; k < 8; ++k) {
       if (done[k]) continue;
       cplx x = z[k], p = {1.0, 0.0}, dp = {0.0, 0.0};
+      double ax = sqrt(x.re * x.re + x.im * x.im), bound = 1.0; /* sum |a_i| |x|^i */
       for (int i = 7; i >= 0; --i) {
         dp = c_mul(dp, x);
         dp.re += p.re, dp.im += p.im;
         p = c_mul(p, x);
         p.re += a[i];
+        bound = bound * ax + fabs(a[i]);
       }
-      if (p.re == 0.0 && p.im == 0.0) {
+      /* p(x) at the level of its own rounding: x is a root as far as it can be computed
+       * (a multiple root's steps would wander at the square root of that level) */
+      double level = 16 * DBL_EPSILON * bound; /* (Horner's rounding of p there) */
+      if (p.re * p.re + p.im * p.im <= level * level) {
         done[k] = 1, ++n_done;
         continue;
       }
@@ -83,8 +96,8 @@ static int aberth_roots(const double *a, cplx *z) {
         step = (cplx){1e-8 * fmax(fabs(x.re), 1.0), 1e-8 * fmax(fabs(x.im), 1.0)};
       }
       z[k].re = x.re - step.re, z[k].im = x.im - step.im;
-      if (hypot(step.re, step.im) <= 1e-15 * fmax(hypot(z[k].re, z[k].im), 1.0))
-        done[k] = 1, ++n_done;
+      double size = fmax(z[k].re * z[k].re + z[k].im * z[k].im, 1.0);
+      if (step.re * step.re + step.im * step.im <= 1e-30 * size) done[k] = 1, ++n_done;
     }
   return n_done == 8;
 }
