@@ -404,6 +404,19 @@ class _Overlay(Mapping[str, np.ndarray]):
         return len(self._base.keys() | self._new.keys())
 
 
+@cache
+def _pass_functions() -> tuple[int, int, int] | None:
+    """The addresses of the C functions a pass's checks call (:meth:`ProblemData.pass_io`):
+    cone.c's tangent angles and exact test at points, checks.c's KKT certificate; None
+    without those libraries."""
+    cone, chk = friction.cone_library(), checks_library()
+    if cone is None or chk is None:
+        return None
+    return (function_address(cone.dmgrasp_point_angles),
+            function_address(cone.dmgrasp_point_margins),
+            function_address(chk.dmgrasp_kkt_residual))
+
+
 class ProblemData:
     """Numeric problem data of a batch of configurations for given search options.
 
@@ -774,18 +787,15 @@ class ProblemData:
         and what keeps the arrays alive.  None for soft contacts or without the compiled
         libraries (the Python paths then run)."""
         st = self.structure
-        cone, chk = friction.cone_library(), checks_library()
-        if not st.spatial or st.soft or cone is None or chk is None or st.n > 64:
+        functions = _pass_functions()
+        if not st.spatial or st.soft or functions is None or st.n > 64:
             return None
         src = self._source
         angles, tests = src._angle_forms, src._test_forms
         rows = np.ascontiguousarray(np.arange(len(self)) if self._rows is None else
                                     self._rows, dtype=np.int64)
         io = np.array([st.n, st.k, N_BRANCHES, int(sampled), len(src),
-                       self.table.offsets["phi0"][0], address(rows),
-                       function_address(cone.dmgrasp_point_angles),
-                       function_address(cone.dmgrasp_point_margins),
-                       function_address(chk.dmgrasp_kkt_residual),
+                       self.table.offsets["phi0"][0], address(rows), *functions,
                        *angles.addresses, *tests.addresses], dtype=np.int64)
         io_d = np.array([margin_floor, norm_ceiling, compl_tol, feas_tol])
         return io, io_d, (rows, angles, tests)
