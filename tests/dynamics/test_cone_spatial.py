@@ -106,6 +106,15 @@ def test_tangent_angles_are_the_local_minima(impl):
     assert two > 20
 
 
+def _batch_shapes_like_numpy(test, c, G, n, atol: float):
+    """``test`` on 12 pairs as a (3, 4) batch with a scalar μ: the shapes and broadcasting
+    of the numpy test, the same margins to ``atol``."""
+    args = (c[:12].reshape(3, 4, 3), G[:12].reshape(3, 4, 3, 3), n[:12].reshape(3, 4, 3), 0.5)
+    got = test(*args)
+    assert got.shape == (3, 4)
+    np.testing.assert_allclose(got, spatial_margins(*args), atol=atol, rtol=0)
+
+
 def test_compiled_test_equals_the_numpy_test():
     """cone.c against the numpy test on 20,000 pairs (flat and vanishing ellipsoids among
     them): margins to 1e-12 N, the same tangency points to 1e-8 rad."""
@@ -125,13 +134,7 @@ def test_compiled_test_equals_the_numpy_test():
     # where the angles differ, h ties there (two equal minima, picked in another order)
     assert np.all(same | (np.abs(h(a) - h(b)) <= 1e-12 * scale))
     assert same[4000:].mean() > 0.99  # ties aside (vanished ellipsoids tie often)
-    # batch shapes and broadcasting like the numpy test's
-    sh = exact_spatial_margins(c[:12].reshape(3, 4, 3), G[:12].reshape(3, 4, 3, 3),
-                               n[:12].reshape(3, 4, 3), 0.5)
-    np.testing.assert_allclose(sh, spatial_margins(c[:12].reshape(3, 4, 3),
-                                                   G[:12].reshape(3, 4, 3, 3),
-                                                   n[:12].reshape(3, 4, 3), 0.5),
-                               atol=1e-12 * scale, rtol=0)
+    _batch_shapes_like_numpy(exact_spatial_margins, c, G, n, 1e-12 * scale)
 
 
 def test_results_check_equals_the_numpy_test():
@@ -152,12 +155,7 @@ def test_results_check_equals_the_numpy_test():
     scale = 1 + np.abs(c).max() + np.sqrt(np.abs(G).max())
     assert np.max(np.abs(got - ref)) <= 1e-13 * scale
     assert np.isfinite(got).all()
-    sh = checked_spatial_margins(c[:12].reshape(3, 4, 3), G[:12].reshape(3, 4, 3, 3),
-                                 n[:12].reshape(3, 4, 3), 0.5)
-    np.testing.assert_allclose(sh, spatial_margins(c[:12].reshape(3, 4, 3),
-                                                   G[:12].reshape(3, 4, 3, 3),
-                                                   n[:12].reshape(3, 4, 3), 0.5),
-                               atol=1e-13 * scale, rtol=0)
+    _batch_shapes_like_numpy(checked_spatial_margins, c, G, n, 1e-13 * scale)
     bad = c[:3].copy()
     bad[1, 0] = np.nan
     with pytest.raises(np.linalg.LinAlgError):
