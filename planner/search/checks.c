@@ -75,14 +75,13 @@ int dmgrasp_kkt_residual(ll N, ll ng, ll nx, ll np_, const double *X, const doub
                          double *res) {
   kernel_mem m;
   int rc = kernel_alloc(&m, (kernel_fn)kern[0], (work_fn)kern[1]);
-  double *buf = rc == 0 ? (double *)malloc(sizeof(double) * (ng + nx + ng * nx + nx * nx + 1))
-                        : NULL;
+  double *buf = rc == 0 ? (double *)malloc(sizeof(double) * (ng + nx + ng * nx + 1)) : NULL;
   if (rc == 0 && buf == NULL) rc = 1;
-  double J, *g = buf, *dJ = g + ng, *Jg = dJ + nx, *H = Jg + ng * nx;
+  double J, *g = buf, *dJ = g + ng, *Jg = dJ + nx; /* (the Hessian is not asked for) */
   for (ll r = 0; r < N && rc == 0; ++r) {
     const double *x = X + r * nx, *lam = LAM_G + r * ng, *lx = LAM_X + r * nx;
     m.arg[0] = x; m.arg[1] = P + r * np_; m.arg[2] = lam;
-    m.res[0] = &J; m.res[1] = g; m.res[2] = dJ; m.res[3] = Jg; m.res[4] = H;
+    m.res[0] = &J; m.res[1] = g; m.res[2] = dJ; m.res[3] = Jg; m.res[4] = NULL;
     if (m.fn(m.arg, m.res, m.iw, m.w, 0)) {
       rc = 3;
       break;

@@ -27,6 +27,8 @@ import numpy as np
 
 from planner.kernels import KERNELS_HEADER, address, c_library
 
+VM_POINTS = 64  # points up to which the certificate calls a kernel still compiling (VM)
+
 
 def kkt_conditions(g: np.ndarray, lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray,
                    X: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, lam_x: np.ndarray,
@@ -66,15 +68,22 @@ def kkt_residuals(derivatives, X: np.ndarray, P: np.ndarray, lam_g: np.ndarray,
     if lib is None or not (derivatives.backend == "compiled" or derivatives.compiling):
         return None
     N, nx = np.shape(X)
+    if derivatives.compiling and N > VM_POINTS:
+        return None  # (one call per point into CasADi's VM: the batched numpy path is faster)
     ng = np.shape(lbg)[0]
     n_p = derivatives.in_shape[1][0] * derivatives.in_shape[1][1]
+    # the kernel's own sizes: (x, p, λ) → (J, g, ∇J, ∂g/∂x, H) as the C loop sizes them
+    sizes_in = [r * c for r, c in derivatives.in_shape]
+    sizes_out = [r * c for r, c in derivatives.out_shape]
+    if sizes_in != [nx, n_p, ng] or sizes_out[:4] != [1, ng, nx, ng * nx]:
+        raise ValueError(f"kkt_residuals: the kernel takes {sizes_in} and gives "
+                         f"{sizes_out[:4]}, the points are nx = {nx}, ng = {ng}, np = {n_p}")
     full = lambda b: b if np.shape(b) == (N, nx) else np.broadcast_to(b, (N, nx))  # noqa: E731
     arrays = [np.ascontiguousarray(a, dtype=float) for a in
               (X, P, lam_g, lam_x, lbg, ubg, full(lbx), full(ubx))]
     # the C loop reads these sizes: never past an array's end (else the numpy path)
     shapes = [(N, nx), (N, n_p), (N, ng), (N, nx), (ng,), (ng,), (N, nx), (N, nx)]
-    if any(a.shape != sh for a, sh in zip(arrays, shapes, strict=True)) or \
-            derivatives.in_shape[0][0] * derivatives.in_shape[0][1] != nx:
+    if any(a.shape != sh for a, sh in zip(arrays, shapes, strict=True)):
         return None
     kern = np.array(derivatives.c_function(), dtype=np.uintp)
     res = np.empty(N)
@@ -244,17 +253,17 @@ def chosen_candidates(N: int, cfg: np.ndarray, ok: np.ndarray, val: np.ndarray,
     residual (∞ where none) and the last confirming point of it (−1 where none).  Compiled
     (``checks.c``), else :func:`_chosen_candidates` (the same comparisons: bit for bit)."""
     lib = checks_library()
-    M = len(cfg)
-    args = (N, cfg, ok, val, eta, kkt, stage, iterations, want_eta, objective, eta_code,
-            kkt_tol, tie)
-    if lib is None or M == 0 or N == 0:
-        return _chosen_candidates(*args)
+    N, M = int(N), len(cfg)
     ints = [np.ascontiguousarray(a, dtype=np.int64) for a in (cfg, ok, stage, iterations)]
     floats = [np.ascontiguousarray(a, dtype=float) for a in (val, eta, kkt)]
-    if any(a.shape != (M,) for a in (*ints, *floats)) or not (
-            (ints[0] >= 0).all() and (ints[0] < N).all()):
+    if any(a.shape != (M,) for a in (*ints, *floats)) or (M and not (
+            (ints[0] >= 0).all() and (ints[0] < N).all())):
         raise ValueError("chosen_candidates: every array has one entry per candidate and "
                          f"cfg lies in [0, {N})")
+    if lib is None or M == 0:
+        val_c, eta_c, kkt_c = floats
+        return _chosen_candidates(N, ints[0], ints[1] != 0, val_c, eta_c, kkt_c, ints[2],
+                                  ints[3], want_eta, objective, eta_code, kkt_tol, tie)
     out_i = np.empty((6, N), dtype=np.int64)  # its, n_solves, use_eta, pick, confirmed, by
     out_f = np.empty((2, N))  # value, kk
     a_i, a_f = address(out_i), address(out_f)
@@ -272,6 +281,7 @@ def chosen_candidates(N: int, cfg: np.ndarray, ok: np.ndarray, val: np.ndarray,
 def _chosen_candidates(N, cfg, ok, val, eta, kkt, stage, iterations, want_eta, objective,
                        eta_code, kkt_tol, tie) -> tuple[np.ndarray, ...]:
     """:func:`chosen_candidates` in numpy, vectorized over the candidates."""
+    ok = np.asarray(ok, dtype=bool)  # (any nonzero is verified, as in C)
     its = np.bincount(cfg, weights=iterations, minlength=N).astype(np.int64)
     n_solves = np.bincount(cfg[stage != 0], minlength=N).astype(np.int64)
     best_val = np.full(N, -np.inf)

@@ -68,7 +68,7 @@ def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0:
     point = st.spatial and not st.soft and prob.phi is not None and backend.takes_hooks
     for _pass in range(MAX_PASSES):
         sampled = point and not hooked
-        if point and backend.takes_checks:  # the backend sets the angles and checks
+        if point and getattr(backend, "takes_checks", False):  # it sets the angles, checks
             sub = base.take(todo)
             checks = pass_checks(sub, prob, sampled)
         else:
@@ -80,7 +80,7 @@ def solve_group(data: ProblemData, objective: NLPObjective, cfg: np.ndarray, F0:
             hooks = tangency.exact_hooks(st) if hooked else tangency.sampled_hooks(st, prob)
         inside = sub.start_vector(anchors[todo], lifted) if backend.interior else None
         sol = backend.solve(prob, X0, sub.params, lbx, ubx, hooks, anchors=inside,
-                            checks=checks)
+                            **({} if checks is None else {"checks": checks}))
         F[todo] = sol.x[:, :k]
         P_end = sub.params if sol.p is None else sol.p
         kkt[todo] = sol.kkt if sol.kkt is not None else \
@@ -119,10 +119,10 @@ def pass_checks(sub: ProblemData, prob, sampled: bool) -> PassChecks:
     k = sub.structure.k
 
     def set_angles(X0, P):
-        return sub.with_angles(X0[:, :k], sampled=sampled).params
+        phi = sub.with_angles(X0[:, :k], sampled=sampled).values["phi0"]
+        return sub.table.replace(P, {"phi0": phi})
 
-    def certify(X, lam_g, lam_x, P):
-        lbx, ubx = prob.bounds_x(sub)
+    def certify(X, lam_g, lam_x, P, lbx, ubx):
         return (kkt_residual(prob, X, lam_g, lam_x, P, lbx, ubx),
                 feasible(sub, X[:, :k][:, None])[:, 0])
 

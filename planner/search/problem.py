@@ -607,6 +607,10 @@ class ProblemData:
         grasp batch until it is asked for)."""
         idx = np.asarray(idx, dtype=int).reshape(-1)
         n = len(self)
+        if len(idx) and idx.min() < 0:  # numpy's negative indices, as row numbers
+            idx = np.where(idx < 0, idx + n, idx)
+        if len(idx) and not (0 <= idx.min() and idx.max() < n):
+            raise IndexError(f"ProblemData.take: rows {idx.min()} … {idx.max()} of {n}")
         if len(idx) == n and (n == 0 or (idx[0] == 0 and (np.diff(idx) == 1).all())):
             return self  # every row in order: these data (immutable), nothing to take
         out = object.__new__(ProblemData)
@@ -788,8 +792,8 @@ class ProblemData:
         libraries (the Python paths then run)."""
         st = self.structure
         functions = _pass_functions()
-        if not st.spatial or st.soft or functions is None or st.n > 64:
-            return None
+        if not st.spatial or st.soft or functions is None or st.n > 64 or st.k > 64:
+            return None  # (cone.c's point tests take up to 64 contacts and dimensions)
         src = self._source
         angles, tests = src._angle_forms, src._test_forms
         rows = np.ascontiguousarray(np.arange(len(self)) if self._rows is None else

@@ -115,6 +115,21 @@ def _batch_shapes_like_numpy(test, c, G, n, atol: float):
     np.testing.assert_allclose(got, spatial_margins(*args), atol=atol, rtol=0)
 
 
+def test_compiled_tests_broadcast_like_the_numpy_test():
+    """One ellipsoid against five cones (one μ, or one per cone): the compiled tests
+    broadcast their inputs as the numpy test does (the same margins)."""
+    if compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    rng = np.random.default_rng(9)
+    c, G, n, mu = _pairs(rng, 5)
+    for args in ((c[0], G[0], n, 0.5), (c[0], G[0], n, mu)):
+        ref = spatial_margins(*args)
+        for test in (exact_spatial_margins, checked_spatial_margins):
+            got = test(*args)
+            assert got.shape == ref.shape == (5,)
+            np.testing.assert_allclose(got, ref, atol=1e-12, rtol=0)
+
+
 def test_compiled_test_equals_the_numpy_test():
     """cone.c against the numpy test on 20,000 pairs (flat and vanishing ellipsoids among
     them): margins to 1e-12 N, the same tangency points to 1e-8 rad."""

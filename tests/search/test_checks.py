@@ -185,6 +185,16 @@ def test_kkt_certificate_agrees_with_its_numpy_twin(datas, hand, objective):
     assert not np.isfinite(wrong).any()
 
 
+@needs_compiler
+def test_kkt_certificate_refuses_sizes_its_kernel_does_not_have(datas):
+    """The kernel's own input and output sizes are checked before C calls it: multipliers
+    and bounds of one row fewer than the problem has are refused with one line."""
+    prob, sol, P, lbx, ubx = _solver_points(datas["trifinger"], "wG")
+    with pytest.raises(ValueError, match="kkt_residuals: the kernel takes"):
+        checks.kkt_residuals(prob.derivatives, sol.x, P, sol.lam_g[:, :-1], sol.lam_x,
+                             prob.lbg[:-1], prob.ubg[:-1], lbx, ubx)
+
+
 def test_kkt_certificate_is_none_without_a_compiled_library(datas, monkeypatch):
     """Without checks.c (no compiler) the compiled certificate declines and the numpy path
     answers: the same certified points."""
@@ -282,7 +292,6 @@ def test_spatial_point_angles_agree_with_the_ellipsoids_tested_apart(datas, samp
 
 
 @needs_compiler
-@needs_compiler
 def test_taken_data_test_the_source_rows_by_index(datas):
     """Data taken from a batch (rows repeated and reordered, taken again, with tracked
     angles) read the source's closed forms by row index: the same margins and angles, bit
@@ -305,8 +314,22 @@ def test_taken_data_test_the_source_rows_by_index(datas):
     np.testing.assert_array_equal(angled.values["phi0"], mine)
     with pytest.raises(ValueError, match="the rows index 3 configurations"):
         data._test_forms.margins(F[:2], rows=np.array([0, 3]))
+    # numpy's negative rows are row numbers; rows outside are refused before any C
+    for got, want in zip(data.take([-1]).norm_and_margins(F[:1]),
+                         data.take([2]).norm_and_margins(F[:1]), strict=True):
+        np.testing.assert_array_equal(got, want)
+    with pytest.raises(IndexError, match="rows 0 … 3 of 3"):
+        data.take([0, 3])
+    # copies rebuild their addresses (the copy's arrays, not the original's)
+    import copy
+
+    forms = copy.deepcopy(data._test_forms)
+    assert forms.addresses != data._test_forms.addresses
+    for got, want in zip(forms.margins(F[:3]), data._test_forms.margins(F[:3]), strict=True):
+        np.testing.assert_array_equal(got, want)
 
 
+@needs_compiler
 def test_closed_form_tests_refuse_arrays_of_the_wrong_shape(datas):
     """The C loops read the sizes they are given: a wrong shape is refused before the call,
     with the name of the array."""
@@ -425,9 +448,15 @@ def test_chosen_candidates_equal_their_numpy_twin_bit_for_bit():
             got = checks.chosen_candidates(*args)
             with np.errstate(invalid="ignore"):  # (numpy's maximum of NaN says so)
                 twin = checks._chosen_candidates(*args)
-            for a, b in zip(got, twin, strict=True):
+                # verification flags as 0/1 integers and N as a numpy integer: the same
+                as_ints = (np.int64(args[0]), args[1], args[2].astype(int), *args[3:])
+                twin_int = checks._chosen_candidates(*as_ints)
+            for a, b, c in zip(got, twin, twin_int, strict=True):
                 np.testing.assert_array_equal(a, b)
+                np.testing.assert_array_equal(a, c)
                 assert a.dtype == b.dtype
+            for a, b in zip(checks.chosen_candidates(*as_ints), got, strict=True):
+                np.testing.assert_array_equal(a, b)
             n_confirmed += int(got[5].sum())
             n_eta += int(got[2].sum())
     assert n_confirmed > 100 and n_eta > 100  # both branches ran often

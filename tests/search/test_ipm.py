@@ -465,6 +465,10 @@ def test_pass_checks_in_the_c_loop_equal_their_python_paths(name, sampled):
     angled = sub.with_angles(st.F, sampled=sampled)
     fresh = ipm_solve(prob, st.F, angled.params, lbx, ubx, hooks, anchors=anchors)
     np.testing.assert_array_equal(got.x, fresh.x)  # the angles the checks set: with_angles'
+    # checks of another set of starts are refused before the C loop reads them
+    other = pass_checks(data.take(st.cfg[:1]), prob, sampled)
+    with pytest.raises(ValueError, match="pass checks for 1 problems"):
+        ipm_solve(prob, st.F, sub.params, lbx, ubx, hooks, anchors=anchors, checks=other)
 
 
 def test_full_search_with_the_pass_checks_in_python_is_the_same(monkeypatch):

@@ -55,13 +55,13 @@ static int aberth_roots(const double *a, cplx *z) {
   }
   r = 2.0 * r;
   if (!(r > 0) || !isfinite(r)) r = 1.0;
-  static double circle[8][2];
-  static int have_circle = 0;
-  if (!have_circle) { /* the start points' directions, off the real axis (symmetry) */
-    for (int k = 0; k < 8; ++k)
-      circle[k][0] = cos(2.0 * M_PI * k / 8 + 0.4), circle[k][1] = sin(2.0 * M_PI * k / 8 + 0.4);
-    have_circle = 1;
-  }
+  /* the start points' directions (cos, sin of 2 pi k / 8 + 0.4: off the real axis, whose
+   * symmetry would keep conjugate pairs from separating), constants: no state to share */
+  static const double circle[8][2] = {
+      {0.9210609940028851, 0.3894183423086505},   {0.37592812418099114, 0.926648825310733},
+      {-0.38941834230865036, 0.9210609940028851}, {-0.9266488253107329, 0.3759281241809912},
+      {-0.9210609940028852, -0.3894183423086503}, {-0.37592812418099086, -0.9266488253107331},
+      {0.38941834230865063, -0.921060994002885},  {0.9266488253107331, -0.3759281241809909}};
   for (int k = 0; k < 8; ++k) z[k] = (cplx){r * circle[k][0], r * circle[k][1]};
   int done[8] = {0}, n_done = 0;
   for (int it = 0; it < 500 && n_done < 8; ++it)

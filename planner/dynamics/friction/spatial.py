@@ -155,9 +155,11 @@ def _broadcast(a, shape) -> np.ndarray:
 
 
 def _cone_inputs(centres, grams, normals, mu):
-    c = np.asarray(centres, dtype=float)
-    shape = c.shape[:-1]
-    C = np.ascontiguousarray(c).reshape(-1, 3)
+    """The contacts as cone.c's and check.c's loops read them, (m, 3), (m, 9), (m, 3), (m,):
+    every input broadcast to the shape of all of them (as numpy's test broadcasts)."""
+    shape = np.broadcast_shapes(np.shape(centres)[:-1], np.shape(grams)[:-2],
+                                np.shape(normals)[:-1], np.shape(mu))
+    C = _broadcast(centres, shape + (3,)).reshape(-1, 3)
     G = _broadcast(grams, shape + (3, 3)).reshape(-1, 9)
     Nr = _broadcast(normals, shape + (3,)).reshape(-1, 3)
     M = _broadcast(mu, shape).reshape(-1)
@@ -169,8 +171,8 @@ def exact_spatial_margins(centres, grams, normals, mu) -> np.ndarray:
     roots of the stationarity polynomial isolated in the Bernstein basis instead of the
     companion matrix's eigenvalues), 3–4 µs per contact against ~13 µs; the searches' own
     checks.  The two agree to ~1e-13 N, to ~1e-8 N where an ellipsoid vanishes; without a C
-    compiler this is :func:`spatial_margins`.  Results are verified by
-    :func:`spatial_margins` itself (:func:`planner.search.result.build_results`)."""
+    compiler this is :func:`spatial_margins`.  Results are verified by another root
+    method, :func:`checked_spatial_margins` (:func:`planner.search.result.build_results`)."""
     lib = cone_library()
     if lib is None or np.size(centres) == 0:
         return spatial_margins(centres, grams, normals, mu)
@@ -268,6 +270,11 @@ class PointForms:
         self._arrays = arrays  # (kept alive: C reads them through the addresses)
         self._addresses = [address(a) for a in arrays]
 
+    def __reduce__(self):
+        """Copies and pickles rebuild the forms (their addresses are those of the copy's
+        arrays, never the original's)."""
+        return (_point_forms, (*self._arrays, self.per_contact))
+
     @property
     def addresses(self) -> list[int]:
         """The addresses of the six arrays (R, f_Cg, centre maps, Gram matrices, normals,
@@ -337,6 +344,10 @@ class PointForms:
                                           *self._addresses, count, int(sampled), address(out))
             self._rows_refused(rc, rows, "exact_point_angles")
         return out
+
+
+def _point_forms(R, f_Cg, centre_maps, grams, normals, mu, per_contact):
+    return PointForms(R, f_Cg, centre_maps, grams, normals, mu, per_contact=per_contact)
 
 
 def exact_point_margins(F, R, f_Cg, centre_maps, grams, normals, mu

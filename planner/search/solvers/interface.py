@@ -96,11 +96,12 @@ class PassChecks:
     """What a pass of local solves of spatial point contacts does besides solving
     (:func:`planner.search.local.solve_group`), for a backend that ``takes_checks``:
 
-    set_angles(X0, P) -> P: the parameter rows with the tracked tangent angles at the
-        starts (before a start moves inside);
-    certify(X, lam_g, lam_x, P) -> (kkt (N,), verified (N,)): the KKT certificate
-        (:func:`planner.search.nlp.kkt_residual`) and the exact friction test of the end
-        points (:func:`planner.search.candidates.feasible`) with the rows they solve;
+    set_angles(X0, P) -> P: the parameter rows P with the tracked tangent angles set to
+        those at the starts (before a start moves inside);
+    certify(X, lam_g, lam_x, P, lbx, ubx) -> (kkt (N,), verified (N,)): the KKT
+        certificate (:func:`planner.search.nlp.kkt_residual`) and the exact friction test
+        of the end points (:func:`planner.search.candidates.feasible`) with the rows they
+        solve and the variables' bounds;
     c_io: the same two in the C loop's terms (``ipm.c``: an int64 array of sizes and
         pointers — the C functions of these Python paths and their inputs —, a float
         array of thresholds, and what keeps the arrays they point to alive; the same

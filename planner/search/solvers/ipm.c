@@ -406,6 +406,7 @@ static int pass_angles(const ll *io, const double *x, double *p, ll r) {
                                         io_ptr(io, 10), io_ptr(io, 11), io_ptr(io, 12),
                                         io_ptr(io, 13), io_ptr(io, 14), io_ptr(io, 15), nb,
                                         io[3], out);
+  if (rc != 0) return rc;
   for (ll i = 0; i < n; ++i)
     for (ll b = 0; b < nb; ++b) p[ophi + b * n + i] = out[i * nb + b];
   return rc;
@@ -418,15 +419,17 @@ static int pass_certify(const ll *io, const double *io_d, const ipm_problem *q,
                         void *const *der, ll r, double *kkt_out, ll *ver_out) {
   int rc = ((kkt_fn)(intptr_t)io[9])(1, q->ng, q->nx, q->np, x, p, lam_g, lam_x, q->lbg,
                                      q->ubg, lbx, ubx, der, io_d[2], io_d[3], kkt_out + r);
+  if (rc != 0) return 10 + rc;
   double n2, m;
   int rm = ((margins_fn)(intptr_t)io[8])(1, io[0], io[1], 1, x, io[4],
                                          (const ll *)(intptr_t)io[6] + r, io_ptr(io, 16),
                                          io_ptr(io, 17), io_ptr(io, 18), io_ptr(io, 19),
                                          io_ptr(io, 20), io_ptr(io, 21), &n2, &m);
+  if (rm != 0) return 20 + rm;
   int finite = 1;
   for (ll j = 0; j < io[1]; ++j) finite &= isfinite(x[j]);
   ver_out[r] = finite && m >= io_d[0] && n2 <= io_d[1];
-  return rc ? 10 + rc : (rm ? 20 + rm : 0);
+  return 0;
 }
 
 /* n problems: X (n x nx, in/out), P (n x np; in/out: the hooks refresh it), LBX/UBX
@@ -442,7 +445,8 @@ static int pass_certify(const ll *io, const double *io_d, const ipm_problem *q,
  * pass's checks (above): the tracked angles at every start before it moves inside, and
  * at every end point the KKT certificate (kkt, n) and the exact test (verified, n).
  * Returns 0; 1 when memory could not be had; 2 when a kernel takes more arguments than
- * kernel_mem holds; 10 + / 20 + the error of a check. */
+ * kernel_mem holds; 10 + / 20 + the error of the certificate / the exact test, 30 that of
+ * the angles (the callers check the sizes first: none of these is expected). */
 int dmgrasp_ipm(ll n, const ll *dims, const ll *idx, const double *lbg, const double *ubg,
                 const double *consts, double *X, double *P, const double *LBX,
                 const double *UBX, double *Z, double *LAMG, double *LAMX, ll *conv,

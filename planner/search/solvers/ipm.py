@@ -276,8 +276,14 @@ def _solve_compiled(lib, problem, X0, P, lbx, ubx, mu0, tol, max_iter, n_backtra
     verified: np.ndarray | None = None
     io_args: tuple = (None,) * 4  # the pass checks' inputs and outputs (none)
     if io is not None:
+        sizes, thresholds, (rows, *_) = io
+        # (the C loop reads these sizes: never past an array's end)
+        if sizes.shape != (22,) or thresholds.shape != (4,) or len(rows) != N or \
+                sizes[5] + sizes[0] * sizes[2] > P.shape[1] or sizes[1] > problem.nx:
+            raise ValueError(f"{problem.name}: pass checks for {len(rows)} problems of "
+                             f"another layout given with {N} starts")
         kkt, verified = np.empty(N), np.empty(N, np.int64)
-        io_args = (address(io[0]), address(io[1]), address(kkt), address(verified))
+        io_args = (address(sizes), address(thresholds), address(kkt), address(verified))
     rc = lib.dmgrasp_ipm(N, *map(address, (dims, idx, lbg, ubg, consts, X, P, lbx, ubx, Z,
                                             lam_g, lam_x, conv, iters)),
                          None if anchors is None else address(anchors), address(_THETAS),
@@ -338,7 +344,7 @@ def solve(problem, X0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarr
         sol = solve(problem, X0, P, lbx, ubx, hooks, loop=loop, mu0=mu0, tol=tol,
                     max_iter=max_iter, anchors=anchors)
         P_end = P if sol.p is None else sol.p
-        kkt, ver = checks.certify(sol.x, sol.lam_g, sol.lam_x, P_end)
+        kkt, ver = checks.certify(sol.x, sol.lam_g, sol.lam_x, P_end, lbx, ubx)
         return replace(sol, p=P_end, kkt=np.asarray(kkt, dtype=float),
                        verified=np.asarray(ver, dtype=bool))
     if lib is not None:
