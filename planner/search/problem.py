@@ -607,10 +607,13 @@ class ProblemData:
         grasp batch until it is asked for)."""
         idx = np.asarray(idx, dtype=int).reshape(-1)
         n = len(self)
-        if len(idx) and idx.min() < 0:  # numpy's negative indices, as row numbers
-            idx = np.where(idx < 0, idx + n, idx)
-        if len(idx) and not (0 <= idx.min() and idx.max() < n):
-            raise IndexError(f"ProblemData.take: rows {idx.min()} … {idx.max()} of {n}")
+        if len(idx):
+            lo, hi = idx.min(), idx.max()
+            if lo < 0:  # numpy's negative indices, as row numbers
+                idx = np.where(idx < 0, idx + n, idx)
+                lo, hi = idx.min(), idx.max()
+            if lo < 0 or hi >= n:
+                raise IndexError(f"ProblemData.take: rows {lo} … {hi} of {n}")
         if len(idx) == n and (n == 0 or (idx[0] == 0 and (np.diff(idx) == 1).all())):
             return self  # every row in order: these data (immutable), nothing to take
         out = object.__new__(ProblemData)
